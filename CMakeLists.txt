@@ -1,0 +1,58 @@
+# voxtrav: real-time, policy-guided traversability for legged robots.
+# One library target per top-level folder; data flows ddsidl -> runtime -> (kernels, weights_format),
+# and the offline sim_pipeline builds on all of them.
+cmake_minimum_required(VERSION 3.16)
+project(voxtrav VERSION 0.1.0 DESCRIPTION "Real-time traversability runtime for legged robots"
+        LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(VOXTRAV_BUILD_TESTS "Build the ctest suite" ON)
+option(VOXTRAV_BUILD_BENCH "Build the benchmarks in bench/" ON)
+option(VOXTRAV_BUILD_TOOLS "Build the command-line tools" ON)
+option(VOXTRAV_ASSERTS "Keep assert() active in Release builds (tests run this way)" ON)
+option(VOXTRAV_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+set(VOXTRAV_SANITIZE "" CACHE STRING "Sanitizer build: '' | address (address+undefined) | thread")
+set_property(CACHE VOXTRAV_SANITIZE PROPERTY STRINGS "" address thread)
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(GNUInstallDirs)
+include(VoxtravBuild)
+
+find_package(Threads REQUIRED)
+find_package(fmt REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(fastcdr REQUIRED)
+find_package(fastrtps REQUIRED)
+find_package(assimp REQUIRED)
+find_package(CLI11 REQUIRED)
+
+# Where installed data (DDS profile, default config) lives; compiled into the tools so an installed
+# binary finds its defaults without environment variables.
+set(VOXTRAV_DATA_INSTALL_DIR "${CMAKE_INSTALL_DATADIR}/voxtrav")
+
+add_subdirectory(common)
+add_subdirectory(ddsidl)
+add_subdirectory(kernels)
+add_subdirectory(weights_format)
+add_subdirectory(runtime)
+add_subdirectory(sim_pipeline)
+
+if(VOXTRAV_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(VOXTRAV_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+
+include(VoxtravInstall)

@@ -1,0 +1,17 @@
+# runtime: the on-robot daemon's building blocks.
+#   src/dds    thin Fast DDS adapter: participant from the XML profile, typed publishers, WaitSet
+#              subscribers that hand samples to wait-free rings
+#   src/input  decoding of wire messages (PointCloud2, poses) into preallocated buffers
+file(GLOB _runtime_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*/*.cpp)
+voxtrav_library(runtime ${_runtime_sources})
+target_link_libraries(voxtrav_runtime PUBLIC voxtrav::common voxtrav::ddsidl Eigen3::Eigen
+                                             spdlog::spdlog Threads::Threads)
+# The shipped DDS profile, found by the tools in the build tree and after installation.
+target_compile_definitions(voxtrav_runtime PRIVATE
+  VOXTRAV_BUILD_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config"
+  VOXTRAV_INSTALL_CONFIG_DIR="${CMAKE_INSTALL_FULL_DATADIR}/voxtrav")
+install(FILES config/dds_profile.xml DESTINATION ${VOXTRAV_DATA_INSTALL_DIR})
+
+if(VOXTRAV_BUILD_TOOLS)
+  voxtrav_tool(voxtrav-echo SOURCES tools/voxtrav_echo.cpp LIBS voxtrav::runtime CLI11::CLI11)
+endif()

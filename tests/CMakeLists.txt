@@ -1,0 +1,51 @@
+# ctest suite. Folders mirror the source tree. Every test binary links GoogleTest and the
+# counting allocator (tests/support), so any test can assert that a Run path does not allocate.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_library(voxtrav_test_support STATIC support/alloc_counter.cpp)
+target_include_directories(voxtrav_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+voxtrav_project_flags(voxtrav_test_support)
+
+# voxtrav_add_test(<name> SOURCES ... [LIBS ...] [LABELS ...] [TIMEOUT s])
+function(voxtrav_add_test name)
+  cmake_parse_arguments(T "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE voxtrav_test_support GTest::gtest GTest::gtest_main ${T_LIBS})
+  voxtrav_project_flags(${name})
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 120)
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+                       PROPERTIES TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}")
+endfunction()
+
+# voxtrav_add_fuzzer(<name> SOURCES ... LIBS ... [SECONDS n] [CORPUS dir]): a libFuzzer target,
+# built only with -DVOXTRAV_FUZZ=ON (clang). ctest runs it briefly (label "fuzz").
+function(voxtrav_add_fuzzer name)
+  cmake_parse_arguments(F "" "SECONDS;CORPUS" "SOURCES;LIBS" ${ARGN})
+  if(NOT VOXTRAV_FUZZ)
+    return()
+  endif()
+  if(NOT F_SECONDS)
+    set(F_SECONDS 20)
+  endif()
+  add_executable(${name} ${F_SOURCES})
+  target_link_libraries(${name} PRIVATE ${F_LIBS})
+  target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  voxtrav_project_flags(${name})
+  set(_work ${CMAKE_CURRENT_BINARY_DIR}/${name}_corpus)
+  set(_args -max_total_time=${F_SECONDS} -print_final_stats=1 ${_work})
+  if(F_CORPUS)
+    list(APPEND _args ${F_CORPUS})
+  endif()
+  add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} -E env ASAN_OPTIONS=detect_leaks=1
+           sh -c "mkdir -p ${_work} && exec $<TARGET_FILE:${name}> $*" -- ${_args})
+  set_tests_properties(${name} PROPERTIES LABELS fuzz TIMEOUT ${F_SECONDS}0)
+endfunction()
+
+add_subdirectory(common)
+add_subdirectory(ddsidl)
+add_subdirectory(runtime)
+add_subdirectory(sim_pipeline)

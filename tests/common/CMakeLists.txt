@@ -1,0 +1,1 @@
+voxtrav_add_test(common_status_test SOURCES status_test.cpp LIBS voxtrav::common)

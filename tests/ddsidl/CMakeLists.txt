@@ -1,0 +1,1 @@
+voxtrav_add_test(ddsidl_wire_test SOURCES wire_test.cpp LIBS voxtrav::ddsidl)

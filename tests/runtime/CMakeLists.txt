@@ -1,0 +1,2 @@
+add_subdirectory(dds)
+add_subdirectory(input)
