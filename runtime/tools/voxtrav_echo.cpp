@@ -1,1 +1,282 @@
-int main() { return 0; }
+// voxtrav-echo: subscribe to a ROS 2 topic over DDS and print its rate, message size, age and a
+// decoded summary once per second (or one JSON object per period with --json).
+#include <CLI/CLI.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
+#include <fastdds/rtps/writer/WriterDiscoveryInfo.h>
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <cmath>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "diagnostic_msgs/msg/DiagnosticArrayPubSubTypes.h"
+#include "geometry_msgs/msg/PoseStampedPubSubTypes.h"
+#include "nav_msgs/msg/OdometryPubSubTypes.h"
+#include "nav_msgs/msg/PathPubSubTypes.h"
+#include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
+#include "tf2_msgs/msg/TFMessagePubSubTypes.h"
+#include "voxtrav/runtime/dds/participant.hpp"
+#include "voxtrav/runtime/dds/subscriber.hpp"
+#include "voxtrav/runtime/dds/topic_names.hpp"
+
+namespace {
+
+namespace fdds = eprosima::fastdds::dds;
+using voxtrav::Status;
+
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop.store(true); }
+
+// Records the type name of the first writer seen on the wanted topic (discovery thread).
+class TypeFinder : public fdds::DomainParticipantListener {
+ public:
+  explicit TypeFinder(std::string dds_topic) : topic_(std::move(dds_topic)) {}
+  void on_publisher_discovery(fdds::DomainParticipant*,
+                              eprosima::fastrtps::rtps::WriterDiscoveryInfo&& info) override {
+    if (info.status != eprosima::fastrtps::rtps::WriterDiscoveryInfo::DISCOVERED_WRITER) return;
+    if (topic_ != info.info.topicName().c_str()) return;
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (type_.empty()) type_ = info.info.typeName().c_str();
+  }
+  std::string type() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return type_;
+  }
+
+ private:
+  std::string topic_;
+  std::mutex mutex_;
+  std::string type_;
+};
+
+std::int64_t StampNs(const builtin_interfaces::msg::Time& t) {
+  return static_cast<std::int64_t>(t.sec()) * 1000000000LL + t.nanosec();
+}
+
+double Yaw(const geometry_msgs::msg::Quaternion& q) {
+  return std::atan2(2.0 * (q.w() * q.z() + q.x() * q.y()), 1.0 - 2.0 * (q.y() * q.y() + q.z() * q.z()));
+}
+
+// Per-type decoding: header stamp (0 if none) and a one-line summary.
+std::int64_t Stamp(const sensor_msgs::msg::PointCloud2& m) { return StampNs(m.header().stamp()); }
+std::int64_t Stamp(const nav_msgs::msg::Odometry& m) { return StampNs(m.header().stamp()); }
+std::int64_t Stamp(const geometry_msgs::msg::PoseStamped& m) { return StampNs(m.header().stamp()); }
+std::int64_t Stamp(const nav_msgs::msg::Path& m) { return StampNs(m.header().stamp()); }
+std::int64_t Stamp(const diagnostic_msgs::msg::DiagnosticArray& m) {
+  return StampNs(m.header().stamp());
+}
+std::int64_t Stamp(const tf2_msgs::msg::TFMessage& m) {
+  return m.transforms().empty() ? 0 : StampNs(m.transforms().front().header().stamp());
+}
+
+std::string Summary(const sensor_msgs::msg::PointCloud2& m) {
+  std::string fields;
+  for (const auto& f : m.fields()) {
+    if (!fields.empty()) fields += ",";
+    fields += f.name();
+  }
+  return fmt::format("frame={} {}x{} points={} point_step={} fields=[{}] dense={}",
+                     m.header().frame_id(), m.width(), m.height(),
+                     static_cast<std::uint64_t>(m.width()) * m.height(), m.point_step(), fields,
+                     m.is_dense());
+}
+std::string Summary(const nav_msgs::msg::Odometry& m) {
+  const auto& p = m.pose().pose().position();
+  return fmt::format("frame={} child={} xyz=({:.3f},{:.3f},{:.3f}) yaw={:.1f}deg vx={:.2f}",
+                     m.header().frame_id(), m.child_frame_id(), p.x(), p.y(), p.z(),
+                     Yaw(m.pose().pose().orientation()) * 180.0 / M_PI,
+                     m.twist().twist().linear().x());
+}
+std::string Summary(const geometry_msgs::msg::PoseStamped& m) {
+  const auto& p = m.pose().position();
+  return fmt::format("frame={} xyz=({:.3f},{:.3f},{:.3f}) yaw={:.1f}deg", m.header().frame_id(),
+                     p.x(), p.y(), p.z(), Yaw(m.pose().orientation()) * 180.0 / M_PI);
+}
+std::string Summary(const nav_msgs::msg::Path& m) {
+  return fmt::format("frame={} poses={}", m.header().frame_id(), m.poses().size());
+}
+std::string Summary(const tf2_msgs::msg::TFMessage& m) {
+  std::string s = fmt::format("transforms={}", m.transforms().size());
+  for (const auto& t : m.transforms()) s += fmt::format(" {}->{}", t.header().frame_id(), t.child_frame_id());
+  return s;
+}
+std::string Summary(const diagnostic_msgs::msg::DiagnosticArray& m) {
+  std::string s = fmt::format("statuses={}", m.status().size());
+  for (const auto& st : m.status()) {
+    s += fmt::format(" [{} level={} '{}' values={}]", st.name(), static_cast<int>(st.level()),
+                     st.message(), st.values().size());
+  }
+  return s;
+}
+
+void Reserve(sensor_msgs::msg::PointCloud2& m) { m.data().reserve(4u << 20); }
+template <typename M>
+void Reserve(M&) {}
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const std::size_t i = std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())));
+  return v[i];
+}
+
+struct EchoArgs {
+  std::string topic;
+  double period_s = 1.0;
+  std::uint64_t count = 0;
+  double duration_s = 0.0;
+  bool json = false;
+};
+
+template <typename PubSubType>
+int Run(voxtrav::dds::Participant& participant, const EchoArgs& args, const std::string& type_name) {
+  using Sub = voxtrav::dds::Subscriber<PubSubType>;
+  std::unique_ptr<Sub> sub;
+  voxtrav::dds::SubscriberOptions options;
+  options.ring_capacity = 4;
+  options.thread_name = "echo-take";
+  const Status s = Sub::Create(participant, args.topic, voxtrav::dds::QosKind::kSensorData, options,
+                               [](typename PubSubType::type& m) { Reserve(m); }, &sub);
+  if (!s.ok()) {
+    spdlog::error("{}", s.message());
+    return 2;
+  }
+  PubSubType type_support;
+  const auto start = std::chrono::steady_clock::now();
+  auto window_start = start;
+  std::uint64_t total = 0;
+  std::uint64_t window_count = 0;
+  std::uint64_t window_bytes = 0;
+  std::vector<double> ages_ms;
+  std::string last_summary;
+  std::uint64_t printed_windows = 0;
+
+  auto print_window = [&](double window_s) {
+    const double rate = window_s > 0 ? static_cast<double>(window_count) / window_s : 0.0;
+    const double mean_size = window_count ? static_cast<double>(window_bytes) / window_count : 0.0;
+    if (args.json) {
+      fmt::print("{{\"topic\":\"{}\",\"type\":\"{}\",\"received\":{},\"rate_hz\":{:.2f},"
+                 "\"size_bytes\":{:.0f},\"age_ms_p50\":{:.3f},\"age_ms_max\":{:.3f},"
+                 "\"dropped\":{},\"summary\":\"{}\"}}\n",
+                 sub->topic_name(), type_name, total, rate, mean_size, Percentile(ages_ms, 0.5),
+                 ages_ms.empty() ? 0.0 : *std::max_element(ages_ms.begin(), ages_ms.end()),
+                 sub->dropped(), last_summary);
+    } else {
+      fmt::print("{}  {:.2f} Hz  {:.0f} B  age p50 {:.2f} ms max {:.2f} ms  total {}  dropped {}\n  {}\n",
+                 sub->topic_name(), rate, mean_size, Percentile(ages_ms, 0.5),
+                 ages_ms.empty() ? 0.0 : *std::max_element(ages_ms.begin(), ages_ms.end()), total,
+                 sub->dropped(), last_summary.empty() ? "(nothing received)" : last_summary);
+    }
+    std::fflush(stdout);
+    ++printed_windows;
+    window_count = 0;
+    window_bytes = 0;
+    ages_ms.clear();
+  };
+
+  while (!g_stop.load()) {
+    sub->WaitForData(std::chrono::milliseconds(50));
+    while (auto* sample = sub->Acquire()) {
+      ++total;
+      ++window_count;
+      window_bytes += type_support.getSerializedSizeProvider(&sample->msg)();
+      const std::int64_t stamp = Stamp(sample->msg);
+      if (stamp != 0) ages_ms.push_back(static_cast<double>(sample->receive_time_ns - stamp) * 1e-6);
+      last_summary = Summary(sample->msg);
+      if (args.count != 0 && total >= args.count) break;
+    }
+    const auto now = std::chrono::steady_clock::now();
+    const double window_s = std::chrono::duration<double>(now - window_start).count();
+    const bool done = (args.count != 0 && total >= args.count) ||
+                      (args.duration_s > 0 && std::chrono::duration<double>(now - start).count() >= args.duration_s);
+    if (window_s >= args.period_s || done) {
+      print_window(window_s);
+      window_start = now;
+    }
+    if (done) break;
+  }
+  return total > 0 ? 0 : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"voxtrav-echo: print rate, size, age and a summary of a ROS 2 topic over DDS"};
+  EchoArgs args;
+  std::string type = "auto";
+  std::string transport = "profile";
+  double discovery_timeout_s = 10.0;
+  app.add_option("topic", args.topic, "ROS 2 topic name, e.g. /lidar/front/points")->required();
+  app.add_option("--type", type,
+                 "message type: auto (from discovery), PointCloud2, Odometry, PoseStamped, "
+                 "TFMessage, Path, DiagnosticArray")
+      ->capture_default_str();
+  app.add_option("--period", args.period_s, "seconds between reports")->capture_default_str();
+  app.add_option("--count", args.count, "exit after this many messages (0: run until Ctrl-C)");
+  app.add_option("--duration", args.duration_s, "exit after this many seconds (0: no limit)");
+  app.add_option("--transport", transport, "profile | shm | udp")->capture_default_str();
+  app.add_option("--discovery-timeout", discovery_timeout_s, "seconds to wait for a writer with --type auto")
+      ->capture_default_str();
+  app.add_flag("--json", args.json, "one JSON object per report");
+  CLI11_PARSE(app, argc, argv);
+
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+
+  std::string dds_topic;
+  if (const Status s = voxtrav::dds::RosTopicToDds(args.topic, &dds_topic); !s.ok()) {
+    spdlog::error("{}", s.message());
+    return 2;
+  }
+  TypeFinder finder(dds_topic);
+  voxtrav::dds::ParticipantOptions options;
+  options.name = "voxtrav_echo";
+  options.discovery_listener = &finder;
+  if (transport == "shm") {
+    options.transport = voxtrav::dds::Transport::kSharedMemory;
+  } else if (transport == "udp") {
+    options.transport = voxtrav::dds::Transport::kUdpLoopback;
+  } else if (transport != "profile") {
+    spdlog::error("--transport must be profile, shm or udp, not '{}'", transport);
+    return 2;
+  }
+  std::unique_ptr<voxtrav::dds::Participant> participant;
+  if (const Status s = voxtrav::dds::Participant::Create(options, &participant); !s.ok()) {
+    spdlog::error("{}", s.message());
+    return 2;
+  }
+
+  if (type == "auto") {
+    const auto deadline = std::chrono::steady_clock::now() +
+                          std::chrono::duration<double>(discovery_timeout_s);
+    while (finder.type().empty() && !g_stop.load() && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    const std::string found = finder.type();
+    if (found.empty()) {
+      spdlog::error("no writer on {} within {:.0f} s; give --type to wait without discovery",
+                    dds_topic, discovery_timeout_s);
+      return 1;
+    }
+    // "pkg::msg::dds_::Name_" -> "Name"
+    const auto pos = found.rfind("::");
+    type = found.substr(pos == std::string::npos ? 0 : pos + 2);
+    if (!type.empty() && type.back() == '_') type.pop_back();
+  }
+  if (type == "PointCloud2") return Run<sensor_msgs::msg::PointCloud2PubSubType>(*participant, args, type);
+  if (type == "Odometry") return Run<nav_msgs::msg::OdometryPubSubType>(*participant, args, type);
+  if (type == "PoseStamped") return Run<geometry_msgs::msg::PoseStampedPubSubType>(*participant, args, type);
+  if (type == "TFMessage") return Run<tf2_msgs::msg::TFMessagePubSubType>(*participant, args, type);
+  if (type == "Path") return Run<nav_msgs::msg::PathPubSubType>(*participant, args, type);
+  if (type == "DiagnosticArray") {
+    return Run<diagnostic_msgs::msg::DiagnosticArrayPubSubType>(*participant, args, type);
+  }
+  spdlog::error("voxtrav-echo does not decode type '{}'", type);
+  return 2;
+}

@@ -1,0 +1,104 @@
+// Participant: the one Fast DDS DomainParticipant of a voxtrav process, configured from the
+// project's XML profile (runtime/config/dds_profile.xml), with the same values compiled in as
+// defaults, so a missing profile file changes nothing.
+//
+// Profile resolution, first match wins:
+//   1. FASTRTPS_DEFAULT_PROFILES_FILE set: Fast DDS loads that file itself; it replaces ours.
+//   2. ParticipantOptions::profile_file, when given (an error if it cannot be loaded).
+//   3. VOXTRAV_DDS_PROFILE (environment), then the installed share/voxtrav/dds_profile.xml, then the
+//      source tree's runtime/config/dds_profile.xml.
+//   Profiles looked up by name: participant "voxtrav_participant"; readers "voxtrav_sensor_reader"
+//   and "voxtrav_reliable_reader"; writers "voxtrav_sensor_writer" and "voxtrav_reliable_writer".
+//   A name missing from the loaded file falls back to the compiled-in default for that entity.
+//
+// Thread-safety: Create() and the topic/QoS helpers are for set-up on one thread; they allocate.
+// The native entities are Fast DDS's and as thread-safe as Fast DDS makes them.
+#pragma once
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include <map>
+#include <memory>
+#include <string>
+#include <string_view>
+
+#include "voxtrav/common/status.hpp"
+
+namespace voxtrav::dds {
+
+// Which transports the participant uses.
+enum class Transport {
+  kProfile,       // as the profile says (default: shared memory + UDPv4 on loopback)
+  kSharedMemory,  // shared memory only (same host)
+  kUdpLoopback,   // UDPv4 on 127.0.0.1 only
+};
+
+// QoS families of voxtrav's endpoints.
+enum class QosKind {
+  kSensorData,  // best effort, volatile, keep last 5 (ROS 2 sensor-data QoS): inputs, lidar-sim
+  kReliable,    // reliable, volatile, keep last 1: outputs (risk map, diagnostics, paths)
+};
+
+struct ParticipantOptions {
+  int domain_id = -1;            // < 0: ROS_DOMAIN_ID from the environment, else 0
+  std::string name = "voxtrav";  // participant name, seen in discovery tools
+  std::string profile_file;      // explicit profile file (see resolution above)
+  Transport transport = Transport::kProfile;
+  // Optional discovery listener (not owned; must outlive the participant). Only discovery
+  // callbacks are enabled on it; they run on Fast DDS threads and must only record and return.
+  eprosima::fastdds::dds::DomainParticipantListener* discovery_listener = nullptr;
+};
+
+// Compiled-in defaults, identical to runtime/config/dds_profile.xml.
+inline constexpr std::uint32_t kShmSegmentBytes = 16u << 20;
+inline constexpr std::uint32_t kUdpSocketBufferBytes = 4u << 20;
+inline constexpr int kSensorDepth = 5;
+inline constexpr int kReliableDepth = 1;
+
+class Participant {
+ public:
+  static Status Create(const ParticipantOptions& options, std::unique_ptr<Participant>* out);
+  ~Participant();
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+
+  // Registers `type` (taking ownership) under its own name and returns the topic for the ROS 2
+  // topic name (mapped to "rt/..."); the same topic object on repeated calls. Allocates.
+  Status GetTopic(std::string_view ros_topic, eprosima::fastdds::dds::TypeSupport type,
+                  eprosima::fastdds::dds::Topic** topic);
+
+  eprosima::fastdds::dds::DataReaderQos ReaderQos(QosKind kind) const;
+  eprosima::fastdds::dds::DataWriterQos WriterQos(QosKind kind) const;
+
+  eprosima::fastdds::dds::DomainParticipant* native() const noexcept { return participant_; }
+  eprosima::fastdds::dds::Publisher* publisher() const noexcept { return publisher_; }
+  eprosima::fastdds::dds::Subscriber* subscriber() const noexcept { return subscriber_; }
+  int domain_id() const noexcept { return domain_id_; }
+  // Where the configuration came from, for logs and diagnostics: a file path or "built-in".
+  const std::string& profile_source() const noexcept { return profile_source_; }
+
+  // Process-wide: whether participants of one process talk to each other without a transport.
+  // On by default (Fast DDS's INTRAPROCESS_FULL); tests turn it off to exercise a transport.
+  // Call before creating any participant.
+  static void SetIntraprocessDelivery(bool enabled);
+
+ private:
+  Participant() = default;
+
+  eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
+  eprosima::fastdds::dds::Publisher* publisher_ = nullptr;
+  eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;
+  std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
+  int domain_id_ = 0;
+  std::string profile_source_;
+  bool profiles_from_file_ = false;
+};
+
+}  // namespace voxtrav::dds

@@ -1,0 +1,204 @@
+// Subscriber<PubSubType>: a typed DataReader whose samples are taken on the subscriber's own
+// WaitSet thread, straight into preallocated slots of a SlotRing, and handed to one consumer.
+//
+// Theory of operation
+//   No listener callbacks are used: Fast DDS's receive threads only mark the reader's status
+//   condition. The subscriber's thread waits on a WaitSet (data-available condition + a stop guard
+//   condition), then takes every available sample with take_next_sample() directly into the ring's
+//   write slot, stamps it, and publishes the slot. When the consumer falls behind, the ring drops
+//   the OLDEST pending sample and counts it. Slots are initialised once by the caller's reserve
+//   function (e.g. reserving a cloud's data vector for the point budget), so deserialising into a
+//   reused slot does not allocate once the slot is large enough.
+//
+// Contract
+//   - One consumer thread calls Acquire()/AcquireNewest()/Release()/WaitForData().
+//   - Counters may be read from any thread.
+//   - Consumer calls never allocate and never block, except WaitForData(), which blocks up to its
+//     timeout on a POSIX semaphore (no lock is shared with the taking thread).
+#pragma once
+
+#include <semaphore.h>
+
+#include <fastdds/dds/core/condition/GuardCondition.hpp>
+#include <fastdds/dds/core/condition/StatusCondition.hpp>
+#include <fastdds/dds/core/condition/WaitSet.hpp>
+#include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <ctime>
+#include <functional>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <thread>
+
+#include "voxtrav/common/status.hpp"
+#include "voxtrav/runtime/dds/participant.hpp"
+#include "voxtrav/runtime/sync/slot_ring.hpp"
+
+namespace voxtrav::dds {
+
+// Wall-clock now in nanoseconds since the Unix epoch (the clock ROS 2 stamps use).
+inline std::int64_t WallClockNs() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+template <typename Message>
+struct Sample {
+  Message msg;
+  std::int64_t source_time_ns = 0;   // writer's source timestamp (wall clock, ns)
+  std::int64_t receive_time_ns = 0;  // when the WaitSet thread took it (wall clock, ns)
+  std::uint64_t sequence = 0;        // per-subscriber count of samples taken, from 1
+};
+
+struct SubscriberOptions {
+  std::size_t ring_capacity = 4;  // pending samples before the oldest is dropped
+  std::string thread_name;        // at most 15 characters; defaults to "dds-take"
+};
+
+template <typename PubSubType>
+class Subscriber {
+ public:
+  using Message = typename PubSubType::type;
+  using Slot = Sample<Message>;
+
+  // `reserve` is called once per slot at set-up to size its buffers for the worst case.
+  static Status Create(Participant& participant, std::string_view ros_topic, QosKind qos_kind,
+                       const SubscriberOptions& options, const std::function<void(Message&)>& reserve,
+                       std::unique_ptr<Subscriber>* out) {
+    std::unique_ptr<Subscriber> s(new Subscriber(options.ring_capacity, reserve));
+    eprosima::fastdds::dds::Topic* topic = nullptr;
+    VOXTRAV_RETURN_IF_ERROR(participant.GetTopic(
+        ros_topic, eprosima::fastdds::dds::TypeSupport(new PubSubType()), &topic));
+    s->reader_ = participant.subscriber()->create_datareader(topic, participant.ReaderQos(qos_kind));
+    if (s->reader_ == nullptr) {
+      return Status::Error(StatusCode::kUnavailable, "could not create a reader on '{}'",
+                           topic->get_name());
+    }
+    s->participant_ = &participant;
+    s->topic_name_ = topic->get_name();
+    s->reader_->get_statuscondition().set_enabled_statuses(
+        eprosima::fastdds::dds::StatusMask::data_available());
+    s->waitset_.attach_condition(s->reader_->get_statuscondition());
+    s->waitset_.attach_condition(s->stop_);
+    const std::string thread_name = options.thread_name.empty() ? "dds-take" : options.thread_name;
+    s->thread_ = std::thread([raw = s.get(), thread_name] {
+      pthread_setname_np(pthread_self(), thread_name.substr(0, 15).c_str());
+      raw->TakeLoop();
+    });
+    *out = std::move(s);
+    return Status::Ok();
+  }
+
+  ~Subscriber() {
+    Stop();
+    if (reader_ != nullptr) participant_->subscriber()->delete_datareader(reader_);
+    sem_destroy(&available_);
+  }
+  Subscriber(const Subscriber&) = delete;
+  Subscriber& operator=(const Subscriber&) = delete;
+
+  // Stops the taking thread. Idempotent.
+  void Stop() {
+    if (thread_.joinable()) {
+      running_.store(false, std::memory_order_release);
+      stop_.set_trigger_value(true);
+      thread_.join();
+    }
+  }
+
+  // Consumer: the oldest pending sample (or nullptr), valid until the next consumer call.
+  Slot* Acquire() noexcept { return ring_.Acquire(); }
+  // Consumer: the newest pending sample; older pending ones are skipped (counted).
+  Slot* AcquireNewest() noexcept { return ring_.AcquireNewest(); }
+  void Release() noexcept { ring_.Release(); }
+
+  // Consumer: blocks until a sample may be pending or the timeout passes. Returns false on
+  // timeout. A true return is a hint: Acquire() can still return nullptr after a drop.
+  bool WaitForData(std::chrono::nanoseconds timeout) noexcept {
+    timespec deadline{};
+    clock_gettime(CLOCK_REALTIME, &deadline);
+    const std::int64_t ns = deadline.tv_nsec + timeout.count();
+    deadline.tv_sec += static_cast<time_t>(ns / 1000000000LL);
+    deadline.tv_nsec = static_cast<long>(ns % 1000000000LL);
+    while (sem_timedwait(&available_, &deadline) != 0) {
+      if (errno != EINTR) return false;
+    }
+    return true;
+  }
+
+  int matched() const {
+    eprosima::fastdds::dds::SubscriptionMatchedStatus status;
+    reader_->get_subscription_matched_status(status);
+    return status.current_count;
+  }
+
+  // Counters (any thread).
+  std::uint64_t received() const noexcept { return ring_.published(); }
+  std::uint64_t dropped() const noexcept { return ring_.dropped(); }
+  std::uint64_t skipped() const noexcept { return ring_.skipped(); }
+  std::uint64_t take_errors() const noexcept { return take_errors_.load(std::memory_order_relaxed); }
+  const std::string& topic_name() const noexcept { return topic_name_; }
+
+ private:
+  Subscriber(std::size_t capacity, const std::function<void(Message&)>& reserve)
+      : ring_(capacity, [&reserve](Slot& slot) {
+          if (reserve) reserve(slot.msg);
+        }) {
+    sem_init(&available_, 0, 0);
+  }
+
+  void TakeLoop() {
+    eprosima::fastdds::dds::ConditionSeq triggered;
+    const eprosima::fastrtps::Duration_t period(0, 200000000);  // re-check `running_` at 5 Hz
+    while (running_.load(std::memory_order_acquire)) {
+      if (waitset_.wait(triggered, period) != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+        continue;
+      }
+      TakeAvailable();
+    }
+  }
+
+  // Takes what the reader holds, at most its history depth plus the ring size per wake-up.
+  void TakeAvailable() {
+    eprosima::fastdds::dds::SampleInfo info;
+    for (std::size_t n = 0; n < kMaxTakesPerWake; ++n) {
+      Slot& slot = ring_.write_slot();
+      const auto rc = reader_->take_next_sample(&slot.msg, &info);
+      if (rc == eprosima::fastrtps::types::ReturnCode_t::RETCODE_NO_DATA) break;
+      if (rc != eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK) {
+        take_errors_.fetch_add(1, std::memory_order_relaxed);
+        break;
+      }
+      if (!info.valid_data) continue;
+      slot.source_time_ns = static_cast<std::int64_t>(info.source_timestamp.seconds()) * 1000000000LL +
+                            info.source_timestamp.nanosec();
+      slot.receive_time_ns = WallClockNs();
+      slot.sequence = ++taken_;
+      ring_.Publish();
+      sem_post(&available_);
+    }
+  }
+
+  static constexpr std::size_t kMaxTakesPerWake = 64;
+
+  sync::SlotRing<Slot> ring_;
+  Participant* participant_ = nullptr;
+  eprosima::fastdds::dds::DataReader* reader_ = nullptr;
+  eprosima::fastdds::dds::WaitSet waitset_;
+  eprosima::fastdds::dds::GuardCondition stop_;
+  std::thread thread_;
+  std::atomic<bool> running_{true};
+  std::atomic<std::uint64_t> take_errors_{0};
+  std::uint64_t taken_ = 0;
+  std::string topic_name_;
+  sem_t available_{};
+};
+
+}  // namespace voxtrav::dds
