@@ -1,1 +1,1 @@
-voxtrav_add_test(ddsidl_wire_test SOURCES wire_test.cpp LIBS voxtrav::ddsidl)
+voxtrav_add_test(ddsidl_wire_test SOURCES wire_test.cpp roundtrip_test.cpp LIBS voxtrav::ddsidl)
