@@ -91,31 +91,36 @@ TEST_P(CloudTransport, LargeCloudsArriveIntactAndInOrder) {
                                             &sub)
                   .ok());
   ASSERT_TRUE(pub->WaitForMatched(1, 10s)) << "no match over " << c.name;
+  // Discovery is asymmetric: a reader drops data from a writer it has not matched yet.
+  const auto match_deadline = std::chrono::steady_clock::now() + 10s;
+  while (sub->matched() < 1 && std::chrono::steady_clock::now() < match_deadline) {
+    std::this_thread::sleep_for(5ms);
+  }
+  ASSERT_GE(sub->matched(), 1) << "reader did not match over " << c.name;
 
   constexpr std::uint32_t kCount = 20;
   sensor_msgs::msg::PointCloud2 msg;
   std::uint32_t received = 0;
   std::uint32_t last_seq = 0;
   bool intact = true;
+  // Lock-step: each cloud must arrive (within 2 s) before the next is written. Keep-last-1
+  // reliable readers legitimately replace an untaken sample, so a free-running writer on a loaded
+  // machine could lose clouds by design; rate and loss at 10 Hz are the dds_latency benchmark's job.
   for (std::uint32_t seq = 1; seq <= kCount; ++seq) {
     FillCloud(&msg, seq);
     ASSERT_TRUE(pub->Write(msg));
-    std::this_thread::sleep_for(20ms);
-    while (auto* s = sub->Acquire()) {
-      intact = intact && CloudMatches(s->msg);
-      EXPECT_GT(static_cast<std::uint32_t>(s->msg.header().stamp().sec()), last_seq);
-      last_seq = static_cast<std::uint32_t>(s->msg.header().stamp().sec());
-      EXPECT_GT(s->receive_time_ns, 0);
-      ++received;
+    const auto deadline = std::chrono::steady_clock::now() + 2s;
+    while (received < seq && std::chrono::steady_clock::now() < deadline) {
+      sub->WaitForData(50ms);
+      while (auto* s = sub->Acquire()) {
+        intact = intact && CloudMatches(s->msg);
+        EXPECT_GT(static_cast<std::uint32_t>(s->msg.header().stamp().sec()), last_seq);
+        last_seq = static_cast<std::uint32_t>(s->msg.header().stamp().sec());
+        EXPECT_GT(s->receive_time_ns, 0);
+        ++received;
+      }
     }
-  }
-  const auto deadline = std::chrono::steady_clock::now() + 2s;
-  while (received < kCount && std::chrono::steady_clock::now() < deadline) {
-    sub->WaitForData(50ms);
-    while (auto* s = sub->Acquire()) {
-      intact = intact && CloudMatches(s->msg);
-      ++received;
-    }
+    ASSERT_EQ(received, seq) << "cloud " << seq << " did not arrive over " << c.name;
   }
   EXPECT_TRUE(intact);
   EXPECT_EQ(received, kCount) << "lost clouds over " << c.name;
@@ -160,18 +165,25 @@ TEST(PubSub, SlowConsumerDropsOldestAndCounts) {
   ASSERT_TRUE(Publisher<OdomType>::Create(*pub_p, "/test/odom_slow", QosKind::kReliable, &pub).ok());
   ASSERT_TRUE(Subscriber<OdomType>::Create(*sub_p, "/test/odom_slow", QosKind::kReliable, so, {}, &sub).ok());
   ASSERT_TRUE(pub->WaitForMatched(1, 10s));
+  const auto match_deadline = std::chrono::steady_clock::now() + 10s;
+  while (sub->matched() < 1 && std::chrono::steady_clock::now() < match_deadline) {
+    std::this_thread::sleep_for(5ms);
+  }
+  ASSERT_GE(sub->matched(), 1);
   nav_msgs::msg::Odometry odom;
   constexpr int kCount = 10;
+  // The take thread receives every sample (written in lock-step with it); the application thread
+  // acquires nothing until the end, so the ring (capacity 2) must drop the 8 oldest.
   for (int i = 1; i <= kCount; ++i) {
     odom.pose().pose().position().x(i);
     ASSERT_TRUE(pub->Write(odom));
-    std::this_thread::sleep_for(10ms);
+    const auto deadline = std::chrono::steady_clock::now() + 3s;
+    while (sub->received() < static_cast<std::uint64_t>(i) &&
+           std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(1ms);
+    }
+    ASSERT_EQ(sub->received(), static_cast<std::uint64_t>(i));
   }
-  const auto deadline = std::chrono::steady_clock::now() + 3s;
-  while (sub->received() < kCount && std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(10ms);
-  }
-  ASSERT_EQ(sub->received(), static_cast<std::uint64_t>(kCount));
   EXPECT_EQ(sub->dropped(), static_cast<std::uint64_t>(kCount - 2));
   auto* a = sub->Acquire();
   ASSERT_NE(a, nullptr);

@@ -78,7 +78,7 @@ TEST(SlotRing, InitReservesEverySlotOnceAndRunPathDoesNotAllocate) {
     it.payload.reserve(64);
     ++inits;
   });
-  EXPECT_EQ(inits, 5);  // capacity + 2
+  EXPECT_EQ(inits, 6);  // capacity + 3
   test::AllocScope scope;
   for (std::uint64_t i = 1; i <= 100; ++i) {
     Item& w = ring.write_slot();

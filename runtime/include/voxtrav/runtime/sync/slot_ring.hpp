@@ -2,7 +2,7 @@
 // drops the OLDEST published slot when the consumer falls behind, and counts the drop.
 //
 // Theory of operation
-//   There are capacity + 2 slots of T, allocated and initialised once in the constructor (Plan).
+//   There are capacity + 3 slots of T, allocated and initialised once in the constructor (Plan).
 //   Every slot is, at any instant, in exactly one of four places:
 //     - the producer's write slot (exactly one, filled in place, e.g. by a DDS take),
 //     - the consumer's read slot (zero or one),
@@ -12,9 +12,11 @@
 //   the oldest entry itself (a compare-and-swap on the shared tail, which the consumer also pops
 //   with) and reuses it as its next write slot: that is the drop. Otherwise it takes its next
 //   write slot from `free`, which by the count above is never empty at that point
-//   (capacity + 2 slots = 1 being published + at most 1 held by the consumer + at most capacity in
+//   (capacity + 3 slots = 1 being published + at most 2 held by the consumer + at most capacity in
 //   `filled` + the rest in `free`). Acquire() first returns the consumer's previous slot to `free`
 //   (so it holds at most one), then pops the oldest `filled` entry with a compare-and-swap.
+//   AcquireNewest() holds two slots for a moment (the newest so far and the one just popped,
+//   before it returns the older): that is the third spare slot.
 //   Indices are 64-bit and monotonically increasing, so there is no ABA.
 //
 // Contract
@@ -38,22 +40,22 @@ namespace voxtrav::sync {
 template <typename T>
 class SlotRing {
  public:
-  // Plan: allocates capacity + 2 default-constructed slots, then calls init(slot) on each (e.g. to
+  // Plan: allocates capacity + 3 default-constructed slots, then calls init(slot) on each (e.g. to
   // reserve a message's buffers for the worst case). capacity must be >= 1.
   template <typename Init>
   SlotRing(std::size_t capacity, Init&& init)
       : capacity_(capacity < 1 ? 1 : capacity),
-        slots_(capacity_ + 2),
+        slots_(capacity_ + kSpareSlots),
         filled_(new std::atomic<std::uint32_t>[capacity_]),
-        free_(new std::atomic<std::uint32_t>[capacity_ + 2]) {
+        free_(new std::atomic<std::uint32_t>[slots_.size()]) {
     for (T& s : slots_) init(s);
     for (std::size_t i = 0; i < capacity_; ++i) filled_[i].store(0, std::memory_order_relaxed);
-    // Slot 0 is the first write slot; slots 1 .. capacity+1 start in the free ring.
-    for (std::size_t i = 0; i < capacity_ + 2; ++i) free_[i].store(0, std::memory_order_relaxed);
-    for (std::size_t i = 1; i < capacity_ + 2; ++i) {
-      free_[(i - 1) % (capacity_ + 2)].store(static_cast<std::uint32_t>(i), std::memory_order_relaxed);
+    // Slot 0 is the first write slot; slots 1 .. capacity + 2 start in the free ring.
+    for (std::size_t i = 0; i < slots_.size(); ++i) free_[i].store(0, std::memory_order_relaxed);
+    for (std::size_t i = 1; i < slots_.size(); ++i) {
+      free_[i - 1].store(static_cast<std::uint32_t>(i), std::memory_order_relaxed);
     }
-    free_head_.store(capacity_ + 1, std::memory_order_relaxed);
+    free_head_.store(slots_.size() - 1, std::memory_order_relaxed);
   }
   explicit SlotRing(std::size_t capacity) : SlotRing(capacity, [](T&) {}) {}
 
@@ -147,6 +149,8 @@ class SlotRing {
 
  private:
   static constexpr std::uint32_t kNone = 0xffffffffu;
+  // Slots beyond `capacity`: the producer's write slot and up to two held by the consumer.
+  static constexpr std::size_t kSpareSlots = 3;
 
   std::uint32_t PopFilled() noexcept {
     std::uint64_t tail = tail_.load(std::memory_order_acquire);
@@ -166,14 +170,14 @@ class SlotRing {
 
   void PushFree(std::uint32_t idx) noexcept {
     const std::uint64_t h = free_head_.load(std::memory_order_relaxed);
-    free_[h % (capacity_ + 2)].store(idx, std::memory_order_relaxed);
+    free_[h % slots_.size()].store(idx, std::memory_order_relaxed);
     free_head_.store(h + 1, std::memory_order_release);
   }
 
   std::uint32_t PopFree() noexcept {
     const std::uint64_t t = free_tail_.load(std::memory_order_relaxed);
     if (t == free_head_.load(std::memory_order_acquire)) return kNone;
-    const std::uint32_t idx = free_[t % (capacity_ + 2)].load(std::memory_order_relaxed);
+    const std::uint32_t idx = free_[t % slots_.size()].load(std::memory_order_relaxed);
     free_tail_.store(t + 1, std::memory_order_release);
     return idx;
   }
