@@ -24,6 +24,11 @@ if(VOXTRAV_SANITIZE_FLAGS)
   add_compile_options(${VOXTRAV_SANITIZE_FLAGS})
   add_link_options(${VOXTRAV_SANITIZE_FLAGS})
 endif()
+# Fuzz builds instrument every library for coverage so libFuzzer is guided by the code under test;
+# only the fuzz executables themselves link the libFuzzer driver (-fsanitize=fuzzer).
+if(VOXTRAV_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 function(voxtrav_project_flags target)
   if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")

@@ -1,0 +1,105 @@
+// PoseBuffer: a bounded, time-ordered history of the robot pose T_world_base, queried with
+// interpolation.
+//
+// Frames: T_world_base maps points expressed in the base frame into the world frame
+// (p_world = T_world_base * p_base); position is the base origin in world coordinates, metres;
+// orientation rotates base axes into world axes. Times are int64 nanoseconds on the clock of the
+// incoming messages' stamps.
+//
+// Load / Plan / Run: Plan(capacity) allocates the ring once; Insert and Query never allocate,
+// never throw and run in O(1) and O(log capacity).
+//
+// When full, Insert overwrites the oldest sample: the buffer always holds the newest `capacity`
+// samples.
+//
+// Thread-safety: NOT thread-safe. One owner thread calls Plan, Insert, Query and Clear (the pipeline
+// owns the buffer on its thread); no concurrent calls of any kind. counters() may be read from any
+// thread (relaxed atomics).
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "voxtrav/common/status.hpp"
+
+namespace voxtrav::input {
+
+struct PoseSample {
+  std::int64_t t_ns = 0;
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();                 // world, metres
+  Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();  // world <- base, unit norm
+};
+
+// Counters since construction; relaxed atomics, readable from any thread.
+struct PoseBufferCounters {
+  std::atomic<std::uint64_t> inserted{0};              // new samples appended
+  std::atomic<std::uint64_t> replaced{0};              // samples replaced by one of equal time
+  std::atomic<std::uint64_t> evicted{0};               // oldest samples overwritten when full
+  std::atomic<std::uint64_t> rejected_non_finite{0};   // NaN/Inf in position or orientation
+  std::atomic<std::uint64_t> rejected_zero_quaternion{0};
+  std::atomic<std::uint64_t> rejected_out_of_order{0};  // time older than the newest sample
+  std::atomic<std::uint64_t> rejected_not_planned{0};   // Insert before Plan
+  std::atomic<std::uint64_t> rejected_invalid_stamp{0};  // message stamps (see pose_decoders.hpp)
+  std::atomic<std::uint64_t> query_out_of_range{0};     // Query outside the span or when empty
+};
+
+class PoseBuffer {
+ public:
+  static constexpr std::size_t kMaxCapacity = std::size_t{1} << 20;
+  // Quaternions with a norm below this are rejected as zero.
+  static constexpr double kMinQuaternionNorm = 1e-9;
+
+  PoseBuffer() = default;
+  PoseBuffer(const PoseBuffer&) = delete;
+  PoseBuffer& operator=(const PoseBuffer&) = delete;
+
+  // Plan: allocates room for `capacity` samples (1 .. kMaxCapacity) and empties the buffer.
+  // Allocates.
+  Status Plan(std::size_t capacity);
+
+  // Appends T_world_base at t_ns. `orientation` need not be normalised (it is normalised here).
+  // Rejects with kInvalidArgument (and counts): not planned, non-finite values, a quaternion norm
+  // below kMinQuaternionNorm, t_ns older than the newest sample. A sample at the newest sample's
+  // exact time replaces it. Never allocates.
+  Status Insert(std::int64_t t_ns, const Eigen::Vector3d& position,
+                const Eigen::Quaterniond& orientation) noexcept;
+
+  // T_world_base at t_ns: position linearly interpolated and orientation slerped (shortest arc)
+  // between the samples bracketing t_ns; exact at a sample's time. kOutOfRange (with the query time
+  // and the span in the message) when empty or t_ns is outside [oldest_ns(), newest_ns()]; *out is
+  // untouched then. Never allocates. Const, but see the thread-safety note above.
+  Status Query(std::int64_t t_ns, Eigen::Isometry3d* T_world_base) const noexcept;
+
+  // Empties the buffer, keeping the storage. Never allocates.
+  void Clear() noexcept;
+
+  std::size_t capacity() const noexcept { return samples_.size(); }
+  std::size_t size() const noexcept { return size_; }
+  bool empty() const noexcept { return size_ == 0; }
+  // Precondition: !empty().
+  std::int64_t oldest_ns() const noexcept { return At(0).t_ns; }
+  std::int64_t newest_ns() const noexcept { return At(size_ - 1).t_ns; }
+  // The i-th sample from the oldest. Precondition: i < size().
+  const PoseSample& At(std::size_t i) const noexcept {
+    return samples_[(head_ + i) % samples_.size()];
+  }
+
+  const PoseBufferCounters& counters() const noexcept { return counters_; }
+  // For the message decoders, which reject stamps before reaching Insert.
+  void CountInvalidStamp() noexcept {
+    counters_.rejected_invalid_stamp.fetch_add(1, std::memory_order_relaxed);
+  }
+
+ private:
+  std::vector<PoseSample> samples_;  // ring storage, sized by Plan
+  std::size_t head_ = 0;             // index of the oldest sample
+  std::size_t size_ = 0;
+  mutable PoseBufferCounters counters_;
+};
+
+}  // namespace voxtrav::input

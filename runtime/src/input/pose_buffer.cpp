@@ -1,0 +1,132 @@
+#include "voxtrav/runtime/input/pose_buffer.hpp"
+
+namespace voxtrav::input {
+namespace {
+
+void Bump(std::atomic<std::uint64_t>* counter) noexcept {
+  counter->fetch_add(1, std::memory_order_relaxed);
+}
+
+void Assign(const PoseSample& sample, Eigen::Isometry3d* out) noexcept {
+  out->setIdentity();
+  out->linear() = sample.orientation.toRotationMatrix();
+  out->translation() = sample.position;
+}
+
+}  // namespace
+
+Status PoseBuffer::Plan(std::size_t capacity) {
+  if (capacity == 0 || capacity > kMaxCapacity) {
+    return Status::Error(StatusCode::kInvalidArgument, "pose buffer capacity {} is outside 1..{}",
+                         capacity, kMaxCapacity);
+  }
+  samples_.assign(capacity, PoseSample{});
+  Clear();
+  return Status::Ok();
+}
+
+void PoseBuffer::Clear() noexcept {
+  head_ = 0;
+  size_ = 0;
+}
+
+Status PoseBuffer::Insert(std::int64_t t_ns, const Eigen::Vector3d& position,
+                          const Eigen::Quaterniond& orientation) noexcept {
+  if (samples_.empty()) {
+    Bump(&counters_.rejected_not_planned);
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "pose buffer has no capacity (Plan was not called)");
+  }
+  if (!position.allFinite() || !orientation.coeffs().allFinite()) {
+    Bump(&counters_.rejected_non_finite);
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "pose at {} ns is not finite: position ({}, {}, {}), orientation "
+                         "(x {}, y {}, z {}, w {})",
+                         t_ns, position.x(), position.y(), position.z(), orientation.x(),
+                         orientation.y(), orientation.z(), orientation.w());
+  }
+  const double norm = orientation.norm();
+  if (!(norm >= kMinQuaternionNorm)) {
+    Bump(&counters_.rejected_zero_quaternion);
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "pose at {} ns has a zero orientation quaternion (norm {})", t_ns, norm);
+  }
+  PoseSample sample;
+  sample.t_ns = t_ns;
+  sample.position = position;
+  sample.orientation.coeffs() = orientation.coeffs() / norm;
+
+  const std::size_t cap = samples_.size();
+  if (size_ != 0) {
+    const std::int64_t newest = newest_ns();
+    if (t_ns < newest) {
+      Bump(&counters_.rejected_out_of_order);
+      return Status::Error(StatusCode::kInvalidArgument,
+                           "pose at {} ns is out of order: older than the newest sample at {} ns "
+                           "by {} ns",
+                           t_ns, newest,
+                           static_cast<std::uint64_t>(newest) - static_cast<std::uint64_t>(t_ns));
+    }
+    if (t_ns == newest) {
+      samples_[(head_ + size_ - 1) % cap] = sample;
+      Bump(&counters_.replaced);
+      return Status::Ok();
+    }
+  }
+  if (size_ == cap) {
+    samples_[head_] = sample;
+    head_ = (head_ + 1) % cap;
+    Bump(&counters_.evicted);
+  } else {
+    samples_[(head_ + size_) % cap] = sample;
+    ++size_;
+  }
+  Bump(&counters_.inserted);
+  return Status::Ok();
+}
+
+Status PoseBuffer::Query(std::int64_t t_ns, Eigen::Isometry3d* T_world_base) const noexcept {
+  if (size_ == 0) {
+    Bump(&counters_.query_out_of_range);
+    return Status::Error(StatusCode::kOutOfRange, "pose query at {} ns: the pose buffer is empty",
+                         t_ns);
+  }
+  const std::int64_t oldest = oldest_ns();
+  const std::int64_t newest = newest_ns();
+  if (t_ns < oldest || t_ns > newest) {
+    Bump(&counters_.query_out_of_range);
+    return Status::Error(StatusCode::kOutOfRange,
+                         "pose query at {} ns is outside the buffer's span [{}, {}] ns ({} samples)",
+                         t_ns, oldest, newest, size_);
+  }
+  // Largest i with At(i).t_ns <= t_ns; At(0).t_ns <= t_ns holds. O(log size).
+  std::size_t lo = 0;
+  std::size_t hi = size_ - 1;
+  while (lo < hi) {
+    const std::size_t mid = lo + (hi - lo + 1) / 2;
+    if (At(mid).t_ns <= t_ns) {
+      lo = mid;
+    } else {
+      hi = mid - 1;
+    }
+  }
+  const PoseSample& a = At(lo);
+  if (a.t_ns == t_ns || lo + 1 == size_) {
+    Assign(a, T_world_base);
+    return Status::Ok();
+  }
+  const PoseSample& b = At(lo + 1);
+  // Differences in uint64: exact for any ordered pair of int64 times.
+  const double span = static_cast<double>(static_cast<std::uint64_t>(b.t_ns) -
+                                          static_cast<std::uint64_t>(a.t_ns));
+  const double alpha = static_cast<double>(static_cast<std::uint64_t>(t_ns) -
+                                           static_cast<std::uint64_t>(a.t_ns)) /
+                       span;
+  const Eigen::Quaterniond q = a.orientation.slerp(alpha, b.orientation).normalized();
+  T_world_base->setIdentity();
+  T_world_base->linear() = q.toRotationMatrix();
+  T_world_base->translation() = a.position + alpha * (b.position - a.position);
+  return Status::Ok();
+}
+
+}  // namespace voxtrav::input
