@@ -12,3 +12,6 @@ endfunction()
 
 add_subdirectory(runtime)
 add_subdirectory(sim_pipeline)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/kernels/CMakeLists.txt)
+  add_subdirectory(kernels)
+endif()

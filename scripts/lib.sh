@@ -5,6 +5,8 @@ set -euo pipefail
 
 VOXTRAV_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 VOXTRAV_JOBS="${VOXTRAV_JOBS:-$(nproc)}"
+# Build trees at the same depth under the checkout share ccache entries (paths made relative).
+export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$VOXTRAV_ROOT}"
 
 voxtrav_configure() {
   local dir="$1"; shift

@@ -11,6 +11,7 @@
 #include <chrono>
 #include <csignal>
 #include <cmath>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -24,6 +25,8 @@
 #include "voxtrav/runtime/dds/participant.hpp"
 #include "voxtrav/runtime/dds/subscriber.hpp"
 #include "voxtrav/runtime/dds/topic_names.hpp"
+#include "voxtrav/runtime/input/cloud_decoder.hpp"
+#include "voxtrav/runtime/input/point_buffer.hpp"
 
 namespace {
 
@@ -75,16 +78,38 @@ std::int64_t Stamp(const tf2_msgs::msg::TFMessage& m) {
   return m.transforms().empty() ? 0 : StampNs(m.transforms().front().header().stamp());
 }
 
+// Clouds are summarised through the runtime's own decoder, so echo shows what voxtrav would keep
+// (or why it would reject the cloud). Budget: 1 M points, planned on first use.
 std::string Summary(const sensor_msgs::msg::PointCloud2& m) {
+  struct Decoder {
+    std::unique_ptr<voxtrav::input::CloudDecoder> decoder;
+    voxtrav::input::PointBuffer buffer;
+    bool ready = false;
+  };
+  static Decoder d;
+  if (!d.ready) {
+    voxtrav::input::CloudDecoderConfig config;
+    config.max_points = std::size_t{1} << 20;
+    d.ready = voxtrav::input::CloudDecoder::Create(config, &d.decoder).ok() &&
+              d.decoder->PlanBuffer(&d.buffer).ok();
+  }
   std::string fields;
   for (const auto& f : m.fields()) {
     if (!fields.empty()) fields += ",";
     fields += f.name();
   }
-  return fmt::format("frame={} {}x{} points={} point_step={} fields=[{}] dense={}",
-                     m.header().frame_id(), m.width(), m.height(),
-                     static_cast<std::uint64_t>(m.width()) * m.height(), m.point_step(), fields,
-                     m.is_dense());
+  std::string head = fmt::format("frame={} {}x{} point_step={} fields=[{}]", m.header().frame_id(),
+                                 m.width(), m.height(), m.point_step(), fields);
+  if (!d.ready) return head;
+  voxtrav::input::RejectReason reason{};
+  const Status s = d.decoder->Decode(m, &d.buffer, &reason);
+  if (!s.ok()) {
+    return fmt::format("{} REJECTED ({}): {}", head, voxtrav::input::RejectReasonName(reason),
+                       s.message());
+  }
+  return fmt::format("{} points={} non_finite={} time={} span={:.1f}ms", head, d.buffer.size(),
+                     d.buffer.non_finite(), voxtrav::input::TimeFormName(d.buffer.time_form()),
+                     static_cast<double>(d.buffer.max_time_ns() - d.buffer.min_time_ns()) * 1e-6);
 }
 std::string Summary(const nav_msgs::msg::Odometry& m) {
   const auto& p = m.pose().pose().position();
@@ -212,6 +237,7 @@ int main(int argc, char** argv) {
   std::string type = "auto";
   std::string transport = "profile";
   double discovery_timeout_s = 10.0;
+  int domain = -1;
   app.add_option("topic", args.topic, "ROS 2 topic name, e.g. /lidar/front/points")->required();
   app.add_option("--type", type,
                  "message type: auto (from discovery), PointCloud2, Odometry, PoseStamped, "
@@ -223,6 +249,7 @@ int main(int argc, char** argv) {
   app.add_option("--transport", transport, "profile | shm | udp")->capture_default_str();
   app.add_option("--discovery-timeout", discovery_timeout_s, "seconds to wait for a writer with --type auto")
       ->capture_default_str();
+  app.add_option("--domain", domain, "DDS domain (default: ROS_DOMAIN_ID or 0)");
   app.add_flag("--json", args.json, "one JSON object per report");
   CLI11_PARSE(app, argc, argv);
 
@@ -237,6 +264,7 @@ int main(int argc, char** argv) {
   TypeFinder finder(dds_topic);
   voxtrav::dds::ParticipantOptions options;
   options.name = "voxtrav_echo";
+  options.domain_id = domain;
   options.discovery_listener = &finder;
   if (transport == "shm") {
     options.transport = voxtrav::dds::Transport::kSharedMemory;

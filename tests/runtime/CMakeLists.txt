@@ -1,2 +1,6 @@
 add_subdirectory(dds)
 add_subdirectory(input)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/map/CMakeLists.txt)
+  add_subdirectory(map)
+endif()
+add_subdirectory(tools)
