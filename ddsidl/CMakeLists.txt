@@ -1,7 +1,9 @@
 # ddsidl: ROS 2 message types as IDL, turned into Fast DDS C++ types at build time.
 #
 # Each IDL is generated separately by Debian's fastddsgen (`-typeros2 -cs`, no `-typeobject`), into
-# a private scratch folder (fastddsgen also re-emits every included IDL there); only the IDL's own
+# a private scratch folder (fastddsgen also re-emits every included IDL there), with a private
+# temporary folder for its preprocessor output (the default, /tmp, is shared: two fastddsgen runs
+# on the same IDL, e.g. from two build trees, can clobber each other's); only the IDL's own
 # four files are copied to ${VOXTRAV_IDL_GEN_DIR}/<pkg>/msg/, so each type is compiled exactly once.
 # The generated types register under ROS 2's names (e.g. sensor_msgs::msg::dds_::PointCloud2_), and
 # their C++ classes live in ROS-style namespaces (sensor_msgs::msg::PointCloud2).
@@ -51,9 +53,9 @@ foreach(type ${VOXTRAV_IDL_TYPES})
   add_custom_command(
     OUTPUT ${_outputs}
     COMMAND ${CMAKE_COMMAND} -E remove_directory ${_scratch}
-    COMMAND ${CMAKE_COMMAND} -E make_directory ${_scratch} ${_out}
-    COMMAND ${FASTDDSGEN} -typeros2 -cs -replace -d ${_scratch} -I ${VOXTRAV_IDL_ROOT}
-            ${VOXTRAV_IDL_ROOT}/${type}.idl > ${_scratch}.log
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${_scratch} ${_scratch}.tmp ${_out}
+    COMMAND ${FASTDDSGEN} -typeros2 -cs -replace -d ${_scratch} -t ${_scratch}.tmp
+            -I ${VOXTRAV_IDL_ROOT} ${VOXTRAV_IDL_ROOT}/${type}.idl > ${_scratch}.log
     ${_copies}
     DEPENDS ${_all_idl}
     COMMENT "fastddsgen ${type}.idl"
