@@ -1,7 +1,7 @@
 // Ray / shape intersection kernels used by the scene (internal header).
 //
-// Analytic solids are intersected in double precision in their own frame; triangles (stored as float
-// vertices) in double with Moller-Trumbore. All functions are allocation-free and noexcept.
+// Analytic solids are intersected in double precision in their own frame; triangles (stored as
+// float vertices) in double with Moller-Trumbore. All functions are allocation-free and noexcept.
 #pragma once
 
 #include <Eigen/Core>

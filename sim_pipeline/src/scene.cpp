@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
 #include <limits>
 #include <utility>
@@ -82,7 +83,8 @@ static_assert(sizeof(Node) == 32, "Node must stay 32 bytes");
 // Traversal node of the 4-wide BVH, 128 bytes, the children's boxes in SoA layout so one SIMD
 // slab test covers all four. Slot i: count[i] == 0 and child[i] != kEmptySlot: an inner child
 // (wide node child[i]); count[i] > 0: a leaf over items [child[i], child[i] + count[i]); an empty
-// slot has the empty box (lo = +inf, hi = -inf), which no ray enters.
+// slot has lo = hi = +inf on every axis: its slab distances are all +inf (or all -inf), so the
+// entry exceeds the exit and no ray enters it, whichever way the slab test orders the planes.
 constexpr std::uint32_t kEmptySlot = 0xFFFFFFFFu;
 struct alignas(64) WideNode {
   float lo[3][4];
@@ -115,67 +117,99 @@ struct BuildRef {
 float Down(double v) { return static_cast<float>(v - 1e-5 - 1e-6 * std::fabs(v)); }
 float Up(double v) { return static_cast<float>(v + 1e-5 + 1e-6 * std::fabs(v)); }
 
-// The ray as the box tests see it: float origin, reciprocal direction (tiny components clamped so
-// it stays finite), and per axis which of lo / hi is the near plane.
+// The ray as the box tests see it: float origin and reciprocal direction (tiny components clamped
+// so it stays finite: slab distances are then never NaN), broadcast once per ray.
 struct RayF {
+#if defined(__SSE2__)
+  __m128 o[3];
+  __m128 inv[3];
+#else
   float o[3];
   float inv[3];
-  int near_is_hi[3];  // 1 if the direction is negative along the axis
+#endif
 };
 
 inline RayF MakeRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir) noexcept {
   RayF r;
   for (int i = 0; i < 3; ++i) {
-    r.o[i] = static_cast<float>(origin[i]);
+    const float o = static_cast<float>(origin[i]);
     float di = static_cast<float>(dir[i]);
     if (std::fabs(di) < 1e-20f) di = std::copysign(1e-20f, di);
-    r.inv[i] = 1.0f / di;
-    r.near_is_hi[i] = r.inv[i] < 0.0f ? 1 : 0;
+    const float inv = 1.0f / di;
+#if defined(__SSE2__)
+    r.o[i] = _mm_set1_ps(o);
+    r.inv[i] = _mm_set1_ps(inv);
+#else
+    r.o[i] = o;
+    r.inv[i] = inv;
+#endif
   }
   return r;
 }
 
 // Slab test of the four children of `n`: bit i of the result is set if the ray enters child i's box
 // within [t_min, t_less]; t_entry[i] is then its entry distance.
-inline int TestChildren(const WideNode& n, const RayF& r, float t_min, float t_less,
-                        float t_entry[4]) noexcept {
-  const float* near_x = r.near_is_hi[0] ? n.hi[0] : n.lo[0];
-  const float* far_x = r.near_is_hi[0] ? n.lo[0] : n.hi[0];
-  const float* near_y = r.near_is_hi[1] ? n.hi[1] : n.lo[1];
-  const float* far_y = r.near_is_hi[1] ? n.lo[1] : n.hi[1];
-  const float* near_z = r.near_is_hi[2] ? n.hi[2] : n.lo[2];
-  const float* far_z = r.near_is_hi[2] ? n.lo[2] : n.hi[2];
 #if defined(__SSE2__)
-  const __m128 ox = _mm_set1_ps(r.o[0]);
-  const __m128 oy = _mm_set1_ps(r.o[1]);
-  const __m128 oz = _mm_set1_ps(r.o[2]);
-  const __m128 ix = _mm_set1_ps(r.inv[0]);
-  const __m128 iy = _mm_set1_ps(r.inv[1]);
-  const __m128 iz = _mm_set1_ps(r.inv[2]);
-  const __m128 tnx = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(near_x), ox), ix);
-  const __m128 tny = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(near_y), oy), iy);
-  const __m128 tnz = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(near_z), oz), iz);
-  const __m128 tfx = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(far_x), ox), ix);
-  const __m128 tfy = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(far_y), oy), iy);
-  const __m128 tfz = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(far_z), oz), iz);
-  const __m128 t0 = _mm_max_ps(_mm_max_ps(tnx, tny), _mm_max_ps(tnz, _mm_set1_ps(t_min)));
-  const __m128 t1 = _mm_min_ps(_mm_min_ps(tfx, tfy), _mm_min_ps(tfz, _mm_set1_ps(t_less)));
+inline int TestChildren(const WideNode& n, const RayF& r, __m128 t_min, __m128 t_less,
+                        float t_entry[4]) noexcept {
+  // Both planes per axis, then min / max: fixed offsets (folded into the loads), no per-ray plane
+  // selection, so everything stays in registers.
+  const __m128 tlx = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(n.lo[0]), r.o[0]), r.inv[0]);
+  const __m128 thx = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(n.hi[0]), r.o[0]), r.inv[0]);
+  const __m128 tly = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(n.lo[1]), r.o[1]), r.inv[1]);
+  const __m128 thy = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(n.hi[1]), r.o[1]), r.inv[1]);
+  const __m128 tlz = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(n.lo[2]), r.o[2]), r.inv[2]);
+  const __m128 thz = _mm_mul_ps(_mm_sub_ps(_mm_load_ps(n.hi[2]), r.o[2]), r.inv[2]);
+  const __m128 t0 = _mm_max_ps(_mm_max_ps(_mm_min_ps(tlx, thx), _mm_min_ps(tly, thy)),
+                               _mm_max_ps(_mm_min_ps(tlz, thz), t_min));
+  const __m128 t1 = _mm_min_ps(_mm_min_ps(_mm_max_ps(tlx, thx), _mm_max_ps(tly, thy)),
+                               _mm_min_ps(_mm_max_ps(tlz, thz), t_less));
   _mm_storeu_ps(t_entry, t0);
   return _mm_movemask_ps(_mm_cmple_ps(t0, t1));
+}
 #else
+inline int TestChildren(const WideNode& n, const RayF& r, float t_min, float t_less,
+                        float t_entry[4]) noexcept {
   int mask = 0;
   for (int i = 0; i < 4; ++i) {
-    const float t0 = std::max(std::max((near_x[i] - r.o[0]) * r.inv[0],
-                                       (near_y[i] - r.o[1]) * r.inv[1]),
-                              std::max((near_z[i] - r.o[2]) * r.inv[2], t_min));
-    const float t1 = std::min(std::min((far_x[i] - r.o[0]) * r.inv[0],
-                                       (far_y[i] - r.o[1]) * r.inv[1]),
-                              std::min((far_z[i] - r.o[2]) * r.inv[2], t_less));
+    float t0 = t_min;
+    float t1 = t_less;
+    for (int a = 0; a < 3; ++a) {
+      const float tl = (n.lo[a][i] - r.o[a]) * r.inv[a];
+      const float th = (n.hi[a][i] - r.o[a]) * r.inv[a];
+      t0 = std::max(t0, std::min(tl, th));
+      t1 = std::min(t1, std::max(tl, th));
+    }
     t_entry[i] = t0;
     mask |= (t0 <= t1 ? 1 : 0) << i;
   }
   return mask;
+}
 #endif
+
+// A float no larger than the distance t >= 0 (a conservative float lower bound).
+inline float FloatBelow(double t) noexcept {
+  const float f = static_cast<float>(t);
+  if (static_cast<double>(f) <= t) return f;  // exact (e.g. 0) or rounded down
+  if (!(f > 0.0f) || !(f < kFInf)) return std::nextafter(f, -kFInf);
+  std::uint32_t bits;
+  std::memcpy(&bits, &f, sizeof(bits));
+  --bits;
+  float down;
+  std::memcpy(&down, &bits, sizeof(down));
+  return down;
+}
+
+// The smallest float above the non-negative distance t (a conservative float bound for culling).
+inline float FloatAbove(double t) noexcept {
+  const float f = static_cast<float>(t);
+  if (!(f >= 0.0f) || !(f < kFInf)) return std::nextafter(f, kFInf);
+  std::uint32_t bits;
+  std::memcpy(&bits, &f, sizeof(bits));
+  ++bits;
+  float up;
+  std::memcpy(&up, &bits, sizeof(up));
+  return up;
 }
 
 }  // namespace
@@ -419,7 +453,7 @@ struct Scene::Impl {
     for (int i = 0; i < 4; ++i) {
       for (int a = 0; a < 3; ++a) {
         w.lo[a][i] = kFInf;
-        w.hi[a][i] = -kFInf;
+        w.hi[a][i] = kFInf;
       }
       w.child[i] = kEmptySlot;
       w.count[i] = 0;
@@ -457,7 +491,7 @@ struct Scene::Impl {
     bool best_analytic = false;
     std::uint32_t best_index = 0;
     Eigen::Vector3d best_normal = Eigen::Vector3d::UnitZ();
-    float t_less = std::nextafter(static_cast<float>(t_max), kFInf);
+    float t_less = FloatAbove(t_max);
 
     auto accept = [&](double t) { return have ? t < best_t : t <= best_t; };
     auto test_triangle = [&](const float v0[3], const float v1[3], const float v2[3],
@@ -465,7 +499,7 @@ struct Scene::Impl {
       double t = 0.0;
       if (detail::IntersectTriangle(o, d, v0, v1, v2, t_min, best_t, &t) && accept(t)) {
         best_t = t;
-        t_less = std::nextafter(static_cast<float>(t), kFInf);
+        t_less = FloatAbove(t);
         have = true;
         best_analytic = false;
         best_index = index;
@@ -477,7 +511,7 @@ struct Scene::Impl {
       if (detail::IntersectAnalytic(analytics[index], origin, dir, t_min, best_t, &t, &n) &&
           accept(t)) {
         best_t = t;
-        t_less = std::nextafter(static_cast<float>(t), kFInf);
+        t_less = FloatAbove(t);
         have = true;
         best_analytic = true;
         best_index = index;
@@ -487,7 +521,11 @@ struct Scene::Impl {
 
     if (kUseBvh) {
       const RayF ray = MakeRay(origin, dir);
-      const float tf_min = std::nextafter(static_cast<float>(t_min), -kFInf);
+#if defined(__SSE2__)
+      const __m128 tf_min = _mm_set1_ps(FloatBelow(t_min));
+#else
+      const float tf_min = FloatBelow(t_min);
+#endif
       struct Entry {
         std::uint32_t child;
         std::uint32_t count;  // 0: a wide node, > 0: a leaf
@@ -501,7 +539,17 @@ struct Scene::Impl {
         if (cur_count == 0) {
           const WideNode& node = wide[cur];
           float t_entry[4];
+#if defined(__SSE2__)
+          int mask = TestChildren(node, ray, tf_min, _mm_set1_ps(t_less), t_entry);
+#else
           int mask = TestChildren(node, ray, tf_min, t_less, t_entry);
+#endif
+          if (mask != 0 && (mask & (mask - 1)) == 0) {  // one child hit: descend, nothing to sort
+            const int i = __builtin_ctz(static_cast<unsigned>(mask));
+            cur = node.child[i];
+            cur_count = node.count[i];
+            continue;
+          }
           // Hit children sorted by entry distance, farthest first; the nearest is visited next
           // and the others pushed so that they pop nearest first.
           Entry hit[4];
@@ -518,7 +566,14 @@ struct Scene::Impl {
             hit[j] = e;
           }
           if (k > 0) {
-            for (int j = 0; j + 1 < k; ++j) stack[sp++] = hit[j];
+            // Unrolled (k <= 4): a loop here compiles to a memcpy call per node.
+            switch (k) {
+              case 4: stack[sp + 2] = hit[2]; [[fallthrough]];
+              case 3: stack[sp + 1] = hit[1]; [[fallthrough]];
+              case 2: stack[sp] = hit[0]; break;
+              default: break;
+            }
+            sp += k - 1;
             cur = hit[k - 1].child;
             cur_count = hit[k - 1].count;
             continue;

@@ -1,0 +1,8 @@
+# Tests of sim_pipeline: ray casting (analytic primitives, heightfield, meshes, the BVH against
+# brute force), the demo scene and trajectory, the LiDAR simulator and PointCloud2 packing (decoded
+# back with the runtime's CloudDecoder). Test suites are named sim_pipeline_* so that
+# `ctest -R sim_pipeline` selects exactly these.
+voxtrav_add_test(sim_pipeline_scene_test SOURCES scene_test.cpp LIBS voxtrav::sim_pipeline)
+voxtrav_add_test(sim_pipeline_demo_test SOURCES demo_test.cpp LIBS voxtrav::sim_pipeline)
+voxtrav_add_test(sim_pipeline_lidar_test SOURCES lidar_test.cpp pointcloud2_test.cpp
+                 LIBS voxtrav::sim_pipeline voxtrav::runtime)

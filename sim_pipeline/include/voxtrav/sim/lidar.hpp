@@ -48,8 +48,10 @@ struct LidarPattern {
   double elevation_max_deg = 90.0;     // highest beam (equals min for beams == 1)
   int azimuth_steps = 900;             // per revolution (360 deg), azimuth k at k * 360 / steps
   double rate_hz = 10.0;               // revolutions per second
-  double range_min_m = 0.1;            // returns closer than this are dropped
-  double range_max_m = 30.0;           // and farther than this
+  double range_min_m = 0.1;            // blind zone: a surface closer than this blocks the beam
+                                       // and gives no return (nothing behind it is seen)
+  double range_max_m = 30.0;           // no return beyond this; after noise, ranges outside
+                                       // [range_min_m, range_max_m] are dropped too
   double range_noise_sigma_m = 0.01;   // Gaussian range noise, metres (0 = exact)
   double dropout_probability = 0.01;   // per ray, in [0, 1)
 

@@ -11,12 +11,15 @@
 //   capsule  - radius and the length of the straight segment along z (centred on the origin);
 //              the total length end to end is length + 2 * radius.
 // Solids are closed surfaces: a ray that starts inside one hits its boundary on the way out.
-// Triangles (meshes and the ground) are two-sided.
+// Triangles (meshes and the ground) are two-sided; their vertices are stored in float and the
+// intersection is computed in double, so a ray through an edge shared by two triangles hits one
+// of them (no cracks between ground cells or mesh faces).
 //
 // Life cycle: add objects, then Build() once. Build() constructs a bounding volume hierarchy
 // (binned SAH, collapsed into a flattened 4-wide BVH whose nodes are slab-tested four children at
-// a time with SIMD, traversed near-first with early exit). After Build() the scene is immutable: the Add*
-// calls return an error, and Raycast() may be called concurrently from any number of threads.
+// a time with SIMD, traversed near-first with early exit). After Build() the scene is immutable:
+// the Add* calls return an error, and Raycast() may be called concurrently from any number of
+// threads.
 //
 // Allocation: Add*, LoadMesh and Build allocate. Raycast / RaycastBruteForce never allocate, lock
 // or throw, and run a bounded loop (the BVH depth is capped at build time).
