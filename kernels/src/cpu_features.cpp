@@ -29,8 +29,10 @@ CpuFeatures DetectCpuFeatures() noexcept {
   if (__get_cpuid(1, &a, &b, &c, &d) == 0) return f;
   const bool osxsave = (c & (1u << 27)) != 0;
   if (!osxsave) return f;
+  const bool fma3 = (c & (1u << 12)) != 0;
   const std::uint64_t xcr0 = ReadXcr0();
   const bool ymm = (xcr0 & 0x6) == 0x6;
+  f.fma = ymm && fma3;
   const bool zmm = (xcr0 & 0xe6) == 0xe6;
   if (__get_cpuid_count(7, 0, &a, &b, &c, &d) == 0) return f;
   f.avx2 = ymm && (b & (1u << 5)) != 0;

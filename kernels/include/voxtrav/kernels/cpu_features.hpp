@@ -10,6 +10,7 @@ namespace voxtrav::kernels {
 struct CpuFeatures {
   // x86-64
   bool avx2 = false;         // AVX2 with OS support for YMM state
+  bool fma = false;          // FMA3 (the fp32 AVX2 kernels need it together with avx2)
   bool avx512_vnni = false;  // AVX-512 F/BW/VL + VNNI with OS support for ZMM state
   // aarch64
   bool neon = false;         // Advanced SIMD (always present on ARMv8-A Linux)

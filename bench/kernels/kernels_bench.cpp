@@ -1,0 +1,230 @@
+// kernels: the sparse convolution kernels on the layer shapes of the paper's network (Frey et al.
+// 2022, after GSDN) for one synthetic 12k-voxel terrain frame in the 80 x 80 x 40 window:
+//   encoder   strided k4 stride 2: 1->8, 8->16, 16->32, 32->64, 64->128 (levels 0->1 ... 4->5)
+//   decoder   generative transposed k2 and k4 stride 2: 128->64, 64->32, 32->16, 16->8, 8->8
+//   heads     1x1x1 (submanifold k1): 8->1 at level 0 and the pruning heads 16->1 .. 64->1
+// every compiled variant the CPU runs, int8 and fp32, and rulebook construction (strided k4 per
+// level, transposed k2/k4, submanifold k3). One JSON line per case:
+//   {"bench":"kernels","kernel":"conv_i8","variant":"avx2","shape":"enc1 L0->L1 k4 1->8 ...",
+//    "ms_p50":..,"gops":..,"ran":"avx2","macs":..,"int8_speedup_vs_fp32":..,"ms_min":..,
+//    "int8_speedup_vs_fp32_min":..}
+// "variant" is the variant family planned, "ran" the code that executed (avx512vnni and neondot
+// run their family's fp32 on avx2 / neon code).
+// gops counts 2 ops per multiply-accumulate of the real (unpadded) pairs x cin x cout; it is null
+// for rulebook lines. int8 runs include requantization and the ELU table; fp32 runs are the
+// convolution alone (no activation: a scalar expm1 per output would dominate the small layers and
+// flatter int8). Summary lines ("kernel":"summary_*") give per-variant totals.
+//   bench_kernels [--reps N] [--variant NAME]
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <map>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "voxtrav/kernels/rulebook.hpp"
+#include "voxtrav/kernels/sparse_conv.hpp"
+
+namespace {
+
+using namespace voxtrav::kernels;
+using Clock = std::chrono::steady_clock;
+
+const GridBounds kWindow{80, 80, 40};
+
+// Rough LiDAR-like terrain: a rolling ground surface (filled down to the slope so neighbouring
+// columns connect), a few boxes and poles seen as shells, ~12k voxels.
+CoordSet SyntheticFrame() {
+  std::vector<Coord> v;
+  auto ground = [](int x, int y) {
+    return static_cast<int>(12.0 + 4.0 * std::sin(x / 9.0) * std::cos(y / 11.0) + 2.0 * std::sin((x + y) / 5.0));
+  };
+  for (int x = 0; x < 80; ++x) {
+    for (int y = 0; y < 80; ++y) {
+      const int h = ground(x, y);
+      int lo = h;
+      for (int n : {ground(std::max(0, x - 1), y), ground(x, std::max(0, y - 1))}) lo = std::min(lo, n + 1);
+      for (int z = lo; z <= h; ++z) v.push_back(Coord{x, y, z});
+    }
+  }
+  std::mt19937 rng(42);
+  constexpr int kBoxes = 28;  // gives ~12k voxels, the paper's frame size
+  for (int box = 0; box < kBoxes; ++box) {
+    const int x0 = static_cast<int>(rng() % 70), y0 = static_cast<int>(rng() % 70);
+    const int sx = 3 + static_cast<int>(rng() % 8), sy = 3 + static_cast<int>(rng() % 8), sz = 3 + static_cast<int>(rng() % 15);
+    const int z0 = ground(x0, y0) + 1;
+    for (int x = x0; x < std::min(80, x0 + sx); ++x)
+      for (int y = y0; y < std::min(80, y0 + sy); ++y)
+        for (int z = z0; z < std::min(40, z0 + sz); ++z) {
+          const bool shell = x == x0 || y == y0 || x == x0 + sx - 1 || y == y0 + sy - 1 || z == z0 + sz - 1;
+          if (shell) v.push_back(Coord{x, y, z});
+        }
+  }
+  std::sort(v.begin(), v.end());
+  v.erase(std::unique(v.begin(), v.end()), v.end());
+  CoordSet s;
+  s.coords = std::move(v);
+  return s;
+}
+
+struct Timing {
+  double p50 = 0, min = 0;
+};
+
+// Median and minimum wall time of `reps` calls after one warm-up call. The minimum is the better
+// estimate on a shared machine; the median is what the JSON key ms_p50 reports.
+template <typename F>
+Timing TimeMs(int reps, F&& f) {
+  std::vector<double> t;
+  f();
+  for (int i = 0; i < reps; ++i) {
+    const auto a = Clock::now();
+    f();
+    t.push_back(std::chrono::duration<double, std::milli>(Clock::now() - a).count());
+  }
+  std::sort(t.begin(), t.end());
+  return Timing{t[t.size() / 2], t.front()};
+}
+
+struct LayerSpec {
+  std::string name;
+  const Rulebook* rb;
+  int cin, cout;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int reps = 21;
+  std::string only;
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--reps") == 0 && i + 1 < argc) reps = std::max(1, std::atoi(argv[++i]));
+    else if (std::strcmp(argv[i], "--variant") == 0 && i + 1 < argc) only = argv[++i];
+    else {
+      std::fprintf(stderr, "usage: bench_kernels [--reps N] [--variant NAME]\n");
+      return 2;
+    }
+  }
+
+  const CoordSet frame = SyntheticFrame();
+  RulebookBuilder builder(kWindow, 20000);
+  CoordSet levels[6];
+  Rulebook enc[5];
+  levels[0] = frame;
+  for (int l = 0; l < 5; ++l) {
+    if (!builder.Strided(levels[l], 4, &levels[l + 1], &enc[l]).ok()) return 1;
+  }
+  Rulebook dec2[5], dec4[5], head0, sub3;
+  CoordSet tmp;
+  for (int l = 5; l >= 1; --l) {
+    if (!builder.Transposed(levels[l], 2, &tmp, &dec2[l - 1]).ok()) return 1;
+    if (!builder.Transposed(levels[l], 4, &tmp, &dec4[l - 1]).ok()) return 1;
+  }
+  if (!builder.Submanifold(levels[0], 1, &head0).ok() || !builder.Submanifold(levels[0], 3, &sub3).ok()) return 1;
+  Rulebook heads[4];
+  for (int l = 1; l <= 4; ++l) {
+    if (!builder.Submanifold(levels[l], 1, &heads[l - 1]).ok()) return 1;
+  }
+
+  // ---- rulebook construction (no ISA variants: reported as scalar) ----
+  auto rb_line = [&](const std::string& kernel, const std::string& shape, Timing ms) {
+    fmt::print("{{\"bench\":\"kernels\",\"kernel\":\"{}\",\"variant\":\"{}\",\"shape\":\"{}\",\"ms_p50\":{:.4f},\"gops\":null,"
+               "\"ms_min\":{:.4f}}}\n",
+               kernel, "scalar", shape, ms.p50, ms.min);
+  };
+  {
+    CoordSet out;
+    Rulebook rb;
+    const Timing ms = TimeMs(reps * 3, [&] { (void)builder.Strided(levels[0], 4, &out, &rb); });
+    rb_line("rulebook_strided", fmt::format("L0->L1 k4 n_in={} n_out={} pairs={}", levels[0].size(), out.size(), rb.pairs()), ms);
+    const Timing ms_all = TimeMs(reps * 3, [&] {
+      for (int l = 0; l < 5; ++l) (void)builder.Strided(levels[l], 4, &out, &rb);
+    });
+    rb_line("rulebook_encoder", "all 5 strided k4 levels from 12k voxels", ms_all);
+    for (int k : {2, 4}) {
+      const Timing mt = TimeMs(reps, [&] { (void)builder.Transposed(levels[1], k, &out, &rb); });
+      rb_line("rulebook_transposed", fmt::format("L1->L0 k{} n_in={} n_out={} pairs={}", k, levels[1].size(), out.size(), rb.pairs()), mt);
+    }
+    const Timing ms3 = TimeMs(reps, [&] { (void)builder.Submanifold(levels[0], 3, &rb); });
+    rb_line("rulebook_submanifold", fmt::format("L0 k3 n={} pairs={}", levels[0].size(), rb.pairs()), ms3);
+    RulebookBuilder hash(GridBounds{}, 20000);
+    const Timing mh = TimeMs(reps, [&] { (void)hash.Strided(levels[0], 4, &out, &rb); });
+    rb_line("rulebook_strided_hash", fmt::format("L0->L1 k4 n_in={} (hash index, unbounded grid)", levels[0].size()), mh);
+  }
+
+  // ---- convolutions ----
+  std::vector<LayerSpec> layers;
+  const int ch[6] = {1, 8, 16, 32, 64, 128};
+  for (int l = 0; l < 5; ++l) {
+    layers.push_back({fmt::format("enc{} L{}->L{} strided k4 {}->{} n_in={} n_out={} pairs={}", l + 1, l, l + 1, ch[l], ch[l + 1],
+                                  enc[l].n_in, enc[l].n_out, enc[l].pairs()),
+                      &enc[l], ch[l], ch[l + 1]});
+  }
+  for (int l = 4; l >= 0; --l) {
+    const int cout = l == 0 ? 8 : ch[l];
+    for (int k : {2, 4}) {
+      const Rulebook* rb = k == 2 ? &dec2[l] : &dec4[l];
+      layers.push_back({fmt::format("dec L{}->L{} transposed k{} {}->{} n_in={} n_out={} pairs={}", l + 1, l, k, ch[l + 1], cout,
+                                    rb->n_in, rb->n_out, rb->pairs()),
+                        rb, ch[l + 1], cout});
+    }
+  }
+  layers.push_back({fmt::format("head L0 1x1 8->1 n={}", head0.n_out), &head0, 8, 1});
+  for (int l = 1; l <= 4; ++l) {
+    layers.push_back({fmt::format("prune head L{} 1x1 {}->1 n={}", l, ch[l], heads[l - 1].n_out), &heads[l - 1], ch[l], 1});
+  }
+  layers.push_back({fmt::format("sub L0 k3 8->8 n={} pairs={}", sub3.n_out, sub3.pairs()), &sub3, 8, 8});
+
+  std::mt19937 rng(7);
+  std::map<std::string, double> tot_i8, tot_f32;
+  const CpuFeatures cpu = DetectCpuFeatures();
+  for (const LayerSpec& L : layers) {
+    const Rulebook& rb = *L.rb;
+    const double macs = static_cast<double>(rb.pairs()) * L.cin * L.cout;
+    std::vector<float> wf(static_cast<std::size_t>(rb.kvol) * L.cin * L.cout), bf(static_cast<std::size_t>(L.cout));
+    std::uniform_real_distribution<float> d(-0.5f, 0.5f);
+    for (auto& v : wf) v = d(rng);
+    for (auto& v : bf) v = d(rng);
+    QuantizedConv q;
+    if (!QuantizeConv(wf.data(), bf.data(), rb.kvol, L.cin, L.cout, 0.05f, 0.05f, &q).ok()) return 1;
+    q.has_lut = true;
+    q.lut = BuildActivationLut(Activation::kElu, 0.05f, 0.05f);
+    std::vector<std::int8_t> x8(static_cast<std::size_t>(rb.n_in) * L.cin), y8(static_cast<std::size_t>(rb.n_out) * L.cout);
+    std::vector<float> xf(x8.size()), yf(y8.size());
+    for (std::size_t i = 0; i < x8.size(); ++i) {
+      x8[i] = static_cast<std::int8_t>(static_cast<int>(rng() % 255) - 127);
+      xf[i] = x8[i] * 0.05f;
+    }
+    for (int vi = 0; vi < kVariantCount; ++vi) {
+      const auto v = static_cast<Variant>(vi);
+      if (!VariantRunnable(v, cpu) || (!only.empty() && only != VariantName(v))) continue;
+      SparseConvI8 c8;
+      SparseConvF32 cf;
+      if (!c8.Plan(q, rb.n_out, v).ok() || !cf.Plan(wf.data(), bf.data(), rb.kvol, L.cin, L.cout, Activation::kNone, rb.n_out, v).ok()) {
+        return 1;
+      }
+      const Timing t8 = TimeMs(reps, [&] { (void)c8.Run(rb, x8.data(), y8.data()); });
+      const Timing tf = TimeMs(reps, [&] { (void)cf.Run(rb, xf.data(), yf.data()); });
+      const double m8 = t8.p50, mf = tf.p50;
+      tot_i8[VariantName(v)] += m8;
+      tot_f32[VariantName(v)] += mf;
+      fmt::print("{{\"bench\":\"kernels\",\"kernel\":\"conv_i8\",\"variant\":\"{}\",\"shape\":\"{}\",\"ms_p50\":{:.4f},\"gops\":{:.2f},"
+                 "\"ran\":\"{}\",\"macs\":{:.0f},\"int8_speedup_vs_fp32\":{:.2f},\"ms_min\":{:.4f},\"int8_speedup_vs_fp32_min\":{:.2f}}}\n",
+                 VariantName(v), L.name, m8, 2 * macs / (m8 * 1e6), VariantName(c8.last_ran()), macs, mf / m8, t8.min, tf.min / t8.min);
+      fmt::print("{{\"bench\":\"kernels\",\"kernel\":\"conv_f32\",\"variant\":\"{}\",\"shape\":\"{}\",\"ms_p50\":{:.4f},\"gops\":{:.2f},"
+                 "\"ran\":\"{}\",\"macs\":{:.0f},\"ms_min\":{:.4f}}}\n",
+                 VariantName(v), L.name, mf, 2 * macs / (mf * 1e6), VariantName(cf.last_ran()), macs, tf.min);
+    }
+  }
+  for (const auto& [v, ms] : tot_i8) {
+    fmt::print("{{\"bench\":\"kernels\",\"kernel\":\"summary_all_layers\",\"variant\":\"{}\",\"shape\":\"sum of the layer medians above "
+               "({} voxels)\",\"ms_p50\":{:.4f},\"gops\":null,\"ms_p50_f32\":{:.4f},\"int8_speedup_vs_fp32\":{:.2f}}}\n",
+               v, frame.size(), ms, tot_f32[v], tot_f32[v] / ms);
+  }
+  return 0;
+}

@@ -1,0 +1,311 @@
+#include "voxtrav/kernels/rulebook.hpp"
+
+namespace voxtrav::kernels {
+
+namespace {
+
+// Per-axis offsets d in D_k with d == f (mod 2), i.e. (f - d) / 2 is an integer: the coarse cells
+// o = (f - d) / 2 whose kernel window 2o + D_k contains fine cell f. Returns how many (1 or 2).
+int ParityOffsets(int kernel, std::int32_t f, int* d) noexcept {
+  int n = 0;
+  const int lo = KernelOffsetMin(kernel);
+  for (int v = lo; v < lo + kernel; ++v) {
+    if (((f - v) & 1) == 0) d[n++] = v;
+  }
+  return n;
+}
+
+// Inlined dense lookup (one unsigned compare per axis for the bounds).
+struct DenseLookup {
+  const std::int32_t* vol;
+  std::int32_t nx, ny, nz;
+  std::int32_t operator()(const Coord& c) const noexcept {
+    if (static_cast<std::uint32_t>(c.x) >= static_cast<std::uint32_t>(nx) ||
+        static_cast<std::uint32_t>(c.y) >= static_cast<std::uint32_t>(ny) ||
+        static_cast<std::uint32_t>(c.z) >= static_cast<std::uint32_t>(nz)) {
+      return -1;
+    }
+    return vol[(c.x * ny + c.y) * nz + c.z];
+  }
+};
+
+struct HashLookup {
+  const CoordIndex* ix;
+  std::int32_t operator()(const Coord& c) const noexcept { return ix->Find(c); }
+};
+
+// Calls body(lookup) with the fastest lookup functor for `ix`.
+template <typename Body>
+void WithLookup(const CoordIndex& ix, Body&& body) {
+  if (ix.dense()) {
+    const GridBounds& e = ix.extent();
+    body(DenseLookup{ix.dense_volume(), e.nx, e.ny, e.nz});
+  } else {
+    body(HashLookup{&ix});
+  }
+}
+
+// Pass 2: the candidates (offset, in, out), counted per offset in `counts`, scattered into the
+// rulebook's offset groups, keeping emission order within each group.
+void ScatterCandidates(int kvol, std::vector<std::int32_t>* counts, const std::uint8_t* ck, const std::int32_t* ci,
+                       const std::int32_t* co, std::size_t n, Rulebook* rb) {
+  std::int32_t* cnt = counts->data();
+  rb->offset_begin.resize(static_cast<std::size_t>(kvol) + 1);
+  std::int32_t total = 0;
+  for (int k = 0; k < kvol; ++k) {
+    rb->offset_begin[static_cast<std::size_t>(k)] = total;
+    const std::int32_t c = cnt[k];
+    cnt[k] = total;  // becomes the fill cursor
+    total += c;
+  }
+  rb->offset_begin[static_cast<std::size_t>(kvol)] = total;
+  rb->in.resize(static_cast<std::size_t>(total));
+  rb->out.resize(static_cast<std::size_t>(total));
+  std::int32_t* in = rb->in.data();
+  std::int32_t* out = rb->out.data();
+  for (std::size_t j = 0; j < n; ++j) {
+    const std::int32_t p = cnt[ck[j]]++;
+    in[p] = ci[j];
+    out[p] = co[j];
+  }
+}
+
+}  // namespace
+
+RulebookBuilder::RulebookBuilder(const GridBounds& bounds, std::int32_t expected_voxels)
+    : bounds_(bounds) {
+  for (int l = 0; l <= kMaxLevel; ++l) index_[l].Reset(bounds_, l, expected_voxels);
+  counts_.reserve(64);
+  GrowCandidates(static_cast<std::size_t>(expected_voxels) * 8);
+}
+
+void RulebookBuilder::GrowCandidates(std::size_t n) {
+  if (cand_k_.size() >= n) return;
+  cand_k_.resize(n);
+  cand_in_.resize(n);
+  cand_out_.resize(n);
+}
+
+Status RulebookBuilder::CheckLevel(const CoordSet& set) const noexcept {
+  return ValidateCoordSet(set, bounds_);
+}
+
+Status RulebookBuilder::Strided(const CoordSet& in, int kernel, CoordSet* out, Rulebook* rb) {
+  if (kernel < 2 || kernel > 4) {
+    return Status::Error(StatusCode::kInvalidArgument, "strided kernel {} not in 2..4", kernel);
+  }
+  if (in.level >= kMaxLevel) {
+    return Status::Error(StatusCode::kInvalidArgument, "strided map from level {} exceeds level {}",
+                         in.level, kMaxLevel);
+  }
+  VOXTRAV_RETURN_IF_ERROR(CheckLevel(in));
+  CoordIndex& oix = index_[in.level + 1];
+  oix.BeginUnique();
+  for (const Coord& c : in.coords) oix.Add(Coord{c.x >> 1, c.y >> 1, c.z >> 1});
+  oix.FinishUnique(&out->coords);
+  out->level = in.level + 1;
+
+  rb->kind = RulebookKind::kStrided;
+  rb->kernel = kernel;
+  rb->kvol = kernel * kernel * kernel;
+  rb->in_level = in.level;
+  rb->out_level = out->level;
+  rb->n_in = in.size();
+  rb->n_out = out->size();
+  const Coord* coords = in.coords.data();
+  const std::int32_t n = in.size();
+  int par_d[2][2] = {}, par_n[2] = {};  // offsets per parity of the fine coordinate
+  for (int parity = 0; parity < 2; ++parity) par_n[parity] = ParityOffsets(kernel, parity, par_d[parity]);
+  counts_.assign(static_cast<std::size_t>(rb->kvol), 0);
+  std::int32_t* cnt = counts_.data();
+  GrowCandidates(static_cast<std::size_t>(n) * 8);  // <= 2 coarse cells per axis
+  std::uint8_t* ck = cand_k_.data();
+  std::int32_t* ci = cand_in_.data();
+  std::int32_t* co = cand_out_.data();
+  std::size_t nc = 0;
+  WithLookup(oix, [&](auto find) {
+    for (std::int32_t i = 0; i < n; ++i) {
+      const Coord f = coords[i];
+      const int* dx = par_d[f.x & 1];
+      const int* dy = par_d[f.y & 1];
+      const int* dz = par_d[f.z & 1];
+      const int nx = par_n[f.x & 1], ny = par_n[f.y & 1], nz = par_n[f.z & 1];
+      for (int a = 0; a < nx; ++a) {
+        for (int b = 0; b < ny; ++b) {
+          for (int c = 0; c < nz; ++c) {
+            // (f - d) is even, so >> 1 is the exact division for negative values too.
+            const std::int32_t o = find(Coord{(f.x - dx[a]) >> 1, (f.y - dy[b]) >> 1, (f.z - dz[c]) >> 1});
+            if (o < 0) continue;
+            const int k = KernelOffsetIndex(kernel, dx[a], dy[b], dz[c]);
+            ++cnt[k];
+            ck[nc] = static_cast<std::uint8_t>(k);
+            ci[nc] = i;
+            co[nc++] = o;
+          }
+        }
+      }
+    }
+  });
+  ScatterCandidates(rb->kvol, &counts_, ck, ci, co, nc, rb);
+  return Status::Ok();
+}
+
+Status RulebookBuilder::Transposed(const CoordSet& in, int kernel, CoordSet* out, Rulebook* rb) {
+  if (kernel != 2 && kernel != 4) {
+    return Status::Error(StatusCode::kInvalidArgument, "transposed kernel {} not 2 or 4", kernel);
+  }
+  if (in.level < 1) {
+    return Status::Error(StatusCode::kInvalidArgument, "transposed map needs level >= 1, got {}", in.level);
+  }
+  VOXTRAV_RETURN_IF_ERROR(CheckLevel(in));
+  const int lo = KernelOffsetMin(kernel);
+  const int hi = lo + kernel;
+  CoordIndex& oix = index_[in.level - 1];
+  oix.BeginUnique();
+  for (const Coord& c : in.coords) {
+    for (int dx = lo; dx < hi; ++dx) {
+      for (int dy = lo; dy < hi; ++dy) {
+        for (int dz = lo; dz < hi; ++dz) oix.Add(Coord{2 * c.x + dx, 2 * c.y + dy, 2 * c.z + dz});
+      }
+    }
+  }
+  oix.FinishUnique(&out->coords);
+  out->level = in.level - 1;
+
+  rb->kind = RulebookKind::kTransposed;
+  rb->kernel = kernel;
+  rb->kvol = kernel * kernel * kernel;
+  rb->in_level = in.level;
+  rb->out_level = out->level;
+  rb->n_in = in.size();
+  rb->n_out = out->size();
+  const Coord* coords = in.coords.data();
+  const std::int32_t n = in.size();
+  counts_.assign(static_cast<std::size_t>(rb->kvol), 0);
+  std::int32_t* cnt = counts_.data();
+  GrowCandidates(static_cast<std::size_t>(n) * static_cast<std::size_t>(rb->kvol));
+  std::uint8_t* ck = cand_k_.data();
+  std::int32_t* ci = cand_in_.data();
+  std::int32_t* co = cand_out_.data();
+  std::size_t nc = 0;
+  WithLookup(oix, [&](auto find) {
+    for (std::int32_t i = 0; i < n; ++i) {
+      const Coord c = coords[i];
+      int k = 0;
+      for (int dx = lo; dx < hi; ++dx) {
+        for (int dy = lo; dy < hi; ++dy) {
+          for (int dz = lo; dz < hi; ++dz, ++k) {
+            const std::int32_t o = find(Coord{2 * c.x + dx, 2 * c.y + dy, 2 * c.z + dz});
+            if (o < 0) continue;
+            ++cnt[k];
+            ck[nc] = static_cast<std::uint8_t>(k);
+            ci[nc] = i;
+            co[nc++] = o;
+          }
+        }
+      }
+    }
+  });
+  ScatterCandidates(rb->kvol, &counts_, ck, ci, co, nc, rb);
+  return Status::Ok();
+}
+
+Status RulebookBuilder::Submanifold(const CoordSet& in, int kernel, Rulebook* rb) {
+  if (kernel != 1 && kernel != 3) {
+    return Status::Error(StatusCode::kInvalidArgument, "submanifold kernel {} not 1 or 3", kernel);
+  }
+  VOXTRAV_RETURN_IF_ERROR(CheckLevel(in));
+  rb->kind = RulebookKind::kSubmanifold;
+  rb->kernel = kernel;
+  rb->kvol = kernel * kernel * kernel;
+  rb->in_level = in.level;
+  rb->out_level = in.level;
+  rb->n_in = in.size();
+  rb->n_out = in.size();
+  const std::int32_t n = in.size();
+  if (kernel == 1) {
+    rb->offset_begin.assign({0, n});
+    rb->in.resize(static_cast<std::size_t>(n));
+    rb->out.resize(static_cast<std::size_t>(n));
+    for (std::int32_t i = 0; i < n; ++i) rb->in[static_cast<std::size_t>(i)] = rb->out[static_cast<std::size_t>(i)] = i;
+    return Status::Ok();
+  }
+  CoordIndex& ix = index_[in.level];
+  VOXTRAV_RETURN_IF_ERROR(ix.Build(in.coords.data(), n));
+  const Coord* coords = in.coords.data();
+  counts_.assign(static_cast<std::size_t>(rb->kvol), 0);
+  std::int32_t* cnt = counts_.data();
+  GrowCandidates(static_cast<std::size_t>(n) * 27);
+  std::uint8_t* ck = cand_k_.data();
+  std::int32_t* ci = cand_in_.data();
+  std::int32_t* co = cand_out_.data();
+  std::size_t nc = 0;
+  WithLookup(ix, [&](auto find) {
+    for (std::int32_t o = 0; o < n; ++o) {
+      const Coord c = coords[o];
+      int k = 0;
+      for (int dx = -1; dx <= 1; ++dx) {
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dz = -1; dz <= 1; ++dz, ++k) {
+            const std::int32_t i = find(Coord{c.x + dx, c.y + dy, c.z + dz});
+            if (i < 0) continue;
+            ++cnt[k];
+            ck[nc] = static_cast<std::uint8_t>(k);
+            ci[nc] = i;
+            co[nc++] = o;
+          }
+        }
+      }
+    }
+  });
+  ScatterCandidates(rb->kvol, &counts_, ck, ci, co, nc, rb);
+  return Status::Ok();
+}
+
+Status UnionCoords(const CoordSet& a, const CoordSet& b, CoordSet* u, std::vector<std::int32_t>* map_a,
+                   std::vector<std::int32_t>* map_b) {
+  if (a.level != b.level) {
+    return Status::Error(StatusCode::kInvalidArgument, "union of levels {} and {}", a.level, b.level);
+  }
+  u->level = a.level;
+  u->coords.clear();
+  map_a->resize(a.coords.size());
+  map_b->resize(b.coords.size());
+  std::size_t i = 0, j = 0;
+  while (i < a.coords.size() || j < b.coords.size()) {
+    const auto row = static_cast<std::int32_t>(u->coords.size());
+    if (j == b.coords.size() || (i < a.coords.size() && a.coords[i] < b.coords[j])) {
+      (*map_a)[i] = row;
+      u->coords.push_back(a.coords[i++]);
+    } else if (i == a.coords.size() || b.coords[j] < a.coords[i]) {
+      (*map_b)[j] = row;
+      u->coords.push_back(b.coords[j++]);
+    } else {
+      (*map_a)[i] = row;
+      (*map_b)[j] = row;
+      u->coords.push_back(a.coords[i]);
+      ++i;
+      ++j;
+    }
+  }
+  return Status::Ok();
+}
+
+Status PruneCoords(const CoordSet& in, const std::uint8_t* keep, CoordSet* out,
+                   std::vector<std::int32_t>* kept) {
+  if (&in == out) {
+    return Status::Error(StatusCode::kInvalidArgument, "prune in place is not supported");
+  }
+  out->level = in.level;
+  out->coords.clear();
+  kept->clear();
+  const std::int32_t n = in.size();
+  for (std::int32_t i = 0; i < n; ++i) {
+    if (keep[i] == 0) continue;
+    out->coords.push_back(in.coords[static_cast<std::size_t>(i)]);
+    kept->push_back(i);
+  }
+  return Status::Ok();
+}
+
+}  // namespace voxtrav::kernels

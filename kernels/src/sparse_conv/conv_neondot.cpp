@@ -1,0 +1,158 @@
+// aarch64 dotprod variant: the Jetson Orin path (compiled with -march=armv8.2-a+dotprod for this
+// file only; dispatch selects it only when HWCAP_ASIMDDP is reported).
+//
+// int8: exact. SDOT (by element) adds four int8 x int8 products into each int32 lane.
+//   Packed weights: int8 [kvol][nq][cout_pad][4], nq = ceil(cin / 4) rounded up to a multiple of
+//   4, cout_pad = cout rounded up to 8; element (k, q, co, j) = W[k][co][4q + j]. One 16-byte vector
+//   holds 4 output channels x one input-channel quad.
+//   Tile: 4 gathered rows as int8 [4][4 * nq] (zero padded). One 16-byte load covers 4 quads;
+//   SDOT by lane L pairs quad L of the row with the weight vector of quad q + L.
+//   Requantization and fp32: as the neon variant (fp32 is neon's code, reported as kNeon).
+#include <arm_neon.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+
+#include "variant_ops.hpp"
+
+namespace voxtrav::kernels::detail::neondot {
+namespace {
+
+constexpr int kRows = 4;
+
+std::int32_t CoutPad(std::int32_t cout) { return (cout + 7) & ~7; }
+std::int32_t QuadsPadded(std::int32_t cin) { return (((cin + 3) / 4) + 3) & ~3; }
+
+std::size_t I8WeightBytes(std::int32_t kvol, std::int32_t cin, std::int32_t cout) {
+  return static_cast<std::size_t>(kvol) * QuadsPadded(cin) * CoutPad(cout) * 4;
+}
+
+void PackI8(const std::int8_t* w, std::int32_t kvol, std::int32_t cin, std::int32_t cout, void* dst) {
+  const std::int32_t nq = QuadsPadded(cin), cp = CoutPad(cout);
+  auto* o = static_cast<std::int8_t*>(dst);
+  for (std::int32_t k = 0; k < kvol; ++k) {
+    for (std::int32_t q = 0; q < nq; ++q) {
+      for (std::int32_t co = 0; co < cp; ++co) {
+        for (std::int32_t j = 0; j < 4; ++j) {
+          const std::int32_t ci = 4 * q + j;
+          o[((static_cast<std::size_t>(k) * nq + q) * cp + co) * 4 + j] =
+              (co < cout && ci < cin) ? w[(static_cast<std::size_t>(k) * cout + co) * cin + ci] : 0;
+        }
+      }
+    }
+  }
+}
+
+std::size_t I8ScratchBytes(std::int32_t cin) { return static_cast<std::size_t>(kRows) * QuadsPadded(cin) * 4; }
+
+void GatherBytes(const std::int8_t* x, std::int32_t cin, const std::int32_t* rows, std::int32_t nrows,
+                 std::int32_t width, std::int8_t* tile) {
+  for (int r = 0; r < kRows; ++r) {
+    std::int8_t* t = tile + static_cast<std::size_t>(r) * width;
+    if (r < nrows) {
+      std::memcpy(t, x + static_cast<std::size_t>(rows[r]) * cin, static_cast<std::size_t>(cin));
+      std::memset(t + cin, 0, static_cast<std::size_t>(width - cin));
+    } else {
+      std::memset(t, 0, static_cast<std::size_t>(width));
+    }
+  }
+}
+
+// One input-channel quad (lane L of the loaded row vectors) against NV weight vectors.
+template <int L, int NV>
+void DotLane(const std::int8_t* wp, const int8x16_t* xv, int32x4_t (*a)[NV]) {
+  int8x16_t w[NV];
+  for (int b = 0; b < NV; ++b) w[b] = vld1q_s8(wp + 16 * b);
+  for (int r = 0; r < kRows; ++r) {
+    for (int b = 0; b < NV; ++b) a[r][b] = vdotq_laneq_s32(a[r][b], w[b], xv[r], L);
+  }
+}
+
+// NV = number of 4-channel weight vectors (2 or 4: 8 or 16 output channels).
+template <int NV>
+void BlockI8(const std::int8_t* tile, std::int32_t nq, const std::int8_t* wk, std::int32_t cp, std::int32_t cb,
+             const std::int32_t* out_rows, std::int32_t nrows, std::int32_t* acc) {
+  int32x4_t a[kRows][NV];
+  for (int r = 0; r < kRows; ++r) {
+    for (int b = 0; b < NV; ++b) a[r][b] = vdupq_n_s32(0);
+  }
+  const std::size_t wq = static_cast<std::size_t>(cp) * 4;
+  const std::size_t tstep = static_cast<std::size_t>(nq) * 4;
+  const std::int8_t* wp = wk + static_cast<std::size_t>(cb) * 4;
+  for (std::int32_t q = 0; q < nq; q += 4, wp += 4 * wq) {
+    int8x16_t xv[kRows];
+    for (int r = 0; r < kRows; ++r) xv[r] = vld1q_s8(tile + r * tstep + 4 * static_cast<std::size_t>(q));
+    DotLane<0, NV>(wp, xv, a);
+    DotLane<1, NV>(wp + wq, xv, a);
+    DotLane<2, NV>(wp + 2 * wq, xv, a);
+    DotLane<3, NV>(wp + 3 * wq, xv, a);
+  }
+  for (int r = 0; r < kRows; ++r) {  // constant trip count keeps the accumulators in registers
+    if (r >= nrows) break;
+    std::int32_t* d = acc + static_cast<std::size_t>(out_rows[r]) * cp + cb;
+    for (int b = 0; b < NV; ++b) vst1q_s32(d + 4 * b, vaddq_s32(vld1q_s32(d + 4 * b), a[r][b]));
+  }
+}
+
+void RequantizeRows(const ConvI8Job& j) {
+  const std::int32_t cp = j.cout_pad, cout = j.cout;
+  const int32x4_t c31 = vdupq_n_s32(31);
+  const int32x4_t hi = vdupq_n_s32(127);
+  const int32x4_t lo = vdupq_n_s32(-128);
+  std::int32_t tmp[4];
+  for (std::int32_t o = 0; o < j.n_out; ++o) {
+    const std::int32_t* acc = j.acc + static_cast<std::size_t>(o) * cp;
+    std::int8_t* y = j.y + static_cast<std::size_t>(o) * cout;
+    for (std::int32_t cb = 0; cb < cp; cb += 4) {
+      const int32x4_t a = vld1q_s32(acc + cb);
+      const int32x4_t m = vld1q_s32(j.multiplier + cb);
+      const int32x4_t nt = vsubq_s32(vld1q_s32(j.shift + cb), c31);
+      int64x2_t pl = vmull_s32(vget_low_s32(a), vget_low_s32(m));
+      int64x2_t ph = vmull_high_s32(a, m);
+      pl = vrshlq_s64(pl, vmovl_s32(vget_low_s32(nt)));
+      ph = vrshlq_s64(ph, vmovl_high_s32(nt));
+      int32x4_t r = vcombine_s32(vqmovn_s64(pl), vqmovn_s64(ph));
+      r = vmaxq_s32(vminq_s32(r, hi), lo);
+      vst1q_s32(tmp, r);
+      const std::int32_t n = cout - cb < 4 ? cout - cb : 4;
+      if (j.lut != nullptr) {
+        for (std::int32_t c = 0; c < n; ++c) y[cb + c] = j.lut[tmp[c] + 128];
+      } else {
+        for (std::int32_t c = 0; c < n; ++c) y[cb + c] = static_cast<std::int8_t>(tmp[c]);
+      }
+    }
+  }
+}
+
+void ConvI8(const ConvI8Job& j) {
+  const std::int32_t cp = j.cout_pad, nq = QuadsPadded(j.cin);
+  for (std::int32_t o = 0; o < j.n_out; ++o) {
+    std::memcpy(j.acc + static_cast<std::size_t>(o) * cp, j.bias, static_cast<std::size_t>(cp) * 4);
+  }
+  auto* tile = static_cast<std::int8_t*>(j.scratch);
+  const auto* w = static_cast<const std::int8_t*>(j.weights);
+  for (std::int32_t k = 0; k < j.rb.kvol; ++k) {
+    const std::int8_t* wk = w + static_cast<std::size_t>(k) * nq * cp * 4;
+    const std::int32_t end = j.rb.offset_begin[k + 1];
+    for (std::int32_t p = j.rb.offset_begin[k]; p < end; p += kRows) {
+      const std::int32_t nrows = end - p < kRows ? end - p : kRows;
+      GatherBytes(j.x, j.cin, j.rb.in + p, nrows, 4 * nq, tile);
+      std::int32_t cb = 0;
+      for (; cb + 16 <= cp; cb += 16) BlockI8<4>(tile, nq, wk, cp, cb, j.rb.out + p, nrows, j.acc);
+      if (cb < cp) BlockI8<2>(tile, nq, wk, cp, cb, j.rb.out + p, nrows, j.acc);
+    }
+  }
+  RequantizeRows(j);
+  *j.ran = Variant::kNeonDot;
+}
+
+constexpr VariantOps kOps = {Variant::kNeonDot,    CoutPad,        I8WeightBytes,        PackI8,
+                             I8ScratchBytes,       ConvI8,         neon::F32CoutPad,     neon::F32WeightBytes,
+                             neon::PackF32,        neon::F32ScratchBytes, neon::ConvF32};
+
+}  // namespace
+
+const VariantOps* Ops() noexcept { return &kOps; }
+
+}  // namespace voxtrav::kernels::detail::neondot

@@ -1,0 +1,182 @@
+#include "voxtrav/kernels/sparse_conv.hpp"
+
+#include <cstring>
+
+#include "variant_ops.hpp"
+
+namespace voxtrav::kernels {
+
+namespace detail {
+const VariantOps* OpsFor(Variant v) noexcept {
+  switch (v) {
+    case Variant::kScalar: return scalar::Ops();
+#if defined(VOXTRAV_KERNELS_HAVE_AVX2)
+    case Variant::kAvx2: return avx2::Ops();
+#endif
+#if defined(VOXTRAV_KERNELS_HAVE_AVX512VNNI)
+    case Variant::kAvx512Vnni: return avx512vnni::Ops();
+#endif
+#if defined(VOXTRAV_KERNELS_HAVE_NEON)
+    case Variant::kNeon: return neon::Ops();
+#endif
+#if defined(VOXTRAV_KERNELS_HAVE_NEONDOT)
+    case Variant::kNeonDot: return neondot::Ops();
+#endif
+    default: return nullptr;
+  }
+}
+}  // namespace detail
+
+namespace {
+
+std::size_t Lines(std::size_t bytes) { return (bytes + sizeof(detail::CacheLine) - 1) / sizeof(detail::CacheLine); }
+
+Status ResolveOps(Variant variant, const detail::VariantOps** ops) {
+  const detail::VariantOps* o = detail::OpsFor(variant);
+  if (o == nullptr || !VariantRunnable(variant, DetectCpuFeatures())) {
+    return Status::Error(StatusCode::kUnsupported, "kernel variant {} is not {} ", VariantName(variant),
+                         o == nullptr ? "compiled in" : "supported by this CPU");
+  }
+  *ops = o;
+  return Status::Ok();
+}
+
+Status CheckRulebook(const Rulebook& rb, int kvol, std::int32_t max_out) noexcept {
+  if (rb.kvol != kvol || rb.offset_begin.size() != static_cast<std::size_t>(kvol) + 1) {
+    return Status::Error(StatusCode::kInvalidArgument, "rulebook has {} offsets, layer has {}", rb.kvol, kvol);
+  }
+  if (rb.n_out > max_out) {
+    return Status::Error(StatusCode::kBudgetExceeded, "rulebook has {} output rows, Plan sized {}", rb.n_out,
+                         max_out);
+  }
+  return Status::Ok();
+}
+
+detail::RulebookView View(const Rulebook& rb) noexcept {
+  return detail::RulebookView{rb.offset_begin.data(), rb.in.data(), rb.out.data(), rb.kvol};
+}
+
+}  // namespace
+
+Status SparseConvI8::Plan(const QuantizedConv& q, std::int32_t max_out_voxels, Variant variant) {
+  VOXTRAV_RETURN_IF_ERROR(ResolveOps(variant, &ops_));
+  if (q.kvol < 1 || q.cin < 1 || q.cout < 1 || max_out_voxels < 0) {
+    return Status::Error(StatusCode::kInvalidArgument, "conv shape kvol {} cin {} cout {} max_out {}", q.kvol,
+                         q.cin, q.cout, max_out_voxels);
+  }
+  const std::size_t nw = static_cast<std::size_t>(q.kvol) * q.cin * q.cout;
+  if (q.weights.size() != nw || q.bias.size() != static_cast<std::size_t>(q.cout) ||
+      q.requant.size() != static_cast<std::size_t>(q.cout)) {
+    return Status::Error(StatusCode::kInvalidArgument, "quantized conv arrays do not match its shape");
+  }
+  for (std::int8_t w : q.weights) {
+    if (w == -128) return Status::Error(StatusCode::kInvalidArgument, "int8 weight -128 (must be in [-127, 127])");
+  }
+  // |acc| <= |bias| + kvol * cin * 128 * 127 must stay below 2^31.
+  const std::int64_t worst = static_cast<std::int64_t>(q.kvol) * q.cin * 128 * 127;
+  for (int c = 0; c < q.cout; ++c) {
+    const std::int64_t b = q.bias[static_cast<std::size_t>(c)];
+    if (worst + (b < 0 ? -b : b) >= (std::int64_t{1} << 31)) {
+      return Status::Error(StatusCode::kInvalidArgument, "channel {}: int32 accumulator could overflow", c);
+    }
+    const QuantMultiplier& m = q.requant[static_cast<std::size_t>(c)];
+    if (m.shift < -31 || m.shift > 30 || m.multiplier < 0) {
+      return Status::Error(StatusCode::kInvalidArgument, "channel {}: multiplier {} shift {} out of range", c,
+                           m.multiplier, m.shift);
+    }
+  }
+  variant_ = variant;
+  ran_ = variant;
+  kvol_ = q.kvol;
+  cin_ = q.cin;
+  cout_ = q.cout;
+  cout_pad_ = ops_->cout_pad(q.cout);
+  max_out_ = max_out_voxels;
+  weights_.assign(Lines(ops_->i8_weight_bytes(kvol_, cin_, cout_)), detail::CacheLine{});
+  ops_->pack_i8(q.weights.data(), kvol_, cin_, cout_, weights_.data());
+  acc_.assign(Lines(static_cast<std::size_t>(max_out_) * cout_pad_ * sizeof(std::int32_t)) + 1, detail::CacheLine{});
+  scratch_.assign(Lines(ops_->i8_scratch_bytes(cin_)) + 1, detail::CacheLine{});
+  bias_.assign(static_cast<std::size_t>(cout_pad_), 0);
+  // Padding channels: multiplier 0 (output 0) with the smallest shift, so that they never keep a
+  // variant off a fast path that requires small multipliers.
+  mult_.assign(static_cast<std::size_t>(cout_pad_), 0);
+  shift_.assign(static_cast<std::size_t>(cout_pad_), -31);
+  for (int c = 0; c < cout_; ++c) {
+    bias_[static_cast<std::size_t>(c)] = q.bias[static_cast<std::size_t>(c)];
+    mult_[static_cast<std::size_t>(c)] = q.requant[static_cast<std::size_t>(c)].multiplier;
+    shift_[static_cast<std::size_t>(c)] = q.requant[static_cast<std::size_t>(c)].shift;
+  }
+  has_lut_ = q.has_lut;
+  std::memcpy(lut_, q.lut.data(), sizeof(lut_));
+  return Status::Ok();
+}
+
+Status SparseConvI8::Run(const Rulebook& rb, const std::int8_t* x, std::int8_t* y) noexcept {
+  if (ops_ == nullptr) return Status::Error(StatusCode::kInvalidArgument, "Run before a successful Plan");
+  VOXTRAV_RETURN_IF_ERROR(CheckRulebook(rb, kvol_, max_out_));
+  detail::ConvI8Job job{};
+  job.x = x;
+  job.cin = cin_;
+  job.rb = View(rb);
+  job.weights = weights_.data();
+  job.cout = cout_;
+  job.cout_pad = cout_pad_;
+  job.bias = bias_.data();
+  job.multiplier = mult_.data();
+  job.shift = shift_.data();
+  job.lut = has_lut_ ? lut_ : nullptr;
+  job.acc = reinterpret_cast<std::int32_t*>(acc_.data());
+  job.scratch = scratch_.data();
+  job.y = y;
+  job.n_out = rb.n_out;
+  job.ran = &ran_;
+  ops_->conv_i8(job);
+  return Status::Ok();
+}
+
+Status SparseConvF32::Plan(const float* w, const float* bias, int kvol, int cin, int cout, Activation act,
+                           std::int32_t max_out_voxels, Variant variant) {
+  VOXTRAV_RETURN_IF_ERROR(ResolveOps(variant, &ops_));
+  if (kvol < 1 || cin < 1 || cout < 1 || max_out_voxels < 0) {
+    return Status::Error(StatusCode::kInvalidArgument, "conv shape kvol {} cin {} cout {} max_out {}", kvol,
+                         cin, cout, max_out_voxels);
+  }
+  variant_ = variant;
+  ran_ = variant;
+  act_ = act;
+  kvol_ = kvol;
+  cin_ = cin;
+  cout_ = cout;
+  cout_pad_ = ops_->f32_cout_pad(cout);
+  max_out_ = max_out_voxels;
+  weights_.assign(Lines(ops_->f32_weight_bytes(kvol, cin, cout)), detail::CacheLine{});
+  ops_->pack_f32(w, kvol, cin, cout, weights_.data());
+  acc_.assign(Lines(static_cast<std::size_t>(max_out_) * cout_pad_ * sizeof(float)) + 1, detail::CacheLine{});
+  scratch_.assign(Lines(ops_->f32_scratch_bytes(cin)) + 1, detail::CacheLine{});
+  bias_.assign(static_cast<std::size_t>(cout_pad_), 0.0f);
+  for (int c = 0; c < cout; ++c) bias_[static_cast<std::size_t>(c)] = bias != nullptr ? bias[c] : 0.0f;
+  return Status::Ok();
+}
+
+Status SparseConvF32::Run(const Rulebook& rb, const float* x, float* y) noexcept {
+  if (ops_ == nullptr) return Status::Error(StatusCode::kInvalidArgument, "Run before a successful Plan");
+  VOXTRAV_RETURN_IF_ERROR(CheckRulebook(rb, kvol_, max_out_));
+  detail::ConvF32Job job{};
+  job.x = x;
+  job.cin = cin_;
+  job.rb = View(rb);
+  job.weights = weights_.data();
+  job.cout = cout_;
+  job.cout_pad = cout_pad_;
+  job.bias = bias_.data();
+  job.acc = reinterpret_cast<float*>(acc_.data());
+  job.scratch = scratch_.data();
+  job.y = y;
+  job.n_out = rb.n_out;
+  job.ran = &ran_;
+  ops_->conv_f32(job);
+  ApplyActivation(act_, y, static_cast<std::size_t>(rb.n_out) * static_cast<std::size_t>(cout_));
+  return Status::Ok();
+}
+
+}  // namespace voxtrav::kernels

@@ -1,0 +1,106 @@
+// Internal interface between the sparse convolution front end (sparse_conv.cpp: Plan, checks) and
+// the per-ISA variants (one source file each, compiled with that ISA's flags only).
+//
+// Rules for variant files, which keep ISA code from leaking into other translation units:
+//  - everything lives in namespace voxtrav::kernels::detail::<variant>, helpers in an anonymous
+//    namespace inside it;
+//  - include only this header, <cstddef>/<cstdint>/<cstring> and the ISA intrinsics header; no
+//    std:: templates or other inline functions that another unit could also instantiate (the
+//    linker keeps one copy of an inline function, possibly the one compiled for the wider ISA);
+//  - a variant may reuse another variant's functions through their pointers (neondot uses neon's
+//    fp32 code), never by sharing inline code.
+// This header itself declares only plain structs and functions.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "voxtrav/kernels/dispatch.hpp"
+
+namespace voxtrav::kernels::detail {
+
+// A rulebook as raw arrays: offset k's pairs are [offset_begin[k], offset_begin[k+1]).
+struct RulebookView {
+  const std::int32_t* offset_begin;
+  const std::int32_t* in;
+  const std::int32_t* out;
+  std::int32_t kvol;
+};
+
+// One int8 convolution Run. All buffers were sized by Plan; the variant only reads and writes them.
+struct ConvI8Job {
+  const std::int8_t* x;        // n_in x cin input rows
+  std::int32_t cin;
+  RulebookView rb;
+  const void* weights;         // packed by this variant's pack_i8
+  std::int32_t cout;
+  std::int32_t cout_pad;       // this variant's cout_pad(cout)
+  const std::int32_t* bias;        // cout_pad entries (zero beyond cout)
+  const std::int32_t* multiplier;  // cout_pad entries: QuantMultiplier::multiplier
+  const std::int32_t* shift;       // cout_pad entries: QuantMultiplier::shift (-31 in padding)
+  const std::int8_t* lut;      // 256 entries indexed by q + 128, or nullptr
+  std::int32_t* acc;           // n_out x cout_pad scratch accumulators
+  void* scratch;               // i8_scratch_bytes(cin) bytes, 64-byte aligned
+  std::int8_t* y;              // n_out x cout output rows
+  std::int32_t n_out;
+  Variant* ran;                // the variant's code writes its own id here
+};
+
+// One fp32 convolution Run: y = bias + sum W x (no activation; the front end applies it).
+struct ConvF32Job {
+  const float* x;
+  std::int32_t cin;
+  RulebookView rb;
+  const void* weights;  // packed by pack_f32
+  std::int32_t cout;
+  std::int32_t cout_pad;
+  const float* bias;    // cout_pad entries
+  float* acc;           // n_out x cout_pad scratch
+  void* scratch;        // f32_scratch_bytes(cin) bytes, 64-byte aligned
+  float* y;             // n_out x cout
+  std::int32_t n_out;
+  Variant* ran;
+};
+
+struct VariantOps {
+  Variant id;
+  std::int32_t (*cout_pad)(std::int32_t cout);
+  // int8. Weights arrive as [kvol][cout][cin] int8 in [-127, 127].
+  std::size_t (*i8_weight_bytes)(std::int32_t kvol, std::int32_t cin, std::int32_t cout);
+  void (*pack_i8)(const std::int8_t* w, std::int32_t kvol, std::int32_t cin, std::int32_t cout, void* dst);
+  std::size_t (*i8_scratch_bytes)(std::int32_t cin);
+  void (*conv_i8)(const ConvI8Job& job);
+  // fp32. Weights arrive as [kvol][cout][cin] float. f32_cout_pad may differ from cout_pad.
+  std::int32_t (*f32_cout_pad)(std::int32_t cout);
+  std::size_t (*f32_weight_bytes)(std::int32_t kvol, std::int32_t cin, std::int32_t cout);
+  void (*pack_f32)(const float* w, std::int32_t kvol, std::int32_t cin, std::int32_t cout, void* dst);
+  std::size_t (*f32_scratch_bytes)(std::int32_t cin);
+  void (*conv_f32)(const ConvF32Job& job);
+};
+
+namespace scalar { const VariantOps* Ops() noexcept; }
+namespace avx2 {
+const VariantOps* Ops() noexcept;
+// avx2's fp32 code, shared by avx512vnni. Reports Variant::kAvx2.
+std::int32_t F32CoutPad(std::int32_t cout);
+std::size_t F32WeightBytes(std::int32_t kvol, std::int32_t cin, std::int32_t cout);
+void PackF32(const float* w, std::int32_t kvol, std::int32_t cin, std::int32_t cout, void* dst);
+std::size_t F32ScratchBytes(std::int32_t cin);
+void ConvF32(const ConvF32Job& job);
+}  // namespace avx2
+namespace avx512vnni { const VariantOps* Ops() noexcept; }
+namespace neon {
+const VariantOps* Ops() noexcept;
+// neon's fp32 code, shared by neondot (dotprod adds nothing for fp32). Reports Variant::kNeon.
+std::int32_t F32CoutPad(std::int32_t cout);
+std::size_t F32WeightBytes(std::int32_t kvol, std::int32_t cin, std::int32_t cout);
+void PackF32(const float* w, std::int32_t kvol, std::int32_t cin, std::int32_t cout, void* dst);
+std::size_t F32ScratchBytes(std::int32_t cin);
+void ConvF32(const ConvF32Job& job);
+}  // namespace neon
+namespace neondot { const VariantOps* Ops() noexcept; }
+
+// The table of a compiled variant, nullptr if the variant is not in this build.
+const VariantOps* OpsFor(Variant v) noexcept;
+
+}  // namespace voxtrav::kernels::detail
