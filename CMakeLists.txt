@@ -35,6 +35,7 @@ find_package(fastcdr REQUIRED)
 find_package(fastrtps REQUIRED)
 find_package(assimp REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(octomap REQUIRED)
 
 # Where installed data (DDS profile, default config) lives; compiled into the tools so an installed
 # binary finds its defaults without environment variables.

@@ -4,8 +4,10 @@
 #   src/input  decoding of wire messages (PointCloud2, poses) into preallocated buffers
 file(GLOB _runtime_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*/*.cpp)
 voxtrav_library(runtime ${_runtime_sources})
-target_link_libraries(voxtrav_runtime PUBLIC voxtrav::common voxtrav::ddsidl Eigen3::Eigen
-                                             spdlog::spdlog Threads::Threads)
+target_link_libraries(voxtrav_runtime PUBLIC voxtrav::common voxtrav::ddsidl voxtrav::kernels
+                                             voxtrav::weights_format Eigen3::Eigen
+                                             spdlog::spdlog Threads::Threads
+                                      PRIVATE octomap)
 # The shipped DDS profile, found by the tools in the build tree and after installation.
 target_compile_definitions(voxtrav_runtime PRIVATE
   VOXTRAV_BUILD_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config"

@@ -1,5 +1,6 @@
 add_subdirectory(dds)
 add_subdirectory(input)
+add_subdirectory(network)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/map/CMakeLists.txt)
   add_subdirectory(map)
 endif()
