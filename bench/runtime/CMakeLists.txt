@@ -2,3 +2,4 @@ voxtrav_add_bench(dds_latency SOURCES dds_latency.cpp LIBS voxtrav::runtime CLI1
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/map/CMakeLists.txt)
   add_subdirectory(map)
 endif()
+voxtrav_add_bench(network SOURCES network.cpp LIBS voxtrav::runtime CLI11::CLI11)

@@ -1,0 +1,116 @@
+// bench_network: the full traversability network, fp32 and int8, on a 12k-voxel synthetic terrain
+// window (ground with slopes and steps, boxes, a table, poles in the 80 x 80 x 40 window), one
+// thread, random well-formed weights from the paper's architecture. With random weights pruning is
+// meaningless, so each decoder level keeps the encoder's occupied set at its resolution
+// (NetworkConfig::keep_encoder_sets), as a trained network would.
+// One JSON line per mode: bench, input, mode, input_voxels, ms_p50, ms_p99, variant, layers
+// (per-layer p50 ms and output voxels). Baseline (REFERENCE.md): MinkowskiEngine CPU ~16 ms.
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <random>
+#include <set>
+#include <vector>
+
+#include "voxtrav/kernels/dispatch.hpp"
+#include "voxtrav/runtime/network/network.hpp"
+
+namespace {
+
+using voxtrav::kernels::Coord;
+
+// A terrain-like occupied set of about `target` voxels in the 80 x 80 x 40 window.
+std::vector<Coord> SyntheticTerrain(std::size_t target, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::set<std::tuple<int, int, int>> cells;
+  for (int x = 0; x < 80; ++x) {
+    for (int y = 0; y < 80; ++y) {
+      const double h = 10.0 + 3.0 * std::sin(x * 0.08) + 2.0 * std::cos(y * 0.11) + (x > 50 ? 4 : 0);
+      const int top = static_cast<int>(h);
+      for (int z = top - 1; z <= top; ++z) cells.insert({x, y, z});
+    }
+  }
+  std::uniform_int_distribution<int> pos(2, 77);
+  while (cells.size() < target) {
+    const int x = pos(rng), y = pos(rng);
+    const int h = 12 + static_cast<int>(rng() % 12);
+    const int w = 1 + static_cast<int>(rng() % 4);
+    for (int dx = 0; dx < w; ++dx) {
+      for (int dy = 0; dy < w; ++dy) {
+        for (int z = 11; z < 11 + h && cells.size() < target; ++z) {
+          if (dx == 0 || dy == 0 || dx == w - 1 || dy == w - 1) cells.insert({std::min(79, x + dx), std::min(79, y + dy), z});
+        }
+      }
+    }
+  }
+  std::vector<Coord> out;
+  for (const auto& [x, y, z] : cells) out.push_back({x, y, z});
+  return out;
+}
+
+double Percentile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"bench_network: the traversability network, fp32 and int8, one thread"};
+  int iterations = 50;
+  std::size_t voxels = 12000;
+  app.add_option("--iterations", iterations)->capture_default_str();
+  app.add_option("--voxels", voxels)->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+
+  const std::vector<Coord> input = SyntheticTerrain(voxels, 1);
+  for (const char* mode : {"fp32", "int8"}) {
+    voxtrav::weights::Architecture arch;
+    arch.mode = mode;
+    voxtrav::weights::ModelWriter writer;
+    std::vector<std::uint8_t> bytes;
+    std::unique_ptr<voxtrav::weights::ModelFile> file;
+    std::unique_ptr<voxtrav::network::Network> net;
+    voxtrav::network::NetworkConfig config;
+    config.keep_encoder_sets = true;
+    voxtrav::Status s = voxtrav::weights::GenerateRandomModel(arch, 7, &writer);
+    if (s.ok()) s = writer.Serialize(&bytes);
+    if (s.ok()) s = voxtrav::weights::ModelFile::FromBytes(bytes.data(), bytes.size(), &file);
+    if (s.ok()) s = voxtrav::network::Network::Load(*file, &net);
+    if (s.ok()) s = net->Plan(config);
+    if (!s.ok()) {
+      fmt::print(stderr, "bench_network: {}\n", s.message());
+      return 1;
+    }
+    std::vector<double> total;
+    std::vector<std::vector<double>> layer_ms(net->timings().size());
+    voxtrav::network::NetworkOutput out;
+    for (int it = 0; it < iterations + 3; ++it) {
+      const auto t0 = std::chrono::steady_clock::now();
+      s = net->Run(input.data(), static_cast<std::int32_t>(input.size()), &out);
+      const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      if (!s.ok()) {
+        fmt::print(stderr, "bench_network: {}\n", s.message());
+        return 1;
+      }
+      if (it < 3) continue;  // warm-up
+      total.push_back(ms);
+      for (std::size_t l = 0; l < layer_ms.size(); ++l) layer_ms[l].push_back(net->timings()[l].ns * 1e-6);
+    }
+    std::string layers;
+    for (std::size_t l = 0; l < layer_ms.size(); ++l) {
+      layers += fmt::format("{}{{\"layer\":\"{}\",\"ms_p50\":{:.3f},\"out_voxels\":{}}}", l ? "," : "",
+                            net->timings()[l].name, Percentile(layer_ms[l], 0.5), net->timings()[l].out_voxels);
+    }
+    fmt::print("{{\"bench\":\"network\",\"input\":\"synthetic_terrain\",\"mode\":\"{}\",\"input_voxels\":{},"
+               "\"output_voxels\":{},\"ms_p50\":{:.3f},\"ms_p99\":{:.3f},\"variant\":\"{}\","
+               "\"planned_mb\":{:.1f},\"baseline_minkowski_cpu_ms\":16,\"layers\":[{}]}}\n",
+               mode, input.size(), out.size, Percentile(total, 0.5), Percentile(total, 0.99),
+               voxtrav::kernels::VariantName(voxtrav::kernels::ActiveVariant()),
+               static_cast<double>(net->planned_bytes()) / 1e6, layers);
+  }
+  return 0;
+}
