@@ -89,6 +89,17 @@ struct Network::Impl {
 
   std::vector<LayerTiming> timings;
 
+  // Calibration: max |value| of each layer's output over the recorded runs, in LayerNames order
+  // (enc0..encL-1, then dec j at L + 2j and its pruning logits at L + 2j + 1, head logits at 3L).
+  bool record = false;
+  std::vector<float> ranges;
+  void Note(std::size_t layer, const float* v, std::size_t n) noexcept {
+    if (!record) return;
+    float m = ranges[layer];
+    for (std::size_t i = 0; i < n; ++i) m = std::max(m, std::fabs(v[i]));
+    ranges[layer] = m;
+  }
+
   Status LoadLayer(const weights::ModelFile& file, const std::string& name, Conv* conv);
   Status PlanConv(Conv* conv, k::Activation act, float in_scale, std::int32_t max_out);
   Status Forward(const k::Coord* input, std::int32_t n, bool plan_run) noexcept;
@@ -104,6 +115,14 @@ Network::~Network() = default;
 const weights::Architecture& Network::architecture() const noexcept { return impl_->arch; }
 bool Network::int8() const noexcept { return impl_->q; }
 const std::vector<LayerTiming>& Network::timings() const noexcept { return impl_->timings; }
+
+void Network::RecordRanges(bool on) {
+  impl_->record = on && !impl_->q;
+  if (impl_->record && impl_->ranges.empty()) {
+    impl_->ranges.assign(3 * static_cast<std::size_t>(impl_->arch.levels()) + 1, 0.0f);
+  }
+}
+const std::vector<float>& Network::ranges() const noexcept { return impl_->ranges; }
 
 Status Network::Impl::LoadLayer(const weights::ModelFile& file, const std::string& name,
                                 Conv* conv) {
@@ -279,7 +298,8 @@ Status Network::Plan(const NetworkConfig& config) {
     VOXTRAV_RETURN_IF_ERROR(m.PlanConv(&m.prune[u], k::Activation::kNone, in_scale, r)
                                 .WithContext("dec" + std::to_string(j) + ".prune"));
   }
-  VOXTRAV_RETURN_IF_ERROR(m.PlanConv(&m.head, k::Activation::kSigmoid, in_scale,
+  // fp32 applies the sigmoid itself after the head, so calibration can see the logits.
+  VOXTRAV_RETURN_IF_ERROR(m.PlanConv(&m.head, m.q ? k::Activation::kSigmoid : k::Activation::kNone, in_scale,
                                      static_cast<std::int32_t>(rows(0)))
                               .WithContext("head"));
 
@@ -380,6 +400,8 @@ Status Network::Impl::Forward(const k::Coord* input, std::int32_t n, bool plan_r
       VOXTRAV_RETURN_IF_ERROR(enc[u].i8.Run(enc_rb[u], enc_q[u].get(), enc_q[u + 1].get()));
     } else {
       VOXTRAV_RETURN_IF_ERROR(enc[u].f32.Run(enc_rb[u], enc_f[u].get(), enc_f[u + 1].get()));
+      Note(u, enc_f[u + 1].get(),
+           static_cast<std::size_t>(enc_sets[u + 1].size()) * static_cast<std::size_t>(enc[u].weights.cout));
     }
     lap(enc_sets[u + 1].size());
   }
@@ -396,6 +418,8 @@ Status Network::Impl::Forward(const k::Coord* input, std::int32_t n, bool plan_r
       VOXTRAV_RETURN_IF_ERROR(dec[u].i8.Run(dec_rb[u], cur_q, dec_q[u].get()));
     } else {
       VOXTRAV_RETURN_IF_ERROR(dec[u].f32.Run(dec_rb[u], cur_f, dec_f[u].get()));
+      Note(static_cast<std::size_t>(levels) + 2 * u, dec_f[u].get(),
+           static_cast<std::size_t>(dec_sets[u].size()) * static_cast<std::size_t>(c));
     }
     const float dec_scale = dec[u].weights.out_scale;
     // Skip addition on the union of the decoder's and the partner encoder level's voxels.
@@ -415,6 +439,8 @@ Status Network::Impl::Forward(const k::Coord* input, std::int32_t n, bool plan_r
         k::UnionAddF32(dec_f[u].get(), map_a.data(), dec_sets[u].size(), enc_f[static_cast<std::size_t>(level)].get(),
                        map_b.data(), partner.size(), c, union_f[u].get(), union_sets[u].size());
         f = union_f[u].get();
+        Note(static_cast<std::size_t>(levels) + 2 * u, f,
+             static_cast<std::size_t>(union_sets[u].size()) * static_cast<std::size_t>(c));
       }
       set = &union_sets[u];
     }
@@ -438,6 +464,7 @@ Status Network::Impl::Forward(const k::Coord* input, std::int32_t n, bool plan_r
       VOXTRAV_RETURN_IF_ERROR(prune[u].i8.Run(dec_sub_rb[u], fq, logits_q.get()));
     } else {
       VOXTRAV_RETURN_IF_ERROR(prune[u].f32.Run(dec_sub_rb[u], f, logits_f.get()));
+      Note(static_cast<std::size_t>(levels) + 2 * u + 1, logits_f.get(), static_cast<std::size_t>(rows));
     }
     if (!plan_run && !config.keep_encoder_sets) {
       const float prune_scale = prune[u].weights.out_scale;
@@ -469,7 +496,9 @@ Status Network::Impl::Forward(const k::Coord* input, std::int32_t n, bool plan_r
     }
   } else {
     VOXTRAV_RETURN_IF_ERROR(head.f32.Run(head_rb, cur_f, out_f.get()));
+    Note(3 * static_cast<std::size_t>(levels), out_f.get(), values);
     std::copy(out_f.data.begin(), out_f.data.begin() + static_cast<std::ptrdiff_t>(values), traversability.begin());
+    k::ApplyActivation(k::Activation::kSigmoid, traversability.data(), values);
   }
   lap(cur->size());
   return Status::Ok();

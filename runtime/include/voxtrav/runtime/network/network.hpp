@@ -85,6 +85,13 @@ class Network {
   std::size_t planned_bytes() const noexcept;
   const std::vector<LayerTiming>& timings() const noexcept;
 
+  // Calibration of an fp32 network for int8 export: while on, Run records the largest |value| of
+  // every layer's output (post-ELU features, skip sums, pruning and head logits). The first call
+  // allocates the range table (set-up); recording itself does not allocate. No-op on int8 files.
+  void RecordRanges(bool on);
+  // In weights::LayerNames order; empty until RecordRanges(true).
+  const std::vector<float>& ranges() const noexcept;
+
   struct Impl;
 
  private:
