@@ -2,4 +2,5 @@ voxtrav_add_bench(dds_latency SOURCES dds_latency.cpp LIBS voxtrav::runtime CLI1
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/map/CMakeLists.txt)
   add_subdirectory(map)
 endif()
-voxtrav_add_bench(network SOURCES network.cpp LIBS voxtrav::runtime CLI11::CLI11)
+voxtrav_add_bench(network SOURCES network.cpp LIBS voxtrav::runtime CLI11::CLI11 octomap)
+target_compile_definitions(bench_network PRIVATE VOXTRAV_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

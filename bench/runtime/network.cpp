@@ -1,6 +1,7 @@
-// bench_network: the full traversability network, fp32 and int8, on a 12k-voxel synthetic terrain
-// window (ground with slopes and steps, boxes, a table, poles in the 80 x 80 x 40 window), one
-// thread, random well-formed weights from the paper's architecture. With random weights pruning is
+// bench_network: the full traversability network, fp32 and int8, one thread, random well-formed
+// weights of the paper's architecture, on (a) a 12k-voxel synthetic terrain window (ground with
+// slopes and a step, box-like columns in the 80 x 80 x 40 window) and (b) 8 x 8 x 4 m windows cut
+// from the real building in data/octomap/geb079.bt (occupied leaves resampled to 0.1 m). With random weights pruning is
 // meaningless, so each decoder level keeps the encoder's occupied set at its resolution
 // (NetworkConfig::keep_encoder_sets), as a trained network would.
 // One JSON line per mode: bench, input, mode, input_voxels, ms_p50, ms_p99, variant, layers
@@ -13,7 +14,12 @@
 #include <cmath>
 #include <random>
 #include <set>
+#include <string>
+#include <tuple>
+#include <utility>
 #include <vector>
+
+#include <octomap/OcTree.h>
 
 #include "voxtrav/kernels/dispatch.hpp"
 #include "voxtrav/runtime/network/network.hpp"
@@ -51,6 +57,30 @@ std::vector<Coord> SyntheticTerrain(std::size_t target, std::uint64_t seed) {
   return out;
 }
 
+// Occupied cells of the 80 x 80 x 40 window (0.1 m) whose min corner is `origin` (world, metres).
+std::vector<Coord> OctomapWindow(const octomap::OcTree& tree, double ox, double oy, double oz) {
+  std::set<std::tuple<int, int, int>> cells;
+  for (auto it = tree.begin_leafs(); it != tree.end_leafs(); ++it) {
+    if (!tree.isNodeOccupied(*it)) continue;
+    const double half = it.getSize() / 2.0;
+    const octomap::point3d c = it.getCoordinate();
+    // Sample the leaf's cube at 0.05 m so leaves larger than a cell fill all the cells they cover.
+    for (double x = c.x() - half + 0.025; x < c.x() + half; x += 0.05) {
+      for (double y = c.y() - half + 0.025; y < c.y() + half; y += 0.05) {
+        for (double z = c.z() - half + 0.025; z < c.z() + half; z += 0.05) {
+          const int ix = static_cast<int>(std::floor((x - ox) / 0.1));
+          const int iy = static_cast<int>(std::floor((y - oy) / 0.1));
+          const int iz = static_cast<int>(std::floor((z - oz) / 0.1));
+          if (ix >= 0 && ix < 80 && iy >= 0 && iy < 80 && iz >= 0 && iz < 40) cells.insert({ix, iy, iz});
+        }
+      }
+    }
+  }
+  std::vector<Coord> out;
+  for (const auto& [x, y, z] : cells) out.push_back({x, y, z});
+  return out;
+}
+
 double Percentile(std::vector<double> v, double q) {
   std::sort(v.begin(), v.end());
   return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
@@ -64,53 +94,74 @@ int main(int argc, char** argv) {
   std::size_t voxels = 12000;
   app.add_option("--iterations", iterations)->capture_default_str();
   app.add_option("--voxels", voxels)->capture_default_str();
+  std::string octomap_path = VOXTRAV_DATA_DIR "/octomap/geb079.bt";
+  app.add_option("--octomap", octomap_path, "building to cut windows from ('' to skip)")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
-  const std::vector<Coord> input = SyntheticTerrain(voxels, 1);
-  for (const char* mode : {"fp32", "int8"}) {
-    voxtrav::weights::Architecture arch;
-    arch.mode = mode;
-    voxtrav::weights::ModelWriter writer;
-    std::vector<std::uint8_t> bytes;
-    std::unique_ptr<voxtrav::weights::ModelFile> file;
-    std::unique_ptr<voxtrav::network::Network> net;
-    voxtrav::network::NetworkConfig config;
-    config.keep_encoder_sets = true;
-    voxtrav::Status s = voxtrav::weights::GenerateRandomModel(arch, 7, &writer);
-    if (s.ok()) s = writer.Serialize(&bytes);
-    if (s.ok()) s = voxtrav::weights::ModelFile::FromBytes(bytes.data(), bytes.size(), &file);
-    if (s.ok()) s = voxtrav::network::Network::Load(*file, &net);
-    if (s.ok()) s = net->Plan(config);
-    if (!s.ok()) {
-      fmt::print(stderr, "bench_network: {}\n", s.message());
+  std::vector<std::pair<std::string, std::vector<Coord>>> inputs;
+  inputs.emplace_back("synthetic_terrain", SyntheticTerrain(voxels, 1));
+  if (!octomap_path.empty()) {
+    octomap::OcTree tree(0.1);
+    if (!tree.readBinary(octomap_path)) {
+      fmt::print(stderr, "bench_network: cannot read {}\n", octomap_path);
       return 1;
     }
-    std::vector<double> total;
-    std::vector<std::vector<double>> layer_ms(net->timings().size());
-    voxtrav::network::NetworkOutput out;
-    for (int it = 0; it < iterations + 3; ++it) {
-      const auto t0 = std::chrono::steady_clock::now();
-      s = net->Run(input.data(), static_cast<std::int32_t>(input.size()), &out);
-      const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    double minx, miny, minz, maxx, maxy, maxz;
+    tree.getMetricMin(minx, miny, minz);
+    tree.getMetricMax(maxx, maxy, maxz);
+    int k = 0;
+    for (double ox = minx; ox + 8.0 <= maxx + 4.0 && k < 4; ox += 8.0, ++k) {
+      inputs.emplace_back(fmt::format("geb079_window{}", k),
+                          OctomapWindow(tree, ox, 0.5 * (miny + maxy) - 4.0, minz - 0.5));
+    }
+  }
+  for (const auto& [name, input] : inputs) {
+    for (const char* mode : {"fp32", "int8"}) {
+      voxtrav::weights::Architecture arch;
+      arch.mode = mode;
+      voxtrav::weights::ModelWriter writer;
+      std::vector<std::uint8_t> bytes;
+      std::unique_ptr<voxtrav::weights::ModelFile> file;
+      std::unique_ptr<voxtrav::network::Network> net;
+      voxtrav::network::NetworkConfig config;
+      config.keep_encoder_sets = true;
+      voxtrav::Status s = voxtrav::weights::GenerateRandomModel(arch, 7, &writer);
+      if (s.ok()) s = writer.Serialize(&bytes);
+      if (s.ok()) s = voxtrav::weights::ModelFile::FromBytes(bytes.data(), bytes.size(), &file);
+      if (s.ok()) s = voxtrav::network::Network::Load(*file, &net);
+      if (s.ok()) s = net->Plan(config);
       if (!s.ok()) {
         fmt::print(stderr, "bench_network: {}\n", s.message());
         return 1;
       }
-      if (it < 3) continue;  // warm-up
-      total.push_back(ms);
-      for (std::size_t l = 0; l < layer_ms.size(); ++l) layer_ms[l].push_back(net->timings()[l].ns * 1e-6);
+      std::vector<double> total;
+      std::vector<std::vector<double>> layer_ms(net->timings().size());
+      voxtrav::network::NetworkOutput out;
+      for (int it = 0; it < iterations + 3; ++it) {
+        const auto t0 = std::chrono::steady_clock::now();
+        s = net->Run(input.data(), static_cast<std::int32_t>(input.size()), &out);
+        const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        if (!s.ok()) {
+          fmt::print(stderr, "bench_network: {}\n", s.message());
+          return 1;
+        }
+        if (it < 3) continue;  // warm-up
+        total.push_back(ms);
+        for (std::size_t l = 0; l < layer_ms.size(); ++l) layer_ms[l].push_back(net->timings()[l].ns * 1e-6);
+      }
+      std::string layers;
+      for (std::size_t l = 0; l < layer_ms.size(); ++l) {
+        layers += fmt::format("{}{{\"layer\":\"{}\",\"ms_p50\":{:.3f},\"out_voxels\":{}}}", l ? "," : "",
+                              net->timings()[l].name, Percentile(layer_ms[l], 0.5), net->timings()[l].out_voxels);
+      }
+      fmt::print("{{\"bench\":\"network\",\"input\":\"{}\",\"mode\":\"{}\",\"input_voxels\":{},"
+                 "\"output_voxels\":{},\"ms_p50\":{:.3f},\"ms_p99\":{:.3f},\"variant\":\"{}\","
+                 "\"planned_mb\":{:.1f},\"baseline_minkowski_cpu_ms\":16,\"layers\":[{}]}}\n",
+                 name, mode, input.size(), out.size, Percentile(total, 0.5), Percentile(total, 0.99),
+                 voxtrav::kernels::VariantName(voxtrav::kernels::ActiveVariant()),
+                 static_cast<double>(net->planned_bytes()) / 1e6, layers);
+      std::fflush(stdout);
     }
-    std::string layers;
-    for (std::size_t l = 0; l < layer_ms.size(); ++l) {
-      layers += fmt::format("{}{{\"layer\":\"{}\",\"ms_p50\":{:.3f},\"out_voxels\":{}}}", l ? "," : "",
-                            net->timings()[l].name, Percentile(layer_ms[l], 0.5), net->timings()[l].out_voxels);
-    }
-    fmt::print("{{\"bench\":\"network\",\"input\":\"synthetic_terrain\",\"mode\":\"{}\",\"input_voxels\":{},"
-               "\"output_voxels\":{},\"ms_p50\":{:.3f},\"ms_p99\":{:.3f},\"variant\":\"{}\","
-               "\"planned_mb\":{:.1f},\"baseline_minkowski_cpu_ms\":16,\"layers\":[{}]}}\n",
-               mode, input.size(), out.size, Percentile(total, 0.5), Percentile(total, 0.99),
-               voxtrav::kernels::VariantName(voxtrav::kernels::ActiveVariant()),
-               static_cast<double>(net->planned_bytes()) / 1e6, layers);
   }
   return 0;
 }
