@@ -18,7 +18,13 @@
 // CPU time (robust to other load on a shared machine; for 1 thread they equal wall time on an
 // idle one), speedup_cpu their ratio.
 //
-// Output: one JSON line (keys documented in bench/RESULTS.md).
+// Output: one JSON line. The issue's keys: bench, rays_per_frame, voxtrav_ms_p50 (1 thread),
+// voxtrav_2t_ms_p50 (2 threads), octomap_ms_p50, speedup / speedup_2t (octomap p50 over voxtrav
+// p50), iou, voxtrav_peak_rss_mb / octomap_peak_rss_mb (VmHWM of the pass's process, which also
+// holds the simulator), window_extract_ms_p50 (80 x 80 x 40 window, every frame). Extras: frames,
+// *_ms_p90, voxtrav_map_mb (OccupancyMap::memory_bytes, fixed at Plan), *_rss_growth_mb,
+// voxtrav_2t_peak_rss_mb, voxtrav_bricks_evicted, *_cpu_ms_p50, speedup_cpu.
+// --only-voxtrav runs just the 1-thread pass in-process (for profiling).
 #include <octomap/OcTree.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -75,9 +81,9 @@ double Percentile(std::vector<double> v, double q) {
 }
 
 struct PassResult {
-  std::vector<double> ms;         // per frame (both sweeps), wall time
-  std::vector<double> cpu_ms;     // per frame, CPU time of the calling thread
-  std::vector<double> window_ms;  // per frame (voxtrav only)
+  std::vector<double> ms;              // per frame (both sweeps), wall time
+  std::vector<double> cpu_ms;          // per frame, CPU time of the calling thread
+  std::vector<double> window_ms;       // per frame (voxtrav only)
   std::vector<std::uint32_t> windows;  // concatenated; each window prefixed by its size
   double peak_rss_mb = 0, base_rss_mb = 0, map_mb = 0;
   double evicted = 0;
@@ -206,8 +212,8 @@ PassResult RunPass(Pass pass, int frames, std::size_t budget) {
     const double t0 = f * kFrameS;
     double ms = 0, cpu_ms = 0;
     for (int s = 0; s < 2; ++s) {
-      if (!sim::SimulateSweep(w.scene, w.trajectory, w.mounts[s], t0, 1000 + static_cast<std::uint64_t>(f) * 2 + s,
-                              &w.sweeps[s])
+      if (!sim::SimulateSweep(w.scene, w.trajectory, w.mounts[s], t0,
+                              1000 + static_cast<std::uint64_t>(f) * 2 + s, &w.sweeps[s])
                .ok()) {
         _exit(7);
       }
@@ -236,8 +242,7 @@ PassResult RunPass(Pass pass, int frames, std::size_t budget) {
       for (int i = 0; i < voxtrav::map::kWindowNx; ++i) {
         for (int j = 0; j < voxtrav::map::kWindowNy; ++j) {
           for (int k = 0; k < voxtrav::map::kWindowNz; ++k) {
-            const voxtrav::map::VoxelKey v =
-                voxtrav::map::WindowCellVoxel(0.1, base, yaw, i, j, k);
+            const voxtrav::map::VoxelKey v = voxtrav::map::WindowCellVoxel(0.1, base, yaw, i, j, k);
             const octomap::OcTreeKey key(static_cast<octomap::key_type>(v.x + 32768),
                                          static_cast<octomap::key_type>(v.y + 32768),
                                          static_cast<octomap::key_type>(v.z + 32768));
@@ -303,8 +308,8 @@ bool RunForked(Pass pass, int frames, std::size_t budget, PassResult* out) {
   std::size_t off = 0;
   std::vector<double> scalars;
   if (!ReadVec(buf, &off, &out->ms) || !ReadVec(buf, &off, &out->cpu_ms) ||
-      !ReadVec(buf, &off, &out->window_ms) ||
-      !ReadVec(buf, &off, &out->windows) || !ReadVec(buf, &off, &scalars) || scalars.size() != 4) {
+      !ReadVec(buf, &off, &out->window_ms) || !ReadVec(buf, &off, &out->windows) ||
+      !ReadVec(buf, &off, &scalars) || scalars.size() != 4) {
     return false;
   }
   out->peak_rss_mb = scalars[0];
@@ -318,8 +323,10 @@ double WindowIoU(const std::vector<std::uint32_t>& a, const std::vector<std::uin
   std::size_t ia = 0, ib = 0, inter = 0, uni = 0;
   while (ia < a.size() && ib < b.size()) {
     const std::uint32_t na = a[ia++], nb = b[ib++];
-    const std::set<std::uint32_t> sa(a.begin() + static_cast<long>(ia), a.begin() + static_cast<long>(ia + na));
-    const std::set<std::uint32_t> sb(b.begin() + static_cast<long>(ib), b.begin() + static_cast<long>(ib + nb));
+    const std::set<std::uint32_t> sa(a.begin() + static_cast<long>(ia),
+                                     a.begin() + static_cast<long>(ia + na));
+    const std::set<std::uint32_t> sb(b.begin() + static_cast<long>(ib),
+                                     b.begin() + static_cast<long>(ib + nb));
     ia += na;
     ib += nb;
     std::size_t i = 0;
@@ -336,17 +343,20 @@ int main(int argc, char** argv) {
   CLI::App app{"map_vs_octomap: voxtrav's map vs OctoMap insertPointCloud on the same frames"};
   int frames = 100;
   double budget_mb = 40;
-  app.add_option("--frames", frames, "frames (0.5 m of walking each)")->check(CLI::Range(10, 100000));
-  app.add_option("--budget-mb", budget_mb, "voxtrav memory budget, MiB")->check(CLI::Range(8.0, 4096.0));
+  app.add_option("--frames", frames, "frames (0.5 m of walking each)")
+      ->check(CLI::Range(10, 100000));
+  app.add_option("--budget-mb", budget_mb, "voxtrav memory budget, MiB")
+      ->check(CLI::Range(8.0, 4096.0));
   bool only_voxtrav = false;
   app.add_flag("--only-voxtrav", only_voxtrav, "run only the 1-thread voxtrav pass (profiling)");
   CLI11_PARSE(app, argc, argv);
   const std::size_t budget = static_cast<std::size_t>(budget_mb * 1024 * 1024);
   if (only_voxtrav) {
     const PassResult r = RunPass(Pass::kVoxtrav1, frames, budget);
-    std::printf("{\"bench\":\"map_vs_octomap_voxtrav_only\",\"voxtrav_ms_p50\":%.3f,"
-                "\"voxtrav_cpu_ms_p50\":%.3f}\n",
-                Percentile(r.ms, 0.5), Percentile(r.cpu_ms, 0.5));
+    std::printf(
+        "{\"bench\":\"map_vs_octomap_voxtrav_only\",\"voxtrav_ms_p50\":%.3f,"
+        "\"voxtrav_cpu_ms_p50\":%.3f}\n",
+        Percentile(r.ms, 0.5), Percentile(r.cpu_ms, 0.5));
     return 0;
   }
 

@@ -1,0 +1,895 @@
+#include "voxtrav/runtime/map/occupancy_map.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <new>
+
+#include "voxtrav/runtime/map/voxel_traversal.hpp"
+#include "worker_pool.hpp"
+
+namespace voxtrav::map {
+
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__,
+              "the scratch bitmaps are read as bytes and as 64-bit words: little endian only");
+
+namespace {
+
+constexpr std::uint64_t kHashMultiplier = 0x9E3779B97F4A7C15ull;
+// Work units of the parallel phases: rays per walk chunk, bricks per apply chunk.
+constexpr std::size_t kRayChunk = 2048;
+constexpr std::size_t kBrickChunk = 64;
+// Largest scratch cube edge, voxels.
+constexpr std::int32_t kMaxScratchEdge = 4096;
+
+inline bool Finite3(float x, float y, float z) noexcept {
+  return std::isfinite(x) && std::isfinite(y) && std::isfinite(z);
+}
+
+inline bool InGrid(double x, double y, double z) noexcept {
+  const double lim = static_cast<double>(kMaxVoxelCoord);
+  return std::fabs(x) < lim && std::fabs(y) < lim && std::fabs(z) < lim;
+}
+
+inline double Logit(double p) noexcept { return std::log(p / (1.0 - p)); }
+
+inline std::int16_t Quantize(double l) noexcept {
+  return static_cast<std::int16_t>(std::lround(l * kLogOddsScale));
+}
+
+inline std::int32_t FloorDiv8(std::int32_t v) noexcept { return v >> kBrickShift; }
+
+std::size_t RoundUp(std::size_t v, std::size_t m) noexcept { return (v + m - 1) / m * m; }
+
+// Per-thread counters, one cache line each.
+struct alignas(64) ThreadStats {
+  std::uint64_t skipped = 0;
+  std::uint64_t cut = 0;
+  std::uint64_t no_return_cleared = 0;
+  std::uint64_t hits = 0;
+  std::uint64_t misses = 0;
+  std::uint64_t shed_rays = 0;
+  std::uint64_t shed_voxels = 0;
+  // Box of every voxel this thread marked, scratch voxel coordinates (empty: lo > hi).
+  std::int32_t box_lo[3] = {INT32_MAX, INT32_MAX, INT32_MAX};
+  std::int32_t box_hi[3] = {INT32_MIN, INT32_MIN, INT32_MIN};
+};
+
+struct EvictCandidate {
+  double d2;
+  std::uint64_t key;
+  std::int32_t index;
+};
+
+}  // namespace
+
+// Scratch of the threaded integration (see "threaded integration" in the header).
+struct OccupancyMap::Impl {
+  // Scratch cube, voxels per axis; nx is a multiple of 64, ny and nz of 8.
+  std::int32_t nx = 0, ny = 0, nz = 0;
+  std::int32_t nbx = 0, nby = 0, nbz = 0;  // bricks per axis
+  std::size_t words = 0;                   // 64-bit words per bitmap
+  std::size_t scratch_bricks = 0;
+  std::int32_t range_vox = 0;
+  int threads = 1;
+
+  std::unique_ptr<std::uint64_t[]> miss[MapConfig::kMaxThreads];
+  std::unique_ptr<std::uint64_t[]> hit[MapConfig::kMaxThreads];
+  // Touched bricks found in phase 2, per z slab of bricks: slab bz writes entries
+  // [bz * nbx * nby, ...) and its count into slab_count[bz].
+  std::unique_ptr<std::int32_t[]> slab_touched;
+  std::unique_ptr<std::uint32_t[]> slab_count;
+  // Chunk counter of the running phase (see WorkerPool::Run).
+  alignas(64) std::atomic<std::size_t> next_chunk{0};
+  std::unique_ptr<ThreadStats[]> stats;
+  std::unique_ptr<std::int32_t[]> touched;  // scratch brick index, scratch order
+  std::unique_ptr<std::int32_t[]> target;   // pool index per touched brick, -1 dropped
+  std::size_t touched_count = 0;
+  std::unique_ptr<EvictCandidate[]> candidates;
+
+  detail::WorkerPool pool;
+
+  // The scan being integrated.
+  OccupancyMap* map = nullptr;
+  const ScanRay* rays = nullptr;
+  std::size_t ray_count = 0;
+  std::int32_t lo[3] = {0, 0, 0};  // scratch origin, voxels (multiple of 8)
+  // Scratch bricks that can hold marks this scan (the union of the threads' boxes), inclusive.
+  std::int32_t brick_lo[3] = {0, 0, 0};
+  std::int32_t brick_hi[3] = {-1, -1, -1};
+
+  static void WalkJob(void* ctx, int t) noexcept;
+  static void FindTouchedJob(void* ctx, int t) noexcept;
+  static void ApplyJob(void* ctx, int t) noexcept;
+
+  void WalkRange(std::size_t begin, std::size_t end, int t) noexcept;
+};
+
+OccupancyMap::OccupancyMap() = default;
+OccupancyMap::~OccupancyMap() = default;
+
+bool OccupancyMap::planned() const noexcept { return impl_ != nullptr; }
+
+Status OccupancyMap::Validate(const MapConfig& c) noexcept {
+  auto bad = [](const char* what, double v) {
+    return Status::Error(StatusCode::kInvalidArgument, "map config: {} = {} is out of range", what,
+                         v);
+  };
+  if (!(c.resolution_m >= 0.01 && c.resolution_m <= 1.0))
+    return bad("resolution_m", c.resolution_m);
+  if (!(c.prob_hit > 0.5 && c.prob_hit < 1.0)) return bad("prob_hit", c.prob_hit);
+  if (!(c.prob_miss > 0.0 && c.prob_miss < 0.5)) return bad("prob_miss", c.prob_miss);
+  if (!(c.clamp_min > 0.0 && c.clamp_min < 0.5)) return bad("clamp_min", c.clamp_min);
+  if (!(c.clamp_max > 0.5 && c.clamp_max < 1.0)) return bad("clamp_max", c.clamp_max);
+  if (!(c.occupancy_threshold > c.clamp_min && c.occupancy_threshold < c.clamp_max)) {
+    return bad("occupancy_threshold", c.occupancy_threshold);
+  }
+  // Fixed-point range: |log-odds| * scale must fit int16 with room for one update.
+  const double lmax = std::max(std::fabs(Logit(c.clamp_min)), std::fabs(Logit(c.clamp_max)));
+  if (lmax * kLogOddsScale > 30000.0) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "map config: clamp range [{}, {}] too wide for fixed point (|log-odds| "
+                         "<= {:.3f})",
+                         c.clamp_min, c.clamp_max, 30000.0 / kLogOddsScale);
+  }
+  if (std::lround(Logit(c.prob_hit) * kLogOddsScale) == 0 ||
+      std::lround(Logit(c.prob_miss) * kLogOddsScale) == 0) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "map config: prob_hit / prob_miss too close to 0.5 for fixed point");
+  }
+  if (!(c.max_range_m > 0.0 && c.max_range_m <= 100.0)) return bad("max_range_m", c.max_range_m);
+  if (c.max_range_m / c.resolution_m > 2000.0) {
+    return bad("max_range_m / resolution_m", c.max_range_m / c.resolution_m);
+  }
+  if (!(c.no_return_clear_range_m >= 0.0 && c.no_return_clear_range_m <= c.max_range_m)) {
+    return bad("no_return_clear_range_m (0 .. max_range_m)", c.no_return_clear_range_m);
+  }
+  if (c.shed_after_voxels < 0 || c.shed_after_voxels > 1000) {
+    return bad("shed_after_voxels", c.shed_after_voxels);
+  }
+  if (!(c.max_origin_spread_m >= 0.0 && c.max_origin_spread_m <= 100.0)) {
+    return bad("max_origin_spread_m", c.max_origin_spread_m);
+  }
+  if (c.max_rays_per_scan < 1 || c.max_rays_per_scan > (std::size_t{1} << 26)) {
+    return bad("max_rays_per_scan", static_cast<double>(c.max_rays_per_scan));
+  }
+  if (c.num_threads < 1 || c.num_threads > MapConfig::kMaxThreads) {
+    return bad("num_threads", c.num_threads);
+  }
+  return Status::Ok();
+}
+
+Status OccupancyMap::Plan(const MapConfig& config) {
+  VOXTRAV_RETURN_IF_ERROR(Validate(config));
+  impl_.reset();
+  config_ = config;
+  inv_res_ = 1.0 / config.resolution_m;
+  hit_q_ = Quantize(Logit(config.prob_hit));
+  miss_q_ = Quantize(Logit(config.prob_miss));
+  clamp_min_q_ = Quantize(Logit(config.clamp_min));
+  clamp_max_q_ = Quantize(Logit(config.clamp_max));
+  threshold_q_ = Quantize(Logit(config.occupancy_threshold));
+
+  auto impl = std::make_unique<Impl>();
+  Impl& s = *impl;
+  s.threads = config.num_threads;
+  s.range_vox = static_cast<std::int32_t>(std::ceil(config.max_range_m * inv_res_));
+  const std::int32_t spread_vox =
+      static_cast<std::int32_t>(std::ceil(config.max_origin_spread_m * inv_res_));
+  // Origins' floors span <= spread_vox + 1; 2 voxels of margin each side; 8 for alignment.
+  const std::size_t span = static_cast<std::size_t>(spread_vox + 1 + 2 * (s.range_vox + 2) + 8);
+  if (span > static_cast<std::size_t>(kMaxScratchEdge)) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "map plan: (2 max_range_m + max_origin_spread_m) / resolution_m = {} "
+                         "voxels exceeds {}",
+                         span, kMaxScratchEdge);
+  }
+  s.nx = static_cast<std::int32_t>(RoundUp(span, 64));
+  s.ny = static_cast<std::int32_t>(RoundUp(span, 8));
+  s.nz = s.ny;
+  s.nbx = s.nx / kBrickEdge;
+  s.nby = s.ny / kBrickEdge;
+  s.nbz = s.nz / kBrickEdge;
+  s.words = static_cast<std::size_t>(s.nx) * static_cast<std::size_t>(s.ny) *
+            static_cast<std::size_t>(s.nz) / 64;
+  s.scratch_bricks = static_cast<std::size_t>(s.nbx) * s.nby * s.nbz;
+
+  const std::size_t T = static_cast<std::size_t>(s.threads);
+  const std::size_t fixed_bytes = T * (2 * s.words * 8 + sizeof(ThreadStats)) +
+                                  s.scratch_bricks * 12 + static_cast<std::size_t>(s.nbz) * 4;
+  // Per brick: data, key, stamp, free-list entry, eviction candidate, and (at most) 4 hash slots
+  // of 12 bytes (capacity is the power of two >= 2x the pool).
+  const std::size_t per_brick = sizeof(BrickData) + 8 + 4 + 4 + sizeof(EvictCandidate);
+  if (config.memory_budget_bytes <= fixed_bytes) {
+    return Status::Error(StatusCode::kBudgetExceeded,
+                         "map plan: budget {} B does not cover the integration scratch ({} B for "
+                         "{} threads, max range {} m)",
+                         config.memory_budget_bytes, fixed_bytes, T, config.max_range_m);
+  }
+  std::size_t pool = (config.memory_budget_bytes - fixed_bytes) / (per_brick + 24);
+  std::size_t cap = 1;
+  while (cap < 2 * pool) cap <<= 1;
+  // Use what the power-of-two rounding left over, keeping cap >= 2 * pool.
+  const std::size_t room = config.memory_budget_bytes - fixed_bytes - cap * 12;
+  pool = std::min(room / per_brick, cap / 2);
+  if (pool < kMinBricks) {
+    return Status::Error(StatusCode::kBudgetExceeded,
+                         "map plan: budget {} B leaves room for {} bricks (need >= {}); the "
+                         "integration scratch takes {} B",
+                         config.memory_budget_bytes, pool, kMinBricks, fixed_bytes);
+  }
+
+  try {
+    for (std::size_t t = 0; t < T; ++t) {
+      s.miss[t].reset(new std::uint64_t[s.words]());
+      s.hit[t].reset(new std::uint64_t[s.words]());
+    }
+    s.stats.reset(new ThreadStats[T]());
+    s.slab_touched.reset(new std::int32_t[s.scratch_bricks]());
+    s.slab_count.reset(new std::uint32_t[static_cast<std::size_t>(s.nbz)]());
+    s.touched.reset(new std::int32_t[s.scratch_bricks]());
+    s.target.reset(new std::int32_t[s.scratch_bricks]());
+    s.candidates.reset(new EvictCandidate[pool]());
+    bricks_.reset(new BrickData[pool]());
+    brick_keys_.reset(new std::uint64_t[pool]());
+    brick_stamp_.reset(new std::uint32_t[pool]());
+    free_list_.reset(new std::int32_t[pool]());
+    hash_keys_.reset(new std::uint64_t[cap]());
+    hash_values_.reset(new std::int32_t[cap]());
+  } catch (const std::bad_alloc&) {
+    return Status::Error(StatusCode::kUnavailable, "map plan: out of memory for {} bricks", pool);
+  }
+  pool_size_ = pool;
+  hash_capacity_ = cap;
+  hash_shift_ = 64;
+  for (std::size_t c = cap; c > 1; c >>= 1) --hash_shift_;
+  memory_bytes_ = fixed_bytes + pool * per_brick + cap * 12;
+  s.map = this;
+  VOXTRAV_RETURN_IF_ERROR(s.pool.Start(s.threads).WithContext("map plan"));
+  impl_ = std::move(impl);
+  scan_id_ = 0;
+  counters_ = MapCounters{};
+  center_ = Eigen::Vector3d::Zero();
+  Clear();
+  return Status::Ok();
+}
+
+void OccupancyMap::Clear() noexcept {
+  if (!impl_) return;
+  for (std::size_t i = 0; i < hash_capacity_; ++i) {
+    hash_keys_[i] = kEmptyKey;
+    hash_values_[i] = -1;
+  }
+  for (std::size_t i = 0; i < pool_size_; ++i) {
+    brick_keys_[i] = kEmptyKey;
+    brick_stamp_[i] = 0;
+    // Pop order 0, 1, 2, ...: the stack holds the highest index at the bottom.
+    free_list_[i] = static_cast<std::int32_t>(pool_size_ - 1 - i);
+    std::fill(std::begin(bricks_[i].v), std::end(bricks_[i].v), kUnknownLogOdds);
+    std::memset(bricks_[i].occupied_columns, 0, sizeof(bricks_[i].occupied_columns));
+  }
+  free_count_ = pool_size_;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Hash and pool.
+
+std::int32_t OccupancyMap::FindBrick(std::uint64_t key) const noexcept {
+  const std::size_t mask = hash_capacity_ - 1;
+  std::size_t i = static_cast<std::size_t>((key * kHashMultiplier) >> hash_shift_);
+  for (std::size_t probe = 0; probe < hash_capacity_; ++probe) {
+    const std::uint64_t k = hash_keys_[i];
+    if (k == key) return hash_values_[i];
+    if (k == kEmptyKey) return -1;
+    i = (i + 1) & mask;
+  }
+  return -1;
+}
+
+std::int32_t OccupancyMap::AllocateBrick(std::uint64_t key) noexcept {
+  if (free_count_ == 0) return -1;
+  const std::int32_t index = free_list_[--free_count_];
+  BrickData& b = bricks_[static_cast<std::size_t>(index)];
+  std::fill(std::begin(b.v), std::end(b.v), kUnknownLogOdds);
+  std::memset(b.occupied_columns, 0, sizeof(b.occupied_columns));
+  brick_keys_[static_cast<std::size_t>(index)] = key;
+  brick_stamp_[static_cast<std::size_t>(index)] = 0;
+  const std::size_t mask = hash_capacity_ - 1;
+  std::size_t i = static_cast<std::size_t>((key * kHashMultiplier) >> hash_shift_);
+  // The table is at most half full, so an empty slot exists.
+  while (hash_keys_[i] != kEmptyKey) i = (i + 1) & mask;
+  hash_keys_[i] = key;
+  hash_values_[i] = index;
+  return index;
+}
+
+void OccupancyMap::EraseBrick(std::int32_t index) noexcept {
+  const std::uint64_t key = brick_keys_[static_cast<std::size_t>(index)];
+  const std::size_t mask = hash_capacity_ - 1;
+  std::size_t i = static_cast<std::size_t>((key * kHashMultiplier) >> hash_shift_);
+  for (std::size_t probe = 0; probe < hash_capacity_ && hash_keys_[i] != key; ++probe) {
+    i = (i + 1) & mask;
+  }
+  // Backward-shift deletion: move later entries of the probe run into the hole unless their home
+  // slot lies cyclically in (hole, j].
+  std::size_t j = i;
+  for (std::size_t probe = 0; probe < hash_capacity_; ++probe) {
+    j = (j + 1) & mask;
+    const std::uint64_t k = hash_keys_[j];
+    if (k == kEmptyKey) break;
+    const std::size_t home = static_cast<std::size_t>((k * kHashMultiplier) >> hash_shift_);
+    const bool stays = i <= j ? (i < home && home <= j) : (i < home || home <= j);
+    if (stays) continue;
+    hash_keys_[i] = k;
+    hash_values_[i] = hash_values_[j];
+    i = j;
+  }
+  hash_keys_[i] = kEmptyKey;
+  hash_values_[i] = -1;
+  brick_keys_[static_cast<std::size_t>(index)] = kEmptyKey;
+  free_list_[free_count_++] = index;
+}
+
+std::size_t OccupancyMap::EvictFarthest(std::size_t wanted, std::uint32_t protect_stamp) noexcept {
+  EvictCandidate* cand = impl_->candidates.get();
+  std::size_t n = 0;
+  const double brick_m = kBrickEdge * config_.resolution_m;
+  for (std::size_t i = 0; i < pool_size_; ++i) {
+    if (brick_keys_[i] == kEmptyKey) continue;
+    if (protect_stamp != 0 && brick_stamp_[i] == protect_stamp) continue;
+    std::int32_t b[3];
+    UnpackBrick(brick_keys_[i], b);
+    const double dx = (b[0] + 0.5) * brick_m - center_.x();
+    const double dy = (b[1] + 0.5) * brick_m - center_.y();
+    const double dz = (b[2] + 0.5) * brick_m - center_.z();
+    cand[n++] =
+        EvictCandidate{dx * dx + dy * dy + dz * dz, brick_keys_[i], static_cast<std::int32_t>(i)};
+  }
+  const std::size_t k = std::min(n, wanted);
+  if (k == 0) return 0;
+  auto farther = [](const EvictCandidate& a, const EvictCandidate& b) {
+    return a.d2 != b.d2 ? a.d2 > b.d2 : a.key > b.key;
+  };
+  if (k < n) std::nth_element(cand, cand + (k - 1), cand + n, farther);
+  for (std::size_t i = 0; i < k; ++i) EraseBrick(cand[i].index);
+  counters_.bricks_evicted += k;
+  return k;
+}
+
+std::size_t OccupancyMap::Recenter(const Eigen::Vector3d& center_world,
+                                   std::size_t min_free_bricks) noexcept {
+  if (!impl_ || !center_world.allFinite()) return 0;
+  center_ = center_world;
+  const std::size_t want = std::min(min_free_bricks, pool_size_);
+  if (free_count_ >= want) return 0;
+  return EvictFarthest(want - free_count_, 0);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Queries.
+
+VoxelKey OccupancyMap::KeyOf(const Eigen::Vector3d& p) const noexcept {
+  return VoxelKey{static_cast<std::int32_t>(std::floor(p.x() * inv_res_)),
+                  static_cast<std::int32_t>(std::floor(p.y() * inv_res_)),
+                  static_cast<std::int32_t>(std::floor(p.z() * inv_res_))};
+}
+
+Eigen::Vector3d OccupancyMap::CenterOf(const VoxelKey& k) const noexcept {
+  const double r = config_.resolution_m;
+  return Eigen::Vector3d((k.x + 0.5) * r, (k.y + 0.5) * r, (k.z + 0.5) * r);
+}
+
+std::int16_t OccupancyMap::RawLogOdds(const VoxelKey& key) const noexcept {
+  Reader r(*this);
+  return r.RawLogOdds(key);
+}
+
+VoxelState OccupancyMap::State(const VoxelKey& key) const noexcept {
+  Reader r(*this);
+  return r.State(key);
+}
+
+const BrickData* OccupancyMap::Reader::Brick(std::int32_t bx, std::int32_t by,
+                                             std::int32_t bz) noexcept {
+  const std::uint64_t key = PackBrick(bx, by, bz);
+  if (key == last_key_) return last_;
+  last_key_ = key;
+  last_ = nullptr;
+  if (!map_->impl_) return nullptr;
+  const std::int32_t i = map_->FindBrick(key);
+  if (i >= 0) last_ = &map_->bricks_[static_cast<std::size_t>(i)];
+  return last_;
+}
+
+std::int16_t OccupancyMap::Reader::RawLogOdds(const VoxelKey& k) noexcept {
+  if (std::abs(k.x) >= kMaxVoxelCoord || std::abs(k.y) >= kMaxVoxelCoord ||
+      std::abs(k.z) >= kMaxVoxelCoord) {
+    return kUnknownLogOdds;
+  }
+  const BrickData* b = Brick(FloorDiv8(k.x), FloorDiv8(k.y), FloorDiv8(k.z));
+  if (b == nullptr) return kUnknownLogOdds;
+  return b->v[(k.x & 7) + 8 * (k.y & 7) + 64 * (k.z & 7)];
+}
+
+VoxelState OccupancyMap::Reader::State(const VoxelKey& k) noexcept {
+  const std::int16_t v = RawLogOdds(k);
+  if (v == kUnknownLogOdds) return VoxelState::kUnknown;
+  return v >= map_->threshold_q_ ? VoxelState::kOccupied : VoxelState::kFree;
+}
+
+Status OccupancyMap::MergeMaxLogOdds(const VoxelKey& k, float log_odds) noexcept {
+  if (!impl_) return Status::Error(StatusCode::kInvalidArgument, "map: not planned");
+  if (std::abs(k.x) >= kMaxVoxelCoord || std::abs(k.y) >= kMaxVoxelCoord ||
+      std::abs(k.z) >= kMaxVoxelCoord) {
+    return Status::Error(StatusCode::kOutOfRange, "map: voxel ({}, {}, {}) outside the grid", k.x,
+                         k.y, k.z);
+  }
+  if (!std::isfinite(log_odds)) {
+    return Status::Error(StatusCode::kInvalidArgument, "map: non-finite log-odds");
+  }
+  double q = std::floor(static_cast<double>(log_odds) * kLogOddsScale);
+  q = std::min<double>(std::max<double>(q, clamp_min_q_), clamp_max_q_);
+  const std::uint64_t key = PackBrick(FloorDiv8(k.x), FloorDiv8(k.y), FloorDiv8(k.z));
+  std::int32_t index = FindBrick(key);
+  if (index < 0) {
+    index = AllocateBrick(key);
+    if (index < 0) {
+      return Status::Error(StatusCode::kBudgetExceeded, "map: brick pool full ({} bricks)",
+                           pool_size_);
+    }
+  }
+  BrickData& b = bricks_[static_cast<std::size_t>(index)];
+  const int lx = k.x & 7, ly = k.y & 7, lz = k.z & 7;
+  std::int16_t& v = b.v[lx + 8 * ly + 64 * lz];
+  const auto nq = static_cast<std::int16_t>(q);
+  if (v == kUnknownLogOdds || nq > v) v = nq;
+  const auto bit = static_cast<std::uint8_t>(1u << lz);
+  if (v >= threshold_q_) {
+    b.occupied_columns[lx + 8 * ly] =
+        static_cast<std::uint8_t>(b.occupied_columns[lx + 8 * ly] | bit);
+  } else {
+    b.occupied_columns[lx + 8 * ly] =
+        static_cast<std::uint8_t>(b.occupied_columns[lx + 8 * ly] & ~bit);
+  }
+  return Status::Ok();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Integration.
+
+namespace {
+
+inline void SetBit(std::uint8_t* bits, std::int64_t lin) noexcept {
+  bits[lin >> 3] = static_cast<std::uint8_t>(bits[lin >> 3] | (1u << (lin & 7)));
+}
+inline bool TestBit(const std::uint8_t* bits, std::int64_t lin) noexcept {
+  return (bits[lin >> 3] >> (lin & 7)) & 1u;
+}
+
+// The inner loop of the ray walk: SegmentWalker::Advance (same comparisons, same ties) with the
+// state in registers. Marks the first n voxels of the chain starting at scratch index `lin` and
+// returns the index of the last (n-th step) voxel, unmarked. Kept out of line so the loop gets
+// the registers to itself. Precondition: n >= 1.
+[[gnu::noinline]] std::int64_t MarkChain(std::uint8_t* bits, std::int64_t lin, std::uint32_t n,
+                                         const std::uint64_t* t, const std::uint64_t* dt,
+                                         const std::int64_t* stride) noexcept {
+  std::uint64_t tx = t[0], ty = t[1], tz = t[2];
+  SetBit(bits, lin);
+  for (std::uint32_t left = n - 1; left != 0; --left) {
+    if (tx <= ty && tx <= tz) {
+      lin += stride[0];
+      tx += dt[0];
+    } else if (ty <= tz) {
+      lin += stride[1];
+      ty += dt[1];
+    } else {
+      lin += stride[2];
+      tz += dt[2];
+    }
+    SetBit(bits, lin);
+  }
+  if (tx <= ty && tx <= tz) {
+    lin += stride[0];
+  } else if (ty <= tz) {
+    lin += stride[1];
+  } else {
+    lin += stride[2];
+  }
+  return lin;
+}
+
+}  // namespace
+
+void OccupancyMap::Impl::WalkRange(std::size_t begin, std::size_t end, int t) noexcept {
+  const MapConfig& c = map->config_;
+  const double inv = map->inv_res_;
+  const double range = c.max_range_m;
+  const double range2 = range * range;
+  const double clear_range = c.no_return_clear_range_m;
+  const bool shed = c.load_shedding;
+  const int shed_after = c.shed_after_voxels;
+  std::uint8_t* miss_bits = reinterpret_cast<std::uint8_t*>(miss[t].get());
+  std::uint8_t* hit_bits = reinterpret_cast<std::uint8_t*>(hit[t].get());
+  ThreadStats& st = stats[t];
+  const std::int64_t stride_axis[3] = {1, nx, static_cast<std::int64_t>(nx) * ny};
+  SegmentWalker w;
+  std::int32_t box_lo[3] = {st.box_lo[0], st.box_lo[1], st.box_lo[2]};
+  std::int32_t box_hi[3] = {st.box_hi[0], st.box_hi[1], st.box_hi[2]};
+  // A chain lies in the box of its first and last voxel.
+  auto grow_box = [&](const SegmentWalker& sw) {
+    for (int i = 0; i < 3; ++i) {
+      const std::int32_t a = sw.start()[i] - lo[i], b = sw.end()[i] - lo[i];
+      box_lo[i] = std::min(box_lo[i], std::min(a, b));
+      box_hi[i] = std::max(box_hi[i], std::max(a, b));
+    }
+  };
+
+  for (std::size_t r = begin; r < end; ++r) {
+    const ScanRay& ray = rays[r];
+    if (!Finite3(ray.ox, ray.oy, ray.oz) || !Finite3(ray.ex, ray.ey, ray.ez)) {
+      ++st.skipped;
+      continue;
+    }
+    const double o[3] = {ray.ox, ray.oy, ray.oz};
+    const double d[3] = {static_cast<double>(ray.ex) - o[0], static_cast<double>(ray.ey) - o[1],
+                         static_cast<double>(ray.ez) - o[2]};
+    const double dist2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    bool is_hit = false;
+    double e[3];
+    if (ray.no_return != 0) {
+      if (!(clear_range > 0.0) || !(dist2 > 0.0)) {
+        ++st.skipped;
+        continue;
+      }
+      const double f = clear_range / std::sqrt(dist2);
+      for (int i = 0; i < 3; ++i) e[i] = o[i] + d[i] * f;
+      ++st.no_return_cleared;
+    } else if (dist2 <= range2) {
+      e[0] = ray.ex;
+      e[1] = ray.ey;
+      e[2] = ray.ez;
+      is_hit = true;
+    } else {
+      const double f = range / std::sqrt(dist2);
+      for (int i = 0; i < 3; ++i) e[i] = o[i] + d[i] * f;
+      ++st.cut;
+    }
+    const double a[3] = {o[0] * inv, o[1] * inv, o[2] * inv};
+    const double b[3] = {e[0] * inv, e[1] * inv, e[2] * inv};
+    if (!InGrid(a[0], a[1], a[2]) || !InGrid(b[0], b[1], b[2])) {
+      ++st.skipped;
+      continue;
+    }
+    if (!shed) {
+      w.Init(a[0], a[1], a[2], b[0], b[1], b[2]);
+      grow_box(w);
+      const std::int32_t* s0 = w.start();
+      std::int64_t lin =
+          (static_cast<std::int64_t>(s0[2] - lo[2]) * ny + (s0[1] - lo[1])) * nx + (s0[0] - lo[0]);
+      const std::int64_t stride[3] = {stride_axis[0] * w.step()[0], stride_axis[1] * w.step()[1],
+                                      stride_axis[2] * w.step()[2]};
+      const std::uint32_t n = w.steps();
+      if (n > 0) {
+        lin = MarkChain(miss_bits, lin, n, w.t(), w.dt(), stride);
+      }
+      if (is_hit) {
+        SetBit(miss_bits, lin);
+        SetBit(hit_bits, lin);
+      }
+    } else {
+      // Walk from the end back to the origin (Voxblox order): the voxels near the end point are
+      // always updated; the converging part near the sensor is where rays stop.
+      w.Init(b[0], b[1], b[2], a[0], a[1], a[2]);
+      grow_box(w);
+      const std::int32_t* s0 = w.start();
+      std::int64_t lin =
+          (static_cast<std::int64_t>(s0[2] - lo[2]) * ny + (s0[1] - lo[1])) * nx + (s0[0] - lo[0]);
+      const std::int64_t stride[3] = {stride_axis[0] * w.step()[0], stride_axis[1] * w.step()[1],
+                                      stride_axis[2] * w.step()[2]};
+      if (is_hit) {
+        SetBit(miss_bits, lin);
+        SetBit(hit_bits, lin);
+      }
+      const std::uint32_t n = w.steps();
+      int consecutive = 0;
+      for (std::uint32_t i = 1; i <= n; ++i) {
+        lin += stride[w.Advance()];
+        if (TestBit(miss_bits, lin)) {
+          if (++consecutive > shed_after) {
+            ++st.shed_rays;
+            st.shed_voxels += n - i;
+            break;
+          }
+        } else {
+          consecutive = 0;
+          SetBit(miss_bits, lin);
+        }
+      }
+    }
+  }
+  for (int i = 0; i < 3; ++i) {
+    st.box_lo[i] = box_lo[i];
+    st.box_hi[i] = box_hi[i];
+  }
+}
+
+void OccupancyMap::Impl::WalkJob(void* ctx, int t) noexcept {
+  Impl& s = *static_cast<Impl*>(ctx);
+  for (;;) {
+    const std::size_t c = s.next_chunk.fetch_add(1, std::memory_order_relaxed);
+    const std::size_t begin = c * kRayChunk;
+    if (begin >= s.ray_count) break;
+    s.WalkRange(begin, std::min(s.ray_count, begin + kRayChunk), t);
+  }
+}
+
+void OccupancyMap::Impl::FindTouchedJob(void* ctx, int) noexcept {
+  Impl& s = *static_cast<Impl*>(ctx);
+  const int T = s.threads;
+  const std::int32_t row_words = s.nx / 64;
+  std::uint64_t acc[kMaxScratchEdge / 64];
+  for (;;) {
+    const std::size_t c = s.next_chunk.fetch_add(1, std::memory_order_relaxed);
+    const std::int32_t bz = s.brick_lo[2] + static_cast<std::int32_t>(c);
+    if (bz > s.brick_hi[2]) break;
+    std::int32_t* out = s.slab_touched.get() + static_cast<std::size_t>(bz) * s.nbx * s.nby;
+    std::uint32_t count = 0;
+    const std::int32_t w_lo = s.brick_lo[0] / 8, w_hi = s.brick_hi[0] / 8;
+    for (std::int32_t by = s.brick_lo[1]; by <= s.brick_hi[1]; ++by) {
+      for (std::int32_t w = w_lo; w <= w_hi; ++w) acc[w] = 0;
+      for (std::int32_t lz = 0; lz < kBrickEdge; ++lz) {
+        for (std::int32_t ly = 0; ly < kBrickEdge; ++ly) {
+          const std::size_t row =
+              (static_cast<std::size_t>(bz * kBrickEdge + lz) * s.ny + (by * kBrickEdge + ly)) *
+              static_cast<std::size_t>(row_words);
+          for (int u = 0; u < T; ++u) {
+            const std::uint64_t* m = s.miss[u].get() + row;
+            for (std::int32_t w = w_lo; w <= w_hi; ++w) acc[w] |= m[w];
+          }
+        }
+      }
+      for (std::int32_t w = w_lo; w <= w_hi; ++w) {
+        std::uint64_t a = acc[w];
+        while (a != 0) {
+          const int bit = __builtin_ctzll(a);
+          const int byte = bit >> 3;
+          a &= ~(std::uint64_t{0xFF} << (byte * 8));
+          const std::int32_t bx = w * 8 + byte;
+          out[count++] = (bz * s.nby + by) * s.nbx + bx;
+        }
+      }
+    }
+    s.slab_count[bz] = count;
+  }
+}
+
+void OccupancyMap::Impl::ApplyJob(void* ctx, int t) noexcept {
+  Impl& s = *static_cast<Impl*>(ctx);
+  OccupancyMap& m = *s.map;
+  const int T = s.threads;
+  const std::size_t row_bytes = static_cast<std::size_t>(s.nx / 8);
+  std::uint8_t* miss_bits[MapConfig::kMaxThreads];
+  std::uint8_t* hit_bits[MapConfig::kMaxThreads];
+  for (int u = 0; u < T; ++u) {
+    miss_bits[u] = reinterpret_cast<std::uint8_t*>(s.miss[u].get());
+    hit_bits[u] = reinterpret_cast<std::uint8_t*>(s.hit[u].get());
+  }
+  const std::int16_t hit_q = m.hit_q_, miss_q = m.miss_q_;
+  const std::int16_t cmin = m.clamp_min_q_, cmax = m.clamp_max_q_, thr = m.threshold_q_;
+  std::uint64_t hits = 0, misses = 0;
+  for (;;) {
+    const std::size_t chunk = s.next_chunk.fetch_add(1, std::memory_order_relaxed);
+    const std::size_t begin = chunk * kBrickChunk;
+    if (begin >= s.touched_count) break;
+    const std::size_t end = std::min(s.touched_count, begin + kBrickChunk);
+    for (std::size_t i = begin; i < end; ++i) {
+      const std::int32_t sb = s.touched[i];
+      const std::int32_t bx = sb % s.nbx;
+      const std::int32_t by = (sb / s.nbx) % s.nby;
+      const std::int32_t bz = sb / (s.nbx * s.nby);
+      const std::int32_t target = s.target[i];
+      BrickData* brick = target >= 0 ? &m.bricks_[static_cast<std::size_t>(target)] : nullptr;
+      for (int lz = 0; lz < kBrickEdge; ++lz) {
+        for (int ly = 0; ly < kBrickEdge; ++ly) {
+          const std::size_t off =
+              (static_cast<std::size_t>(bz * kBrickEdge + lz) * s.ny + (by * kBrickEdge + ly)) *
+                  row_bytes +
+              static_cast<std::size_t>(bx);
+          // hit bits are a subset of miss bits, so an empty miss row means an empty hit row.
+          unsigned mb = 0, hb = 0;
+          for (int u = 0; u < T; ++u) {
+            const unsigned m1 = miss_bits[u][off];
+            if (m1 == 0) continue;
+            mb |= m1;
+            hb |= hit_bits[u][off];
+            miss_bits[u][off] = 0;
+            hit_bits[u][off] = 0;
+          }
+          if (mb == 0 || brick == nullptr) continue;
+          const int base = 8 * ly + 64 * lz;
+          const int col = 8 * ly;
+          const unsigned zbit = 1u << lz;
+          unsigned occ_set = 0, occ_clear = 0;
+          while (mb != 0) {
+            const int lx = __builtin_ctz(mb);
+            mb &= mb - 1;
+            const bool is_hit = (hb >> lx) & 1u;
+            std::int16_t& v = brick->v[base + lx];
+            std::int32_t n = (v == kUnknownLogOdds ? 0 : v) + (is_hit ? hit_q : miss_q);
+            n = n < cmin ? cmin : (n > cmax ? cmax : n);
+            v = static_cast<std::int16_t>(n);
+            if (n >= thr) {
+              occ_set |= 1u << lx;
+            } else {
+              occ_clear |= 1u << lx;
+            }
+            hits += is_hit ? 1 : 0;
+            misses += is_hit ? 0 : 1;
+          }
+          for (int lx = 0; lx < kBrickEdge; ++lx) {
+            std::uint8_t& c = brick->occupied_columns[col + lx];
+            if ((occ_set >> lx) & 1u) c = static_cast<std::uint8_t>(c | zbit);
+            if ((occ_clear >> lx) & 1u) c = static_cast<std::uint8_t>(c & ~zbit);
+          }
+        }
+      }
+    }
+  }
+  s.stats[t].hits += hits;
+  s.stats[t].misses += misses;
+}
+
+Status OccupancyMap::Integrate(const ScanRay* rays, std::size_t count,
+                               const Eigen::Vector3d& center_world, ScanStats* stats) noexcept {
+  if (!impl_) return Status::Error(StatusCode::kInvalidArgument, "map: Integrate before Plan");
+  if (!center_world.allFinite()) {
+    ++counters_.scans_rejected;
+    return Status::Error(StatusCode::kInvalidArgument, "map: non-finite centre");
+  }
+  if (count > config_.max_rays_per_scan) {
+    ++counters_.scans_rejected;
+    return Status::Error(StatusCode::kBudgetExceeded, "map: {} rays > max_rays_per_scan {}", count,
+                         config_.max_rays_per_scan);
+  }
+  if (count > 0 && rays == nullptr) {
+    ++counters_.scans_rejected;
+    return Status::Error(StatusCode::kInvalidArgument, "map: null rays");
+  }
+  Impl& s = *impl_;
+  // Origin box of the finite rays; decides where the scratch cube sits.
+  double mn[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL};
+  double mx[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+  for (std::size_t i = 0; i < count; ++i) {
+    const ScanRay& r = rays[i];
+    if (!Finite3(r.ox, r.oy, r.oz)) continue;
+    const double o[3] = {r.ox * inv_res_, r.oy * inv_res_, r.oz * inv_res_};
+    for (int k = 0; k < 3; ++k) {
+      mn[k] = std::min(mn[k], o[k]);
+      mx[k] = std::max(mx[k], o[k]);
+    }
+  }
+  ScanStats local;
+  local.rays = count;
+  center_ = center_world;
+  if (!(mn[0] <= mx[0])) {  // no finite origin
+    local.rays_skipped = count;
+    counters_.scans += 1;
+    counters_.rays += count;
+    counters_.rays_skipped += count;
+    if (stats) *stats = local;
+    return Status::Ok();
+  }
+  const double lim = static_cast<double>(kMaxVoxelCoord);
+  for (int k = 0; k < 3; ++k) {
+    if (!(std::fabs(mn[k]) < lim && std::fabs(mx[k]) < lim)) {
+      ++counters_.scans_rejected;
+      return Status::Error(StatusCode::kOutOfRange, "map: sensor origins outside the grid");
+    }
+    const std::int32_t lo = static_cast<std::int32_t>(std::floor(mn[k])) - s.range_vox - 2;
+    const std::int32_t hi = static_cast<std::int32_t>(std::floor(mx[k])) + s.range_vox + 2;
+    const std::int32_t lo8 = lo & ~(kBrickEdge - 1);
+    const std::int32_t n = k == 0 ? s.nx : (k == 1 ? s.ny : s.nz);
+    if (hi - lo8 >= n) {
+      ++counters_.scans_rejected;
+      return Status::Error(StatusCode::kBudgetExceeded,
+                           "map: sensor origins of one scan spread {:.2f} m along axis {} > "
+                           "max_origin_spread_m {}",
+                           (mx[k] - mn[k]) * config_.resolution_m, k, config_.max_origin_spread_m);
+    }
+    s.lo[k] = lo8;
+  }
+
+  if (++scan_id_ == 0) scan_id_ = 1;
+  s.rays = rays;
+  s.ray_count = count;
+  for (int t = 0; t < s.threads; ++t) s.stats[t] = ThreadStats{};
+
+  // Phase 1: walk.
+  s.next_chunk.store(0, std::memory_order_relaxed);
+  s.pool.Run(&Impl::WalkJob, &s);
+  // Phase 2: touched bricks, inside the union of the threads' boxes.
+  for (int i = 0; i < 3; ++i) {
+    std::int32_t blo = INT32_MAX, bhi = INT32_MIN;
+    for (int t = 0; t < s.threads; ++t) {
+      blo = std::min(blo, s.stats[t].box_lo[i]);
+      bhi = std::max(bhi, s.stats[t].box_hi[i]);
+    }
+    s.brick_lo[i] = blo > bhi ? 0 : blo >> kBrickShift;
+    s.brick_hi[i] = blo > bhi ? -1 : bhi >> kBrickShift;
+  }
+  // Serial: with the box it reads little memory, and one fork-join less per scan matters more
+  // on a loaded machine than the parallel speed-up of this phase.
+  s.next_chunk.store(0, std::memory_order_relaxed);
+  Impl::FindTouchedJob(&s, 0);
+  // Phase 3: resolve bricks (serial, scratch order).
+  std::size_t k = 0;
+  std::size_t missing = 0;
+  for (std::int32_t slab = s.brick_lo[2]; slab <= s.brick_hi[2]; ++slab) {
+    const std::int32_t* list =
+        s.slab_touched.get() + static_cast<std::size_t>(slab) * s.nbx * s.nby;
+    for (std::size_t i = 0; i < s.slab_count[slab]; ++i) {
+      const std::int32_t sb = list[i];
+      const std::int32_t bx = sb % s.nbx + (s.lo[0] >> kBrickShift);
+      const std::int32_t by = (sb / s.nbx) % s.nby + (s.lo[1] >> kBrickShift);
+      const std::int32_t bz = sb / (s.nbx * s.nby) + (s.lo[2] >> kBrickShift);
+      const std::int32_t idx = FindBrick(PackBrick(bx, by, bz));
+      if (idx >= 0) {
+        brick_stamp_[static_cast<std::size_t>(idx)] = scan_id_;
+      } else {
+        ++missing;
+      }
+      s.touched[k] = sb;
+      s.target[k] = idx;
+      ++k;
+    }
+  }
+  s.touched_count = k;
+  local.bricks_touched = k;
+  if (missing > free_count_) {
+    const std::size_t wanted = std::max(missing - free_count_, pool_size_ / 32);
+    local.bricks_evicted = EvictFarthest(wanted, scan_id_);
+  }
+  if (missing > 0) {
+    for (std::size_t i = 0; i < k; ++i) {
+      if (s.target[i] >= 0) continue;
+      const std::int32_t sb = s.touched[i];
+      const std::int32_t bx = sb % s.nbx + (s.lo[0] >> kBrickShift);
+      const std::int32_t by = (sb / s.nbx) % s.nby + (s.lo[1] >> kBrickShift);
+      const std::int32_t bz = sb / (s.nbx * s.nby) + (s.lo[2] >> kBrickShift);
+      const std::int32_t idx = AllocateBrick(PackBrick(bx, by, bz));
+      if (idx >= 0) {
+        brick_stamp_[static_cast<std::size_t>(idx)] = scan_id_;
+        ++local.bricks_allocated;
+      } else {
+        ++local.bricks_dropped;
+      }
+      s.target[i] = idx;
+    }
+  }
+  // Phase 4: apply and clear the scratch.
+  s.next_chunk.store(0, std::memory_order_relaxed);
+  s.pool.Run(&Impl::ApplyJob, &s);
+
+  for (int t = 0; t < s.threads; ++t) {
+    const ThreadStats& st = s.stats[t];
+    local.rays_skipped += st.skipped;
+    local.rays_cut += st.cut;
+    local.no_return_cleared += st.no_return_cleared;
+    local.voxels_hit += st.hits;
+    local.voxels_missed += st.misses;
+    local.shed_rays += st.shed_rays;
+    local.shed_voxels += st.shed_voxels;
+  }
+  counters_.scans += 1;
+  counters_.rays += count;
+  counters_.rays_skipped += local.rays_skipped;
+  counters_.bricks_dropped += local.bricks_dropped;
+  counters_.shed_rays += local.shed_rays;
+  counters_.shed_voxels += local.shed_voxels;
+  if (stats) *stats = local;
+  return Status::Ok();
+}
+
+}  // namespace voxtrav::map
