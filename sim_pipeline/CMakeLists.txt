@@ -7,7 +7,30 @@ target_link_libraries(voxtrav_sim_pipeline PUBLIC voxtrav::common voxtrav::ddsid
                                                   Threads::Threads
                                            PRIVATE assimp::assimp)
 
+# Labelling (src/labels): MuJoCo 2.2.2 for the physics backend, urdfdom for the robot's collision
+# bodies, HDF5 (C API) for the label files. Assets copied from ../shared live in assets/.
+find_package(mujoco REQUIRED)
+# Debian 12's mujoco config lists /usr/include/libqhull_r/ (from libqhull-dev, which libmujoco-dev
+# does not depend on) in its include path; MuJoCo's public headers do not need it, so drop it when absent.
+get_target_property(_mujoco_inc mujoco::mujoco INTERFACE_INCLUDE_DIRECTORIES)
+foreach(_dir IN LISTS _mujoco_inc)
+  if(NOT EXISTS "${_dir}")
+    list(REMOVE_ITEM _mujoco_inc "${_dir}")
+  endif()
+endforeach()
+set_target_properties(mujoco::mujoco PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_mujoco_inc}")
+find_package(urdfdom REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+target_link_libraries(voxtrav_sim_pipeline PRIVATE mujoco::mujoco urdfdom::urdfdom_model
+                                                   ${HDF5_C_LIBRARIES})
+target_include_directories(voxtrav_sim_pipeline SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
+target_compile_definitions(voxtrav_sim_pipeline PRIVATE
+  VOXTRAV_SIM_ASSET_DIR="${CMAKE_CURRENT_SOURCE_DIR}/assets")
+
 if(VOXTRAV_BUILD_TOOLS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tools/voxtrav_lidar_sim.cpp)
   voxtrav_tool(voxtrav-lidar-sim SOURCES tools/voxtrav_lidar_sim.cpp
                LIBS voxtrav::sim_pipeline voxtrav::runtime CLI11::CLI11)
+endif()
+if(VOXTRAV_BUILD_TOOLS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tools/voxtrav_sim.cpp)
+  voxtrav_tool(voxtrav-sim SOURCES tools/voxtrav_sim.cpp LIBS voxtrav::sim_pipeline CLI11::CLI11)
 endif()

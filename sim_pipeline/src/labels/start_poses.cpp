@@ -1,0 +1,260 @@
+#include "voxtrav/sim/labels/start_poses.hpp"
+
+#include <urdf_parser/urdf_parser.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <functional>
+
+namespace voxtrav::sim::labels {
+namespace {
+
+Eigen::Isometry3d ToIso(const urdf::Pose& p) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Quaterniond(p.rotation.w, p.rotation.x, p.rotation.y, p.rotation.z).normalized().toRotationMatrix();
+  T.translation() = Eigen::Vector3d(p.position.x, p.position.y, p.position.z);
+  return T;
+}
+
+bool EndsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+// Points within `spacing` of the body's surface on a lattice of `spacing` over its local bounds,
+// plus the centre: every point of the surface is within spacing * sqrt(3) / 2 of a sample.
+std::vector<Eigen::Vector3d> SampleBody(const Primitive& body_base, double spacing) {
+  Primitive local = body_base;
+  local.T_world_prim = Eigen::Isometry3d::Identity();
+  Eigen::Vector3d he;
+  switch (local.shape) {
+    case Shape::kBox: he = 0.5 * local.size; break;
+    case Shape::kCylinder: he = Eigen::Vector3d(local.size.x(), local.size.x(), 0.5 * local.size.y()); break;
+    case Shape::kSphere: he = Eigen::Vector3d::Constant(local.size.x()); break;
+    case Shape::kCapsule: he = Eigen::Vector3d(local.size.x(), local.size.x(), 0.5 * local.size.y() + local.size.x()); break;
+  }
+  std::vector<Eigen::Vector3d> pts{body_base.T_world_prim.translation()};
+  const Eigen::Vector3i n = (2.0 * he / spacing).array().ceil().cast<int>().max(1);
+  for (int i = 0; i <= n.x(); ++i) {
+    for (int j = 0; j <= n.y(); ++j) {
+      for (int k = 0; k <= n.z(); ++k) {
+        const Eigen::Vector3d q = -he + Eigen::Vector3d(2.0 * he.x() * i / n.x(), 2.0 * he.y() * j / n.y(), 2.0 * he.z() * k / n.z());
+        const double sd = local.SignedDistance(q);
+        if (sd <= 0.0 && sd > -spacing) pts.push_back(body_base.T_world_prim * q);
+      }
+    }
+  }
+  return pts;
+}
+
+}  // namespace
+
+const char* PoseRejectName(PoseReject r) noexcept {
+  switch (r) {
+    case PoseReject::kNone: return "none";
+    case PoseReject::kNoGround: return "no_ground";
+    case PoseReject::kTilt: return "tilt";
+    case PoseReject::kUneven: return "uneven";
+    case PoseReject::kSpawnCollision: return "spawn_collision";
+  }
+  return "?";
+}
+
+Status LoadRobotBodies(const std::string& urdf_path, const std::vector<std::string>& joints,
+                       const std::vector<double>& angles, RobotBodies* out, const std::string& base_link,
+                       const std::string& foot_suffix) {
+  if (joints.size() != angles.size()) return Status::Error(StatusCode::kInvalidArgument, "joints / angles size mismatch");
+  if (!std::ifstream(urdf_path)) return Status::Error(StatusCode::kNotFound, "cannot open URDF {}", urdf_path);
+  const urdf::ModelInterfaceSharedPtr model = urdf::parseURDFFile(urdf_path);
+  if (!model) return Status::Error(StatusCode::kCorrupt, "{}: urdfdom cannot parse it", urdf_path);
+  const urdf::LinkConstSharedPtr base = model->getLink(base_link);
+  if (!base) return Status::Error(StatusCode::kNotFound, "{}: no link '{}'", urdf_path, base_link);
+  for (const std::string& j : joints) {
+    if (!model->getJoint(j)) return Status::Error(StatusCode::kNotFound, "{}: no joint '{}'", urdf_path, j);
+  }
+  RobotBodies r;
+  Status err;
+  std::function<void(const urdf::LinkConstSharedPtr&, const Eigen::Isometry3d&)> visit =
+      [&](const urdf::LinkConstSharedPtr& link, const Eigen::Isometry3d& T_base_link) {
+        for (const urdf::CollisionSharedPtr& c : link->collision_array) {
+          if (!c || !c->geometry) continue;
+          Primitive p;
+          p.T_world_prim = T_base_link * ToIso(c->origin);
+          switch (c->geometry->type) {
+            case urdf::Geometry::BOX: {
+              const auto* b = static_cast<const urdf::Box*>(c->geometry.get());
+              p.shape = Shape::kBox;
+              p.size = Eigen::Vector3d(b->dim.x, b->dim.y, b->dim.z);
+              break;
+            }
+            case urdf::Geometry::CYLINDER: {
+              const auto* b = static_cast<const urdf::Cylinder*>(c->geometry.get());
+              p.shape = Shape::kCylinder;
+              p.size = Eigen::Vector3d(b->radius, b->length, 0.0);
+              break;
+            }
+            case urdf::Geometry::SPHERE: {
+              const auto* b = static_cast<const urdf::Sphere*>(c->geometry.get());
+              p.shape = Shape::kSphere;
+              p.size = Eigen::Vector3d(b->radius, 0.0, 0.0);
+              break;
+            }
+            case urdf::Geometry::MESH:
+              err = Status::Error(StatusCode::kUnsupported, "{}: link {} has a mesh collision body", urdf_path, link->name);
+              continue;
+          }
+          r.bodies.push_back(p);
+          r.links.push_back(link->name);
+          r.is_foot.push_back(EndsWith(link->name, foot_suffix) ? 1 : 0);
+        }
+        for (const urdf::JointSharedPtr& j : link->child_joints) {
+          Eigen::Isometry3d T = T_base_link * ToIso(j->parent_to_joint_origin_transform);
+          const auto it = std::find(joints.begin(), joints.end(), j->name);
+          const double q = it == joints.end() ? 0.0 : angles[static_cast<std::size_t>(it - joints.begin())];
+          const Eigen::Vector3d axis(j->axis.x, j->axis.y, j->axis.z);
+          if ((j->type == urdf::Joint::REVOLUTE || j->type == urdf::Joint::CONTINUOUS) && axis.norm() > 0) {
+            T = T * Eigen::AngleAxisd(q, axis.normalized());
+          } else if (j->type == urdf::Joint::PRISMATIC) {
+            T = T * Eigen::Translation3d(q * axis);
+          }
+          const urdf::LinkConstSharedPtr child = model->getLink(j->child_link_name);
+          if (child) visit(child, T);
+        }
+      };
+  visit(base, Eigen::Isometry3d::Identity());
+  VOXTRAV_RETURN_IF_ERROR(err);
+  double lowest = 1e300;
+  for (std::size_t i = 0; i < r.bodies.size(); ++i) {
+    if (!r.is_foot[i]) continue;
+    const Primitive& f = r.bodies[i];
+    const Eigen::Vector3d c = f.T_world_prim.translation();
+    const double rad = f.shape == Shape::kSphere ? f.size.x() : 0.0;
+    r.feet.push_back(c - Eigen::Vector3d(0, 0, rad));
+    lowest = std::min(lowest, c.z() - rad);
+  }
+  if (r.feet.size() < 3) {
+    return Status::Error(StatusCode::kInvalidArgument, "{}: {} foot bodies (links *{}), need >= 3", urdf_path,
+                         r.feet.size(), foot_suffix);
+  }
+  r.base_height = -lowest;
+  for (const Primitive& b : r.bodies) {
+    r.samples.push_back(SampleBody(b, 0.03));
+    const Eigen::Vector3d c = b.T_world_prim.translation();
+    double rad = 0.0;
+    for (const Eigen::Vector3d& q : r.samples.back()) rad = std::max(rad, (q - c).norm());
+    r.centres.push_back(c);
+    r.radii.push_back(rad);
+  }
+  *out = std::move(r);
+  return Status::Ok();
+}
+
+std::vector<SupportVoxel> FindSupportVoxels(const VoxelGrid& g, const StartPoseOptions& o) {
+  std::vector<SupportVoxel> out;
+  std::uint64_t rng = MixSeed(o.seed, 0x5u);
+  const int stride = std::max(1, o.stride);
+  for (int iy = 0; iy < g.ny; iy += stride) {
+    for (int ix = 0; ix < g.nx; ix += stride) {
+      for (int iz = 0; iz < g.nz; ++iz) {
+        if (!g.Occupied(ix, iy, iz)) continue;
+        bool free = true;
+        for (int k = 1; k <= o.free_above && free; ++k) free = iz + k < g.nz && !g.Occupied(ix, iy, iz + k);
+        if (!free) continue;
+        if (g.Center(ix, iy, iz).z() < o.z_min) continue;
+        if (o.fraction < 1.0 && Uniform01(&rng) >= o.fraction) continue;
+        out.push_back({ix, iy, iz});
+      }
+    }
+  }
+  return out;
+}
+
+double GroundMaxGradient(const Heightfield& g) noexcept {
+  double m = 0.0;
+  for (int iy = 0; iy < g.ny(); ++iy) {
+    for (int ix = 0; ix < g.nx(); ++ix) {
+      if (ix + 1 < g.nx()) m = std::max(m, std::fabs(g.vertex(ix + 1, iy) - g.vertex(ix, iy)) / g.spacing());
+      if (iy + 1 < g.ny()) m = std::max(m, std::fabs(g.vertex(ix, iy + 1) - g.vertex(ix, iy)) / g.spacing());
+    }
+  }
+  // The bilinear surface's gradient inside a cell is bounded by its edge slopes (per axis).
+  return std::sqrt(2.0) * m;
+}
+
+bool SpawnCollides(const TerrainScene& t, const RobotBodies& robot, const Eigen::Isometry3d& T_world_base,
+                   double margin, double ground_gradient) noexcept {
+  const Eigen::Vector3d c = T_world_base.translation();
+  const double reach = 1.0;
+  for (std::size_t b = 0; b < robot.bodies.size(); ++b) {
+    if (robot.is_foot[b]) continue;
+    if (ground_gradient >= 0.0) {
+      // Every point p within r of the centre q satisfies p.z - h(p) >= q.z - r - h(q) - G r.
+      const Eigen::Vector3d q = T_world_base * robot.centres[b];
+      const double r = robot.radii[b];
+      if (q.z() - r - t.GroundHeight(q.x(), q.y()) - ground_gradient * r > margin) continue;
+    }
+    for (const Eigen::Vector3d& p_base : robot.samples[b]) {
+      const Eigen::Vector3d p = T_world_base * p_base;
+      if (p.z() < t.GroundHeight(p.x(), p.y()) + margin) return true;
+    }
+  }
+  for (const Primitive& prim : t.primitives) {
+    const Eigen::AlignedBox3d bb = prim.WorldBounds();
+    if (bb.min().x() > c.x() + reach || bb.max().x() < c.x() - reach || bb.min().y() > c.y() + reach ||
+        bb.max().y() < c.y() - reach || bb.min().z() > c.z() + reach || bb.max().z() < c.z() - reach) {
+      continue;
+    }
+    for (std::size_t b = 0; b < robot.bodies.size(); ++b) {
+      if (robot.is_foot[b]) continue;
+      // The signed distance is 1-Lipschitz: a body whose bounding sphere is farther than margin
+      // from the primitive has no sample within margin.
+      if (prim.SignedDistance(T_world_base * robot.centres[b]) > robot.radii[b] + margin) continue;
+      for (const Eigen::Vector3d& p_base : robot.samples[b]) {
+        if (prim.SignedDistance(T_world_base * p_base) < margin) return true;
+      }
+    }
+  }
+  return false;
+}
+
+PoseReject PlacePose(const TerrainScene& terrain, const Scene& scene, const RobotBodies& robot,
+                     const Eigen::Vector3d& top, double yaw, const StartPoseOptions& o, StartPose* out) noexcept {
+  const double cy = std::cos(yaw), sy = std::sin(yaw);
+  const std::size_t nf = robot.feet.size();
+  Eigen::Matrix<double, Eigen::Dynamic, 3, 0, 8, 3> A(static_cast<Eigen::Index>(nf), 3);
+  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 8, 1> z(static_cast<Eigen::Index>(nf));
+  if (nf > 8) return PoseReject::kNoGround;
+  for (std::size_t i = 0; i < nf; ++i) {
+    const Eigen::Vector3d& f = robot.feet[i];
+    const double x = top.x() + cy * f.x() - sy * f.y();
+    const double y = top.y() + sy * f.x() + cy * f.y();
+    Hit hit;
+    const Eigen::Vector3d origin(x, y, top.z() + o.step_search);
+    if (!scene.Raycast(origin, Eigen::Vector3d(0, 0, -1), 0.0, o.step_search + o.max_drop, &hit)) return PoseReject::kNoGround;
+    const Eigen::Index r = static_cast<Eigen::Index>(i);
+    A(r, 0) = 1.0;
+    A(r, 1) = x - top.x();
+    A(r, 2) = y - top.y();
+    z(r) = hit.point.z();
+  }
+  const Eigen::Vector3d plane = (A.transpose() * A).ldlt().solve(A.transpose() * z);
+  const double dev = (A * plane - z).cwiseAbs().maxCoeff();
+  const double s_fwd = plane[1] * cy + plane[2] * sy;   // slope along the heading
+  const double s_left = -plane[1] * sy + plane[2] * cy;  // slope to the left
+  const double tilt = std::atan(std::hypot(plane[1], plane[2]));
+  if (tilt > o.max_tilt) return PoseReject::kTilt;
+  if (dev > o.max_foot_dev) return PoseReject::kUneven;
+  StartPose p;
+  p.yaw = yaw;
+  p.pitch = -std::atan(s_fwd);
+  p.roll = std::atan(s_left);
+  p.position = Eigen::Vector3d(top.x(), top.y(), plane[0] + robot.base_height / std::cos(tilt));
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = p.Orientation().toRotationMatrix();
+  T.translation() = p.position;
+  if (SpawnCollides(terrain, robot, T, o.margin, o.ground_gradient)) return PoseReject::kSpawnCollision;
+  *out = p;
+  return PoseReject::kNone;
+}
+
+}  // namespace voxtrav::sim::labels

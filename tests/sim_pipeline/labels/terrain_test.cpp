@@ -1,0 +1,158 @@
+// Terrain generation: determinism per seed, object counts scaled with area, diameters, floating
+// fraction, every library object, ground modes and the scene file round trip.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <set>
+
+#include "voxtrav/sim/labels/terrain.hpp"
+
+namespace vl = voxtrav::sim::labels;
+
+namespace {
+bool SameScene(const vl::TerrainScene& a, const vl::TerrainScene& b) {
+  if (a.primitives.size() != b.primitives.size() || a.objects.size() != b.objects.size()) return false;
+  if (a.ground.nx() != b.ground.nx() || a.ground.ny() != b.ground.ny()) return false;
+  for (int iy = 0; iy < a.ground.ny(); ++iy) {
+    for (int ix = 0; ix < a.ground.nx(); ++ix) {
+      if (a.ground.vertex(ix, iy) != b.ground.vertex(ix, iy)) return false;
+    }
+  }
+  for (std::size_t i = 0; i < a.primitives.size(); ++i) {
+    const auto& p = a.primitives[i];
+    const auto& q = b.primitives[i];
+    if (p.shape != q.shape || p.size != q.size || !(p.T_world_prim.matrix() == q.T_world_prim.matrix())) return false;
+  }
+  return true;
+}
+}  // namespace
+
+TEST(sim_pipeline_labels_terrain, DeterministicPerSeed) {
+  vl::TerrainConfig c;
+  c.size_x = c.size_y = 16.0;
+  vl::TerrainScene a, b, other;
+  ASSERT_TRUE(vl::GenerateTerrain(c, 11, &a).ok());
+  ASSERT_TRUE(vl::GenerateTerrain(c, 11, &b).ok());
+  ASSERT_TRUE(vl::GenerateTerrain(c, 12, &other).ok());
+  EXPECT_TRUE(SameScene(a, b));
+  EXPECT_FALSE(SameScene(a, other));
+}
+
+TEST(sim_pipeline_labels_terrain, CountsDiametersAndFloatingFollowTheConfig) {
+  vl::TerrainConfig c;  // 32 x 32 m: 300..1000 objects
+  vl::TerrainScene s;
+  ASSERT_TRUE(vl::GenerateTerrain(c, 3, &s).ok());
+  EXPECT_GE(s.objects.size(), 300u);
+  EXPECT_LE(s.objects.size(), 1000u);
+  int floating = 0, small = 0, large = 0;
+  std::set<int> types;
+  for (const auto& o : s.objects) {
+    floating += o.float_height > 0.0;
+    EXPECT_LE(o.float_height, 3.0);
+    EXPECT_GE(o.scale, 0.5);
+    EXPECT_LE(o.scale, 1.5);
+    small += o.diameter < 0.6;
+    large += o.diameter > 3.0;
+    types.insert(static_cast<int>(o.type));
+  }
+  const double frac = static_cast<double>(floating) / static_cast<double>(s.objects.size());
+  EXPECT_GT(frac, 0.05);
+  EXPECT_LT(frac, 0.16);
+  EXPECT_GT(small, large);  // spawn probability falls with diameter
+  EXPECT_EQ(types.size(), static_cast<std::size_t>(vl::ObjectType::kCount));
+  // Area scaling: an 8 x 8 m patch holds 1/16 of the count.
+  c.size_x = c.size_y = 8.0;
+  ASSERT_TRUE(vl::GenerateTerrain(c, 3, &s).ok());
+  EXPECT_GE(s.objects.size(), 18u);
+  EXPECT_LE(s.objects.size(), 63u);
+}
+
+TEST(sim_pipeline_labels_terrain, SteppedGroundIsQuantised) {
+  vl::TerrainConfig c;
+  c.size_x = c.size_y = 8.0;
+  c.ground_mode = vl::GroundMode::kStepped;
+  c.step_height = 0.2;
+  c.min_objects = c.max_objects = 0;
+  vl::TerrainScene s;
+  ASSERT_TRUE(vl::GenerateTerrain(c, 5, &s).ok());
+  std::set<long> levels;
+  for (int iy = 0; iy < s.ground.ny(); ++iy) {
+    for (int ix = 0; ix < s.ground.nx(); ++ix) {
+      const double h = s.ground.vertex(ix, iy) / 0.2;
+      EXPECT_NEAR(h, std::round(h), 1e-9);
+      levels.insert(std::lround(h));
+    }
+  }
+  EXPECT_GE(levels.size(), 2u);
+}
+
+TEST(sim_pipeline_labels_terrain, EveryLibraryObjectBuilds) {
+  for (int t = 0; t < static_cast<int>(vl::ObjectType::kCount); ++t) {
+    std::vector<vl::Primitive> prims;
+    std::uint64_t rng = 9;
+    const double d = vl::AppendObject(static_cast<vl::ObjectType>(t), 2.0, 1.0, 0.3, Eigen::Vector3d(1, 2, 0.5), &rng, &prims);
+    EXPECT_FALSE(prims.empty()) << vl::ObjectTypeName(static_cast<vl::ObjectType>(t));
+    EXPECT_GT(d, 0.1) << vl::ObjectTypeName(static_cast<vl::ObjectType>(t));
+    EXPECT_LT(d, 6.0) << vl::ObjectTypeName(static_cast<vl::ObjectType>(t));
+    // Rocks, spheres and ramps may be partly embedded, pipes may hang at height; built structures
+    // stand exactly on the ground.
+    const auto type = static_cast<vl::ObjectType>(t);
+    const bool embedded = type == vl::ObjectType::kRock || type == vl::ObjectType::kSphere || type == vl::ObjectType::kRamp;
+    double lo = 1e300, hi = -1e300;
+    for (const auto& p : prims) {
+      lo = std::min(lo, p.WorldBounds().min().z());
+      hi = std::max(hi, p.WorldBounds().max().z());
+    }
+    EXPECT_GT(hi, 0.5) << vl::ObjectTypeName(type);
+    if (embedded) {
+      EXPECT_GE(lo, 0.5 - 1.0) << vl::ObjectTypeName(type);
+    } else if (type == vl::ObjectType::kPipe) {  // on the ground or at height
+      EXPECT_GE(lo, 0.5 - 1e-6);
+    } else {
+      EXPECT_NEAR(lo, 0.5, 1e-6) << vl::ObjectTypeName(type);
+    }
+  }
+}
+
+TEST(sim_pipeline_labels_terrain, SceneFileRoundTripsExactly) {
+  vl::TerrainConfig c;
+  c.size_x = c.size_y = 8.0;
+  vl::TerrainScene s, back;
+  ASSERT_TRUE(vl::GenerateTerrain(c, 21, &s).ok());
+  const std::string path = ::testing::TempDir() + "/labels_scene.txt";
+  ASSERT_TRUE(vl::SaveScene(s, path).ok());
+  const voxtrav::Status st = vl::LoadScene(path, &back);
+  ASSERT_TRUE(st.ok()) << st.message();
+  EXPECT_TRUE(SameScene(s, back));
+  EXPECT_EQ(back.seed, 21u);
+  EXPECT_EQ(vl::LoadScene("/nonexistent", &back).code(), voxtrav::StatusCode::kNotFound);
+  {
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    std::fputs("voxtrav-scene 1\nseed x\n", f);
+    std::fclose(f);
+  }
+  EXPECT_EQ(vl::LoadScene(path, &back).code(), voxtrav::StatusCode::kCorrupt);
+}
+
+TEST(sim_pipeline_labels_terrain, RejectsBadConfig) {
+  vl::TerrainConfig c;
+  c.max_objects = 10;
+  c.min_objects = 20;
+  vl::TerrainScene s;
+  EXPECT_EQ(vl::GenerateTerrain(c, 1, &s).code(), voxtrav::StatusCode::kInvalidArgument);
+}
+
+TEST(sim_pipeline_labels_terrain, RaycastSceneMatchesPrimitives) {
+  vl::TerrainScene s;
+  ASSERT_TRUE(voxtrav::sim::Heightfield::Sample(-4, -4, 4, 4, 0.1, [](double, double) { return 0.0; }, &s.ground).ok());
+  std::uint64_t rng = 1;
+  vl::AppendObject(vl::ObjectType::kTable, 2.0, 1.0, 0.0, Eigen::Vector3d::Zero(), &rng, &s.primitives);
+  voxtrav::sim::Scene scene;
+  ASSERT_TRUE(s.BuildRaycastScene(&scene).ok());
+  voxtrav::sim::Hit hit;
+  ASSERT_TRUE(scene.Raycast(Eigen::Vector3d(0, 0, 5), Eigen::Vector3d(0, 0, -1), 0.0, 10.0, &hit));
+  // The table top's upper face.
+  double top = -1;
+  for (const auto& p : s.primitives) top = std::max(top, p.WorldBounds().max().z());
+  EXPECT_NEAR(hit.point.z(), top, 1e-6);
+}
