@@ -345,6 +345,38 @@ TEST(Network, QuantizedModelAgreesWithFp32OnTheSameWeights) {
   }
 }
 
+// tests/weights_format/corpus/model_file/tiny_*.vxw were written by the Python writer
+// (sim_pipeline/python/voxtrav_weights.py): they load here and run, fp32 equal to the reference.
+TEST(Network, RunsModelFilesWrittenByPython) {
+  for (const char* name : {"tiny_fp32.vxw", "tiny_int8.vxw"}) {
+    std::unique_ptr<w::ModelFile> file;
+    const Status s = w::ModelFile::Open(std::string(VOXTRAV_PY_MODEL_DIR) + "/" + name, &file);
+    ASSERT_TRUE(s.ok()) << s.message();
+    ASSERT_NE(file->FindMeta("provenance.dataset"), nullptr);
+    EXPECT_EQ(file->FindMeta("provenance.dataset")->s, "pytest");
+    std::unique_ptr<Network> net;
+    ASSERT_TRUE(Network::Load(*file, &net).ok());
+    NetworkConfig config;
+    config.max_input_voxels = 1024;
+    ASSERT_TRUE(net->Plan(config).ok());
+    const auto input = RandomInput(8, 300);
+    NetworkOutput out;
+    ASSERT_TRUE(net->Run(input.data(), static_cast<std::int32_t>(input.size()), &out).ok());
+    if (!net->int8()) {
+      const Reference ref = RunReference(*file, input);
+      ASSERT_EQ(static_cast<std::size_t>(out.size), ref.out.size()) << name;
+      std::size_t i = 0;
+      for (const auto& [key, values] : ref.out) {
+        for (int c = 0; c < out.channels; ++c) {
+          EXPECT_NEAR(out.traversability[i * static_cast<std::size_t>(out.channels) + static_cast<std::size_t>(c)],
+                      values[static_cast<std::size_t>(c)], 1e-5);
+        }
+        ++i;
+      }
+    }
+  }
+}
+
 TEST(Network, BudgetAndInputValidation) {
   const auto file = MakeModel(Small("fp32", false), 1);
   std::unique_ptr<Network> net;
