@@ -5,7 +5,8 @@
 // meaningless, so each decoder level keeps the encoder's occupied set at its resolution
 // (NetworkConfig::keep_encoder_sets), as a trained network would.
 // One JSON line per mode: bench, input, mode, input_voxels, ms_p50, ms_p99, variant, layers
-// (per-layer p50 ms and output voxels). Baseline (REFERENCE.md): MinkowskiEngine CPU ~16 ms.
+// (per-layer p50 ms and output voxels), for decoder kernels 2 and 4. Baseline (REFERENCE.md):
+// MinkowskiEngine's CPU build, same shape, 16.0 ms with transposed kernel 2, 43.3 ms with 4.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
@@ -116,9 +117,11 @@ int main(int argc, char** argv) {
     }
   }
   for (const auto& [name, input] : inputs) {
+    for (const int dec_kernel : {2, 4}) {
     for (const char* mode : {"fp32", "int8"}) {
       voxtrav::weights::Architecture arch;
       arch.mode = mode;
+      arch.decoder_kernel.assign(arch.decoder_kernel.size(), dec_kernel);
       voxtrav::weights::ModelWriter writer;
       std::vector<std::uint8_t> bytes;
       std::unique_ptr<voxtrav::weights::ModelFile> file;
@@ -154,13 +157,14 @@ int main(int argc, char** argv) {
         layers += fmt::format("{}{{\"layer\":\"{}\",\"ms_p50\":{:.3f},\"out_voxels\":{}}}", l ? "," : "",
                               net->timings()[l].name, Percentile(layer_ms[l], 0.5), net->timings()[l].out_voxels);
       }
-      fmt::print("{{\"bench\":\"network\",\"input\":\"{}\",\"mode\":\"{}\",\"input_voxels\":{},"
+      fmt::print("{{\"bench\":\"network\",\"input\":\"{}\",\"mode\":\"{}\",\"decoder_kernel\":{},\"input_voxels\":{},"
                  "\"output_voxels\":{},\"ms_p50\":{:.3f},\"ms_p99\":{:.3f},\"variant\":\"{}\","
-                 "\"planned_mb\":{:.1f},\"baseline_minkowski_cpu_ms\":16,\"layers\":[{}]}}\n",
-                 name, mode, input.size(), out.size, Percentile(total, 0.5), Percentile(total, 0.99),
+                 "\"planned_mb\":{:.1f},\"baseline_minkowski_cpu_ms\":{},\"layers\":[{}]}}\n",
+                 name, mode, dec_kernel, input.size(), out.size, Percentile(total, 0.5), Percentile(total, 0.99),
                  voxtrav::kernels::VariantName(voxtrav::kernels::ActiveVariant()),
-                 static_cast<double>(net->planned_bytes()) / 1e6, layers);
+                 static_cast<double>(net->planned_bytes()) / 1e6, dec_kernel == 2 ? 16.0 : 43.3, layers);
       std::fflush(stdout);
+    }
     }
   }
   return 0;

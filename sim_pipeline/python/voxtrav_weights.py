@@ -126,7 +126,7 @@ class Architecture:
     encoder_kernel: List[int] = dataclasses.field(default_factory=lambda: [4] * 5)
     encoder_stride: List[int] = dataclasses.field(default_factory=lambda: [2] * 5)
     decoder_channels: List[int] = dataclasses.field(default_factory=lambda: [64, 32, 16, 8, 8])
-    decoder_kernel: List[int] = dataclasses.field(default_factory=lambda: [4] * 5)
+    decoder_kernel: List[int] = dataclasses.field(default_factory=lambda: [2] * 5)
     decoder_skip: List[int] = dataclasses.field(default_factory=lambda: [1, 1, 0, 0, 0])
     prune_threshold: float = 0.0
     output_channels: int = 1

@@ -66,7 +66,9 @@ struct Architecture {
   std::vector<int> encoder_kernel{4, 4, 4, 4, 4};
   std::vector<int> encoder_stride{2, 2, 2, 2, 2};
   std::vector<int> decoder_channels{64, 32, 16, 8, 8};
-  std::vector<int> decoder_kernel{4, 4, 4, 4, 4};
+  // Generative transposed kernel 2 by default: the children of each voxel exactly (GSDN's choice,
+  // and the shape of the MinkowskiEngine baseline in REFERENCE.md); 4 is supported.
+  std::vector<int> decoder_kernel{2, 2, 2, 2, 2};
   std::vector<int> decoder_skip{1, 1, 0, 0, 0};  // the paper's M2
   double prune_threshold = 0.0;
   int output_channels = 1;
