@@ -12,8 +12,14 @@ target_link_libraries(voxtrav_runtime PUBLIC voxtrav::common voxtrav::ddsidl vox
 target_compile_definitions(voxtrav_runtime PRIVATE
   VOXTRAV_BUILD_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config"
   VOXTRAV_INSTALL_CONFIG_DIR="${CMAKE_INSTALL_FULL_DATADIR}/voxtrav")
-install(FILES config/dds_profile.xml DESTINATION ${VOXTRAV_DATA_INSTALL_DIR})
+install(FILES config/dds_profile.xml config/voxtrav.yaml DESTINATION ${VOXTRAV_DATA_INSTALL_DIR})
 
 if(VOXTRAV_BUILD_TOOLS)
   voxtrav_tool(voxtrav-echo SOURCES tools/voxtrav_echo.cpp LIBS voxtrav::runtime CLI11::CLI11)
+  # The daemon; only it parses YAML, so the library and its package stay free of yaml-cpp.
+  find_package(yaml-cpp REQUIRED)
+  voxtrav_tool(voxtrav SOURCES tools/voxtrav.cpp LIBS voxtrav::runtime CLI11::CLI11 yaml-cpp)
+  target_compile_definitions(voxtrav PRIVATE
+    VOXTRAV_BUILD_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config"
+    VOXTRAV_INSTALL_CONFIG_DIR="${CMAKE_INSTALL_FULL_DATADIR}/voxtrav")
 endif()

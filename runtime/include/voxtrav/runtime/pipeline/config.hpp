@@ -1,0 +1,98 @@
+// PipelineConfig: every setting of the voxtrav daemon (runtime/config/voxtrav.yaml is the shipped
+// copy of these defaults; the YAML parser lives in the tool, runtime/tools/voxtrav.cpp, so the
+// library does not depend on yaml-cpp).
+//
+// Frames: poses are T_odom_base (the odometry frame named frames.odom, the robot base named
+// frames.base); each sensor's extrinsic is T_base_sensor (maps sensor-frame points into the base
+// frame; translation = sensor origin in the base frame, metres). The defaults are the mounts of
+// voxtrav-lidar-sim (sim_pipeline/src/lidar.cpp FrontLidarMount / BackLidarMount).
+//
+// Allocation: a plain value; copying allocates (strings, the sensor vector). Set-up only.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "voxtrav/common/status.hpp"
+#include "voxtrav/runtime/input/cloud_decoder.hpp"
+#include "voxtrav/runtime/input/pose_buffer.hpp"
+#include "voxtrav/runtime/map/occupancy_map.hpp"
+
+namespace voxtrav::pipeline {
+
+// Most LiDARs merged into one sweep.
+inline constexpr std::size_t kMaxSensors = 8;
+
+struct SensorConfig {
+  std::string name;      // short name for logs and diagnostics, e.g. "front"
+  std::string topic;     // ROS 2 topic of its sensor_msgs/PointCloud2
+  std::string frame_id;  // expected header.frame_id; clouds in another frame are rejected
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();              // T_base_sensor, metres
+  Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();      // T_base_sensor, base <- sensor
+  std::size_t max_points = 28800;  // largest cloud accepted (width * height)
+
+  Eigen::Isometry3d T_base_sensor() const noexcept;
+};
+
+enum class PoseSource : std::uint8_t { kOdometry = 0, kTf };
+
+struct PipelineConfig {
+  // frames
+  std::string odom_frame = "odom";
+  std::string base_frame = "base";
+
+  // pose input
+  PoseSource pose_source = PoseSource::kOdometry;
+  std::string pose_topic = "/odom";       // nav_msgs/Odometry, or tf2_msgs/TFMessage for kTf
+  std::size_t pose_buffer_samples = 1024;  // history of T_odom_base
+  // A sweep waits at most this long (wall clock, after its last cloud arrived) for a pose at or
+  // after its newest point; points still without a pose are then dropped and counted.
+  double pose_wait_ms = 150.0;
+
+  // sensors, in merge order
+  std::vector<SensorConfig> sensors;
+  input::TimeFieldMode time_field = input::TimeFieldMode::kAuto;
+
+  // scan assembly
+  double merge_tolerance_ms = 50.0;   // clouds whose header stamps differ by less: one sweep
+  double sensor_timeout_ms = 150.0;   // emit an incomplete sweep after waiting this long for a sensor
+  double min_range_m = 0.2;           // points closer to their sensor are dropped (self hits)
+
+  // map (window fixed at 80 x 80 x 40 cells of map.resolution_m, see map/window.hpp)
+  map::MapConfig map;
+
+  // model and network
+  std::string model_path;             // required (config or --model)
+  std::int32_t max_input_voxels = 40000;
+  bool keep_encoder_sets = false;     // random-weight models only (benchmarks, tests)
+
+  // outputs
+  std::string risk_topic = "/voxtrav/risk";
+  std::string diagnostics_topic = "/diagnostics";
+  double diagnostics_period_s = 1.0;
+
+  // stage rings (pending items before the oldest is dropped)
+  std::size_t cloud_ring = 4;
+  std::size_t pose_ring = 16;
+  std::size_t scan_ring = 2;
+  std::size_t window_ring = 1;
+
+  // DDS
+  int dds_domain = -1;              // < 0: ROS_DOMAIN_ID or 0
+  std::string dds_transport = "profile";  // profile | shm | udp
+  std::string dds_profile_file;     // empty: the shipped profile resolution (participant.hpp)
+
+  // The defaults above plus the two voxtrav-lidar-sim sensors.
+  static PipelineConfig Defaults();
+
+  // kInvalidArgument naming the first bad setting (sensor names unique and non-empty, frames,
+  // ranges, map config via OccupancyMap::Validate, transport). Does not check the model file.
+  Status Validate() const;
+};
+
+}  // namespace voxtrav::pipeline

@@ -1,0 +1,113 @@
+// The compute stages after scan assembly, usable without DDS (the daemon runs each on its own
+// thread; tests drive them in-process):
+//   MapStage        Scan -> OccupancyMap::Integrate -> WindowExtractor at the scan's base pose ->
+//                   Window (level-0 window cells as kernels::Coord, sorted)
+//   InferenceStage  Window -> Network::Run -> risk PointCloud2 in the odom frame
+//
+// Risk cloud (sensor_msgs/PointCloud2, frame = odom frame, unorganized, little-endian, dense):
+//   fields x, y, z (FLOAT32, metres, odom): the centre of the map voxel the window cell samples
+//   (the window.hpp convention), then one FLOAT32 per output channel: risk = 1 - traversability in
+//   [0, 1]. Channel names: "risk" for a model with one channel, else "risk_<meaning>_<c>" with
+//   the model's arch.output.meaning (e.g. risk_orientation_0 .. risk_orientation_17).
+//   header.stamp = the window's base pose time (the newest pose when the sweep was assembled).
+//
+// Load / Plan / Run: Plan / Load allocate every buffer for the worst case (a full window); Run
+// never allocates, locks or throws. Thread-safety: each stage object is used by one thread.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "voxtrav/common/status.hpp"
+#include "voxtrav/kernels/coords.hpp"
+#include "voxtrav/runtime/map/occupancy_map.hpp"
+#include "voxtrav/runtime/map/window.hpp"
+#include "voxtrav/runtime/network/network.hpp"
+#include "voxtrav/runtime/pipeline/config.hpp"
+#include "voxtrav/runtime/pipeline/scan_assembly.hpp"
+#include "voxtrav/weights_format/model_file.hpp"
+
+namespace sensor_msgs::msg {
+class PointCloud2;
+}  // namespace sensor_msgs::msg
+
+namespace voxtrav::pipeline {
+
+// One network input: the occupied cells of the window around the base pose of one sweep.
+struct Window {
+  std::unique_ptr<kernels::Coord[]> coords;  // level-0 window cells (i, j, k), ascending
+  std::size_t count = 0;
+  double resolution_m = 0.1;
+  std::int64_t stamp_ns = 0;         // the sweep's start stamp
+  std::int64_t newest_point_ns = 0;  // the sweep's latest point time
+  std::int64_t pose_ns = 0;          // time of the base pose below
+  Eigen::Vector3d p_odom_base = Eigen::Vector3d::Zero();  // metres, odom
+  double yaw = 0.0;                                        // radians about odom +z
+  std::int64_t first_receive_ns = 0;  // wall clock, ns (see Scan)
+  std::int64_t mapped_ns = 0;         // wall clock, ns: window extracted
+
+  Status Plan();  // allocates map::kWindowCells coordinates
+};
+
+class MapStage {
+ public:
+  // Plans the map (config.map: budget, threads, ...) and the extractor. Allocates.
+  Status Plan(const PipelineConfig& config);
+  // Integrates `scan` (centre: its base position), then extracts the window at the scan's base
+  // pose into *out. Never allocates.
+  Status Run(const Scan& scan, Window* out) noexcept;
+
+  const map::OccupancyMap& map() const noexcept { return map_; }
+  const map::ScanStats& last_stats() const noexcept { return last_stats_; }
+
+ private:
+  map::OccupancyMap map_;
+  map::WindowExtractor extractor_;
+  map::ScanStats last_stats_;
+};
+
+// What identifies the loaded model in logs and diagnostics.
+struct ModelIdentity {
+  std::string path;
+  std::string mode;            // fp32 | int8
+  std::string output_meaning;  // total | orientation | motion_direction
+  int output_channels = 0;
+  std::uint64_t file_size = 0;
+  std::string provenance;      // "key=value,..." of the provenance.* metadata ("" if none)
+};
+
+class InferenceStage {
+ public:
+  // Load + Plan: opens and validates the model file, checks that its input window and resolution
+  // are the map's (80 x 80 x 40 at map.resolution_m), builds and plans the network, and sizes the
+  // risk cloud for a full window. Every failure names the file and the reason. Allocates.
+  static Status Load(const PipelineConfig& config, std::unique_ptr<InferenceStage>* out);
+
+  // Plans `msg` as a risk cloud (fields, frame, data capacity for a full window). Allocates.
+  void PlanCloud(sensor_msgs::msg::PointCloud2* msg) const;
+
+  // Runs the network on `window` and writes the risk cloud into *msg (planned by PlanCloud).
+  // *voxels = output voxels. Never allocates.
+  Status Run(const Window& window, sensor_msgs::msg::PointCloud2* msg,
+             std::int32_t* voxels) noexcept;
+
+  const ModelIdentity& identity() const noexcept { return identity_; }
+  const std::vector<std::string>& channel_names() const noexcept { return channel_names_; }
+  const network::Network& network() const noexcept { return *network_; }
+
+ private:
+  InferenceStage() = default;
+
+  std::unique_ptr<weights::ModelFile> file_;
+  std::unique_ptr<network::Network> network_;
+  std::vector<std::string> channel_names_;
+  ModelIdentity identity_;
+  std::string odom_frame_;
+};
+
+}  // namespace voxtrav::pipeline

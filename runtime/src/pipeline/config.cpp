@@ -1,0 +1,127 @@
+#include "voxtrav/runtime/pipeline/config.hpp"
+
+#include <cmath>
+#include <set>
+
+#include "voxtrav/runtime/dds/topic_names.hpp"
+
+namespace voxtrav::pipeline {
+
+Eigen::Isometry3d SensorConfig::T_base_sensor() const noexcept {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = rotation.normalized().toRotationMatrix();
+  T.translation() = translation;
+  return T;
+}
+
+PipelineConfig PipelineConfig::Defaults() {
+  PipelineConfig c;
+  // voxtrav-lidar-sim's mounts: front at (0.4, 0, 0.1) with sensor axes (x, y, z) = base
+  // (z, -y, x); back at (-0.4, 0, 0.1) with sensor axes = base (z, y, -x).
+  SensorConfig front;
+  front.name = "front";
+  front.topic = "/lidar/front/points";
+  front.frame_id = "lidar_front";
+  front.translation = Eigen::Vector3d(0.4, 0.0, 0.1);
+  front.rotation = Eigen::Quaterniond(0.0, std::sqrt(0.5), 0.0, std::sqrt(0.5));  // w, x, y, z
+  SensorConfig back;
+  back.name = "back";
+  back.topic = "/lidar/back/points";
+  back.frame_id = "lidar_back";
+  back.translation = Eigen::Vector3d(-0.4, 0.0, 0.1);
+  back.rotation = Eigen::Quaterniond(std::sqrt(0.5), 0.0, -std::sqrt(0.5), 0.0);
+  c.sensors = {front, back};
+  return c;
+}
+
+namespace {
+
+Status CheckTopic(const std::string& what, const std::string& topic) {
+  std::string dds;
+  const Status s = dds::RosTopicToDds(topic, &dds);
+  if (!s.ok()) return s.WithContext(what);
+  return Status::Ok();
+}
+
+Status Positive(const char* key, double v) {
+  if (!(std::isfinite(v) && v > 0.0)) {
+    return Status::Error(StatusCode::kInvalidArgument, "{} must be > 0, got {}", key, v);
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status PipelineConfig::Validate() const {
+  if (odom_frame.empty() || base_frame.empty() || odom_frame == base_frame) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "frames.odom and frames.base must be non-empty and differ ('{}', '{}')",
+                         odom_frame, base_frame);
+  }
+  VOXTRAV_RETURN_IF_ERROR(CheckTopic("pose.topic", pose_topic));
+  if (pose_buffer_samples < 2 || pose_buffer_samples > input::PoseBuffer::kMaxCapacity) {
+    return Status::Error(StatusCode::kInvalidArgument, "pose.buffer_samples must be in 2..{}, got {}",
+                         input::PoseBuffer::kMaxCapacity, pose_buffer_samples);
+  }
+  VOXTRAV_RETURN_IF_ERROR(Positive("pose.wait_ms", pose_wait_ms));
+  if (sensors.empty() || sensors.size() > kMaxSensors) {
+    return Status::Error(StatusCode::kInvalidArgument, "sensors: need 1..{} sensors, got {}",
+                         kMaxSensors, sensors.size());
+  }
+  std::set<std::string> names;
+  std::size_t total_points = 0;
+  for (std::size_t i = 0; i < sensors.size(); ++i) {
+    const SensorConfig& s = sensors[i];
+    if (s.name.empty() || !names.insert(s.name).second) {
+      return Status::Error(StatusCode::kInvalidArgument,
+                           "sensors[{}].name must be non-empty and unique, got '{}'", i, s.name);
+    }
+    VOXTRAV_RETURN_IF_ERROR(CheckTopic("sensors[" + std::to_string(i) + "].topic", s.topic));
+    if (s.frame_id.empty() || s.frame_id.size() > input::PointBuffer::kMaxFrameId) {
+      return Status::Error(StatusCode::kInvalidArgument, "sensors[{}].frame_id must be 1..{} chars",
+                           i, input::PointBuffer::kMaxFrameId);
+    }
+    if (!s.translation.allFinite() || !s.rotation.coeffs().allFinite() ||
+        std::fabs(s.rotation.norm() - 1.0) > 1e-3) {
+      return Status::Error(StatusCode::kInvalidArgument,
+                           "sensors[{}] ('{}'): translation must be finite and rotation_xyzw a unit "
+                           "quaternion (norm {})",
+                           i, s.name, s.rotation.norm());
+    }
+    if (s.max_points < 1 || s.max_points > input::PointBuffer::kMaxCapacity) {
+      return Status::Error(StatusCode::kInvalidArgument, "sensors[{}].max_points must be in 1..{}",
+                           i, input::PointBuffer::kMaxCapacity);
+    }
+    total_points += s.max_points;
+  }
+  if (total_points > map.max_rays_per_scan) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "the sensors' max_points sum to {}, more than map.max_rays_per_scan {}",
+                         total_points, map.max_rays_per_scan);
+  }
+  VOXTRAV_RETURN_IF_ERROR(Positive("assembly.merge_tolerance_ms", merge_tolerance_ms));
+  VOXTRAV_RETURN_IF_ERROR(Positive("assembly.sensor_timeout_ms", sensor_timeout_ms));
+  if (!(std::isfinite(min_range_m) && min_range_m >= 0.0)) {
+    return Status::Error(StatusCode::kInvalidArgument, "assembly.min_range_m must be >= 0, got {}",
+                         min_range_m);
+  }
+  VOXTRAV_RETURN_IF_ERROR(map::OccupancyMap::Validate(map).WithContext("map"));
+  if (max_input_voxels < 1) {
+    return Status::Error(StatusCode::kInvalidArgument, "model.max_input_voxels must be >= 1");
+  }
+  VOXTRAV_RETURN_IF_ERROR(CheckTopic("outputs.risk_topic", risk_topic));
+  VOXTRAV_RETURN_IF_ERROR(CheckTopic("outputs.diagnostics_topic", diagnostics_topic));
+  VOXTRAV_RETURN_IF_ERROR(Positive("outputs.diagnostics_period_s", diagnostics_period_s));
+  for (const std::size_t ring : {cloud_ring, pose_ring, scan_ring, window_ring}) {
+    if (ring < 1 || ring > 1024) {
+      return Status::Error(StatusCode::kInvalidArgument, "rings.* must be in 1..1024, got {}", ring);
+    }
+  }
+  if (dds_transport != "profile" && dds_transport != "shm" && dds_transport != "udp") {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "dds.transport must be profile, shm or udp, got '{}'", dds_transport);
+  }
+  return Status::Ok();
+}
+
+}  // namespace voxtrav::pipeline

@@ -1,0 +1,451 @@
+#include "voxtrav/runtime/pipeline/pipeline.hpp"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <array>
+#include <cerrno>
+#include <chrono>
+#include <ctime>
+
+#include "diagnostic_msgs/msg/DiagnosticArrayPubSubTypes.h"
+#include "nav_msgs/msg/OdometryPubSubTypes.h"
+#include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
+#include "tf2_msgs/msg/TFMessagePubSubTypes.h"
+#include "voxtrav/kernels/dispatch.hpp"
+#include "voxtrav/runtime/dds/publisher.hpp"
+#include "voxtrav/runtime/dds/subscriber.hpp"
+#include "voxtrav/runtime/input/pose_buffer.hpp"
+#include "voxtrav/runtime/input/pose_decoders.hpp"
+#include "voxtrav/runtime/sync/slot_ring.hpp"
+
+namespace voxtrav::pipeline {
+
+namespace {
+
+using CloudSub = dds::Subscriber<sensor_msgs::msg::PointCloud2PubSubType>;
+using OdomSub = dds::Subscriber<nav_msgs::msg::OdometryPubSubType>;
+using TfSub = dds::Subscriber<tf2_msgs::msg::TFMessagePubSubType>;
+using CloudPub = dds::Publisher<sensor_msgs::msg::PointCloud2PubSubType>;
+using DiagPub = dds::Publisher<diagnostic_msgs::msg::DiagnosticArrayPubSubType>;
+
+constexpr std::size_t kStages = static_cast<std::size_t>(Stage::kCount);
+
+// Blocks up to `timeout_ns` on `sem`; false on timeout. Never allocates.
+bool TimedWait(sem_t* sem, std::int64_t timeout_ns) noexcept {
+  timespec deadline{};
+  clock_gettime(CLOCK_REALTIME, &deadline);
+  const std::int64_t ns = deadline.tv_nsec + timeout_ns;
+  deadline.tv_sec += static_cast<time_t>(ns / 1000000000LL);
+  deadline.tv_nsec = static_cast<long>(ns % 1000000000LL);
+  while (sem_timedwait(sem, &deadline) != 0) {
+    if (errno != EINTR) return false;
+  }
+  return true;
+}
+
+std::int64_t MonoNs() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+}  // namespace
+
+const char* StageName(Stage s) noexcept {
+  switch (s) {
+    case Stage::kAssembleWait: return "assemble_wait";
+    case Stage::kAssemble: return "assemble";
+    case Stage::kMap: return "map";
+    case Stage::kInference: return "inference";
+    case Stage::kPublish: return "publish";
+    case Stage::kEndToEnd: return "end_to_end";
+    case Stage::kCount: break;
+  }
+  return "unknown";
+}
+
+struct Pipeline::Impl {
+  // Plans every ring slot (allocates); the first failure is left in *status.
+  Impl(std::size_t scan_ring, std::size_t window_ring, std::size_t max_rays, Status* status)
+      : scans(scan_ring,
+              [&](Scan& slot) {
+                if (status->ok()) *status = slot.Plan(max_rays);
+              }),
+        windows(window_ring, [&](Window& slot) {
+          if (status->ok()) *status = slot.Plan();
+        }) {}
+
+  sync::SlotRing<Scan> scans;
+  sync::SlotRing<Window> windows;
+  sem_t scans_sem{};
+  sem_t windows_sem{};
+
+  input::PoseBuffer poses;
+  input::PoseDecoder pose_decoder;
+  sensor_msgs::msg::PointCloud2 risk_msg;
+  std::array<LatencyHistogram, kStages> latency;
+
+  std::unique_ptr<dds::Participant> participant;
+  std::vector<std::unique_ptr<CloudSub>> cloud_subs;
+  std::unique_ptr<OdomSub> odom_sub;
+  std::unique_ptr<TfSub> tf_sub;
+  std::unique_ptr<CloudPub> risk_pub;
+  std::unique_ptr<DiagPub> diag_pub;
+
+  std::atomic<bool> running{false};
+  std::thread assemble_thread, map_thread, infer_thread, diag_thread;
+  sem_t diag_sem{};  // posted by Stop() to end the diagnostics wait early
+};
+
+Pipeline::Pipeline() = default;
+
+Pipeline::~Pipeline() {
+  Stop();
+  if (impl_) {
+    sem_destroy(&impl_->scans_sem);
+    sem_destroy(&impl_->windows_sem);
+    sem_destroy(&impl_->diag_sem);
+  }
+}
+
+Status Pipeline::Create(const PipelineConfig& config, std::unique_ptr<Pipeline>* out) {
+  VOXTRAV_RETURN_IF_ERROR(config.Validate());
+  std::unique_ptr<Pipeline> p(new Pipeline());
+  p->config_ = config;
+  VOXTRAV_RETURN_IF_ERROR(InferenceStage::Load(config, &p->inference_));
+  VOXTRAV_RETURN_IF_ERROR(p->assembler_.Plan(config));
+  VOXTRAV_RETURN_IF_ERROR(p->map_stage_.Plan(config));
+  Status planned;
+  p->impl_ = std::make_unique<Impl>(config.scan_ring, config.window_ring,
+                                    p->assembler_.max_rays(), &planned);
+  Impl& m = *p->impl_;
+  sem_init(&m.scans_sem, 0, 0);
+  sem_init(&m.windows_sem, 0, 0);
+  sem_init(&m.diag_sem, 0, 0);
+  VOXTRAV_RETURN_IF_ERROR(planned);
+  VOXTRAV_RETURN_IF_ERROR(m.poses.Plan(config.pose_buffer_samples));
+  input::PoseDecoderConfig pdc;
+  pdc.tf_parent_frame = config.odom_frame;
+  pdc.tf_child_frame = config.base_frame;
+  VOXTRAV_RETURN_IF_ERROR(input::PoseDecoder::Create(pdc, &m.pose_decoder));
+  p->inference_->PlanCloud(&m.risk_msg);
+  *out = std::move(p);
+  return Status::Ok();
+}
+
+Status Pipeline::Start() {
+  Impl& m = *impl_;
+  dds::ParticipantOptions po;
+  po.name = "voxtrav";
+  po.domain_id = config_.dds_domain;
+  po.profile_file = config_.dds_profile_file;
+  if (config_.dds_transport == "shm") po.transport = dds::Transport::kSharedMemory;
+  if (config_.dds_transport == "udp") po.transport = dds::Transport::kUdpLoopback;
+  VOXTRAV_RETURN_IF_ERROR(dds::Participant::Create(po, &m.participant));
+
+  for (std::size_t s = 0; s < config_.sensors.size(); ++s) {
+    const SensorConfig& sc = config_.sensors[s];
+    dds::SubscriberOptions so;
+    so.ring_capacity = config_.cloud_ring;
+    so.thread_name = "take-" + sc.name;
+    // Worst case of one cloud: 48 bytes per point covers every common driver layout.
+    const std::size_t bytes = sc.max_points * 48;
+    std::unique_ptr<CloudSub> sub;
+    VOXTRAV_RETURN_IF_ERROR(CloudSub::Create(
+        *m.participant, sc.topic, dds::QosKind::kSensorData, so,
+        [bytes](sensor_msgs::msg::PointCloud2& msg) {
+          msg.data().reserve(bytes);
+          msg.fields().reserve(16);
+          msg.header().frame_id().reserve(input::PointBuffer::kMaxFrameId + 1);
+        },
+        &sub));
+    m.cloud_subs.push_back(std::move(sub));
+  }
+  dds::SubscriberOptions pso;
+  pso.ring_capacity = config_.pose_ring;
+  pso.thread_name = "take-pose";
+  if (config_.pose_source == PoseSource::kOdometry) {
+    VOXTRAV_RETURN_IF_ERROR(OdomSub::Create(
+        *m.participant, config_.pose_topic, dds::QosKind::kSensorData, pso,
+        [](nav_msgs::msg::Odometry& msg) {
+          msg.header().frame_id().reserve(64);
+          msg.child_frame_id().reserve(64);
+        },
+        &m.odom_sub));
+  } else {
+    VOXTRAV_RETURN_IF_ERROR(TfSub::Create(*m.participant, config_.pose_topic,
+                                          dds::QosKind::kSensorData, pso,
+                                          [](tf2_msgs::msg::TFMessage& msg) {
+                                            msg.transforms().reserve(64);
+                                          },
+                                          &m.tf_sub));
+  }
+  VOXTRAV_RETURN_IF_ERROR(
+      CloudPub::Create(*m.participant, config_.risk_topic, dds::QosKind::kReliable, &m.risk_pub));
+  VOXTRAV_RETURN_IF_ERROR(DiagPub::Create(*m.participant, config_.diagnostics_topic,
+                                          dds::QosKind::kReliable, &m.diag_pub));
+
+  m.running.store(true, std::memory_order_release);
+  Pipeline* self = this;
+
+  // --- assemble: poses + clouds -> scans ---------------------------------------------------------
+  m.assemble_thread = std::thread([self, &m] {
+    pthread_setname_np(pthread_self(), "vt-assemble");
+    SweepAssembler& as = self->assembler_;
+    PipelineCounters& ctr = self->counters_;
+    const std::size_t ns = as.sensor_count();
+    while (m.running.load(std::memory_order_acquire)) {
+      bool progress = false;
+      if (m.odom_sub) {
+        while (auto* smp = m.odom_sub->Acquire()) {
+          ctr.pose_received.fetch_add(1, std::memory_order_relaxed);
+          if (!m.pose_decoder.Decode(smp->msg, &m.poses).ok()) {
+            ctr.pose_rejected.fetch_add(1, std::memory_order_relaxed);
+          }
+          progress = true;
+        }
+        m.odom_sub->Release();
+      } else {
+        while (auto* smp = m.tf_sub->Acquire()) {
+          std::size_t inserted = 0;
+          if (!m.pose_decoder.Decode(smp->msg, &m.poses, &inserted).ok()) {
+            ctr.pose_rejected.fetch_add(1, std::memory_order_relaxed);
+          }
+          ctr.pose_received.fetch_add(inserted, std::memory_order_relaxed);
+          progress = true;
+        }
+        m.tf_sub->Release();
+      }
+      for (std::size_t s = 0; s < ns; ++s) {
+        if (as.pending(s)) continue;
+        if (auto* smp = m.cloud_subs[s]->Acquire()) {
+          // A rejected cloud is counted by its decoder (reason) or the assembler (frame).
+          (void)as.Offer(s, smp->msg, smp->receive_time_ns).ok();
+          m.cloud_subs[s]->Release();
+          progress = true;
+        }
+      }
+      const std::int64_t t0 = MonoNs();
+      Scan& slot = m.scans.write_slot();
+      if (as.TryAssemble(dds::WallClockNs(), m.poses, &slot)) {
+        m.latency[static_cast<std::size_t>(Stage::kAssemble)].Record(MonoNs() - t0);
+        m.latency[static_cast<std::size_t>(Stage::kAssembleWait)].Record(slot.assembled_ns -
+                                                                        slot.first_receive_ns);
+        m.scans.Publish();
+        ctr.scans_dropped.store(m.scans.dropped(), std::memory_order_relaxed);
+        sem_post(&m.scans_sem);
+        progress = true;
+      }
+      if (progress) continue;
+      std::uint64_t in_dropped = m.odom_sub ? m.odom_sub->dropped() : m.tf_sub->dropped();
+      for (std::size_t s = 0; s < ns; ++s) in_dropped += m.cloud_subs[s]->dropped();
+      ctr.inputs_dropped.store(in_dropped, std::memory_order_relaxed);
+      // Nothing to do: sleep until a cloud (or, with clouds pending, a pose) may have arrived.
+      bool any_pending = false;
+      for (std::size_t s = 0; s < ns; ++s) any_pending = any_pending || as.pending(s);
+      const auto wait = std::chrono::milliseconds(any_pending ? 1 : 5);
+      if (any_pending && m.odom_sub) {
+        m.odom_sub->WaitForData(wait);
+      } else if (any_pending) {
+        m.tf_sub->WaitForData(wait);
+      } else {
+        m.cloud_subs[0]->WaitForData(wait);
+      }
+    }
+  });
+
+  // --- map: scans -> windows ------------------------------------------------------------------------
+  m.map_thread = std::thread([self, &m] {
+    pthread_setname_np(pthread_self(), "vt-map");
+    PipelineCounters& ctr = self->counters_;
+    while (m.running.load(std::memory_order_acquire)) {
+      const Scan* scan = m.scans.Acquire();
+      if (scan == nullptr) {
+        TimedWait(&m.scans_sem, 50000000);
+        continue;
+      }
+      const std::int64_t t0 = MonoNs();
+      Window& w = m.windows.write_slot();
+      const Status s = self->map_stage_.Run(*scan, &w);
+      const map::ScanStats& st = self->map_stage_.last_stats();
+      ctr.map_bricks_used.store(self->map_stage_.map().bricks_used(), std::memory_order_relaxed);
+      ctr.map_bricks_evicted.fetch_add(st.bricks_evicted, std::memory_order_relaxed);
+      ctr.map_bricks_dropped.fetch_add(st.bricks_dropped, std::memory_order_relaxed);
+      if (!s.ok()) {
+        ctr.map_errors.fetch_add(1, std::memory_order_relaxed);
+        continue;
+      }
+      w.mapped_ns = dds::WallClockNs();
+      m.latency[static_cast<std::size_t>(Stage::kMap)].Record(MonoNs() - t0);
+      ctr.last_window_voxels.store(w.count, std::memory_order_relaxed);
+      m.windows.Publish();
+      sem_post(&m.windows_sem);
+    }
+    m.scans.Release();
+  });
+
+  // --- infer: newest window -> risk cloud -> DDS ---------------------------------------------------
+  m.infer_thread = std::thread([self, &m] {
+    pthread_setname_np(pthread_self(), "vt-infer");
+    PipelineCounters& ctr = self->counters_;
+    while (m.running.load(std::memory_order_acquire)) {
+      const Window* w = m.windows.AcquireNewest();
+      if (w == nullptr) {
+        TimedWait(&m.windows_sem, 50000000);
+        continue;
+      }
+      ctr.windows_skipped.store(m.windows.skipped() + m.windows.dropped(),
+                                std::memory_order_relaxed);
+      const std::int64_t t0 = MonoNs();
+      std::int32_t voxels = 0;
+      const Status s = self->inference_->Run(*w, &m.risk_msg, &voxels);
+      if (!s.ok()) {
+        ctr.inference_errors.fetch_add(1, std::memory_order_relaxed);
+        continue;
+      }
+      const std::int64_t t1 = MonoNs();
+      m.risk_pub->Write(m.risk_msg);
+      const std::int64_t t2 = MonoNs();
+      m.latency[static_cast<std::size_t>(Stage::kInference)].Record(t1 - t0);
+      m.latency[static_cast<std::size_t>(Stage::kPublish)].Record(t2 - t1);
+      m.latency[static_cast<std::size_t>(Stage::kEndToEnd)].Record(dds::WallClockNs() - w->pose_ns);
+      ctr.last_output_voxels.store(static_cast<std::uint64_t>(voxels), std::memory_order_relaxed);
+      ctr.risk_maps.fetch_add(1, std::memory_order_relaxed);
+    }
+    m.windows.Release();
+  });
+
+  // --- diagnostics: 1 Hz DiagnosticArray + log line (allocates, on its own thread) -----------------
+  m.diag_thread = std::thread([self, &m] {
+    pthread_setname_np(pthread_self(), "vt-diag");
+    const PipelineConfig& cfg = self->config_;
+    const PipelineCounters& ctr = self->counters_;
+    const SweepAssembler& as = self->assembler_;
+    const ModelIdentity& model = self->inference_->identity();
+    const char* variant = kernels::VariantName(kernels::ActiveVariant());
+    std::uint64_t last_maps = 0;
+    auto last_t = std::chrono::steady_clock::now();
+    const auto period_ns = static_cast<std::int64_t>(cfg.diagnostics_period_s * 1e9);
+    diagnostic_msgs::msg::DiagnosticArray array;
+    while (m.running.load(std::memory_order_acquire)) {
+      TimedWait(&m.diag_sem, period_ns);
+      if (!m.running.load(std::memory_order_acquire)) break;
+      const auto now = std::chrono::steady_clock::now();
+      const double dt = std::chrono::duration<double>(now - last_t).count();
+      last_t = now;
+      const std::uint64_t maps = ctr.risk_maps.load(std::memory_order_relaxed);
+      const double rate = dt > 0 ? static_cast<double>(maps - last_maps) / dt : 0.0;
+      last_maps = maps;
+
+      std::vector<diagnostic_msgs::msg::KeyValue> values;
+      auto kv = [&values](std::string key, std::string value) {
+        diagnostic_msgs::msg::KeyValue v;
+        v.key(std::move(key));
+        v.value(std::move(value));
+        values.push_back(std::move(v));
+      };
+      kv("risk_rate_hz", fmt::format("{:.2f}", rate));
+      kv("risk_maps", std::to_string(maps));
+      std::array<LatencyHistogram::Summary, kStages> lat{};
+      for (std::size_t i = 0; i < kStages; ++i) {
+        lat[i] = m.latency[i].Take(true);
+        const char* name = StageName(static_cast<Stage>(i));
+        kv(fmt::format("{}_ms_p50", name), fmt::format("{:.3f}", lat[i].p50_ms));
+        kv(fmt::format("{}_ms_p99", name), fmt::format("{:.3f}", lat[i].p99_ms));
+        kv(fmt::format("{}_ms_max", name), fmt::format("{:.3f}", lat[i].max_ms));
+      }
+      std::uint64_t dropped = 0, rejected = 0;
+      for (std::size_t s = 0; s < as.sensor_count(); ++s) {
+        const std::string& n = cfg.sensors[s].name;
+        const auto& sub = *m.cloud_subs[s];
+        kv("clouds_" + n, std::to_string(as.counters().clouds[s].load()));
+        kv("dropped_clouds_" + n, std::to_string(sub.dropped()));
+        dropped += sub.dropped();
+        const input::CloudDecoderCounters& dc = as.decoder(s).counters();
+        for (std::size_t r = 0; r < input::kRejectReasonCount; ++r) {
+          const std::uint64_t c = dc.Rejected(static_cast<input::RejectReason>(r));
+          if (c == 0) continue;
+          rejected += c;
+          kv(fmt::format("rejected_{}_{}", n, input::RejectReasonName(static_cast<input::RejectReason>(r))),
+             std::to_string(c));
+        }
+        const std::uint64_t fm = as.counters().frame_mismatch[s].load();
+        if (fm != 0) {
+          rejected += fm;
+          kv("rejected_" + n + "_frame_mismatch", std::to_string(fm));
+        }
+      }
+      const std::uint64_t pose_dropped = m.odom_sub ? m.odom_sub->dropped() : m.tf_sub->dropped();
+      dropped += pose_dropped + ctr.scans_dropped.load() + ctr.windows_skipped.load();
+      kv("dropped_poses", std::to_string(pose_dropped));
+      kv("dropped_scans", std::to_string(ctr.scans_dropped.load()));
+      kv("skipped_windows", std::to_string(ctr.windows_skipped.load()));
+      kv("poses_received", std::to_string(ctr.pose_received.load()));
+      kv("rejected_poses", std::to_string(ctr.pose_rejected.load()));
+      kv("sweeps", std::to_string(as.counters().sweeps.load()));
+      kv("incomplete_sweeps", std::to_string(as.counters().incomplete_sweeps.load()));
+      kv("empty_sweeps", std::to_string(as.counters().empty_sweeps.load()));
+      kv("points_kept", std::to_string(as.counters().points_kept.load()));
+      kv("points_dropped_no_pose", std::to_string(as.counters().points_no_pose.load()));
+      kv("points_dropped_too_close", std::to_string(as.counters().points_too_close.load()));
+      kv("map_errors", std::to_string(ctr.map_errors.load()));
+      kv("inference_errors", std::to_string(ctr.inference_errors.load()));
+      const std::uint64_t used = ctr.map_bricks_used.load();
+      const std::size_t cap = self->map_stage_.map().brick_capacity();
+      kv("map_bricks_used", std::to_string(used));
+      kv("map_bricks_capacity", std::to_string(cap));
+      kv("map_fill_percent", fmt::format("{:.1f}", cap ? 100.0 * static_cast<double>(used) / cap : 0.0));
+      kv("map_bricks_evicted", std::to_string(ctr.map_bricks_evicted.load()));
+      kv("map_bricks_dropped", std::to_string(ctr.map_bricks_dropped.load()));
+      kv("window_voxels", std::to_string(ctr.last_window_voxels.load()));
+      kv("output_voxels", std::to_string(ctr.last_output_voxels.load()));
+      kv("kernel_variant", variant);
+      kv("model_path", model.path);
+      kv("model_mode", model.mode);
+      kv("model_output", fmt::format("{} x{}", model.output_meaning, model.output_channels));
+      kv("model_file_bytes", std::to_string(model.file_size));
+      kv("model_provenance", model.provenance);
+
+      const bool stale = rate == 0.0;
+      diagnostic_msgs::msg::DiagnosticStatus status;
+      status.level(stale ? diagnostic_msgs::msg::DiagnosticStatus_Constants::WARN
+                         : diagnostic_msgs::msg::DiagnosticStatus_Constants::OK);
+      status.name("voxtrav: pipeline");
+      status.hardware_id("voxtrav");
+      status.message(stale ? "no risk map in the last period"
+                           : fmt::format("{:.1f} Hz, end-to-end p99 {:.1f} ms", rate,
+                                         lat[static_cast<std::size_t>(Stage::kEndToEnd)].p99_ms));
+      status.values(std::move(values));
+      const std::int64_t t = dds::WallClockNs();
+      array.header().stamp().sec(static_cast<std::int32_t>(t / 1000000000));
+      array.header().stamp().nanosec(static_cast<std::uint32_t>(t % 1000000000));
+      array.status({status});
+      m.diag_pub->Write(array);
+      const auto& e2e = lat[static_cast<std::size_t>(Stage::kEndToEnd)];
+      spdlog::info("voxtrav: {:.1f} Hz risk maps ({} total), end-to-end p50 {:.1f} / p99 {:.1f} ms, "
+                   "inference p50 {:.1f} ms, map p50 {:.1f} ms, window {} -> {} voxels, drops {}, "
+                   "rejected clouds {}, map fill {}/{} bricks",
+                   rate, maps, e2e.p50_ms, e2e.p99_ms,
+                   lat[static_cast<std::size_t>(Stage::kInference)].p50_ms,
+                   lat[static_cast<std::size_t>(Stage::kMap)].p50_ms, ctr.last_window_voxels.load(),
+                   ctr.last_output_voxels.load(), dropped, rejected, used, cap);
+    }
+  });
+  return Status::Ok();
+}
+
+void Pipeline::Stop() {
+  if (!impl_) return;
+  Impl& m = *impl_;
+  m.running.store(false, std::memory_order_release);
+  sem_post(&m.diag_sem);
+  for (std::thread* t : {&m.assemble_thread, &m.map_thread, &m.infer_thread, &m.diag_thread}) {
+    if (t->joinable()) t->join();
+  }
+  for (auto& s : m.cloud_subs) s->Stop();
+  if (m.odom_sub) m.odom_sub->Stop();
+  if (m.tf_sub) m.tf_sub->Stop();
+}
+
+}  // namespace voxtrav::pipeline

@@ -1,0 +1,188 @@
+#include "voxtrav/runtime/pipeline/scan_assembly.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <new>
+
+#include "sensor_msgs/msg/PointCloud2.h"
+
+namespace voxtrav::pipeline {
+
+Status Scan::Plan(std::size_t max_rays) {
+  try {
+    rays.reset(new map::ScanRay[max_rays]());
+  } catch (const std::bad_alloc&) {
+    return Status::Error(StatusCode::kUnavailable, "scan: out of memory for {} rays", max_rays);
+  }
+  capacity = max_rays;
+  count = 0;
+  return Status::Ok();
+}
+
+double YawOf(const Eigen::Quaterniond& q) noexcept {
+  return std::atan2(2.0 * (q.w() * q.z() + q.x() * q.y()),
+                    1.0 - 2.0 * (q.y() * q.y() + q.z() * q.z()));
+}
+
+Status Deskewer::Plan() {
+  try {
+    cache_.reset(new Entry[kCacheEntries]());
+  } catch (const std::bad_alloc&) {
+    return Status::Error(StatusCode::kUnavailable, "deskew: out of memory");
+  }
+  return Status::Ok();
+}
+
+std::size_t Deskewer::Run(const input::PointBuffer& cloud, const input::PoseBuffer& poses,
+                          const Eigen::Isometry3d& T_base_sensor, double min_range_m,
+                          map::ScanRay* out, std::size_t capacity, DeskewStats* stats) noexcept {
+  for (std::size_t i = 0; i < kCacheEntries; ++i) cache_[i].used = false;
+  const float min_range_sq = static_cast<float>(min_range_m * min_range_m);
+  std::size_t n = 0;
+  for (const input::Point& p : cloud) {
+    // Fibonacci hashing of the time: equal times share an entry; a collision recomputes.
+    const std::uint64_t h = (static_cast<std::uint64_t>(p.t_ns) * 0x9E3779B97F4A7C15ull) >> 53;
+    Entry& e = cache_[h & (kCacheEntries - 1)];
+    if (!e.used || e.t_ns != p.t_ns) {
+      Eigen::Isometry3d T_odom_base;
+      e.t_ns = p.t_ns;
+      e.used = true;
+      e.valid = poses.Query(p.t_ns, &T_odom_base).ok();
+      if (e.valid) {
+        const Eigen::Isometry3d T_odom_sensor = T_odom_base * T_base_sensor;
+        e.R = T_odom_sensor.linear().cast<float>();
+        e.o = T_odom_sensor.translation().cast<float>();
+      }
+    }
+    if (!e.valid) {
+      ++stats->no_pose;
+      continue;
+    }
+    const Eigen::Vector3f p_sensor(p.x, p.y, p.z);
+    if (p_sensor.squaredNorm() < min_range_sq) {
+      ++stats->too_close;
+      continue;
+    }
+    if (n == capacity) break;  // not reached: callers size `out` for the cloud's point budget
+    const Eigen::Vector3f end = e.R * p_sensor + e.o;
+    map::ScanRay& r = out[n++];
+    r.ox = e.o.x();
+    r.oy = e.o.y();
+    r.oz = e.o.z();
+    r.ex = end.x();
+    r.ey = end.y();
+    r.ez = end.z();
+    r.no_return = 0;
+    ++stats->kept;
+  }
+  return n;
+}
+
+Status SweepAssembler::Plan(const PipelineConfig& config) {
+  VOXTRAV_RETURN_IF_ERROR(config.Validate());
+  sensors_ = config.sensors;
+  T_base_sensor_.clear();
+  slots_.clear();
+  slots_.resize(sensors_.size());
+  max_rays_ = 0;
+  for (std::size_t s = 0; s < sensors_.size(); ++s) {
+    T_base_sensor_.push_back(sensors_[s].T_base_sensor());
+    input::CloudDecoderConfig dc;
+    dc.max_points = sensors_[s].max_points;
+    dc.time_mode = config.time_field;
+    VOXTRAV_RETURN_IF_ERROR(input::CloudDecoder::Create(dc, &slots_[s].decoder)
+                                .WithContext("sensor " + sensors_[s].name));
+    VOXTRAV_RETURN_IF_ERROR(slots_[s].decoder->PlanBuffer(&slots_[s].buffer));
+    max_rays_ += sensors_[s].max_points;
+  }
+  VOXTRAV_RETURN_IF_ERROR(deskewer_.Plan());
+  merge_tolerance_ns_ = static_cast<std::int64_t>(config.merge_tolerance_ms * 1e6);
+  sensor_timeout_ns_ = static_cast<std::int64_t>(config.sensor_timeout_ms * 1e6);
+  pose_wait_ns_ = static_cast<std::int64_t>(config.pose_wait_ms * 1e6);
+  min_range_m_ = config.min_range_m;
+  return Status::Ok();
+}
+
+Status SweepAssembler::Offer(std::size_t s, const sensor_msgs::msg::PointCloud2& cloud,
+                             std::int64_t receive_ns) noexcept {
+  Slot& slot = slots_[s];
+  slot.pending = false;
+  const Status st = slot.decoder->Decode(cloud, &slot.buffer);
+  if (!st.ok()) return st;
+  if (slot.buffer.frame_id() != sensors_[s].frame_id) {
+    counters_.frame_mismatch[s].fetch_add(1, std::memory_order_relaxed);
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "sensor {}: cloud in frame '{}', expected '{}'", sensors_[s].name,
+                         slot.buffer.frame_id(), sensors_[s].frame_id);
+  }
+  counters_.clouds[s].fetch_add(1, std::memory_order_relaxed);
+  slot.pending = true;
+  slot.receive_ns = receive_ns;
+  return Status::Ok();
+}
+
+bool SweepAssembler::TryAssemble(std::int64_t now_ns, const input::PoseBuffer& poses,
+                                 Scan* out) noexcept {
+  const std::size_t ns = slots_.size();
+  bool any = false;
+  std::int64_t ref = 0;
+  for (std::size_t s = 0; s < ns; ++s) {
+    if (!slots_[s].pending) continue;
+    if (!any || slots_[s].buffer.stamp_ns() < ref) ref = slots_[s].buffer.stamp_ns();
+    any = true;
+  }
+  if (!any) return false;
+
+  // Members of the earliest sweep; a sensor is settled when it contributed or moved on.
+  std::uint32_t members = 0;
+  std::size_t settled = 0;
+  std::int64_t first_receive = 0, last_receive = 0, newest_point = 0;
+  for (std::size_t s = 0; s < ns; ++s) {
+    const Slot& slot = slots_[s];
+    if (!slot.pending) continue;
+    ++settled;
+    if (slot.buffer.stamp_ns() - ref >= merge_tolerance_ns_) continue;  // a later sweep
+    if (members == 0 || slot.receive_ns < first_receive) first_receive = slot.receive_ns;
+    if (members == 0 || slot.receive_ns > last_receive) last_receive = slot.receive_ns;
+    if (members == 0 || slot.buffer.max_time_ns() > newest_point) {
+      newest_point = slot.buffer.max_time_ns();
+    }
+    members |= 1u << s;
+  }
+  const bool complete = settled == ns;
+  if (!complete && now_ns - first_receive < sensor_timeout_ns_) return false;
+  const bool poses_cover = !poses.empty() && poses.newest_ns() >= newest_point;
+  if (!poses_cover && now_ns - last_receive < pose_wait_ns_) return false;
+
+  DeskewStats stats;
+  out->count = 0;
+  for (std::size_t s = 0; s < ns; ++s) {
+    if ((members & (1u << s)) == 0) continue;
+    out->count += deskewer_.Run(slots_[s].buffer, poses, T_base_sensor_[s], min_range_m_,
+                                out->rays.get() + out->count, out->capacity - out->count, &stats);
+    slots_[s].pending = false;
+  }
+  counters_.points_kept.fetch_add(stats.kept, std::memory_order_relaxed);
+  counters_.points_no_pose.fetch_add(stats.no_pose, std::memory_order_relaxed);
+  counters_.points_too_close.fetch_add(stats.too_close, std::memory_order_relaxed);
+  if (static_cast<std::size_t>(__builtin_popcount(members)) != ns) {
+    counters_.incomplete_sweeps.fetch_add(1, std::memory_order_relaxed);
+  }
+  if (out->count == 0 || poses.empty()) {
+    counters_.empty_sweeps.fetch_add(1, std::memory_order_relaxed);
+    return false;
+  }
+  const input::PoseSample& newest = poses.At(poses.size() - 1);
+  out->stamp_ns = ref;
+  out->newest_point_ns = newest_point;
+  out->pose_ns = newest.t_ns;
+  out->p_odom_base = newest.position;
+  out->yaw = YawOf(newest.orientation);
+  out->first_receive_ns = first_receive;
+  out->assembled_ns = now_ns;
+  out->sensor_mask = members;
+  counters_.sweeps.fetch_add(1, std::memory_order_relaxed);
+  return true;
+}
+
+}  // namespace voxtrav::pipeline

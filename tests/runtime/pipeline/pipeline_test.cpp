@@ -1,0 +1,468 @@
+// Tests of runtime/src/pipeline: the configuration defaults against the simulator's mounts, deskew
+// and sweep assembly with synthetic clouds and poses, the risk cloud layout, and that the steady
+// state of the stages (assembly -> map -> window -> network -> risk cloud) never allocates.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "alloc_counter.hpp"
+#include "sensor_msgs/msg/PointCloud2.h"
+#include "voxtrav/runtime/input/pose_buffer.hpp"
+#include "voxtrav/runtime/pipeline/config.hpp"
+#include "voxtrav/runtime/pipeline/latency.hpp"
+#include "voxtrav/runtime/pipeline/scan_assembly.hpp"
+#include "voxtrav/runtime/pipeline/stages.hpp"
+#include "voxtrav/sim/lidar.hpp"
+#include "voxtrav/weights_format/model_file.hpp"
+
+namespace {
+
+using voxtrav::input::PoseBuffer;
+using voxtrav::pipeline::PipelineConfig;
+using voxtrav::pipeline::Scan;
+using voxtrav::pipeline::SweepAssembler;
+
+constexpr std::int64_t kMs = 1000000;
+constexpr std::int64_t kT0 = 1700000000LL * 1000000000LL;  // a wall-clock-like epoch, ns
+
+// The synthetic motion: straight along odom +x at 1 m/s from (0, 0, 0.5) and turning about +z at
+// 0.5 rad/s. PoseBuffer's linear + slerp interpolation reproduces it exactly between samples.
+Eigen::Isometry3d TrueOdomBase(std::int64_t t_ns) {
+  const double t = static_cast<double>(t_ns - kT0) * 1e-9;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = Eigen::Vector3d(1.0 * t, 0.0, 0.5);
+  T.linear() = Eigen::AngleAxisd(0.5 * t, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  return T;
+}
+
+void InsertPose(PoseBuffer* poses, std::int64_t t_ns) {
+  const Eigen::Isometry3d T = TrueOdomBase(t_ns);
+  ASSERT_TRUE(poses->Insert(t_ns, T.translation(), Eigen::Quaterniond(T.rotation())).ok());
+}
+
+// One point of a synthetic cloud: a world point observed at time t.
+struct WorldPoint {
+  Eigen::Vector3d p_odom;
+  std::int64_t t_ns;
+};
+
+// A PointCloud2 (x, y, z float32; "t" uint32 ns after the stamp, as Ouster) of the world points
+// as sensor `T_base_sensor` saw them at their times.
+sensor_msgs::msg::PointCloud2 MakeCloud(const std::string& frame, std::int64_t stamp_ns,
+                                        const Eigen::Isometry3d& T_base_sensor,
+                                        const std::vector<WorldPoint>& points) {
+  sensor_msgs::msg::PointCloud2 msg;
+  msg.header().frame_id(frame);
+  msg.header().stamp().sec(static_cast<std::int32_t>(stamp_ns / 1000000000));
+  msg.header().stamp().nanosec(static_cast<std::uint32_t>(stamp_ns % 1000000000));
+  const char* names[4] = {"x", "y", "z", "t"};
+  const std::uint8_t types[4] = {7, 7, 7, 6};
+  std::vector<sensor_msgs::msg::PointField> fields;
+  for (int i = 0; i < 4; ++i) {
+    sensor_msgs::msg::PointField f;
+    f.name(names[i]);
+    f.offset(static_cast<std::uint32_t>(4 * i));
+    f.datatype(types[i]);
+    f.count(1);
+    fields.push_back(f);
+  }
+  msg.fields(fields);
+  msg.height(1);
+  msg.width(static_cast<std::uint32_t>(points.size()));
+  msg.point_step(16);
+  msg.row_step(static_cast<std::uint32_t>(16 * points.size()));
+  msg.is_bigendian(false);
+  msg.is_dense(true);
+  msg.data().resize(16 * points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Isometry3d T_odom_sensor = TrueOdomBase(points[i].t_ns) * T_base_sensor;
+    const Eigen::Vector3f p = (T_odom_sensor.inverse() * points[i].p_odom).cast<float>();
+    const std::uint32_t dt = static_cast<std::uint32_t>(points[i].t_ns - stamp_ns);
+    std::uint8_t* d = msg.data().data() + 16 * i;
+    std::memcpy(d, p.data(), 12);
+    std::memcpy(d + 12, &dt, 4);
+  }
+  return msg;
+}
+
+PipelineConfig TestConfig() {
+  PipelineConfig c = PipelineConfig::Defaults();
+  for (auto& s : c.sensors) s.max_points = 4096;
+  c.map.num_threads = 2;
+  return c;
+}
+
+// A ring of world points around the base's path at one sweep's times: ground at z = 0.02 and a
+// wall at x = 3, sampled every `dt` from t0.
+std::vector<WorldPoint> SweepPoints(std::int64_t t0, int n, std::int64_t dt, double phase) {
+  std::vector<WorldPoint> pts;
+  for (int i = 0; i < n; ++i) {
+    const double a = phase + 2.0 * M_PI * i / n;
+    const std::int64_t t = t0 + dt * i;
+    const double bx = TrueOdomBase(t).translation().x();
+    const double r = 1.0 + 2.5 * ((i * 7) % 13) / 13.0;
+    if (i % 3 == 0) {
+      pts.push_back({Eigen::Vector3d(bx + 3.0, r * std::sin(a), 0.2 + 0.1 * (i % 11)), t});
+    } else {
+      pts.push_back({Eigen::Vector3d(bx + r * std::cos(a), r * std::sin(a), 0.02), t});
+    }
+  }
+  return pts;
+}
+
+TEST(PipelineConfigTest, DefaultsAreTheSimulatorsMountsAndValid) {
+  const PipelineConfig c = PipelineConfig::Defaults();
+  ASSERT_TRUE(c.Validate().ok()) << c.Validate().message();
+  ASSERT_EQ(c.sensors.size(), 2u);
+  const voxtrav::sim::LidarMount mounts[2] = {voxtrav::sim::FrontLidarMount(),
+                                             voxtrav::sim::BackLidarMount()};
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(c.sensors[i].frame_id, mounts[i].frame_id);
+    EXPECT_TRUE(c.sensors[i].T_base_sensor().isApprox(mounts[i].T_base_sensor, 1e-12))
+        << c.sensors[i].name << "\n" << c.sensors[i].T_base_sensor().matrix() << "\nvs\n"
+        << mounts[i].T_base_sensor.matrix();
+  }
+}
+
+TEST(PipelineConfigTest, ValidateNamesTheBadSetting) {
+  PipelineConfig c = PipelineConfig::Defaults();
+  c.sensors[1].name = "front";
+  EXPECT_NE(std::string(c.Validate().message()).find("sensors[1].name"), std::string::npos);
+  c = PipelineConfig::Defaults();
+  c.sensors[0].rotation = Eigen::Quaterniond(2.0, 0.0, 0.0, 0.0);
+  EXPECT_NE(std::string(c.Validate().message()).find("unit quaternion"), std::string::npos);
+  c = PipelineConfig::Defaults();
+  c.risk_topic = "bad//topic";
+  EXPECT_NE(std::string(c.Validate().message()).find("outputs.risk_topic"), std::string::npos);
+  c = PipelineConfig::Defaults();
+  c.dds_transport = "carrier-pigeon";
+  EXPECT_FALSE(c.Validate().ok());
+}
+
+TEST(DeskewTest, EveryPointLandsOnItsWorldPositionWithItsOwnOrigin) {
+  PipelineConfig cfg = TestConfig();
+  cfg.sensors.resize(1);
+  SweepAssembler as;
+  ASSERT_TRUE(as.Plan(cfg).ok());
+  PoseBuffer poses;
+  ASSERT_TRUE(poses.Plan(64).ok());
+  for (int k = 0; k <= 4; ++k) InsertPose(&poses, kT0 + k * 50 * kMs);
+  const Eigen::Isometry3d T_bs = cfg.sensors[0].T_base_sensor();
+  // 900 points over 100 ms, as one sweep; the base moves 0.1 m and turns 0.05 rad meanwhile.
+  const std::vector<WorldPoint> pts = SweepPoints(kT0 + 50 * kMs, 900, 111111, 0.0);
+  const auto msg = MakeCloud("lidar_front", kT0 + 50 * kMs, T_bs, pts);
+  ASSERT_TRUE(as.Offer(0, msg, 0).ok());
+  Scan scan;
+  ASSERT_TRUE(scan.Plan(as.max_rays()).ok());
+  ASSERT_TRUE(as.TryAssemble(1, poses, &scan));
+  ASSERT_EQ(scan.count, pts.size());
+  double worst_end = 0.0, worst_origin = 0.0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const auto& r = scan.rays[i];
+    const Eigen::Vector3d o = (TrueOdomBase(pts[i].t_ns) * T_bs).translation();
+    worst_end = std::max(worst_end, (Eigen::Vector3d(r.ex, r.ey, r.ez) - pts[i].p_odom).norm());
+    worst_origin = std::max(worst_origin, (Eigen::Vector3d(r.ox, r.oy, r.oz) - o).norm());
+  }
+  EXPECT_LT(worst_end, 1e-5);  // float32 cloud coordinates
+  EXPECT_LT(worst_origin, 1e-5);
+  // The window pose is the newest pose in the buffer.
+  EXPECT_EQ(scan.pose_ns, kT0 + 200 * kMs);
+  EXPECT_NEAR(scan.p_odom_base.x(), 0.2, 1e-12);
+  EXPECT_NEAR(scan.yaw, 0.1, 1e-9);
+}
+
+TEST(DeskewTest, WithoutDeskewTheSameCloudWouldBeSmeared) {
+  // Guards the test above: a single pose for the whole sweep misplaces points by centimetres.
+  const Eigen::Isometry3d T_bs = PipelineConfig::Defaults().sensors[0].T_base_sensor();
+  const std::vector<WorldPoint> pts = SweepPoints(kT0, 900, 111111, 0.0);
+  double worst = 0.0;
+  for (const auto& p : pts) {
+    const Eigen::Vector3d seen = (TrueOdomBase(p.t_ns) * T_bs).inverse() * p.p_odom;
+    worst = std::max(worst, ((TrueOdomBase(kT0) * T_bs) * seen - p.p_odom).norm());
+  }
+  EXPECT_GT(worst, 0.05);
+}
+
+TEST(DeskewTest, DropsPointsWithoutPoseAndTooCloseAndCountsThem) {
+  PipelineConfig cfg = TestConfig();
+  cfg.sensors.resize(1);
+  cfg.pose_wait_ms = 10.0;
+  SweepAssembler as;
+  ASSERT_TRUE(as.Plan(cfg).ok());
+  PoseBuffer poses;
+  ASSERT_TRUE(poses.Plan(16).ok());
+  InsertPose(&poses, kT0 + 50 * kMs);
+  InsertPose(&poses, kT0 + 100 * kMs);
+  const Eigen::Isometry3d T_bs = cfg.sensors[0].T_base_sensor();
+  std::vector<WorldPoint> pts = SweepPoints(kT0, 100, kMs, 0.0);  // t in [0, 99] ms
+  // One point 0.1 m from the sensor at t = 80 ms.
+  const std::int64_t t_close = kT0 + 80 * kMs;
+  pts[80].p_odom = (TrueOdomBase(t_close) * T_bs) * Eigen::Vector3d(0.1, 0.0, 0.0);
+  const auto msg = MakeCloud("lidar_front", kT0, T_bs, pts);
+  ASSERT_TRUE(as.Offer(0, msg, 0).ok());
+  Scan scan;
+  ASSERT_TRUE(scan.Plan(as.max_rays()).ok());
+  ASSERT_TRUE(as.TryAssemble(20 * kMs, poses, &scan));
+  EXPECT_EQ(as.counters().points_no_pose.load(), 50u);  // t < 50 ms
+  EXPECT_EQ(as.counters().points_too_close.load(), 1u);
+  EXPECT_EQ(scan.count, 49u);
+  EXPECT_EQ(as.counters().points_kept.load(), 49u);
+}
+
+class AssemblyTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    cfg_ = TestConfig();
+    ASSERT_TRUE(as_.Plan(cfg_).ok());
+    ASSERT_TRUE(poses_.Plan(64).ok());
+    ASSERT_TRUE(scan_.Plan(as_.max_rays()).ok());
+  }
+  sensor_msgs::msg::PointCloud2 Cloud(std::size_t s, std::int64_t stamp, int n = 200) {
+    return MakeCloud(cfg_.sensors[s].frame_id, stamp, cfg_.sensors[s].T_base_sensor(),
+                     SweepPoints(stamp, n, 99 * kMs / n, 0.3 * static_cast<double>(s)));
+  }
+  PipelineConfig cfg_;
+  SweepAssembler as_;
+  PoseBuffer poses_;
+  Scan scan_;
+};
+
+TEST_F(AssemblyTest, MergesBothSensorsOfOneSweepOnceThePosesCoverIt) {
+  InsertPose(&poses_, kT0);
+  const auto front = Cloud(0, kT0 + 100 * kMs);
+  const auto back = Cloud(1, kT0 + 100 * kMs + 2 * kMs);  // 2 ms apart: same sweep
+  const std::int64_t rx = 1000 * kMs;
+  ASSERT_TRUE(as_.Offer(0, front, rx).ok());
+  EXPECT_FALSE(as_.TryAssemble(rx + kMs, poses_, &scan_)) << "waits for the back sensor";
+  ASSERT_TRUE(as_.Offer(1, back, rx + kMs).ok());
+  EXPECT_FALSE(as_.TryAssemble(rx + 2 * kMs, poses_, &scan_)) << "waits for a pose after the sweep";
+  InsertPose(&poses_, kT0 + 100 * kMs);
+  InsertPose(&poses_, kT0 + 200 * kMs + 5 * kMs);
+  ASSERT_TRUE(as_.TryAssemble(rx + 3 * kMs, poses_, &scan_));
+  EXPECT_EQ(scan_.sensor_mask, 3u);
+  EXPECT_EQ(scan_.count, 400u);
+  EXPECT_EQ(scan_.stamp_ns, kT0 + 100 * kMs);
+  EXPECT_EQ(scan_.first_receive_ns, rx);
+  EXPECT_EQ(as_.counters().sweeps.load(), 1u);
+  EXPECT_EQ(as_.counters().incomplete_sweeps.load(), 0u);
+  EXPECT_FALSE(as_.pending(0));
+  EXPECT_FALSE(as_.pending(1));
+  EXPECT_FALSE(as_.TryAssemble(rx + 4 * kMs, poses_, &scan_));
+}
+
+TEST_F(AssemblyTest, SilentSensorGivesAnIncompleteSweepAfterTheTimeout) {
+  InsertPose(&poses_, kT0);
+  InsertPose(&poses_, kT0 + 200 * kMs);
+  const std::int64_t rx = 1000 * kMs;
+  ASSERT_TRUE(as_.Offer(0, Cloud(0, kT0 + 100 * kMs), rx).ok());
+  EXPECT_FALSE(as_.TryAssemble(rx + 149 * kMs, poses_, &scan_));
+  ASSERT_TRUE(as_.TryAssemble(rx + 150 * kMs, poses_, &scan_));
+  EXPECT_EQ(scan_.sensor_mask, 1u);
+  EXPECT_EQ(scan_.count, 200u);
+  EXPECT_EQ(as_.counters().incomplete_sweeps.load(), 1u);
+}
+
+TEST_F(AssemblyTest, ASensorAheadByASweepDoesNotJoinTheEarlierOne) {
+  InsertPose(&poses_, kT0);
+  InsertPose(&poses_, kT0 + 300 * kMs);
+  const std::int64_t rx = 1000 * kMs;
+  ASSERT_TRUE(as_.Offer(0, Cloud(0, kT0 + 100 * kMs), rx).ok());
+  ASSERT_TRUE(as_.Offer(1, Cloud(1, kT0 + 200 * kMs), rx).ok());
+  // Both sensors settled: the earlier sweep goes out without the back sensor, at once.
+  ASSERT_TRUE(as_.TryAssemble(rx, poses_, &scan_));
+  EXPECT_EQ(scan_.sensor_mask, 1u);
+  EXPECT_TRUE(as_.pending(1));
+}
+
+TEST_F(AssemblyTest, PoseWaitEndsAndPointsWithoutPoseAreDropped) {
+  InsertPose(&poses_, kT0);
+  InsertPose(&poses_, kT0 + 150 * kMs);  // covers half of the sweep [100, 199] ms
+  const std::int64_t rx = 1000 * kMs;
+  ASSERT_TRUE(as_.Offer(0, Cloud(0, kT0 + 100 * kMs), rx).ok());
+  ASSERT_TRUE(as_.Offer(1, Cloud(1, kT0 + 100 * kMs), rx).ok());
+  EXPECT_FALSE(as_.TryAssemble(rx + 149 * kMs, poses_, &scan_));
+  ASSERT_TRUE(as_.TryAssemble(rx + 150 * kMs, poses_, &scan_));
+  EXPECT_GT(as_.counters().points_no_pose.load(), 150u);
+  EXPECT_LT(scan_.count, 250u);
+}
+
+TEST_F(AssemblyTest, CloudInAnotherFrameIsRejectedAndCounted) {
+  auto msg = Cloud(0, kT0);
+  msg.header().frame_id("lidar_back");
+  const voxtrav::Status s = as_.Offer(0, msg, 0);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(std::string(s.message()).find("expected 'lidar_front'"), std::string::npos);
+  EXPECT_FALSE(as_.pending(0));
+  EXPECT_EQ(as_.counters().frame_mismatch[0].load(), 1u);
+  msg.point_step(3);  // malformed: counted by the decoder with its reason
+  EXPECT_FALSE(as_.Offer(0, msg, 0).ok());
+  EXPECT_EQ(as_.decoder(0).counters().TotalRejected(), 1u);
+}
+
+TEST(LatencyHistogramTest, PercentilesWithinOneBucket) {
+  voxtrav::pipeline::LatencyHistogram h;
+  for (int i = 1; i <= 100; ++i) h.Record(static_cast<std::int64_t>(i) * kMs);
+  const auto s = h.Take(true);
+  EXPECT_EQ(s.count, 100u);
+  EXPECT_GE(s.p50_ms, 50.0);
+  EXPECT_LE(s.p50_ms, 50.0 * 1.1);
+  EXPECT_GE(s.p99_ms, 99.0);
+  EXPECT_LE(s.p99_ms, 100.0);
+  EXPECT_DOUBLE_EQ(s.max_ms, 100.0);
+  EXPECT_EQ(h.Take(true).count, 0u);
+}
+
+// The stages of a full sweep: a random model, map, window, network and risk cloud.
+class StagesTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    model_path_ = ::testing::TempDir() + "voxtrav_pipeline_test_model.vxw";
+    voxtrav::weights::ModelWriter writer;
+    ASSERT_TRUE(voxtrav::weights::GenerateRandomModel(voxtrav::weights::Architecture{}, 3, &writer).ok());
+    ASSERT_TRUE(writer.WriteFile(model_path_).ok());
+    cfg_ = TestConfig();
+    cfg_.model_path = model_path_;
+    cfg_.keep_encoder_sets = true;
+    ASSERT_TRUE(as_.Plan(cfg_).ok());
+    ASSERT_TRUE(map_.Plan(cfg_).ok());
+    const voxtrav::Status s = voxtrav::pipeline::InferenceStage::Load(cfg_, &infer_);
+    ASSERT_TRUE(s.ok()) << s.message();
+    infer_->PlanCloud(&risk_);
+    ASSERT_TRUE(poses_.Plan(1024).ok());
+    ASSERT_TRUE(scan_.Plan(as_.max_rays()).ok());
+    ASSERT_TRUE(window_.Plan().ok());
+  }
+  void TearDown() override { std::remove(model_path_.c_str()); }
+
+  std::string model_path_;
+  PipelineConfig cfg_;
+  SweepAssembler as_;
+  voxtrav::pipeline::MapStage map_;
+  std::unique_ptr<voxtrav::pipeline::InferenceStage> infer_;
+  sensor_msgs::msg::PointCloud2 risk_;
+  PoseBuffer poses_;
+  Scan scan_;
+  voxtrav::pipeline::Window window_;
+};
+
+TEST_F(StagesTest, RiskCloudHasXyzAndRiskFieldsInTheOdomFrame) {
+  InsertPose(&poses_, kT0);
+  const std::int64_t stamp = kT0;
+  for (std::size_t s = 0; s < 2; ++s) {
+    const auto msg = MakeCloud(cfg_.sensors[s].frame_id, stamp, cfg_.sensors[s].T_base_sensor(),
+                               SweepPoints(stamp, 3000, 33000, 0.1 * static_cast<double>(s)));
+    ASSERT_TRUE(as_.Offer(s, msg, 0).ok());
+  }
+  InsertPose(&poses_, kT0 + 100 * kMs);
+  ASSERT_TRUE(as_.TryAssemble(kMs, poses_, &scan_));
+  ASSERT_TRUE(map_.Run(scan_, &window_).ok());
+  ASSERT_GT(window_.count, 100u);
+  std::int32_t voxels = 0;
+  const voxtrav::Status s = infer_->Run(window_, &risk_, &voxels);
+  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_EQ(risk_.fields().size(), 4u);
+  const char* names[4] = {"x", "y", "z", "risk"};
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(risk_.fields()[i].name(), names[i]);
+    EXPECT_EQ(risk_.fields()[i].offset(), 4 * i);
+    EXPECT_EQ(risk_.fields()[i].datatype(), 7);
+  }
+  EXPECT_EQ(risk_.header().frame_id(), "odom");
+  EXPECT_EQ(risk_.point_step(), 16u);
+  EXPECT_EQ(risk_.width(), static_cast<std::uint32_t>(voxels));
+  EXPECT_EQ(risk_.data().size(), 16u * static_cast<std::size_t>(voxels));
+  EXPECT_EQ(static_cast<std::size_t>(voxels), window_.count);  // keep_encoder_sets
+  const std::int64_t stamp_ns = risk_.header().stamp().sec() * 1000000000LL + risk_.header().stamp().nanosec();
+  EXPECT_EQ(stamp_ns, kT0 + 100 * kMs);
+  // Every voxel centre is inside the 8 x 8 x 4 m window around the base, and the ground (z = 0.02,
+  // voxel centre 0.05) holds a good part of them.
+  const Eigen::Vector3d base = TrueOdomBase(kT0 + 100 * kMs).translation();
+  int ground = 0;
+  for (std::int32_t i = 0; i < voxels; ++i) {
+    float v[4];
+    std::memcpy(v, risk_.data().data() + 16 * i, 16);
+    EXPECT_LE(std::fabs(v[0] - base.x()), 5.7);
+    EXPECT_LE(std::fabs(v[1] - base.y()), 5.7);
+    EXPECT_LE(std::fabs(v[2] - base.z()), 2.1);
+    EXPECT_GE(v[3], 0.0f);
+    EXPECT_LE(v[3], 1.0f);
+    // A voxel centre is (n + 0.5) * 0.1.
+    EXPECT_NEAR(std::fmod(std::fabs(v[0]) + 1e-4, 0.1), 0.05, 2e-3);
+    if (std::fabs(v[2] - 0.05f) < 1e-3f) ++ground;
+  }
+  EXPECT_GT(ground, voxels / 3);
+}
+
+TEST_F(StagesTest, SteadyStateOf100SweepsDoesNotAllocate) {
+  constexpr int kWarmup = 3, kSweeps = 100;
+  constexpr std::int64_t kPeriod = 100 * kMs;
+  // The input messages are made up front (allocates); then everything the stage threads do runs
+  // armed: pose insertion, decode + deskew + merge, integrate + window, network + risk cloud.
+  std::vector<sensor_msgs::msg::PointCloud2> clouds;
+  for (int k = 0; k < kWarmup + kSweeps; ++k) {
+    const std::int64_t stamp = kT0 + k * kPeriod;
+    for (std::size_t s = 0; s < 2; ++s) {
+      clouds.push_back(MakeCloud(cfg_.sensors[s].frame_id, stamp, cfg_.sensors[s].T_base_sensor(),
+                                 SweepPoints(stamp, 2000, 49000, 0.2 * k + static_cast<double>(s))));
+    }
+  }
+  InsertPose(&poses_, kT0);
+  std::uint64_t published = 0, allocations = 0;
+  std::int64_t voxels_sum = 0;
+  auto run_sweep = [&](int k) {
+    const std::int64_t end = kT0 + (k + 1) * kPeriod;
+    const std::int64_t now = 1000 * kMs + end;
+    for (std::size_t s = 0; s < 2; ++s) {
+      if (!as_.Offer(s, clouds[static_cast<std::size_t>(2 * k) + s], now).ok()) return;
+    }
+    const Eigen::Isometry3d T = TrueOdomBase(end);
+    if (!poses_.Insert(end, T.translation(), Eigen::Quaterniond(T.rotation())).ok()) return;
+    if (!as_.TryAssemble(now, poses_, &scan_)) return;
+    if (!map_.Run(scan_, &window_).ok()) return;
+    std::int32_t voxels = 0;
+    if (!infer_->Run(window_, &risk_, &voxels).ok()) return;
+    voxels_sum += voxels;
+    ++published;
+  };
+  for (int k = 0; k < kWarmup; ++k) run_sweep(k);
+  published = 0;
+  {
+    voxtrav::test::AllocScope scope;
+    for (int k = kWarmup; k < kWarmup + kSweeps; ++k) run_sweep(k);
+    allocations = scope.allocations();
+  }
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(published, static_cast<std::uint64_t>(kSweeps));
+  EXPECT_GT(voxels_sum, 100 * kSweeps);
+  EXPECT_EQ(as_.counters().incomplete_sweeps.load(), 0u);
+}
+
+TEST(InferenceStageTest, MissingAndCorruptModelFilesAreRefusedWithTheReason) {
+  PipelineConfig cfg = PipelineConfig::Defaults();
+  std::unique_ptr<voxtrav::pipeline::InferenceStage> st;
+  voxtrav::Status s = voxtrav::pipeline::InferenceStage::Load(cfg, &st);
+  EXPECT_EQ(s.code(), voxtrav::StatusCode::kNotFound);
+  EXPECT_NE(std::string(s.message()).find("--model"), std::string::npos);
+  cfg.model_path = ::testing::TempDir() + "no_such_model.vxw";
+  s = voxtrav::pipeline::InferenceStage::Load(cfg, &st);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(std::string(s.message()).find("no_such_model.vxw"), std::string::npos);
+  // A valid model with another resolution than the map's.
+  voxtrav::weights::Architecture arch;
+  arch.resolution_m = 0.05;
+  voxtrav::weights::ModelWriter writer;
+  ASSERT_TRUE(voxtrav::weights::GenerateRandomModel(arch, 1, &writer).ok());
+  cfg.model_path = ::testing::TempDir() + "voxtrav_res005.vxw";
+  ASSERT_TRUE(writer.WriteFile(cfg.model_path).ok());
+  s = voxtrav::pipeline::InferenceStage::Load(cfg, &st);
+  EXPECT_EQ(s.code(), voxtrav::StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(s.message()).find("resolution"), std::string::npos) << s.message();
+  std::remove(cfg.model_path.c_str());
+}
+
+}  // namespace
