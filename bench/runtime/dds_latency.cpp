@@ -43,9 +43,6 @@ constexpr std::uint32_t kPointStep = 32;
 // counted for loss but left out of the latency figures.
 constexpr std::uint32_t kWarmup = 5;
 
-vd::Transport ParseTransport(const std::string& t) {
-  return t == "shm" ? vd::Transport::kSharedMemory : vd::Transport::kUdpLoopback;
-}
 vd::QosKind ParseQos(const std::string& r) {
   return r == "reliable" ? vd::QosKind::kReliable : vd::QosKind::kSensorData;
 }
@@ -54,9 +51,9 @@ std::unique_ptr<vd::Participant> Make(const std::string& transport, int domain, 
   vd::ParticipantOptions o;
   o.domain_id = domain;
   o.name = name;
-  o.transport = ParseTransport(transport);
   std::unique_ptr<vd::Participant> p;
-  const Status s = vd::Participant::Create(o, &p);
+  Status s = vd::ParseTransport(transport, &o.transport);
+  if (s.ok()) s = vd::Participant::Create(o, &p);
   if (!s.ok()) {
     fmt::print(stderr, "dds_latency: {}\n", s.message());
     std::exit(2);

@@ -160,12 +160,8 @@ int main(int argc, char** argv) {
   voxtrav::dds::ParticipantOptions options;
   options.name = "voxtrav-lidar-sim";
   options.domain_id = domain;
-  if (transport == "shm") {
-    options.transport = voxtrav::dds::Transport::kSharedMemory;
-  } else if (transport == "udp") {
-    options.transport = voxtrav::dds::Transport::kUdpLoopback;
-  } else if (transport != "profile") {
-    spdlog::error("--transport must be profile, shm or udp, not '{}'", transport);
+  if (const Status s = voxtrav::dds::ParseTransport(transport, &options.transport); !s.ok()) {
+    spdlog::error("--transport: {}", s.message());
     return 2;
   }
 

@@ -106,6 +106,20 @@ void Participant::SetIntraprocessDelivery(bool enabled) {
   frtps::xmlparser::XMLProfileManager::library_settings(att);
 }
 
+Status ParseTransport(std::string_view name, Transport* out) noexcept {
+  if (name == "profile") {
+    *out = Transport::kProfile;
+  } else if (name == "shm") {
+    *out = Transport::kSharedMemory;
+  } else if (name == "udp") {
+    *out = Transport::kUdpLoopback;
+  } else {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "transport must be profile, shm or udp, not '{}'", name);
+  }
+  return Status::Ok();
+}
+
 Status Participant::Create(const ParticipantOptions& options, std::unique_ptr<Participant>* out) {
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   std::unique_ptr<Participant> p(new Participant());

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <set>
 
+#include "voxtrav/runtime/dds/participant.hpp"
 #include "voxtrav/runtime/dds/topic_names.hpp"
 
 namespace voxtrav::pipeline {
@@ -117,10 +118,8 @@ Status PipelineConfig::Validate() const {
       return Status::Error(StatusCode::kInvalidArgument, "rings.* must be in 1..1024, got {}", ring);
     }
   }
-  if (dds_transport != "profile" && dds_transport != "shm" && dds_transport != "udp") {
-    return Status::Error(StatusCode::kInvalidArgument,
-                         "dds.transport must be profile, shm or udp, got '{}'", dds_transport);
-  }
+  dds::Transport transport;
+  VOXTRAV_RETURN_IF_ERROR(dds::ParseTransport(dds_transport, &transport).WithContext("dds.transport"));
   return Status::Ok();
 }
 

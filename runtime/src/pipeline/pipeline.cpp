@@ -140,8 +140,7 @@ Status Pipeline::Start() {
   po.name = "voxtrav";
   po.domain_id = config_.dds_domain;
   po.profile_file = config_.dds_profile_file;
-  if (config_.dds_transport == "shm") po.transport = dds::Transport::kSharedMemory;
-  if (config_.dds_transport == "udp") po.transport = dds::Transport::kUdpLoopback;
+  VOXTRAV_RETURN_IF_ERROR(dds::ParseTransport(config_.dds_transport, &po.transport));
   VOXTRAV_RETURN_IF_ERROR(dds::Participant::Create(po, &m.participant));
 
   for (std::size_t s = 0; s < config_.sensors.size(); ++s) {

@@ -40,6 +40,10 @@ enum class Transport {
   kUdpLoopback,   // UDPv4 on 127.0.0.1 only
 };
 
+// Parses the tools' and the configuration's transport names: "profile", "shm" or "udp".
+// kInvalidArgument naming the accepted values otherwise. Does not allocate.
+Status ParseTransport(std::string_view name, Transport* out) noexcept;
+
 // QoS families of voxtrav's endpoints.
 enum class QosKind {
   kSensorData,  // best effort, volatile, keep last 5 (ROS 2 sensor-data QoS): inputs, lidar-sim
