@@ -27,10 +27,8 @@ target_include_directories(voxtrav_sim_pipeline SYSTEM PRIVATE ${HDF5_C_INCLUDE_
 target_compile_definitions(voxtrav_sim_pipeline PRIVATE
   VOXTRAV_SIM_ASSET_DIR="${CMAKE_CURRENT_SOURCE_DIR}/assets")
 
-if(VOXTRAV_BUILD_TOOLS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tools/voxtrav_lidar_sim.cpp)
+if(VOXTRAV_BUILD_TOOLS)
   voxtrav_tool(voxtrav-lidar-sim SOURCES tools/voxtrav_lidar_sim.cpp
                LIBS voxtrav::sim_pipeline voxtrav::runtime CLI11::CLI11)
-endif()
-if(VOXTRAV_BUILD_TOOLS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tools/voxtrav_sim.cpp)
   voxtrav_tool(voxtrav-sim SOURCES tools/voxtrav_sim.cpp LIBS voxtrav::sim_pipeline CLI11::CLI11)
 endif()

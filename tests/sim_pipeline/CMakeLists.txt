@@ -6,3 +6,4 @@ voxtrav_add_test(sim_pipeline_scene_test SOURCES scene_test.cpp LIBS voxtrav::si
 voxtrav_add_test(sim_pipeline_demo_test SOURCES demo_test.cpp LIBS voxtrav::sim_pipeline)
 voxtrav_add_test(sim_pipeline_lidar_test SOURCES lidar_test.cpp pointcloud2_test.cpp
                  LIBS voxtrav::sim_pipeline voxtrav::runtime)
+add_subdirectory(labels)
