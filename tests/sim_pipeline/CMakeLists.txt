@@ -7,3 +7,4 @@ voxtrav_add_test(sim_pipeline_demo_test SOURCES demo_test.cpp LIBS voxtrav::sim_
 voxtrav_add_test(sim_pipeline_lidar_test SOURCES lidar_test.cpp pointcloud2_test.cpp
                  LIBS voxtrav::sim_pipeline voxtrav::runtime)
 add_subdirectory(labels)
+add_subdirectory(train)

@@ -1,0 +1,187 @@
+// _voxtrav_native: the C++ coordinate rules, executor and quantizer, exposed to the training code
+// (sim_pipeline/python/voxtrav_train) so that training, export and the robot share one
+// implementation of every coordinate decision.
+//
+//   RulebookBuilder((nx, ny, nz))      kernels::RulebookBuilder over a bounded level-0 grid
+//     .strided(coords, level, kernel)  -> (out_coords, offset_begin, in_rows, out_rows)
+//     .transposed(coords, level, kernel) -> same (out_coords at level - 1)
+//   union_coords(a, b)                 -> (u, map_a, map_b)   (kernels::UnionCoords)
+//   Network(path, max_input_voxels=40000, keep_encoder_sets=False)
+//     .run(coords)                     -> (kept_coords int32 [M, 3], traversability f32 [M, C])
+//     .record_ranges(on), .ranges()    calibration of an fp32 network (Network::RecordRanges)
+//   quantize(fp32_path, ranges, out_path)   network::QuantizeModel, written with ModelWriter
+//   layer_names(path)                  weights::LayerNames of a model file's architecture
+//   window_cell_voxel(resolution, p_world_base, yaw, i, j, k) -> (x, y, z) map voxel of a window
+//                                      cell (map::WindowCellVoxel: the crops' convention)
+//
+// Arrays: coordinates are C-contiguous int32 [N, 3] (x, y, z cells at the given level, sorted
+// ascending and unique where the C++ side requires it; it validates and refuses otherwise). Every
+// call copies its inputs and returns freshly allocated NumPy arrays: this is set-up / training code,
+// not the real-time path. Errors come back as RuntimeError carrying the C++ Status message.
+// Thread-safety: a RulebookBuilder or Network object is used by one Python thread at a time (the
+// GIL is held throughout).
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <array>
+#include <cstring>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include "voxtrav/kernels/rulebook.hpp"
+#include "voxtrav/runtime/map/window.hpp"
+#include "voxtrav/runtime/network/network.hpp"
+#include "voxtrav/runtime/network/quantize.hpp"
+#include "voxtrav/weights_format/model_file.hpp"
+
+namespace py = pybind11;
+namespace k = voxtrav::kernels;
+
+namespace {
+
+using I32Array = py::array_t<std::int32_t, py::array::c_style | py::array::forcecast>;
+
+void Check(const voxtrav::Status& s) {
+  if (!s.ok()) throw std::runtime_error(s.message());
+}
+
+k::CoordSet ToCoordSet(const I32Array& a, int level) {
+  if (a.ndim() != 2 || a.shape(1) != 3) throw std::invalid_argument("coords must have shape [N, 3]");
+  k::CoordSet set;
+  set.level = level;
+  set.coords.resize(static_cast<std::size_t>(a.shape(0)));
+  if (a.shape(0) > 0) std::memcpy(static_cast<void*>(set.coords.data()), a.data(), set.coords.size() * sizeof(k::Coord));
+  return set;
+}
+
+I32Array CoordsToArray(const k::Coord* c, std::size_t n) {
+  I32Array out({static_cast<py::ssize_t>(n), py::ssize_t{3}});
+  if (n > 0) std::memcpy(out.mutable_data(), c, n * sizeof(k::Coord));
+  return out;
+}
+
+I32Array VecToArray(const std::vector<std::int32_t>& v) {
+  I32Array out(static_cast<py::ssize_t>(v.size()));
+  if (!v.empty()) std::memcpy(out.mutable_data(), v.data(), v.size() * sizeof(std::int32_t));
+  return out;
+}
+
+using RulebookTuple = std::tuple<I32Array, I32Array, I32Array, I32Array>;
+
+RulebookTuple ToTuple(const k::CoordSet& out, const k::Rulebook& rb) {
+  return {CoordsToArray(out.coords.data(), out.coords.size()), VecToArray(rb.offset_begin),
+          VecToArray(rb.in), VecToArray(rb.out)};
+}
+
+class PyRulebookBuilder {
+ public:
+  explicit PyRulebookBuilder(std::array<std::int32_t, 3> dims)
+      : builder_(k::GridBounds{dims[0], dims[1], dims[2]}) {
+    if (dims[0] <= 0 || dims[1] <= 0 || dims[2] <= 0) {
+      throw std::invalid_argument("grid dims must be positive");
+    }
+  }
+  RulebookTuple Strided(const I32Array& coords, int level, int kernel) {
+    const k::CoordSet in = ToCoordSet(coords, level);
+    k::CoordSet out;
+    k::Rulebook rb;
+    Check(builder_.Strided(in, kernel, &out, &rb));
+    return ToTuple(out, rb);
+  }
+  RulebookTuple Transposed(const I32Array& coords, int level, int kernel) {
+    const k::CoordSet in = ToCoordSet(coords, level);
+    k::CoordSet out;
+    k::Rulebook rb;
+    Check(builder_.Transposed(in, kernel, &out, &rb));
+    return ToTuple(out, rb);
+  }
+
+ private:
+  k::RulebookBuilder builder_;
+};
+
+std::tuple<I32Array, I32Array, I32Array> UnionCoords(const I32Array& a, const I32Array& b) {
+  const k::CoordSet sa = ToCoordSet(a, 0), sb = ToCoordSet(b, 0);
+  k::CoordSet u;
+  std::vector<std::int32_t> map_a, map_b;
+  Check(k::UnionCoords(sa, sb, &u, &map_a, &map_b));
+  return {CoordsToArray(u.coords.data(), u.coords.size()), VecToArray(map_a), VecToArray(map_b)};
+}
+
+class PyNetwork {
+ public:
+  PyNetwork(const std::string& path, std::int32_t max_input_voxels, bool keep_encoder_sets) {
+    Check(voxtrav::weights::ModelFile::Open(path, &file_));
+    Check(voxtrav::network::Network::Load(*file_, &net_));
+    voxtrav::network::NetworkConfig config;
+    config.max_input_voxels = max_input_voxels;
+    config.keep_encoder_sets = keep_encoder_sets;
+    Check(net_->Plan(config));
+  }
+  std::tuple<I32Array, py::array_t<float>> Run(const I32Array& coords) {
+    const k::CoordSet in = ToCoordSet(coords, 0);
+    voxtrav::network::NetworkOutput out;
+    Check(net_->Run(in.coords.data(), in.size(), &out));
+    py::array_t<float> trav({static_cast<py::ssize_t>(out.size), static_cast<py::ssize_t>(out.channels)});
+    if (out.size > 0) {
+      std::memcpy(trav.mutable_data(), out.traversability,
+                  static_cast<std::size_t>(out.size) * static_cast<std::size_t>(out.channels) * sizeof(float));
+    }
+    return {CoordsToArray(out.coords, static_cast<std::size_t>(out.size)), trav};
+  }
+  void RecordRanges(bool on) { net_->RecordRanges(on); }
+  std::vector<float> Ranges() const { return net_->ranges(); }
+  bool Int8() const { return net_->int8(); }
+
+ private:
+  std::unique_ptr<voxtrav::weights::ModelFile> file_;
+  std::unique_ptr<voxtrav::network::Network> net_;
+};
+
+void Quantize(const std::string& fp32_path, const std::vector<float>& ranges, const std::string& out_path) {
+  std::unique_ptr<voxtrav::weights::ModelFile> f;
+  Check(voxtrav::weights::ModelFile::Open(fp32_path, &f));
+  voxtrav::weights::ModelWriter w;
+  Check(voxtrav::network::QuantizeModel(*f, ranges, &w));
+  Check(w.WriteFile(out_path));
+}
+
+std::vector<std::string> LayerNames(const std::string& path) {
+  std::unique_ptr<voxtrav::weights::ModelFile> f;
+  Check(voxtrav::weights::ModelFile::Open(path, &f));
+  return voxtrav::weights::LayerNames(f->architecture());
+}
+
+std::array<std::int32_t, 3> WindowCellVoxel(double resolution, std::array<double, 3> p_world_base, double yaw,
+                                           int i, int j, int k) {
+  const voxtrav::map::VoxelKey v = voxtrav::map::WindowCellVoxel(
+      resolution, Eigen::Vector3d(p_world_base[0], p_world_base[1], p_world_base[2]), yaw, i, j, k);
+  return {v.x, v.y, v.z};
+}
+
+}  // namespace
+
+PYBIND11_MODULE(_voxtrav_native, m) {
+  m.doc() = "voxtrav's C++ rulebooks, network executor and quantizer (training support)";
+  py::class_<PyRulebookBuilder>(m, "RulebookBuilder")
+      .def(py::init<std::array<std::int32_t, 3>>(), py::arg("dims"))
+      .def("strided", &PyRulebookBuilder::Strided, py::arg("coords"), py::arg("level"), py::arg("kernel"))
+      .def("transposed", &PyRulebookBuilder::Transposed, py::arg("coords"), py::arg("level"),
+           py::arg("kernel"));
+  m.def("union_coords", &UnionCoords, py::arg("a"), py::arg("b"));
+  py::class_<PyNetwork>(m, "Network")
+      .def(py::init<const std::string&, std::int32_t, bool>(), py::arg("path"),
+           py::arg("max_input_voxels") = 40000, py::arg("keep_encoder_sets") = false)
+      .def("run", &PyNetwork::Run, py::arg("coords"))
+      .def("record_ranges", &PyNetwork::RecordRanges, py::arg("on"))
+      .def("ranges", &PyNetwork::Ranges)
+      .def_property_readonly("int8", &PyNetwork::Int8);
+  m.def("quantize", &Quantize, py::arg("fp32_path"), py::arg("ranges"), py::arg("out_path"));
+  m.def("layer_names", &LayerNames, py::arg("path"));
+  m.def("window_cell_voxel", &WindowCellVoxel, py::arg("resolution"), py::arg("p_world_base"), py::arg("yaw"),
+        py::arg("i"), py::arg("j"), py::arg("k"));
+}

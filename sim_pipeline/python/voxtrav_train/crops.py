@@ -1,0 +1,186 @@
+"""Training crops: the robot-centric 80 x 80 x 40 window around a labelled start pose, in exactly
+the runtime's window convention (runtime/include/voxtrav/runtime/map/window.hpp), with targets.
+
+Sampling (double precision, as the runtime): with b = base position in voxel units of the patch
+grid (patch voxel (x, y, z) covers [x, x + 1) in these units; the patch origin is a multiple of the
+resolution, so this is the map's voxel grid up to a shift), window cell (i, j, k) samples
+    x = floor(b.x + cos(yaw) u - sin(yaw) v),  y = floor(b.y + sin(yaw) u + cos(yaw) v),
+    z = floor(b.z + 0.5 - nz / 2) + k,         u = i + 0.5 - nx / 2,  v = j + 0.5 - ny / 2.
+The base stands NOMINAL_HEIGHT_M above the top of its support voxel. Crop yaws are whole heading
+steps (10 deg for 36 headings) so the orientation (c18) and motion-direction (c4) labels can be
+re-binned exactly into the window frame (labels.aggregate).
+
+Targets: labelled cells (evaluated support voxels) connected to the start cell through traversable
+labelled cells (c1 >= TRAVERSABLE, 26-neighbourhood flood fill), plus the labelled cells touching
+that region (its frontier, usually the risky ones). Every other occupied cell is a negative of the
+pruning heads. Unevaluated support cells are `ignore`: masked out of the losses and the metric.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import List, Optional
+
+import numpy as np
+from scipy import ndimage
+
+from . import labels as lab
+
+WINDOW = (80, 80, 40)
+NOMINAL_HEIGHT_M = 0.549   # anymal_c base above the foot plane (docs/sim_pipeline.md)
+TRAVERSABLE = 0.5
+
+
+@dataclasses.dataclass
+class Crop:
+    inputs: np.ndarray    # int32 [n, 3] occupied window cells, sorted (i, j, k)
+    targets: np.ndarray   # int32 [m, 3] sorted
+    c1: np.ndarray        # float32 [m]
+    c18: np.ndarray       # float32 [m, 18] (NaN = undefined channel)
+    c4: np.ndarray        # float32 [m, 4]
+    ignore: np.ndarray    # int32 [q, 3] sorted
+    patch: str = ""
+    start: int = -1       # support row of the start pose
+    shift: int = 0        # yaw in heading steps
+
+    def labels(self, channels: int) -> np.ndarray:
+        return {1: self.c1[:, None], 18: self.c18, 4: self.c4}[channels]
+
+
+def window_voxels(b: np.ndarray, yaw: float):
+    """Patch voxel (x [nx, ny], y [nx, ny], z0) sampled by every window column (i, j)."""
+    nx, ny, nz = WINDOW
+    i = np.arange(nx, dtype=np.float64)[:, None] + 0.5 - nx / 2
+    j = np.arange(ny, dtype=np.float64)[None, :] + 0.5 - ny / 2
+    c, s = np.cos(yaw), np.sin(yaw)
+    x = np.floor(b[0] + c * i - s * j).astype(np.int64)
+    y = np.floor(b[1] + s * i + c * j).astype(np.int64)
+    z0 = int(np.floor(b[2] + 0.5 - nz / 2))
+    return x, y, z0
+
+
+class PatchCropper:
+    """Cuts crops out of one label file. Holds the patch volumes (allocates at construction)."""
+
+    def __init__(self, L: lab.PatchLabels):
+        self.L = L
+        self.index = np.full(L.occupancy.shape, -1, dtype=np.int32)
+        s = L.support
+        self.index[s[:, 0], s[:, 1], s[:, 2]] = np.arange(len(s), dtype=np.int32)
+        self.c1_world = lab.aggregate(L, 0)[0]
+
+    def starts(self) -> np.ndarray:
+        """Support rows a robot can start from: evaluated and traversable."""
+        return np.flatnonzero(self.L.evaluated & (self.c1_world >= TRAVERSABLE))
+
+    def crop(self, start: int, shift: int) -> Optional[Crop]:
+        L = self.L
+        nx, ny, nz = WINDOW
+        yaw = 2.0 * np.pi * shift / L.headings
+        sv = L.support[start].astype(np.float64)
+        b = np.array([sv[0] + 0.5, sv[1] + 0.5, sv[2] + 1.0 + NOMINAL_HEIGHT_M / L.resolution])
+        x, y, z0 = window_voxels(b, yaw)
+        X, Y, Z = L.occupancy.shape
+        zs = z0 + np.arange(nz)
+        inside_xy = (x >= 0) & (x < X) & (y >= 0) & (y < Y)
+        inside_z = (zs >= 0) & (zs < Z)
+        xs, ys = np.clip(x, 0, X - 1), np.clip(y, 0, Y - 1)
+        zc = np.clip(zs, 0, Z - 1)
+        mask = inside_xy[:, :, None] & inside_z[None, None, :]
+        occ = L.occupancy[xs[:, :, None], ys[:, :, None], zc[None, None, :]] & mask
+        row = np.where(mask, self.index[xs[:, :, None], ys[:, :, None], zc[None, None, :]], -1)
+        row = np.where(occ, row, -1)
+        cells = np.argwhere(row >= 0)
+        rows = row[row >= 0]
+        if len(rows) == 0:
+            return None
+        c1, c18, c4 = lab.aggregate(L, shift, rows)
+        known = ~np.isnan(c1)
+        vol_known = np.zeros(WINDOW, bool)
+        vol_known[tuple(cells[known].T)] = True
+        trav = np.zeros(WINDOW, bool)
+        tk = known & (c1 >= TRAVERSABLE)
+        trav[tuple(cells[tk].T)] = True
+        # The start cell: a window cell sampling the start voxel, else the nearest traversable one.
+        at = np.flatnonzero(rows == start)
+        if len(at) and trav[tuple(cells[at[0]])]:
+            seed = cells[at[0]]
+        else:
+            cand = cells[tk]
+            if len(cand) == 0:
+                return None
+            centre = np.array([nx / 2 - 0.5, ny / 2 - 0.5, sv[2] - z0])
+            d = np.abs(cand - centre).max(axis=1)
+            if d.min() > 2.5:
+                return None
+            seed = cand[np.argmin(d)]
+        comp, _ = ndimage.label(trav, structure=np.ones((3, 3, 3), bool))
+        region = comp == comp[tuple(seed)]
+        reached = (ndimage.binary_dilation(region, structure=np.ones((3, 3, 3), bool)) & vol_known) | region
+        sel = known & reached[tuple(cells.T)]
+        ignore = cells[~known]
+        inputs = np.argwhere(occ).astype(np.int32)  # argwhere is lexicographic: sorted (i, j, k)
+        return Crop(inputs=inputs, targets=cells[sel].astype(np.int32), c1=c1[sel], c18=c18[sel],
+                    c4=c4[sel], ignore=ignore.astype(np.int32), patch=L.path, start=int(start),
+                    shift=int(shift))
+
+    def sample(self, count: int, rng: np.random.Generator, min_targets: int = 50) -> List[Crop]:
+        """Up to `count` crops at random traversable start poses and random whole-step yaws."""
+        starts = self.starts()
+        out: List[Crop] = []
+        tries = 0
+        while len(out) < count and tries < 10 * count and len(starts):
+            tries += 1
+            c = self.crop(int(rng.choice(starts)), int(rng.integers(self.L.headings)))
+            if c is not None and len(c.targets) >= min_targets:
+                out.append(c)
+        return out
+
+
+def augment(c: Crop, rng: np.random.Generator, drop_max: float = 0.1,
+            spawn_max: float = 0.02) -> np.ndarray:
+    """Augmented input cells: a random fraction (up to drop_max) of the occupied cells that are not
+    targets is dropped, and up to spawn_max * n "surface imperfections" are spawned in free cells
+    next to occupied ones. Targets are never dropped. Returns sorted unique int32 [n', 3]."""
+    from .sparse import member, pack
+    inp = c.inputs
+    tkeys = np.sort(pack(c.targets))
+    protected = member(inp, tkeys)
+    drop = (rng.random(len(inp)) < rng.uniform(0, drop_max)) & ~protected
+    kept = inp[~drop]
+    n_spawn = int(rng.uniform(0, spawn_max) * len(inp))
+    if n_spawn:
+        base = inp[rng.integers(len(inp), size=n_spawn)]
+        step = rng.integers(-1, 2, size=(n_spawn, 3))
+        new = base + step
+        ok = np.all((new >= 0) & (new < np.array(WINDOW)), axis=1)
+        kept = np.concatenate([kept, new[ok].astype(np.int32)])
+    keys = np.unique(pack(kept))
+    return np.stack([keys >> 42, (keys >> 21) & 0x1FFFFF, keys & 0x1FFFFF], axis=1).astype(np.int32)
+
+
+def save(path: str, crops: List[Crop]) -> None:
+    """All crops of a list in one .npz (arrays concatenated, with per-crop offsets)."""
+    d = {}
+    for name in ("inputs", "targets", "ignore"):
+        d[name] = np.concatenate([getattr(c, name).reshape(-1, 3) for c in crops]).astype(np.int32)
+        d[name + "_off"] = np.concatenate([[0], np.cumsum([len(getattr(c, name)) for c in crops])])
+    d["c1"] = np.concatenate([c.c1 for c in crops]).astype(np.float32)
+    d["c18"] = np.concatenate([c.c18 for c in crops]).astype(np.float32)
+    d["c4"] = np.concatenate([c.c4 for c in crops]).astype(np.float32)
+    d["start"] = np.array([c.start for c in crops])
+    d["shift"] = np.array([c.shift for c in crops])
+    d["patch"] = np.array([c.patch for c in crops])
+    np.savez_compressed(path, **d)
+
+
+def load(path: str) -> List[Crop]:
+    d = np.load(path)
+    out = []
+    io, to, go = d["inputs_off"], d["targets_off"], d["ignore_off"]
+    for k in range(len(io) - 1):
+        t = slice(to[k], to[k + 1])
+        out.append(Crop(inputs=d["inputs"][io[k]:io[k + 1]], targets=d["targets"][t], c1=d["c1"][t],
+                        c18=d["c18"][t], c4=d["c4"][t], ignore=d["ignore"][go[k]:go[k + 1]],
+                        patch=str(d["patch"][k]), start=int(d["start"][k]), shift=int(d["shift"][k])))
+    return out

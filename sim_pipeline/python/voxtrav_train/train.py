@@ -1,0 +1,233 @@
+"""voxtrav training command.
+
+    /usr/bin/python3 -m voxtrav_train.train --train crops/train_*.npz --val crops/val_*.npz \
+        --skips m2 --channels 1 --steps 4000 --out runs/m2_c1
+    torchrun --standalone --nproc_per_node 2 -m voxtrav_train.train ...   (gloo, CPU)
+
+(run from sim_pipeline/python, or with it on PYTHONPATH). AdamW with a 1cycle schedule to
+--lr (1e-3), batch --batch (8) crops per step (per process: batch / world size), the pruning
+masks enforced from the targets, augmentation on every draw. Every --ckpt-every steps and at the
+end it writes <out>/checkpoint.pt (model, optimiser, schedule, step, history; --resume continues
+from it bit-identically in a single process), <out>/history.json and <out>/loss.png; at the end
+<out>/model_fp32.vxw (batch norm folded). Multi-process: each rank draws its own crops from its own
+seeded stream, DistributedDataParallel all-reduces the gradients; rank 0 writes the files.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from typing import List
+
+import numpy as np
+import torch
+import torch.distributed as dist
+
+from . import crops as cr
+from . import metric
+from .model import VoxtravNet, architecture
+
+
+def parse(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--train", nargs="+", required=True, help="training crop files (.npz, crops.save)")
+    p.add_argument("--val", nargs="*", default=[], help="validation crop files")
+    p.add_argument("--skips", choices=["m1", "m2"], default="m2")
+    p.add_argument("--channels", type=int, choices=[1, 4, 18], default=1)
+    p.add_argument("--steps", type=int, default=4000)
+    p.add_argument("--batch", type=int, default=8)
+    p.add_argument("--lr", type=float, default=1e-3)
+    p.add_argument("--weight-decay", type=float, default=1e-4)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--threads", type=int, default=0, help="torch intra-op threads (0: torch's default)")
+    p.add_argument("--ckpt-every", type=int, default=200)
+    p.add_argument("--val-every", type=int, default=500)
+    p.add_argument("--val-crops", type=int, default=64, help="validation crops per evaluation")
+    p.add_argument("--out", required=True)
+    p.add_argument("--resume", action="store_true")
+    p.add_argument("--stop-at", type=int, default=0,
+                   help="stop (with a checkpoint) at this step without finishing the schedule")
+    p.add_argument("--no-progress", action="store_true")
+    return p.parse_args(argv)
+
+
+def load_all(paths: List[str]) -> List[cr.Crop]:
+    out: List[cr.Crop] = []
+    for p in paths:
+        out.extend(cr.load(p))
+    return out
+
+
+def validate(net: VoxtravNet, crops: List[cr.Crop], channels: int) -> float:
+    """The paper's RMSE of the torch model (eval mode: its own pruning) over `crops`."""
+    net.eval()
+    r = metric.Rmse()
+    with torch.no_grad():
+        for c in crops:
+            out = net([c.inputs])
+            vals = torch.sigmoid(out.logits).numpy()
+            r.add(metric.rmse_terms(out.coords.coords[0], vals, c, channels))
+    net.train()
+    return r.value
+
+
+def plot(history, path: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    steps = [h["step"] for h in history["train"]]
+    ax[0].plot(steps, [h["loss"] for h in history["train"]], label="total")
+    ax[0].plot(steps, [h["bce"] for h in history["train"]], label="pruning BCE (sum of levels)")
+    ax[0].plot(steps, [h["mse"] for h in history["train"]], label="traversability MSE")
+    ax[0].set_yscale("log")
+    ax[0].set_xlabel("step")
+    ax[0].legend()
+    ax[0].set_title("training loss (running mean)")
+    if history["val"]:
+        ax[1].plot([h["step"] for h in history["val"]], [h["rmse"] for h in history["val"]], "o-")
+    ax[1].set_xlabel("step")
+    ax[1].set_title("validation RMSE (TP+FN+FP)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def git_commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                              cwd=os.path.dirname(__file__), check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def main(argv=None) -> int:
+    a = parse(argv)
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    rank = int(os.environ.get("RANK", "0"))
+    if world > 1:
+        dist.init_process_group("gloo")
+    if a.threads:
+        torch.set_num_threads(a.threads)
+    torch.manual_seed(a.seed)
+    os.makedirs(a.out, exist_ok=True)
+    train = load_all(a.train)
+    val = load_all(a.val)
+    if not train:
+        print("train: no training crops", file=sys.stderr)
+        return 2
+    arch = architecture(a.skips, a.channels)
+    net = VoxtravNet(arch)
+    model = torch.nn.parallel.DistributedDataParallel(net) if world > 1 else net
+    opt = torch.optim.AdamW(net.parameters(), lr=a.lr, weight_decay=a.weight_decay)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=a.lr, total_steps=a.steps)
+    per_rank = max(1, a.batch // world)
+    rng = np.random.default_rng([a.seed, rank])
+    history = {"train": [], "val": []}
+    step = 0
+    ckpt = os.path.join(a.out, "checkpoint.pt")
+    if a.resume and os.path.exists(ckpt):
+        st = torch.load(ckpt)
+        net.load_state_dict(st["model"])
+        opt.load_state_dict(st["opt"])
+        sched.load_state_dict(st["sched"])
+        step, history = st["step"], st["history"]
+        rng.bit_generator.state = st["rng"][rank] if rank < len(st["rng"]) else rng.bit_generator.state
+        torch.set_rng_state(st["torch_rng"])
+        if rank == 0:
+            print(f"train: resumed from {ckpt} at step {step}")
+    val_subset = val[:a.val_crops]
+    bar = None
+    if rank == 0 and not a.no_progress:
+        from tqdm import tqdm
+        bar = tqdm(total=a.steps, initial=step, unit="step", dynamic_ncols=True)
+    keep_cache = {}
+    run_loss = run_bce = run_mse = None
+    t0 = time.time()
+
+    def save():
+        if rank != 0:
+            return
+        rngs = [rng.bit_generator.state]
+        tmp = ckpt + ".tmp"
+        torch.save({"model": net.state_dict(), "opt": opt.state_dict(), "sched": sched.state_dict(),
+                    "step": step, "history": history, "rng": rngs, "torch_rng": torch.get_rng_state(),
+                    "args": vars(a)}, tmp)
+        os.replace(tmp, ckpt)
+        with open(os.path.join(a.out, "history.json"), "w") as f:
+            json.dump(history, f)
+        plot(history, os.path.join(a.out, "loss.png"))
+
+    net.train()
+    while step < a.steps:
+        idx = rng.integers(len(train), size=per_rank)
+        batch = [train[i] for i in idx]
+        inputs = [cr.augment(c, rng) for c in batch]
+        key = tuple(int(i) for i in idx)
+        if key not in keep_cache:
+            keep_cache.clear()
+            keep_cache[key] = metric.level_targets(batch, arch.levels)
+        keep, ign = keep_cache[key]
+        out = model(inputs, keep)
+        loss, bces, mse = metric.losses(out, batch, keep, ign, a.channels)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        sched.step()
+        step += 1
+        lv = loss.item()
+        run_loss = lv if run_loss is None else 0.95 * run_loss + 0.05 * lv
+        run_bce = sum(bces) if run_bce is None else 0.95 * run_bce + 0.05 * sum(bces)
+        run_mse = mse if run_mse is None else 0.95 * run_mse + 0.05 * mse
+        if step % 10 == 0 or step == a.steps:
+            history["train"].append({"step": step, "loss": run_loss, "bce": run_bce, "mse": run_mse,
+                                     "lr": sched.get_last_lr()[0], "seconds": time.time() - t0})
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(loss=f"{run_loss:.3f}", mse=f"{run_mse:.4f}")
+        if val_subset and rank == 0 and (step % a.val_every == 0 or step == a.steps):
+            history["val"].append({"step": step, "rmse": validate(net, val_subset, a.channels)})
+            if bar is not None:
+                bar.write(f"step {step}: val RMSE {history['val'][-1]['rmse']:.4f}")
+        if step % a.ckpt_every == 0 or step == a.steps or step == a.stop_at:
+            save()
+        if step == a.stop_at:
+            if bar is not None:
+                bar.close()
+            print(f"train: stopped at step {step} (--stop-at); continue with --resume")
+            return 0
+    if bar is not None:
+        bar.close()
+    if rank == 0:
+        net.eval()
+        meta = {"provenance.trainer": "sim_pipeline/python/voxtrav_train", "provenance.commit": git_commit(),
+                "provenance.date": time.strftime("%Y-%m-%d"), "provenance.steps": int(step),
+                "provenance.batch": int(a.batch), "provenance.world_size": int(world),
+                "provenance.dataset": ",".join(sorted({os.path.basename(p) for p in a.train})),
+                "provenance.crops": int(len(train))}
+        if history["val"]:
+            meta["provenance.metric.val_rmse"] = float(history["val"][-1]["rmse"])
+        net.to_model_file(os.path.join(a.out, "model_fp32.vxw"), meta)
+        print(f"train: {step} steps in {time.time() - t0:.0f} s; wrote {a.out}/model_fp32.vxw")
+    if world > 1:
+        # DDP keeps the replicas identical; prove it before declaring success.
+        flat = torch.cat([p.detach().reshape(-1) for p in net.parameters()]).double()
+        sums = torch.stack([flat.sum(), (flat * torch.arange(len(flat), dtype=torch.float64)).sum()])
+        gathered = [torch.zeros_like(sums) for _ in range(world)]
+        dist.all_gather(gathered, sums)
+        if any(not torch.equal(g, gathered[0]) for g in gathered):
+            print(f"train: rank {rank}: parameters differ between ranks", file=sys.stderr)
+            return 1
+        if rank == 0:
+            print(f"train: {world} ranks in sync")
+        dist.barrier()
+        dist.destroy_process_group()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,29 @@
+"""Fixtures of the training-pipeline tests: a small kinematically labelled patch (labelled once per
+session by the voxtrav-sim binary CTest passes in $VOXTRAV_SIM) and crops cut from it."""
+
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+
+@pytest.fixture(scope="session")
+def patch(tmp_path_factory):
+    sim = os.environ.get("VOXTRAV_SIM")
+    assert sim and os.access(sim, os.X_OK), "VOXTRAV_SIM must name the voxtrav-sim binary"
+    out = tmp_path_factory.mktemp("labels") / "patch.h5"
+    subprocess.run([sim, "label", "--seed", "5", "--size", "7", "--min-objects", "150",
+                    "--max-objects", "400", "--backend", "kinematic", "--headings", "36",
+                    "--trials", "1", "--threads", "2", "--quiet", "--out", str(out)], check=True)
+    return str(out)
+
+
+@pytest.fixture(scope="session")
+def crops(patch, tmp_path_factory):
+    from voxtrav_train import crops as cr, labels as lab
+    got = cr.PatchCropper(lab.read(patch)).sample(6, np.random.default_rng(4), min_targets=30)
+    assert len(got) >= 4, "the fixture patch must give crops"
+    path = tmp_path_factory.mktemp("crops") / "crops.npz"
+    cr.save(str(path), got)
+    return str(path)

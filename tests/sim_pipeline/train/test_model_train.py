@@ -1,0 +1,108 @@
+"""The network against the C++ executor, export and quantization, and the training command
+(single process with resume, and two processes under torchrun)."""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from voxtrav_train import crops as cr, evaluate, export, train
+from voxtrav_train.model import VoxtravNet, architecture, from_model_file
+
+REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
+SHIPPED = os.path.join(REPO, "models")
+
+
+def randomized(skips, channels, seed=0):
+    """A network with random weights and random batch-norm statistics, in eval mode; the pruning
+    heads are biased to keep about half of the voxels so the decoder has work at every level."""
+    torch.manual_seed(seed)
+    net = VoxtravNet(architecture(skips, channels))
+    with torch.no_grad():
+        for bn in net.bn.values():
+            bn.running_mean.uniform_(-0.5, 0.5)
+            bn.running_var.uniform_(0.5, 2.0)
+            bn.weight.uniform_(0.5, 1.5)
+            bn.bias.uniform_(-0.2, 0.2)
+        for k in net.w:
+            if "prune" in k:
+                net.w[k].mul_(0.1)
+                net.b[k].fill_(0.05)
+    return net.eval()
+
+
+@pytest.mark.parametrize("skips,channels", [("m2", 1), ("m1", 18), ("m2", 4)])
+def test_folded_export_matches_torch_and_cpp(crops, tmp_path, skips, channels):
+    net = randomized(skips, channels)
+    path = str(tmp_path / "m.vxw")
+    net.to_model_file(path, {"provenance.dataset": "test"})
+    export.check(path)
+    worst, same = export.parity(net, path, cr.load(crops))
+    assert same, "the C++ executor must keep exactly the voxels torch keeps"
+    assert worst <= 1e-4
+    folded = from_model_file(path)
+    worst2, same2 = export.parity(folded, path, cr.load(crops))
+    assert same2 and worst2 <= 1e-4
+
+
+def test_batched_forward_equals_single(crops):
+    net = randomized("m2", 1)
+    cs = cr.load(crops)[:3]
+    with torch.no_grad():
+        both = net([c.inputs for c in cs])
+        offs = both.coords.offsets
+        for s, c in enumerate(cs):
+            one = net([c.inputs])
+            assert np.array_equal(one.coords.coords[0], both.coords.coords[s])
+            assert torch.allclose(one.logits, both.logits[offs[s]:offs[s + 1]], atol=1e-5)
+
+
+def test_training_learns_resumes_and_exports(crops, tmp_path):
+    a = str(tmp_path / "a")
+    args = ["--train", crops, "--val", crops, "--steps", "8", "--batch", "2", "--ckpt-every", "4",
+            "--val-every", "8", "--no-progress", "--seed", "3"]
+    assert train.main(args + ["--out", a]) == 0
+    hist = train.json.load(open(os.path.join(a, "history.json")))
+    assert len(hist["val"]) == 1 and np.isfinite(hist["val"][0]["rmse"])
+    assert os.path.getsize(os.path.join(a, "loss.png")) > 1000
+    # Interrupted at step 4 and resumed == 8 steps in one go.
+    b = str(tmp_path / "b")
+    assert train.main(args + ["--out", b, "--stop-at", "4"]) == 0
+    assert torch.load(os.path.join(b, "checkpoint.pt"))["step"] == 4
+    assert not os.path.exists(os.path.join(b, "model_fp32.vxw"))
+    assert train.main(args + ["--out", b, "--resume"]) == 0
+    wa = torch.load(os.path.join(a, "checkpoint.pt"))["model"]
+    wb = torch.load(os.path.join(b, "checkpoint.pt"))["model"]
+    for k in wa:
+        assert torch.equal(wa[k], wb[k]), k
+    export.main(["--run", a, "--calib", crops, "--crops", "4"])
+    assert os.path.exists(os.path.join(a, "model_int8.vxw"))
+    export.check(os.path.join(a, "model_int8.vxw"))
+
+
+def test_two_process_training_under_torchrun(crops, tmp_path):
+    out = str(tmp_path / "ddp")
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    r = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
+                        "-m", "voxtrav_train.train", "--train", crops, "--steps", "3", "--batch", "4",
+                        "--no-progress", "--out", out], capture_output=True, text=True, env=env, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "2 ranks in sync" in r.stdout
+    assert os.path.exists(os.path.join(out, "model_fp32.vxw"))
+
+
+def test_shipped_model_parity_and_int8_rmse(crops):
+    """The committed default model: the C++ fp32 executor equals torch on held-out crops, and the
+    int8 file's RMSE is within 0.01 of the fp32 file's."""
+    fp32 = os.path.join(SHIPPED, "voxtrav_fp32.vxw")
+    int8 = os.path.join(SHIPPED, "voxtrav.vxw")
+    assert os.path.exists(fp32) and os.path.exists(int8), "models/ must hold the shipped model"
+    cs = cr.load(crops)
+    worst, same = export.parity(from_model_file(fp32), fp32, cs)
+    assert same and worst <= 1e-4
+    r32 = evaluate.rmse(fp32, cs, 1).value
+    r8 = evaluate.rmse(int8, cs, 1).value
+    assert abs(r8 - r32) <= 0.01, (r32, r8)
