@@ -4,6 +4,7 @@
 //   voxtrav-sim voxelize (--scene scene.txt | --seed S | --mesh file.obj | --octomap map.bt) --out grid.h5
 //   voxtrav-sim label    (--scene scene.txt | --seed S) --out labels.h5 [--backend mujoco|kinematic]
 //                        [--trials 10] [--threads N] [--shard i/N] [--resume] [--stride k] ...
+//   voxtrav-sim label    (--octomap map.bt | --grid grid.h5) --backend kinematic --out labels.h5 ...
 //   voxtrav-sim merge    --out patch.h5 shard0.h5 shard1.h5 ...
 //   voxtrav-sim info     labels.h5
 //   voxtrav-sim compare  kinematic.h5 mujoco.h5
@@ -61,6 +62,11 @@ void AddTerrainOptions(CLI::App* app, TerrainArgs* a, bool scene_option) {
   app->add_option("--clear-radius", a->config.clear_radius, "keep objects this far from the origin, metres");
 }
 
+// Provenance of a scene-based run, for the label file's `source` attribute.
+std::string TerrainSource(const TerrainArgs& a) {
+  return a.scene.empty() ? "generated:seed=" + std::to_string(a.seed) : "scene:" + a.scene;
+}
+
 voxtrav::Status GetTerrain(TerrainArgs& a, vl::TerrainScene* out) {
   if (!a.scene.empty()) return vl::LoadScene(a.scene, out);
   a.config.size_y = a.config.size_x;
@@ -113,6 +119,18 @@ int main(int argc, char** argv) {
   std::string label_out, backend = "mujoco", shard, calib;
   CLI::App* label = app.add_subcommand("label", "label a patch: start poses x headings x commands x trials");
   AddTerrainOptions(label, &label_args, true);
+  std::string label_octomap, label_grid;
+  label->add_option("--octomap", label_octomap,
+                    "OctoMap binary tree (.bt) to label on its voxel grid instead of a scene (kinematic backend only)")
+      ->excludes("--scene")
+      ->excludes("--seed");
+  label->add_option("--grid", label_grid,
+                    "occupancy grid (HDF5 written by `voxtrav-sim voxelize`) to label instead of a scene (kinematic only)")
+      ->excludes("--scene")
+      ->excludes("--seed")
+      ->excludes("--octomap");
+  label->add_option("--resolution", lc.voxelize.resolution, "voxel edge, metres (scenes and --octomap; a --grid keeps its own)")
+      ->check(CLI::Range(0.01, 2.0));
   label->add_option("--out", label_out, "HDF5 label file")->required();
   label->add_option("--backend", backend, "mujoco (physics, default) or kinematic (fast)")
       ->check(CLI::IsMember({"mujoco", "kinematic"}));
@@ -125,6 +143,9 @@ int main(int argc, char** argv) {
   label->add_option("--stride", lc.poses.stride, "keep every k-th support voxel in x and y")->check(CLI::Range(1, 1000));
   label->add_option("--fraction", lc.poses.fraction, "then keep this random fraction")->check(CLI::Range(0.0, 1.0));
   label->add_option("--max-voxels", lc.max_voxels, "cap on support voxels (evenly thinned)");
+  label->add_option("--z-min", lc.poses.z_min, "support voxels with centres above this height only, metres");
+  label->add_option("--z-max", lc.poses.z_max,
+                    "support voxels with centres below this height only, metres (e.g. below a scanned ceiling)");
   label->add_flag("--prescreen", lc.prescreen, "mujoco: skip physics where the kinematic check fails every command");
   label->add_option("--policy-spec", lc.policy_spec_path, "policy spec JSON (default: the bundled ANYmal C policy)");
   label->add_option("--urdf", lc.urdf_path, "robot URDF for the spawn check (default: bundled ANYmal C)");
@@ -207,6 +228,7 @@ int main(int argc, char** argv) {
       voxtrav::Status st = vl::ReadOctomapBinary(vox_octomap, &leaves, &tree_res);
       if (st.ok()) st = vl::VoxelizeOctomap(leaves, vox_res, &L.grid);
       if (!st.ok()) return Fail(st, "voxelize");
+      L.source = "octomap:" + vox_octomap;
       std::fprintf(stderr, "voxtrav-sim voxelize: %zu occupied leaves at %g m\n", leaves.size(), tree_res);
     } else if (!vox_mesh.empty()) {
       std::vector<Eigen::Vector3d> v;
@@ -225,6 +247,7 @@ int main(int argc, char** argv) {
       if (static_cast<double>(g.nx) * g.ny * g.nz > 2e9) return Fail(voxtrav::Status::Error(voxtrav::StatusCode::kBudgetExceeded, "mesh grid too large"), "voxelize");
       g.occupancy.assign(static_cast<std::size_t>(g.nx) * static_cast<std::size_t>(g.ny) * static_cast<std::size_t>(g.nz), 0);
       vl::VoxelizeTriangles(v, tris, &g);
+      L.source = "mesh:" + vox_mesh;
     } else {
       vl::TerrainScene s;
       const voxtrav::Status st = GetTerrain(vox_args, &s);
@@ -232,6 +255,7 @@ int main(int argc, char** argv) {
       const voxtrav::Status v = vl::Voxelize(s, vo, &L.grid);
       if (!v.ok()) return Fail(v, "voxelize");
       L.seed = s.seed;
+      L.source = TerrainSource(vox_args);
     }
     const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!vox_out.empty()) {
@@ -244,11 +268,35 @@ int main(int argc, char** argv) {
   }
 
   if (label->parsed()) {
-    vl::TerrainScene s;
-    const voxtrav::Status st = GetTerrain(label_args, &s);
-    if (!st.ok()) return Fail(st, "label");
     lc.backend = backend == "kinematic" ? vl::Backend::kKinematic : vl::Backend::kMujoco;
-    if (label->count("--label-seed") == 0) lc.seed = s.seed;
+    const bool on_grid = !label_octomap.empty() || !label_grid.empty();
+    if (on_grid && lc.backend == vl::Backend::kMujoco) {
+      std::fprintf(stderr,
+                   "voxtrav-sim label: --octomap / --grid need --backend kinematic (the mujoco backend simulates "
+                   "analytic primitives and a heightfield, which an occupancy grid does not have)\n");
+      return 2;
+    }
+    vl::TerrainScene s;
+    vl::VoxelGrid grid;
+    if (!label_octomap.empty()) {
+      std::vector<vl::OctoLeaf> leaves;
+      double tree_res = 0.0;
+      voxtrav::Status st = vl::ReadOctomapBinary(label_octomap, &leaves, &tree_res);
+      if (st.ok()) st = vl::VoxelizeOctomap(leaves, lc.voxelize.resolution, &grid);
+      if (!st.ok()) return Fail(st, "label");
+      lc.source = "octomap:" + label_octomap;
+    } else if (!label_grid.empty()) {
+      vl::PatchLabels file;
+      const voxtrav::Status st = vl::ReadLabels(label_grid, &file);
+      if (!st.ok()) return Fail(st, "label");
+      grid = std::move(file.grid);
+      lc.source = "grid:" + label_grid;
+    } else {
+      const voxtrav::Status st = GetTerrain(label_args, &s);
+      if (!st.ok()) return Fail(st, "label");
+      if (label->count("--label-seed") == 0) lc.seed = s.seed;
+      lc.source = TerrainSource(label_args);
+    }
     if (!shard.empty() && !ParseShard(shard, &lc.shard_index, &lc.shard_count)) {
       std::fprintf(stderr, "voxtrav-sim label: --shard must be i/N with 0 <= i < N\n");
       return 2;
@@ -258,16 +306,15 @@ int main(int argc, char** argv) {
     std::signal(SIGTERM, OnSignal);
     vl::PatchLabels L;
     auto last = std::chrono::steady_clock::now();
-    const voxtrav::Status r = vl::LabelPatch(
-        s, lc, &L,
-        [&](std::size_t done, std::size_t total) {
-          const auto now = std::chrono::steady_clock::now();
-          if (!quiet && (std::chrono::duration<double>(now - last).count() > 5.0 || done == total)) {
-            last = now;
-            std::fprintf(stderr, "voxtrav-sim label: %zu / %zu voxels\n", done, total);
-          }
-        },
-        &g_stop);
+    const vl::ProgressFn report = [&](std::size_t done, std::size_t total) {
+      const auto now = std::chrono::steady_clock::now();
+      if (!quiet && (std::chrono::duration<double>(now - last).count() > 5.0 || done == total)) {
+        last = now;
+        std::fprintf(stderr, "voxtrav-sim label: %zu / %zu voxels\n", done, total);
+      }
+    };
+    const voxtrav::Status r =
+        on_grid ? vl::LabelGrid(grid, lc, &L, report, &g_stop) : vl::LabelPatch(s, lc, &L, report, &g_stop);
     if (!r.ok()) return Fail(r, "label");
     if (g_stop) {
       std::fprintf(stderr, "voxtrav-sim label: interrupted; rerun with --resume to continue from %s\n",
@@ -285,10 +332,10 @@ int main(int argc, char** argv) {
       for (std::size_t h = 0; h < H; ++h) placed += L.pose_status[v * H + h] == 0;
     }
     std::printf("{\"backend\":\"%s\",\"support_voxels\":%zu,\"evaluated\":%zu,\"poses_placed\":%zu,\"trials\":%llu,"
-                "\"seconds\":%.2f,\"trials_per_s\":%.1f,\"shard\":\"%d/%d\",\"out\":\"%s\"}\n",
+                "\"seconds\":%.2f,\"trials_per_s\":%.1f,\"shard\":\"%d/%d\",\"source\":\"%s\",\"out\":\"%s\"}\n",
                 vl::BackendName(L.backend), L.support.size(), evaluated, placed,
                 static_cast<unsigned long long>(L.trials_run), L.seconds, L.trials_run / std::max(1e-9, L.seconds),
-                L.shard_index, L.shard_count, label_out.c_str());
+                L.shard_index, L.shard_count, L.source.c_str(), label_out.c_str());
     return 0;
   }
 
@@ -384,10 +431,12 @@ int main(int argc, char** argv) {
       sum += a.c1[v];
     }
     std::printf("{\"backend\":\"%s\",\"grid\":[%d,%d,%d],\"support_voxels\":%zu,\"evaluated\":%zu,\"trials\":%d,"
-                "\"headings\":%d,\"seed\":%llu,\"policy_hash\":\"%016llx\",\"mean_c1\":%.4f,\"digest\":\"%016llx\"}\n",
+                "\"headings\":%d,\"seed\":%llu,\"policy_hash\":\"%016llx\",\"mean_c1\":%.4f,\"digest\":\"%016llx\","
+                "\"source\":\"%s\"}\n",
                 vl::BackendName(L.backend), L.grid.nx, L.grid.ny, L.grid.nz, L.support.size(), evaluated, L.trials,
                 L.headings, static_cast<unsigned long long>(L.seed), static_cast<unsigned long long>(L.policy_hash),
-                evaluated ? sum / static_cast<double>(evaluated) : 0.0, static_cast<unsigned long long>(h));
+                evaluated ? sum / static_cast<double>(evaluated) : 0.0, static_cast<unsigned long long>(h),
+                L.source.c_str());
     return 0;
   }
 

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <thread>
@@ -24,6 +25,8 @@ std::string ConfigJson(const LabelConfig& c) {
   j["headings"] = c.poses.headings;
   j["stride"] = c.poses.stride;
   j["fraction"] = c.poses.fraction;
+  if (c.poses.z_min > -1e300) j["z_min"] = c.poses.z_min;
+  if (c.poses.z_max < 1e300) j["z_max"] = c.poses.z_max;
   j["max_voxels"] = c.max_voxels == std::numeric_limits<std::size_t>::max() ? -1 : static_cast<long long>(c.max_voxels);
   j["prescreen"] = c.prescreen;
   const TrialConfig& t = c.trial;
@@ -36,6 +39,7 @@ std::string ConfigJson(const LabelConfig& c) {
                     {"body_height", k.body_height}, {"footprint_length", k.footprint_length},
                     {"footprint_width", k.footprint_width}, {"randomize", k.randomize}};
   j["policy_spec"] = c.policy_spec_path.empty() ? std::string("bundled:anymal_c_flat") : c.policy_spec_path;
+  if (!c.source.empty()) j["source"] = c.source;
   return j.dump();
 }
 
@@ -97,21 +101,34 @@ Status ReadCheckpoint(const std::string& path, std::uint64_t fp, std::size_t n, 
 
 }  // namespace
 
-Status LabelPatch(const TerrainScene& terrain, const LabelConfig& c, PatchLabels* out, const ProgressFn& progress,
-                  const std::atomic<bool>* stop) {
-  const auto t0 = std::chrono::steady_clock::now();
+namespace {
+
+// Places the robot for one (support top, yaw); a PoseReject as PlacePose. Thread-safe.
+using PlaceFn = std::function<PoseReject(const Eigen::Vector3d& top, double yaw, StartPose* out)>;
+
+Status CheckConfig(const LabelConfig& c) {
   if (c.trials < 1 || c.trials > 255 || c.threads < 1 || c.threads > 256 || c.shard_count < 1 ||
       c.shard_index < 0 || c.shard_index >= c.shard_count || c.poses.headings < 1 || c.poses.headings > 360) {
     return Status::Error(StatusCode::kInvalidArgument,
                          "label config: trials 1..255, threads 1..256, 0 <= shard < count, headings 1..360");
   }
-  PolicySpec spec = PolicySpec::AnymalCFlat();
-  if (!c.policy_spec_path.empty()) VOXTRAV_RETURN_IF_ERROR(PolicySpec::LoadJson(c.policy_spec_path, &spec));
-  const std::string urdf = c.urdf_path.empty() ? DefaultAssetDir() + "/anymal_c/anymal_c.urdf" : c.urdf_path;
-  RobotBodies robot;
-  VOXTRAV_RETURN_IF_ERROR(LoadRobotBodies(urdf, spec.joints, spec.default_angles, &robot));
+  return Status::Ok();
+}
 
-  PatchLabels L;
+Status LoadRobot(const LabelConfig& c, PolicySpec* spec, RobotBodies* robot) {
+  *spec = PolicySpec::AnymalCFlat();
+  if (!c.policy_spec_path.empty()) VOXTRAV_RETURN_IF_ERROR(PolicySpec::LoadJson(c.policy_spec_path, spec));
+  const std::string urdf = c.urdf_path.empty() ? DefaultAssetDir() + "/anymal_c/anymal_c.urdf" : c.urdf_path;
+  return LoadRobotBodies(urdf, spec->joints, spec->default_angles, robot);
+}
+
+// The labelling run shared by LabelPatch and LabelGrid, on L->grid (already set): support voxels,
+// shards, checkpoint and resume, the worker pool. `terrain` is the analytic scene for the mujoco
+// backend (nullptr for grids: kinematic only). `po` are the start-pose options as placed (seeded).
+Status RunLabelling(const LabelConfig& c, const TerrainScene* terrain, const PolicySpec& spec, const RobotBodies& robot,
+                    const StartPoseOptions& po, const PlaceFn& place, PatchLabels* out, const ProgressFn& progress,
+                    const std::atomic<bool>* stop, std::chrono::steady_clock::time_point t0) {
+  PatchLabels& L = *out;
   L.headings = c.poses.headings;
   L.trials = c.trials;
   L.seed = c.seed;
@@ -119,10 +136,7 @@ Status LabelPatch(const TerrainScene& terrain, const LabelConfig& c, PatchLabels
   L.shard_index = c.shard_index;
   L.shard_count = c.shard_count;
   L.config_json = ConfigJson(c);
-  VOXTRAV_RETURN_IF_ERROR(Voxelize(terrain, c.voxelize, &L.grid));
-  StartPoseOptions po = c.poses;
-  po.seed = MixSeed(c.seed, 77);
-  if (po.ground_gradient < 0.0) po.ground_gradient = GroundMaxGradient(terrain.ground);
+  L.source = c.source;
   L.support = FindSupportVoxels(L.grid, po);
   if (L.support.size() > c.max_voxels) {
     // Deterministic thinning to max_voxels, evenly over the list.
@@ -137,10 +151,9 @@ Status LabelPatch(const TerrainScene& terrain, const LabelConfig& c, PatchLabels
   L.pose_status.assign(n * H, 0);
   L.successes.assign(n * H * kNumCommands, 0);
 
-  Scene scene;
-  VOXTRAV_RETURN_IF_ERROR(terrain.BuildRaycastScene(&scene));
   std::unique_ptr<MujocoEvaluator> mj;
   if (c.backend == Backend::kMujoco) {
+    if (terrain == nullptr) return Status::Error(StatusCode::kInternal, "label: mujoco backend without a scene");
     VOXTRAV_RETURN_IF_ERROR(MujocoEvaluator::Load(spec, c.trial, &mj));
     L.policy_hash = mj->policy_hash();
   } else {
@@ -215,7 +228,7 @@ Status LabelPatch(const TerrainScene& terrain, const LabelConfig& c, PatchLabels
         for (int h = 0; h < L.headings; ++h) {
           const double yaw = 2.0 * M_PI * h / L.headings;
           StartPose pose;
-          const PoseReject rj = PlacePose(terrain, scene, robot, top, yaw, po, &pose);
+          const PoseReject rj = place(top, yaw, &pose);
           std::uint8_t& status = L.pose_status[j * H + static_cast<std::size_t>(h)];
           status = static_cast<std::uint8_t>(rj);
           if (rj != PoseReject::kNone) continue;
@@ -241,7 +254,7 @@ Status LabelPatch(const TerrainScene& terrain, const LabelConfig& c, PatchLabels
               continue;
             }
           }
-          const Status st = w->Prepare(terrain, pose.position);
+          const Status st = w->Prepare(*terrain, pose.position);
           if (!st.ok()) {
             std::lock_guard<std::mutex> lock(err_mu);
             if (first_error.ok()) first_error = st;
@@ -290,9 +303,69 @@ Status LabelPatch(const TerrainScene& terrain, const LabelConfig& c, PatchLabels
   VOXTRAV_RETURN_IF_ERROR(first_error);
   L.trials_run = trials_run.load();
   L.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return Status::Ok();
+}
+
+}  // namespace
+
+Status LabelPatch(const TerrainScene& terrain, const LabelConfig& config, PatchLabels* out, const ProgressFn& progress,
+                  const std::atomic<bool>* stop) {
+  const auto t0 = std::chrono::steady_clock::now();
+  VOXTRAV_RETURN_IF_ERROR(CheckConfig(config));
+  LabelConfig c = config;
+  if (c.source.empty()) c.source = "scene";
+  PolicySpec spec;
+  RobotBodies robot;
+  VOXTRAV_RETURN_IF_ERROR(LoadRobot(c, &spec, &robot));
+  PatchLabels L;
+  VOXTRAV_RETURN_IF_ERROR(Voxelize(terrain, c.voxelize, &L.grid));
+  StartPoseOptions po = c.poses;
+  po.seed = MixSeed(c.seed, 77);
+  if (po.ground_gradient < 0.0) po.ground_gradient = GroundMaxGradient(terrain.ground);
+  Scene scene;
+  VOXTRAV_RETURN_IF_ERROR(terrain.BuildRaycastScene(&scene));
+  const PlaceFn place = [&](const Eigen::Vector3d& top, double yaw, StartPose* pose) {
+    return PlacePose(terrain, scene, robot, top, yaw, po, pose);
+  };
+  VOXTRAV_RETURN_IF_ERROR(RunLabelling(c, &terrain, spec, robot, po, place, &L, progress, stop, t0));
   *out = std::move(L);
   return Status::Ok();
 }
+
+Status LabelGrid(const VoxelGrid& grid, const LabelConfig& config, PatchLabels* out, const ProgressFn& progress,
+                 const std::atomic<bool>* stop) {
+  const auto t0 = std::chrono::steady_clock::now();
+  VOXTRAV_RETURN_IF_ERROR(CheckConfig(config));
+  if (config.backend == Backend::kMujoco) {
+    return Status::Error(StatusCode::kUnsupported,
+                         "label: the mujoco backend needs an analytic scene (primitives and a heightfield), not an "
+                         "occupancy grid; use the kinematic backend for OctoMaps, meshes and grids");
+  }
+  if (grid.nx < 1 || grid.ny < 1 || grid.nz < 1 || !(grid.resolution > 0.0) ||
+      grid.occupancy.size() != static_cast<std::size_t>(grid.nx) * static_cast<std::size_t>(grid.ny) *
+                                   static_cast<std::size_t>(grid.nz)) {
+    return Status::Error(StatusCode::kInvalidArgument, "label: grid {} x {} x {} at {} m with {} cells is malformed",
+                         grid.nx, grid.ny, grid.nz, grid.resolution, grid.occupancy.size());
+  }
+  LabelConfig c = config;
+  if (c.source.empty()) c.source = "grid";
+  c.voxelize.resolution = grid.resolution;
+  PolicySpec spec;
+  RobotBodies robot;
+  VOXTRAV_RETURN_IF_ERROR(LoadRobot(c, &spec, &robot));
+  PatchLabels L;
+  L.grid = grid;
+  StartPoseOptions po = c.poses;
+  po.seed = MixSeed(c.seed, 77);
+  const GridPlacer placer(L.grid);
+  const PlaceFn place = [&](const Eigen::Vector3d& top, double yaw, StartPose* pose) {
+    return placer.Place(robot, top, yaw, po, pose);
+  };
+  VOXTRAV_RETURN_IF_ERROR(RunLabelling(c, nullptr, spec, robot, po, place, &L, progress, stop, t0));
+  *out = std::move(L);
+  return Status::Ok();
+}
+
 
 Aggregates Aggregate(const PatchLabels& L) {
   const std::size_t n = L.support.size();
@@ -311,7 +384,7 @@ Aggregates Aggregate(const PatchLabels& L) {
     for (std::size_t h = 0; h < H; ++h) {
       const std::uint8_t st = L.pose_status[v * H + h];
       if (st != 0 && st != kStatusStandFailed && st != kStatusPrescreened) continue;
-      const std::size_t bin18 = (h * 18 / H) % 18;
+      const std::size_t bin18 = (h * 36 / H) % 18;  // 10-degree steps, heading and heading + 180 deg folded
       const double yaw = 2.0 * M_PI * static_cast<double>(h) / static_cast<double>(H);
       for (int cmd = 0; cmd < kNumCommands; ++cmd) {
         const double s = L.successes[L.SuccessIndex(v, static_cast<int>(h), cmd)];
@@ -338,7 +411,7 @@ Status MergeLabels(const std::vector<PatchLabels>& parts, PatchLabels* out) {
     const PatchLabels& q = parts[p];
     if (q.support.size() != m.support.size() || q.headings != m.headings || q.trials != m.trials || q.seed != m.seed ||
         q.backend != m.backend || q.policy_hash != m.policy_hash || q.grid.nx != m.grid.nx || q.grid.ny != m.grid.ny ||
-        q.grid.nz != m.grid.nz) {
+        q.grid.nz != m.grid.nz || q.source != m.source) {
       return Status::Error(StatusCode::kInvalidArgument, "merge: part {} belongs to another patch or configuration", p);
     }
     const std::size_t H = static_cast<std::size_t>(m.headings);

@@ -154,6 +154,7 @@ Status WriteLabels(const PatchLabels& L, const std::string& path) {
     AttrScalar(r, "seconds", H5T_NATIVE_DOUBLE, &L.seconds);
     AttrString(r, "backend", BackendName(L.backend));
     AttrString(r, "config", L.config_json);
+    AttrString(r, "source", L.source);
     AttrString(r, "commands", "forward,backward,left,right,yaw_left,yaw_right");
     AttrString(r, "format", "voxtrav-labels 1");
   }
@@ -187,6 +188,9 @@ Status ReadLabels(const std::string& path, PatchLabels* out) {
             ReadAttr(r, "trials_run", H5T_NATIVE_UINT64, &L.trials_run) && ReadAttr(r, "seconds", H5T_NATIVE_DOUBLE, &L.seconds) &&
             ReadAttrString(r, "backend", &backend) && ReadAttrString(r, "config", &L.config_json);
   if (!ok || L.headings < 1 || L.headings > 360) return Status::Error(StatusCode::kCorrupt, "{}: attributes missing", path);
+  if (H5Aexists(r, "source") > 0 && !ReadAttrString(r, "source", &L.source)) {
+    return Status::Error(StatusCode::kCorrupt, "{}: attribute source unreadable", path);
+  }
   L.grid.origin = Eigen::Vector3d(origin[0], origin[1], origin[2]);
   L.backend = backend == "mujoco" ? Backend::kMujoco : Backend::kKinematic;
   std::vector<std::int32_t> sup;

@@ -160,7 +160,8 @@ std::vector<SupportVoxel> FindSupportVoxels(const VoxelGrid& g, const StartPoseO
         bool free = true;
         for (int k = 1; k <= o.free_above && free; ++k) free = iz + k < g.nz && !g.Occupied(ix, iy, iz + k);
         if (!free) continue;
-        if (g.Center(ix, iy, iz).z() < o.z_min) continue;
+        const double zc = g.Center(ix, iy, iz).z();
+        if (zc < o.z_min || zc > o.z_max) continue;
         if (o.fraction < 1.0 && Uniform01(&rng) >= o.fraction) continue;
         out.push_back({ix, iy, iz});
       }
@@ -217,25 +218,31 @@ bool SpawnCollides(const TerrainScene& t, const RobotBodies& robot, const Eigen:
   return false;
 }
 
-PoseReject PlacePose(const TerrainScene& terrain, const Scene& scene, const RobotBodies& robot,
-                     const Eigen::Vector3d& top, double yaw, const StartPoseOptions& o, StartPose* out) noexcept {
+namespace {
+
+// The terrain-aligned nominal stance shared by PlacePose and GridPlacer::Place: the feet's (x, y)
+// around `top` rotated by yaw, their heights from `height(x, y, &z)` (false: no ground), the
+// least-squares plane through them, the tilt / uneven checks and the base pose above the plane.
+// The spawn check is left to the caller.
+template <typename HeightFn>
+PoseReject AlignToFeet(const RobotBodies& robot, const Eigen::Vector3d& top, double yaw, const StartPoseOptions& o,
+                       const HeightFn& height, StartPose* out) noexcept {
   const double cy = std::cos(yaw), sy = std::sin(yaw);
   const std::size_t nf = robot.feet.size();
+  if (nf > 8) return PoseReject::kNoGround;
   Eigen::Matrix<double, Eigen::Dynamic, 3, 0, 8, 3> A(static_cast<Eigen::Index>(nf), 3);
   Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 8, 1> z(static_cast<Eigen::Index>(nf));
-  if (nf > 8) return PoseReject::kNoGround;
   for (std::size_t i = 0; i < nf; ++i) {
     const Eigen::Vector3d& f = robot.feet[i];
     const double x = top.x() + cy * f.x() - sy * f.y();
     const double y = top.y() + sy * f.x() + cy * f.y();
-    Hit hit;
-    const Eigen::Vector3d origin(x, y, top.z() + o.step_search);
-    if (!scene.Raycast(origin, Eigen::Vector3d(0, 0, -1), 0.0, o.step_search + o.max_drop, &hit)) return PoseReject::kNoGround;
+    double h = 0.0;
+    if (!height(x, y, &h)) return PoseReject::kNoGround;
     const Eigen::Index r = static_cast<Eigen::Index>(i);
     A(r, 0) = 1.0;
     A(r, 1) = x - top.x();
     A(r, 2) = y - top.y();
-    z(r) = hit.point.z();
+    z(r) = h;
   }
   const Eigen::Vector3d plane = (A.transpose() * A).ldlt().solve(A.transpose() * z);
   const double dev = (A * plane - z).cwiseAbs().maxCoeff();
@@ -244,15 +251,153 @@ PoseReject PlacePose(const TerrainScene& terrain, const Scene& scene, const Robo
   const double tilt = std::atan(std::hypot(plane[1], plane[2]));
   if (tilt > o.max_tilt) return PoseReject::kTilt;
   if (dev > o.max_foot_dev) return PoseReject::kUneven;
-  StartPose p;
-  p.yaw = yaw;
-  p.pitch = -std::atan(s_fwd);
-  p.roll = std::atan(s_left);
-  p.position = Eigen::Vector3d(top.x(), top.y(), plane[0] + robot.base_height / std::cos(tilt));
+  out->yaw = yaw;
+  out->pitch = -std::atan(s_fwd);
+  out->roll = std::atan(s_left);
+  out->position = Eigen::Vector3d(top.x(), top.y(), plane[0] + robot.base_height / std::cos(tilt));
+  return PoseReject::kNone;
+}
+
+Eigen::Isometry3d BaseTransform(const StartPose& p) noexcept {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = p.Orientation().toRotationMatrix();
   T.translation() = p.position;
-  if (SpawnCollides(terrain, robot, T, o.margin, o.ground_gradient)) return PoseReject::kSpawnCollision;
+  return T;
+}
+
+}  // namespace
+
+PoseReject PlacePose(const TerrainScene& terrain, const Scene& scene, const RobotBodies& robot,
+                     const Eigen::Vector3d& top, double yaw, const StartPoseOptions& o, StartPose* out) noexcept {
+  auto ray = [&](double x, double y, double* h) {
+    Hit hit;
+    const Eigen::Vector3d origin(x, y, top.z() + o.step_search);
+    if (!scene.Raycast(origin, Eigen::Vector3d(0, 0, -1), 0.0, o.step_search + o.max_drop, &hit)) return false;
+    *h = hit.point.z();
+    return true;
+  };
+  StartPose p;
+  const PoseReject r = AlignToFeet(robot, top, yaw, o, ray, &p);
+  if (r != PoseReject::kNone) return r;
+  if (SpawnCollides(terrain, robot, BaseTransform(p), o.margin, o.ground_gradient)) return PoseReject::kSpawnCollision;
+  *out = p;
+  return PoseReject::kNone;
+}
+
+GridPlacer::GridPlacer(const VoxelGrid& grid) : grid_(grid) {
+  const std::size_t nz1 = static_cast<std::size_t>(grid.nz) + 1;
+  below_.assign(static_cast<std::size_t>(grid.nx) * static_cast<std::size_t>(grid.ny) * nz1, 0);
+  for (int iy = 0; iy < grid.ny; ++iy) {
+    for (int ix = 0; ix < grid.nx; ++ix) {
+      std::uint32_t* col = &below_[(static_cast<std::size_t>(iy) * static_cast<std::size_t>(grid.nx) +
+                                    static_cast<std::size_t>(ix)) * nz1];
+      for (int iz = 0; iz < grid.nz; ++iz) col[iz + 1] = col[iz] + (grid.occupancy[grid.Index(ix, iy, iz)] != 0);
+    }
+  }
+}
+
+bool GridPlacer::FootHeight(double x, double y, double z_lo, double z_hi, double* z) const noexcept {
+  const VoxelGrid& g = grid_;
+  const double res = g.resolution;
+  const double fx = std::floor((x - g.origin.x()) / res), fy = std::floor((y - g.origin.y()) / res);
+  if (!(fx >= 0.0 && fy >= 0.0 && fx < g.nx && fy < g.ny)) return false;
+  const int ix = static_cast<int>(fx), iy = static_cast<int>(fy);
+  // Voxel iz's top is origin.z + (iz + 1) * res; the window asks z_lo <= top <= z_hi (1e-9 voxel
+  // of slack so tops exactly on a window bound count).
+  const double hi = std::floor((z_hi - g.origin.z()) / res + 1e-9) - 1.0;
+  const double lo = std::ceil((z_lo - g.origin.z()) / res - 1e-9) - 1.0;
+  if (!(hi >= 0.0 && lo <= hi)) return false;  // the window misses the grid (or is NaN)
+  const int iz_hi = static_cast<int>(std::min(hi, static_cast<double>(g.nz - 1)));
+  const int iz_lo = static_cast<int>(std::clamp(lo, 0.0, static_cast<double>(g.nz)));
+  for (int iz = iz_hi; iz >= iz_lo; --iz) {
+    if (g.occupancy[g.Index(ix, iy, iz)]) {
+      *z = g.origin.z() + (iz + 1) * res;
+      return true;
+    }
+  }
+  return false;
+}
+
+bool GridPlacer::AnyOccupied(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) const noexcept {
+  if (!lo.allFinite() || !hi.allFinite()) return true;  // no skip: the samples decide
+  const VoxelGrid& g = grid_;
+  const double res = g.resolution;
+  auto index = [&](double v, double o, int n) {
+    return static_cast<int>(std::clamp(std::floor((v - o) / res), -1.0, static_cast<double>(n)));
+  };
+  const int x0 = std::max(0, index(lo.x(), g.origin.x(), g.nx)), x1 = std::min(g.nx - 1, index(hi.x(), g.origin.x(), g.nx));
+  const int y0 = std::max(0, index(lo.y(), g.origin.y(), g.ny)), y1 = std::min(g.ny - 1, index(hi.y(), g.origin.y(), g.ny));
+  const int z0 = std::max(0, index(lo.z(), g.origin.z(), g.nz)), z1 = std::min(g.nz - 1, index(hi.z(), g.origin.z(), g.nz));
+  if (x0 > x1 || y0 > y1 || z0 > z1) return false;
+  const std::size_t nz1 = static_cast<std::size_t>(g.nz) + 1;
+  for (int iy = y0; iy <= y1; ++iy) {
+    for (int ix = x0; ix <= x1; ++ix) {
+      const std::uint32_t* col = &below_[(static_cast<std::size_t>(iy) * static_cast<std::size_t>(g.nx) +
+                                          static_cast<std::size_t>(ix)) * nz1];
+      if (col[z1 + 1] != col[z0]) return true;
+    }
+  }
+  return false;
+}
+
+bool GridPlacer::NearOccupied(const Eigen::Vector3d& p, double margin, const Eigen::Isometry3d& T_base_world,
+                              double sole_z) const noexcept {
+  const VoxelGrid& g = grid_;
+  const double res = g.resolution;
+  // Voxels whose closed cube meets the box p +- margin (clamped before the integer conversion).
+  auto range = [&](double v, double o, int n, int* i0, int* i1) {
+    const double lo = std::floor((v - margin - o) / res), hi = std::floor((v + margin - o) / res);
+    if (!(hi >= 0.0 && lo < n)) return false;
+    *i0 = static_cast<int>(std::max(lo, 0.0));
+    *i1 = static_cast<int>(std::min(hi, n - 1.0));
+    return true;
+  };
+  int x0, x1, y0, y1, z0, z1;
+  if (!range(p.x(), g.origin.x(), g.nx, &x0, &x1) || !range(p.y(), g.origin.y(), g.ny, &y0, &y1) ||
+      !range(p.z(), g.origin.z(), g.nz, &z0, &z1)) {
+    return false;
+  }
+  const double h = 0.5 * res;
+  for (int iz = z0; iz <= z1; ++iz) {
+    for (int iy = y0; iy <= y1; ++iy) {
+      for (int ix = x0; ix <= x1; ++ix) {
+        if (!g.occupancy[g.Index(ix, iy, iz)]) continue;
+        const Eigen::Vector3d c = g.Center(ix, iy, iz);
+        // Ground the feet stand on: the voxel's top within one voxel of the sole plane.
+        if ((T_base_world * Eigen::Vector3d(c.x(), c.y(), c.z() + h)).z() - sole_z <= res * (1.0 + 1e-6)) continue;
+        const Eigen::Vector3d d = ((p - c).cwiseAbs().array() - h).max(0.0);
+        if (d.squaredNorm() < margin * margin) return true;
+      }
+    }
+  }
+  return false;
+}
+
+bool GridPlacer::SpawnCollides(const RobotBodies& robot, const Eigen::Isometry3d& T_world_base,
+                               double margin) const noexcept {
+  const Eigen::Isometry3d T_base_world = T_world_base.inverse();
+  const double sole_z = -robot.base_height;  // the sole plane in the base frame
+  for (std::size_t b = 0; b < robot.bodies.size(); ++b) {
+    if (robot.is_foot[b]) continue;
+    const Eigen::Vector3d q = T_world_base * robot.centres[b];
+    const Eigen::Vector3d r = Eigen::Vector3d::Constant(robot.radii[b] + std::max(margin, 0.0));
+    if (!AnyOccupied(q - r, q + r)) continue;
+    for (const Eigen::Vector3d& p_base : robot.samples[b]) {
+      if (NearOccupied(T_world_base * p_base, margin, T_base_world, sole_z)) return true;
+    }
+  }
+  return false;
+}
+
+PoseReject GridPlacer::Place(const RobotBodies& robot, const Eigen::Vector3d& top, double yaw,
+                             const StartPoseOptions& o, StartPose* out) const noexcept {
+  auto column = [&](double x, double y, double* h) {
+    return FootHeight(x, y, top.z() - o.max_drop, top.z() + o.step_search, h);
+  };
+  StartPose p;
+  const PoseReject r = AlignToFeet(robot, top, yaw, o, column, &p);
+  if (r != PoseReject::kNone) return r;
+  if (SpawnCollides(robot, BaseTransform(p), o.margin)) return PoseReject::kSpawnCollision;
   *out = p;
   return PoseReject::kNone;
 }

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cctype>
 #include <cstdio>
@@ -397,7 +398,7 @@ namespace {
 std::string Hex(double v) { return fmt::format("{:a}", v); }
 }  // namespace
 
-Status SaveScene(const TerrainScene& s, const std::string& path) {
+std::string FormatScene(const TerrainScene& s) {
   std::string text;
   text.reserve(64 + static_cast<std::size_t>(s.ground.nx()) * static_cast<std::size_t>(s.ground.ny()) * 24 +
                s.primitives.size() * 300);
@@ -434,6 +435,11 @@ Status SaveScene(const TerrainScene& s, const std::string& path) {
     text += '\n';
   }
   text += "end\n";
+  return text;
+}
+
+Status SaveScene(const TerrainScene& s, const std::string& path) {
+  const std::string text = FormatScene(s);
   const std::string tmp = path + ".tmp";
   {
     std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
@@ -446,34 +452,40 @@ Status SaveScene(const TerrainScene& s, const std::string& path) {
 }
 
 namespace {
-// Minimal tokenizer over the whole file.
+// Minimal tokenizer over the whole text: whitespace-separated words.
 struct Reader {
   const char* p;
   const char* end;
-  bool Word(std::string* w) {
+  std::string word;  // scratch for strtod, which needs a terminated string
+  bool Word(std::string_view* w) {
     while (p < end && std::isspace(static_cast<unsigned char>(*p))) ++p;
     const char* s = p;
     while (p < end && !std::isspace(static_cast<unsigned char>(*p))) ++p;
     if (p == s) return false;
-    w->assign(s, p);
+    *w = std::string_view(s, static_cast<std::size_t>(p - s));
     return true;
   }
+  // Bytes left: every further entry of n words needs at least 2 n of them (word + separator).
+  std::size_t Remaining() const { return static_cast<std::size_t>(end - p); }
   bool Num(double* v) {
-    std::string w;
+    std::string_view w;
     if (!Word(&w)) return false;
+    word.assign(w.data(), w.size());
     char* e = nullptr;
-    *v = std::strtod(w.c_str(), &e);
-    return e != w.c_str() && *e == '\0' && std::isfinite(*v);
+    *v = std::strtod(word.c_str(), &e);
+    return e != word.c_str() && *e == '\0' && std::isfinite(*v);
   }
-  bool Int(long long* v) {
-    std::string w;
+  // Decimal digits only (no sign, no spaces), no overflow.
+  bool UInt(std::uint64_t* v) {
+    std::string_view w;
     if (!Word(&w)) return false;
-    char* e = nullptr;
-    *v = std::strtoll(w.c_str(), &e, 10);
-    return e != w.c_str() && *e == '\0';
+    const auto r = std::from_chars(w.data(), w.data() + w.size(), *v, 10);
+    return r.ec == std::errc() && r.ptr == w.data() + w.size() && std::isdigit(static_cast<unsigned char>(w[0]));
   }
-  bool Expect(const char* k) {
-    std::string w;
+  // A count or index in [0, max].
+  bool Count(std::uint64_t max, std::uint64_t* v) { return UInt(v) && *v <= max; }
+  bool Expect(std::string_view k) {
+    std::string_view w;
     return Word(&w) && w == k;
   }
 };
@@ -484,57 +496,66 @@ Status LoadScene(const std::string& path, TerrainScene* out) {
   if (!f) return Status::Error(StatusCode::kNotFound, "cannot open scene {}", path);
   std::stringstream ss;
   ss << f.rdbuf();
-  const std::string text = ss.str();
-  Reader r{text.data(), text.data() + text.size()};
-  auto bad = [&](const char* what) { return Status::Error(StatusCode::kCorrupt, "{}: bad or missing {}", path, what); };
-  long long version = 0;
-  if (!r.Expect("voxtrav-scene") || !r.Int(&version)) return bad("header");
-  if (version != 1) return Status::Error(StatusCode::kUnsupported, "{}: scene version {}", path, version);
+  if (f.bad()) return Status::Error(StatusCode::kIoError, "cannot read scene {}", path);
+  return ParseScene(ss.str(), out, path);
+}
+
+Status ParseScene(std::string_view text, TerrainScene* out, std::string_view name) {
+  Reader r{text.data(), text.data() + text.size(), {}};
+  auto bad = [&](const char* what) { return Status::Error(StatusCode::kCorrupt, "{}: bad or missing {}", name, what); };
+  std::uint64_t version = 0;
+  if (!r.Expect("voxtrav-scene") || !r.UInt(&version)) return bad("header");
+  if (version != 1) return Status::Error(StatusCode::kUnsupported, "{}: scene version {}", name, version);
   TerrainScene s;
-  long long seed = 0;
-  if (!r.Expect("seed") || !r.Int(&seed)) return bad("seed");
-  s.seed = static_cast<std::uint64_t>(seed);
-  if (!r.Expect("size") || !r.Num(&s.size_x) || !r.Num(&s.size_y)) return bad("size");
+  if (!r.Expect("seed") || !r.UInt(&s.seed)) return bad("seed");
+  if (!r.Expect("size") || !r.Num(&s.size_x) || !r.Num(&s.size_y) || s.size_x < 0.0 || s.size_y < 0.0) return bad("size");
   if (!r.Expect("ground")) return bad("ground");
   {
     const char* save = r.p;
-    std::string w;
+    std::string_view w;
     if (!r.Word(&w)) return bad("ground");
     if (w != "none") {
       r.p = save;
       double x0 = 0, y0 = 0, sp = 0;
-      long long nx = 0, ny = 0;
-      if (!r.Num(&x0) || !r.Num(&y0) || !r.Num(&sp) || !r.Int(&nx) || !r.Int(&ny) || nx < 2 || ny < 2 ||
-          nx * ny > 100000000LL) {
+      std::uint64_t nx = 0, ny = 0;
+      constexpr std::uint64_t kMaxSide = 1u << 20;  // vertices per side
+      if (!r.Num(&x0) || !r.Num(&y0) || !r.Num(&sp) || !r.Count(kMaxSide, &nx) || !r.Count(kMaxSide, &ny) || nx < 2 ||
+          ny < 2 || !(sp > 0.0) || !std::isfinite(x0 + sp * static_cast<double>(nx - 1)) ||
+          !std::isfinite(y0 + sp * static_cast<double>(ny - 1))) {
         return bad("ground grid");
       }
+      if (nx * ny > r.Remaining() / 2) return bad("ground heights (more than the text holds)");
       std::vector<double> h(static_cast<std::size_t>(nx * ny));
       for (double& v : h) {
         if (!r.Num(&v)) return bad("ground heights");
       }
-      VOXTRAV_RETURN_IF_ERROR(Heightfield::Create(x0, y0, sp, static_cast<int>(nx), static_cast<int>(ny), std::move(h), &s.ground)
-                                  .WithContext(path));
+      const Status st = Heightfield::Create(x0, y0, sp, static_cast<int>(nx), static_cast<int>(ny), std::move(h), &s.ground);
+      if (!st.ok()) return Status::Error(StatusCode::kCorrupt, "{}: {}", name, st.message());
     }
   }
-  long long n = 0;
-  if (!r.Expect("objects") || !r.Int(&n) || n < 0 || n > 10000000) return bad("objects");
+  constexpr std::uint64_t kMaxIndex = 0xFFFFFFFFu;  // object and primitive indices are uint32
+  std::uint64_t n = 0;
+  if (!r.Expect("objects") || !r.Count(kMaxIndex, &n)) return bad("objects");
+  if (n > r.Remaining() / 20) return bad("objects (more than the text holds)");
   s.objects.resize(static_cast<std::size_t>(n));
   for (PlacedObject& o : s.objects) {
-    long long t = 0, fp = 0, pc = 0;
-    if (!r.Int(&t) || t < 0 || t >= static_cast<long long>(ObjectType::kCount) || !r.Num(&o.position.x()) ||
+    std::uint64_t t = 0, fp = 0, pc = 0;
+    if (!r.Count(static_cast<std::uint64_t>(ObjectType::kCount) - 1, &t) || !r.Num(&o.position.x()) ||
         !r.Num(&o.position.y()) || !r.Num(&o.position.z()) || !r.Num(&o.yaw) || !r.Num(&o.scale) ||
-        !r.Num(&o.diameter) || !r.Num(&o.float_height) || !r.Int(&fp) || !r.Int(&pc) || fp < 0 || pc < 0) {
+        !r.Num(&o.diameter) || !r.Num(&o.float_height) || !r.Count(kMaxIndex, &fp) || !r.Count(kMaxIndex, &pc)) {
       return bad("object");
     }
     o.type = static_cast<ObjectType>(t);
     o.first_primitive = static_cast<std::uint32_t>(fp);
     o.primitive_count = static_cast<std::uint32_t>(pc);
   }
-  if (!r.Expect("primitives") || !r.Int(&n) || n < 0 || n > 100000000) return bad("primitives");
+  if (!r.Expect("primitives") || !r.Count(kMaxIndex, &n)) return bad("primitives");
+  if (n > r.Remaining() / 34) return bad("primitives (more than the text holds)");
   s.primitives.resize(static_cast<std::size_t>(n));
   for (Primitive& p : s.primitives) {
-    long long sh = 0, obj = 0;
-    if (!r.Int(&sh) || sh < 0 || sh > 3 || !r.Int(&obj) || obj < 0) return bad("primitive");
+    std::uint64_t sh = 0, obj = 0;
+    if (!r.Count(3, &sh) || !r.Count(kMaxIndex, &obj)) return bad("primitive");
+    if (!s.objects.empty() && obj >= s.objects.size()) return bad("primitive object index");
     p.shape = static_cast<Shape>(sh);
     p.object = static_cast<std::uint32_t>(obj);
     Eigen::Vector3d t;
@@ -550,10 +571,17 @@ Status LoadScene(const std::string& path, TerrainScene* out) {
     for (int i = 0; i < 3; ++i) {
       if (!r.Num(&p.size[i]) || p.size[i] < 0.0) return bad("primitive size");
     }
-    if ((R * R.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-6) return bad("primitive rotation");
+    if ((R * R.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-6 || !(R.determinant() > 0.0)) {
+      return bad("primitive rotation");
+    }
     p.T_world_prim = Eigen::Isometry3d::Identity();
     p.T_world_prim.linear() = R;
     p.T_world_prim.translation() = t;
+  }
+  for (const PlacedObject& o : s.objects) {
+    if (static_cast<std::uint64_t>(o.first_primitive) + o.primitive_count > s.primitives.size()) {
+      return bad("object primitive range");
+    }
   }
   if (!r.Expect("end")) return bad("end marker");
   *out = std::move(s);

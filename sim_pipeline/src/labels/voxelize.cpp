@@ -319,9 +319,13 @@ Status ReadOctoNode(std::istream& in, const Eigen::Vector3d& centre, double half
 Status ReadOctomapBinary(const std::string& path, std::vector<OctoLeaf>* occupied, double* resolution) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return Status::Error(StatusCode::kNotFound, "cannot open octomap {}", path);
+  return ReadOctomapBinary(in, occupied, resolution, path);
+}
+
+Status ReadOctomapBinary(std::istream& in, std::vector<OctoLeaf>* occupied, double* resolution, std::string_view name) {
   std::string line;
   if (!std::getline(in, line) || line.rfind("# Octomap OcTree binary file", 0) != 0) {
-    return Status::Error(StatusCode::kCorrupt, "{}: not an OctoMap binary file", path);
+    return Status::Error(StatusCode::kCorrupt, "{}: not an OctoMap binary file", name);
   }
   std::string id;
   double res = 0.0;
@@ -329,17 +333,24 @@ Status ReadOctomapBinary(const std::string& path, std::vector<OctoLeaf>* occupie
   while (std::getline(in, line)) {
     if (line.empty() || line[0] == '#') continue;
     if (line.rfind("id ", 0) == 0) id = line.substr(3);
-    if (line.rfind("res ", 0) == 0) res = std::atof(line.c_str() + 4);
+    if (line.rfind("res ", 0) == 0) {
+      char* end = nullptr;
+      res = std::strtod(line.c_str() + 4, &end);
+      if (end == line.c_str() + 4) res = 0.0;
+    }
     if (line == "data") {
       data = true;
       break;
     }
   }
-  if (!data || !(res > 0.0)) return Status::Error(StatusCode::kCorrupt, "{}: header without res / data", path);
-  if (id != "OcTree") return Status::Error(StatusCode::kUnsupported, "{}: tree type '{}' (only OcTree)", path, id);
-  occupied->clear();
+  if (!data || !(res > 0.0 && res <= 1000.0)) {
+    return Status::Error(StatusCode::kCorrupt, "{}: header without data or with res outside (0, 1000] m", name);
+  }
+  if (id != "OcTree") return Status::Error(StatusCode::kUnsupported, "{}: tree type '{}' (only OcTree)", name, id);
+  std::vector<OctoLeaf> leaves;
   // Root: depth 0, centred on the origin, half edge 2^15 leaves.
-  VOXTRAV_RETURN_IF_ERROR(ReadOctoNode(in, Eigen::Vector3d::Zero(), 32768.0 * res, 0, occupied).WithContext(path));
+  VOXTRAV_RETURN_IF_ERROR(ReadOctoNode(in, Eigen::Vector3d::Zero(), 32768.0 * res, 0, &leaves).WithContext(name));
+  *occupied = std::move(leaves);
   *resolution = res;
   return Status::Ok();
 }

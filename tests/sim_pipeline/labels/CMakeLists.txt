@@ -18,9 +18,25 @@ if(TARGET voxtrav-sim)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/two_workers_test.sh $<TARGET_FILE:voxtrav-sim>
                    ${CMAKE_CURRENT_BINARY_DIR}/two_workers)
   set_tests_properties(sim_pipeline_labels_two_workers PROPERTIES LABELS labels TIMEOUT 300)
+  add_test(NAME sim_pipeline_labels_grid_cli
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/grid_cli_test.sh $<TARGET_FILE:voxtrav-sim>
+                   ${CMAKE_CURRENT_BINARY_DIR}/grid_cli ${PROJECT_SOURCE_DIR}/data/octomap/geb079.bt)
+  set_tests_properties(sim_pipeline_labels_grid_cli PROPERTIES LABELS labels TIMEOUT 300)
   add_test(NAME sim_pipeline_labels_cli_help COMMAND $<TARGET_FILE:voxtrav-sim> label --help)
   set_tests_properties(sim_pipeline_labels_cli_help PROPERTIES LABELS labels
                        PASS_REGULAR_EXPRESSION "--shard")
 endif()
 voxtrav_add_test(sim_pipeline_labels_calibration_test SOURCES calibration_test.cpp
                  LIBS voxtrav::sim_pipeline LABELS labels TIMEOUT 300)
+# The grid-labelling test reads the label files' layout with the HDF5 C API.
+find_package(HDF5 REQUIRED COMPONENTS C)
+voxtrav_add_test(sim_pipeline_labels_grid_test SOURCES grid_labels_test.cpp
+                 LIBS voxtrav::sim_pipeline ${HDF5_C_LIBRARIES} LABELS labels TIMEOUT 300)
+target_include_directories(sim_pipeline_labels_grid_test SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
+
+# libFuzzer targets for the two file readers (built with -DVOXTRAV_FUZZ=ON; scripts/test finds
+# every fuzz_* target). Seeds in corpus/.
+voxtrav_add_fuzzer(fuzz_octomap_reader SOURCES fuzz_octomap_reader.cpp LIBS voxtrav::sim_pipeline
+                   SECONDS 20 CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/octomap_reader)
+voxtrav_add_fuzzer(fuzz_scene_reader SOURCES fuzz_scene_reader.cpp LIBS voxtrav::sim_pipeline
+                   SECONDS 20 CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/scene_reader)

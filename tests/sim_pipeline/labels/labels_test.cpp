@@ -133,16 +133,20 @@ TEST(sim_pipeline_labels_patch, AggregationBins) {
   L.evaluated = {1};
   L.pose_status.assign(36, 0);
   L.successes.assign(36 * 6, 0);
-  // Heading 0, forward: 10 of 10; everything else fails.
+  // Heading 0 (0 deg) and heading 19 (190 deg), forward: 10 of 10; everything else fails.
   L.successes[L.SuccessIndex(0, 0, 0)] = 10;
+  L.successes[L.SuccessIndex(0, 19, 0)] = 10;
   const vl::Aggregates a = vl::Aggregate(L);
-  EXPECT_NEAR(a.c1[0], 10.0 / (36 * 6 * 10), 1e-6);
-  EXPECT_NEAR(a.c18[0], 10.0 / (2 * 6 * 10), 1e-6);  // bin 0 = headings 0 and 18
-  EXPECT_NEAR(a.c18[1], 0.0, 1e-6);
+  EXPECT_NEAR(a.c1[0], 20.0 / (36 * 6 * 10), 1e-6);
+  // Orientation bin k = headings k and k + 18 (front/back symmetry): 190 deg folds onto 10 deg.
+  EXPECT_NEAR(a.c18[0], 10.0 / (2 * 6 * 10), 1e-6);
+  EXPECT_NEAR(a.c18[1], 10.0 / (2 * 6 * 10), 1e-6);
+  for (int k = 2; k < 18; ++k) EXPECT_NEAR(a.c18[static_cast<std::size_t>(k)], 0.0, 1e-6) << k;
   // c4 bin 0 (+x +- 45 deg): for each linear command the 9 headings that move the robot that way
   // (forward from headings -40..40 deg, backward from 140..220, ...): 36 poses x 10 trials.
   EXPECT_NEAR(a.c4[0], 10.0 / (9 * 4 * 10), 1e-6);
   EXPECT_NEAR(a.c4[1], 0.0, 1e-6);
+  EXPECT_NEAR(a.c4[2], 10.0 / (9 * 4 * 10), 1e-6);  // forward from 190 deg moves along -x
 }
 
 TEST(sim_pipeline_labels_patch, MujocoShortRun) {

@@ -134,6 +134,38 @@ TEST(sim_pipeline_labels_terrain, SceneFileRoundTripsExactly) {
   EXPECT_EQ(vl::LoadScene(path, &back).code(), voxtrav::StatusCode::kCorrupt);
 }
 
+TEST(sim_pipeline_labels_terrain, SceneParserRefusesHostileText) {
+  // Inputs that once allocated gigabytes from a few bytes, overflowed, or were accepted wrongly.
+  const std::string head = "voxtrav-scene 1\nseed 1\nsize 0x1p+2 0x1p+2\n";
+  const char* bad[] = {
+      "ground none\nobjects 10000000\n",                               // 10 M objects, 1 GB, from 40 bytes
+      "ground none\nobjects 0\nprimitives 100000000\n",               // 100 M primitives
+      "ground 0 0 0x1p-3 4294967296 4294967296\n",                      // nx * ny overflows 32 bits
+      "ground 0 0 0x1p-3 9223372036854775807 9223372036854775807\n",    // and 64 bits
+      "ground 0 0 0x1p-3 100000 100000\n0 0\n",                        // 1e10 heights promised, 4 given
+      "ground 0x1p+1023 0 0x1p+1023 3 3\n0 0 0 0 0 0 0 0 0\nobjects 0\nprimitives 0\nend\n",  // extent inf
+      "ground none\nobjects 1\n0 0 0 0 0 1 1 0 5 1\nprimitives 0\nend\n",  // primitives 5..5 of 0
+      "ground none\nobjects 0\nprimitives 1\n0 0 0 0 0 -1 0 0 0 1 0 0 0 1 1 1 1\nend\n",  // a reflection
+      "ground none\nobjects 1\n0 0 0 0 0 1 1 0 0 1\nprimitives 1\n0 1 0 0 0 1 0 0 0 1 0 0 0 1 1 1 1\nend\n",  // object 1 of 1
+      "ground none\nobjects -1\n",
+  };
+  for (const char* tail : bad) {
+    vl::TerrainScene s;
+    const voxtrav::Status st = vl::ParseScene(head + tail, &s, "hostile");
+    EXPECT_EQ(st.code(), voxtrav::StatusCode::kCorrupt) << tail << ": " << st.message();
+  }
+  vl::TerrainScene s;
+  EXPECT_EQ(vl::ParseScene("voxtrav-scene 1\nseed -1\n", &s).code(), voxtrav::StatusCode::kCorrupt);
+  EXPECT_EQ(vl::ParseScene("voxtrav-scene 2\n", &s).code(), voxtrav::StatusCode::kUnsupported);
+  // The largest seed round-trips (it was read as a signed 64-bit number and clamped).
+  s.seed = 18446744073709551615ull;
+  s.size_x = s.size_y = 4.0;
+  vl::TerrainScene back;
+  const voxtrav::Status st = vl::ParseScene(vl::FormatScene(s), &back);
+  ASSERT_TRUE(st.ok()) << st.message();
+  EXPECT_EQ(back.seed, s.seed);
+}
+
 TEST(sim_pipeline_labels_terrain, RejectsBadConfig) {
   vl::TerrainConfig c;
   c.max_objects = 10;

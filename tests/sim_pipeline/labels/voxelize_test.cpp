@@ -7,6 +7,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <sstream>
+#include <string>
 
 #include "voxtrav/sim/labels/voxelize.hpp"
 
@@ -253,4 +255,16 @@ TEST(sim_pipeline_labels_voxelize, OctomapBinaryTree) {
     std::fclose(f);
   }
   EXPECT_EQ(vl::ReadOctomapBinary(path, &leaves, &got_res).code(), voxtrav::StatusCode::kUnsupported);
+  // The stream overload; a resolution that is not a finite positive length is refused (inf and
+  // nan were accepted and gave non-finite leaf centres).
+  for (const char* res_text : {"inf", "nan", "0", "-0.1", "1e9", "x"}) {
+    std::istringstream in(std::string("# Octomap OcTree binary file\nid OcTree\nres ") + res_text +
+                          "\ndata\n" + std::string("\x08\x00", 2));
+    EXPECT_EQ(vl::ReadOctomapBinary(in, &leaves, &got_res, "stream").code(), voxtrav::StatusCode::kCorrupt) << res_text;
+  }
+  std::istringstream ok(std::string("# Octomap OcTree binary file\nid OcTree\nres 0.5\ndata\n") +
+                        std::string("\x08\x00", 2));  // root child 1: an occupied leaf of half 2^14 res
+  ASSERT_TRUE(vl::ReadOctomapBinary(ok, &leaves, &got_res, "stream").ok());
+  ASSERT_EQ(leaves.size(), 1u);
+  EXPECT_DOUBLE_EQ(leaves[0].half, 16384.0 * 0.5);
 }

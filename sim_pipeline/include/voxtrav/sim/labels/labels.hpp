@@ -1,4 +1,4 @@
-// Labelling a patch: start poses on every support voxel x 36 headings, N trials of each of the six
+// Labelling a patch (analytic terrain, or an occupancy grid alone): start poses on every support voxel x 36 headings, N trials of each of the six
 // commands with either backend, success counts, the evaluated mask, the c = 1 / 18 / 4
 // aggregations, and the HDF5 label file. Shards and resume for cluster runs.
 //
@@ -70,6 +70,10 @@ struct LabelConfig {
   std::string policy_spec_path;  // "" = the bundled ANYmal C policy
   std::string urdf_path;         // "" = the bundled ANYmal C URDF
   std::size_t max_voxels = std::numeric_limits<std::size_t>::max();  // cap after subsampling
+  // Where the patch came from, recorded in the config JSON and as the label file's attribute
+  // `source` (e.g. "scene:patch7.txt", "generated:seed=7", "octomap:data/octomap/geb079.bt");
+  // "" = "scene" for LabelPatch, "grid" for LabelGrid.
+  std::string source;
 };
 
 struct PatchLabels {
@@ -86,6 +90,7 @@ struct PatchLabels {
   int shard_index = 0;
   int shard_count = 1;
   std::string config_json;  // the configuration that produced it
+  std::string source;       // LabelConfig::source (attribute `source`; "" in files before it existed)
   std::uint64_t trials_run = 0;
   double seconds = 0.0;
 
@@ -108,6 +113,15 @@ using ProgressFn = std::function<void(std::size_t, std::size_t)>;
 // at a block boundary (the checkpoint then holds everything finished).
 Status LabelPatch(const TerrainScene& terrain, const LabelConfig& config, PatchLabels* out,
                   const ProgressFn& progress = nullptr, const std::atomic<bool>* stop = nullptr);
+
+// Labels an occupancy grid alone (an OctoMap, a mesh or a saved grid): support voxels as in
+// LabelPatch, start poses by GridPlacer (foot heights from the voxel columns, spawn check against
+// the occupied voxels), trials by the kinematic backend on the same grid. The result has the
+// layout of LabelPatch's (config.voxelize is unused; the grid's resolution is recorded) and is
+// deterministic per seed in the same way. The mujoco backend needs the analytic primitives and
+// the heightfield, so it is refused (kUnsupported).
+Status LabelGrid(const VoxelGrid& grid, const LabelConfig& config, PatchLabels* out,
+                 const ProgressFn& progress = nullptr, const std::atomic<bool>* stop = nullptr);
 
 Aggregates Aggregate(const PatchLabels& labels);
 

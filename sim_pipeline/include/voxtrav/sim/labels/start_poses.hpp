@@ -64,7 +64,8 @@ struct StartPoseOptions {
   double max_tilt = 0.6;        // rad
   double max_foot_dev = 0.15;   // m, foot off the fitted plane
   double margin = 0.02;         // m, spawn check inflation
-  double z_min = -1e300;        // support voxels above this (e.g. skip floating undersides)
+  double z_min = -1e300;        // support voxels (centres, m) above this (e.g. skip floating undersides)
+  double z_max = 1e300;         // and below this (e.g. skip the tops of a scanned ceiling, unknown space)
   // Upper bound of the ground's |gradient| (GroundMaxGradient); < 0: unknown, every sample of
   // every body is checked against the ground. With a bound, bodies whose bounding sphere is
   // provably clear of the ground and of a primitive skip their samples (same verdict, faster).
@@ -89,5 +90,50 @@ PoseReject PlacePose(const TerrainScene& terrain, const Scene& scene, const Robo
 // primitive or below the ground.
 bool SpawnCollides(const TerrainScene& terrain, const RobotBodies& robot, const Eigen::Isometry3d& T_world_base,
                    double margin, double ground_gradient = -1.0) noexcept;
+
+// Start poses on an occupancy grid alone (OctoMaps, meshes, saved grids): PlacePose with the
+// scene's ray casts and primitives replaced by the voxels. Same options, same plane fit, same
+// reject reasons.
+//   Foot height: in the voxel column under the foot, the top of the highest occupied voxel whose
+//   top lies in [support_top - max_drop, support_top + step_search] (none, or the foot outside
+//   the grid: no_ground). A foot inside a wall therefore lands at the top of that window and the
+//   pose is rejected as tilt / uneven. Voxel tops are upper bounds of the surface (it lies
+//   somewhere in the voxel), as in the kinematic backend, so base heights are up to one voxel
+//   above PlacePose's on the same terrain.
+//   Spawn check: a sample of a non-foot body collides when its Euclidean distance to the closed
+//   cube of an occupied voxel is below `margin`, except for ground voxels: those whose top lies
+//   within one voxel (along the base's z axis) above the pose's sole plane. At the grid's
+//   resolution they cannot be told from the surface the feet stand on (the surface lies
+//   somewhere in each voxel, so on a slope the neighbour of a foot's column is often one voxel
+//   higher and would touch the shank, 4 cm above the sole); the kinematic backend likewise
+//   ignores what lies below step_up. The solid under a voxelized ground surface is free in the
+//   grid, so "below the ground" is caught where a body crosses a surface voxel more than one
+//   voxel above the sole plane (samples are <= 3 cm apart on each body's surface).
+//   Broad phase: a per-column running count of occupied voxels; a body whose bounding sphere,
+//   inflated by margin, boxes no occupied voxel skips its samples (same verdict, faster).
+// Frames and units: world frame = the grid's frame, metres, radians.
+// Ownership and allocation: keeps a reference to `grid` (must outlive the placer); the
+// constructor allocates 4 bytes per voxel; Place / SpawnCollides / FootHeight allocate nothing,
+// are const and thread-safe.
+class GridPlacer {
+ public:
+  explicit GridPlacer(const VoxelGrid& grid);
+  PoseReject Place(const RobotBodies& robot, const Eigen::Vector3d& support_top, double yaw,
+                   const StartPoseOptions& options, StartPose* out) const noexcept;
+  bool SpawnCollides(const RobotBodies& robot, const Eigen::Isometry3d& T_world_base, double margin) const noexcept;
+  // Foot height at (x, y) searched in [z_lo, z_hi] as described above; false if none.
+  bool FootHeight(double x, double y, double z_lo, double z_hi, double* z) const noexcept;
+
+ private:
+  // True if an occupied voxel intersects the world box [lo, hi].
+  bool AnyOccupied(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) const noexcept;
+  // True if p lies within margin of an occupied voxel that is not ground (see the class comment).
+  bool NearOccupied(const Eigen::Vector3d& p, double margin, const Eigen::Isometry3d& T_base_world,
+                    double sole_z) const noexcept;
+
+  const VoxelGrid& grid_;
+  // Column (iy * nx + ix), entry iz in 0..nz: occupied voxels of that column below iz.
+  std::vector<std::uint32_t> below_;
+};
 
 }  // namespace voxtrav::sim::labels

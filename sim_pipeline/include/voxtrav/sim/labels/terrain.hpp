@@ -17,6 +17,7 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "voxtrav/common/status.hpp"
@@ -111,9 +112,17 @@ double AppendObject(ObjectType type, double diameter, double scale, double yaw,
                     std::vector<Primitive>* out);
 
 // Scene file (text, line-based, versioned "voxtrav-scene 1"): the ground grid and every
-// primitive with full double precision; round-trips exactly.
+// primitive with full double precision; round-trips exactly. SaveScene writes FormatScene's text
+// atomically (temporary file + rename); LoadScene reads the file and parses it with ParseScene.
 Status SaveScene(const TerrainScene& scene, const std::string& path);
 Status LoadScene(const std::string& path, TerrainScene* out);
+std::string FormatScene(const TerrainScene& scene);
+// Parses scene text (any bytes: a malformed text is refused with kCorrupt, another version with
+// kUnsupported, naming `name` and what was wrong). Validated: every number finite (hexadecimal or
+// decimal), counts within what the remaining text can hold (memory stays proportional to the
+// input), ground extent finite, rotations proper orthonormal (1e-6), sizes >= 0, object
+// primitive ranges and primitive object indices inside the scene.
+Status ParseScene(std::string_view text, TerrainScene* out, std::string_view name = "scene");
 
 // SplitMix64: the deterministic generator used across labelling.
 inline std::uint64_t SplitMix64(std::uint64_t* state) noexcept {

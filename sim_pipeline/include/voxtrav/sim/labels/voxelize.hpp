@@ -22,7 +22,9 @@
 
 #include <array>
 #include <cstdint>
+#include <istream>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "voxtrav/common/status.hpp"
@@ -77,11 +79,16 @@ Status LoadMeshTriangles(const std::string& path, const Eigen::Isometry3d& T_wor
 // as axis-aligned cubes (centre, half edge), read without liboctomap. The tree has depth 16 and
 // is centred on the origin (leaf key k lies at (k - 32768 + 0.5) * res); pruned leaves above the
 // last level are larger cubes. Fails with kNotFound / kCorrupt / kUnsupported (other tree ids).
+// The stream overload parses any bytes (the header lines, then the tree data); a malformed stream
+// is refused with kCorrupt naming `name` (res must be finite in (0, 1000] m, the tree at most 16
+// levels deep and complete). Memory grows with the input only: at most 8 leaves per 2 bytes.
 struct OctoLeaf {
   Eigen::Vector3d centre;
   double half = 0.0;
 };
 Status ReadOctomapBinary(const std::string& path, std::vector<OctoLeaf>* occupied, double* resolution);
+Status ReadOctomapBinary(std::istream& in, std::vector<OctoLeaf>* occupied, double* resolution,
+                         std::string_view name = "octomap");
 // A grid over the leaves' bounds (at `resolution`) marking every voxel whose interior overlaps an
 // occupied leaf's interior.
 Status VoxelizeOctomap(const std::vector<OctoLeaf>& occupied, double resolution, VoxelGrid* out);
