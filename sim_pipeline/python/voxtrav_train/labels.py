@@ -71,18 +71,17 @@ def aggregate(L: PatchLabels, shift: int, rows: np.ndarray | None = None):
     t1 = tri.sum(axis=1) * 6
     c1 = np.where(t1 > 0, s1 / np.maximum(t1, 1), 0.0)
     bin18 = (h * 36 // H) % 18            # 10-degree heading steps folded front/back
-    s18 = np.zeros((len(rows), 18))
-    t18 = np.zeros((len(rows), 18))
-    np.add.at(s18.T, bin18, succ.sum(axis=2).T)
-    np.add.at(t18.T, bin18, (tri * 6).T)
+    m18 = np.eye(18)[bin18]               # [H, 18] one-hot: heading -> orientation bin
+    s18 = succ.sum(axis=2) @ m18
+    t18 = (tri * 6) @ m18
     yaw = 2.0 * np.pi * h / H
     s4 = np.zeros((len(rows), 4))
     t4 = np.zeros((len(rows), 4))
     for cmd in range(4):
         d = np.arctan2(np.sin(yaw + CMD_DIR[cmd]), np.cos(yaw + CMD_DIR[cmd]))
-        b = np.rint(d / (0.5 * np.pi)).astype(np.int64) & 3
-        np.add.at(s4.T, b, succ[:, :, cmd].T)
-        np.add.at(t4.T, b, tri.T)
+        m4 = np.eye(4)[np.rint(d / (0.5 * np.pi)).astype(np.int64) & 3]  # [H, 4]
+        s4 += succ[:, :, cmd] @ m4
+        t4 += tri @ m4
     undefined = np.where(t1[:, None] > 0, np.nan, 0.0)
     c18 = np.where(t18 > 0, s18 / np.maximum(t18, 1), undefined)
     c4 = np.where(t4 > 0, s4 / np.maximum(t4, 1), undefined)

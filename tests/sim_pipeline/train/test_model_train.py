@@ -87,6 +87,9 @@ def test_two_process_training_under_torchrun(crops, tmp_path):
     out = str(tmp_path / "ddp")
     env = dict(os.environ, OMP_NUM_THREADS="1")
     r = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
+                        # Debian torch 1.13 on Python 3.11: the default "0" of --redirects / --tee
+                        # parses to None (IntFlag iteration skips 0) and torchrun crashes; "1" works.
+                        "--redirects", "1", "--tee", "1", "--log_dir", str(tmp_path / "logs"),
                         "-m", "voxtrav_train.train", "--train", crops, "--steps", "3", "--batch", "4",
                         "--no-progress", "--out", out], capture_output=True, text=True, env=env, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
