@@ -2,12 +2,15 @@
 #   src/dds    thin Fast DDS adapter: participant from the XML profile, typed publishers, WaitSet
 #              subscribers that hand samples to wait-free rings
 #   src/input  decoding of wire messages (PointCloud2, poses) into preallocated buffers
+#   src/pipeline  the daemon's stages; config_yaml.cpp parses its YAML configuration (yaml-cpp,
+#              private)
 file(GLOB _runtime_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*/*.cpp)
+find_package(yaml-cpp REQUIRED)
 voxtrav_library(runtime ${_runtime_sources})
 target_link_libraries(voxtrav_runtime PUBLIC voxtrav::common voxtrav::ddsidl voxtrav::kernels
                                              voxtrav::weights_format Eigen3::Eigen
                                              spdlog::spdlog Threads::Threads
-                                      PRIVATE octomap)
+                                      PRIVATE octomap yaml-cpp)
 # The shipped DDS profile, found by the tools in the build tree and after installation.
 target_compile_definitions(voxtrav_runtime PRIVATE
   VOXTRAV_BUILD_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config"
@@ -16,9 +19,7 @@ install(FILES config/dds_profile.xml config/voxtrav.yaml DESTINATION ${VOXTRAV_D
 
 if(VOXTRAV_BUILD_TOOLS)
   voxtrav_tool(voxtrav-echo SOURCES tools/voxtrav_echo.cpp LIBS voxtrav::runtime CLI11::CLI11)
-  # The daemon; only it parses YAML, so the library and its package stay free of yaml-cpp.
-  find_package(yaml-cpp REQUIRED)
-  voxtrav_tool(voxtrav SOURCES tools/voxtrav.cpp LIBS voxtrav::runtime CLI11::CLI11 yaml-cpp)
+  voxtrav_tool(voxtrav SOURCES tools/voxtrav.cpp LIBS voxtrav::runtime CLI11::CLI11)
   target_compile_definitions(voxtrav PRIVATE
     VOXTRAV_BUILD_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config"
     VOXTRAV_INSTALL_CONFIG_DIR="${CMAKE_INSTALL_FULL_DATADIR}/voxtrav")

@@ -181,6 +181,9 @@ int main(int argc, char** argv) {
     return 1;
   }
 
+  // Declared before the rig: the sensors' publishers hold writers of this participant, so they
+  // must be destroyed first (members and locals are destroyed in reverse order).
+  std::unique_ptr<voxtrav::dds::Participant> participant;
   std::vector<std::unique_ptr<Sensor>> rig;
   for (const char* name : {"front", "back"}) {
     if (sensors.find(name) == std::string::npos) continue;
@@ -205,7 +208,6 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  std::unique_ptr<voxtrav::dds::Participant> participant;
   if (const Status s = voxtrav::dds::Participant::Create(options, &participant); !s.ok()) {
     spdlog::error("{}", s.message());
     return 1;

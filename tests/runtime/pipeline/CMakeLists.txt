@@ -4,6 +4,13 @@
 # refusal to start on a bad model or configuration.
 voxtrav_add_test(runtime_pipeline_test SOURCES pipeline_test.cpp
                  LIBS voxtrav::runtime voxtrav::sim_pipeline)
+# The YAML configuration parser (pipeline/config_yaml.hpp) and its libFuzzer target, seeded with
+# the shipped voxtrav.yaml and variants (corpus/daemon_config).
+voxtrav_add_test(runtime_pipeline_config_yaml_test SOURCES config_yaml_test.cpp LIBS voxtrav::runtime)
+target_compile_definitions(runtime_pipeline_config_yaml_test PRIVATE
+  VOXTRAV_SHIPPED_CONFIG="${PROJECT_SOURCE_DIR}/runtime/config/voxtrav.yaml")
+voxtrav_add_fuzzer(fuzz_daemon_config SOURCES fuzz_daemon_config.cpp LIBS voxtrav::runtime SECONDS 20
+                   CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/daemon_config)
 
 if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav AND TARGET voxtrav-lidar-sim AND TARGET voxtrav-echo
    AND TARGET voxtrav-model)
@@ -17,3 +24,23 @@ if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav AND TARGET voxtrav-lidar-sim AND TARGE
                    $<TARGET_FILE:voxtrav-model> ${PROJECT_SOURCE_DIR}/runtime/config/voxtrav.yaml)
   set_tests_properties(runtime_pipeline_daemon_refuses_bad_inputs PROPERTIES TIMEOUT 60)
 endif()
+
+# The Pipeline (every stage thread) in process over DDS with the LiDAR simulator at 10 Hz: drops,
+# latency percentiles, flat heap and RSS, consistent counters. One binary, three registrations:
+# the 30 s version for CI (serial: it measures latency), the 10-minute soak (label "soak", excluded
+# from scripts/test: ctest -R runtime_pipeline_soak_10min), and a 5 s small-sweep run of the
+# threads that scripts/test-tsan runs under ThreadSanitizer. DDS domains 76, 77, 78.
+add_executable(runtime_pipeline_soak_test pipeline_soak_test.cpp)
+target_link_libraries(runtime_pipeline_soak_test PRIVATE voxtrav_test_support GTest::gtest
+                      GTest::gtest_main voxtrav::runtime voxtrav::sim_pipeline)
+voxtrav_project_flags(runtime_pipeline_soak_test)
+add_test(NAME runtime_pipeline_soak_30s
+         COMMAND runtime_pipeline_soak_test --gtest_filter=PipelineSoak.Short)
+set_tests_properties(runtime_pipeline_soak_30s PROPERTIES LABELS "dds;pipeline" TIMEOUT 120
+                     RUN_SERIAL TRUE)
+add_test(NAME runtime_pipeline_soak_10min
+         COMMAND runtime_pipeline_soak_test --gtest_filter=PipelineSoak.Long)
+set_tests_properties(runtime_pipeline_soak_10min PROPERTIES LABELS soak TIMEOUT 900)
+add_test(NAME runtime_pipeline_threads
+         COMMAND runtime_pipeline_soak_test --gtest_filter=PipelineThreads.*)
+set_tests_properties(runtime_pipeline_threads PROPERTIES LABELS "dds;pipeline;threads" TIMEOUT 120)

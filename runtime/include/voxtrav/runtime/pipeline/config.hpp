@@ -1,6 +1,5 @@
 // PipelineConfig: every setting of the voxtrav daemon (runtime/config/voxtrav.yaml is the shipped
-// copy of these defaults; the YAML parser lives in the tool, runtime/tools/voxtrav.cpp, so the
-// library does not depend on yaml-cpp).
+// copy of these defaults; config_yaml.hpp parses that file into this struct).
 //
 // Frames: poses are T_odom_base (the odometry frame named frames.odom, the robot base named
 // frames.base); each sensor's extrinsic is T_base_sensor (maps sensor-frame points into the base

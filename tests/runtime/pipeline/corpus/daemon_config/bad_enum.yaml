@@ -1,0 +1,5 @@
+pose:
+  source: tf
+  topic: /tf
+assembly:
+  time_field: nanos

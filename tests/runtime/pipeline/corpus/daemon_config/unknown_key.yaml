@@ -1,0 +1,2 @@
+map:
+  resolutoin_m: 0.1

@@ -1,0 +1,2 @@
+map:
+  threads: two
