@@ -175,7 +175,8 @@ def save(path: str, crops: List[Crop]) -> None:
 
 
 def load(path: str) -> List[Crop]:
-    d = np.load(path)
+    with np.load(path) as z:  # every z[name] decompresses anew: read each array once
+        d = {name: z[name] for name in z.files}
     out = []
     io, to, go = d["inputs_off"], d["targets_off"], d["ignore_off"]
     for k in range(len(io) - 1):
