@@ -57,3 +57,5 @@ if(VOXTRAV_BUILD_BENCH)
 endif()
 
 include(VoxtravInstall)
+# Debian packages (cpack -G DEB): voxtrav, voxtrav-sim-tools, voxtrav-dev; see the file.
+include(VoxtravPackaging)

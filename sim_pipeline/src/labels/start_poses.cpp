@@ -26,7 +26,7 @@ bool EndsWith(const std::string& s, const std::string& suffix) {
 std::vector<Eigen::Vector3d> SampleBody(const Primitive& body_base, double spacing) {
   Primitive local = body_base;
   local.T_world_prim = Eigen::Isometry3d::Identity();
-  Eigen::Vector3d he;
+  Eigen::Vector3d he = Eigen::Vector3d::Zero();  // half extents; every Shape sets it below
   switch (local.shape) {
     case Shape::kBox: he = 0.5 * local.size; break;
     case Shape::kCylinder: he = Eigen::Vector3d(local.size.x(), local.size.x(), 0.5 * local.size.y()); break;
