@@ -3,7 +3,8 @@ VoxtravNet.to_model_file) -> calibrated int8 model file, both with the C++ code 
 
     /usr/bin/python3 -m voxtrav_train.export --run runs/m2_c1 --calib crops/train_*.npz [--crops 64]
 
-Calibration runs the C++ fp32 executor (Network::RecordRanges) over calibration crops, so the
+First the pruning threshold is tuned on the calibration crops (tune_threshold; --keep-threshold
+skips it). Calibration then runs the C++ fp32 executor (Network::RecordRanges) over calibration crops, so the
 activation ranges are those of the runtime's own graph, pruning included; network::QuantizeModel
 then writes per-output-channel weight scales and per-tensor activation scales (SPEC.md 4.1).
 Writes <run>/model_int8.vxw and checks both files with `voxtrav-model check` when that tool is
@@ -13,6 +14,7 @@ built ($VOXTRAV_MODEL_TOOL, build/release/weights_format/voxtrav-model or on PAT
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import shutil
 import subprocess
@@ -35,6 +37,31 @@ def calibrate(fp32_path: str, calib: List[cr.Crop]) -> List[float]:
     for c in calib:
         net.run(c.inputs)
     return list(net.ranges())
+
+
+THRESHOLDS = (-1.0, -0.5, 0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
+
+
+def tune_threshold(fp32_path: str, crops: List[cr.Crop], channels: int, out_path: str):
+    """Rewrites the fp32 file with the pruning threshold (arch.decoder.prune_threshold, one for
+    every level) that minimises the paper's RMSE of the C++ executor on `crops` (training crops:
+    the class-balanced BCE calibrates the logits for balanced classes, not for the metric).
+    Returns {threshold: rmse}."""
+    from . import evaluate
+    from .model import vw
+    m = vw.read(fp32_path)
+    scores = {}
+    for t in THRESHOLDS:
+        trial = dataclasses.replace(m, arch=dataclasses.replace(m.arch, prune_threshold=float(t)))
+        vw.write(out_path + ".tmp", trial)
+        scores[t] = evaluate.rmse(out_path + ".tmp", crops, channels).value
+    os.remove(out_path + ".tmp")
+    best = min(scores, key=lambda t: scores[t])
+    meta = dict(m.metadata)
+    meta["provenance.prune_threshold_tuned_on"] = f"{len(crops)} training crops, grid {list(THRESHOLDS)}"
+    vw.write(out_path, dataclasses.replace(m, arch=dataclasses.replace(m.arch, prune_threshold=float(best)),
+                                           metadata=meta))
+    return scores
 
 
 def quantize(fp32_path: str, int8_path: str, calib: List[cr.Crop]) -> None:
@@ -86,13 +113,22 @@ def main(argv=None) -> int:
     p.add_argument("--calib", nargs="+", required=True, help="calibration crop files (.npz)")
     p.add_argument("--crops", type=int, default=64, help="calibration crops used")
     p.add_argument("--seed", type=int, default=3)
+    p.add_argument("--keep-threshold", action="store_true",
+                   help="keep the trained file's pruning threshold (default: tune it on the calibration crops)")
     a = p.parse_args(argv)
     fp32 = os.path.join(a.run, "model_fp32.vxw")
     int8 = os.path.join(a.run, "model_int8.vxw")
     crops = [c for f in a.calib for c in cr.load(f)]
     rng = np.random.default_rng(a.seed)
     pick = rng.choice(len(crops), size=min(a.crops, len(crops)), replace=False)
-    quantize(fp32, int8, [crops[i] for i in pick])
+    calib = [crops[i] for i in pick]
+    if not a.keep_threshold:
+        from .model import vw
+        scores = tune_threshold(fp32, calib, vw.read(fp32).arch.output_channels, fp32)
+        best = min(scores, key=lambda t: scores[t])
+        print("export: pruning threshold " + ", ".join(f"{t:g}: {r:.4f}" for t, r in scores.items()) +
+              f" -> {best:g}")
+    quantize(fp32, int8, calib)
     check(fp32)
     check(int8)
     print(f"export: wrote {int8} ({os.path.getsize(int8)} bytes) from {len(pick)} calibration crops")
