@@ -97,11 +97,14 @@ def main(argv=None) -> int:
     results = {}
     for run in a.runs:
         fp32 = os.path.join(run, "model_fp32.vxw")
-        arch = vw.read(fp32).arch
+        fp32_model = vw.read(fp32)
+        arch = fp32_model.arch
         skips = "m1" if list(arch.decoder_skip) == [1, 1, 1, 1, 0] else "m2"
         ch = arch.output_channels
         for name, crops in splits.items():
-            row = {"run": run, "skips": skips, "channels": ch, "split": name, "crops": len(crops)}
+            row = {"run": run, "skips": skips, "channels": ch, "split": name, "crops": len(crops),
+                   "steps": fp32_model.metadata.get("provenance.steps", "?"),
+                   "prune_threshold": arch.prune_threshold}
             for mode in ("fp32", "int8"):
                 path = os.path.join(run, f"model_{mode}.vxw")
                 if not os.path.exists(path):
@@ -123,14 +126,15 @@ def main(argv=None) -> int:
                            f"{os.path.basename(model)}; channel 0 shown")
     if a.table:
         names = list(splits)
-        lines = ["| model | c | " + " | ".join(f"{n} fp32 | {n} int8" for n in names) +
+        lines = ["| model | c | steps | " + " | ".join(f"{n} fp32 | {n} int8" for n in names) +
                  " | paper (train / val / test) |",
-                 "|---|---|" + "---|---|" * len(names) + "---|"]
+                 "|---|---|---|" + "---|---|" * len(names) + "---|"]
         for skips in ("m1", "m2"):
             for ch in (1, 4, 18):
                 if not any((skips, ch, n) in results for n in names):
                     continue
-                cells = []
+                cells = [str(next(results[(skips, ch, n)]["steps"] for n in names
+                                  if (skips, ch, n) in results))]
                 for n in names:
                     r = results.get((skips, ch, n), {})
                     cells.append(f"{r['rmse_fp32']:.3f}" if "rmse_fp32" in r else "-")
