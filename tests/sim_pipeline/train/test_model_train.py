@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from voxtrav_train import crops as cr, evaluate, export, train
+from voxtrav_train import crops as cr, evaluate, export, sparse, train
 from voxtrav_train.model import VoxtravNet, architecture, from_model_file
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
@@ -109,3 +109,17 @@ def test_shipped_model_parity_and_int8_rmse(crops):
     r32 = evaluate.rmse(fp32, cs, 1).value
     r8 = evaluate.rmse(int8, cs, 1).value
     assert abs(r8 - r32) <= 0.01, (r32, r8)
+    # Pruning decisions: int8 and fp32 keep or drop the same voxel (over every input voxel and
+    # every kept one) at least 99 % of the time; the value difference is reported.
+    disagree = population = 0
+    diffs = []
+    for c, (ca, va), (cb, vb) in zip(cs, evaluate.run_model(fp32, cs), evaluate.run_model(int8, cs)):
+        ka, kb = sparse.pack(ca), sparse.pack(cb)
+        population += len(np.union1d(np.union1d(ka, kb), sparse.pack(c.inputs)))
+        disagree += len(np.setxor1d(ka, kb))
+        _, ia, ib = np.intersect1d(ka, kb, return_indices=True)
+        diffs.append(np.abs(va[ia] - vb[ib]).ravel())
+    d = np.concatenate(diffs)
+    print(f"shipped model: fp32 RMSE {r32:.4f}, int8 {r8:.4f}; decisions agree on "
+          f"{1 - disagree / population:.4%}; |int8 - fp32| mean {d.mean():.4f} max {d.max():.4f}")
+    assert disagree <= 0.01 * population
