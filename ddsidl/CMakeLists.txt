@@ -32,6 +32,7 @@ set(VOXTRAV_IDL_TYPES
   diagnostic_msgs/msg/KeyValue
   diagnostic_msgs/msg/DiagnosticStatus
   diagnostic_msgs/msg/DiagnosticArray
+  voxtrav_msgs/msg/RiskMap
 )
 
 file(GLOB_RECURSE _all_idl CONFIGURE_DEPENDS ${VOXTRAV_IDL_ROOT}/*.idl)

@@ -12,8 +12,14 @@ pose:
   buffer_samples: 1024
   wait_ms: 150        # how long a sweep waits for a pose at or after its newest point
 
+robot:
+  urdf: ""                 # robot URDF: sensor extrinsics by link name and the self filter
+  self_filter: true        # drop points inside the base-fixed links' collision bodies (needs urdf)
+  self_filter_padding_m: 0.03
+
 # LiDARs merged into one sweep. T_base_sensor: translation (metres, base frame) and rotation as a
-# unit quaternion [x, y, z, w] (base <- sensor). Values of sim_pipeline/src/lidar.cpp.
+# unit quaternion [x, y, z, w] (base <- sensor). Values of sim_pipeline/src/lidar.cpp. With
+# robot.urdf set, omit both to take T_base_sensor from the URDF link named frame_id.
 sensors:
   - name: front
     topic: /lidar/front/points
@@ -50,8 +56,22 @@ model:
   max_input_voxels: 40000
   keep_encoder_sets: false # only for random-weight models (tests, benchmarks): skip pruning
 
+postprocess:
+  islands:                 # traversable voxels not 26-connected to the robot's footprint -> risk 1
+    enabled: true
+    traversable_risk: 0.5  # traversable: lowest channel risk below this
+    seed_radius_m: 0.6     # seeds: traversable voxels this close horizontally to the base
+    seed_below_m: 1.2      # ... and at most this far below it
+  fusion:                  # per-voxel risk filtered over time in the odom frame
+    enabled: true
+    time_constant_s: 0.5   # w <- w exp(-dt/tau); r <- (w r + r_new) / (w + 1); w <- min(w + 1, max)
+    max_weight: 4.0
+    max_age_s: 5.0         # entries older than this are forgotten
+    capacity: 262144       # voxels remembered (power of two)
+
 outputs:
-  risk_topic: /voxtrav/risk
+  risk_topic: /voxtrav/risk          # sensor_msgs/PointCloud2 (RViz)
+  native_risk_topic: /voxtrav/risk_map  # voxtrav_msgs/RiskMap (bounded, data sharing); "" = off
   diagnostics_topic: /diagnostics
   diagnostics_period_s: 1.0
 

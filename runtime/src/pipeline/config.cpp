@@ -110,7 +110,47 @@ Status PipelineConfig::Validate() const {
   if (max_input_voxels < 1) {
     return Status::Error(StatusCode::kInvalidArgument, "model.max_input_voxels must be >= 1");
   }
+  if (robot.urdf_path.empty()) {
+    for (std::size_t i = 0; i < sensors.size(); ++i) {
+      if (!sensors[i].extrinsic_from_config) {
+        return Status::Error(StatusCode::kInvalidArgument,
+                             "sensors[{}] ('{}'): no translation/rotation_xyzw and no robot.urdf "
+                             "to take them from",
+                             i, sensors[i].name);
+      }
+    }
+  }
+  if (!(std::isfinite(robot.self_filter_padding_m) && robot.self_filter_padding_m >= 0.0 &&
+        robot.self_filter_padding_m <= 1.0)) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "robot.self_filter_padding_m must be in [0, 1], got {}",
+                         robot.self_filter_padding_m);
+  }
+  if (!(std::isfinite(islands.traversable_risk) && islands.traversable_risk > 0.0 &&
+        islands.traversable_risk <= 1.0)) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "postprocess.islands.traversable_risk must be in (0, 1], got {}",
+                         islands.traversable_risk);
+  }
+  VOXTRAV_RETURN_IF_ERROR(Positive("postprocess.islands.seed_radius_m", islands.seed_radius_m));
+  VOXTRAV_RETURN_IF_ERROR(Positive("postprocess.islands.seed_below_m", islands.seed_below_m));
+  VOXTRAV_RETURN_IF_ERROR(Positive("postprocess.fusion.time_constant_s", fusion.time_constant_s));
+  VOXTRAV_RETURN_IF_ERROR(Positive("postprocess.fusion.max_age_s", fusion.max_age_s));
+  if (!(std::isfinite(fusion.max_weight) && fusion.max_weight >= 1.0 && fusion.max_weight <= 1e6)) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "postprocess.fusion.max_weight must be in [1, 1e6], got {}",
+                         fusion.max_weight);
+  }
+  if (fusion.capacity < 1024 || fusion.capacity > (std::size_t{1} << 24) ||
+      (fusion.capacity & (fusion.capacity - 1)) != 0) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "postprocess.fusion.capacity must be a power of two in 1024..2^24, got {}",
+                         fusion.capacity);
+  }
   VOXTRAV_RETURN_IF_ERROR(CheckTopic("outputs.risk_topic", risk_topic));
+  if (!native_risk_topic.empty()) {
+    VOXTRAV_RETURN_IF_ERROR(CheckTopic("outputs.native_risk_topic", native_risk_topic));
+  }
   VOXTRAV_RETURN_IF_ERROR(CheckTopic("outputs.diagnostics_topic", diagnostics_topic));
   VOXTRAV_RETURN_IF_ERROR(Positive("outputs.diagnostics_period_s", diagnostics_period_s));
   for (const std::size_t ring : {cloud_ring, pose_ring, scan_ring, window_ring}) {

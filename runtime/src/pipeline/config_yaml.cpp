@@ -101,17 +101,26 @@ void ParseSensors(const YAML::Node& n, PipelineConfig* c) {
     const YAML::Node s = n[i];
     CheckKeys(s, path, {"name", "topic", "frame_id", "translation", "rotation_xyzw", "max_points"});
     SensorConfig sc;
-    for (const char* required : {"name", "topic", "frame_id", "translation", "rotation_xyzw"}) {
+    for (const char* required : {"name", "topic", "frame_id"}) {
       if (!s[required]) throw ConfigError{fmt::format("{}{}: missing {}", path, Where(s), required)};
+    }
+    // The extrinsic: both keys, or neither (then from the URDF, checked in Validate).
+    if (static_cast<bool>(s["translation"]) != static_cast<bool>(s["rotation_xyzw"])) {
+      throw ConfigError{fmt::format("{}{}: give translation and rotation_xyzw together, or neither "
+                                    "(extrinsic from robot.urdf)",
+                                    path, Where(s))};
     }
     Get(s, path, "name", &sc.name);
     Get(s, path, "topic", &sc.topic);
     Get(s, path, "frame_id", &sc.frame_id);
     Get(s, path, "max_points", &sc.max_points);
-    const auto t = GetVector(s, path, "translation", 3);
-    sc.translation = Eigen::Vector3d(t[0], t[1], t[2]);
-    const auto q = GetVector(s, path, "rotation_xyzw", 4);
-    sc.rotation = Eigen::Quaterniond(q[3], q[0], q[1], q[2]);
+    sc.extrinsic_from_config = static_cast<bool>(s["translation"]);
+    if (sc.extrinsic_from_config) {
+      const auto t = GetVector(s, path, "translation", 3);
+      sc.translation = Eigen::Vector3d(t[0], t[1], t[2]);
+      const auto q = GetVector(s, path, "rotation_xyzw", 4);
+      sc.rotation = Eigen::Quaterniond(q[3], q[0], q[1], q[2]);
+    }
     c->sensors.push_back(sc);
   }
 }
@@ -143,8 +152,8 @@ void ParseMap(const YAML::Node& n, map::MapConfig* m) {
 void Parse(const YAML::Node& root, PipelineConfig* c) {
   if (root.IsNull()) return;
   CheckKeys(root, "(top level)",
-            {"frames", "pose", "sensors", "assembly", "map", "window", "model", "outputs", "rings",
-             "dds"});
+            {"frames", "pose", "robot", "sensors", "assembly", "map", "window", "model",
+             "postprocess", "outputs", "rings", "dds"});
   if (const YAML::Node n = root["frames"]) {
     CheckKeys(n, "frames", {"odom", "base"});
     Get(n, "frames", "odom", &c->odom_frame);
@@ -161,6 +170,12 @@ void Parse(const YAML::Node& root, PipelineConfig* c) {
     Get(n, "pose", "topic", &c->pose_topic);
     Get(n, "pose", "buffer_samples", &c->pose_buffer_samples);
     Get(n, "pose", "wait_ms", &c->pose_wait_ms);
+  }
+  if (const YAML::Node n = root["robot"]) {
+    CheckKeys(n, "robot", {"urdf", "self_filter", "self_filter_padding_m"});
+    Get(n, "robot", "urdf", &c->robot.urdf_path);
+    Get(n, "robot", "self_filter", &c->robot.self_filter);
+    Get(n, "robot", "self_filter_padding_m", &c->robot.self_filter_padding_m);
   }
   if (const YAML::Node n = root["sensors"]) ParseSensors(n, c);
   if (const YAML::Node n = root["assembly"]) {
@@ -191,9 +206,31 @@ void Parse(const YAML::Node& root, PipelineConfig* c) {
     Get(n, "model", "max_input_voxels", &c->max_input_voxels);
     Get(n, "model", "keep_encoder_sets", &c->keep_encoder_sets);
   }
+  if (const YAML::Node n = root["postprocess"]) {
+    CheckKeys(n, "postprocess", {"islands", "fusion"});
+    if (const YAML::Node i = n["islands"]) {
+      const std::string p = "postprocess.islands";
+      CheckKeys(i, p, {"enabled", "traversable_risk", "seed_radius_m", "seed_below_m"});
+      Get(i, p, "enabled", &c->islands.enabled);
+      Get(i, p, "traversable_risk", &c->islands.traversable_risk);
+      Get(i, p, "seed_radius_m", &c->islands.seed_radius_m);
+      Get(i, p, "seed_below_m", &c->islands.seed_below_m);
+    }
+    if (const YAML::Node f = n["fusion"]) {
+      const std::string p = "postprocess.fusion";
+      CheckKeys(f, p, {"enabled", "time_constant_s", "max_weight", "max_age_s", "capacity"});
+      Get(f, p, "enabled", &c->fusion.enabled);
+      Get(f, p, "time_constant_s", &c->fusion.time_constant_s);
+      Get(f, p, "max_weight", &c->fusion.max_weight);
+      Get(f, p, "max_age_s", &c->fusion.max_age_s);
+      Get(f, p, "capacity", &c->fusion.capacity);
+    }
+  }
   if (const YAML::Node n = root["outputs"]) {
-    CheckKeys(n, "outputs", {"risk_topic", "diagnostics_topic", "diagnostics_period_s"});
+    CheckKeys(n, "outputs",
+              {"risk_topic", "native_risk_topic", "diagnostics_topic", "diagnostics_period_s"});
     Get(n, "outputs", "risk_topic", &c->risk_topic);
+    Get(n, "outputs", "native_risk_topic", &c->native_risk_topic);
     Get(n, "outputs", "diagnostics_topic", &c->diagnostics_topic);
     Get(n, "outputs", "diagnostics_period_s", &c->diagnostics_period_s);
   }

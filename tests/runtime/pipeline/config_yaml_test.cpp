@@ -34,6 +34,7 @@ void ExpectSameConfig(const PipelineConfig& a, const PipelineConfig& b) {
     EXPECT_EQ(a.sensors[i].topic, b.sensors[i].topic);
     EXPECT_EQ(a.sensors[i].frame_id, b.sensors[i].frame_id);
     EXPECT_EQ(a.sensors[i].max_points, b.sensors[i].max_points);
+    EXPECT_EQ(a.sensors[i].extrinsic_from_config, b.sensors[i].extrinsic_from_config);
     EXPECT_TRUE(a.sensors[i].translation.isApprox(b.sensors[i].translation, 1e-15));
     EXPECT_TRUE(a.sensors[i].rotation.coeffs().isApprox(b.sensors[i].rotation.coeffs(), 1e-15))
         << a.sensors[i].name;
@@ -55,7 +56,20 @@ void ExpectSameConfig(const PipelineConfig& a, const PipelineConfig& b) {
   EXPECT_EQ(a.model_path, b.model_path);
   EXPECT_EQ(a.max_input_voxels, b.max_input_voxels);
   EXPECT_EQ(a.keep_encoder_sets, b.keep_encoder_sets);
+  EXPECT_EQ(a.robot.urdf_path, b.robot.urdf_path);
+  EXPECT_EQ(a.robot.self_filter, b.robot.self_filter);
+  EXPECT_DOUBLE_EQ(a.robot.self_filter_padding_m, b.robot.self_filter_padding_m);
+  EXPECT_EQ(a.islands.enabled, b.islands.enabled);
+  EXPECT_DOUBLE_EQ(a.islands.traversable_risk, b.islands.traversable_risk);
+  EXPECT_DOUBLE_EQ(a.islands.seed_radius_m, b.islands.seed_radius_m);
+  EXPECT_DOUBLE_EQ(a.islands.seed_below_m, b.islands.seed_below_m);
+  EXPECT_EQ(a.fusion.enabled, b.fusion.enabled);
+  EXPECT_DOUBLE_EQ(a.fusion.time_constant_s, b.fusion.time_constant_s);
+  EXPECT_DOUBLE_EQ(a.fusion.max_weight, b.fusion.max_weight);
+  EXPECT_DOUBLE_EQ(a.fusion.max_age_s, b.fusion.max_age_s);
+  EXPECT_EQ(a.fusion.capacity, b.fusion.capacity);
   EXPECT_EQ(a.risk_topic, b.risk_topic);
+  EXPECT_EQ(a.native_risk_topic, b.native_risk_topic);
   EXPECT_EQ(a.diagnostics_topic, b.diagnostics_topic);
   EXPECT_DOUBLE_EQ(a.diagnostics_period_s, b.diagnostics_period_s);
   EXPECT_EQ(a.cloud_ring, b.cloud_ring);
@@ -125,7 +139,11 @@ map:
   occupancy_threshold: 0.6
 window: {cells: [80, 80, 40]}
 model: {path: /m.vxw, max_input_voxels: 5000, keep_encoder_sets: true}
-outputs: {risk_topic: /r, diagnostics_topic: /d, diagnostics_period_s: 2.5}
+robot: {urdf: /robot.urdf, self_filter: false, self_filter_padding_m: 0.07}
+postprocess:
+  islands: {enabled: false, traversable_risk: 0.3, seed_radius_m: 0.9, seed_below_m: 2}
+  fusion: {enabled: false, time_constant_s: 2, max_weight: 9, max_age_s: 11, capacity: 4096}
+outputs: {risk_topic: /r, native_risk_topic: /n, diagnostics_topic: /d, diagnostics_period_s: 2.5}
 rings: {cloud: 5, pose: 6, scan: 7, window: 8}
 dds: {domain: 42, transport: udp, profile_file: /p.xml}
 )";
@@ -164,7 +182,20 @@ dds: {domain: 42, transport: udp, profile_file: /p.xml}
   EXPECT_EQ(c.model_path, "/m.vxw");
   EXPECT_EQ(c.max_input_voxels, 5000);
   EXPECT_TRUE(c.keep_encoder_sets);
+  EXPECT_EQ(c.robot.urdf_path, "/robot.urdf");
+  EXPECT_FALSE(c.robot.self_filter);
+  EXPECT_DOUBLE_EQ(c.robot.self_filter_padding_m, 0.07);
+  EXPECT_FALSE(c.islands.enabled);
+  EXPECT_DOUBLE_EQ(c.islands.traversable_risk, 0.3);
+  EXPECT_DOUBLE_EQ(c.islands.seed_radius_m, 0.9);
+  EXPECT_DOUBLE_EQ(c.islands.seed_below_m, 2.0);
+  EXPECT_FALSE(c.fusion.enabled);
+  EXPECT_DOUBLE_EQ(c.fusion.time_constant_s, 2.0);
+  EXPECT_DOUBLE_EQ(c.fusion.max_weight, 9.0);
+  EXPECT_DOUBLE_EQ(c.fusion.max_age_s, 11.0);
+  EXPECT_EQ(c.fusion.capacity, 4096u);
   EXPECT_EQ(c.risk_topic, "/r");
+  EXPECT_EQ(c.native_risk_topic, "/n");
   EXPECT_EQ(c.diagnostics_topic, "/d");
   EXPECT_DOUBLE_EQ(c.diagnostics_period_s, 2.5);
   EXPECT_EQ(c.cloud_ring, 5u);
@@ -246,8 +277,9 @@ TEST(ConfigYamlTest, WrongStructureIsNamed) {
   EXPECT_PARSE_ERROR("sensors: []\n", "sensors (line 1): expected a non-empty list of sensors");
   EXPECT_PARSE_ERROR("sensors: {name: a}\n", "sensors (line 1): expected a non-empty list of sensors");
   EXPECT_PARSE_ERROR("sensors: [{name: a, topic: /a, frame_id: a, translation: [0, 0, 0]}]\n",
-                     "sensors[0] (line 1): missing rotation_xyzw");
+                     "sensors[0] (line 1): give translation and rotation_xyzw together");
   EXPECT_PARSE_ERROR("sensors: [3]\n", "sensors[0] must be a mapping (line 1)");
+  EXPECT_PARSE_ERROR("postprocess: {islands: {radius: 1}}\n", "unknown key postprocess.islands.radius");
   std::string nine = "sensors:\n";
   for (int i = 0; i < 9; ++i) nine += "  - {}\n";
   EXPECT_PARSE_ERROR(nine, "sensors (line 2): at most 8 sensors, got 9");

@@ -142,6 +142,30 @@ TEST(PipelineConfigTest, ValidateNamesTheBadSetting) {
   c = PipelineConfig::Defaults();
   c.dds_transport = "carrier-pigeon";
   EXPECT_FALSE(c.Validate().ok());
+  c = PipelineConfig::Defaults();
+  c.sensors[1].extrinsic_from_config = false;
+  EXPECT_NE(std::string(c.Validate().message()).find("sensors[1] ('back'): no translation"),
+            std::string::npos);
+  c.robot.urdf_path = "/robot.urdf";
+  EXPECT_TRUE(c.Validate().ok()) << c.Validate().message();
+  c = PipelineConfig::Defaults();
+  c.islands.traversable_risk = 0.0;
+  EXPECT_NE(std::string(c.Validate().message()).find("postprocess.islands.traversable_risk"),
+            std::string::npos);
+  c = PipelineConfig::Defaults();
+  c.fusion.capacity = 5000;
+  EXPECT_NE(std::string(c.Validate().message()).find("postprocess.fusion.capacity"),
+            std::string::npos);
+  c = PipelineConfig::Defaults();
+  c.fusion.max_weight = 0.5;
+  EXPECT_NE(std::string(c.Validate().message()).find("postprocess.fusion.max_weight"),
+            std::string::npos);
+  c = PipelineConfig::Defaults();
+  c.native_risk_topic = "bad//topic";
+  EXPECT_NE(std::string(c.Validate().message()).find("outputs.native_risk_topic"),
+            std::string::npos);
+  c.native_risk_topic.clear();
+  EXPECT_TRUE(c.Validate().ok()) << c.Validate().message();
 }
 
 TEST(DeskewTest, EveryPointLandsOnItsWorldPositionWithItsOwnOrigin) {

@@ -34,11 +34,43 @@ struct SensorConfig {
   Eigen::Vector3d translation = Eigen::Vector3d::Zero();              // T_base_sensor, metres
   Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();      // T_base_sensor, base <- sensor
   std::size_t max_points = 28800;  // largest cloud accepted (width * height)
+  // true: translation/rotation above came from the config; false: they are to be resolved from
+  // the robot URDF (robot.urdf), where frame_id names a link rigidly attached to frames.base.
+  bool extrinsic_from_config = true;
 
   Eigen::Isometry3d T_base_sensor() const noexcept;
 };
 
 enum class PoseSource : std::uint8_t { kOdometry = 0, kTf };
+
+// The robot description (urdfdom): sensor extrinsics and the self filter.
+struct RobotConfig {
+  std::string urdf_path;              // empty: no URDF (extrinsics from the config, no self filter)
+  // Drop points inside the collision bodies (box, cylinder, sphere) of the links rigidly attached
+  // to frames.base, each grown by self_filter_padding_m. Needs urdf_path.
+  bool self_filter = true;
+  double self_filter_padding_m = 0.03;  // metres
+};
+
+// Removal of traversable islands: voxels predicted traversable that no 26-connected path of
+// traversable voxels links to the robot's footprint are reported as not traversable (risk 1).
+struct IslandConfig {
+  bool enabled = true;
+  double traversable_risk = 0.5;  // a voxel is traversable when its lowest channel risk is below
+  double seed_radius_m = 0.6;     // traversable voxels this close (horizontally) to the base seed
+  double seed_below_m = 1.2;      // ... and at most this far below the base (metres)
+};
+
+// Temporal fusion: per-voxel risk filtered over time in the odometry frame (fixed-capacity table).
+//   w <- w * exp(-dt / time_constant_s);  r <- (w * r + r_new) / (w + 1);  w <- min(w + 1, max_weight)
+// Entries not refreshed for max_age_s are free for reuse.
+struct FusionConfig {
+  bool enabled = true;
+  double time_constant_s = 0.5;   // how fast old evidence fades
+  double max_weight = 4.0;        // caps inertia: >= 1 (1 = no smoothing)
+  double max_age_s = 5.0;
+  std::size_t capacity = 262144;  // voxels remembered (power of two)
+};
 
 struct PipelineConfig {
   // frames
@@ -70,8 +102,17 @@ struct PipelineConfig {
   std::int32_t max_input_voxels = 40000;
   bool keep_encoder_sets = false;     // random-weight models only (benchmarks, tests)
 
+  // robot description (URDF)
+  RobotConfig robot;
+
+  // post-processing of the network output, in this order
+  IslandConfig islands;
+  FusionConfig fusion;
+
   // outputs
   std::string risk_topic = "/voxtrav/risk";
+  // voxtrav_msgs/msg/RiskMap (bounded, data-sharing eligible); empty: not published
+  std::string native_risk_topic = "/voxtrav/risk_map";
   std::string diagnostics_topic = "/diagnostics";
   double diagnostics_period_s = 1.0;
 
