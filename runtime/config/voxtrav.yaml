@@ -11,6 +11,8 @@ pose:
   topic: /odom
   buffer_samples: 1024
   wait_ms: 150        # how long a sweep waits for a pose at or after its newest point
+  max_gap_ms: 250     # points between poses further apart are dropped (no interpolation)
+  clock_jump_s: 1.0   # a pose older than the newest by more: clock jump, history cleared
 
 robot:
   urdf: ""                 # robot URDF: sensor extrinsics by link name and the self filter
@@ -56,18 +58,18 @@ model:
   max_input_voxels: 40000
   keep_encoder_sets: false # only for random-weight models (tests, benchmarks): skip pruning
 
-postprocess:
-  islands:                 # traversable voxels not 26-connected to the robot's footprint -> risk 1
-    enabled: true
-    traversable_risk: 0.5  # traversable: lowest channel risk below this
-    seed_radius_m: 0.6     # seeds: traversable voxels this close horizontally to the base
-    seed_below_m: 1.2      # ... and at most this far below it
+postprocess:              # applied in this order: fusion, then island removal
   fusion:                  # per-voxel risk filtered over time in the odom frame
     enabled: true
     time_constant_s: 0.5   # w <- w exp(-dt/tau); r <- (w r + r_new) / (w + 1); w <- min(w + 1, max)
     max_weight: 4.0
     max_age_s: 5.0         # entries older than this are forgotten
     capacity: 262144       # voxels remembered (power of two)
+  islands:                 # traversable voxels not 26-connected to the robot's footprint -> risk 1
+    enabled: true
+    traversable_risk: 0.5  # traversable: lowest channel risk below this
+    seed_radius_m: 0.6     # seeds: traversable voxels this close horizontally to the base
+    seed_below_m: 1.2      # ... and at most this far below it
 
 outputs:
   risk_topic: /voxtrav/risk          # sensor_msgs/PointCloud2 (RViz)

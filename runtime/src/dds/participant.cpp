@@ -211,7 +211,9 @@ Status Participant::GetTopic(std::string_view ros_topic, fdds::TypeSupport type,
 
 fdds::DataReaderQos Participant::ReaderQos(QosKind kind) const {
   fdds::DataReaderQos qos = fdds::DATAREADER_QOS_DEFAULT;
-  const char* profile = kind == QosKind::kSensorData ? "voxtrav_sensor_reader" : "voxtrav_reliable_reader";
+  const char* profile = kind == QosKind::kSensorData    ? "voxtrav_sensor_reader"
+                        : kind == QosKind::kSharedLatest ? "voxtrav_shared_reader"
+                                                         : "voxtrav_reliable_reader";
   if (profiles_from_file_ && subscriber_->get_datareader_qos_from_profile(profile, qos) ==
                                  frtps::types::ReturnCode_t::RETCODE_OK) {
     return qos;
@@ -223,12 +225,18 @@ fdds::DataReaderQos Participant::ReaderQos(QosKind kind) const {
   qos.history().depth = kind == QosKind::kSensorData ? kSensorDepth : kReliableDepth;
   qos.endpoint().history_memory_policy =
       eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+  if (kind == QosKind::kSharedLatest) {
+    qos.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_MEMORY_MODE;
+    qos.data_sharing().automatic();
+  }
   return qos;
 }
 
 fdds::DataWriterQos Participant::WriterQos(QosKind kind) const {
   fdds::DataWriterQos qos = fdds::DATAWRITER_QOS_DEFAULT;
-  const char* profile = kind == QosKind::kSensorData ? "voxtrav_sensor_writer" : "voxtrav_reliable_writer";
+  const char* profile = kind == QosKind::kSensorData    ? "voxtrav_sensor_writer"
+                        : kind == QosKind::kSharedLatest ? "voxtrav_shared_writer"
+                                                         : "voxtrav_reliable_writer";
   if (profiles_from_file_ && publisher_->get_datawriter_qos_from_profile(profile, qos) ==
                                  frtps::types::ReturnCode_t::RETCODE_OK) {
     return qos;
@@ -240,6 +248,15 @@ fdds::DataWriterQos Participant::WriterQos(QosKind kind) const {
   qos.history().depth = kind == QosKind::kSensorData ? kSensorDepth : kReliableDepth;
   qos.endpoint().history_memory_policy =
       eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+  if (kind == QosKind::kSharedLatest) {
+    qos.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_MEMORY_MODE;
+    qos.data_sharing().automatic();
+    qos.resource_limits().max_samples = kReliableDepth;
+    qos.resource_limits().max_instances = 1;
+    qos.resource_limits().max_samples_per_instance = kReliableDepth;
+    qos.resource_limits().extra_samples = 2;
+    qos.reliability().max_blocking_time = eprosima::fastrtps::Duration_t(0, 0);
+  }
   return qos;
 }
 

@@ -59,6 +59,16 @@ Status PoseBuffer::Insert(std::int64_t t_ns, const Eigen::Vector3d& position,
   const std::size_t cap = samples_.size();
   if (size_ != 0) {
     const std::int64_t newest = newest_ns();
+    if (clock_jump_ns_ > 0 && t_ns < newest &&
+        static_cast<std::uint64_t>(newest) - static_cast<std::uint64_t>(t_ns) >
+            static_cast<std::uint64_t>(clock_jump_ns_)) {
+      Bump(&counters_.clock_jumps);
+      Clear();
+      samples_[0] = sample;
+      size_ = 1;
+      Bump(&counters_.inserted);
+      return Status::Ok();
+    }
     if (t_ns < newest) {
       Bump(&counters_.rejected_out_of_order);
       return Status::Error(StatusCode::kInvalidArgument,
@@ -116,6 +126,13 @@ Status PoseBuffer::Query(std::int64_t t_ns, Eigen::Isometry3d* T_world_base) con
     return Status::Ok();
   }
   const PoseSample& b = At(lo + 1);
+  if (max_gap_ns_ > 0 && static_cast<std::uint64_t>(b.t_ns) - static_cast<std::uint64_t>(a.t_ns) >
+                             static_cast<std::uint64_t>(max_gap_ns_)) {
+    Bump(&counters_.query_in_gap);
+    return Status::Error(StatusCode::kOutOfRange,
+                         "pose query at {} ns falls in a gap of the pose stream: [{}, {}] ns",
+                         t_ns, a.t_ns, b.t_ns);
+  }
   // Differences in uint64: exact for any ordered pair of int64 times.
   const double span = static_cast<double>(static_cast<std::uint64_t>(b.t_ns) -
                                           static_cast<std::uint64_t>(a.t_ns));

@@ -65,6 +65,8 @@ Status PipelineConfig::Validate() const {
                          input::PoseBuffer::kMaxCapacity, pose_buffer_samples);
   }
   VOXTRAV_RETURN_IF_ERROR(Positive("pose.wait_ms", pose_wait_ms));
+  VOXTRAV_RETURN_IF_ERROR(Positive("pose.max_gap_ms", pose_max_gap_ms));
+  VOXTRAV_RETURN_IF_ERROR(Positive("pose.clock_jump_s", pose_clock_jump_s));
   if (sensors.empty() || sensors.size() > kMaxSensors) {
     return Status::Error(StatusCode::kInvalidArgument, "sensors: need 1..{} sensors, got {}",
                          kMaxSensors, sensors.size());

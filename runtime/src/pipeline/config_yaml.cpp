@@ -160,7 +160,8 @@ void Parse(const YAML::Node& root, PipelineConfig* c) {
     Get(n, "frames", "base", &c->base_frame);
   }
   if (const YAML::Node n = root["pose"]) {
-    CheckKeys(n, "pose", {"source", "topic", "buffer_samples", "wait_ms"});
+    CheckKeys(n, "pose",
+              {"source", "topic", "buffer_samples", "wait_ms", "max_gap_ms", "clock_jump_s"});
     std::string source = c->pose_source == PoseSource::kTf ? "tf" : "odom";
     Get(n, "pose", "source", &source);
     if (source != "odom" && source != "tf") {
@@ -170,6 +171,8 @@ void Parse(const YAML::Node& root, PipelineConfig* c) {
     Get(n, "pose", "topic", &c->pose_topic);
     Get(n, "pose", "buffer_samples", &c->pose_buffer_samples);
     Get(n, "pose", "wait_ms", &c->pose_wait_ms);
+    Get(n, "pose", "max_gap_ms", &c->pose_max_gap_ms);
+    Get(n, "pose", "clock_jump_s", &c->pose_clock_jump_s);
   }
   if (const YAML::Node n = root["robot"]) {
     CheckKeys(n, "robot", {"urdf", "self_filter", "self_filter_padding_m"});

@@ -12,6 +12,7 @@
 #include "nav_msgs/msg/OdometryPubSubTypes.h"
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "tf2_msgs/msg/TFMessagePubSubTypes.h"
+#include "voxtrav_msgs/msg/RiskMapPubSubTypes.h"
 #include "voxtrav/kernels/dispatch.hpp"
 #include "voxtrav/runtime/dds/publisher.hpp"
 #include "voxtrav/runtime/dds/subscriber.hpp"
@@ -28,8 +29,11 @@ using OdomSub = dds::Subscriber<nav_msgs::msg::OdometryPubSubType>;
 using TfSub = dds::Subscriber<tf2_msgs::msg::TFMessagePubSubType>;
 using CloudPub = dds::Publisher<sensor_msgs::msg::PointCloud2PubSubType>;
 using DiagPub = dds::Publisher<diagnostic_msgs::msg::DiagnosticArrayPubSubType>;
+using RiskMapPub = dds::Publisher<voxtrav_msgs::msg::RiskMapPubSubType>;
 
 constexpr std::size_t kStages = static_cast<std::size_t>(Stage::kCount);
+// An input with nothing for this long is reported silent in the diagnostics (WARN).
+constexpr double kSilentAfterS = 1.0;
 
 // Blocks up to `timeout_ns` on `sem`; false on timeout. Never allocates.
 bool TimedWait(sem_t* sem, std::int64_t timeout_ns) noexcept {
@@ -58,6 +62,7 @@ const char* StageName(Stage s) noexcept {
     case Stage::kAssemble: return "assemble";
     case Stage::kMap: return "map";
     case Stage::kInference: return "inference";
+    case Stage::kPostprocess: return "postprocess";
     case Stage::kPublish: return "publish";
     case Stage::kEndToEnd: return "end_to_end";
     case Stage::kCount: break;
@@ -83,7 +88,10 @@ struct Pipeline::Impl {
 
   input::PoseBuffer poses;
   input::PoseDecoder pose_decoder;
+  postprocess::RiskFrame frame;
+  RiskOutputStage output;
   sensor_msgs::msg::PointCloud2 risk_msg;
+  voxtrav_msgs::msg::RiskMap risk_map;
   std::array<LatencyHistogram, kStages> latency;
 
   std::unique_ptr<dds::Participant> participant;
@@ -91,6 +99,7 @@ struct Pipeline::Impl {
   std::unique_ptr<OdomSub> odom_sub;
   std::unique_ptr<TfSub> tf_sub;
   std::unique_ptr<CloudPub> risk_pub;
+  std::unique_ptr<RiskMapPub> risk_map_pub;
   std::unique_ptr<DiagPub> diag_pub;
 
   std::atomic<bool> running{false};
@@ -125,11 +134,17 @@ Status Pipeline::Create(const PipelineConfig& config, std::unique_ptr<Pipeline>*
   sem_init(&m.diag_sem, 0, 0);
   VOXTRAV_RETURN_IF_ERROR(planned);
   VOXTRAV_RETURN_IF_ERROR(m.poses.Plan(config.pose_buffer_samples));
+  m.poses.SetLimits(static_cast<std::int64_t>(config.pose_max_gap_ms * 1e6),
+                    static_cast<std::int64_t>(config.pose_clock_jump_s * 1e9));
   input::PoseDecoderConfig pdc;
   pdc.tf_parent_frame = config.odom_frame;
   pdc.tf_child_frame = config.base_frame;
   VOXTRAV_RETURN_IF_ERROR(input::PoseDecoder::Create(pdc, &m.pose_decoder));
-  p->inference_->PlanCloud(&m.risk_msg);
+  VOXTRAV_RETURN_IF_ERROR(p->inference_->PlanFrame(&m.frame));
+  VOXTRAV_RETURN_IF_ERROR(m.output.Plan(config, p->inference_->channel_names(),
+                                        InferenceStage::kMaxOutputVoxels));
+  m.output.PlanCloud(&m.risk_msg);
+  VOXTRAV_RETURN_IF_ERROR(m.output.PlanRiskMap(&m.risk_map));
   *out = std::move(p);
   return Status::Ok();
 }
@@ -182,6 +197,10 @@ Status Pipeline::Start() {
   }
   VOXTRAV_RETURN_IF_ERROR(
       CloudPub::Create(*m.participant, config_.risk_topic, dds::QosKind::kReliable, &m.risk_pub));
+  if (!config_.native_risk_topic.empty()) {
+    VOXTRAV_RETURN_IF_ERROR(RiskMapPub::Create(*m.participant, config_.native_risk_topic,
+                                               dds::QosKind::kSharedLatest, &m.risk_map_pub));
+  }
   VOXTRAV_RETURN_IF_ERROR(DiagPub::Create(*m.participant, config_.diagnostics_topic,
                                           dds::QosKind::kReliable, &m.diag_pub));
 
@@ -199,6 +218,7 @@ Status Pipeline::Start() {
       if (m.odom_sub) {
         while (auto* smp = m.odom_sub->Acquire()) {
           ctr.pose_received.fetch_add(1, std::memory_order_relaxed);
+          ctr.last_pose_ns.store(smp->receive_time_ns, std::memory_order_relaxed);
           if (!m.pose_decoder.Decode(smp->msg, &m.poses).ok()) {
             ctr.pose_rejected.fetch_add(1, std::memory_order_relaxed);
           }
@@ -212,6 +232,7 @@ Status Pipeline::Start() {
             ctr.pose_rejected.fetch_add(1, std::memory_order_relaxed);
           }
           ctr.pose_received.fetch_add(inserted, std::memory_order_relaxed);
+          if (inserted != 0) ctr.last_pose_ns.store(smp->receive_time_ns, std::memory_order_relaxed);
           progress = true;
         }
         m.tf_sub->Release();
@@ -219,12 +240,15 @@ Status Pipeline::Start() {
       for (std::size_t s = 0; s < ns; ++s) {
         if (as.pending(s)) continue;
         if (auto* smp = m.cloud_subs[s]->Acquire()) {
+          ctr.last_cloud_ns[s].store(smp->receive_time_ns, std::memory_order_relaxed);
           // A rejected cloud is counted by its decoder (reason) or the assembler (frame).
           (void)as.Offer(s, smp->msg, smp->receive_time_ns).ok();
           m.cloud_subs[s]->Release();
           progress = true;
         }
       }
+      ctr.pose_clock_jumps.store(m.poses.counters().clock_jumps.load(std::memory_order_relaxed),
+                                 std::memory_order_relaxed);
       const std::int64_t t0 = MonoNs();
       Scan& slot = m.scans.write_slot();
       if (as.TryAssemble(dds::WallClockNs(), m.poses, &slot)) {
@@ -288,6 +312,7 @@ Status Pipeline::Start() {
   m.infer_thread = std::thread([self, &m] {
     pthread_setname_np(pthread_self(), "vt-infer");
     PipelineCounters& ctr = self->counters_;
+    std::uint64_t clock_jumps_seen = 0;
     while (m.running.load(std::memory_order_acquire)) {
       const Window* w = m.windows.AcquireNewest();
       if (w == nullptr) {
@@ -297,19 +322,47 @@ Status Pipeline::Start() {
       ctr.windows_skipped.store(m.windows.skipped() + m.windows.dropped(),
                                 std::memory_order_relaxed);
       const std::int64_t t0 = MonoNs();
-      std::int32_t voxels = 0;
-      const Status s = self->inference_->Run(*w, &m.risk_msg, &voxels);
-      if (!s.ok()) {
+      if (!self->inference_->Run(*w, &m.frame).ok()) {
         ctr.inference_errors.fetch_add(1, std::memory_order_relaxed);
         continue;
       }
       const std::int64_t t1 = MonoNs();
-      m.risk_pub->Write(m.risk_msg);
+      if (ctr.pose_clock_jumps.load(std::memory_order_relaxed) != clock_jumps_seen) {
+        clock_jumps_seen = ctr.pose_clock_jumps.load(std::memory_order_relaxed);
+        m.output.ResetFusion();
+      }
+      m.output.Postprocess(&m.frame);
+      ctr.fusion_overflow.fetch_add(m.output.fusion_stats().overflow, std::memory_order_relaxed);
+      const postprocess::IslandStats& isl = m.output.island_stats();
+      ctr.islands_removed.fetch_add(static_cast<std::uint64_t>(isl.removed), std::memory_order_relaxed);
+      ctr.last_removed.store(static_cast<std::uint64_t>(isl.removed), std::memory_order_relaxed);
+      if (m.output.islands_enabled() && isl.no_seed) {
+        ctr.islands_no_seed.fetch_add(1, std::memory_order_relaxed);
+      }
+      if (!m.output.WriteCloud(m.frame, &m.risk_msg).ok()) {
+        ctr.inference_errors.fetch_add(1, std::memory_order_relaxed);
+        continue;
+      }
+      const bool native = m.risk_map_pub &&
+                          m.output
+                              .WriteRiskMap(m.frame,
+                                            static_cast<std::uint32_t>(ctr.risk_maps.load(
+                                                std::memory_order_relaxed)),
+                                            &m.risk_map)
+                              .ok();
+      if (m.risk_map_pub && !native) ctr.native_skipped.fetch_add(1, std::memory_order_relaxed);
       const std::int64_t t2 = MonoNs();
+      if (!m.risk_pub->Write(m.risk_msg)) ctr.write_failures.fetch_add(1, std::memory_order_relaxed);
+      if (native && !m.risk_map_pub->Write(m.risk_map)) {
+        ctr.write_failures.fetch_add(1, std::memory_order_relaxed);
+      }
+      const std::int64_t t3 = MonoNs();
       m.latency[static_cast<std::size_t>(Stage::kInference)].Record(t1 - t0);
-      m.latency[static_cast<std::size_t>(Stage::kPublish)].Record(t2 - t1);
+      m.latency[static_cast<std::size_t>(Stage::kPostprocess)].Record(t2 - t1);
+      m.latency[static_cast<std::size_t>(Stage::kPublish)].Record(t3 - t2);
       m.latency[static_cast<std::size_t>(Stage::kEndToEnd)].Record(dds::WallClockNs() - w->pose_ns);
-      ctr.last_output_voxels.store(static_cast<std::uint64_t>(voxels), std::memory_order_relaxed);
+      ctr.last_output_voxels.store(static_cast<std::uint64_t>(m.frame.count),
+                                   std::memory_order_relaxed);
       ctr.risk_maps.fetch_add(1, std::memory_order_relaxed);
     }
     m.windows.Release();
@@ -323,7 +376,8 @@ Status Pipeline::Start() {
     const SweepAssembler& as = self->assembler_;
     const ModelIdentity& model = self->inference_->identity();
     const char* variant = kernels::VariantName(kernels::ActiveVariant());
-    std::uint64_t last_maps = 0;
+    std::uint64_t last_maps = 0, last_jumps = 0, last_rejected = 0;
+    const std::int64_t started_ns = dds::WallClockNs();
     auto last_t = std::chrono::steady_clock::now();
     const auto period_ns = static_cast<std::int64_t>(cfg.diagnostics_period_s * 1e9);
     diagnostic_msgs::msg::DiagnosticArray array;
@@ -388,6 +442,9 @@ Status Pipeline::Start() {
       kv("points_kept", std::to_string(as.counters().points_kept.load()));
       kv("points_dropped_no_pose", std::to_string(as.counters().points_no_pose.load()));
       kv("points_dropped_too_close", std::to_string(as.counters().points_too_close.load()));
+      kv("points_dropped_pose_gap_queries",
+         std::to_string(m.poses.counters().query_in_gap.load(std::memory_order_relaxed)));
+      kv("pose_clock_jumps", std::to_string(ctr.pose_clock_jumps.load()));
       kv("map_errors", std::to_string(ctr.map_errors.load()));
       kv("inference_errors", std::to_string(ctr.inference_errors.load()));
       const std::uint64_t used = ctr.map_bricks_used.load();
@@ -399,6 +456,15 @@ Status Pipeline::Start() {
       kv("map_bricks_dropped", std::to_string(ctr.map_bricks_dropped.load()));
       kv("window_voxels", std::to_string(ctr.last_window_voxels.load()));
       kv("output_voxels", std::to_string(ctr.last_output_voxels.load()));
+      kv("fusion", cfg.fusion.enabled ? "on" : "off");
+      kv("fusion_overflow_voxels", std::to_string(ctr.fusion_overflow.load()));
+      kv("islands", cfg.islands.enabled ? "on" : "off");
+      kv("islands_removed_voxels", std::to_string(ctr.last_removed.load()));
+      kv("islands_removed_total", std::to_string(ctr.islands_removed.load()));
+      kv("islands_no_seed_frames", std::to_string(ctr.islands_no_seed.load()));
+      kv("native_risk_map", cfg.native_risk_topic.empty() ? "off" : cfg.native_risk_topic);
+      kv("native_risk_map_skipped", std::to_string(ctr.native_skipped.load()));
+      kv("write_failures", std::to_string(ctr.write_failures.load()));
       kv("kernel_variant", variant);
       kv("model_path", model.path);
       kv("model_mode", model.mode);
@@ -406,22 +472,50 @@ Status Pipeline::Start() {
       kv("model_file_bytes", std::to_string(model.file_size));
       kv("model_provenance", model.provenance);
 
-      const bool stale = rate == 0.0;
+      // Problems, worst first; each also has its key above. An input is silent when nothing
+      // arrived for kSilentAfterS (or ever, once the daemon has run that long).
+      std::vector<std::string> problems;
+      const std::int64_t wall = dds::WallClockNs();
+      auto silent_for = [&](std::int64_t last_ns) {
+        const std::int64_t since = last_ns != 0 ? last_ns : started_ns;
+        return static_cast<double>(wall - since) * 1e-9;
+      };
+      const double pose_silent = silent_for(ctr.last_pose_ns.load());
+      kv("pose_silent_s", fmt::format("{:.2f}", pose_silent));
+      if (pose_silent > kSilentAfterS) problems.push_back(fmt::format("poses silent for {:.1f} s", pose_silent));
+      for (std::size_t s = 0; s < as.sensor_count(); ++s) {
+        const double silent = silent_for(ctr.last_cloud_ns[s].load());
+        kv("silent_s_" + cfg.sensors[s].name, fmt::format("{:.2f}", silent));
+        if (silent > kSilentAfterS) {
+          problems.push_back(fmt::format("sensor '{}' silent for {:.1f} s", cfg.sensors[s].name, silent));
+        }
+      }
+      const std::uint64_t jumps = ctr.pose_clock_jumps.load();
+      if (jumps != last_jumps) problems.push_back("pose clock jumped back: history cleared");
+      last_jumps = jumps;
+      if (rejected != last_rejected) {
+        problems.push_back(fmt::format("{} clouds rejected", rejected - last_rejected));
+      }
+      last_rejected = rejected;
+      if (rate == 0.0) problems.insert(problems.begin(), "no risk map in the last period");
+      std::string message = problems.empty()
+                                ? fmt::format("{:.1f} Hz, end-to-end p99 {:.1f} ms", rate,
+                                              lat[static_cast<std::size_t>(Stage::kEndToEnd)].p99_ms)
+                                : problems.front();
+      for (std::size_t i = 1; i < problems.size(); ++i) message += "; " + problems[i];
       diagnostic_msgs::msg::DiagnosticStatus status;
-      status.level(stale ? diagnostic_msgs::msg::DiagnosticStatus_Constants::WARN
-                         : diagnostic_msgs::msg::DiagnosticStatus_Constants::OK);
+      status.level(problems.empty() ? diagnostic_msgs::msg::DiagnosticStatus_Constants::OK
+                                    : diagnostic_msgs::msg::DiagnosticStatus_Constants::WARN);
       status.name("voxtrav: pipeline");
       status.hardware_id("voxtrav");
-      status.message(stale ? "no risk map in the last period"
-                           : fmt::format("{:.1f} Hz, end-to-end p99 {:.1f} ms", rate,
-                                         lat[static_cast<std::size_t>(Stage::kEndToEnd)].p99_ms));
+      status.message(message);
       status.values(std::move(values));
-      const std::int64_t t = dds::WallClockNs();
-      array.header().stamp().sec(static_cast<std::int32_t>(t / 1000000000));
-      array.header().stamp().nanosec(static_cast<std::uint32_t>(t % 1000000000));
+      array.header().stamp().sec(static_cast<std::int32_t>(wall / 1000000000));
+      array.header().stamp().nanosec(static_cast<std::uint32_t>(wall % 1000000000));
       array.status({status});
       m.diag_pub->Write(array);
       const auto& e2e = lat[static_cast<std::size_t>(Stage::kEndToEnd)];
+      if (!problems.empty()) spdlog::warn("voxtrav: {}", message);
       spdlog::info("voxtrav: {:.1f} Hz risk maps ({} total), end-to-end p50 {:.1f} / p99 {:.1f} ms, "
                    "inference p50 {:.1f} ms, map p50 {:.1f} ms, window {} -> {} voxels, drops {}, "
                    "rejected clouds {}, map fill {}/{} bricks",

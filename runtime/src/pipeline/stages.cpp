@@ -4,12 +4,6 @@
 #include <cstring>
 #include <new>
 
-#include "sensor_msgs/msg/PointCloud2.h"
-#include "sensor_msgs/msg/PointField.h"
-
-#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ != __ORDER_LITTLE_ENDIAN__
-#error "the risk cloud is written in host order and declares is_bigendian = false"
-#endif
 
 namespace voxtrav::pipeline {
 
@@ -100,85 +94,45 @@ Status InferenceStage::Load(const PipelineConfig& config, std::unique_ptr<Infere
     }
     st->identity_.provenance += e.key.substr(11) + "=" + v;
   }
-  st->odom_frame_ = config.odom_frame;
   *out = std::move(st);
   return Status::Ok();
 }
 
-void InferenceStage::PlanCloud(sensor_msgs::msg::PointCloud2* msg) const {
-  std::vector<sensor_msgs::msg::PointField> fields;
-  const char* xyz[3] = {"x", "y", "z"};
-  std::uint32_t offset = 0;
-  for (const char* name : xyz) {
-    sensor_msgs::msg::PointField f;
-    f.name(name);
-    f.offset(offset);
-    f.datatype(sensor_msgs::msg::PointField_Constants::FLOAT32);
-    f.count(1);
-    fields.push_back(f);
-    offset += 4;
-  }
-  for (const std::string& name : channel_names_) {
-    sensor_msgs::msg::PointField f;
-    f.name(name);
-    f.offset(offset);
-    f.datatype(sensor_msgs::msg::PointField_Constants::FLOAT32);
-    f.count(1);
-    fields.push_back(f);
-    offset += 4;
-  }
-  msg->fields(std::move(fields));
-  msg->header().frame_id(odom_frame_);
-  msg->height(1);
-  msg->width(0);
-  msg->is_bigendian(false);
-  msg->point_step(offset);
-  msg->row_step(0);
-  msg->is_dense(true);
-  msg->data().clear();
-  msg->data().reserve(map::kWindowCells * offset);
+Status InferenceStage::PlanFrame(postprocess::RiskFrame* frame) const {
+  return frame->Plan(kMaxOutputVoxels, static_cast<int>(channel_names_.size()));
 }
 
-Status InferenceStage::Run(const Window& window, sensor_msgs::msg::PointCloud2* msg,
-                           std::int32_t* voxels) noexcept {
+Status InferenceStage::Run(const Window& window, postprocess::RiskFrame* frame) noexcept {
   network::NetworkOutput out;
-  *voxels = 0;
+  frame->count = 0;
   VOXTRAV_RETURN_IF_ERROR(
       network_->Run(window.coords.get(), static_cast<std::int32_t>(window.count), &out));
-  const std::uint32_t step = msg->point_step();
-  const std::size_t bytes = static_cast<std::size_t>(out.size) * step;
-  if (bytes > msg->data().capacity()) {
-    return Status::Error(StatusCode::kBudgetExceeded, "risk cloud: {} voxels exceed the plan",
-                         out.size);
+  if (static_cast<std::size_t>(out.size) > frame->capacity || out.channels != frame->channels) {
+    return Status::Error(StatusCode::kBudgetExceeded,
+                         "risk frame: {} voxels x {} channels exceed the plan", out.size,
+                         out.channels);
   }
-  msg->data().resize(bytes);
-  // Window cell -> map voxel centre: the expressions of map/window.cpp (same rounding).
+  // Window cell -> map voxel: the expressions of map/window.cpp (same rounding).
   const double r = window.resolution_m;
   const Eigen::Vector3d b = window.p_odom_base / r;
   const double c = std::cos(window.yaw), s = std::sin(window.yaw);
   const double z0 = std::floor(b.z() + 0.5 - map::kWindowNz / 2);
-  std::uint8_t* dst = msg->data().data();
   const int channels = out.channels;
   for (std::int32_t i = 0; i < out.size; ++i) {
     const kernels::Coord& q = out.coords[i];
     const double u = q.x + 0.5 - map::kWindowNx / 2;
     const double v = q.y + 0.5 - map::kWindowNy / 2;
-    float xyz[3] = {static_cast<float>((std::floor(b.x() + c * u - s * v) + 0.5) * r),
-                    static_cast<float>((std::floor(b.y() + s * u + c * v) + 0.5) * r),
-                    static_cast<float>((z0 + q.z + 0.5) * r)};
-    std::memcpy(dst, xyz, sizeof(xyz));
-    for (int ch = 0; ch < channels; ++ch) {
-      const float risk = out.Risk(i, ch);
-      std::memcpy(dst + 12 + 4 * ch, &risk, 4);
-    }
-    dst += step;
+    frame->cells[i] = q;
+    frame->keys[i] = postprocess::VoxelKey{static_cast<std::int32_t>(std::floor(b.x() + c * u - s * v)),
+                                           static_cast<std::int32_t>(std::floor(b.y() + s * u + c * v)),
+                                           static_cast<std::int32_t>(z0) + q.z};
+    for (int ch = 0; ch < channels; ++ch) frame->Risk(i, ch) = out.Risk(i, ch);
   }
-  msg->width(static_cast<std::uint32_t>(out.size));
-  msg->row_step(static_cast<std::uint32_t>(bytes));
-  const std::int64_t t = window.pose_ns;
-  msg->header().stamp().sec(static_cast<std::int32_t>(t / 1000000000));
-  msg->header().stamp().nanosec(static_cast<std::uint32_t>(t % 1000000000));
-  *voxels = out.size;
+  frame->count = out.size;
+  frame->resolution_m = r;
+  frame->pose_ns = window.pose_ns;
+  frame->p_odom_base = window.p_odom_base;
+  frame->yaw = window.yaw;
   return Status::Ok();
 }
 

@@ -222,5 +222,56 @@ TEST(PoseBuffer, InsertAndQueryDoNotAllocate) {
   EXPECT_EQ(allocations, 0u);
 }
 
+TEST(PoseBuffer, QueryAcrossAGapIsRefusedAndCounted) {
+  PoseBuffer b;
+  Plan(&b, 16);
+  b.SetLimits(/*max_gap_ns=*/250, /*clock_jump_ns=*/0);
+  for (std::int64_t t : {0, 100, 200, 1000, 1100}) {
+    ASSERT_TRUE(b.Insert(t, Eigen::Vector3d(t * 1e-3, 0, 0), Yaw(0)).ok());
+  }
+  Eigen::Isometry3d T;
+  EXPECT_TRUE(b.Query(150, &T).ok());
+  EXPECT_NEAR(T.translation().x(), 0.15, 1e-12);
+  const Status s = b.Query(600, &T);
+  EXPECT_EQ(s.code(), StatusCode::kOutOfRange);
+  EXPECT_TRUE(Contains(s, "gap")) << s.message();
+  EXPECT_EQ(b.counters().query_in_gap.load(), 1u);
+  // The samples bounding the gap are still exact, and the stream after it interpolates.
+  EXPECT_TRUE(b.Query(200, &T).ok());
+  EXPECT_TRUE(b.Query(1000, &T).ok());
+  EXPECT_TRUE(b.Query(1050, &T).ok());
+  EXPECT_NEAR(T.translation().x(), 1.05, 1e-12);
+  // Without the limit the same query interpolates across the gap.
+  b.SetLimits(0, 0);
+  EXPECT_TRUE(b.Query(600, &T).ok());
+}
+
+TEST(PoseBuffer, ClockJumpBackClearsTheHistoryButReorderingIsStillRejected) {
+  PoseBuffer b;
+  Plan(&b, 16);
+  b.SetLimits(0, /*clock_jump_ns=*/1000);
+  for (std::int64_t t : {5000, 5100, 5200}) {
+    ASSERT_TRUE(b.Insert(t, Eigen::Vector3d::Zero(), Yaw(0)).ok());
+  }
+  // 500 ns back: reordering, rejected.
+  EXPECT_FALSE(b.Insert(4700, Eigen::Vector3d::Zero(), Yaw(0)).ok());
+  EXPECT_EQ(b.counters().rejected_out_of_order.load(), 1u);
+  EXPECT_EQ(b.size(), 3u);
+  // 5200 -> 100: a jump. The history restarts at the new sample.
+  {
+    test::AllocScope scope;
+    EXPECT_TRUE(b.Insert(100, Eigen::Vector3d(1, 2, 3), Yaw(0)).ok());
+    EXPECT_EQ(scope.allocations(), 0u);
+  }
+  EXPECT_EQ(b.counters().clock_jumps.load(), 1u);
+  ASSERT_EQ(b.size(), 1u);
+  EXPECT_EQ(b.oldest_ns(), 100);
+  ASSERT_TRUE(b.Insert(200, Eigen::Vector3d(2, 2, 3), Yaw(0)).ok());
+  Eigen::Isometry3d T;
+  ASSERT_TRUE(b.Query(150, &T).ok());
+  EXPECT_NEAR(T.translation().x(), 1.5, 1e-12);
+  EXPECT_FALSE(b.Query(5100, &T).ok());
+}
+
 }  // namespace
 }  // namespace voxtrav::input

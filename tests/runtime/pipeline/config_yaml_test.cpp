@@ -28,6 +28,8 @@ void ExpectSameConfig(const PipelineConfig& a, const PipelineConfig& b) {
   EXPECT_EQ(a.pose_topic, b.pose_topic);
   EXPECT_EQ(a.pose_buffer_samples, b.pose_buffer_samples);
   EXPECT_DOUBLE_EQ(a.pose_wait_ms, b.pose_wait_ms);
+  EXPECT_DOUBLE_EQ(a.pose_max_gap_ms, b.pose_max_gap_ms);
+  EXPECT_DOUBLE_EQ(a.pose_clock_jump_s, b.pose_clock_jump_s);
   ASSERT_EQ(a.sensors.size(), b.sensors.size());
   for (std::size_t i = 0; i < a.sensors.size(); ++i) {
     EXPECT_EQ(a.sensors[i].name, b.sensors[i].name);
@@ -117,7 +119,7 @@ TEST(ConfigYamlTest, EmptyAndCommentOnlyTextGiveTheDefaults) {
 TEST(ConfigYamlTest, EveryKeyReachesItsField) {
   const char* yaml = R"(
 frames: {odom: world, base: body}
-pose: {source: tf, topic: /tf, buffer_samples: 77, wait_ms: 12.5}
+pose: {source: tf, topic: /tf, buffer_samples: 77, wait_ms: 12.5, max_gap_ms: 33, clock_jump_s: 4}
 sensors:
   - name: top
     topic: /top/points
@@ -156,6 +158,8 @@ dds: {domain: 42, transport: udp, profile_file: /p.xml}
   EXPECT_EQ(c.pose_topic, "/tf");
   EXPECT_EQ(c.pose_buffer_samples, 77u);
   EXPECT_DOUBLE_EQ(c.pose_wait_ms, 12.5);
+  EXPECT_DOUBLE_EQ(c.pose_max_gap_ms, 33.0);
+  EXPECT_DOUBLE_EQ(c.pose_clock_jump_s, 4.0);
   ASSERT_EQ(c.sensors.size(), 1u);
   EXPECT_EQ(c.sensors[0].name, "top");
   EXPECT_EQ(c.sensors[0].topic, "/top/points");

@@ -12,9 +12,11 @@
 
 #include "alloc_counter.hpp"
 #include "sensor_msgs/msg/PointCloud2.h"
+#include "voxtrav_msgs/msg/RiskMap.h"
 #include "voxtrav/runtime/input/pose_buffer.hpp"
 #include "voxtrav/runtime/pipeline/config.hpp"
 #include "voxtrav/runtime/pipeline/latency.hpp"
+#include "voxtrav/runtime/pipeline/risk_output.hpp"
 #include "voxtrav/runtime/pipeline/scan_assembly.hpp"
 #include "voxtrav/runtime/pipeline/stages.hpp"
 #include "voxtrav/sim/lidar.hpp"
@@ -356,7 +358,11 @@ class StagesTest : public ::testing::Test {
     ASSERT_TRUE(map_.Plan(cfg_).ok());
     const voxtrav::Status s = voxtrav::pipeline::InferenceStage::Load(cfg_, &infer_);
     ASSERT_TRUE(s.ok()) << s.message();
-    infer_->PlanCloud(&risk_);
+    ASSERT_TRUE(infer_->PlanFrame(&frame_).ok());
+    ASSERT_TRUE(output_.Plan(cfg_, infer_->channel_names(),
+                             voxtrav::pipeline::InferenceStage::kMaxOutputVoxels).ok());
+    output_.PlanCloud(&risk_);
+    ASSERT_TRUE(output_.PlanRiskMap(&risk_map_).ok());
     ASSERT_TRUE(poses_.Plan(1024).ok());
     ASSERT_TRUE(scan_.Plan(as_.max_rays()).ok());
     ASSERT_TRUE(window_.Plan().ok());
@@ -368,7 +374,10 @@ class StagesTest : public ::testing::Test {
   SweepAssembler as_;
   voxtrav::pipeline::MapStage map_;
   std::unique_ptr<voxtrav::pipeline::InferenceStage> infer_;
+  voxtrav::postprocess::RiskFrame frame_;
+  voxtrav::pipeline::RiskOutputStage output_;
   sensor_msgs::msg::PointCloud2 risk_;
+  voxtrav_msgs::msg::RiskMap risk_map_;
   PoseBuffer poses_;
   Scan scan_;
   voxtrav::pipeline::Window window_;
@@ -386,9 +395,11 @@ TEST_F(StagesTest, RiskCloudHasXyzAndRiskFieldsInTheOdomFrame) {
   ASSERT_TRUE(as_.TryAssemble(kMs, poses_, &scan_));
   ASSERT_TRUE(map_.Run(scan_, &window_).ok());
   ASSERT_GT(window_.count, 100u);
-  std::int32_t voxels = 0;
-  const voxtrav::Status s = infer_->Run(window_, &risk_, &voxels);
+  const voxtrav::Status s = infer_->Run(window_, &frame_);
   ASSERT_TRUE(s.ok()) << s.message();
+  output_.Postprocess(&frame_);
+  ASSERT_TRUE(output_.WriteCloud(frame_, &risk_).ok());
+  const std::int32_t voxels = frame_.count;
   ASSERT_EQ(risk_.fields().size(), 4u);
   const char* names[4] = {"x", "y", "z", "risk"};
   for (std::size_t i = 0; i < 4; ++i) {
@@ -426,7 +437,8 @@ TEST_F(StagesTest, SteadyStateOf100SweepsDoesNotAllocate) {
   constexpr int kWarmup = 3, kSweeps = 100;
   constexpr std::int64_t kPeriod = 100 * kMs;
   // The input messages are made up front (allocates); then everything the stage threads do runs
-  // armed: pose insertion, decode + deskew + merge, integrate + window, network + risk cloud.
+  // armed: pose insertion, decode + deskew + merge, integrate + window, network, fusion + island
+  // removal (both on, the defaults), risk cloud + native risk map.
   std::vector<sensor_msgs::msg::PointCloud2> clouds;
   for (int k = 0; k < kWarmup + kSweeps; ++k) {
     const std::int64_t stamp = kT0 + k * kPeriod;
@@ -448,9 +460,11 @@ TEST_F(StagesTest, SteadyStateOf100SweepsDoesNotAllocate) {
     if (!poses_.Insert(end, T.translation(), Eigen::Quaterniond(T.rotation())).ok()) return;
     if (!as_.TryAssemble(now, poses_, &scan_)) return;
     if (!map_.Run(scan_, &window_).ok()) return;
-    std::int32_t voxels = 0;
-    if (!infer_->Run(window_, &risk_, &voxels).ok()) return;
-    voxels_sum += voxels;
+    if (!infer_->Run(window_, &frame_).ok()) return;
+    output_.Postprocess(&frame_);
+    if (!output_.WriteCloud(frame_, &risk_).ok()) return;
+    if (!output_.WriteRiskMap(frame_, static_cast<std::uint32_t>(k), &risk_map_).ok()) return;
+    voxels_sum += frame_.count;
     ++published;
   };
   for (int k = 0; k < kWarmup; ++k) run_sweep(k);

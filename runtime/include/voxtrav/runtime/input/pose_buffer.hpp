@@ -12,6 +12,12 @@
 // When full, Insert overwrites the oldest sample: the buffer always holds the newest `capacity`
 // samples.
 //
+// Gaps and clock jumps (SetLimits): a query between two samples more than max_gap_ns apart is
+// refused (interpolating across a pose dropout would invent a trajectory); a sample older than the
+// newest by more than clock_jump_ns is a jump of the source's clock (a restarted simulator, a
+// replayed log): the history is cleared and the sample starts a new one. A smaller step back is
+// reordering and is rejected as before.
+//
 // Thread-safety: NOT thread-safe. One owner thread calls Plan, Insert, Query and Clear (the pipeline
 // owns the buffer on its thread); no concurrent calls of any kind. counters() may be read from any
 // thread (relaxed atomics).
@@ -46,6 +52,8 @@ struct PoseBufferCounters {
   std::atomic<std::uint64_t> rejected_not_planned{0};   // Insert before Plan
   std::atomic<std::uint64_t> rejected_invalid_stamp{0};  // message stamps (see pose_decoders.hpp)
   std::atomic<std::uint64_t> query_out_of_range{0};     // Query outside the span or when empty
+  std::atomic<std::uint64_t> query_in_gap{0};           // Query between samples > max_gap apart
+  std::atomic<std::uint64_t> clock_jumps{0};            // history cleared: time went back
 };
 
 class PoseBuffer {
@@ -78,6 +86,12 @@ class PoseBuffer {
   // Empties the buffer, keeping the storage. Never allocates.
   void Clear() noexcept;
 
+  // See the header comment; <= 0 disables either check (the default). Never allocates.
+  void SetLimits(std::int64_t max_gap_ns, std::int64_t clock_jump_ns) noexcept {
+    max_gap_ns_ = max_gap_ns;
+    clock_jump_ns_ = clock_jump_ns;
+  }
+
   std::size_t capacity() const noexcept { return samples_.size(); }
   std::size_t size() const noexcept { return size_; }
   bool empty() const noexcept { return size_ == 0; }
@@ -99,6 +113,8 @@ class PoseBuffer {
   std::vector<PoseSample> samples_;  // ring storage, sized by Plan
   std::size_t head_ = 0;             // index of the oldest sample
   std::size_t size_ = 0;
+  std::int64_t max_gap_ns_ = 0;
+  std::int64_t clock_jump_ns_ = 0;
   mutable PoseBufferCounters counters_;
 };
 

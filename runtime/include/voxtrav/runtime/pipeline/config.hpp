@@ -84,6 +84,12 @@ struct PipelineConfig {
   // A sweep waits at most this long (wall clock, after its last cloud arrived) for a pose at or
   // after its newest point; points still without a pose are then dropped and counted.
   double pose_wait_ms = 150.0;
+  // Points whose time falls between two poses further apart than this are dropped (a pose dropout:
+  // no interpolation across it). Odometry at 50-400 Hz has gaps of 2.5-20 ms.
+  double pose_max_gap_ms = 250.0;
+  // A pose older than the newest by more than this is a clock jump (restarted source, replayed
+  // log): the pose history and the fused risk are cleared and the stream starts over.
+  double pose_clock_jump_s = 1.0;
 
   // sensors, in merge order
   std::vector<SensorConfig> sensors;
@@ -105,9 +111,10 @@ struct PipelineConfig {
   // robot description (URDF)
   RobotConfig robot;
 
-  // post-processing of the network output, in this order
-  IslandConfig islands;
+  // post-processing of the network output: temporal fusion first, then island removal (so the
+  // published traversable set is always connected to the robot)
   FusionConfig fusion;
+  IslandConfig islands;
 
   // outputs
   std::string risk_topic = "/voxtrav/risk";

@@ -6,7 +6,8 @@
 //   dds-take (1/topic) the Subscriber's DataReader           Subscriber SlotRing (drop oldest)
 //   assemble          PoseBuffer, PoseDecoder, SweepAssembler SlotRing<Scan>   scans_   (drop oldest)
 //   map               OccupancyMap, WindowExtractor           SlotRing<Window> windows_ (drop oldest)
-//   infer             Network, risk PointCloud2, Publisher    DDS (reliable, keep last 1)
+//   infer             Network, RiskOutputStage (fusion,      DDS: risk PointCloud2 (reliable, keep
+//                     islands), both risk messages           last 1) + native RiskMap (data sharing)
 //   diagnostics       DiagnosticArray, Publisher              DDS + one log line, every
 //                                                            diagnostics_period_s
 //
@@ -18,7 +19,8 @@
 //   - map takes every scan in order (Acquire), integrates it and extracts the window at the
 //     scan's base pose into the windows_ write slot.
 //   - infer always takes the NEWEST window (AcquireNewest; older ones are skipped and counted),
-//     runs the network and publishes the risk cloud.
+//     runs the network into a RiskFrame, post-processes it (temporal fusion, island removal) and
+//     publishes the risk cloud and the native risk map.
 //   - Every ring is a wait-free SPSC SlotRing (sync/slot_ring.hpp) of slots allocated and sized at
 //     Start (Plan); when a consumer falls behind, the producer drops the oldest pending item and
 //     counts it. Consumers sleep on a POSIX semaphore posted after each Publish (bounded waits so
@@ -34,6 +36,7 @@
 
 #include <semaphore.h>
 
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -45,6 +48,7 @@
 #include "voxtrav/runtime/dds/participant.hpp"
 #include "voxtrav/runtime/pipeline/config.hpp"
 #include "voxtrav/runtime/pipeline/latency.hpp"
+#include "voxtrav/runtime/pipeline/risk_output.hpp"
 #include "voxtrav/runtime/pipeline/scan_assembly.hpp"
 #include "voxtrav/runtime/pipeline/stages.hpp"
 
@@ -55,8 +59,9 @@ enum class Stage : std::uint8_t {
   kAssembleWait = 0,  // first cloud taken from DDS -> sweep assembled (waits for sensors, poses)
   kAssemble,          // deskew + merge
   kMap,               // integrate + window
-  kInference,         // network + risk cloud
-  kPublish,           // DataWriter::write of the risk cloud
+  kInference,         // network
+  kPostprocess,       // fusion + island removal + writing both messages
+  kPublish,           // DataWriter::write of the risk cloud and the native risk map
   kEndToEnd,          // risk cloud stamp (newest pose of the sweep) -> written, wall clock
   kCount
 };
@@ -77,6 +82,16 @@ struct PipelineCounters {
   std::atomic<std::uint64_t> map_bricks_dropped{0};
   std::atomic<std::uint64_t> pose_rejected{0};      // pose messages the PoseBuffer refused
   std::atomic<std::uint64_t> pose_received{0};
+  std::atomic<std::uint64_t> pose_clock_jumps{0};   // pose time went back: history cleared
+  std::atomic<std::uint64_t> native_skipped{0};     // frames too large for a RiskMap (cloud sent)
+  std::atomic<std::uint64_t> write_failures{0};     // DataWriter::write refused (both topics)
+  std::atomic<std::uint64_t> fusion_overflow{0};    // voxels passed through unfused
+  std::atomic<std::uint64_t> islands_removed{0};    // voxels set to risk 1 (total)
+  std::atomic<std::uint64_t> islands_no_seed{0};    // frames left unfiltered: no footprint seed
+  std::atomic<std::uint64_t> last_removed{0};       // in the latest frame
+  // Wall clock (ns) of the latest input of each kind: silence detection in the diagnostics.
+  std::array<std::atomic<std::int64_t>, kMaxSensors> last_cloud_ns{};
+  std::atomic<std::int64_t> last_pose_ns{0};
 };
 
 class Pipeline {

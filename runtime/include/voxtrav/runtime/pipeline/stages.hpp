@@ -2,7 +2,9 @@
 // thread; tests drive them in-process):
 //   MapStage        Scan -> OccupancyMap::Integrate -> WindowExtractor at the scan's base pose ->
 //                   Window (level-0 window cells as kernels::Coord, sorted)
-//   InferenceStage  Window -> Network::Run -> risk PointCloud2 in the odom frame
+//   InferenceStage  Window -> Network::Run -> RiskFrame (postprocess/risk_frame.hpp): window cells,
+//                   their map voxels in the odom frame and the raw risks; risk_output.hpp then
+//                   post-processes it and writes the published messages
 //
 // Risk cloud (sensor_msgs/PointCloud2, frame = odom frame, unorganized, little-endian, dense):
 //   fields x, y, z (FLOAT32, metres, odom): the centre of the map voxel the window cell samples
@@ -30,11 +32,8 @@
 #include "voxtrav/runtime/network/network.hpp"
 #include "voxtrav/runtime/pipeline/config.hpp"
 #include "voxtrav/runtime/pipeline/scan_assembly.hpp"
+#include "voxtrav/runtime/postprocess/risk_frame.hpp"
 #include "voxtrav/weights_format/model_file.hpp"
-
-namespace sensor_msgs::msg {
-class PointCloud2;
-}  // namespace sensor_msgs::msg
 
 namespace voxtrav::pipeline {
 
@@ -84,17 +83,20 @@ struct ModelIdentity {
 class InferenceStage {
  public:
   // Load + Plan: opens and validates the model file, checks that its input window and resolution
-  // are the map's (80 x 80 x 40 at map.resolution_m), builds and plans the network, and sizes the
-  // risk cloud for a full window. Every failure names the file and the reason. Allocates.
+  // are the map's (80 x 80 x 40 at map.resolution_m), builds and plans the network. Every failure
+  // names the file and the reason. Allocates.
   static Status Load(const PipelineConfig& config, std::unique_ptr<InferenceStage>* out);
 
-  // Plans `msg` as a risk cloud (fields, frame, data capacity for a full window). Allocates.
-  void PlanCloud(sensor_msgs::msg::PointCloud2* msg) const;
+  // Most output voxels of one Run: a full window.
+  static constexpr std::size_t kMaxOutputVoxels = map::kWindowCells;
 
-  // Runs the network on `window` and writes the risk cloud into *msg (planned by PlanCloud).
-  // *voxels = output voxels. Never allocates.
-  Status Run(const Window& window, sensor_msgs::msg::PointCloud2* msg,
-             std::int32_t* voxels) noexcept;
+  // Plans `frame` for kMaxOutputVoxels voxels of the model's channels. Allocates.
+  Status PlanFrame(postprocess::RiskFrame* frame) const;
+
+  // Runs the network on `window` and writes its output into *frame (planned by PlanFrame): cells,
+  // map voxels (the window.hpp sampling convention, same rounding as map/window.cpp), raw risks
+  // and the window's base pose. Never allocates.
+  Status Run(const Window& window, postprocess::RiskFrame* frame) noexcept;
 
   const ModelIdentity& identity() const noexcept { return identity_; }
   const std::vector<std::string>& channel_names() const noexcept { return channel_names_; }
@@ -107,7 +109,6 @@ class InferenceStage {
   std::unique_ptr<network::Network> network_;
   std::vector<std::string> channel_names_;
   ModelIdentity identity_;
-  std::string odom_frame_;
 };
 
 }  // namespace voxtrav::pipeline

@@ -1,0 +1,71 @@
+// RiskOutputStage: the infer thread's work after the network: post-processing of the RiskFrame
+// (temporal fusion, then island removal; each can be switched off) and the two published forms.
+//
+// Risk cloud (sensor_msgs/PointCloud2; layout in stages.hpp): x, y, z FLOAT32 voxel centres in the
+// odom frame, then one FLOAT32 risk per channel.
+// Native risk map (voxtrav_msgs/msg/RiskMap, ddsidl/idl/voxtrav_msgs/msg/RiskMap.idl): the same
+// voxels as int16 offsets from origin = the base's map voxel, and risks quantized to uint8
+// (round(risk * 255)); bounded, so Fast DDS may deliver it by data sharing. A frame with more
+// voxels than RiskMap_Constants::MAX_VOXELS is not written (kBudgetExceeded, counted by the caller)
+// while the cloud still is.
+//
+// Load / Plan / Run: Plan* allocate (tables, message capacities for the worst case); Postprocess
+// and the Write* calls never allocate, lock or throw. Thread-safety: one owner thread.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "voxtrav/common/status.hpp"
+#include "voxtrav/runtime/pipeline/config.hpp"
+#include "voxtrav/runtime/postprocess/fusion.hpp"
+#include "voxtrav/runtime/postprocess/islands.hpp"
+#include "voxtrav/runtime/postprocess/risk_frame.hpp"
+
+namespace sensor_msgs::msg {
+class PointCloud2;
+}  // namespace sensor_msgs::msg
+namespace voxtrav_msgs::msg {
+class RiskMap;
+}  // namespace voxtrav_msgs::msg
+
+namespace voxtrav::pipeline {
+
+class RiskOutputStage {
+ public:
+  // Plans fusion and island removal (as enabled in `config`) for frames of up to max_voxels voxels
+  // of `channel_names.size()` channels, and remembers the names and the odom frame. Allocates.
+  Status Plan(const PipelineConfig& config, const std::vector<std::string>& channel_names,
+              std::size_t max_voxels);
+  // Sizes `msg` for a full frame. Allocates.
+  void PlanCloud(sensor_msgs::msg::PointCloud2* msg) const;
+  Status PlanRiskMap(voxtrav_msgs::msg::RiskMap* msg) const;
+
+  // Fusion (if enabled) then island removal (if enabled), in place. Never allocates.
+  void Postprocess(postprocess::RiskFrame* frame) noexcept;
+  // Forgets the fused history (after a clock jump). Never allocates.
+  void ResetFusion() noexcept;
+
+  // Writes the frame into a planned message. Never allocate.
+  Status WriteCloud(const postprocess::RiskFrame& frame,
+                    sensor_msgs::msg::PointCloud2* msg) const noexcept;
+  Status WriteRiskMap(const postprocess::RiskFrame& frame, std::uint32_t index,
+                      voxtrav_msgs::msg::RiskMap* msg) const noexcept;
+
+  bool fusion_enabled() const noexcept { return fusion_on_; }
+  bool islands_enabled() const noexcept { return islands_on_; }
+  const postprocess::FusionStats& fusion_stats() const noexcept { return fusion_.last_stats(); }
+  const postprocess::IslandStats& island_stats() const noexcept { return islands_.last_stats(); }
+
+ private:
+  bool fusion_on_ = false;
+  bool islands_on_ = false;
+  postprocess::TemporalFusion fusion_;
+  postprocess::IslandFilter islands_;
+  std::vector<std::string> channel_names_;
+  std::string odom_frame_;
+  std::size_t max_voxels_ = 0;
+};
+
+}  // namespace voxtrav::pipeline

@@ -1,0 +1,66 @@
+// TemporalFusion: per-voxel risk filtered over successive risk frames, in the odometry frame.
+//
+// Theory of operation
+//   A fixed-capacity open-addressing table maps a map voxel (VoxelKey) to its filtered risks, a
+//   weight w and the time it was last refreshed. For each voxel of a new frame at time t:
+//     dt = t - last;  w <- w * exp(-dt / time_constant);   (dt < 0, a clock jump: w <- 0)
+//     r_c <- (w * r_c + r_new_c) / (w + 1) for every channel;  w <- min(w + 1, max_weight)
+//   and the frame's risks are replaced by the filtered ones. A voxel seen once reports the raw
+//   prediction; a voxel seen steadily converges to a weighted mean over about max_weight frames
+//   (tau-limited), so single-frame flicker (a few noisy LiDAR returns flipping a voxel) is damped
+//   while real changes come through within a few frames.
+//   Entries not refreshed for max_age_s are stale: lookups treat them as absent and inserts reuse
+//   them. Probing is linear and bounded (kMaxProbe slots); a voxel that finds neither its entry nor
+//   a free slot within the bound passes through unfiltered and is counted (overflow).
+//   Keys are packed into 63 bits (21 bits per axis, two's complement): +-2^20 voxels = +-104 km at
+//   0.1 m; a key outside that range also passes through and is counted.
+//
+// Load / Plan / Run: Plan allocates the table (capacity x (channels + 3) words); Apply and Reset
+// never allocate, never throw and do at most count x kMaxProbe probes. Thread-safety: one owner.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+
+#include "voxtrav/common/status.hpp"
+#include "voxtrav/runtime/pipeline/config.hpp"
+#include "voxtrav/runtime/postprocess/risk_frame.hpp"
+
+namespace voxtrav::postprocess {
+
+struct FusionStats {
+  std::uint64_t fused = 0;     // voxels combined with earlier evidence
+  std::uint64_t fresh = 0;     // voxels without (live) earlier evidence
+  std::uint64_t overflow = 0;  // voxels passed through: no slot within kMaxProbe or key too far
+};
+
+class TemporalFusion {
+ public:
+  static constexpr int kMaxProbe = 32;
+
+  // Allocates the table for `channels` risks per voxel. config.capacity must be a power of two.
+  Status Plan(const pipeline::FusionConfig& config, int channels);
+  // Filters frame->risk in place (frame->pose_ns is the time). Never allocates.
+  void Apply(RiskFrame* frame) noexcept;
+  // Forgets everything (a clock jump, a map reset). Never allocates; O(capacity).
+  void Reset() noexcept;
+
+  const FusionStats& last_stats() const noexcept { return last_; }
+  std::size_t capacity() const noexcept { return mask_ + 1; }
+
+ private:
+  static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};
+
+  pipeline::FusionConfig config_;
+  int channels_ = 0;
+  std::size_t mask_ = 0;
+  std::unique_ptr<std::uint64_t[]> keys_;   // packed key or kEmpty
+  std::unique_ptr<std::int64_t[]> last_ns_;
+  std::unique_ptr<float[]> weight_;
+  std::unique_ptr<float[]> risk_;           // capacity x channels
+  std::int64_t max_age_ns_ = 0;
+  FusionStats last_;
+};
+
+}  // namespace voxtrav::postprocess

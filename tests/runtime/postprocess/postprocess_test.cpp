@@ -1,0 +1,358 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "alloc_counter.hpp"
+#include "sensor_msgs/msg/PointCloud2.h"
+#include "voxtrav/runtime/pipeline/config.hpp"
+#include "voxtrav/runtime/pipeline/risk_output.hpp"
+#include "voxtrav/runtime/postprocess/fusion.hpp"
+#include "voxtrav/runtime/postprocess/islands.hpp"
+#include "voxtrav/runtime/postprocess/risk_frame.hpp"
+#include "voxtrav_msgs/msg/RiskMap.h"
+
+namespace voxtrav::postprocess {
+namespace {
+
+constexpr double kRes = 0.1;
+constexpr std::int64_t kSec = 1000000000;
+
+// A frame around a base at (0, 0, 0.5) m, yaw 0: window cell (i, j, k) samples map voxel
+// (i - 40, j - 40, k - 15), whose centre is ((i - 39.5) * 0.1, (j - 39.5) * 0.1, (k - 14.5) * 0.1).
+class FrameBuilder {
+ public:
+  explicit FrameBuilder(int channels = 1, std::size_t capacity = 4096) {
+    EXPECT_TRUE(frame.Plan(capacity, channels).ok());
+    frame.resolution_m = kRes;
+    frame.p_odom_base = Eigen::Vector3d(0.0, 0.0, 0.5);
+  }
+  // Adds cell (i, j, k) with the same risk in every channel.
+  void Add(int i, int j, int k, float risk) {
+    const std::int32_t n = frame.count++;
+    frame.cells[n] = kernels::Coord{i, j, k};
+    frame.keys[n] = VoxelKey{i - 40, j - 40, k - 15};
+    for (int c = 0; c < frame.channels; ++c) frame.Risk(n, c) = risk;
+  }
+  // Index of cell (i, j, k), -1 if absent.
+  std::int32_t Find(int i, int j, int k) const {
+    for (std::int32_t n = 0; n < frame.count; ++n) {
+      if (frame.cells[n] == kernels::Coord{i, j, k}) return n;
+    }
+    return -1;
+  }
+  RiskFrame frame;
+};
+
+pipeline::FusionConfig Fusion(double tau_s = 0.5, double max_weight = 4.0) {
+  pipeline::FusionConfig c;
+  c.time_constant_s = tau_s;
+  c.max_weight = max_weight;
+  c.max_age_s = 5.0;
+  c.capacity = 4096;
+  return c;
+}
+
+// --- temporal fusion ------------------------------------------------------------------------------
+
+TEST(TemporalFusion, FirstSightPassesThroughThenTheFilterIsExact) {
+  TemporalFusion f;
+  ASSERT_TRUE(f.Plan(Fusion(), 1).ok());
+  FrameBuilder a;
+  a.Add(50, 40, 15, 0.8f);
+  a.frame.pose_ns = 10 * kSec;
+  f.Apply(&a.frame);
+  EXPECT_FLOAT_EQ(a.frame.Risk(0, 0), 0.8f);
+  EXPECT_EQ(f.last_stats().fresh, 1u);
+  // 0.1 s later, new evidence 0.2: w = 1 * exp(-0.1 / 0.5); r = (w * 0.8 + 0.2) / (w + 1).
+  FrameBuilder b;
+  b.Add(50, 40, 15, 0.2f);
+  b.frame.pose_ns = 10 * kSec + kSec / 10;
+  f.Apply(&b.frame);
+  const double w = std::exp(-0.2);
+  EXPECT_NEAR(b.frame.Risk(0, 0), (w * 0.8 + 0.2) / (w + 1.0), 1e-6);
+  EXPECT_EQ(f.last_stats().fused, 1u);
+}
+
+TEST(TemporalFusion, SteadyEvidenceIsCappedByMaxWeight) {
+  TemporalFusion f;
+  ASSERT_TRUE(f.Plan(Fusion(/*tau_s=*/1e6, /*max_weight=*/4.0), 1).ok());
+  for (int k = 0; k < 20; ++k) {
+    FrameBuilder fb;
+    fb.Add(10, 10, 10, 0.0f);
+    fb.frame.pose_ns = k;
+    f.Apply(&fb.frame);
+  }
+  // Weight capped at 4 (tau huge: no decay): a sudden 1 moves the filter to 1 / 5.
+  FrameBuilder fb;
+  fb.Add(10, 10, 10, 1.0f);
+  fb.frame.pose_ns = 20;
+  f.Apply(&fb.frame);
+  EXPECT_NEAR(fb.frame.Risk(0, 0), 1.0 / 5.0, 1e-6);
+}
+
+TEST(TemporalFusion, OldAndFutureEvidenceIsForgotten) {
+  TemporalFusion f;
+  ASSERT_TRUE(f.Plan(Fusion(), 2).ok());
+  auto frame_at = [](std::int64_t t, float r) {
+    FrameBuilder fb(2);
+    fb.Add(1, 2, 3, r);
+    fb.frame.pose_ns = t;
+    return fb;
+  };
+  FrameBuilder a = frame_at(100 * kSec, 0.9f);
+  f.Apply(&a.frame);
+  // Older than max_age (5 s): raw value again.
+  FrameBuilder b = frame_at(106 * kSec, 0.1f);
+  f.Apply(&b.frame);
+  EXPECT_FLOAT_EQ(b.frame.Risk(0, 0), 0.1f);
+  EXPECT_FLOAT_EQ(b.frame.Risk(0, 1), 0.1f);
+  // Time going back (a clock jump): raw value, never a blend with the "future".
+  FrameBuilder c = frame_at(50 * kSec, 0.7f);
+  f.Apply(&c.frame);
+  EXPECT_FLOAT_EQ(c.frame.Risk(0, 0), 0.7f);
+  // Reset forgets even fresh evidence.
+  f.Reset();
+  FrameBuilder d = frame_at(50 * kSec, 0.3f);
+  f.Apply(&d.frame);
+  EXPECT_FLOAT_EQ(d.frame.Risk(0, 0), 0.3f);
+  EXPECT_EQ(f.last_stats().fresh, 1u);
+}
+
+TEST(TemporalFusion, AFullTablePassesVoxelsThroughAndCountsThem) {
+  pipeline::FusionConfig cfg = Fusion();
+  cfg.capacity = 1024;
+  TemporalFusion f;
+  ASSERT_TRUE(f.Plan(cfg, 1).ok());
+  FrameBuilder fb(1, 4096);
+  for (int i = 0; i < 64; ++i) {
+    for (int j = 0; j < 40; ++j) fb.Add(i, j, 0, 0.5f);  // 2560 distinct voxels > 1024 slots
+  }
+  fb.frame.pose_ns = kSec;
+  f.Apply(&fb.frame);
+  const FusionStats st = f.last_stats();
+  EXPECT_EQ(st.fresh + st.overflow, 2560u);
+  EXPECT_GE(st.overflow, 2560u - 1024u);
+  for (std::int32_t n = 0; n < fb.frame.count; ++n) EXPECT_FLOAT_EQ(fb.frame.Risk(n, 0), 0.5f);
+  // After max_age the stale entries are reused: a new frame finds room again.
+  FrameBuilder later;
+  later.Add(70, 70, 30, 0.25f);
+  later.frame.pose_ns = 7 * kSec;
+  f.Apply(&later.frame);
+  EXPECT_EQ(f.last_stats().fresh, 1u);
+  EXPECT_EQ(f.last_stats().overflow, 0u);
+}
+
+TEST(TemporalFusion, KeysBeyondThePackedRangePassThrough) {
+  TemporalFusion f;
+  ASSERT_TRUE(f.Plan(Fusion(), 1).ok());
+  FrameBuilder fb;
+  fb.Add(0, 0, 0, 0.4f);
+  fb.frame.keys[0] = VoxelKey{1 << 21, 0, 0};
+  f.Apply(&fb.frame);
+  EXPECT_EQ(f.last_stats().overflow, 1u);
+  EXPECT_FLOAT_EQ(fb.frame.Risk(0, 0), 0.4f);
+}
+
+TEST(TemporalFusion, ApplyDoesNotAllocate) {
+  TemporalFusion f;
+  ASSERT_TRUE(f.Plan(Fusion(), 4).ok());
+  FrameBuilder fb(4, 8192);
+  for (int i = 0; i < 80; ++i) {
+    for (int j = 0; j < 80; ++j) fb.Add(i, j, 15, 0.1f);
+  }
+  test::AllocScope scope;
+  for (int k = 0; k < 10; ++k) {
+    fb.frame.pose_ns = k * kSec / 10;
+    f.Apply(&fb.frame);
+  }
+  f.Reset();
+  EXPECT_EQ(scope.allocations(), 0u);
+}
+
+// --- island removal -----------------------------------------------------------------------------------
+
+pipeline::IslandConfig Islands() {
+  pipeline::IslandConfig c;
+  c.traversable_risk = 0.5;
+  c.seed_radius_m = 0.6;
+  c.seed_below_m = 1.2;
+  return c;
+}
+
+// A floor (k = 15: z = 0.05 m) of 30 x 30 cells around the base, and a table: four risky legs and a
+// safe-looking top (k = 22: z = 0.75 m) that touches the floor only through the legs.
+FrameBuilder FloorAndTable(int channels = 1) {
+  FrameBuilder fb(channels);
+  for (int i = 25; i < 55; ++i) {
+    for (int j = 25; j < 55; ++j) fb.Add(i, j, 15, 0.1f);
+  }
+  for (int k = 16; k < 22; ++k) {
+    for (int leg : {0, 1, 2, 3}) fb.Add(48 + 5 * (leg % 2), 30 + 5 * (leg / 2), k, 0.9f);
+  }
+  for (int i = 48; i <= 53; ++i) {
+    for (int j = 30; j <= 35; ++j) fb.Add(i, j, 22, 0.05f);
+  }
+  return fb;
+}
+
+TEST(IslandFilter, TabletopIsRemovedAndTheFloorUnderTheRobotKept) {
+  IslandFilter isl;
+  ASSERT_TRUE(isl.Plan(Islands(), 4096).ok());
+  FrameBuilder fb = FloorAndTable();
+  isl.Apply(&fb.frame);
+  const IslandStats& st = isl.last_stats();
+  EXPECT_FALSE(st.no_seed);
+  EXPECT_GT(st.seeds, 0);
+  EXPECT_EQ(st.removed, 36);
+  EXPECT_EQ(st.connected, 900);
+  for (int i = 48; i <= 53; ++i) {
+    for (int j = 30; j <= 35; ++j) EXPECT_FLOAT_EQ(fb.frame.Risk(fb.Find(i, j, 22), 0), 1.0f);
+  }
+  EXPECT_FLOAT_EQ(fb.frame.Risk(fb.Find(26, 26, 15), 0), 0.1f);  // far corner of the floor
+  EXPECT_FLOAT_EQ(fb.frame.Risk(fb.Find(48, 30, 18), 0), 0.9f);  // a leg, untouched
+}
+
+TEST(IslandFilter, DiagonalContactConnectsAndAStepUpStaysReachable) {
+  IslandFilter isl;
+  ASSERT_TRUE(isl.Plan(Islands(), 4096).ok());
+  FrameBuilder fb = FloorAndTable();
+  // A staircase to the tabletop: one safe voxel per level, touching the next only diagonally.
+  for (int k = 16; k < 22; ++k) fb.Add(47 - (21 - k), 29 - (21 - k), k, 0.2f);
+  isl.Apply(&fb.frame);
+  EXPECT_EQ(isl.last_stats().removed, 0);
+  EXPECT_FLOAT_EQ(fb.frame.Risk(fb.Find(50, 32, 22), 0), 0.05f);
+}
+
+TEST(IslandFilter, NoFootprintMeansNoChange) {
+  IslandFilter isl;
+  ASSERT_TRUE(isl.Plan(Islands(), 4096).ok());
+  FrameBuilder fb;
+  // Traversable voxels only far from the base (> 0.6 m): nothing to seed from.
+  for (int i = 60; i < 70; ++i) fb.Add(i, 40, 15, 0.1f);
+  isl.Apply(&fb.frame);
+  EXPECT_TRUE(isl.last_stats().no_seed);
+  EXPECT_EQ(isl.last_stats().removed, 0);
+  for (std::int32_t n = 0; n < fb.frame.count; ++n) EXPECT_FLOAT_EQ(fb.frame.Risk(n, 0), 0.1f);
+}
+
+TEST(IslandFilter, UsesTheBestChannelAndRemovesEveryChannel) {
+  IslandFilter isl;
+  ASSERT_TRUE(isl.Plan(Islands(), 4096).ok());
+  FrameBuilder fb = FloorAndTable(/*channels=*/3);
+  // The floor is risky in two of three orientations but safe in one: still traversable.
+  for (std::int32_t n = 0; n < fb.frame.count; ++n) {
+    if (fb.frame.cells[n].z == 15) {
+      fb.frame.Risk(n, 0) = 0.9f;
+      fb.frame.Risk(n, 2) = 0.8f;
+    }
+  }
+  isl.Apply(&fb.frame);
+  EXPECT_EQ(isl.last_stats().connected, 900);
+  const std::int32_t top = fb.Find(50, 32, 22);
+  for (int c = 0; c < 3; ++c) EXPECT_FLOAT_EQ(fb.frame.Risk(top, c), 1.0f);
+}
+
+TEST(IslandFilter, ApplyDoesNotAllocateAndLeavesNoStateBehind) {
+  IslandFilter isl;
+  ASSERT_TRUE(isl.Plan(Islands(), 4096).ok());
+  FrameBuilder first = FloorAndTable();
+  FrameBuilder second = FloorAndTable();
+  test::AllocScope scope;
+  isl.Apply(&first.frame);
+  isl.Apply(&second.frame);  // the dense index was cleared: same answer again
+  EXPECT_EQ(scope.allocations(), 0u);
+  EXPECT_EQ(isl.last_stats().removed, 36);
+}
+
+// --- risk writers ---------------------------------------------------------------------------------
+
+class RiskOutputTest : public ::testing::Test {
+ protected:
+  void Plan(std::vector<std::string> names, std::size_t max_voxels = 4096) {
+    pipeline::PipelineConfig cfg = pipeline::PipelineConfig::Defaults();
+    cfg.fusion.enabled = false;
+    cfg.islands.enabled = false;
+    ASSERT_TRUE(out_.Plan(cfg, names, max_voxels).ok());
+    out_.PlanCloud(&cloud_);
+    ASSERT_TRUE(out_.PlanRiskMap(&map_).ok());
+  }
+  pipeline::RiskOutputStage out_;
+  sensor_msgs::msg::PointCloud2 cloud_;
+  voxtrav_msgs::msg::RiskMap map_;
+};
+
+TEST_F(RiskOutputTest, CloudAndNativeMapCarryTheSameVoxels) {
+  Plan({"risk_orientation_0", "risk_orientation_1"});
+  FrameBuilder fb(2);
+  fb.Add(40, 40, 15, 0.0f);
+  fb.Add(0, 79, 39, 1.0f);
+  fb.frame.Risk(1, 1) = 0.5f;
+  fb.frame.pose_ns = 1700000000LL * kSec + 123456789;
+  fb.frame.yaw = 0.25;
+  {
+    test::AllocScope scope;
+    ASSERT_TRUE(out_.WriteCloud(fb.frame, &cloud_).ok());
+    ASSERT_TRUE(out_.WriteRiskMap(fb.frame, 7, &map_).ok());
+    EXPECT_EQ(scope.allocations(), 0u);
+  }
+  ASSERT_EQ(cloud_.fields().size(), 5u);
+  EXPECT_EQ(cloud_.fields()[4].name(), "risk_orientation_1");
+  EXPECT_EQ(cloud_.point_step(), 20u);
+  EXPECT_EQ(cloud_.width(), 2u);
+  EXPECT_EQ(cloud_.header().frame_id(), "odom");
+  EXPECT_EQ(cloud_.header().stamp().sec(), 1700000000);
+  EXPECT_EQ(cloud_.header().stamp().nanosec(), 123456789u);
+  float p[5];
+  std::memcpy(p, cloud_.data().data() + 20, 20);
+  EXPECT_FLOAT_EQ(p[0], -3.95f);  // (0 - 39.5) * 0.1
+  EXPECT_FLOAT_EQ(p[1], 3.95f);
+  EXPECT_FLOAT_EQ(p[2], 2.45f);   // (39 - 14.5) * 0.1
+  EXPECT_FLOAT_EQ(p[3], 1.0f);
+  EXPECT_FLOAT_EQ(p[4], 0.5f);
+
+  EXPECT_EQ(map_.index(), 7u);
+  EXPECT_EQ(std::string(map_.frame_id().c_str()), "odom");
+  EXPECT_EQ(map_.channel_count(), 2);
+  ASSERT_EQ(map_.channel_names().size(), 2u);
+  EXPECT_EQ(std::string(map_.channel_names()[1].c_str()), "risk_orientation_1");
+  EXPECT_EQ(map_.origin_x(), 0);
+  EXPECT_EQ(map_.origin_z(), 5);  // floor(0.5 / 0.1)
+  EXPECT_FLOAT_EQ(map_.base_yaw(), 0.25f);
+  ASSERT_EQ(map_.voxels().size(), 2u);
+  // Voxel 1 is map voxel (-40, 39, 24): relative to the origin (0, 0, 5).
+  EXPECT_EQ(map_.voxels()[1].x(), -40);
+  EXPECT_EQ(map_.voxels()[1].y(), 39);
+  EXPECT_EQ(map_.voxels()[1].z(), 19);
+  ASSERT_EQ(map_.risk().size(), 4u);
+  EXPECT_EQ(map_.risk()[0], 0);
+  EXPECT_EQ(map_.risk()[2], 255);
+  EXPECT_EQ(map_.risk()[3], 128);  // round(0.5 * 255) = 127.5 -> 128 (ties to even: 128)
+  EXPECT_EQ(map_.stamp().sec(), 1700000000);
+}
+
+TEST_F(RiskOutputTest, FramesBeyondTheNativeBoundAreRefusedNotTruncated) {
+  const std::size_t max_voxels = voxtrav_msgs::msg::RiskMap_Constants::MAX_VOXELS + 10;
+  Plan({"risk"}, max_voxels);
+  FrameBuilder fb(1, max_voxels);
+  for (std::size_t n = 0; n < max_voxels; ++n) {
+    fb.Add(static_cast<int>(n % 80), static_cast<int>((n / 80) % 80), static_cast<int>(n / 6400), 0.3f);
+  }
+  EXPECT_TRUE(out_.WriteCloud(fb.frame, &cloud_).ok());
+  EXPECT_EQ(cloud_.width(), max_voxels);
+  EXPECT_EQ(out_.WriteRiskMap(fb.frame, 0, &map_).code(), StatusCode::kBudgetExceeded);
+}
+
+TEST(RiskOutputPlan, RefusesModelsTheNativeTypeCannotCarry) {
+  pipeline::RiskOutputStage out;
+  const pipeline::PipelineConfig cfg = pipeline::PipelineConfig::Defaults();
+  EXPECT_FALSE(out.Plan(cfg, std::vector<std::string>(19, "risk"), 100).ok());
+  EXPECT_FALSE(out.Plan(cfg, {std::string(32, 'r')}, 100).ok());
+  EXPECT_TRUE(out.Plan(cfg, {"risk"}, 100).ok());
+}
+
+}  // namespace
+}  // namespace voxtrav::postprocess
