@@ -46,6 +46,8 @@ add_subdirectory(ddsidl)
 add_subdirectory(kernels)
 add_subdirectory(weights_format)
 add_subdirectory(runtime)
+add_subdirectory(client)
+add_subdirectory(planner)
 add_subdirectory(sim_pipeline)
 
 if(VOXTRAV_BUILD_TESTS)

@@ -18,7 +18,9 @@ target_compile_definitions(voxtrav_runtime PRIVATE
 install(FILES config/dds_profile.xml config/voxtrav.yaml DESTINATION ${VOXTRAV_DATA_INSTALL_DIR})
 
 if(VOXTRAV_BUILD_TOOLS)
-  voxtrav_tool(voxtrav-echo SOURCES tools/voxtrav_echo.cpp LIBS voxtrav::runtime CLI11::CLI11)
+  # voxtrav-echo summarises risk maps through voxtrav::client (client/, defined after runtime/).
+  voxtrav_tool(voxtrav-echo SOURCES tools/voxtrav_echo.cpp LIBS voxtrav::runtime voxtrav::client
+                                                                CLI11::CLI11)
   voxtrav_tool(voxtrav SOURCES tools/voxtrav.cpp LIBS voxtrav::runtime CLI11::CLI11)
   target_compile_definitions(voxtrav PRIVATE
     VOXTRAV_BUILD_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config"

@@ -1,5 +1,8 @@
 // voxtrav-echo: subscribe to a ROS 2 topic over DDS and print its rate, message size, age and a
 // decoded summary once per second (or one JSON object per period with --json).
+// Risk maps are summarised through voxtrav::client: voxtrav_msgs/RiskMap (--type RiskMap or
+// risk_map, or found by discovery) and PointCloud2 clouds whose fields are the risk layout
+// (x, y, z, risk / risk_*), which get the risk summary after the cloud summary.
 #include <CLI/CLI.hpp>
 #include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/rtps/writer/WriterDiscoveryInfo.h>
@@ -22,11 +25,13 @@
 #include "nav_msgs/msg/PathPubSubTypes.h"
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "tf2_msgs/msg/TFMessagePubSubTypes.h"
+#include "voxtrav/client/risk_map.hpp"
 #include "voxtrav/runtime/dds/participant.hpp"
 #include "voxtrav/runtime/dds/subscriber.hpp"
 #include "voxtrav/runtime/dds/topic_names.hpp"
 #include "voxtrav/runtime/input/cloud_decoder.hpp"
 #include "voxtrav/runtime/input/point_buffer.hpp"
+#include "voxtrav_msgs/msg/RiskMapPubSubTypes.h"
 
 namespace {
 
@@ -34,6 +39,8 @@ namespace fdds = eprosima::fastdds::dds;
 using voxtrav::Status;
 
 std::atomic<bool> g_stop{false};
+// Voxel size assumed for risk PointCloud2 clouds (they do not carry it); --resolution.
+float g_risk_resolution_m = 0.1f;
 void OnSignal(int) { g_stop.store(true); }
 
 // Records the type name of the first writer seen on the wanted topic (discovery thread).
@@ -74,8 +81,37 @@ std::int64_t Stamp(const nav_msgs::msg::Path& m) { return StampNs(m.header().sta
 std::int64_t Stamp(const diagnostic_msgs::msg::DiagnosticArray& m) {
   return StampNs(m.header().stamp());
 }
+std::int64_t Stamp(const voxtrav_msgs::msg::RiskMap& m) { return StampNs(m.stamp()); }
 std::int64_t Stamp(const tf2_msgs::msg::TFMessage& m) {
   return m.transforms().empty() ? 0 : StampNs(m.transforms().front().header().stamp());
+}
+
+// The risk part of a summary: what voxtrav::client decoded, or why it rejected the message.
+std::string RiskSummary(const voxtrav::Status& s, voxtrav::client::RiskDecodeError error,
+                        const voxtrav::client::RiskMap& map) {
+  if (!s.ok()) {
+    return fmt::format("risk REJECTED ({}): {}", voxtrav::client::RiskDecodeErrorName(error),
+                       s.message());
+  }
+  std::string names;
+  for (std::size_t c = 0; c < map.channel_count(); ++c) {
+    if (c == 3 && map.channel_count() > 4) {
+      names += fmt::format(",..,{}", map.channel_name(map.channel_count() - 1));
+      break;
+    }
+    names += fmt::format("{}{}", c == 0 ? "" : ",", map.channel_name(c));
+  }
+  return fmt::format("risk voxels={} channels={} [{}] stamp={:.3f} traversable={:.3f} merged={}",
+                     map.size(), map.channel_count(), names,
+                     static_cast<double>(map.stamp_ns()) * 1e-9, map.FractionTraversable(0.5f),
+                     map.merged_duplicates());
+}
+
+// Planned once: a full 80 x 80 x 40 window of up to 18 channels (the largest risk cloud).
+voxtrav::client::RiskMap* PlannedRiskMap() {
+  static voxtrav::client::RiskMap map;
+  static const bool planned = map.Plan(80 * 80 * 40, voxtrav::client::kMaxChannels).ok();
+  return planned ? &map : nullptr;
 }
 
 // Clouds are summarised through the runtime's own decoder, so echo shows what voxtrav would keep
@@ -100,6 +136,15 @@ std::string Summary(const sensor_msgs::msg::PointCloud2& m) {
   }
   std::string head = fmt::format("frame={} {}x{} point_step={} fields=[{}]", m.header().frame_id(),
                                  m.width(), m.height(), m.point_step(), fields);
+  if (voxtrav::client::IsRiskCloudLayout(m)) {
+    if (voxtrav::client::RiskMap* map = PlannedRiskMap()) {
+      voxtrav::client::RiskCloudOptions options;
+      options.resolution_m = g_risk_resolution_m;
+      voxtrav::client::RiskDecodeError error{};
+      const Status rs = voxtrav::client::DecodeRiskCloud(m, options, map, &error);
+      head += " " + RiskSummary(rs, error, *map);
+    }
+  }
   if (!d.ready) return head;
   voxtrav::input::RejectReason reason{};
   const Status s = d.decoder->Decode(m, &d.buffer, &reason);
@@ -110,6 +155,16 @@ std::string Summary(const sensor_msgs::msg::PointCloud2& m) {
   return fmt::format("{} points={} non_finite={} time={} span={:.1f}ms", head, d.buffer.size(),
                      d.buffer.non_finite(), voxtrav::input::TimeFormName(d.buffer.time_form()),
                      static_cast<double>(d.buffer.max_time_ns() - d.buffer.min_time_ns()) * 1e-6);
+}
+std::string Summary(const voxtrav_msgs::msg::RiskMap& m) {
+  std::string head = fmt::format("frame={} index={} res={:.3f} base=({:.2f},{:.2f},{:.2f} yaw {:.1f}deg)",
+                                 m.frame_id().c_str(), m.index(), m.resolution_m(), m.base_x(),
+                                 m.base_y(), m.base_z(), m.base_yaw() * 180.0 / M_PI);
+  voxtrav::client::RiskMap* map = PlannedRiskMap();
+  if (map == nullptr) return head;
+  voxtrav::client::RiskDecodeError error{};
+  const Status s = voxtrav::client::DecodeRiskMap(m, map, &error);
+  return head + " " + RiskSummary(s, error, *map);
 }
 std::string Summary(const nav_msgs::msg::Odometry& m) {
   const auto& p = m.pose().pose().position();
@@ -141,6 +196,10 @@ std::string Summary(const diagnostic_msgs::msg::DiagnosticArray& m) {
 }
 
 void Reserve(sensor_msgs::msg::PointCloud2& m) { m.data().reserve(4u << 20); }
+void Reserve(voxtrav_msgs::msg::RiskMap& m) {
+  m.voxels().reserve(voxtrav::client::kNativeMaxVoxels);
+  m.risk().reserve(voxtrav::client::kNativeMaxVoxels * voxtrav::client::kMaxChannels);
+}
 template <typename M>
 void Reserve(M&) {}
 
@@ -241,7 +300,7 @@ int main(int argc, char** argv) {
   app.add_option("topic", args.topic, "ROS 2 topic name, e.g. /lidar/front/points")->required();
   app.add_option("--type", type,
                  "message type: auto (from discovery), PointCloud2, Odometry, PoseStamped, "
-                 "TFMessage, Path, DiagnosticArray")
+                 "TFMessage, Path, DiagnosticArray, RiskMap (alias risk_map)")
       ->capture_default_str();
   app.add_option("--period", args.period_s, "seconds between reports")->capture_default_str();
   app.add_option("--count", args.count, "exit after this many messages (0: run until Ctrl-C)");
@@ -251,6 +310,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--domain", domain, "DDS domain (default: ROS_DOMAIN_ID or 0)");
   app.add_flag("--json", args.json, "one JSON object per report");
+  app.add_option("--resolution", g_risk_resolution_m,
+                 "voxel size (m) assumed for risk PointCloud2 clouds")
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   std::signal(SIGINT, OnSignal);
@@ -293,6 +355,8 @@ int main(int argc, char** argv) {
     type = found.substr(pos == std::string::npos ? 0 : pos + 2);
     if (!type.empty() && type.back() == '_') type.pop_back();
   }
+  if (type == "risk_map") type = "RiskMap";
+  if (type == "RiskMap") return Run<voxtrav_msgs::msg::RiskMapPubSubType>(*participant, args, type);
   if (type == "PointCloud2") return Run<sensor_msgs::msg::PointCloud2PubSubType>(*participant, args, type);
   if (type == "Odometry") return Run<nav_msgs::msg::OdometryPubSubType>(*participant, args, type);
   if (type == "PoseStamped") return Run<geometry_msgs::msg::PoseStampedPubSubType>(*participant, args, type);

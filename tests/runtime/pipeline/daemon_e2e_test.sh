@@ -55,7 +55,8 @@ check(last["received"] >= 60, f"risk: only {last['received']} risk maps in 9 s")
 check(last["dropped"] == 0, f"risk: {last['dropped']} dropped by the subscriber")
 check(last["type"] == "PointCloud2", f"risk: type {last['type']}")
 s = last["summary"]
-m = re.match(r"frame=odom (\d+)x1 point_step=16 fields=\[x,y,z,risk\] points=(\d+) non_finite=0", s)
+# echo decodes the risk layout through voxtrav::client: voxel count, channels, traversable share.
+m = re.match(r"frame=odom (\d+)x1 point_step=16 fields=\[x,y,z,risk\] risk voxels=(\d+) channels=1 \[risk\]", s)
 check(m is not None, f"risk: layout in '{s}'")
 if m:
     check(int(m[1]) == int(m[2]) and 1000 <= int(m[1]) <= 256000, f"risk: voxel count in '{s}'")

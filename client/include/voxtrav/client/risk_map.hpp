@@ -1,0 +1,293 @@
+// RiskMap: one decoded voxtrav risk map, for planners and other consumers of the daemon's output.
+//
+// Theory of operation
+//   The daemon publishes the same content twice: as the risk PointCloud2 (/voxtrav/risk; layout in
+//   runtime/include/voxtrav/runtime/pipeline/stages.hpp) and as the compact voxtrav_msgs/RiskMap
+//   (/voxtrav/risk_map; ddsidl/idl/voxtrav_msgs/msg/RiskMap.idl). Both decode into the same value:
+//     - header: frame_id (the odometry frame), stamp_ns, resolution_m, base pose (x, y, z, yaw of
+//       T_odom_base at the stamp; NaN when the source does not carry it, i.e. PointCloud2),
+//       channel names (e.g. "risk", or "risk_orientation_0" .. "risk_orientation_17");
+//     - per voxel i: the centre position (float metres in frame_id), the integer map voxel index
+//       floor(centre / resolution_m), risk per channel in [0, 1] (risk = 1 - traversability) and
+//       the minimum risk over channels;
+//     - a hash index from map voxel index to i, built while decoding.
+//   Duplicates: the daemon's window is rotated by the base yaw, so two window cells may sample the
+//   same map voxel and both appear in the message. Decoding merges them into one voxel whose risk
+//   is the per-channel MAXIMUM (the conservative choice for a planner); merged_duplicates() counts
+//   them. Voxels keep the order of their first occurrence in the message.
+//
+// Load / Plan / Run
+//   Plan   RiskMap::Plan(max_voxels, max_channels) allocates every array for the budget (positions,
+//          indices, risks, the hash table). The only allocation a RiskMap ever makes.
+//   Run    DecodeRiskCloud / DecodeRiskMap validate the whole message, then fill a planned map.
+//          They never allocate, never throw, never read outside the message's buffers, and run
+//          loops bounded by the (validated) message size. Input that is malformed or over budget
+//          returns a Status naming the field, point or number at fault (and, optionally, a
+//          RiskDecodeError) and leaves the map empty (size() == 0).
+//   Queries (risk, MinRisk, Find, ...) are const, noexcept and allocation-free.
+//
+// Thread-safety: a RiskMap is a value; one thread may decode into it, any number may read it
+// concurrently when nobody decodes. Not copyable (a copy would allocate); movable and swappable
+// (swap exchanges buffers, never allocates), e.g. to keep the last good map while decoding the next.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <string_view>
+
+#include "voxtrav/common/status.hpp"
+
+namespace sensor_msgs::msg {
+class PointCloud2;
+}  // namespace sensor_msgs::msg
+namespace voxtrav_msgs::msg {
+class RiskMap;
+}  // namespace voxtrav_msgs::msg
+
+namespace voxtrav::client {
+
+inline constexpr std::size_t kMaxChannels = 18;          // voxtrav_msgs RiskMap MAX_CHANNELS
+inline constexpr std::size_t kMaxChannelName = 31;       // bytes, as string<31> in the IDL
+inline constexpr std::size_t kMaxFrameId = 63;           // bytes, as string<63> in the IDL
+inline constexpr std::size_t kMaxPlanVoxels = 1u << 22;  // largest budget Plan accepts
+inline constexpr std::size_t kMaxCloudFields = 64;       // fields a risk cloud may declare
+inline constexpr std::size_t kNativeMaxVoxels = 65536;   // voxtrav_msgs RiskMap MAX_VOXELS
+
+// Integer map voxel index: floor(p / resolution_m) of any point p inside the voxel.
+struct VoxelIndex {
+  std::int32_t x = 0;
+  std::int32_t y = 0;
+  std::int32_t z = 0;
+  friend bool operator==(const VoxelIndex& a, const VoxelIndex& b) noexcept {
+    return a.x == b.x && a.y == b.y && a.z == b.z;
+  }
+  friend bool operator!=(const VoxelIndex& a, const VoxelIndex& b) noexcept { return !(a == b); }
+};
+
+// T_odom_base at the map's stamp: metres in frame_id, yaw in radians about +z. NaN when unknown.
+struct BasePose {
+  float x = std::numeric_limits<float>::quiet_NaN();
+  float y = std::numeric_limits<float>::quiet_NaN();
+  float z = std::numeric_limits<float>::quiet_NaN();
+  float yaw = std::numeric_limits<float>::quiet_NaN();
+  bool known() const noexcept {
+    return !std::isnan(x) && !std::isnan(y) && !std::isnan(z) && !std::isnan(yaw);
+  }
+  Eigen::Vector3f position() const noexcept { return {x, y, z}; }
+};
+
+enum class RiskSource : std::uint8_t {
+  kNone = 0,     // empty / nothing decoded yet / the last decode failed
+  kRiskMap,      // voxtrav_msgs/msg/RiskMap
+  kPointCloud2,  // the risk sensor_msgs/msg/PointCloud2
+};
+
+// Why a message was rejected. Names are stable (RiskDecodeErrorName).
+enum class RiskDecodeError : std::uint8_t {
+  kNone = 0,
+  kNotPlanned,            // null output map, or a map that was never planned
+  kInvalidOptions,        // RiskCloudOptions out of range
+  kInvalidView,           // null data / fields pointer with a non-zero size
+  kInvalidStamp,          // stamp nanosec >= 1e9
+  kFrameIdTooLong,        // frame_id longer than kMaxFrameId
+  kInvalidResolution,     // resolution_m not finite and > 0
+  kTooManyFields,         // more than kMaxCloudFields fields
+  kUnexpectedField,       // a field other than x, y, z, risk, risk_*
+  kDuplicateName,         // a field or channel name appears twice
+  kBadChannelName,        // empty, too long, or not "risk" / "risk_<meaning>_<c>"
+  kMissingXyz,            // no x, y or z field
+  kNoChannels,            // no risk channel
+  kTooManyChannels,       // more channels than the map was planned for (or than kMaxChannels)
+  kChannelCountMismatch,  // RiskMap.channel_count != channel_names.size()
+  kBadDatatype,           // a field that is not FLOAT32
+  kBadCount,              // a field whose count is not 1
+  kFieldOutsidePoint,     // offset + 4 > point_step
+  kOverlappingFields,     // two fields share bytes
+  kZeroPointStep,         // point_step == 0
+  kPointCountOverflow,    // width * height does not fit in uint32
+  kOverBudget,            // more voxels than the map was planned for
+  kRowStepTooSmall,       // row_step < point_step * width
+  kDataSizeMismatch,      // data size != row_step * height
+  kRiskSizeMismatch,      // RiskMap.risk.size() != voxels.size() * channel_count
+  kInvalidBasePose,       // base pose partly NaN, or infinite
+  kNonFinite,             // a coordinate or a risk is NaN / Inf
+  kRiskOutOfRange,        // a risk outside [0, 1]
+  kNotVoxelCentre,        // a point that is not a voxel centre at the given resolution
+  kIndexOutOfRange,       // a voxel index that does not fit in int32
+  kCount                  // number of values; not an error
+};
+
+// Stable lowercase name, e.g. "data_size_mismatch". Never null.
+const char* RiskDecodeErrorName(RiskDecodeError error) noexcept;
+
+// What a risk PointCloud2 does not carry and the decoder must be told.
+struct RiskCloudOptions {
+  float resolution_m = 0.1f;  // the daemon's map.resolution_m
+  // Largest accepted |p / resolution_m - (floor(p / resolution_m) + 0.5)| per axis, in voxels:
+  // every point must be a voxel centre (this catches a wrong resolution_m). In [0, 0.5); 0.5 or
+  // more disables the check.
+  float centre_tolerance = 0.1f;
+};
+
+// One field of a cloud, as sensor_msgs/msg/PointField. `name` is borrowed.
+struct RiskFieldView {
+  std::string_view name;
+  std::uint32_t offset = 0;   // bytes from the start of a point
+  std::uint8_t datatype = 0;  // sensor_msgs PointField datatype (7 = FLOAT32)
+  std::uint32_t count = 0;
+};
+
+// A PointCloud2 without the generated type (tests, fuzzing). Borrowed for the decode call only.
+struct RiskCloudView {
+  std::int32_t stamp_sec = 0;
+  std::uint32_t stamp_nanosec = 0;
+  std::string_view frame_id;
+  std::uint32_t height = 0;
+  std::uint32_t width = 0;
+  const RiskFieldView* fields = nullptr;
+  std::size_t field_count = 0;
+  bool is_bigendian = false;
+  std::uint32_t point_step = 0;
+  std::uint32_t row_step = 0;
+  const std::uint8_t* data = nullptr;
+  std::size_t data_size = 0;
+};
+
+class RiskMap {
+ public:
+  RiskMap() = default;
+  RiskMap(RiskMap&&) noexcept = default;
+  RiskMap& operator=(RiskMap&&) noexcept = default;
+  RiskMap(const RiskMap&) = delete;
+  RiskMap& operator=(const RiskMap&) = delete;
+
+  // Plan: sizes every buffer for up to `max_voxels` voxels (1 .. kMaxPlanVoxels) of up to
+  // `max_channels` channels (1 .. kMaxChannels). Allocates (about 40 + 4 * max_channels bytes per
+  // voxel). Re-planning discards the content. kInvalidArgument for out-of-range budgets.
+  Status Plan(std::size_t max_voxels, std::size_t max_channels);
+  bool planned() const noexcept { return max_voxels_ != 0; }
+  std::size_t max_voxels() const noexcept { return max_voxels_; }
+  std::size_t max_channels() const noexcept { return max_channels_; }
+
+  // Empties the map (keeps the buffers). Never allocates.
+  void Clear() noexcept;
+  // Exchanges content and buffers with `other`. Never allocates.
+  void swap(RiskMap& other) noexcept;
+
+  // Header.
+  RiskSource source() const noexcept { return source_; }
+  std::string_view frame_id() const noexcept { return {frame_id_, frame_id_size_}; }
+  std::int64_t stamp_ns() const noexcept { return stamp_ns_; }  // ns since the Unix epoch
+  // voxtrav_msgs RiskMap.index (maps the daemon published before this one); 0 for PointCloud2.
+  std::uint32_t sequence() const noexcept { return sequence_; }
+  float resolution_m() const noexcept { return resolution_m_; }
+  const BasePose& base() const noexcept { return base_; }
+  std::size_t channel_count() const noexcept { return channel_count_; }
+  // Name of channel c < channel_count(); the view lives as long as the map's content.
+  std::string_view channel_name(std::size_t c) const noexcept {
+    return {channel_names_[c].text, channel_names_[c].size};
+  }
+  // Voxels the message listed twice or more (merged, see the top of this file).
+  std::size_t merged_duplicates() const noexcept { return merged_duplicates_; }
+
+  // Voxels. i < size(); c < channel_count(). Undefined for out-of-range arguments (asserted).
+  std::size_t size() const noexcept { return size_; }
+  bool empty() const noexcept { return size_ == 0; }
+  const Eigen::Vector3f& position(std::size_t i) const noexcept;  // centre, metres, frame_id
+  const VoxelIndex& index(std::size_t i) const noexcept;
+  float risk(std::size_t i, std::size_t c) const noexcept;
+  const float* risks(std::size_t i) const noexcept;  // channel_count() values
+  float MinRisk(std::size_t i) const noexcept;        // over channels, precomputed
+  // T = 1 - risk: of channel c, and of the best channel (1 - MinRisk(i)).
+  float Traversability(std::size_t i, std::size_t c) const noexcept { return 1.0f - risk(i, c); }
+  float Traversability(std::size_t i) const noexcept { return 1.0f - MinRisk(i); }
+
+  // Lookup by map voxel index: the voxel's i, or -1. O(1) expected (open addressing, load <= 1/2).
+  std::ptrdiff_t Find(const VoxelIndex& key) const noexcept;
+  // The map voxel index containing point p (metres, frame_id): floor(p / resolution_m). Saturates
+  // at the int32 range; NaN maps to INT32_MIN.
+  VoxelIndex IndexOf(const Eigen::Vector3f& p) const noexcept;
+  // Find(IndexOf(p)).
+  std::ptrdiff_t FindContaining(const Eigen::Vector3f& p) const noexcept { return Find(IndexOf(p)); }
+
+  // Voxels with MinRisk(i) < threshold, and their share of size() (0 for an empty map).
+  std::size_t CountTraversable(float threshold = 0.5f) const noexcept;
+  double FractionTraversable(float threshold = 0.5f) const noexcept;
+
+ private:
+  friend Status DecodeRiskCloud(const RiskCloudView& cloud, const RiskCloudOptions& options,
+                                RiskMap* out, RiskDecodeError* error) noexcept;
+  friend Status DecodeRiskMap(const voxtrav_msgs::msg::RiskMap& msg, RiskMap* out,
+                              RiskDecodeError* error) noexcept;
+
+  struct Name {
+    char text[kMaxChannelName + 1] = {};
+    std::size_t size = 0;
+  };
+  struct Slot {
+    VoxelIndex key;
+    std::uint32_t generation = 0;  // slot is used iff generation == generation_
+    std::int32_t voxel = -1;
+  };
+
+  // Decoding helpers (the friends above): start a decode, then add voxels. Never allocate.
+  void Begin(RiskSource source) noexcept;
+  void SetName(std::size_t c, std::string_view name) noexcept;
+  void SetFrameId(std::string_view frame_id) noexcept;
+  // Adds voxel `key` with channel_count_ risks, or merges it into an existing one (per-channel max).
+  void AddVoxel(const VoxelIndex& key, const Eigen::Vector3f& position, const float* risks) noexcept;
+
+  std::size_t max_voxels_ = 0;
+  std::size_t max_channels_ = 0;
+  std::size_t table_mask_ = 0;
+  std::uint32_t generation_ = 0;
+
+  RiskSource source_ = RiskSource::kNone;
+  char frame_id_[kMaxFrameId + 1] = {};
+  std::size_t frame_id_size_ = 0;
+  std::int64_t stamp_ns_ = 0;
+  std::uint32_t sequence_ = 0;
+  float resolution_m_ = 0.0f;
+  BasePose base_;
+  std::size_t channel_count_ = 0;
+  Name channel_names_[kMaxChannels];
+  std::size_t size_ = 0;
+  std::size_t merged_duplicates_ = 0;
+
+  std::unique_ptr<Eigen::Vector3f[]> positions_;
+  std::unique_ptr<VoxelIndex[]> indices_;
+  std::unique_ptr<float[]> risks_;     // size_ * channel_count_, voxel-major
+  std::unique_ptr<float[]> min_risk_;
+  std::unique_ptr<Slot[]> table_;      // table_mask_ + 1 slots
+};
+
+// Decodes a risk PointCloud2: fields x, y, z then one per channel, all FLOAT32 with count 1, at
+// any non-overlapping offsets inside point_step; channel fields named "risk" (the only channel) or
+// "risk_<meaning>_<c>" with c = 0, 1, ... in field order and one <meaning>; no other fields.
+// Organized or not, either endianness (byte-swapped as needed). Every point must be finite, a
+// voxel centre at options.resolution_m, with risks in [0, 1]. Into a planned map; see the top of
+// this file for the contract. `error`, when not null, receives the reason (kNone on success).
+Status DecodeRiskCloud(const RiskCloudView& cloud, const RiskCloudOptions& options, RiskMap* out,
+                       RiskDecodeError* error = nullptr) noexcept;
+// Forwards to the view overload, borrowing the message's fields and data.
+Status DecodeRiskCloud(const sensor_msgs::msg::PointCloud2& cloud, const RiskCloudOptions& options,
+                       RiskMap* out, RiskDecodeError* error = nullptr) noexcept;
+
+// Decodes a voxtrav_msgs/RiskMap: channel_count in 1 .. planned channels and equal to
+// channel_names.size(), names non-empty and distinct, voxels.size() <= planned voxels,
+// risk.size() == voxels.size() * channel_count, resolution_m finite > 0, base pose all finite or
+// all NaN (unknown), origin + voxel within int32. Risk = byte / 255.
+Status DecodeRiskMap(const voxtrav_msgs::msg::RiskMap& msg, RiskMap* out,
+                     RiskDecodeError* error = nullptr) noexcept;
+
+// Whether a cloud's field table is the risk layout (x, y, z and at least one field named "risk"
+// or "risk_*", nothing else). Only names are looked at; DecodeRiskCloud validates the rest.
+// Never allocates.
+bool IsRiskCloudLayout(const sensor_msgs::msg::PointCloud2& cloud) noexcept;
+
+}  // namespace voxtrav::client
