@@ -22,6 +22,7 @@
 #include "voxtrav/runtime/pipeline/config.hpp"
 #include "voxtrav/runtime/pipeline/config_yaml.hpp"
 #include "voxtrav/runtime/pipeline/pipeline.hpp"
+#include "voxtrav/runtime/pipeline/scan_assembly.hpp"
 #include "voxtrav/runtime/pipeline/stages.hpp"
 
 namespace {
@@ -38,17 +39,43 @@ std::string DefaultConfigPath() {
   return std::string(VOXTRAV_BUILD_CONFIG_DIR) + "/voxtrav.yaml";
 }
 
-void PrintConfig(const vp::PipelineConfig& c) {
+// `as` is planned from `c`: it holds the resolved extrinsics (config or URDF) and the self filter.
+void PrintConfig(const vp::PipelineConfig& c, const vp::SweepAssembler& as) {
   fmt::print("frames: odom={} base={}\n", c.odom_frame, c.base_frame);
   fmt::print("pose: source={} topic={} buffer_samples={} wait_ms={}\n",
              c.pose_source == vp::PoseSource::kTf ? "tf" : "odom", c.pose_topic,
              c.pose_buffer_samples, c.pose_wait_ms);
-  for (const auto& s : c.sensors) {
-    fmt::print("sensor {}: topic={} frame_id={} max_points={} T_base_sensor translation=[{}, {}, {}] "
-               "rotation_xyzw=[{:.6f}, {:.6f}, {:.6f}, {:.6f}]\n",
-               s.name, s.topic, s.frame_id, s.max_points, s.translation.x(), s.translation.y(),
-               s.translation.z(), s.rotation.x(), s.rotation.y(), s.rotation.z(), s.rotation.w());
+  fmt::print("robot: urdf={} self_filter={} padding_m={}\n",
+             c.robot.urdf_path.empty() ? "(none)" : c.robot.urdf_path,
+             c.robot.self_filter ? "on" : "off", c.robot.self_filter_padding_m);
+  for (std::size_t i = 0; i < c.sensors.size(); ++i) {
+    const vp::SensorConfig& s = c.sensors[i];
+    const vp::SensorExtrinsic& e = as.extrinsic(i);
+    const Eigen::Vector3d t = e.T_base_sensor.translation();
+    const Eigen::Quaterniond q(e.T_base_sensor.linear());
+    fmt::print("sensor {}: topic={} frame_id={} max_points={} T_base_sensor translation=[{:.6f}, "
+               "{:.6f}, {:.6f}] rotation_xyzw=[{:.6f}, {:.6f}, {:.6f}, {:.6f}] from {}\n",
+               s.name, s.topic, s.frame_id, s.max_points, t.x(), t.y(), t.z(), q.x(), q.y(), q.z(),
+               q.w(),
+               e.source == vp::ExtrinsicSource::kUrdf ? fmt::format("urdf link '{}'", s.frame_id)
+                                                      : std::string("config"));
+    if (e.DiffersFromUrdf()) {
+      fmt::print("  note: sensor {}: the config extrinsic differs from urdf link '{}' by {:.1f} mm "
+                 "/ {:.2f} deg; the config's is used\n",
+                 s.name, s.frame_id, e.urdf_difference_m * 1e3, e.urdf_difference_deg);
+    }
   }
+  if (as.self_filter_active()) {
+    fmt::print("self filter: on, bodies={} (collision boxes, cylinders, spheres of the links "
+               "fixed to {}), meshes_skipped={}; legs on moving joints are not filtered\n",
+               as.self_filter().size(), c.base_frame, as.self_filter_meshes_skipped());
+  } else {
+    fmt::print("self filter: off ({})\n",
+               c.robot.urdf_path.empty() ? "no robot.urdf"
+               : !c.robot.self_filter    ? "robot.self_filter false"
+                                         : "no box, cylinder or sphere collision bodies");
+  }
+  if (!as.robot_warning().empty()) fmt::print("  warning: {}\n", as.robot_warning());
   fmt::print("map: resolution_m={} budget_mb={:.1f} max_range_m={} threads={}\n",
              c.map.resolution_m, static_cast<double>(c.map.memory_budget_bytes) / 1048576.0,
              c.map.max_range_m, c.map.num_threads);
@@ -106,7 +133,7 @@ int main(int argc, char** argv) {
   }
   const vp::ModelIdentity& model = pipeline->model();
   if (check_only) {
-    PrintConfig(config);
+    PrintConfig(config, pipeline->assembler());
     fmt::print("model ok: {} ({}, {} x{}, {} bytes); map {:.1f} MiB, network {:.1f} MiB planned\n",
                model.path, model.mode, model.output_meaning, model.output_channels,
                model.file_size, static_cast<double>(pipeline->map_memory_bytes()) / 1048576.0,

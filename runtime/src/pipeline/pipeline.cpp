@@ -124,6 +124,9 @@ Status Pipeline::Create(const PipelineConfig& config, std::unique_ptr<Pipeline>*
   p->config_ = config;
   VOXTRAV_RETURN_IF_ERROR(InferenceStage::Load(config, &p->inference_));
   VOXTRAV_RETURN_IF_ERROR(p->assembler_.Plan(config));
+  if (!p->assembler_.robot_warning().empty()) {
+    spdlog::warn("voxtrav: robot model: {}", p->assembler_.robot_warning());
+  }
   VOXTRAV_RETURN_IF_ERROR(p->map_stage_.Plan(config));
   Status planned;
   p->impl_ = std::make_unique<Impl>(config.scan_ring, config.window_ring,
@@ -442,6 +445,7 @@ Status Pipeline::Start() {
       kv("points_kept", std::to_string(as.counters().points_kept.load()));
       kv("points_dropped_no_pose", std::to_string(as.counters().points_no_pose.load()));
       kv("points_dropped_too_close", std::to_string(as.counters().points_too_close.load()));
+      kv("points_dropped_self_filtered", std::to_string(as.counters().points_self_filtered.load()));
       kv("points_dropped_pose_gap_queries",
          std::to_string(m.poses.counters().query_in_gap.load(std::memory_order_relaxed)));
       kv("pose_clock_jumps", std::to_string(ctr.pose_clock_jumps.load()));

@@ -35,9 +35,14 @@ Status Deskewer::Plan() {
 
 std::size_t Deskewer::Run(const input::PointBuffer& cloud, const input::PoseBuffer& poses,
                           const Eigen::Isometry3d& T_base_sensor, double min_range_m,
-                          map::ScanRay* out, std::size_t capacity, DeskewStats* stats) noexcept {
+                          map::ScanRay* out, std::size_t capacity, DeskewStats* stats,
+                          const input::SelfFilter* self_filter) noexcept {
   for (std::size_t i = 0; i < kCacheEntries; ++i) cache_[i].used = false;
   const float min_range_sq = static_cast<float>(min_range_m * min_range_m);
+  // The sensor-to-base map for the self filter (rigid: the same at every point time).
+  const Eigen::Matrix3f R_base_sensor = T_base_sensor.linear().cast<float>();
+  const Eigen::Vector3f t_base_sensor = T_base_sensor.translation().cast<float>();
+  if (self_filter != nullptr && self_filter->empty()) self_filter = nullptr;
   std::size_t n = 0;
   for (const input::Point& p : cloud) {
     // Fibonacci hashing of the time: equal times share an entry; a collision recomputes.
@@ -63,6 +68,10 @@ std::size_t Deskewer::Run(const input::PointBuffer& cloud, const input::PoseBuff
       ++stats->too_close;
       continue;
     }
+    if (self_filter != nullptr && self_filter->Contains(R_base_sensor * p_sensor + t_base_sensor)) {
+      ++stats->self_filtered;
+      continue;
+    }
     if (n == capacity) break;  // not reached: callers size `out` for the cloud's point budget
     const Eigen::Vector3f end = e.R * p_sensor + e.o;
     map::ScanRay& r = out[n++];
@@ -78,15 +87,55 @@ std::size_t Deskewer::Run(const input::PointBuffer& cloud, const input::PoseBuff
   return n;
 }
 
+const char* ExtrinsicSourceName(ExtrinsicSource s) noexcept {
+  return s == ExtrinsicSource::kUrdf ? "urdf" : "config";
+}
+
 Status SweepAssembler::Plan(const PipelineConfig& config) {
   VOXTRAV_RETURN_IF_ERROR(config.Validate());
   sensors_ = config.sensors;
-  T_base_sensor_.clear();
+  extrinsics_.clear();
+  VOXTRAV_RETURN_IF_ERROR(self_filter_.Plan({}));
+  meshes_skipped_ = 0;
+  robot_warning_.clear();
   slots_.clear();
   slots_.resize(sensors_.size());
   max_rays_ = 0;
+
+  input::RobotModel robot;
+  const bool have_urdf = !config.robot.urdf_path.empty();
+  if (have_urdf) {
+    VOXTRAV_RETURN_IF_ERROR(
+        robot.Load(config.robot.urdf_path, config.base_frame).WithContext("robot.urdf"));
+  }
   for (std::size_t s = 0; s < sensors_.size(); ++s) {
-    T_base_sensor_.push_back(sensors_[s].T_base_sensor());
+    SensorConfig& sc = sensors_[s];
+    SensorExtrinsic e;
+    if (sc.extrinsic_from_config) {
+      e.T_base_sensor = sc.T_base_sensor();
+      e.source = ExtrinsicSource::kConfig;
+      // The URDF may describe the same mount: keep the config's, but remember the difference.
+      // A link on a moving joint is not an error here (the config's extrinsic is used).
+      Eigen::Isometry3d T_urdf;
+      if (have_urdf && robot.HasLink(sc.frame_id) && robot.TBaseLink(sc.frame_id, &T_urdf).ok()) {
+        e.urdf_has_link = true;
+        e.T_base_sensor_urdf = T_urdf;
+        e.urdf_difference_m = (T_urdf.translation() - e.T_base_sensor.translation()).norm();
+        e.urdf_difference_deg =
+            Eigen::AngleAxisd(T_urdf.linear().transpose() * e.T_base_sensor.linear()).angle() *
+            180.0 / M_PI;
+      }
+    } else {
+      // Validate() guarantees a URDF for sensors without a config extrinsic.
+      Eigen::Isometry3d T_urdf;
+      VOXTRAV_RETURN_IF_ERROR(robot.TBaseLink(sc.frame_id, &T_urdf)
+                                  .WithContext("sensor " + sc.name + ": extrinsic from robot.urdf"));
+      e.T_base_sensor = T_urdf;
+      e.source = ExtrinsicSource::kUrdf;
+      sc.translation = T_urdf.translation();
+      sc.rotation = Eigen::Quaterniond(T_urdf.linear()).normalized();
+    }
+    extrinsics_.push_back(e);
     input::CloudDecoderConfig dc;
     dc.max_points = sensors_[s].max_points;
     dc.time_mode = config.time_field;
@@ -94,6 +143,14 @@ Status SweepAssembler::Plan(const PipelineConfig& config) {
                                 .WithContext("sensor " + sensors_[s].name));
     VOXTRAV_RETURN_IF_ERROR(slots_[s].decoder->PlanBuffer(&slots_[s].buffer));
     max_rays_ += sensors_[s].max_points;
+  }
+  if (have_urdf && config.robot.self_filter) {
+    input::SelfFilterBodySet set;
+    VOXTRAV_RETURN_IF_ERROR(robot.SelfFilterBodies(config.robot.self_filter_padding_m, &set)
+                                .WithContext("robot.self_filter"));
+    VOXTRAV_RETURN_IF_ERROR(self_filter_.Plan(set.bodies).WithContext("robot.self_filter"));
+    meshes_skipped_ = set.meshes_skipped;
+    robot_warning_ = set.warning;
   }
   VOXTRAV_RETURN_IF_ERROR(deskewer_.Plan());
   merge_tolerance_ns_ = static_cast<std::int64_t>(config.merge_tolerance_ms * 1e6);
@@ -158,13 +215,15 @@ bool SweepAssembler::TryAssemble(std::int64_t now_ns, const input::PoseBuffer& p
   out->count = 0;
   for (std::size_t s = 0; s < ns; ++s) {
     if ((members & (1u << s)) == 0) continue;
-    out->count += deskewer_.Run(slots_[s].buffer, poses, T_base_sensor_[s], min_range_m_,
-                                out->rays.get() + out->count, out->capacity - out->count, &stats);
+    out->count += deskewer_.Run(slots_[s].buffer, poses, extrinsics_[s].T_base_sensor, min_range_m_,
+                                out->rays.get() + out->count, out->capacity - out->count, &stats,
+                                &self_filter_);
     slots_[s].pending = false;
   }
   counters_.points_kept.fetch_add(stats.kept, std::memory_order_relaxed);
   counters_.points_no_pose.fetch_add(stats.no_pose, std::memory_order_relaxed);
   counters_.points_too_close.fetch_add(stats.too_close, std::memory_order_relaxed);
+  counters_.points_self_filtered.fetch_add(stats.self_filtered, std::memory_order_relaxed);
   if (static_cast<std::size_t>(__builtin_popcount(members)) != ns) {
     counters_.incomplete_sweeps.fetch_add(1, std::memory_order_relaxed);
   }

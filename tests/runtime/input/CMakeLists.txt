@@ -5,3 +5,12 @@ voxtrav_add_test(runtime_input_pose_test SOURCES pose_buffer_test.cpp pose_decod
 
 voxtrav_add_fuzzer(fuzz_cloud_decoder SOURCES fuzz_cloud_decoder.cpp LIBS voxtrav::runtime SECONDS 20
                    CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/cloud_decoder)
+
+# input/robot_model.hpp: RobotModel on the fixture data/test_robot.urdf and the ANYmal C URDF, and
+# the SelfFilter geometry, allocation and cost.
+voxtrav_add_test(runtime_input_robot_model_test SOURCES robot_model_test.cpp LIBS voxtrav::runtime)
+target_compile_definitions(runtime_input_robot_model_test PRIVATE
+  VOXTRAV_TEST_ROBOT_URDF="${CMAKE_CURRENT_SOURCE_DIR}/data/test_robot.urdf"
+  VOXTRAV_ANYMAL_URDF="${PROJECT_SOURCE_DIR}/sim_pipeline/assets/anymal_c/anymal_c.urdf")
+voxtrav_add_fuzzer(fuzz_robot_model SOURCES fuzz_robot_model.cpp LIBS voxtrav::runtime SECONDS 20
+                   CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/robot_model)

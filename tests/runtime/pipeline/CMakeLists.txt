@@ -4,6 +4,9 @@
 # refusal to start on a bad model or configuration.
 voxtrav_add_test(runtime_pipeline_test SOURCES pipeline_test.cpp
                  LIBS voxtrav::runtime voxtrav::sim_pipeline)
+# The robot URDF in scan assembly: extrinsics from URDF links and the self filter (trunk hits
+# removed and counted, ground kept, no allocation with the filter active).
+voxtrav_add_test(runtime_pipeline_self_filter_test SOURCES self_filter_test.cpp LIBS voxtrav::runtime)
 # The YAML configuration parser (pipeline/config_yaml.hpp) and its libFuzzer target, seeded with
 # the shipped voxtrav.yaml and variants (corpus/daemon_config).
 voxtrav_add_test(runtime_pipeline_config_yaml_test SOURCES config_yaml_test.cpp LIBS voxtrav::runtime)

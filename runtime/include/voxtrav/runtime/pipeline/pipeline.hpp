@@ -111,6 +111,8 @@ class Pipeline {
   const PipelineConfig& config() const noexcept { return config_; }
   const ModelIdentity& model() const noexcept { return inference_->identity(); }
   const PipelineCounters& counters() const noexcept { return counters_; }
+  // The planned scan assembler: resolved extrinsics T_base_sensor, the self filter. Read-only.
+  const SweepAssembler& assembler() const noexcept { return assembler_; }
   std::size_t map_brick_capacity() const noexcept { return map_stage_.map().brick_capacity(); }
   std::size_t map_memory_bytes() const noexcept { return map_stage_.map().memory_bytes(); }
   std::size_t network_planned_bytes() const noexcept {

@@ -7,8 +7,17 @@
 //   ray end    = T_odom_sensor(t) * p_sensor
 //   ray origin = T_odom_sensor(t).translation()
 // Points are dropped (and counted) when no pose brackets their time (before the oldest or after
-// the newest pose) or when they lie closer than min_range_m to their sensor (self hits, dust on the
-// window). Non-finite points were already dropped by the CloudDecoder.
+// the newest pose), when they lie closer than min_range_m to their sensor (self hits, dust on the
+// window), or when the self filter is on and the point, in the base frame
+// (p_base = T_base_sensor * p_sensor, the robot at the point's own time, before deskew into odom),
+// lies inside a collision body of a link rigidly attached to the base (input/robot_model.hpp; the
+// legs, on revolute joints, are not filtered). A dropped point is counted once, under the first
+// of these reasons in this order. Non-finite points were already dropped by the CloudDecoder.
+//
+// Extrinsics: T_base_sensor of each sensor is resolved once, in Plan, and T_base_sensor(s) is the
+// single source of it: from the config (SensorConfig::extrinsic_from_config), else from the URDF
+// link named the sensor's frame_id (robot.urdf_path). Callers must not use
+// PipelineConfig::sensors[s].T_base_sensor(), which is unset for URDF-resolved sensors.
 // Poses of equal time are computed once: a small direct-mapped cache keyed by t_ns holds
 // T_odom_sensor, so a cloud whose beams fire together (one time per azimuth step) costs one pose
 // query per distinct time. The cache is exact (it never reuses a pose for another time).
@@ -34,12 +43,14 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "voxtrav/common/status.hpp"
 #include "voxtrav/runtime/input/cloud_decoder.hpp"
 #include "voxtrav/runtime/input/point_buffer.hpp"
 #include "voxtrav/runtime/input/pose_buffer.hpp"
+#include "voxtrav/runtime/input/robot_model.hpp"
 #include "voxtrav/runtime/map/occupancy_map.hpp"
 #include "voxtrav/runtime/pipeline/config.hpp"
 
@@ -71,11 +82,13 @@ struct DeskewStats {
   std::uint64_t kept = 0;
   std::uint64_t no_pose = 0;    // no pose brackets the point's time
   std::uint64_t too_close = 0;  // closer than min_range_m to the sensor
+  std::uint64_t self_filtered = 0;  // inside the robot's own (base-fixed) collision bodies
 };
 
 // Deskews one decoded cloud (frame = its sensor) into rays written at out[0..]. Returns the
 // number written; at most `capacity` (the caller sizes out for the cloud's point budget, so no
-// point is cut). Adds to *stats. Never allocates.
+// point is cut). self_filter: null (off), or tested with each point in the base frame. Adds to
+// *stats. Never allocates.
 class Deskewer {
  public:
   static constexpr std::size_t kCacheEntries = 2048;  // power of two
@@ -83,7 +96,8 @@ class Deskewer {
   Status Plan();  // allocates the pose cache
   std::size_t Run(const input::PointBuffer& cloud, const input::PoseBuffer& poses,
                   const Eigen::Isometry3d& T_base_sensor, double min_range_m, map::ScanRay* out,
-                  std::size_t capacity, DeskewStats* stats) noexcept;
+                  std::size_t capacity, DeskewStats* stats,
+                  const input::SelfFilter* self_filter = nullptr) noexcept;
 
  private:
   struct Entry {
@@ -106,12 +120,34 @@ struct AssemblyCounters {
   std::atomic<std::uint64_t> points_kept{0};
   std::atomic<std::uint64_t> points_no_pose{0};
   std::atomic<std::uint64_t> points_too_close{0};
+  std::atomic<std::uint64_t> points_self_filtered{0};  // inside the robot's own collision bodies
+};
+
+// Where a sensor's resolved T_base_sensor came from.
+enum class ExtrinsicSource : std::uint8_t { kConfig = 0, kUrdf };
+const char* ExtrinsicSourceName(ExtrinsicSource s) noexcept;  // "config" | "urdf"
+
+struct SensorExtrinsic {
+  Eigen::Isometry3d T_base_sensor = Eigen::Isometry3d::Identity();  // the one used
+  ExtrinsicSource source = ExtrinsicSource::kConfig;
+  // A config extrinsic whose frame_id is also a URDF link rigidly attached to the base: the URDF's
+  // value and how far the config's is from it (the config's is used either way).
+  bool urdf_has_link = false;
+  Eigen::Isometry3d T_base_sensor_urdf = Eigen::Isometry3d::Identity();
+  double urdf_difference_m = 0.0;    // translation difference, metres
+  double urdf_difference_deg = 0.0;  // rotation angle between the two, degrees
+  // Mounts differing by more than 1 mm or 0.1 deg.
+  bool DiffersFromUrdf() const noexcept {
+    return urdf_has_link && (urdf_difference_m > 1e-3 || urdf_difference_deg > 0.1);
+  }
 };
 
 class SweepAssembler {
  public:
-  // Plan: copies the sensor settings, creates one CloudDecoder per sensor and plans every buffer.
-  // Allocates.
+  // Plan: copies the sensor settings, loads the robot URDF when config.robot.urdf_path is set
+  // (resolving the extrinsics of sensors without one in the config, and building the self filter
+  // when config.robot.self_filter), creates one CloudDecoder per sensor and plans every buffer.
+  // Errors name the sensor and the URDF (file, link, joint). Allocates.
   Status Plan(const PipelineConfig& config);
 
   std::size_t sensor_count() const noexcept { return sensors_.size(); }
@@ -136,7 +172,21 @@ class SweepAssembler {
   const AssemblyCounters& counters() const noexcept { return counters_; }
   // The decoder of sensor s (its counters hold the rejected clouds by reason).
   const input::CloudDecoder& decoder(std::size_t s) const noexcept { return *slots_[s].decoder; }
+  // Sensor s's settings; translation/rotation hold the resolved T_base_sensor.
   const SensorConfig& sensor(std::size_t s) const noexcept { return sensors_[s]; }
+  // The resolved extrinsic of sensor s (maps sensor-frame points into the base frame): the single
+  // source of T_base_sensor for the daemon. Valid after a successful Plan.
+  const Eigen::Isometry3d& T_base_sensor(std::size_t s) const noexcept {
+    return extrinsics_[s].T_base_sensor;
+  }
+  const SensorExtrinsic& extrinsic(std::size_t s) const noexcept { return extrinsics_[s]; }
+  // The self filter in use: empty when off (no URDF, robot.self_filter false, or no bodies).
+  const input::SelfFilter& self_filter() const noexcept { return self_filter_; }
+  bool self_filter_active() const noexcept { return !self_filter_.empty(); }
+  // Mesh collision bodies the self filter skipped, and the warning naming their links (empty when
+  // none).
+  std::size_t self_filter_meshes_skipped() const noexcept { return meshes_skipped_; }
+  const std::string& robot_warning() const noexcept { return robot_warning_; }
 
  private:
   struct Slot {
@@ -147,7 +197,10 @@ class SweepAssembler {
   };
 
   std::vector<SensorConfig> sensors_;
-  std::vector<Eigen::Isometry3d, Eigen::aligned_allocator<Eigen::Isometry3d>> T_base_sensor_;
+  std::vector<SensorExtrinsic, Eigen::aligned_allocator<SensorExtrinsic>> extrinsics_;
+  input::SelfFilter self_filter_;
+  std::size_t meshes_skipped_ = 0;
+  std::string robot_warning_;
   std::vector<Slot> slots_;
   Deskewer deskewer_;
   std::size_t max_rays_ = 0;

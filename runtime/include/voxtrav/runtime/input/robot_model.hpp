@@ -1,0 +1,168 @@
+// RobotModel: the robot description (URDF, parsed with urdfdom) as far as the runtime needs it:
+// the rigid transforms of the links attached to the base (sensor extrinsics) and the collision
+// bodies of those links (the self filter). SelfFilter: the per-point test against those bodies.
+//
+// Frames: T_a_b maps points in frame b into frame a (translation = b's origin in a, metres).
+// "base" is the link named by Load's base_frame (PipelineConfig::base_frame, frames.base).
+// A URDF joint's <origin> is T_parent_child at zero joint position.
+//
+// Rigid attachment: only links connected to the base by FIXED joints have a transform that does
+// not depend on joint states, so only they are used:
+//   - TBaseLink() composes the fixed joints on the chain between base and the link (the link may
+//     be a descendant, an ancestor or on a sibling branch of base); a non-fixed joint on that chain
+//     is an error naming it.
+//   - SelfFilterBodies() collects the collision bodies of every link in base's fixed-joint
+//     component.
+// Limitation: the legs of a legged robot hang from revolute joints, and the runtime has no joint
+// states, so the legs (and anything else on a moving joint) are NOT self-filtered. Hits on the
+// legs stay in the cloud; PipelineConfig::min_range_m (assembly.min_range_m) still drops points
+// very close to each sensor, whatever they hit.
+//
+// Load -> Plan -> Run: RobotModel is set-up only (Load, TBaseLink, SelfFilterBodies allocate).
+// SelfFilter::Plan allocates; SelfFilter::Contains never allocates, locks or throws.
+// Thread-safety: RobotModel::Load swaps console_bridge's global output handler while urdfdom
+// parses (to capture its error message), so do not Load concurrently with other urdfdom or
+// console_bridge users. A loaded RobotModel and a planned SelfFilter are immutable: their const
+// methods may be called from any number of threads.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "voxtrav/common/status.hpp"
+
+namespace voxtrav::input {
+
+enum class BodyShape : std::uint8_t { kBox = 0, kCylinder, kSphere };
+
+// Stable lowercase name ("box", "cylinder", "sphere"). Never null.
+const char* BodyShapeName(BodyShape shape) noexcept;
+
+// One collision primitive in the base frame.
+struct CollisionBody {
+  std::string link;  // the URDF link it belongs to
+  BodyShape shape = BodyShape::kSphere;
+  // Collision frame -> base frame: T_base_link * T_link_collision (URDF <collision><origin>).
+  Eigen::Isometry3d T_base_collision = Eigen::Isometry3d::Identity();
+  // Half sizes in metres, in the collision frame, padding included:
+  //   box:      half extents along x, y, z
+  //   cylinder: x = radius, z = half length (the axis is the collision frame's z), y unused (0)
+  //   sphere:   x = radius, y and z unused (0)
+  Eigen::Vector3d half_size = Eigen::Vector3d::Zero();
+};
+
+// What SelfFilterBodies() found.
+struct SelfFilterBodySet {
+  std::vector<CollisionBody> bodies;
+  std::size_t meshes_skipped = 0;  // mesh collision bodies of base-fixed links (not filtered)
+  std::string warning;             // empty, or names the links whose meshes were skipped
+};
+
+class RobotModel {
+ public:
+  // Reads and parses the URDF file at urdf_path; base_frame names the base link. Errors name the
+  // file: kNotFound (cannot open it, or no link base_frame), kCorrupt (urdfdom cannot parse it;
+  // urdfdom's own message follows when it gave one). Allocates. Replaces any previous model.
+  Status Load(const std::string& urdf_path, const std::string& base_frame);
+  // The same from URDF text; `source` names it in errors (a path or "<string>").
+  Status LoadFromString(const std::string& urdf_xml, const std::string& base_frame,
+                        const std::string& source = "<string>");
+
+  bool loaded() const noexcept { return !links_.empty(); }
+  const std::string& source() const noexcept { return source_; }
+  const std::string& base_frame() const noexcept { return base_frame_; }
+  std::size_t link_count() const noexcept { return links_.size(); }
+  bool HasLink(const std::string& link) const { return index_.count(link) != 0; }
+  // Name of link i (0 <= i < link_count(); order unspecified but fixed per Load).
+  const std::string& link_name(std::size_t i) const noexcept { return links_[i].name; }
+
+  // *T_base_link = the transform of `link` into the base frame, composed from the joint origins
+  // on the chain between them. kNotFound naming the link when it is not in the URDF;
+  // kInvalidArgument naming the joint (and its type) when a joint on the chain is not fixed.
+  // Allocates nothing beyond a small path scratch; set-up time.
+  Status TBaseLink(const std::string& link, Eigen::Isometry3d* T_base_link) const;
+
+  // The box, cylinder and sphere collision bodies of every link connected to base by fixed
+  // joints only (base included), in the base frame, each grown by padding_m (metres, >= 0) on
+  // every side. Mesh bodies are skipped and counted (warning names their links).
+  // kInvalidArgument for a negative or non-finite padding or a body with a non-finite or negative
+  // size (naming the link). Allocates.
+  Status SelfFilterBodies(double padding_m, SelfFilterBodySet* out) const;
+
+ private:
+  enum class JointKind : std::uint8_t { kFixed = 0, kRevolute, kContinuous, kPrismatic, kFloating,
+                                        kPlanar, kUnknown };
+  struct Geometry {
+    enum class Kind : std::uint8_t { kBox, kCylinder, kSphere, kMesh } kind = Kind::kSphere;
+    Eigen::Isometry3d T_link_collision = Eigen::Isometry3d::Identity();
+    Eigen::Vector3d size = Eigen::Vector3d::Zero();  // box: full x y z; cylinder: r, length; sphere: r
+  };
+  struct Link {
+    std::string name;
+    int parent = -1;             // index into links_; -1 for the root
+    std::string joint;           // joint to the parent (empty for the root)
+    JointKind joint_kind = JointKind::kFixed;
+    Eigen::Isometry3d T_parent_link = Eigen::Isometry3d::Identity();  // joint origin
+    std::vector<Geometry> collisions;
+  };
+  static const char* JointKindName(JointKind k) noexcept;
+  // Chain of link indices from `index` up to the root (index first); bounded by links_.size().
+  std::vector<int> ChainToRoot(int index) const;
+
+  std::string source_;
+  std::string base_frame_;
+  int base_ = -1;
+  std::vector<Link> links_;
+  std::unordered_map<std::string, int> index_;
+};
+
+// The self filter: whether a point (base frame, metres) lies inside any of a set of collision
+// bodies. Exact point-in-box / in-cylinder / in-sphere tests (boundary inclusive), after a reject
+// against the bodies' common axis-aligned bounding box and each body's bounding sphere.
+// Cost with 10 bodies (x86-64, -O3; SelfFilterTest.ContainsIsCheapAndDoesNotAllocate prints it):
+// ~1.5 ns per point away from the robot (one bounding-box test), ~8.5 ns per point near it on an
+// idle core; about 3x that on a loaded machine.
+class SelfFilter {
+ public:
+  // Copies `bodies` into float storage (allocates). kInvalidArgument for a body with a non-finite
+  // pose or a non-finite or negative size. An empty set is valid (Contains is always false).
+  Status Plan(const std::vector<CollisionBody>& bodies);
+
+  std::size_t size() const noexcept { return bodies_.size(); }
+  bool empty() const noexcept { return bodies_.empty(); }
+
+  // True if p_base (metres, base frame) is inside (or on) a body. Never allocates, locks or throws.
+  bool Contains(const Eigen::Vector3f& p_base) const noexcept {
+    // One well-predicted branch for the common case (a point away from the robot): the six
+    // comparisons are combined without short-circuiting. An empty set has lo_ > hi_.
+    const int outside =
+        static_cast<int>(p_base.x() < lo_.x()) | static_cast<int>(p_base.y() < lo_.y()) |
+        static_cast<int>(p_base.z() < lo_.z()) | static_cast<int>(p_base.x() > hi_.x()) |
+        static_cast<int>(p_base.y() > hi_.y()) | static_cast<int>(p_base.z() > hi_.z());
+    if (outside != 0) return false;
+    return ContainsSlow(p_base);
+  }
+
+ private:
+  struct Body {
+    Eigen::Matrix3f R_collision_base;  // rows: the collision frame's axes in the base frame
+    Eigen::Vector3f c_base;            // collision frame origin, base frame
+    Eigen::Vector3f half;              // see CollisionBody::half_size; cylinder y = radius^2
+    float bound_sq = 0.0f;             // squared bounding-sphere radius about c_base
+    BodyShape shape = BodyShape::kSphere;
+  };
+  bool ContainsSlow(const Eigen::Vector3f& p_base) const noexcept;
+
+  std::vector<Body> bodies_;
+  // Common axis-aligned bounding box, base frame, metres; empty (lo_ > hi_) without bodies.
+  Eigen::Vector3f lo_ = Eigen::Vector3f::Constant(1.0f);
+  Eigen::Vector3f hi_ = Eigen::Vector3f::Constant(-1.0f);
+};
+
+}  // namespace voxtrav::input

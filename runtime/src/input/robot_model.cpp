@@ -1,0 +1,445 @@
+#include "voxtrav/runtime/input/robot_model.hpp"
+
+#include <console_bridge/console.h>
+#include <urdf_model/model.h>
+#include <urdf_parser/urdf_parser.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <exception>
+#include <iterator>
+#include <limits>
+#include <new>
+#include <sstream>
+
+namespace voxtrav::input {
+namespace {
+
+// Captures urdfdom's error messages (console_bridge) for the Status while a parse runs, instead of
+// printing them; restores the previous handler on destruction.
+class CaptureConsole final : public console_bridge::OutputHandler {
+ public:
+  CaptureConsole() { console_bridge::useOutputHandler(this); }
+  ~CaptureConsole() override { console_bridge::restorePreviousOutputHandler(); }
+  CaptureConsole(const CaptureConsole&) = delete;
+  CaptureConsole& operator=(const CaptureConsole&) = delete;
+
+  void log(const std::string& text, console_bridge::LogLevel level, const char*, int) override {
+    if (level >= console_bridge::CONSOLE_BRIDGE_LOG_ERROR && first_error_.empty()) {
+      first_error_ = text;
+    }
+  }
+  const std::string& first_error() const noexcept { return first_error_; }
+
+ private:
+  std::string first_error_;
+};
+
+bool ToIsometry(const urdf::Pose& p, Eigen::Isometry3d* T) {
+  const Eigen::Vector3d t(p.position.x, p.position.y, p.position.z);
+  Eigen::Quaterniond q(p.rotation.w, p.rotation.x, p.rotation.y, p.rotation.z);
+  const double n = q.norm();
+  if (!t.allFinite() || !std::isfinite(n) || n < 1e-9) return false;
+  q.coeffs() /= n;
+  *T = Eigen::Isometry3d::Identity();
+  T->linear() = q.toRotationMatrix();
+  T->translation() = t;
+  return true;
+}
+
+bool FiniteNonNegative(double v) { return std::isfinite(v) && v >= 0.0; }
+
+}  // namespace
+
+const char* BodyShapeName(BodyShape shape) noexcept {
+  switch (shape) {
+    case BodyShape::kBox: return "box";
+    case BodyShape::kCylinder: return "cylinder";
+    case BodyShape::kSphere: return "sphere";
+  }
+  return "unknown";
+}
+
+const char* RobotModel::JointKindName(JointKind k) noexcept {
+  switch (k) {
+    case JointKind::kFixed: return "fixed";
+    case JointKind::kRevolute: return "revolute";
+    case JointKind::kContinuous: return "continuous";
+    case JointKind::kPrismatic: return "prismatic";
+    case JointKind::kFloating: return "floating";
+    case JointKind::kPlanar: return "planar";
+    case JointKind::kUnknown: return "unknown";
+  }
+  return "unknown";
+}
+
+Status RobotModel::Load(const std::string& urdf_path, const std::string& base_frame) {
+  std::string xml;
+  {
+    std::ifstream in(urdf_path, std::ios::binary);
+    if (!in) return Status::Error(StatusCode::kNotFound, "urdf {}: cannot open it", urdf_path);
+    std::ostringstream text;
+    if (in.peek() != std::char_traits<char>::eof()) text << in.rdbuf();  // empty: parse error
+    if (in.bad() || text.bad()) {
+      return Status::Error(StatusCode::kIoError, "urdf {}: cannot read it", urdf_path);
+    }
+    xml = text.str();
+  }
+  return LoadFromString(xml, base_frame, urdf_path);
+}
+
+Status RobotModel::LoadFromString(const std::string& urdf_xml, const std::string& base_frame,
+                                  const std::string& source) {
+  links_.clear();
+  index_.clear();
+  base_ = -1;
+  source_ = source;
+  base_frame_ = base_frame;
+
+  urdf::ModelInterfaceSharedPtr model;
+  std::string reason;
+  try {
+    CaptureConsole capture;
+    model = urdf::parseURDF(urdf_xml);
+    reason = capture.first_error();
+  } catch (const std::exception& e) {
+    model.reset();
+    reason = e.what();
+  }
+  if (!model) {
+    if (reason.empty()) reason = "not a valid URDF";
+    return Status::Error(StatusCode::kCorrupt, "urdf {}: urdfdom cannot parse it: {}", source,
+                         reason);
+  }
+
+  Status err;
+  try {
+    links_.reserve(model->links_.size());
+    for (const auto& [name, link] : model->links_) {
+      if (!link) continue;
+      index_.emplace(name, static_cast<int>(links_.size()));
+      Link l;
+      l.name = name;
+      std::vector<urdf::CollisionSharedPtr> collisions = link->collision_array;
+      if (collisions.empty() && link->collision) collisions.push_back(link->collision);
+      for (const urdf::CollisionSharedPtr& c : collisions) {
+        if (!c || !c->geometry) continue;
+        Geometry g;
+        if (!ToIsometry(c->origin, &g.T_link_collision)) {
+          err = Status::Error(StatusCode::kInvalidArgument,
+                              "urdf {}: link '{}': non-finite collision origin", source, name);
+          break;
+        }
+        switch (c->geometry->type) {
+          case urdf::Geometry::BOX: {
+            const auto* b = static_cast<const urdf::Box*>(c->geometry.get());
+            g.kind = Geometry::Kind::kBox;
+            g.size = Eigen::Vector3d(b->dim.x, b->dim.y, b->dim.z);
+            break;
+          }
+          case urdf::Geometry::CYLINDER: {
+            const auto* b = static_cast<const urdf::Cylinder*>(c->geometry.get());
+            g.kind = Geometry::Kind::kCylinder;
+            g.size = Eigen::Vector3d(b->radius, b->length, 0.0);
+            break;
+          }
+          case urdf::Geometry::SPHERE: {
+            const auto* b = static_cast<const urdf::Sphere*>(c->geometry.get());
+            g.kind = Geometry::Kind::kSphere;
+            g.size = Eigen::Vector3d(b->radius, 0.0, 0.0);
+            break;
+          }
+          case urdf::Geometry::MESH:
+            g.kind = Geometry::Kind::kMesh;
+            break;
+        }
+        l.collisions.push_back(g);
+      }
+      if (!err.ok()) break;
+      links_.push_back(std::move(l));
+    }
+    for (const auto& [name, joint] : model->joints_) {
+      if (!err.ok()) break;
+      if (!joint) continue;
+      const auto child = index_.find(joint->child_link_name);
+      const auto parent = index_.find(joint->parent_link_name);
+      if (child == index_.end() || parent == index_.end()) {
+        err = Status::Error(StatusCode::kCorrupt, "urdf {}: joint '{}' names a missing link",
+                            source, name);
+        break;
+      }
+      Link& l = links_[static_cast<std::size_t>(child->second)];
+      if (l.parent >= 0) {
+        err = Status::Error(StatusCode::kCorrupt, "urdf {}: link '{}' has two parent joints",
+                            source, l.name);
+        break;
+      }
+      l.parent = parent->second;
+      l.joint = name;
+      switch (joint->type) {
+        case urdf::Joint::FIXED: l.joint_kind = JointKind::kFixed; break;
+        case urdf::Joint::REVOLUTE: l.joint_kind = JointKind::kRevolute; break;
+        case urdf::Joint::CONTINUOUS: l.joint_kind = JointKind::kContinuous; break;
+        case urdf::Joint::PRISMATIC: l.joint_kind = JointKind::kPrismatic; break;
+        case urdf::Joint::FLOATING: l.joint_kind = JointKind::kFloating; break;
+        case urdf::Joint::PLANAR: l.joint_kind = JointKind::kPlanar; break;
+        default: l.joint_kind = JointKind::kUnknown; break;
+      }
+      if (!ToIsometry(joint->parent_to_joint_origin_transform, &l.T_parent_link)) {
+        err = Status::Error(StatusCode::kInvalidArgument, "urdf {}: joint '{}': non-finite origin",
+                            source, name);
+        break;
+      }
+    }
+  } catch (const std::bad_alloc&) {
+    err = Status::Error(StatusCode::kUnavailable, "urdf {}: out of memory", source);
+  }
+  if (err.ok()) {
+    const auto b = index_.find(base_frame);
+    if (b == index_.end()) {
+      err = Status::Error(StatusCode::kNotFound, "urdf {}: no link '{}' (the base frame)", source,
+                          base_frame);
+    } else {
+      base_ = b->second;
+    }
+  }
+  if (!err.ok()) {
+    links_.clear();
+    index_.clear();
+    base_ = -1;
+  }
+  return err;
+}
+
+std::vector<int> RobotModel::ChainToRoot(int index) const {
+  std::vector<int> chain;
+  // A tree has no chain longer than the link count; the bound also stops a (rejected) cycle.
+  for (int i = index; i >= 0 && chain.size() <= links_.size();
+       i = links_[static_cast<std::size_t>(i)].parent) {
+    chain.push_back(i);
+  }
+  return chain;
+}
+
+Status RobotModel::TBaseLink(const std::string& link, Eigen::Isometry3d* T_base_link) const {
+  if (!loaded()) {
+    return Status::Error(StatusCode::kInternal, "robot model: TBaseLink before Load");
+  }
+  const auto it = index_.find(link);
+  if (it == index_.end()) {
+    return Status::Error(StatusCode::kNotFound, "urdf {}: no link '{}'", source_, link);
+  }
+  const std::vector<int> up_link = ChainToRoot(it->second);
+  const std::vector<int> up_base = ChainToRoot(base_);
+  if (up_link.size() > links_.size() || up_base.size() > links_.size()) {
+    return Status::Error(StatusCode::kCorrupt, "urdf {}: the joints form a cycle", source_);
+  }
+  // The lowest common ancestor: walk both chains from the root while they agree.
+  auto a = up_link.rbegin();
+  auto b = up_base.rbegin();
+  if (*a != *b) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "urdf {}: link '{}' is not connected to '{}'", source_, link, base_frame_);
+  }
+  while (std::next(a) != up_link.rend() && std::next(b) != up_base.rend() &&
+         *std::next(a) == *std::next(b)) {
+    ++a;
+    ++b;
+  }
+  const int lca = *a;
+  // T_lca_x for x = link and x = base, each checked to be fixed joints only.
+  auto compose = [this, lca](const std::vector<int>& chain, Eigen::Isometry3d* T_lca_x,
+                             const std::string& what) -> Status {
+    *T_lca_x = Eigen::Isometry3d::Identity();
+    for (int i : chain) {  // from x upwards
+      if (i == lca) break;
+      const Link& l = links_[static_cast<std::size_t>(i)];
+      if (l.joint_kind != JointKind::kFixed) {
+        return Status::Error(StatusCode::kInvalidArgument,
+                             "urdf {}: joint '{}' ({}) between link '{}' and '{}' is not fixed: "
+                             "only rigidly attached links can be used",
+                             source_, l.joint, JointKindName(l.joint_kind), what, base_frame_);
+      }
+      *T_lca_x = l.T_parent_link * *T_lca_x;
+    }
+    return Status::Ok();
+  };
+  Eigen::Isometry3d T_lca_link, T_lca_base;
+  VOXTRAV_RETURN_IF_ERROR(compose(up_link, &T_lca_link, link));
+  VOXTRAV_RETURN_IF_ERROR(compose(up_base, &T_lca_base, link));
+  *T_base_link = T_lca_base.inverse() * T_lca_link;
+  return Status::Ok();
+}
+
+Status RobotModel::SelfFilterBodies(double padding_m, SelfFilterBodySet* out) const {
+  if (!loaded()) {
+    return Status::Error(StatusCode::kInternal, "robot model: SelfFilterBodies before Load");
+  }
+  if (!FiniteNonNegative(padding_m)) {
+    return Status::Error(StatusCode::kInvalidArgument, "self filter: padding must be >= 0, got {}",
+                         padding_m);
+  }
+  out->bodies.clear();
+  out->meshes_skipped = 0;
+  out->warning.clear();
+  // base's fixed-joint component: flood over fixed joints in both directions.
+  const std::size_t n = links_.size();
+  std::vector<char> in_component(n, 0);
+  in_component[static_cast<std::size_t>(base_)] = 1;
+  for (bool grew = true; grew;) {
+    grew = false;
+    for (std::size_t i = 0; i < n; ++i) {
+      const Link& l = links_[i];
+      if (l.parent < 0 || l.joint_kind != JointKind::kFixed) continue;
+      char& p = in_component[static_cast<std::size_t>(l.parent)];
+      if (in_component[i] != p) {
+        in_component[i] = p = 1;
+        grew = true;
+      }
+    }
+  }
+  std::string mesh_links;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!in_component[i]) continue;
+    const Link& l = links_[i];
+    if (l.collisions.empty()) continue;
+    Eigen::Isometry3d T_base_link;
+    VOXTRAV_RETURN_IF_ERROR(TBaseLink(l.name, &T_base_link));
+    for (const Geometry& g : l.collisions) {
+      if (g.kind == Geometry::Kind::kMesh) {
+        ++out->meshes_skipped;
+        if (mesh_links.find("'" + l.name + "'") == std::string::npos) {
+          mesh_links += (mesh_links.empty() ? "'" : ", '") + l.name + "'";
+        }
+        continue;
+      }
+      if (!g.size.allFinite() || (g.size.array() < 0.0).any()) {
+        return Status::Error(StatusCode::kInvalidArgument,
+                             "urdf {}: link '{}': collision size must be finite and >= 0",
+                             source_, l.name);
+      }
+      CollisionBody b;
+      b.link = l.name;
+      b.T_base_collision = T_base_link * g.T_link_collision;
+      switch (g.kind) {
+        case Geometry::Kind::kBox:
+          b.shape = BodyShape::kBox;
+          b.half_size = 0.5 * g.size + Eigen::Vector3d::Constant(padding_m);
+          break;
+        case Geometry::Kind::kCylinder:
+          b.shape = BodyShape::kCylinder;
+          b.half_size = Eigen::Vector3d(g.size.x() + padding_m, 0.0, 0.5 * g.size.y() + padding_m);
+          break;
+        case Geometry::Kind::kSphere:
+        case Geometry::Kind::kMesh:
+          b.shape = BodyShape::kSphere;
+          b.half_size = Eigen::Vector3d(g.size.x() + padding_m, 0.0, 0.0);
+          break;
+      }
+      out->bodies.push_back(std::move(b));
+    }
+  }
+  if (out->meshes_skipped > 0) {
+    out->warning = "urdf " + source_ + ": " + std::to_string(out->meshes_skipped) +
+                   " mesh collision bodies skipped (links " + mesh_links +
+                   "): the self filter does not cover them";
+  }
+  return Status::Ok();
+}
+
+Status SelfFilter::Plan(const std::vector<CollisionBody>& bodies) {
+  bodies_.clear();
+  lo_.setConstant(1.0f);
+  hi_.setConstant(-1.0f);
+  try {
+    bodies_.reserve(bodies.size());
+  } catch (const std::bad_alloc&) {
+    return Status::Error(StatusCode::kUnavailable, "self filter: out of memory");
+  }
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  Eigen::Vector3f lo = Eigen::Vector3f::Constant(kInf), hi = Eigen::Vector3f::Constant(-kInf);
+  for (std::size_t i = 0; i < bodies.size(); ++i) {
+    const CollisionBody& in = bodies[i];
+    if (!in.T_base_collision.matrix().allFinite() || !in.half_size.allFinite() ||
+        (in.half_size.array() < 0.0).any()) {
+      bodies_.clear();
+      return Status::Error(StatusCode::kInvalidArgument,
+                           "self filter: body {} (link '{}'): non-finite pose or bad size", i,
+                           in.link);
+    }
+    Body b;
+    b.shape = in.shape;
+    b.R_collision_base = in.T_base_collision.linear().transpose().cast<float>();
+    b.c_base = in.T_base_collision.translation().cast<float>();
+    b.half = in.half_size.cast<float>();
+    // Extent of the body along each base axis, about c_base (for the common AABB).
+    Eigen::Vector3f extent;
+    switch (in.shape) {
+      case BodyShape::kBox:
+        b.bound_sq = b.half.squaredNorm();
+        extent = in.T_base_collision.linear().cwiseAbs().cast<float>() * b.half;
+        break;
+      case BodyShape::kCylinder: {
+        const float r = b.half.x(), h = b.half.z();
+        b.half.y() = r * r;
+        b.bound_sq = r * r + h * h;
+        // A disc of radius r perpendicular to axis a spans r * sqrt(1 - a_k^2) along base axis k.
+        const Eigen::Vector3f a = in.T_base_collision.linear().col(2).cast<float>();
+        for (int k = 0; k < 3; ++k) {
+          extent[k] = std::fabs(a[k]) * h + r * std::sqrt(std::max(0.0f, 1.0f - a[k] * a[k]));
+        }
+        break;
+      }
+      case BodyShape::kSphere:
+      default:
+        b.shape = BodyShape::kSphere;
+        b.bound_sq = b.half.x() * b.half.x();
+        extent = Eigen::Vector3f::Constant(b.half.x());
+        break;
+    }
+    // Float rounding must never turn a point on the surface into "outside" of the rejects: widen
+    // them by a relative epsilon (the exact test decides).
+    b.bound_sq *= 1.0f + 1e-5f;
+    extent += Eigen::Vector3f::Constant(1e-5f * (1.0f + std::sqrt(b.bound_sq)));
+    lo = lo.cwiseMin(b.c_base - extent);
+    hi = hi.cwiseMax(b.c_base + extent);
+    bodies_.push_back(b);
+  }
+  if (!bodies_.empty()) {
+    lo_ = lo;
+    hi_ = hi;
+  }
+  return Status::Ok();
+}
+
+bool SelfFilter::ContainsSlow(const Eigen::Vector3f& p_base) const noexcept {
+  for (const Body& b : bodies_) {
+    const Eigen::Vector3f d = p_base - b.c_base;
+    const float d2 = d.squaredNorm();
+    if (d2 > b.bound_sq) continue;
+    switch (b.shape) {
+      case BodyShape::kSphere:
+        if (d2 <= b.half.x() * b.half.x()) return true;
+        break;
+      case BodyShape::kBox: {
+        const Eigen::Vector3f l = b.R_collision_base * d;
+        if (std::fabs(l.x()) <= b.half.x() && std::fabs(l.y()) <= b.half.y() &&
+            std::fabs(l.z()) <= b.half.z()) {
+          return true;
+        }
+        break;
+      }
+      case BodyShape::kCylinder: {
+        const Eigen::Vector3f l = b.R_collision_base * d;
+        if (l.x() * l.x() + l.y() * l.y() <= b.half.y() && std::fabs(l.z()) <= b.half.z()) {
+          return true;
+        }
+        break;
+      }
+    }
+  }
+  return false;
+}
+
+}  // namespace voxtrav::input
