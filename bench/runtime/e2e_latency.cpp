@@ -33,16 +33,14 @@
 #include <thread>
 #include <vector>
 
-#include "nav_msgs/msg/OdometryPubSubTypes.h"
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "voxtrav/kernels/dispatch.hpp"
 #include "voxtrav/runtime/dds/participant.hpp"
-#include "voxtrav/runtime/dds/publisher.hpp"
 #include "voxtrav/runtime/dds/subscriber.hpp"
 #include "voxtrav/runtime/pipeline/pipeline.hpp"
 #include "voxtrav/sim/demo_scene.hpp"
 #include "voxtrav/sim/lidar.hpp"
-#include "voxtrav/sim/pointcloud2.hpp"
+#include "voxtrav/sim/publish.hpp"
 #include "voxtrav/sim/scene.hpp"
 #include "voxtrav/sim/trajectory.hpp"
 #include "voxtrav/weights_format/model_file.hpp"
@@ -51,8 +49,6 @@ namespace {
 
 using voxtrav::Status;
 namespace vd = voxtrav::dds;
-using CloudPub = vd::Publisher<sensor_msgs::msg::PointCloud2PubSubType>;
-using OdomPub = vd::Publisher<nav_msgs::msg::OdometryPubSubType>;
 using CloudSub = vd::Subscriber<sensor_msgs::msg::PointCloud2PubSubType>;
 
 double Percentile(std::vector<double> v, double q) {
@@ -74,15 +70,10 @@ double ThreadCpuSeconds() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
-void SetStamp(std::int64_t ns, builtin_interfaces::msg::Time* t) {
-  t->sec(static_cast<std::int32_t>(ns / 1000000000));
-  t->nanosec(static_cast<std::uint32_t>(ns % 1000000000));
-}
-
-// The simulator of voxtrav-lidar-sim, one ray-casting thread, on its own participant.
+// The simulator of voxtrav-lidar-sim (voxtrav/sim/publish.hpp), one ray-casting thread, on its
+// own participant.
 struct Simulator {
   Status Init(int domain, double rate) {
-    rate_hz = rate;
     VOXTRAV_RETURN_IF_ERROR(voxtrav::sim::MakeDemoScene(&scene));
     voxtrav::sim::TrajectoryConfig tc;
     VOXTRAV_RETURN_IF_ERROR(voxtrav::sim::Trajectory::Create(voxtrav::sim::DemoPath(), *scene.ground(),
@@ -91,63 +82,30 @@ struct Simulator {
     po.name = "bench-sim";
     po.domain_id = domain;
     VOXTRAV_RETURN_IF_ERROR(vd::Participant::Create(po, &participant));
-    mounts[0] = voxtrav::sim::FrontLidarMount();
-    mounts[1] = voxtrav::sim::BackLidarMount();
-    const char* topics[2] = {"/lidar/front/points", "/lidar/back/points"};
-    for (int s = 0; s < 2; ++s) {
-      mounts[s].pattern.rate_hz = rate;
-      VOXTRAV_RETURN_IF_ERROR(sweeps[s].Allocate(mounts[s].pattern));
-      VOXTRAV_RETURN_IF_ERROR(CloudPub::Create(*participant, topics[s], vd::QosKind::kSensorData, &pubs[s]));
-    }
-    return OdomPub::Create(*participant, "/odom", vd::QosKind::kSensorData, &odom_pub);
+    voxtrav::sim::SweepPublisherConfig pc;
+    pc.rate_hz = rate;
+    return voxtrav::sim::SweepPublisher::Create(
+        *participant, scene, trajectory,
+        {{voxtrav::sim::FrontLidarMount(), "/lidar/front/points"},
+         {voxtrav::sim::BackLidarMount(), "/lidar/back/points"}},
+        pc, &publisher);
   }
 
   // Publishes until `stop`; records the end stamps of the sweeps published in [from_ns, to_ns).
   void Run(const std::atomic<bool>& stop, std::int64_t from_ns, std::int64_t to_ns) {
-    const std::int64_t period = static_cast<std::int64_t>(1e9 / rate_hz);
-    const std::int64_t start_stamp = vd::WallClockNs();
-    const auto start = std::chrono::steady_clock::now();
-    nav_msgs::msg::Odometry odom;
-    odom.header().frame_id("odom");
-    odom.child_frame_id("base");
-    for (std::uint64_t k = 0; !stop.load(); ++k) {
-      const double t0 = static_cast<double>(k) / rate_hz;
-      const std::int64_t stamp = start_stamp + static_cast<std::int64_t>(k) * period;
-      for (int s = 0; s < 2; ++s) {
-        if (!voxtrav::sim::SimulateSweep(scene, trajectory, mounts[s], t0, 1, &sweeps[s]).ok()) return;
-        const double offset = static_cast<double>(stamp) * 1e-9 - t0;
-        for (auto& p : sweeps[s].points) p.timestamp += offset;
-        sweeps[s].t_start = static_cast<double>(stamp) * 1e-9;
-        if (!voxtrav::sim::PackPointCloud2(sweeps[s], mounts[s].frame_id, msgs[s]).ok()) return;
-      }
-      std::this_thread::sleep_until(start + std::chrono::nanoseconds(static_cast<std::int64_t>(k + 1) * period));
-      for (int s = 0; s < 2; ++s) pubs[s]->Write(msgs[s]);
-      const std::int64_t end = stamp + period;
-      const Eigen::Isometry3d T = trajectory.T_world_base(static_cast<double>(k + 1) / rate_hz);
-      const Eigen::Quaterniond q(T.rotation());
-      SetStamp(end, &odom.header().stamp());
-      odom.pose().pose().position().x(T.translation().x());
-      odom.pose().pose().position().y(T.translation().y());
-      odom.pose().pose().position().z(T.translation().z());
-      odom.pose().pose().orientation().x(q.x());
-      odom.pose().pose().orientation().y(q.y());
-      odom.pose().pose().orientation().z(q.z());
-      odom.pose().pose().orientation().w(q.w());
-      odom_pub->Write(odom);
-      if (end >= from_ns && end < to_ns) sent.push_back(end);
+    voxtrav::sim::SweepCycle cycle;
+    while (!stop.load()) {
+      if (!publisher->PublishNext(stop, &cycle).ok() || cycle.stopped) return;
+      if (cycle.end_stamp_ns >= from_ns && cycle.end_stamp_ns < to_ns) sent.push_back(cycle.end_stamp_ns);
       cpu_s = ThreadCpuSeconds();
     }
   }
 
-  double rate_hz = 10.0;
   voxtrav::sim::Scene scene;
   voxtrav::sim::Trajectory trajectory;
-  voxtrav::sim::LidarMount mounts[2];
-  voxtrav::sim::SweepOutput sweeps[2];
-  sensor_msgs::msg::PointCloud2 msgs[2];
+  // Declared before the publisher, which holds writers of it (destroyed in reverse order).
   std::unique_ptr<vd::Participant> participant;
-  std::unique_ptr<CloudPub> pubs[2];
-  std::unique_ptr<OdomPub> odom_pub;
+  std::unique_ptr<voxtrav::sim::SweepPublisher> publisher;
   std::vector<std::int64_t> sent;
   std::atomic<double> cpu_s{0.0};
 };

@@ -12,6 +12,53 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
+// `ground` low-passed with a separable Gaussian of standard deviation sigma_m (metres) on its own
+// grid, truncated at 3 sigma and renormalised; samples beyond the border repeat the border vertex
+// (the clamping HeightAt applies outside the grid). Allocates.
+Status SmoothGround(const Heightfield& ground, double sigma_m, Heightfield* out) {
+  const int nx = ground.nx(), ny = ground.ny();
+  const double sigma_cells = sigma_m / ground.spacing();
+  const int radius = static_cast<int>(std::ceil(3.0 * sigma_cells));
+  if (radius > 500) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "trajectory: ground smoothing {} m spans {} grid cells (at most 500)",
+                         sigma_m, radius);
+  }
+  std::vector<double> w(static_cast<std::size_t>(2 * radius + 1));
+  double sum = 0.0;
+  for (int i = -radius; i <= radius; ++i) {
+    const double v = std::exp(-0.5 * (i * i) / (sigma_cells * sigma_cells));
+    w[static_cast<std::size_t>(i + radius)] = v;
+    sum += v;
+  }
+  for (double& v : w) v /= sum;
+  const auto at = [nx](int ix, int iy) {
+    return static_cast<std::size_t>(iy) * static_cast<std::size_t>(nx) + static_cast<std::size_t>(ix);
+  };
+  std::vector<double> along_x(static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny));
+  for (int iy = 0; iy < ny; ++iy) {
+    for (int ix = 0; ix < nx; ++ix) {
+      double h = 0.0;
+      for (int k = -radius; k <= radius; ++k) {
+        h += w[static_cast<std::size_t>(k + radius)] * ground.vertex(std::clamp(ix + k, 0, nx - 1), iy);
+      }
+      along_x[at(ix, iy)] = h;
+    }
+  }
+  std::vector<double> smoothed(along_x.size());
+  for (int iy = 0; iy < ny; ++iy) {
+    for (int ix = 0; ix < nx; ++ix) {
+      double h = 0.0;
+      for (int k = -radius; k <= radius; ++k) {
+        h += w[static_cast<std::size_t>(k + radius)] * along_x[at(ix, std::clamp(iy + k, 0, ny - 1))];
+      }
+      smoothed[at(ix, iy)] = h;
+    }
+  }
+  return Heightfield::Create(ground.x0(), ground.y0(), ground.spacing(), nx, ny,
+                             std::move(smoothed), out);
+}
+
 }  // namespace
 
 Status Trajectory::Create(const std::vector<Eigen::Vector2d>& waypoints_world,
@@ -24,11 +71,13 @@ Status Trajectory::Create(const std::vector<Eigen::Vector2d>& waypoints_world,
   }
   if (!(config.speed_mps >= 0.0) || !std::isfinite(config.speed_mps) ||
       !(config.turn_radius_m > 0.0) || !std::isfinite(config.turn_radius_m) ||
-      !std::isfinite(config.base_height_m)) {
+      !std::isfinite(config.base_height_m) || !(config.ground_smoothing_m >= 0.0) ||
+      !std::isfinite(config.ground_smoothing_m)) {
     return Status::Error(StatusCode::kInvalidArgument,
-                         "trajectory: need speed >= 0, turn radius > 0 and a finite base height "
-                         "(got {}, {}, {})",
-                         config.speed_mps, config.turn_radius_m, config.base_height_m);
+                         "trajectory: need speed >= 0, turn radius > 0, a finite base height and "
+                         "ground smoothing >= 0 (got {}, {}, {}, {})",
+                         config.speed_mps, config.turn_radius_m, config.base_height_m,
+                         config.ground_smoothing_m);
   }
   std::vector<Eigen::Vector2d> dir(n);
   std::vector<double> len(n);
@@ -72,7 +121,11 @@ Status Trajectory::Create(const std::vector<Eigen::Vector2d>& waypoints_world,
 
   Trajectory t;
   t.config_ = config;
-  t.ground_ = ground;
+  if (config.ground_smoothing_m > 0.0 && !ground.empty()) {
+    VOXTRAV_RETURN_IF_ERROR(SmoothGround(ground, config.ground_smoothing_m, &t.ground_));
+  } else {
+    t.ground_ = ground;
+  }
   double s = 0.0;
   double heading = std::atan2(dir[0].y(), dir[0].x());
   for (std::size_t i = 0; i < n; ++i) {

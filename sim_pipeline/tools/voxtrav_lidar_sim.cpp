@@ -1,5 +1,6 @@
-// voxtrav-lidar-sim: a simulated robot with two RS-BPearl-like LiDAR domes walking the demo loop,
-// published over DDS as a real robot's drivers would.
+// voxtrav-lidar-sim: a simulated robot with two RS-BPearl-like LiDAR domes walking the demo loop
+// (default) or a loop through a generated training terrain (--terrain SEED), published over DDS as
+// a real robot's drivers would.
 //
 // Published (ROS 2 names; QoS: sensor data, best effort keep-last 5):
 //   /lidar/front/points, /lidar/back/points  sensor_msgs/PointCloud2, RoboSense XYZIRT layout,
@@ -9,13 +10,21 @@
 //   /odom                                    nav_msgs/Odometry odom -> base, twist in base
 //   /tf                                      tf2_msgs/TFMessage: odom -> base, base -> lidar_front,
 //                                            base -> lidar_back
+// The scene's world frame is `odom`.
 //
-// Timing theory: sweep k covers trajectory time [k / rate, (k + 1) / rate) and is stamped with
-// start_stamp + k / rate (system clock, as ROS 2 drivers stamp). Like a real driver, a sweep is
-// published only once it is complete, at wall time start + (k + 1) / rate; odometry and /tf are
-// published at the same moment, stamped with that end time, so a subscriber holds poses bracketing
-// every sweep it has received. If simulating a cycle takes longer than 1 / rate, the cycle is
-// counted as an overrun and the next one starts at once (the stamps stay on the sweep grid).
+// Timing theory (voxtrav/sim/publish.hpp): sweep k covers trajectory time [k / rate, (k + 1) /
+// rate) and is stamped with start_stamp + k / rate (system clock, as ROS 2 drivers stamp). Like a
+// real driver, a sweep is published only once it is complete, at wall time start + (k + 1) / rate;
+// odometry and /tf are published at the same moment, stamped with that end time, so a subscriber
+// holds poses bracketing every sweep it has received. If simulating a cycle takes longer than
+// 1 / rate, the cycle is counted as an overrun and the next one starts at once (the stamps stay on
+// the sweep grid).
+//
+// Scenes:
+//   default          the built-in demo scene (voxtrav/sim/demo_scene.hpp) and its loop, 1 m/s
+//   --terrain SEED   labels::GenerateTerrain's patch for SEED (--terrain-size, --terrain-mode),
+//                    walked on a loop with a cleared corridor at 0.5 m/s, the base 0.5 m above
+//                    the smoothed ground (voxtrav/sim/terrain_walk.hpp)
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -23,92 +32,34 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <cmath>
 #include <csignal>
 #include <cstdint>
+#include <cstdio>
 #include <memory>
 #include <string>
-#include <thread>
 #include <vector>
 
-#include "nav_msgs/msg/OdometryPubSubTypes.h"
-#include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
-#include "tf2_msgs/msg/TFMessagePubSubTypes.h"
 #include "voxtrav/runtime/dds/participant.hpp"
-#include "voxtrav/runtime/dds/publisher.hpp"
 #include "voxtrav/sim/demo_scene.hpp"
 #include "voxtrav/sim/lidar.hpp"
-#include "voxtrav/sim/pointcloud2.hpp"
+#include "voxtrav/sim/publish.hpp"
 #include "voxtrav/sim/scene.hpp"
+#include "voxtrav/sim/terrain_walk.hpp"
 #include "voxtrav/sim/trajectory.hpp"
 
 namespace {
 
 using voxtrav::Status;
-using CloudPublisher = voxtrav::dds::Publisher<sensor_msgs::msg::PointCloud2PubSubType>;
-using OdomPublisher = voxtrav::dds::Publisher<nav_msgs::msg::OdometryPubSubType>;
-using TfPublisher = voxtrav::dds::Publisher<tf2_msgs::msg::TFMessagePubSubType>;
-
-constexpr const char* kOdomFrame = "odom";
-constexpr const char* kBaseFrame = "base";
 
 std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop.store(true); }
-
-void SetStamp(std::int64_t ns, builtin_interfaces::msg::Time* t) {
-  t->sec(static_cast<std::int32_t>(ns / 1000000000));
-  t->nanosec(static_cast<std::uint32_t>(ns % 1000000000));
-}
-
-void SetPose(const Eigen::Isometry3d& T, geometry_msgs::msg::Pose* pose) {
-  const Eigen::Quaterniond q(T.rotation());
-  pose->position().x(T.translation().x());
-  pose->position().y(T.translation().y());
-  pose->position().z(T.translation().z());
-  pose->orientation().x(q.x());
-  pose->orientation().y(q.y());
-  pose->orientation().z(q.z());
-  pose->orientation().w(q.w());
-}
-
-geometry_msgs::msg::TransformStamped Transform(const Eigen::Isometry3d& T_parent_child,
-                                               const std::string& parent,
-                                               const std::string& child, std::int64_t stamp_ns) {
-  geometry_msgs::msg::TransformStamped t;
-  SetStamp(stamp_ns, &t.header().stamp());
-  t.header().frame_id(parent);
-  t.child_frame_id(child);
-  const Eigen::Quaterniond q(T_parent_child.rotation());
-  t.transform().translation().x(T_parent_child.translation().x());
-  t.transform().translation().y(T_parent_child.translation().y());
-  t.transform().translation().z(T_parent_child.translation().z());
-  t.transform().rotation().x(q.x());
-  t.transform().rotation().y(q.y());
-  t.transform().rotation().z(q.z());
-  t.transform().rotation().w(q.w());
-  return t;
-}
-
-struct Sensor {
-  voxtrav::sim::LidarMount mount;
-  std::string topic;
-  voxtrav::sim::SweepOutput sweep;
-  sensor_msgs::msg::PointCloud2 msg;
-  std::unique_ptr<CloudPublisher> publisher;
-};
-
-std::int64_t SystemNowNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{
       "voxtrav-lidar-sim: two simulated RS-BPearl-like LiDARs and odometry of a robot walking the "
-      "built-in demo scene, published over DDS with ROS 2 names and types"};
+      "built-in demo scene or a generated terrain, published over DDS with ROS 2 names and types"};
   double duration_s = 0.0;
   std::uint64_t max_sweeps = 0;
   double rate_hz = 10.0;
@@ -124,10 +75,15 @@ int main(int argc, char** argv) {
   int domain = -1;
   bool json = false;
   double wait_s = 0.0;
+  std::uint64_t terrain_seed = 0;
+  voxtrav::sim::TerrainWalkConfig walk_config;
+  double terrain_size_m = walk_config.terrain.size_x;
+  std::string terrain_mode = "smooth";
   app.add_option("--duration", duration_s, "seconds to run (0: until Ctrl-C)");
   app.add_option("--count", max_sweeps, "exit after this many sweeps per sensor (0: no limit)");
   app.add_option("--rate", rate_hz, "sweeps per second per sensor")->capture_default_str();
-  app.add_option("--speed", speed_mps, "robot speed along the demo loop, m/s")->capture_default_str();
+  app.add_option("--speed", speed_mps,
+                 "robot speed along the loop, m/s (default 1 on the demo scene, 0.5 on a terrain)");
   app.add_option("--seed", seed, "noise and dropout seed")->capture_default_str();
   app.add_option("--threads", threads, "ray-casting threads per sweep")->capture_default_str();
   app.add_option("--sensors", sensors, "front,back | front | back")->capture_default_str();
@@ -140,7 +96,21 @@ int main(int argc, char** argv) {
   app.add_option("--wait-for-subscribers", wait_s,
                  "seconds to wait for a subscriber on every cloud topic before the first sweep");
   app.add_flag("--json", json, "one JSON object per second instead of text");
+  CLI::Option* terrain_opt =
+      app.add_option("--terrain", terrain_seed,
+                     "walk a generated training terrain (voxtrav-sim terrain's generator) with "
+                     "this seed instead of the demo scene");
+  app.add_option("--terrain-size", terrain_size_m, "--terrain: square patch edge, metres")
+      ->capture_default_str()
+      ->check(CLI::Range(12.0, 200.0))
+      ->needs(terrain_opt);
+  app.add_option("--terrain-mode", terrain_mode, "--terrain: ground smooth | stepped")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"smooth", "stepped"}))
+      ->needs(terrain_opt);
   CLI11_PARSE(app, argc, argv);
+  const bool on_terrain = terrain_opt->count() > 0;
+  if (on_terrain && app.count("--speed") == 0) speed_mps = walk_config.trajectory.speed_mps;
 
   if (!(rate_hz > 0.0 && rate_hz <= 100.0)) {
     spdlog::error("--rate must be in (0, 100] Hz, not {}", rate_hz);
@@ -165,96 +135,85 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  // Load: scene, path, sensors.
-  voxtrav::sim::Scene scene;
-  if (const Status s = voxtrav::sim::MakeDemoScene(&scene); !s.ok()) {
-    spdlog::error("demo scene: {}", s.message());
-    return 1;
-  }
-  voxtrav::sim::TrajectoryConfig trajectory_config;
-  trajectory_config.speed_mps = speed_mps;
-  voxtrav::sim::Trajectory trajectory;
-  if (const Status s = voxtrav::sim::Trajectory::Create(voxtrav::sim::DemoPath(), *scene.ground(),
-                                                        trajectory_config, &trajectory);
-      !s.ok()) {
-    spdlog::error("demo path: {}", s.message());
-    return 1;
-  }
-
-  // Declared before the rig: the sensors' publishers hold writers of this participant, so they
-  // must be destroyed first (members and locals are destroyed in reverse order).
-  std::unique_ptr<voxtrav::dds::Participant> participant;
-  std::vector<std::unique_ptr<Sensor>> rig;
-  for (const char* name : {"front", "back"}) {
-    if (sensors.find(name) == std::string::npos) continue;
-    auto sensor = std::make_unique<Sensor>();
-    sensor->mount = std::string(name) == "front" ? voxtrav::sim::FrontLidarMount()
-                                                 : voxtrav::sim::BackLidarMount();
-    sensor->mount.pattern.rate_hz = rate_hz;
-    sensor->topic = std::string(name) == "front" ? front_topic : back_topic;
-    if (const Status s = voxtrav::sim::ValidatePattern(sensor->mount.pattern); !s.ok()) {
-      spdlog::error("{} lidar: {}", name, s.message());
-      return 2;
-    }
-    // Plan: buffers sized once; packing an empty sweep-sized message reserves its data.
-    if (const Status s = sensor->sweep.Allocate(sensor->mount.pattern); !s.ok()) {
-      spdlog::error("{} lidar: {}", name, s.message());
+  // Load: scene and path (world frame = odom).
+  voxtrav::sim::Scene demo_scene;
+  voxtrav::sim::Trajectory demo_trajectory;
+  voxtrav::sim::TerrainWalk walk;
+  std::string scene_name = "demo scene";
+  if (on_terrain) {
+    walk_config.terrain.size_x = walk_config.terrain.size_y = terrain_size_m;
+    walk_config.terrain.ground_mode = terrain_mode == "stepped"
+                                          ? voxtrav::sim::labels::GroundMode::kStepped
+                                          : voxtrav::sim::labels::GroundMode::kSmooth;
+    walk_config.trajectory.speed_mps = speed_mps;
+    if (const Status s = voxtrav::sim::MakeTerrainWalk(walk_config, terrain_seed, &walk); !s.ok()) {
+      spdlog::error("terrain {}: {}", terrain_seed, s.message());
       return 1;
     }
-    rig.push_back(std::move(sensor));
+    scene_name = fmt::format("terrain seed {} ({:.0f} m, {}, {} objects, {} cleared from the path)",
+                             terrain_seed, terrain_size_m, terrain_mode, walk.terrain.objects.size(),
+                             walk.objects_removed);
+  } else {
+    if (const Status s = voxtrav::sim::MakeDemoScene(&demo_scene); !s.ok()) {
+      spdlog::error("demo scene: {}", s.message());
+      return 1;
+    }
+    voxtrav::sim::TrajectoryConfig trajectory_config;
+    trajectory_config.speed_mps = speed_mps;
+    if (const Status s = voxtrav::sim::Trajectory::Create(
+            voxtrav::sim::DemoPath(), *demo_scene.ground(), trajectory_config, &demo_trajectory);
+        !s.ok()) {
+      spdlog::error("demo path: {}", s.message());
+      return 1;
+    }
   }
-  if (rig.empty()) {
+  const voxtrav::sim::Scene& scene = on_terrain ? walk.scene : demo_scene;
+  const voxtrav::sim::Trajectory& trajectory = on_terrain ? walk.trajectory : demo_trajectory;
+
+  std::vector<voxtrav::sim::SimulatedLidar> lidars;
+  if (sensors.find("front") != std::string::npos) {
+    lidars.push_back({voxtrav::sim::FrontLidarMount(), front_topic});
+  }
+  if (sensors.find("back") != std::string::npos) {
+    lidars.push_back({voxtrav::sim::BackLidarMount(), back_topic});
+  }
+  if (lidars.empty()) {
     spdlog::error("--sensors must name front and/or back, not '{}'", sensors);
     return 2;
   }
+  voxtrav::sim::SweepPublisherConfig publish_config;
+  publish_config.rate_hz = rate_hz;
+  publish_config.seed = seed;
+  publish_config.threads = threads;
+  publish_config.odom_topic = odom_topic;
+  publish_config.tf_topic = tf_topic;
 
+  // Declared before the publisher: it holds writers of this participant, so it must be destroyed
+  // first (locals are destroyed in reverse order).
+  std::unique_ptr<voxtrav::dds::Participant> participant;
   if (const Status s = voxtrav::dds::Participant::Create(options, &participant); !s.ok()) {
     spdlog::error("{}", s.message());
     return 1;
   }
-  for (auto& sensor : rig) {
-    if (const Status s = CloudPublisher::Create(*participant, sensor->topic,
-                                                voxtrav::dds::QosKind::kSensorData,
-                                                &sensor->publisher);
-        !s.ok()) {
-      spdlog::error("{}", s.message());
-      return 1;
-    }
-  }
-  std::unique_ptr<OdomPublisher> odom_pub;
-  std::unique_ptr<TfPublisher> tf_pub;
-  if (const Status s = OdomPublisher::Create(*participant, odom_topic,
-                                             voxtrav::dds::QosKind::kSensorData, &odom_pub);
+  std::unique_ptr<voxtrav::sim::SweepPublisher> publisher;
+  if (const Status s = voxtrav::sim::SweepPublisher::Create(*participant, scene, trajectory,
+                                                            std::move(lidars), publish_config,
+                                                            &publisher);
       !s.ok()) {
     spdlog::error("{}", s.message());
-    return 1;
-  }
-  if (const Status s = TfPublisher::Create(*participant, tf_topic,
-                                           voxtrav::dds::QosKind::kSensorData, &tf_pub);
-      !s.ok()) {
-    spdlog::error("{}", s.message());
-    return 1;
+    return s.code() == voxtrav::StatusCode::kInvalidArgument ? 2 : 1;
   }
   if (wait_s > 0.0) {
-    for (auto& sensor : rig) {
-      if (!sensor->publisher->WaitForMatched(
-              1, std::chrono::milliseconds(static_cast<std::int64_t>(wait_s * 1000.0)))) {
-        spdlog::warn("no subscriber on {} after {:.1f} s; publishing anyway", sensor->topic, wait_s);
-      }
+    for (const std::string& topic : publisher->WaitForCloudReaders(
+             1, std::chrono::milliseconds(static_cast<std::int64_t>(wait_s * 1000.0)))) {
+      spdlog::warn("no subscriber on {} after {:.1f} s; publishing anyway", topic, wait_s);
     }
   }
-  spdlog::info("voxtrav-lidar-sim: {} sensor(s) x {} rays at {:.1f} Hz, speed {:.2f} m/s, loop "
-               "{:.1f} m, {} ray-casting thread(s)",
-               rig.size(), rig.front()->mount.pattern.rays_per_sweep(), rate_hz, speed_mps,
-               trajectory.loop_length(), threads);
+  spdlog::info("voxtrav-lidar-sim: {}; {} sensor(s) x {} rays at {:.1f} Hz, speed {:.2f} m/s, "
+               "loop {:.1f} m, {} ray-casting thread(s)",
+               scene_name, publisher->sensor_count(), publisher->mount(0).pattern.rays_per_sweep(),
+               rate_hz, speed_mps, trajectory.loop_length(), threads);
 
-  nav_msgs::msg::Odometry odom;
-  odom.header().frame_id(kOdomFrame);
-  odom.child_frame_id(kBaseFrame);
-  tf2_msgs::msg::TFMessage tf;
-
-  const std::int64_t period_ns = static_cast<std::int64_t>(std::llround(1e9 / rate_hz));
-  const std::int64_t start_stamp_ns = SystemNowNs();
   const auto start_wall = std::chrono::steady_clock::now();
   auto report_wall = start_wall;
   std::uint64_t sweeps = 0;
@@ -264,74 +223,15 @@ int main(int argc, char** argv) {
   double window_sim_ms_max = 0.0;
   while (!g_stop.load()) {
     if (max_sweeps != 0 && sweeps >= max_sweeps) break;
-    const double t_start = static_cast<double>(sweeps) / rate_hz;  // trajectory time, s
-    const std::int64_t stamp_ns = start_stamp_ns + static_cast<std::int64_t>(sweeps) * period_ns;
-    const auto sim_begin = std::chrono::steady_clock::now();
-    for (auto& sensor : rig) {
-      // The simulator's absolute-time field carries the ROS stamp: trajectory time + offset.
-      const double t_abs = static_cast<double>(stamp_ns) * 1e-9;
-      Status s = threads > 1
-                     ? voxtrav::sim::SimulateSweepParallel(scene, trajectory, sensor->mount,
-                                                           t_start, seed, threads, &sensor->sweep)
-                     : voxtrav::sim::SimulateSweep(scene, trajectory, sensor->mount, t_start, seed,
-                                                   &sensor->sweep);
-      if (!s.ok()) {
-        spdlog::error("{} sweep: {}", sensor->mount.name, s.message());
-        return 1;
-      }
-      // Shift the sweep's times from trajectory time to ROS (system clock) time.
-      const double offset = t_abs - t_start;
-      for (auto& p : sensor->sweep.points) p.timestamp += offset;
-      sensor->sweep.t_start = t_abs;
-      s = voxtrav::sim::PackPointCloud2(sensor->sweep, sensor->mount.frame_id, sensor->msg);
-      if (!s.ok()) {
-        spdlog::error("{} pack: {}", sensor->mount.name, s.message());
-        return 1;
-      }
-      window_returns += sensor->sweep.returns;
+    voxtrav::sim::SweepCycle cycle;
+    if (const Status s = publisher->PublishNext(g_stop, &cycle); !s.ok()) {
+      spdlog::error("{}", s.message());
+      return 1;
     }
-    const double sim_ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - sim_begin)
-            .count();
-    window_sim_ms_max = std::max(window_sim_ms_max, sim_ms);
-
-    // The sweep is complete at its end time: wait for it on the wall clock, then publish.
-    const auto due = start_wall + std::chrono::nanoseconds(
-                                      static_cast<std::int64_t>(sweeps + 1) * period_ns);
-    if (std::chrono::steady_clock::now() > due) {
-      ++overruns;
-    } else {
-      while (!g_stop.load() && std::chrono::steady_clock::now() < due) {
-        std::this_thread::sleep_until(std::min(due, std::chrono::steady_clock::now() +
-                                                        std::chrono::milliseconds(50)));
-      }
-    }
-    if (g_stop.load()) break;
-    for (auto& sensor : rig) sensor->publisher->Write(sensor->msg);
-
-    const double t_end = static_cast<double>(sweeps + 1) / rate_hz;
-    const std::int64_t end_stamp_ns = stamp_ns + period_ns;
-    const Eigen::Isometry3d T_odom_base = trajectory.T_world_base(t_end);
-    const Eigen::Matrix3d R_base_odom = T_odom_base.rotation().transpose();
-    SetStamp(end_stamp_ns, &odom.header().stamp());
-    SetPose(T_odom_base, &odom.pose().pose());
-    const Eigen::Vector3d v_base = R_base_odom * trajectory.LinearVelocityWorld(t_end);
-    const Eigen::Vector3d w_base = R_base_odom * trajectory.AngularVelocityWorld(t_end);
-    odom.twist().twist().linear().x(v_base.x());
-    odom.twist().twist().linear().y(v_base.y());
-    odom.twist().twist().linear().z(v_base.z());
-    odom.twist().twist().angular().x(w_base.x());
-    odom.twist().twist().angular().y(w_base.y());
-    odom.twist().twist().angular().z(w_base.z());
-    odom_pub->Write(odom);
-
-    tf.transforms().clear();
-    tf.transforms().push_back(Transform(T_odom_base, kOdomFrame, kBaseFrame, end_stamp_ns));
-    for (const auto& sensor : rig) {
-      tf.transforms().push_back(Transform(sensor->mount.T_base_sensor, kBaseFrame,
-                                          sensor->mount.frame_id, end_stamp_ns));
-    }
-    tf_pub->Write(tf);
+    if (cycle.stopped) break;
+    overruns += cycle.overrun ? 1 : 0;
+    window_returns += cycle.returns;
+    window_sim_ms_max = std::max(window_sim_ms_max, cycle.sim_ms);
 
     ++sweeps;
     ++window_sweeps;
@@ -341,20 +241,21 @@ int main(int argc, char** argv) {
     const bool done = (duration_s > 0.0 && elapsed_s >= duration_s) ||
                       (max_sweeps != 0 && sweeps >= max_sweeps);
     if (window_s >= 1.0 || done) {
-      const auto& p = T_odom_base.translation();
+      const auto& p = cycle.T_odom_base.translation();
       const double points_per_sweep =
-          static_cast<double>(window_returns) / static_cast<double>(window_sweeps * rig.size());
+          static_cast<double>(window_returns) /
+          static_cast<double>(window_sweeps * publisher->sensor_count());
       if (json) {
         fmt::print("{{\"tool\":\"voxtrav-lidar-sim\",\"sweeps\":{},\"rate_hz\":{:.2f},"
                    "\"returns_per_sweep\":{:.0f},\"sim_ms_max\":{:.2f},\"overruns\":{},"
                    "\"matched\":{},\"x\":{:.2f},\"y\":{:.2f},\"z\":{:.2f}}}\n",
                    sweeps, window_sweeps / window_s, points_per_sweep, window_sim_ms_max, overruns,
-                   rig.front()->publisher->matched(), p.x(), p.y(), p.z());
+                   publisher->cloud_matched(0), p.x(), p.y(), p.z());
       } else {
         fmt::print("lidar-sim: {} sweeps  {:.2f} Hz  {:.0f} returns/sweep  sim {:.1f} ms max  "
                    "overruns {}  subscribers {}  base ({:.2f}, {:.2f}, {:.2f})\n",
                    sweeps, window_sweeps / window_s, points_per_sweep, window_sim_ms_max, overruns,
-                   rig.front()->publisher->matched(), p.x(), p.y(), p.z());
+                   publisher->cloud_matched(0), p.x(), p.y(), p.z());
       }
       std::fflush(stdout);
       report_wall = now;

@@ -38,15 +38,13 @@
 #include <vector>
 
 #include "diagnostic_msgs/msg/DiagnosticArrayPubSubTypes.h"
-#include "nav_msgs/msg/OdometryPubSubTypes.h"
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "voxtrav/runtime/dds/participant.hpp"
-#include "voxtrav/runtime/dds/publisher.hpp"
 #include "voxtrav/runtime/dds/subscriber.hpp"
 #include "voxtrav/runtime/pipeline/pipeline.hpp"
 #include "voxtrav/sim/demo_scene.hpp"
 #include "voxtrav/sim/lidar.hpp"
-#include "voxtrav/sim/pointcloud2.hpp"
+#include "voxtrav/sim/publish.hpp"
 #include "voxtrav/sim/scene.hpp"
 #include "voxtrav/sim/trajectory.hpp"
 #include "voxtrav/weights_format/model_file.hpp"
@@ -56,21 +54,10 @@ namespace {
 using voxtrav::Status;
 namespace vd = voxtrav::dds;
 namespace vp = voxtrav::pipeline;
-using CloudPub = vd::Publisher<sensor_msgs::msg::PointCloud2PubSubType>;
-using OdomPub = vd::Publisher<nav_msgs::msg::OdometryPubSubType>;
 using CloudSub = vd::Subscriber<sensor_msgs::msg::PointCloud2PubSubType>;
 using DiagSub = vd::Subscriber<diagnostic_msgs::msg::DiagnosticArrayPubSubType>;
 
 constexpr double kMiB = 1048576.0;
-
-void SetStamp(std::int64_t ns, builtin_interfaces::msg::Time* t) {
-  t->sec(static_cast<std::int32_t>(ns / 1000000000));
-  t->nanosec(static_cast<std::uint32_t>(ns % 1000000000));
-}
-
-std::int64_t StampNs(const builtin_interfaces::msg::Time& t) {
-  return static_cast<std::int64_t>(t.sec()) * 1000000000LL + t.nanosec();
-}
 
 double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
@@ -98,10 +85,10 @@ double HeapInUseBytes() {
 #endif
 }
 
-// voxtrav-lidar-sim's two domes and odometry, published from one thread (as e2e_latency).
+// voxtrav-lidar-sim's two domes and odometry (voxtrav/sim/publish.hpp), published from one
+// thread (as e2e_latency); sweep k uses noise seed k + 1.
 struct Simulator {
   Status Init(int domain, double rate, int beams, int azimuth_steps) {
-    rate_hz = rate;
     VOXTRAV_RETURN_IF_ERROR(voxtrav::sim::MakeDemoScene(&scene));
     VOXTRAV_RETURN_IF_ERROR(voxtrav::sim::Trajectory::Create(
         voxtrav::sim::DemoPath(), *scene.ground(), voxtrav::sim::TrajectoryConfig{}, &trajectory));
@@ -109,76 +96,43 @@ struct Simulator {
     po.name = "soak-sim";
     po.domain_id = domain;
     VOXTRAV_RETURN_IF_ERROR(vd::Participant::Create(po, &participant));
-    mounts[0] = voxtrav::sim::FrontLidarMount();
-    mounts[1] = voxtrav::sim::BackLidarMount();
-    const char* topics[2] = {"/lidar/front/points", "/lidar/back/points"};
-    for (int s = 0; s < 2; ++s) {
-      mounts[s].pattern.rate_hz = rate;
-      mounts[s].pattern.beams = beams;
-      mounts[s].pattern.azimuth_steps = azimuth_steps;
-      VOXTRAV_RETURN_IF_ERROR(sweeps[s].Allocate(mounts[s].pattern));
-      VOXTRAV_RETURN_IF_ERROR(
-          CloudPub::Create(*participant, topics[s], vd::QosKind::kSensorData, &pubs[s]));
+    std::vector<voxtrav::sim::SimulatedLidar> lidars{
+        {voxtrav::sim::FrontLidarMount(), "/lidar/front/points"},
+        {voxtrav::sim::BackLidarMount(), "/lidar/back/points"}};
+    for (auto& lidar : lidars) {
+      lidar.mount.pattern.beams = beams;
+      lidar.mount.pattern.azimuth_steps = azimuth_steps;
     }
-    return OdomPub::Create(*participant, "/odom", vd::QosKind::kSensorData, &odom_pub);
+    voxtrav::sim::SweepPublisherConfig pc;
+    pc.rate_hz = rate;
+    pc.seed = 1;
+    pc.new_seed_per_sweep = true;
+    return voxtrav::sim::SweepPublisher::Create(*participant, scene, trajectory, std::move(lidars),
+                                                pc, &publisher);
   }
 
   // Publishes one sweep per period until `stop`; sent[] gets every sweep's end stamp.
   void Run(const std::atomic<bool>& stop) {
-    const std::int64_t period = static_cast<std::int64_t>(1e9 / rate_hz);
-    const std::int64_t start_stamp = vd::WallClockNs();
-    const auto start = std::chrono::steady_clock::now();
-    nav_msgs::msg::Odometry odom;
-    odom.header().frame_id("odom");
-    odom.child_frame_id("base");
-    for (std::uint64_t k = 0; !stop.load(); ++k) {
-      const double t0 = static_cast<double>(k) / rate_hz;
-      const std::int64_t stamp = start_stamp + static_cast<std::int64_t>(k) * period;
-      for (int s = 0; s < 2; ++s) {
-        if (!voxtrav::sim::SimulateSweep(scene, trajectory, mounts[s], t0, k + 1, &sweeps[s]).ok()) {
-          failed.store(true);
-          return;
-        }
-        const double offset = static_cast<double>(stamp) * 1e-9 - t0;
-        for (auto& p : sweeps[s].points) p.timestamp += offset;
-        sweeps[s].t_start = static_cast<double>(stamp) * 1e-9;
-        if (!voxtrav::sim::PackPointCloud2(sweeps[s], mounts[s].frame_id, msgs[s]).ok()) {
-          failed.store(true);
-          return;
-        }
+    voxtrav::sim::SweepCycle cycle;
+    while (!stop.load()) {
+      if (!publisher->PublishNext(stop, &cycle).ok()) {
+        failed.store(true);
+        return;
       }
-      std::this_thread::sleep_until(start + std::chrono::nanoseconds(static_cast<std::int64_t>(k + 1) * period));
-      const std::int64_t written = vd::WallClockNs();
-      for (int s = 0; s < 2; ++s) pubs[s]->Write(msgs[s]);
-      const std::int64_t end = stamp + period;
-      const Eigen::Isometry3d T = trajectory.T_world_base(static_cast<double>(k + 1) / rate_hz);
-      const Eigen::Quaterniond q(T.rotation());
-      SetStamp(end, &odom.header().stamp());
-      odom.pose().pose().position().x(T.translation().x());
-      odom.pose().pose().position().y(T.translation().y());
-      odom.pose().pose().position().z(T.translation().z());
-      odom.pose().pose().orientation().x(q.x());
-      odom.pose().pose().orientation().y(q.y());
-      odom.pose().pose().orientation().z(q.z());
-      odom.pose().pose().orientation().w(q.w());
-      odom_pub->Write(odom);
+      if (cycle.stopped) return;
       if (sent.size() < sent.capacity()) {
-        sent.push_back(end);
-        sent_wall.push_back(written);
+        sent.push_back(cycle.end_stamp_ns);
+        sent_wall.push_back(cycle.written_wall_ns);
       }
-      published.store(k + 1);
+      published.store(cycle.index + 1);
     }
   }
 
-  double rate_hz = 10.0;
   voxtrav::sim::Scene scene;
   voxtrav::sim::Trajectory trajectory;
-  voxtrav::sim::LidarMount mounts[2];
-  voxtrav::sim::SweepOutput sweeps[2];
-  sensor_msgs::msg::PointCloud2 msgs[2];
+  // Declared before the publisher, which holds writers of it (destroyed in reverse order).
   std::unique_ptr<vd::Participant> participant;
-  std::unique_ptr<CloudPub> pubs[2];
-  std::unique_ptr<OdomPub> odom_pub;
+  std::unique_ptr<voxtrav::sim::SweepPublisher> publisher;
   // Per sweep: its end stamp and when it was written (later than the stamp when this thread was
   // starved of CPU). Reserved before Run; read after the thread is joined.
   std::vector<std::int64_t> sent;
@@ -273,8 +227,8 @@ void RunSoak(const SoakParams& p) {
   // Discovery: every writer has its reader before the first sweep.
   const auto matched_by = std::chrono::steady_clock::now() + std::chrono::seconds(15);
   auto matched = [&] {
-    return sim->pubs[0]->matched() >= 1 && sim->pubs[1]->matched() >= 1 &&
-           sim->odom_pub->matched() >= 1 && risk_sub->matched() >= 1 && diag_sub->matched() >= 1;
+    return sim->publisher->min_matched() >= 1 && risk_sub->matched() >= 1 &&
+           diag_sub->matched() >= 1;
   };
   while (!matched() && std::chrono::steady_clock::now() < matched_by) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -298,7 +252,7 @@ void RunSoak(const SoakParams& p) {
     risk_sub->WaitForData(std::chrono::milliseconds(20));
     while (auto* smp = risk_sub->Acquire()) {
       ++risk_samples;
-      const std::int64_t stamp = StampNs(smp->msg.header().stamp());
+      const std::int64_t stamp = voxtrav::sim::StampNs(smp->msg.header().stamp());
       if (stamp >= from && stamp < to) received.emplace_back(stamp, smp->receive_time_ns);
     }
     TakeDiagnostics(diag_sub.get(), &diag);

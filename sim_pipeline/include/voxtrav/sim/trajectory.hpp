@@ -8,15 +8,20 @@
 //
 // Pose: T_world_base(t) maps points from the base frame (x forward, y left, z up; origin at the
 // base centre) to the world frame. The base stays level (no roll / pitch); its height is
-//   z = ground.HeightAt(x, y) + base_height_m.
+//   z = G.HeightAt(x, y) + base_height_m,
+// where G is the ground as given, or, with ground_smoothing_m = sigma > 0, a copy of it low-passed
+// with a Gaussian of standard deviation sigma (metres): the base then follows the terrain's shape
+// at the scale of the robot's footprint (smooth over step edges) instead of every vertex. The
+// vertical velocity uses the gradient of the same G.
 // The arc length travelled is s = speed * t, wrapped into [0, loop length), so the motion repeats
 // with period loop_length() / speed. speed == 0 gives a static base at the start of the path.
 //
 // Time: t is in seconds (any real value; negative times wrap as well). All queries are
 // deterministic pure functions of t.
 //
-// Ownership: owns a copy of the ground heightfield. Thread-safety: const calls may run
-// concurrently. Create() allocates; the queries do not allocate and run bounded loops.
+// Ownership: owns a copy of the ground heightfield (smoothed, when configured). Thread-safety:
+// const calls may run concurrently. Create() allocates; the queries do not allocate and run
+// bounded loops.
 #pragma once
 
 #include <Eigen/Core>
@@ -33,6 +38,9 @@ struct TrajectoryConfig {
   double speed_mps = 1.0;       // along the path, m/s (>= 0)
   double base_height_m = 0.5;   // base origin above the ground, m
   double turn_radius_m = 1.0;   // corner rounding radius, m (> 0)
+  // Gaussian low-pass (standard deviation, m, >= 0) of the ground the base height follows;
+  // 0: the ground as given. Applied once in Create() on the ground's own grid.
+  double ground_smoothing_m = 0.0;
 };
 
 class Trajectory {
@@ -40,7 +48,8 @@ class Trajectory {
   Trajectory() = default;
 
   // Needs >= 2 waypoints, consecutive ones (cyclically) at least 1 cm apart, finite values.
-  // `ground` may be empty (flat ground at z = 0).
+  // `ground` may be empty (flat ground at z = 0). ground_smoothing_m may span at most 500 grid
+  // spacings (3 sigma).
   static Status Create(const std::vector<Eigen::Vector2d>& waypoints_world,
                        const Heightfield& ground, const TrajectoryConfig& config, Trajectory* out);
 
@@ -58,6 +67,8 @@ class Trajectory {
   // Seconds per loop; +inf for a static trajectory.
   double period() const noexcept;
   const TrajectoryConfig& config() const noexcept { return config_; }
+  // The ground the base height follows (the smoothed copy when ground_smoothing_m > 0).
+  const Heightfield& height_reference() const noexcept { return ground_; }
 
  private:
   // One piece of the rounded path: a straight segment (curvature 0) or a circular arc.

@@ -1,0 +1,309 @@
+// Publishing simulated LiDAR sweeps and odometry over DDS the way a robot's drivers do. Shared by
+// voxtrav-lidar-sim, bench/runtime/e2e_latency.cpp and tests/runtime/pipeline/pipeline_soak_test.cpp.
+//
+// Sweep clock: sweep k covers trajectory time [k / rate, (k + 1) / rate) s and is stamped
+// start_stamp + k * period (system clock, ns since the Unix epoch, as ROS 2 drivers stamp); the
+// per-point `timestamp` fields carry the same clock (trajectory time + (start_stamp in s)). Like a
+// real driver, a sweep is published only once complete, at wall time start + (k + 1) * period;
+// the odometry (and /tf, if configured) follow at once, stamped with that end time, so a
+// subscriber holds poses bracketing every sweep it has received. If simulating a cycle takes
+// longer than one period the cycle counts as an overrun and is published at once (the stamps stay
+// on the sweep grid).
+//
+// Frames: the trajectory's world frame is the odometry frame. Odometry = T_odom_base at the
+// sweep's end, twist (linear and angular) in the base frame; /tf = odom -> base (T_odom_base) and
+// base -> <sensor frame> (the mounts' T_base_sensor) for every sensor.
+//
+// Ownership: a SweepPublisher holds DataWriters of the participant it was created on and reads the
+// scene and trajectory it was given: all three must outlive it (destroy it first).
+// Allocation: Create() allocates (sweep buffers sized, cloud messages packed once so their data is
+// reserved, /tf frame names set). PublishNext() does not allocate with threads == 1; with more,
+// each sweep starts threads (SimulateSweepParallel), which allocates.
+// Thread-safety: one thread drives a SweepPublisher.
+//
+// Header-only: it needs voxtrav::runtime (DDS) as well as voxtrav::sim_pipeline, which does not
+// depend on the runtime; every user links both.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include "builtin_interfaces/msg/Time.h"
+#include "geometry_msgs/msg/Pose.h"
+#include "geometry_msgs/msg/Quaternion.h"
+#include "geometry_msgs/msg/Transform.h"
+#include "nav_msgs/msg/OdometryPubSubTypes.h"
+#include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
+#include "tf2_msgs/msg/TFMessagePubSubTypes.h"
+#include "voxtrav/common/status.hpp"
+#include "voxtrav/runtime/dds/participant.hpp"
+#include "voxtrav/runtime/dds/publisher.hpp"
+#include "voxtrav/sim/lidar.hpp"
+#include "voxtrav/sim/pointcloud2.hpp"
+#include "voxtrav/sim/scene.hpp"
+#include "voxtrav/sim/trajectory.hpp"
+
+namespace voxtrav::sim {
+
+// ROS time from ns since the Unix epoch (ns >= 0). Does not allocate.
+inline void SetStamp(std::int64_t stamp_ns, builtin_interfaces::msg::Time* out) noexcept {
+  out->sec(static_cast<std::int32_t>(stamp_ns / 1000000000));
+  out->nanosec(static_cast<std::uint32_t>(stamp_ns % 1000000000));
+}
+
+inline std::int64_t StampNs(const builtin_interfaces::msg::Time& t) noexcept {
+  return static_cast<std::int64_t>(t.sec()) * 1000000000LL + t.nanosec();
+}
+
+// Sets the x, y, z of a message with those three setters (Point, Vector3). Does not allocate.
+template <typename XyzMessage>
+void SetXyz(const Eigen::Vector3d& v, XyzMessage* out) noexcept {
+  out->x(v.x());
+  out->y(v.y());
+  out->z(v.z());
+}
+
+inline void SetQuaternion(const Eigen::Quaterniond& q, geometry_msgs::msg::Quaternion* out) noexcept {
+  SetXyz(q.vec(), out);
+  out->w(q.w());
+}
+
+// pose = T_parent_child (position of the child's origin and its orientation in the parent).
+inline void SetPose(const Eigen::Isometry3d& T_parent_child, geometry_msgs::msg::Pose* out) noexcept {
+  SetXyz(T_parent_child.translation(), &out->position());
+  SetQuaternion(Eigen::Quaterniond(T_parent_child.rotation()), &out->orientation());
+}
+
+inline void SetTransform(const Eigen::Isometry3d& T_parent_child,
+                         geometry_msgs::msg::Transform* out) noexcept {
+  SetXyz(T_parent_child.translation(), &out->translation());
+  SetQuaternion(Eigen::Quaterniond(T_parent_child.rotation()), &out->rotation());
+}
+
+struct SimulatedLidar {
+  LidarMount mount;   // pattern.rate_hz is overwritten with the publisher's rate
+  std::string topic;  // ROS topic of its PointCloud2, e.g. /lidar/front/points
+};
+
+struct SweepPublisherConfig {
+  double rate_hz = 10.0;            // sweeps per second per sensor, (0, 100]
+  std::uint64_t seed = 1;           // noise and dropout seed
+  bool new_seed_per_sweep = false;  // true: sweep k uses seed + k
+  int threads = 1;                  // ray-casting threads per sweep, 1..64 (> 1 allocates)
+  std::string odom_topic = "/odom";
+  std::string tf_topic;             // empty: no /tf
+  std::string odom_frame = "odom";
+  std::string base_frame = "base";
+};
+
+// What one PublishNext() did.
+struct SweepCycle {
+  std::uint64_t index = 0;            // k
+  std::int64_t stamp_ns = 0;          // the sweep's header stamp (its start)
+  std::int64_t end_stamp_ns = 0;      // its end: the odometry's and /tf's stamp
+  std::int64_t written_wall_ns = 0;   // system clock just before the clouds were written
+  double sim_ms = 0.0;                // simulating and packing every sensor, wall ms
+  bool overrun = false;               // simulation finished after the sweep's end time
+  bool stopped = false;               // `stop` was set while waiting: nothing published
+  std::size_t returns = 0;            // points with a return, over all sensors
+  Eigen::Isometry3d T_odom_base = Eigen::Isometry3d::Identity();  // at end_stamp_ns
+};
+
+class SweepPublisher {
+ public:
+  using CloudWriter = dds::Publisher<sensor_msgs::msg::PointCloud2PubSubType>;
+  using OdomWriter = dds::Publisher<nav_msgs::msg::OdometryPubSubType>;
+  using TfWriter = dds::Publisher<tf2_msgs::msg::TFMessagePubSubType>;
+
+  // Validates the patterns (at config.rate_hz), sizes the buffers and creates the writers
+  // (sensor-data QoS: best effort, keep last 5).
+  static Status Create(dds::Participant& participant, const Scene& scene,
+                       const Trajectory& trajectory, std::vector<SimulatedLidar> lidars,
+                       const SweepPublisherConfig& config, std::unique_ptr<SweepPublisher>* out) {
+    if (!(config.rate_hz > 0.0 && config.rate_hz <= 100.0) || config.threads < 1 ||
+        config.threads > 64 || lidars.empty()) {
+      return Status::Error(StatusCode::kInvalidArgument,
+                           "sweep publisher: need a rate in (0, 100] Hz, 1..64 threads and at least "
+                           "one sensor (got {} Hz, {}, {})",
+                           config.rate_hz, config.threads, lidars.size());
+    }
+    std::unique_ptr<SweepPublisher> p(new SweepPublisher(scene, trajectory, config));
+    for (SimulatedLidar& lidar : lidars) {
+      auto sensor = std::make_unique<Sensor>();
+      sensor->mount = std::move(lidar.mount);
+      sensor->mount.pattern.rate_hz = config.rate_hz;
+      VOXTRAV_RETURN_IF_ERROR(ValidatePattern(sensor->mount.pattern));
+      VOXTRAV_RETURN_IF_ERROR(sensor->sweep.Allocate(sensor->mount.pattern));
+      VOXTRAV_RETURN_IF_ERROR(
+          PackPointCloud2(sensor->sweep, sensor->mount.frame_id, sensor->msg));
+      VOXTRAV_RETURN_IF_ERROR(CloudWriter::Create(participant, lidar.topic,
+                                                  dds::QosKind::kSensorData, &sensor->writer));
+      p->sensors_.push_back(std::move(sensor));
+    }
+    VOXTRAV_RETURN_IF_ERROR(OdomWriter::Create(participant, config.odom_topic,
+                                               dds::QosKind::kSensorData, &p->odom_writer_));
+    p->odom_.header().frame_id(config.odom_frame);
+    p->odom_.child_frame_id(config.base_frame);
+    if (!config.tf_topic.empty()) {
+      VOXTRAV_RETURN_IF_ERROR(TfWriter::Create(participant, config.tf_topic,
+                                               dds::QosKind::kSensorData, &p->tf_writer_));
+      p->tf_.transforms().resize(1 + p->sensors_.size());
+      p->tf_.transforms()[0].header().frame_id(config.odom_frame);
+      p->tf_.transforms()[0].child_frame_id(config.base_frame);
+      for (std::size_t i = 0; i < p->sensors_.size(); ++i) {
+        geometry_msgs::msg::TransformStamped& t = p->tf_.transforms()[1 + i];
+        t.header().frame_id(config.base_frame);
+        t.child_frame_id(p->sensors_[i]->mount.frame_id);
+        SetTransform(p->sensors_[i]->mount.T_base_sensor, &t.transform());
+      }
+    }
+    *out = std::move(p);
+    return Status::Ok();
+  }
+
+  // One cycle: simulates and packs sweep k (k = 0 on the first call, which starts the clock),
+  // waits for its end on the wall clock (checking `stop` every 50 ms), then writes every cloud,
+  // the odometry and /tf. Fails if a sweep cannot be simulated or packed.
+  Status PublishNext(const std::atomic<bool>& stop, SweepCycle* cycle) {
+    if (next_ == 0) {
+      start_stamp_ns_ = SystemNowNs();
+      start_wall_ = std::chrono::steady_clock::now();
+    }
+    SweepCycle c;
+    c.index = next_;
+    const double rate = config_.rate_hz;
+    const double t_start = static_cast<double>(c.index) / rate;  // trajectory time, s
+    c.stamp_ns = start_stamp_ns_ + static_cast<std::int64_t>(c.index) * period_ns_;
+    c.end_stamp_ns = c.stamp_ns + period_ns_;
+    const std::uint64_t seed = config_.seed + (config_.new_seed_per_sweep ? c.index : 0);
+    const auto sim_begin = std::chrono::steady_clock::now();
+    for (auto& sensor : sensors_) {
+      Status s = config_.threads > 1
+                     ? SimulateSweepParallel(scene_, trajectory_, sensor->mount, t_start, seed,
+                                             config_.threads, &sensor->sweep)
+                     : SimulateSweep(scene_, trajectory_, sensor->mount, t_start, seed,
+                                     &sensor->sweep);
+      if (!s.ok()) return Status::Error(s.code(), "{} sweep: {}", sensor->mount.name, s.message());
+      // From trajectory time to ROS (system clock) time.
+      const double t_abs = static_cast<double>(c.stamp_ns) * 1e-9;
+      const double offset = t_abs - t_start;
+      for (LidarPoint& p : sensor->sweep.points) p.timestamp += offset;
+      sensor->sweep.t_start = t_abs;
+      s = PackPointCloud2(sensor->sweep, sensor->mount.frame_id, sensor->msg);
+      if (!s.ok()) return Status::Error(s.code(), "{} pack: {}", sensor->mount.name, s.message());
+      c.returns += sensor->sweep.returns;
+    }
+    c.sim_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() -
+                                                         sim_begin)
+                   .count();
+
+    const auto due = start_wall_ + std::chrono::nanoseconds(
+                                       static_cast<std::int64_t>(c.index + 1) * period_ns_);
+    if (std::chrono::steady_clock::now() > due) {
+      c.overrun = true;
+    } else {
+      while (!stop.load() && std::chrono::steady_clock::now() < due) {
+        std::this_thread::sleep_until(std::min(due, std::chrono::steady_clock::now() +
+                                                        std::chrono::milliseconds(50)));
+      }
+    }
+    if (stop.load()) {
+      c.stopped = true;
+      *cycle = c;
+      return Status::Ok();
+    }
+    c.written_wall_ns = SystemNowNs();
+    for (auto& sensor : sensors_) sensor->writer->Write(sensor->msg);
+
+    const double t_end = static_cast<double>(c.index + 1) / rate;
+    c.T_odom_base = trajectory_.T_world_base(t_end);
+    const Eigen::Matrix3d R_base_odom = c.T_odom_base.rotation().transpose();
+    const Eigen::Vector3d v_base = R_base_odom * trajectory_.LinearVelocityWorld(t_end);
+    const Eigen::Vector3d w_base = R_base_odom * trajectory_.AngularVelocityWorld(t_end);
+    SetStamp(c.end_stamp_ns, &odom_.header().stamp());
+    SetPose(c.T_odom_base, &odom_.pose().pose());
+    SetXyz(v_base, &odom_.twist().twist().linear());
+    SetXyz(w_base, &odom_.twist().twist().angular());
+    odom_writer_->Write(odom_);
+    if (tf_writer_ != nullptr) {
+      SetTransform(c.T_odom_base, &tf_.transforms()[0].transform());
+      for (auto& t : tf_.transforms()) SetStamp(c.end_stamp_ns, &t.header().stamp());
+      tf_writer_->Write(tf_);
+    }
+    ++next_;
+    *cycle = c;
+    return Status::Ok();
+  }
+
+  std::size_t sensor_count() const noexcept { return sensors_.size(); }
+  const LidarMount& mount(std::size_t i) const noexcept { return sensors_[i]->mount; }
+  // Readers matched on sensor i's cloud writer right now.
+  int cloud_matched(std::size_t i) const { return sensors_[i]->writer->matched(); }
+  // Fewest readers matched on any writer (clouds, odometry, /tf) right now.
+  int min_matched() const {
+    int m = odom_writer_->matched();
+    for (const auto& sensor : sensors_) m = std::min(m, sensor->writer->matched());
+    if (tf_writer_ != nullptr) m = std::min(m, tf_writer_->matched());
+    return m;
+  }
+  // Set-up: waits until every cloud writer has `count` readers or the timeout passed; returns
+  // the topics still without them (empty: all matched).
+  std::vector<std::string> WaitForCloudReaders(int count, std::chrono::milliseconds timeout) const {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    std::vector<std::string> missing;
+    for (const auto& sensor : sensors_) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+          deadline - std::chrono::steady_clock::now());
+      if (!sensor->writer->WaitForMatched(count, std::max(left, std::chrono::milliseconds(0)))) {
+        missing.push_back(sensor->writer->topic_name());
+      }
+    }
+    return missing;
+  }
+
+ private:
+  struct Sensor {
+    LidarMount mount;
+    SweepOutput sweep;
+    sensor_msgs::msg::PointCloud2 msg;
+    std::unique_ptr<CloudWriter> writer;
+  };
+
+  SweepPublisher(const Scene& scene, const Trajectory& trajectory, const SweepPublisherConfig& config)
+      : scene_(scene),
+        trajectory_(trajectory),
+        config_(config),
+        period_ns_(static_cast<std::int64_t>(std::llround(1e9 / config.rate_hz))) {}
+
+  static std::int64_t SystemNowNs() noexcept {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(
+               std::chrono::system_clock::now().time_since_epoch())
+        .count();
+  }
+
+  const Scene& scene_;
+  const Trajectory& trajectory_;
+  SweepPublisherConfig config_;
+  std::int64_t period_ns_;
+  std::vector<std::unique_ptr<Sensor>> sensors_;
+  std::unique_ptr<OdomWriter> odom_writer_;
+  std::unique_ptr<TfWriter> tf_writer_;
+  nav_msgs::msg::Odometry odom_;
+  tf2_msgs::msg::TFMessage tf_;
+  std::uint64_t next_ = 0;
+  std::int64_t start_stamp_ns_ = 0;
+  std::chrono::steady_clock::time_point start_wall_;
+};
+
+}  // namespace voxtrav::sim
