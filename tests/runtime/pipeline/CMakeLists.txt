@@ -27,6 +27,17 @@ if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav AND TARGET voxtrav-lidar-sim AND TARGE
                    $<TARGET_FILE:voxtrav-model> ${PROJECT_SOURCE_DIR}/runtime/config/voxtrav.yaml)
   set_tests_properties(runtime_pipeline_daemon_refuses_bad_inputs PROPERTIES TIMEOUT 60)
 endif()
+# The shipped model on the demo scene, three processes: the floor under the table traversable, the
+# tabletop not walkable (domain 72).
+if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav AND TARGET voxtrav-lidar-sim
+   AND TARGET voxtrav-risk-listener)
+  add_test(NAME runtime_pipeline_table_traversable
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/table_traversable_test.sh
+                   $<TARGET_FILE:voxtrav-lidar-sim> $<TARGET_FILE:voxtrav>
+                   $<TARGET_FILE:voxtrav-risk-listener> ${PROJECT_SOURCE_DIR}/models/voxtrav.vxw 72)
+  set_tests_properties(runtime_pipeline_table_traversable PROPERTIES TIMEOUT 90
+                       LABELS "dds;two_process")
+endif()
 
 # The Pipeline (every stage thread) in process over DDS with the LiDAR simulator at 10 Hz: drops,
 # latency percentiles, flat heap and RSS, consistent counters. One binary, three registrations:
