@@ -5,8 +5,9 @@
 //   simulator thread   two RS-BPearl-like domes (2 x 28,800 = 57,600 rays per sweep) on the robot
 //                      walking the demo scene, published as voxtrav-lidar-sim does: each sweep
 //                      once complete, then the odometry stamped with the sweep's end time
-//   voxtrav Pipeline   the daemon's library with the default configuration and a random model
-//                      (voxtrav-model generate's weights; decoder levels keep the encoder sets)
+//   voxtrav Pipeline   the daemon's library with the default configuration (fusion and island
+//                      removal on, both risk topics) and a random model (voxtrav-model generate's
+//                      weights; decoder levels keep the encoder sets) or, with --model, a trained one
 //   subscriber         /voxtrav/risk, reliable
 // Latency = risk map taken by the subscriber's WaitSet thread - the risk map's stamp (the sweep's
 // end pose, i.e. the moment the sweep is complete and published), wall clock. The first
@@ -14,7 +15,8 @@
 // risk map for them. cpu_percent = CPU time of the process minus the simulator thread, over wall
 // time (100 = one core). One JSON line per rate:
 //   {"bench":"e2e_latency","rate_hz":10,"sweeps":..,"risk_maps":..,"p50_ms":..,"p99_ms":..,
-//    "max_ms":..,"drops":..,"cpu_percent":..,"variant":..}
+//    "max_ms":..,"drops":..,"cpu_percent":..,"window_voxels":..,"output_voxels":..,"model":..,
+//    "variant":..}   (model: "random", or the trained file's mode, fp32 | int8)
 // Goal (issue 8) on the 2-core machine: p99 <= 25 ms with zero drops at 10 Hz.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -110,10 +112,11 @@ struct Simulator {
   std::atomic<double> cpu_s{0.0};
 };
 
-int RunRate(double rate, double seconds, double warmup, int domain, const std::string& model) {
+int RunRate(double rate, double seconds, double warmup, int domain, const std::string& model,
+            bool random_model) {
   voxtrav::pipeline::PipelineConfig cfg = voxtrav::pipeline::PipelineConfig::Defaults();
   cfg.model_path = model;
-  cfg.keep_encoder_sets = true;
+  cfg.keep_encoder_sets = random_model;
   cfg.dds_domain = domain;
   std::unique_ptr<voxtrav::pipeline::Pipeline> pipeline;
   Status s = voxtrav::pipeline::Pipeline::Create(cfg, &pipeline);
@@ -173,10 +176,13 @@ int RunRate(double rate, double seconds, double warmup, int domain, const std::s
       const double max_ms = latency_ms.empty() ? 0.0 : *std::max_element(latency_ms.begin(), latency_ms.end());
       fmt::print("{{\"bench\":\"e2e_latency\",\"rate_hz\":{:.0f},\"points_per_sweep\":57600,"
                  "\"sweeps\":{},\"risk_maps\":{},\"p50_ms\":{:.3f},\"p99_ms\":{:.3f},\"max_ms\":{:.3f},"
-                 "\"drops\":{},\"cpu_percent\":{:.1f},\"window_voxels\":{},\"variant\":\"{}\"}}\n",
+                 "\"drops\":{},\"cpu_percent\":{:.1f},\"window_voxels\":{},\"output_voxels\":{},"
+                 "\"model\":\"{}\",\"variant\":\"{}\"}}\n",
                  rate, sim->sent.size(), received.size(), Percentile(latency_ms, 0.5),
                  Percentile(latency_ms, 0.99), max_ms, drops, 100.0 * cpu / wall,
                  pipeline->counters().last_window_voxels.load(),
+                 pipeline->counters().last_output_voxels.load(),
+                 random_model ? "random" : pipeline->model().mode,
                  voxtrav::kernels::VariantName(voxtrav::kernels::ActiveVariant()));
       std::fflush(stdout);
     }
@@ -202,15 +208,24 @@ int main(int argc, char** argv) {
   app.add_option("--seconds", seconds, "measured seconds per rate")->capture_default_str();
   app.add_option("--warmup", warmup, "seconds excluded at the start of each rate")->capture_default_str();
   app.add_option("--domain", domain, "DDS domain")->capture_default_str();
+  std::string trained;
+  app.add_option("--model", trained,
+                 "a trained model file (e.g. models/voxtrav.vxw); default: a random model whose "
+                 "decoder keeps the encoder sets");
   CLI11_PARSE(app, argc, argv);
 
   // The pipeline's 1 Hz log lines would interleave with the JSON lines on stdout.
   spdlog::set_level(spdlog::level::warn);
   vd::Participant::SetIntraprocessDelivery(false);
-  const std::string model = fmt::format("/tmp/bench_e2e_latency_{}.vxw", static_cast<long>(getpid()));
-  voxtrav::weights::ModelWriter writer;
-  Status s = voxtrav::weights::GenerateRandomModel(voxtrav::weights::Architecture{}, 7, &writer);
-  if (s.ok()) s = writer.WriteFile(model);
+  const bool random_model = trained.empty();
+  const std::string model =
+      random_model ? fmt::format("/tmp/bench_e2e_latency_{}.vxw", static_cast<long>(getpid())) : trained;
+  Status s;
+  if (random_model) {
+    voxtrav::weights::ModelWriter writer;
+    s = voxtrav::weights::GenerateRandomModel(voxtrav::weights::Architecture{}, 7, &writer);
+    if (s.ok()) s = writer.WriteFile(model);
+  }
   if (!s.ok()) {
     fmt::print(stderr, "bench_e2e_latency: {}\n", s.message());
     return 1;
@@ -222,9 +237,9 @@ int main(int argc, char** argv) {
       rc = 2;
       break;
     }
-    rc = RunRate(r, seconds, warmup, domain, model);
+    rc = RunRate(r, seconds, warmup, domain, model, random_model);
     if (rc != 0) break;
   }
-  std::remove(model.c_str());
+  if (random_model) std::remove(model.c_str());
   return rc;
 }

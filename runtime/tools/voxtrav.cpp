@@ -1,20 +1,27 @@
 // voxtrav: the on-robot daemon. LiDAR clouds and odometry in over DDS, per-voxel risk out.
 //   voxtrav [--config FILE] [--model FILE] [--check-config] [--domain N] [--transport T]
-//           [--duration S] [--keep-encoder-sets]
+//           [--duration S] [--keep-encoder-sets] [--lock-memory]
 // Reads the YAML configuration (parsed by pipeline/config_yaml.hpp; default: the installed
 // share/voxtrav/voxtrav.yaml, else the source tree's runtime/config/voxtrav.yaml), loads and plans
 // everything (model, map, network, rings), then runs the pipeline
 // (runtime/include/voxtrav/runtime/pipeline/pipeline.hpp) until SIGINT/SIGTERM or --duration.
 // --check-config validates the file and the model and exits: 0 if the daemon would start, 1 with
 // the reason otherwise. A bad configuration or model file always stops the daemon before it
-// touches DDS, with a message naming the file and the field.
+// touches DDS, with a message naming the file and the field. --lock-memory locks every page of the
+// process in RAM once the pipeline runs (mlockall(MCL_CURRENT | MCL_FUTURE)): no page fault can
+// stall a stage; failing to lock is an error (exit 1) naming the reason and RLIMIT_MEMLOCK.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <sys/mman.h>
+#include <sys/resource.h>
+
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <csignal>
+#include <cstring>
 #include <fstream>
 #include <string>
 #include <thread>
@@ -99,6 +106,7 @@ int main(int argc, char** argv) {
   int domain = -2;
   std::string transport;
   double duration_s = 0.0;
+  bool lock_memory = false;
   app.add_option("--config", config_path, "YAML configuration (default: the shipped voxtrav.yaml)");
   app.add_option("--model", model_path, "model file; overrides model.path");
   app.add_flag("--check-config", check_only,
@@ -109,6 +117,9 @@ int main(int argc, char** argv) {
   app.add_flag("--keep-encoder-sets", keep_encoder_sets,
                "random-weight models only (tests, benchmarks): decoder levels keep the encoder "
                "sets instead of pruning; overrides model.keep_encoder_sets");
+  app.add_flag("--lock-memory", lock_memory,
+               "lock all pages in RAM (mlockall) once running; needs CAP_IPC_LOCK or a large "
+               "enough RLIMIT_MEMLOCK (the systemd unit sets LimitMEMLOCK=infinity)");
   CLI11_PARSE(app, argc, argv);
 
   if (config_path.empty()) config_path = DefaultConfigPath();
@@ -147,6 +158,21 @@ int main(int argc, char** argv) {
   if (const Status s = pipeline->Start(); !s.ok()) {
     fmt::print(stderr, "voxtrav: {}\n", s.message());
     return 1;
+  }
+  if (lock_memory) {
+    // After Start: the pipeline's buffers, the DDS entities and every thread's stack exist, so
+    // MCL_CURRENT pins them; MCL_FUTURE pins whatever Fast DDS maps later.
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+      const int err = errno;
+      rlimit lim{};
+      getrlimit(RLIMIT_MEMLOCK, &lim);
+      fmt::print(stderr, "voxtrav: --lock-memory: mlockall failed: {} (RLIMIT_MEMLOCK {} bytes)\n",
+                 std::strerror(err),
+                 lim.rlim_cur == RLIM_INFINITY ? std::string("unlimited") : std::to_string(lim.rlim_cur));
+      pipeline->Stop();
+      return 1;
+    }
+    spdlog::info("voxtrav: memory locked (mlockall)");
   }
   spdlog::info("voxtrav: running ({} sensors, model {} ({}, {} x{}), risk on {}, diagnostics on {})",
                config.sensors.size(), model.path, model.mode, model.output_meaning,

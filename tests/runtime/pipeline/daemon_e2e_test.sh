@@ -4,7 +4,8 @@
 # /diagnostics. Asserts from echo's JSON reports that risk maps arrive at ~10 Hz as PointCloud2 in
 # the odom frame with fields x, y, z, risk (16-byte points, a plausible voxel count), young
 # (stamp = the sweep's newest pose), with nothing dropped; that diagnostics arrive at ~1 Hz at level
-# OK; and that the daemon logged its rates and stopped cleanly.
+# OK; that the daemon, started with --lock-memory, has its memory locked (VmLck in /proc); and that
+# it logged its rates and stopped cleanly.
 # Usage: daemon_e2e_test.sh LIDAR_SIM VOXTRAV ECHO VOXTRAV_MODEL DOMAIN
 set -euo pipefail
 sim="$1"; voxtrav="$2"; echo_bin="$3"; model_tool="$4"; domain="$5"
@@ -13,7 +14,7 @@ trap 'kill "${sim_pid:-}" "${vt_pid:-}" 2>/dev/null || true; rm -rf "$out"' EXIT
 "$model_tool" generate "$out/model.vxw" >/dev/null
 
 "$voxtrav" --model "$out/model.vxw" --keep-encoder-sets --domain "$domain" --duration 14 \
-  >"$out/voxtrav.log" 2>&1 &
+  --lock-memory >"$out/voxtrav.log" 2>&1 &
 vt_pid=$!
 "$sim" --domain "$domain" --duration 14 --json >"$out/sim.jsonl" 2>"$out/sim.err" &
 sim_pid=$!
@@ -23,6 +24,8 @@ p1=$!
 "$echo_bin" /diagnostics --domain "$domain" --json --period 4 --duration 9 --discovery-timeout 8 \
   >"$out/diag.jsonl" 2>"$out/diag.err" &
 p2=$!
+sleep 4
+locked_kb=$(awk '/^VmLck:/ {print $2}' "/proc/$vt_pid/status" 2>/dev/null || echo 0)
 status=0
 for p in $p1 $p2; do wait "$p" || status=1; done
 vt_rc=0
@@ -35,6 +38,8 @@ for f in risk.jsonl risk.err diag.jsonl diag.err voxtrav.log sim.jsonl sim.err; 
 done
 [[ $status -eq 0 ]] || { echo "FAIL: an echo process found nothing"; exit 1; }
 [[ $vt_rc -eq 0 ]] || { echo "FAIL: voxtrav exited with $vt_rc"; exit 1; }
+echo "voxtrav VmLck: ${locked_kb:-0} kB"
+[[ "${locked_kb:-0}" -gt 10240 ]] || { echo "FAIL: --lock-memory: only ${locked_kb:-0} kB locked"; exit 1; }
 
 /usr/bin/python3 - "$out" <<'PY'
 import json, re, sys
@@ -56,10 +61,13 @@ check(last["dropped"] == 0, f"risk: {last['dropped']} dropped by the subscriber"
 check(last["type"] == "PointCloud2", f"risk: type {last['type']}")
 s = last["summary"]
 # echo decodes the risk layout through voxtrav::client: voxel count, channels, traversable share.
-m = re.match(r"frame=odom (\d+)x1 point_step=16 fields=\[x,y,z,risk\] risk voxels=(\d+) channels=1 \[risk\]", s)
+# Points = distinct voxels + duplicates (a yaw-rotated window samples a few map voxels twice).
+m = re.match(r"frame=odom (\d+)x1 point_step=16 fields=\[x,y,z,risk\] risk voxels=(\d+) channels=1 "
+             r"\[risk\] stamp=[\d.]+ traversable=[\d.]+ merged=(\d+)", s)
 check(m is not None, f"risk: layout in '{s}'")
 if m:
-    check(int(m[1]) == int(m[2]) and 1000 <= int(m[1]) <= 256000, f"risk: voxel count in '{s}'")
+    check(int(m[1]) == int(m[2]) + int(m[3]) and 1000 <= int(m[1]) <= 256000
+          and int(m[3]) <= int(m[1]) // 5, f"risk: voxel count in '{s}'")
 check(0.0 < last["age_ms_p50"] < 250.0, f"risk: age p50 {last['age_ms_p50']} ms")
 diag = reports("diag")
 d = diag[-1]

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "synthetic_sweep.hpp"
 #include "sensor_msgs/msg/PointCloud2.h"
 #include "voxtrav_msgs/msg/RiskMap.h"
 #include "voxtrav/runtime/input/pose_buffer.hpp"
@@ -24,73 +25,22 @@
 
 namespace {
 
+using voxtrav::test::InsertPose;
+using voxtrav::test::kMs;
+using voxtrav::test::kT0;
+using voxtrav::test::MakeCloud;
+using voxtrav::test::TrueOdomBase;
+using voxtrav::test::WorldPoint;
+
 using voxtrav::input::PoseBuffer;
 using voxtrav::pipeline::PipelineConfig;
 using voxtrav::pipeline::Scan;
 using voxtrav::pipeline::SweepAssembler;
 
-constexpr std::int64_t kMs = 1000000;
-constexpr std::int64_t kT0 = 1700000000LL * 1000000000LL;  // a wall-clock-like epoch, ns
 
-// The synthetic motion: straight along odom +x at 1 m/s from (0, 0, 0.5) and turning about +z at
-// 0.5 rad/s. PoseBuffer's linear + slerp interpolation reproduces it exactly between samples.
-Eigen::Isometry3d TrueOdomBase(std::int64_t t_ns) {
-  const double t = static_cast<double>(t_ns - kT0) * 1e-9;
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.translation() = Eigen::Vector3d(1.0 * t, 0.0, 0.5);
-  T.linear() = Eigen::AngleAxisd(0.5 * t, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  return T;
-}
 
-void InsertPose(PoseBuffer* poses, std::int64_t t_ns) {
-  const Eigen::Isometry3d T = TrueOdomBase(t_ns);
-  ASSERT_TRUE(poses->Insert(t_ns, T.translation(), Eigen::Quaterniond(T.rotation())).ok());
-}
 
-// One point of a synthetic cloud: a world point observed at time t.
-struct WorldPoint {
-  Eigen::Vector3d p_odom;
-  std::int64_t t_ns;
-};
 
-// A PointCloud2 (x, y, z float32; "t" uint32 ns after the stamp, as Ouster) of the world points
-// as sensor `T_base_sensor` saw them at their times.
-sensor_msgs::msg::PointCloud2 MakeCloud(const std::string& frame, std::int64_t stamp_ns,
-                                        const Eigen::Isometry3d& T_base_sensor,
-                                        const std::vector<WorldPoint>& points) {
-  sensor_msgs::msg::PointCloud2 msg;
-  msg.header().frame_id(frame);
-  msg.header().stamp().sec(static_cast<std::int32_t>(stamp_ns / 1000000000));
-  msg.header().stamp().nanosec(static_cast<std::uint32_t>(stamp_ns % 1000000000));
-  const char* names[4] = {"x", "y", "z", "t"};
-  const std::uint8_t types[4] = {7, 7, 7, 6};
-  std::vector<sensor_msgs::msg::PointField> fields;
-  for (int i = 0; i < 4; ++i) {
-    sensor_msgs::msg::PointField f;
-    f.name(names[i]);
-    f.offset(static_cast<std::uint32_t>(4 * i));
-    f.datatype(types[i]);
-    f.count(1);
-    fields.push_back(f);
-  }
-  msg.fields(fields);
-  msg.height(1);
-  msg.width(static_cast<std::uint32_t>(points.size()));
-  msg.point_step(16);
-  msg.row_step(static_cast<std::uint32_t>(16 * points.size()));
-  msg.is_bigendian(false);
-  msg.is_dense(true);
-  msg.data().resize(16 * points.size());
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    const Eigen::Isometry3d T_odom_sensor = TrueOdomBase(points[i].t_ns) * T_base_sensor;
-    const Eigen::Vector3f p = (T_odom_sensor.inverse() * points[i].p_odom).cast<float>();
-    const std::uint32_t dt = static_cast<std::uint32_t>(points[i].t_ns - stamp_ns);
-    std::uint8_t* d = msg.data().data() + 16 * i;
-    std::memcpy(d, p.data(), 12);
-    std::memcpy(d + 12, &dt, 4);
-  }
-  return msg;
-}
 
 PipelineConfig TestConfig() {
   PipelineConfig c = PipelineConfig::Defaults();
