@@ -17,6 +17,8 @@
 //   {"bench":"e2e_latency","rate_hz":10,"sweeps":..,"risk_maps":..,"p50_ms":..,"p99_ms":..,
 //    "max_ms":..,"drops":..,"cpu_percent":..,"window_voxels":..,"output_voxels":..,"model":..,
 //    "variant":..}   (model: "random", or the trained file's mode, fp32 | int8)
+// Options: --rates, --seconds, --warmup, --domain, --model FILE (a trained model instead of the
+// random one), --map-threads N (override map.threads).
 // Goal (issue 8) on the 2-core machine: p99 <= 25 ms with zero drops at 10 Hz.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -113,11 +115,12 @@ struct Simulator {
 };
 
 int RunRate(double rate, double seconds, double warmup, int domain, const std::string& model,
-            bool random_model) {
+            bool random_model, int map_threads) {
   voxtrav::pipeline::PipelineConfig cfg = voxtrav::pipeline::PipelineConfig::Defaults();
   cfg.model_path = model;
   cfg.keep_encoder_sets = random_model;
   cfg.dds_domain = domain;
+  if (map_threads > 0) cfg.map.num_threads = map_threads;
   std::unique_ptr<voxtrav::pipeline::Pipeline> pipeline;
   Status s = voxtrav::pipeline::Pipeline::Create(cfg, &pipeline);
   if (s.ok()) s = pipeline->Start();
@@ -208,6 +211,8 @@ int main(int argc, char** argv) {
   app.add_option("--seconds", seconds, "measured seconds per rate")->capture_default_str();
   app.add_option("--warmup", warmup, "seconds excluded at the start of each rate")->capture_default_str();
   app.add_option("--domain", domain, "DDS domain")->capture_default_str();
+  int map_threads = 0;
+  app.add_option("--map-threads", map_threads, "map integration threads (0: the configuration's)");
   std::string trained;
   app.add_option("--model", trained,
                  "a trained model file (e.g. models/voxtrav.vxw); default: a random model whose "
@@ -237,7 +242,7 @@ int main(int argc, char** argv) {
       rc = 2;
       break;
     }
-    rc = RunRate(r, seconds, warmup, domain, model, random_model);
+    rc = RunRate(r, seconds, warmup, domain, model, random_model, map_threads);
     if (rc != 0) break;
   }
   if (random_model) std::remove(model.c_str());
