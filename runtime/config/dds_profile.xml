@@ -119,15 +119,21 @@
     </data_writer>
     <!-- Native risk map (voxtrav_msgs/RiskMap, a bounded type): reliable keep-last-1 with data
          sharing, the writer's samples in shared memory read in place by same-host readers.
-         PREALLOCATED: the bounded type's maximum size is known. extraSamples 2 lets a slow reader
-         hold a sample while the writer publishes; max_blocking_time 0: a write never waits for a
-         reader (it fails and is counted instead). -->
+         PREALLOCATED: the bounded type's maximum size is known. extra_samples 2: a reader's grace
+         time before its sample's payload is reused; max_blocking_time 0: a write never waits (it
+         would fail and be counted instead). Readers preallocate 2 samples, not Fast DDS's 100. -->
     <data_reader profile_name="voxtrav_shared_reader">
       <topic>
         <historyQos>
           <kind>KEEP_LAST</kind>
           <depth>1</depth>
         </historyQos>
+        <resourceLimitsQos>
+          <max_samples>2</max_samples>
+          <max_instances>1</max_instances>
+          <max_samples_per_instance>2</max_samples_per_instance>
+          <allocated_samples>2</allocated_samples>
+        </resourceLimitsQos>
       </topic>
       <qos>
         <reliability>

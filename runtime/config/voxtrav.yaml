@@ -61,8 +61,8 @@ model:
 postprocess:              # applied in this order: fusion, then island removal
   fusion:                  # per-voxel risk filtered over time in the odom frame
     enabled: true
-    time_constant_s: 0.5   # w <- w exp(-dt/tau); r <- (w r + r_new) / (w + 1); w <- min(w + 1, max)
-    max_weight: 4.0
+    time_constant_s: 0.5   # w <- min(w exp(-dt/tau), max - 1); r <- (w r + r_new) / (w + 1); w <- w + 1
+    max_weight: 4.0        # the new frame weighs >= 1 / max_weight (1: no smoothing)
     max_age_s: 5.0         # entries older than this are forgotten
     capacity: 262144       # voxels remembered (power of two)
   islands:                 # traversable voxels not 26-connected to the robot's footprint -> risk 1

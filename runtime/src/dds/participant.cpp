@@ -228,6 +228,10 @@ fdds::DataReaderQos Participant::ReaderQos(QosKind kind) const {
   if (kind == QosKind::kSharedLatest) {
     qos.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_MEMORY_MODE;
     qos.data_sharing().automatic();
+    qos.resource_limits().max_samples = kReliableDepth + 1;
+    qos.resource_limits().max_instances = 1;
+    qos.resource_limits().max_samples_per_instance = kReliableDepth + 1;
+    qos.resource_limits().allocated_samples = kReliableDepth + 1;
   }
   return qos;
 }

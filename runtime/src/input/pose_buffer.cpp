@@ -62,13 +62,37 @@ Status PoseBuffer::Insert(std::int64_t t_ns, const Eigen::Vector3d& position,
     if (clock_jump_ns_ > 0 && t_ns < newest &&
         static_cast<std::uint64_t>(newest) - static_cast<std::uint64_t>(t_ns) >
             static_cast<std::uint64_t>(clock_jump_ns_)) {
+      // Far in the past. One such sample is a stale or replayed message (rejected); a second in a
+      // row, on the first one's clock (not older, within clock_jump_ns of it), is a jump.
+      const bool confirms = jump_candidate_valid_ && t_ns >= jump_candidate_.t_ns &&
+                            static_cast<std::uint64_t>(t_ns) -
+                                    static_cast<std::uint64_t>(jump_candidate_.t_ns) <=
+                                static_cast<std::uint64_t>(clock_jump_ns_);
+      if (!confirms) {
+        jump_candidate_ = sample;
+        jump_candidate_valid_ = true;
+        Bump(&counters_.rejected_out_of_order);
+        return Status::Error(StatusCode::kInvalidArgument,
+                             "pose at {} ns is {} ns older than the newest sample: a stale message, "
+                             "or a clock jump if the next pose confirms it",
+                             t_ns,
+                             static_cast<std::uint64_t>(newest) - static_cast<std::uint64_t>(t_ns));
+      }
       Bump(&counters_.clock_jumps);
       Clear();
-      samples_[0] = sample;
-      size_ = 1;
+      if (cap >= 2 && jump_candidate_.t_ns < t_ns) {
+        samples_[0] = jump_candidate_;
+        samples_[1] = sample;
+        size_ = 2;
+      } else {
+        samples_[0] = sample;
+        size_ = 1;
+      }
+      jump_candidate_valid_ = false;
       Bump(&counters_.inserted);
       return Status::Ok();
     }
+    jump_candidate_valid_ = false;
     if (t_ns < newest) {
       Bump(&counters_.rejected_out_of_order);
       return Status::Error(StatusCode::kInvalidArgument,

@@ -67,6 +67,12 @@ Status PipelineConfig::Validate() const {
   VOXTRAV_RETURN_IF_ERROR(Positive("pose.wait_ms", pose_wait_ms));
   VOXTRAV_RETURN_IF_ERROR(Positive("pose.max_gap_ms", pose_max_gap_ms));
   VOXTRAV_RETURN_IF_ERROR(Positive("pose.clock_jump_s", pose_clock_jump_s));
+  // Upper bounds keep the nanosecond conversions far inside int64.
+  if (pose_max_gap_ms > 3.6e6 || pose_clock_jump_s > 3.6e6 || pose_wait_ms > 3.6e6) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "pose.wait_ms, pose.max_gap_ms (<= 3.6e6) and pose.clock_jump_s "
+                         "(<= 3.6e6) are out of range");
+  }
   if (sensors.empty() || sensors.size() > kMaxSensors) {
     return Status::Error(StatusCode::kInvalidArgument, "sensors: need 1..{} sensors, got {}",
                          kMaxSensors, sensors.size());
@@ -138,6 +144,10 @@ Status PipelineConfig::Validate() const {
   VOXTRAV_RETURN_IF_ERROR(Positive("postprocess.islands.seed_below_m", islands.seed_below_m));
   VOXTRAV_RETURN_IF_ERROR(Positive("postprocess.fusion.time_constant_s", fusion.time_constant_s));
   VOXTRAV_RETURN_IF_ERROR(Positive("postprocess.fusion.max_age_s", fusion.max_age_s));
+  if (fusion.max_age_s > 3.6e6 || fusion.time_constant_s > 3.6e6) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "postprocess.fusion.max_age_s and time_constant_s must be <= 3.6e6 s");
+  }
   if (!(std::isfinite(fusion.max_weight) && fusion.max_weight >= 1.0 && fusion.max_weight <= 1e6)) {
     return Status::Error(StatusCode::kInvalidArgument,
                          "postprocess.fusion.max_weight must be in [1, 1e6], got {}",

@@ -221,8 +221,9 @@ Status Pipeline::Start() {
       if (m.odom_sub) {
         while (auto* smp = m.odom_sub->Acquire()) {
           ctr.pose_received.fetch_add(1, std::memory_order_relaxed);
-          ctr.last_pose_ns.store(smp->receive_time_ns, std::memory_order_relaxed);
-          if (!m.pose_decoder.Decode(smp->msg, &m.poses).ok()) {
+          if (m.pose_decoder.Decode(smp->msg, &m.poses).ok()) {
+            ctr.last_pose_ns.store(smp->receive_time_ns, std::memory_order_relaxed);
+          } else {
             ctr.pose_rejected.fetch_add(1, std::memory_order_relaxed);
           }
           progress = true;

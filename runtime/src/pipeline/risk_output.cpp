@@ -166,7 +166,8 @@ Status RiskOutputStage::WriteRiskMap(const postprocess::RiskFrame& frame, std::u
     v.z(static_cast<std::int16_t>(dz));
     for (std::size_t c = 0; c < nc; ++c) {
       const float risk = frame.risk[i * nc + c];
-      const float q = std::nearbyint((risk < 0.0f ? 0.0f : risk > 1.0f ? 1.0f : risk) * 255.0f);
+      // NaN and negatives -> 0, above 1 -> 255; round half to even.
+      const float q = std::nearbyint((!(risk > 0.0f) ? 0.0f : risk > 1.0f ? 1.0f : risk) * 255.0f);
       msg->risk()[i * nc + c] = static_cast<std::uint8_t>(q);
     }
   }

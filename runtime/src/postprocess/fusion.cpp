@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <new>
 
 namespace voxtrav::postprocess {
@@ -42,6 +43,7 @@ Status TemporalFusion::Plan(const pipeline::FusionConfig& config, int channels) 
   try {
     keys_.reset(new std::uint64_t[cap]);
     last_ns_.reset(new std::int64_t[cap]());
+    frame_of_.reset(new std::uint32_t[cap]());
     weight_.reset(new float[cap]());
     risk_.reset(new float[cap * static_cast<std::size_t>(channels)]());
   } catch (const std::bad_alloc&) {
@@ -57,6 +59,7 @@ Status TemporalFusion::Plan(const pipeline::FusionConfig& config, int channels) 
 
 void TemporalFusion::Reset() noexcept {
   std::fill(keys_.get(), keys_.get() + mask_ + 1, kEmpty);
+  frame_ = 0;
 }
 
 void TemporalFusion::Apply(RiskFrame* frame) noexcept {
@@ -66,8 +69,14 @@ void TemporalFusion::Apply(RiskFrame* frame) noexcept {
     return;
   }
   const std::int64_t now = frame->pose_ns;
+  ++frame_;
+  if (frame_ == 0) {  // wrapped after 2^32 frames: no slot may look "seen in this frame"
+    std::fill(frame_of_.get(), frame_of_.get() + mask_ + 1, 0u);
+    frame_ = 1;
+  }
   const double inv_tau_ns = 1.0 / (config_.time_constant_s * 1e9);
   const float max_w = static_cast<float>(config_.max_weight);
+  const float max_prior = max_w - 1.0f;
   const std::size_t nc = static_cast<std::size_t>(channels_);
   for (std::int32_t i = 0; i < frame->count; ++i) {
     std::uint64_t key = 0;
@@ -91,11 +100,20 @@ void TemporalFusion::Apply(RiskFrame* frame) noexcept {
       if (reuse > mask_ && (age > max_age_ns_ || age < 0)) reuse = h;
     }
     float w = 0.0f;
+    if (slot <= mask_ && frame_of_[slot] == frame_) {
+      // The same map voxel sampled by a second window cell of this frame: report the value the
+      // first one produced; the filter advances once per frame.
+      std::memcpy(&frame->risk[static_cast<std::size_t>(i) * nc], &risk_[slot * nc],
+                  nc * sizeof(float));
+      ++last_.duplicates;
+      continue;
+    }
     if (slot <= mask_) {
       const std::int64_t dt = now - last_ns_[slot];
       w = (dt < 0 || dt > max_age_ns_)
               ? 0.0f
-              : weight_[slot] * static_cast<float>(std::exp(-static_cast<double>(dt) * inv_tau_ns));
+              : std::min(max_prior, weight_[slot] * static_cast<float>(std::exp(
+                                            -static_cast<double>(dt) * inv_tau_ns)));
     } else if (reuse <= mask_) {
       slot = reuse;
       keys_[slot] = key;
@@ -112,6 +130,7 @@ void TemporalFusion::Apply(RiskFrame* frame) noexcept {
     }
     weight_[slot] = std::min(w + 1.0f, max_w);
     last_ns_[slot] = now;
+    frame_of_[slot] = frame_;
     if (w > 0.0f) {
       ++last_.fused;
     } else {

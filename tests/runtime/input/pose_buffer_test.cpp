@@ -257,16 +257,22 @@ TEST(PoseBuffer, ClockJumpBackClearsTheHistoryButReorderingIsStillRejected) {
   EXPECT_FALSE(b.Insert(4700, Eigen::Vector3d::Zero(), Yaw(0)).ok());
   EXPECT_EQ(b.counters().rejected_out_of_order.load(), 1u);
   EXPECT_EQ(b.size(), 3u);
-  // 5200 -> 100: a jump. The history restarts at the new sample.
+  // One stale message far in the past is rejected and the history kept.
+  EXPECT_FALSE(b.Insert(10, Eigen::Vector3d::Zero(), Yaw(0)).ok());
+  EXPECT_EQ(b.counters().clock_jumps.load(), 0u);
+  ASSERT_TRUE(b.Insert(5300, Eigen::Vector3d::Zero(), Yaw(0)).ok());
+  EXPECT_EQ(b.size(), 4u);
+  // 5300 -> 100, 200: a jump, confirmed by the second sample on the new clock. The history
+  // restarts with both.
+  EXPECT_FALSE(b.Insert(100, Eigen::Vector3d(1, 2, 3), Yaw(0)).ok());
   {
     test::AllocScope scope;
-    EXPECT_TRUE(b.Insert(100, Eigen::Vector3d(1, 2, 3), Yaw(0)).ok());
+    EXPECT_TRUE(b.Insert(200, Eigen::Vector3d(2, 2, 3), Yaw(0)).ok());
     EXPECT_EQ(scope.allocations(), 0u);
   }
   EXPECT_EQ(b.counters().clock_jumps.load(), 1u);
-  ASSERT_EQ(b.size(), 1u);
+  ASSERT_EQ(b.size(), 2u);
   EXPECT_EQ(b.oldest_ns(), 100);
-  ASSERT_TRUE(b.Insert(200, Eigen::Vector3d(2, 2, 3), Yaw(0)).ok());
   Eigen::Isometry3d T;
   ASSERT_TRUE(b.Query(150, &T).ok());
   EXPECT_NEAR(T.translation().x(), 1.5, 1e-12);

@@ -86,12 +86,52 @@ TEST(TemporalFusion, SteadyEvidenceIsCappedByMaxWeight) {
     fb.frame.pose_ns = k;
     f.Apply(&fb.frame);
   }
-  // Weight capped at 4 (tau huge: no decay): a sudden 1 moves the filter to 1 / 5.
+  // The prior is capped at max_weight - 1 = 3 (tau huge: no decay): a sudden 1 moves the filter
+  // to 1 / 4, the new frame's guaranteed share.
   FrameBuilder fb;
   fb.Add(10, 10, 10, 1.0f);
   fb.frame.pose_ns = 20;
   f.Apply(&fb.frame);
-  EXPECT_NEAR(fb.frame.Risk(0, 0), 1.0 / 5.0, 1e-6);
+  EXPECT_NEAR(fb.frame.Risk(0, 0), 1.0 / 4.0, 1e-6);
+}
+
+TEST(TemporalFusion, MaxWeightOneMeansNoSmoothing) {
+  TemporalFusion f;
+  ASSERT_TRUE(f.Plan(Fusion(/*tau_s=*/1e6, /*max_weight=*/1.0), 1).ok());
+  for (float r : {0.9f, 0.1f, 0.6f}) {
+    FrameBuilder fb;
+    fb.Add(3, 3, 3, r);
+    fb.frame.pose_ns = 1;
+    f.Apply(&fb.frame);
+    EXPECT_FLOAT_EQ(fb.frame.Risk(0, 0), r);
+  }
+}
+
+TEST(TemporalFusion, AVoxelListedTwiceInAFrameIsFilteredOnce) {
+  TemporalFusion f;
+  ASSERT_TRUE(f.Plan(Fusion(/*tau_s=*/1e6, /*max_weight=*/100.0), 1).ok());
+  FrameBuilder a;
+  a.Add(5, 5, 5, 0.0f);
+  a.frame.pose_ns = 1;
+  f.Apply(&a.frame);
+  // Two cells sampling the same map voxel (same key), raw 1.0 and 0.0: one update with the first
+  // (w = 1: (1 * 0 + 1) / 2), and the second reports that same value.
+  FrameBuilder b;
+  b.Add(5, 5, 5, 1.0f);
+  b.Add(6, 5, 5, 0.0f);
+  b.frame.keys[1] = b.frame.keys[0];
+  b.frame.pose_ns = 2;
+  f.Apply(&b.frame);
+  EXPECT_FLOAT_EQ(b.frame.Risk(0, 0), 0.5f);
+  EXPECT_FLOAT_EQ(b.frame.Risk(1, 0), 0.5f);
+  EXPECT_EQ(f.last_stats().duplicates, 1u);
+  EXPECT_EQ(f.last_stats().fused, 1u);
+  // Next frame: the weight rose by one per frame (2), so raw 1.0 gives (2 * 0.5 + 1) / 3.
+  FrameBuilder c;
+  c.Add(5, 5, 5, 1.0f);
+  c.frame.pose_ns = 3;
+  f.Apply(&c.frame);
+  EXPECT_NEAR(c.frame.Risk(0, 0), 2.0 / 3.0, 1e-6);
 }
 
 TEST(TemporalFusion, OldAndFutureEvidenceIsForgotten) {

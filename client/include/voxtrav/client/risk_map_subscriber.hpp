@@ -9,8 +9,9 @@
 //   decodes it into the caller's planned RiskMap and releases the slot. A malformed sample is
 //   counted (decode_errors()) and its Status returned; the caller's map is then empty.
 //
-// QoS: kReliable (reliable, volatile, keep last 1), which matches the daemon's risk writers
-// (reliable, keep last 1, volatile). A reliable reader does not match a best-effort writer.
+// QoS: the daemon's: reliable, volatile, keep last 1 (kReliable for the PointCloud2; kSharedLatest,
+// the same plus data sharing and preallocated samples, for the native RiskMap). A reliable reader
+// does not match a best-effort writer.
 //
 // Allocation: Create() allocates (DDS entities, ring slots reserved for max_voxels x max_channels).
 // TakeNewest() does not allocate in voxtrav code; Fast DDS may grow a slot's vectors on the take

@@ -49,9 +49,10 @@ enum class QosKind {
   kSensorData,  // best effort, volatile, keep last 5 (ROS 2 sensor-data QoS): inputs, lidar-sim
   kReliable,    // reliable, volatile, keep last 1: outputs (risk map, diagnostics, paths)
   // kReliable plus data sharing for bounded types (voxtrav_msgs/RiskMap): the writer's history
-  // lives in shared memory that same-host readers read in place. Writers preallocate depth + 2
-  // samples and never block for a reader that has not released a sample (max_blocking_time 0:
-  // the write fails and is counted instead).
+  // lives in a shared-memory pool that same-host readers deserialize from (no transport copies).
+  // Writers preallocate depth + 2 samples and never block (max_blocking_time 0: if a Fast DDS
+  // version ever made a write wait for readers, it fails and is counted instead); readers
+  // preallocate depth + 1.
   kSharedLatest,
 };
 

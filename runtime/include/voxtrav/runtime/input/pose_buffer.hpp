@@ -14,9 +14,10 @@
 //
 // Gaps and clock jumps (SetLimits): a query between two samples more than max_gap_ns apart is
 // refused (interpolating across a pose dropout would invent a trajectory); a sample older than the
-// newest by more than clock_jump_ns is a jump of the source's clock (a restarted simulator, a
-// replayed log): the history is cleared and the sample starts a new one. A smaller step back is
-// reordering and is rejected as before.
+// newest by more than clock_jump_ns is rejected, but when the next sample is on its clock too (not
+// older than it, within clock_jump_ns) the source's clock jumped (a restarted simulator, a
+// replayed log): the history is cleared and both samples start a new one. A single stale message
+// thus never wipes the history. A smaller step back is reordering and is rejected as before.
 //
 // Thread-safety: NOT thread-safe. One owner thread calls Plan, Insert, Query and Clear (the pipeline
 // owns the buffer on its thread); no concurrent calls of any kind. counters() may be read from any
@@ -115,6 +116,8 @@ class PoseBuffer {
   std::size_t size_ = 0;
   std::int64_t max_gap_ns_ = 0;
   std::int64_t clock_jump_ns_ = 0;
+  PoseSample jump_candidate_;          // the last far-past sample, awaiting confirmation
+  bool jump_candidate_valid_ = false;
   mutable PoseBufferCounters counters_;
 };
 

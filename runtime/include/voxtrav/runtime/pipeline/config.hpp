@@ -62,12 +62,12 @@ struct IslandConfig {
 };
 
 // Temporal fusion: per-voxel risk filtered over time in the odometry frame (fixed-capacity table).
-//   w <- w * exp(-dt / time_constant_s);  r <- (w * r + r_new) / (w + 1);  w <- min(w + 1, max_weight)
-// Entries not refreshed for max_age_s are free for reuse.
+//   w <- min(w * exp(-dt / time_constant_s), max_weight - 1);  r <- (w * r + r_new) / (w + 1);
+//   w <- w + 1   (postprocess/fusion.hpp). Entries not refreshed for max_age_s are free for reuse.
 struct FusionConfig {
   bool enabled = true;
   double time_constant_s = 0.5;   // how fast old evidence fades
-  double max_weight = 4.0;        // caps inertia: >= 1 (1 = no smoothing)
+  double max_weight = 4.0;        // the new frame weighs >= 1 / max_weight (1 = no smoothing)
   double max_age_s = 5.0;
   std::size_t capacity = 262144;  // voxels remembered (power of two)
 };

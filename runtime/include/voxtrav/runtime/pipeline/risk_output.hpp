@@ -5,7 +5,7 @@
 // odom frame, then one FLOAT32 risk per channel.
 // Native risk map (voxtrav_msgs/msg/RiskMap, ddsidl/idl/voxtrav_msgs/msg/RiskMap.idl): the same
 // voxels as int16 offsets from origin = the base's map voxel, and risks quantized to uint8
-// (round(risk * 255)); bounded, so Fast DDS may deliver it by data sharing. A frame with more
+// (risk * 255 rounded half to even, clamped to [0, 1] first, NaN as 0); bounded, so Fast DDS may deliver it by data sharing. A frame with more
 // voxels than RiskMap_Constants::MAX_VOXELS is not written (kBudgetExceeded, counted by the caller)
 // while the cloud still is.
 //

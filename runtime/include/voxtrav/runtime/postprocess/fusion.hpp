@@ -3,8 +3,10 @@
 // Theory of operation
 //   A fixed-capacity open-addressing table maps a map voxel (VoxelKey) to its filtered risks, a
 //   weight w and the time it was last refreshed. For each voxel of a new frame at time t:
-//     dt = t - last;  w <- w * exp(-dt / time_constant);   (dt < 0, a clock jump: w <- 0)
-//     r_c <- (w * r_c + r_new_c) / (w + 1) for every channel;  w <- min(w + 1, max_weight)
+//     dt = t - last;  w <- min(w * exp(-dt / time_constant), max_weight - 1)
+//                                                     (dt < 0, a clock jump, or dt > max_age: w <- 0)
+//     r_c <- (w * r_c + r_new_c) / (w + 1) for every channel;  w <- w + 1
+//   i.e. the new frame always weighs at least 1 / max_weight (max_weight 1: no smoothing).
 //   and the frame's risks are replaced by the filtered ones. A voxel seen once reports the raw
 //   prediction; a voxel seen steadily converges to a weighted mean over about max_weight frames
 //   (tau-limited), so single-frame flicker (a few noisy LiDAR returns flipping a voxel) is damped
@@ -12,11 +14,14 @@
 //   Entries not refreshed for max_age_s are stale: lookups treat them as absent and inserts reuse
 //   them. Probing is linear and bounded (kMaxProbe slots); a voxel that finds neither its entry nor
 //   a free slot within the bound passes through unfiltered and is counted (overflow).
+//   A map voxel listed twice in one frame (the yaw-rotated window samples a few voxels with two
+//   cells) is filtered once; its second occurrence reports the same value.
 //   Keys are packed into 63 bits (21 bits per axis, two's complement): +-2^20 voxels = +-104 km at
 //   0.1 m; a key outside that range also passes through and is counted.
 //
-// Load / Plan / Run: Plan allocates the table (capacity x (channels + 3) words); Apply and Reset
-// never allocate, never throw and do at most count x kMaxProbe probes. Thread-safety: one owner.
+// Load / Plan / Run: Plan allocates the table (capacity x (channels + 4) words); Apply and Reset
+// never allocate and never throw; Apply does at most count x kMaxProbe probes, Reset is
+// O(capacity). Thread-safety: one owner.
 #pragma once
 
 #include <cstddef>
@@ -33,6 +38,7 @@ struct FusionStats {
   std::uint64_t fused = 0;     // voxels combined with earlier evidence
   std::uint64_t fresh = 0;     // voxels without (live) earlier evidence
   std::uint64_t overflow = 0;  // voxels passed through: no slot within kMaxProbe or key too far
+  std::uint64_t duplicates = 0;  // second occurrences of a voxel in the frame (same value)
 };
 
 class TemporalFusion {
@@ -57,6 +63,8 @@ class TemporalFusion {
   std::size_t mask_ = 0;
   std::unique_ptr<std::uint64_t[]> keys_;   // packed key or kEmpty
   std::unique_ptr<std::int64_t[]> last_ns_;
+  std::unique_ptr<std::uint32_t[]> frame_of_;  // frame_ of the slot's last update
+  std::uint32_t frame_ = 0;                    // Apply calls since Reset
   std::unique_ptr<float[]> weight_;
   std::unique_ptr<float[]> risk_;           // capacity x channels
   std::int64_t max_age_ns_ = 0;
