@@ -20,10 +20,11 @@ function(voxtrav_add_test name)
                        PROPERTIES TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}")
 endfunction()
 
-# voxtrav_add_fuzzer(<name> SOURCES ... LIBS ... [SECONDS n] [CORPUS dir]): a libFuzzer target,
-# built only with -DVOXTRAV_FUZZ=ON (clang). ctest runs it briefly (label "fuzz").
+# voxtrav_add_fuzzer(<name> SOURCES ... LIBS ... [SECONDS n] [CORPUS dir] [LSAN_SUPPRESSIONS file]):
+# a libFuzzer target, built only with -DVOXTRAV_FUZZ=ON (clang). ctest runs it briefly (label
+# "fuzz"). LSAN_SUPPRESSIONS names leaks of a third-party library to ignore (each with its reason).
 function(voxtrav_add_fuzzer name)
-  cmake_parse_arguments(F "" "SECONDS;CORPUS" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(F "" "SECONDS;CORPUS;LSAN_SUPPRESSIONS" "SOURCES;LIBS" ${ARGN})
   if(NOT VOXTRAV_FUZZ)
     return()
   endif()
@@ -40,7 +41,11 @@ function(voxtrav_add_fuzzer name)
   if(F_CORPUS)
     list(APPEND _args ${F_CORPUS})
   endif()
-  add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} -E env ASAN_OPTIONS=detect_leaks=1
+  set(_env ASAN_OPTIONS=detect_leaks=1)
+  if(F_LSAN_SUPPRESSIONS)
+    list(APPEND _env LSAN_OPTIONS=suppressions=${F_LSAN_SUPPRESSIONS})
+  endif()
+  add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} -E env ${_env}
            sh -c "mkdir -p ${_work} && exec $<TARGET_FILE:${name}> $*" -- ${_args})
   set_tests_properties(${name} PROPERTIES LABELS fuzz TIMEOUT ${F_SECONDS}0)
 endfunction()

@@ -13,4 +13,5 @@ target_compile_definitions(runtime_input_robot_model_test PRIVATE
   VOXTRAV_TEST_ROBOT_URDF="${CMAKE_CURRENT_SOURCE_DIR}/data/test_robot.urdf"
   VOXTRAV_ANYMAL_URDF="${PROJECT_SOURCE_DIR}/sim_pipeline/assets/anymal_c/anymal_c.urdf")
 voxtrav_add_fuzzer(fuzz_robot_model SOURCES fuzz_robot_model.cpp LIBS voxtrav::runtime SECONDS 20
-                   CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/robot_model)
+                   CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/robot_model
+                   LSAN_SUPPRESSIONS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_robot_model.lsan.supp)
