@@ -3,7 +3,7 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-add_library(voxtrav_test_support STATIC support/alloc_counter.cpp)
+add_library(voxtrav_test_support STATIC support/alloc_counter.cpp support/temp_path.cpp)
 target_include_directories(voxtrav_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 voxtrav_project_flags(voxtrav_test_support)
 

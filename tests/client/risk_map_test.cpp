@@ -16,6 +16,7 @@
 #include "risk_test_util.hpp"
 #include "voxtrav/client/risk_map.hpp"
 #include "voxtrav/client/risk_map_io.hpp"
+#include "temp_path.hpp"
 
 namespace voxtrav::client {
 namespace {
@@ -318,7 +319,7 @@ TEST(RiskMapCsv, NativeMapSnapshotIsExactlyTheDocumentedFormat) {
   RiskMap map;
   ASSERT_TRUE(map.Plan(8, 2).ok());
   ASSERT_TRUE(DecodeRiskMap(msg, &map).ok());
-  const std::string path = testing::TempDir() + "/risk_native_" + std::to_string(getpid()) + ".csv";
+  const std::string path = voxtrav::test::TempPath("risk_native.csv");
   const Status s = WriteRiskMapCsv(map, path);
   ASSERT_TRUE(s.ok()) << s.message();
   EXPECT_EQ(ReadFile(path),
@@ -338,7 +339,7 @@ TEST(RiskMapCsv, CloudMapHasNanBasePose) {
   RiskMap map;
   ASSERT_TRUE(map.Plan(8, 1).ok());
   ASSERT_TRUE(DecodeRiskCloud(spec.Message(), {}, &map).ok());
-  const std::string path = testing::TempDir() + "/risk_cloud_" + std::to_string(getpid()) + ".csv";
+  const std::string path = voxtrav::test::TempPath("risk_cloud.csv");
   ASSERT_TRUE(WriteRiskMapCsv(map, path).ok());
   EXPECT_EQ(ReadFile(path),
             "# voxtrav risk map frame=map stamp_ns=1000000002 resolution_m=0.1 "

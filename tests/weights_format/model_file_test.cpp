@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "voxtrav/weights_format/model_file.hpp"
+#include "temp_path.hpp"
 
 namespace voxtrav::weights {
 namespace {
@@ -143,7 +144,7 @@ TEST(ModelFile, ExactValuesSurviveTheRoundTrip) {
 }
 
 TEST(ModelFile, OpenMapsAFileAndNamesMissingFiles) {
-  const std::string path = ::testing::TempDir() + "/voxtrav_model_test.vxw";
+  const std::string path = voxtrav::test::TempPath("voxtrav_model_test.vxw");
   ModelWriter w;
   ASSERT_TRUE(GenerateRandomModel(Tiny("int8"), 1, &w).ok());
   ASSERT_TRUE(w.WriteFile(path).ok());

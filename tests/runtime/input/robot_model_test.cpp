@@ -14,6 +14,7 @@
 
 #include "alloc_counter.hpp"
 #include "voxtrav/runtime/input/robot_model.hpp"
+#include "temp_path.hpp"
 
 namespace {
 
@@ -47,7 +48,7 @@ Eigen::Isometry3d Origin(double x, double y, double z, double roll, double pitch
 }
 
 std::string WriteTemp(const std::string& name, const std::string& text) {
-  const std::string path = ::testing::TempDir() + name;
+  const std::string path = voxtrav::test::TempPath(name);
   std::ofstream(path) << text;
   return path;
 }
@@ -130,7 +131,7 @@ TEST(RobotModelTest, MissingLinksAndFilesAndMalformedFilesAreErrorsWithTheName) 
   EXPECT_NE(std::string(s.message()).find("test_robot.urdf"), std::string::npos) << s.message();
   EXPECT_FALSE(m.loaded());
 
-  const std::string missing = ::testing::TempDir() + "no_such_robot.urdf";
+  const std::string missing = voxtrav::test::TempPath("no_such_robot.urdf");
   s = m.Load(missing, "base");
   EXPECT_EQ(s.code(), StatusCode::kNotFound);
   EXPECT_NE(std::string(s.message()).find("no_such_robot.urdf"), std::string::npos);

@@ -10,6 +10,7 @@
 
 #include "voxtrav/runtime/pipeline/config.hpp"
 #include "voxtrav/runtime/pipeline/config_yaml.hpp"
+#include "temp_path.hpp"
 
 namespace {
 
@@ -322,14 +323,14 @@ TEST(ConfigYamlTest, DeepNestingIsAnErrorNotAStackOverflow) {
 
 TEST(ConfigYamlTest, LoadConfigFileNamesTheFile) {
   PipelineConfig c;
-  const std::string dir = ::testing::TempDir();
-  Status s = LoadConfigFile(dir + "no_such_config.yaml", &c);
+  const std::string missing = voxtrav::test::TempPath("no_such_config.yaml");
+  Status s = LoadConfigFile(missing, &c);
   EXPECT_EQ(s.code(), StatusCode::kNotFound);
-  EXPECT_NE(std::string(s.message()).find("config '" + dir + "no_such_config.yaml': cannot open the file"),
+  EXPECT_NE(std::string(s.message()).find("config '" + missing + "': cannot open the file"),
             std::string::npos)
       << s.message();
   // A parse error and a Validate error both carry the file name.
-  const std::string path = dir + "voxtrav_config_yaml_test.yaml";
+  const std::string path = voxtrav::test::TempPath("voxtrav_config_yaml_test.yaml");
   std::ofstream(path) << "map:\n  threads: two\n";
   s = LoadConfigFile(path, &c);
   EXPECT_EQ(std::string(s.message()),

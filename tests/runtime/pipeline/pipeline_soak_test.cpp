@@ -48,6 +48,7 @@
 #include "voxtrav/sim/scene.hpp"
 #include "voxtrav/sim/trajectory.hpp"
 #include "voxtrav/weights_format/model_file.hpp"
+#include "temp_path.hpp"
 
 namespace {
 
@@ -184,7 +185,7 @@ bool TakeDiagnostics(DiagSub* sub, Diagnostics* out) {
 
 void RunSoak(const SoakParams& p) {
   vd::Participant::SetIntraprocessDelivery(false);
-  const std::string model = ::testing::TempDir() + "voxtrav_soak_" + std::to_string(getpid()) + ".vxw";
+  const std::string model = voxtrav::test::TempPath("voxtrav_soak.vxw");
   {
     voxtrav::weights::ModelWriter writer;
     ASSERT_TRUE(voxtrav::weights::GenerateRandomModel(voxtrav::weights::Architecture{}, 7, &writer).ok());

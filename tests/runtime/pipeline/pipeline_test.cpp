@@ -22,6 +22,7 @@
 #include "voxtrav/runtime/pipeline/stages.hpp"
 #include "voxtrav/sim/lidar.hpp"
 #include "voxtrav/weights_format/model_file.hpp"
+#include "temp_path.hpp"
 
 namespace {
 
@@ -297,7 +298,7 @@ TEST(LatencyHistogramTest, PercentilesWithinOneBucket) {
 class StagesTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    model_path_ = ::testing::TempDir() + "voxtrav_pipeline_test_model.vxw";
+    model_path_ = voxtrav::test::TempPath("voxtrav_pipeline_test_model.vxw");
     voxtrav::weights::ModelWriter writer;
     ASSERT_TRUE(voxtrav::weights::GenerateRandomModel(voxtrav::weights::Architecture{}, 3, &writer).ok());
     ASSERT_TRUE(writer.WriteFile(model_path_).ok());
@@ -436,7 +437,7 @@ TEST(InferenceStageTest, MissingAndCorruptModelFilesAreRefusedWithTheReason) {
   voxtrav::Status s = voxtrav::pipeline::InferenceStage::Load(cfg, &st);
   EXPECT_EQ(s.code(), voxtrav::StatusCode::kNotFound);
   EXPECT_NE(std::string(s.message()).find("--model"), std::string::npos);
-  cfg.model_path = ::testing::TempDir() + "no_such_model.vxw";
+  cfg.model_path = voxtrav::test::TempPath("no_such_model.vxw");
   s = voxtrav::pipeline::InferenceStage::Load(cfg, &st);
   EXPECT_FALSE(s.ok());
   EXPECT_NE(std::string(s.message()).find("no_such_model.vxw"), std::string::npos);
@@ -445,7 +446,7 @@ TEST(InferenceStageTest, MissingAndCorruptModelFilesAreRefusedWithTheReason) {
   arch.resolution_m = 0.05;
   voxtrav::weights::ModelWriter writer;
   ASSERT_TRUE(voxtrav::weights::GenerateRandomModel(arch, 1, &writer).ok());
-  cfg.model_path = ::testing::TempDir() + "voxtrav_res005.vxw";
+  cfg.model_path = voxtrav::test::TempPath("voxtrav_res005.vxw");
   ASSERT_TRUE(writer.WriteFile(cfg.model_path).ok());
   s = voxtrav::pipeline::InferenceStage::Load(cfg, &st);
   EXPECT_EQ(s.code(), voxtrav::StatusCode::kInvalidArgument);

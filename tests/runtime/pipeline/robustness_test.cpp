@@ -34,6 +34,7 @@
 #include "voxtrav/runtime/pipeline/pipeline.hpp"
 #include "voxtrav/weights_format/model_file.hpp"
 #include "voxtrav_msgs/msg/RiskMapPubSubTypes.h"
+#include "temp_path.hpp"
 
 namespace {
 
@@ -110,7 +111,7 @@ class PipelineRobustness : public ::testing::Test {
  protected:
   void SetUp() override {
     domain_ = 93;  // unique among the tests (ctest runs them in parallel)
-    model_path_ = ::testing::TempDir() + "voxtrav_robustness_model.vxw";
+    model_path_ = voxtrav::test::TempPath("voxtrav_robustness_model.vxw");
     voxtrav::weights::ModelWriter writer;
     ASSERT_TRUE(voxtrav::weights::GenerateRandomModel(voxtrav::weights::Architecture{}, 5, &writer).ok());
     ASSERT_TRUE(writer.WriteFile(model_path_).ok());

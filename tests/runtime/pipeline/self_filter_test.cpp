@@ -19,6 +19,7 @@
 #include "voxtrav/runtime/input/pose_buffer.hpp"
 #include "voxtrav/runtime/pipeline/config.hpp"
 #include "voxtrav/runtime/pipeline/scan_assembly.hpp"
+#include "temp_path.hpp"
 
 namespace {
 
@@ -131,7 +132,7 @@ std::vector<WorldPoint> SweepPoints(std::int64_t t0, int n, double phase) {
 class SelfFilterAssemblyTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    urdf_path_ = ::testing::TempDir() + "voxtrav_self_filter_box_robot.urdf";
+    urdf_path_ = voxtrav::test::TempPath("voxtrav_self_filter_box_robot.urdf");
     std::ofstream(urdf_path_) << kUrdf;
     cfg_ = PipelineConfig::Defaults();
     for (auto& s : cfg_.sensors) {
@@ -196,7 +197,7 @@ TEST_F(SelfFilterAssemblyTest, PlanFailsForASensorOnAMovingOrMissingLink) {
   s = as.Plan(cfg_);
   EXPECT_EQ(s.code(), voxtrav::StatusCode::kNotFound) << s.message();
   EXPECT_NE(std::string(s.message()).find("'lidar_rear'"), std::string::npos) << s.message();
-  cfg_.robot.urdf_path = ::testing::TempDir() + "voxtrav_no_such_robot.urdf";
+  cfg_.robot.urdf_path = voxtrav::test::TempPath("voxtrav_no_such_robot.urdf");
   s = as.Plan(cfg_);
   EXPECT_NE(std::string(s.message()).find("robot.urdf"), std::string::npos) << s.message();
   EXPECT_NE(std::string(s.message()).find("voxtrav_no_such_robot.urdf"), std::string::npos);

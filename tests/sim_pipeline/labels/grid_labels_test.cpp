@@ -12,6 +12,7 @@
 #include <string>
 
 #include "voxtrav/sim/labels/labels.hpp"
+#include "temp_path.hpp"
 
 namespace vl = voxtrav::sim::labels;
 
@@ -286,7 +287,7 @@ TEST(sim_pipeline_labels_grid, FileLayoutMatchesSceneLabels) {
   EXPECT_GE(static_cast<double>(same) / from_grid.pose_status.size(), 0.85);
   EXPECT_NEAR(mean_g, mean_s, 0.1);
 
-  const std::string ps = ::testing::TempDir() + "/grid_labels_scene.h5", pg = ::testing::TempDir() + "/grid_labels_grid.h5";
+  const std::string ps = voxtrav::test::TempPath("grid_labels_scene.h5"), pg = voxtrav::test::TempPath("grid_labels_grid.h5");
   ASSERT_TRUE(vl::WriteLabels(from_scene, ps).ok());
   ASSERT_TRUE(vl::WriteLabels(from_grid, pg).ok());
   const std::set<std::string> ls = Layout(ps), lg = Layout(pg);

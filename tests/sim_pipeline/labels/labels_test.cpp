@@ -7,6 +7,7 @@
 #include <cstdio>
 
 #include "voxtrav/sim/labels/labels.hpp"
+#include "temp_path.hpp"
 
 namespace vl = voxtrav::sim::labels;
 
@@ -77,7 +78,7 @@ TEST(sim_pipeline_labels_patch, ShardsMergeToTheFullResult) {
 TEST(sim_pipeline_labels_patch, ResumesFromCheckpoint) {
   const vl::TerrainScene s = SmallPatch();
   vl::LabelConfig c = KinConfig();
-  c.checkpoint_path = ::testing::TempDir() + "/labels_ckpt.bin";
+  c.checkpoint_path = voxtrav::test::TempPath("labels_ckpt.bin");
   std::remove(c.checkpoint_path.c_str());
   vl::PatchLabels full, partial, resumed;
   ASSERT_TRUE(vl::LabelPatch(s, c, &full).ok());
@@ -104,7 +105,7 @@ TEST(sim_pipeline_labels_patch, Hdf5RoundTripAndAggregation) {
   c.shard_count = 2;  // half the voxels stay unevaluated
   vl::PatchLabels L, back;
   ASSERT_TRUE(vl::LabelPatch(s, c, &L).ok());
-  const std::string path = ::testing::TempDir() + "/labels_test.h5";
+  const std::string path = voxtrav::test::TempPath("labels_test.h5");
   ASSERT_TRUE(vl::WriteLabels(L, path).ok());
   const voxtrav::Status st = vl::ReadLabels(path, &back);
   ASSERT_TRUE(st.ok()) << st.message();

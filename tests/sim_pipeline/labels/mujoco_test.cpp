@@ -7,6 +7,7 @@
 
 #include "alloc_counter.hpp"
 #include "voxtrav/sim/labels/mujoco_backend.hpp"
+#include "temp_path.hpp"
 
 namespace vl = voxtrav::sim::labels;
 
@@ -161,7 +162,7 @@ TEST(sim_pipeline_labels_mujoco, PolicySpecFilePlugsIn) {
   // The bundled policy described by a spec file (the documented example) behaves like the
   // built-in spec.
   const std::string dir = vl::DefaultAssetDir();
-  const std::string path = ::testing::TempDir() + "/policy_spec.json";
+  const std::string path = voxtrav::test::TempPath("policy_spec.json");
   {
     std::FILE* fp = std::fopen(path.c_str(), "w");
     ASSERT_NE(fp, nullptr);

@@ -6,6 +6,7 @@
 #include <set>
 
 #include "voxtrav/sim/labels/terrain.hpp"
+#include "temp_path.hpp"
 
 namespace vl = voxtrav::sim::labels;
 
@@ -119,7 +120,7 @@ TEST(sim_pipeline_labels_terrain, SceneFileRoundTripsExactly) {
   c.size_x = c.size_y = 8.0;
   vl::TerrainScene s, back;
   ASSERT_TRUE(vl::GenerateTerrain(c, 21, &s).ok());
-  const std::string path = ::testing::TempDir() + "/labels_scene.txt";
+  const std::string path = voxtrav::test::TempPath("labels_scene.txt");
   ASSERT_TRUE(vl::SaveScene(s, path).ok());
   const voxtrav::Status st = vl::LoadScene(path, &back);
   ASSERT_TRUE(st.ok()) << st.message();

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "voxtrav/sim/labels/voxelize.hpp"
+#include "temp_path.hpp"
 
 namespace vl = voxtrav::sim::labels;
 
@@ -161,7 +162,7 @@ TEST(sim_pipeline_labels_voxelize, Patch32mWithinBudget) {
 
 TEST(sim_pipeline_labels_voxelize, MeshFileSurfaceMatchesTheSolid) {
   // An OBJ cube read with assimp: its voxels are exactly the box's voxels that touch its surface.
-  const std::string path = ::testing::TempDir() + "/labels_cube.obj";
+  const std::string path = voxtrav::test::TempPath("labels_cube.obj");
   {
     std::FILE* f = std::fopen(path.c_str(), "w");
     ASSERT_NE(f, nullptr);
@@ -208,7 +209,7 @@ TEST(sim_pipeline_labels_voxelize, OctomapBinaryTree) {
   // upper half (key 32768 on every axis) to the last level, where leaves 0 and 3 are occupied and
   // leaf 1 is free. By the key convention leaf key k lies at (k - 32768 + 0.5) * res.
   const double res = 0.08;
-  const std::string path = ::testing::TempDir() + "/labels_tree.bt";
+  const std::string path = voxtrav::test::TempPath("labels_tree.bt");
   {
     std::FILE* f = std::fopen(path.c_str(), "wb");
     ASSERT_NE(f, nullptr);
