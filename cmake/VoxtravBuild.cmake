@@ -2,6 +2,21 @@
 #
 # voxtrav_project_flags(<target>): warnings-as-errors and the sanitizer flags for project code.
 # Generated code (ddsidl) gets the sanitizer flags but not -Werror.
+#
+# Same floating-point results on x86-64 and aarch64 (tests/runtime/pipeline/golden_test.cpp checks
+# the whole pipeline bit for bit on both):
+#  - -ffp-contract=off: GCC fuses a * b + c into one FMA by default in C++ on aarch64 (every
+#    aarch64 core has FMA; baseline x86-64 has none), which rounds once instead of twice;
+#  - EIGEN_DONT_VECTORIZE: Eigen's NEON packets use FMA whatever the compiler flags say, and its
+#    SSE/NEON reductions add in a different order than its scalar code. It also drops Eigen's
+#    16-byte alignment of fixed-size types (an ABI setting), so the libraries export it to their
+#    users (voxtrav_library) and everything linking them compiles with it.
+# The ISA-specific kernel files (kernels/) use intrinsics and are unaffected; their int8 results
+# are exact integers anyway.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  add_compile_options(-ffp-contract=off)
+endif()
+add_compile_definitions(EIGEN_DONT_VECTORIZE)
 
 if(VOXTRAV_ASSERTS)
   # Release with assertions: keep optimisation, drop -DNDEBUG.
@@ -54,6 +69,7 @@ function(voxtrav_library name)
   if(NOT _scope STREQUAL "INTERFACE")
     voxtrav_project_flags(voxtrav_${name})
   endif()
+  target_compile_definitions(voxtrav_${name} INTERFACE EIGEN_DONT_VECTORIZE)
   set_property(GLOBAL APPEND PROPERTY VOXTRAV_EXPORTED_TARGETS voxtrav_${name})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/include)
     install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

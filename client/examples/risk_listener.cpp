@@ -6,6 +6,7 @@
 // --json adds a final line {"bench":"risk_listener","maps":..,"rate_hz":..,"p50_ms":..,"p99_ms":..,
 // "voxels":..} (rate over the first to the last map; ages over the whole run; voxels of the last
 // map). --save FILE writes the last map as CSV (client/include/voxtrav/client/risk_map_io.hpp).
+// --count N exits once N maps have arrived (with --duration as the time limit).
 // Exit code: 0 if at least one map was decoded, 1 if none, 2 on a set-up error.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -47,6 +48,7 @@ int main(int argc, char** argv) {
   bool cloud = false;
   std::string topic;
   double duration_s = 0.0;
+  std::uint64_t count = 0;
   double period_s = 1.0;
   bool json = false;
   std::string save;
@@ -57,6 +59,7 @@ int main(int argc, char** argv) {
   app.add_flag("--cloud", cloud, "subscribe to the risk PointCloud2 instead of voxtrav_msgs/RiskMap");
   app.add_option("--topic", topic, "ROS 2 topic (default /voxtrav/risk_map, or /voxtrav/risk with --cloud)");
   app.add_option("--duration", duration_s, "exit after this many seconds (0: until Ctrl-C)");
+  app.add_option("--count", count, "exit once this many maps have arrived (0: no limit)");
   app.add_option("--period", period_s, "seconds between report lines")->capture_default_str();
   app.add_flag("--json", json, "print a final JSON line");
   app.add_option("--save", save, "write the last map received to this CSV file at exit");
@@ -117,6 +120,8 @@ int main(int argc, char** argv) {
 
   for (;;) {
     sub->WaitForData(std::chrono::milliseconds(50));
+    // Read before taking, so the map taken below is the count-th or a newer one.
+    const bool enough = count > 0 && sub->received() >= count;
     bool got = false;
     client::RiskMapReceipt receipt;
     const Status s = sub->TakeNewest(&scratch, &receipt, &got);
@@ -137,7 +142,7 @@ int main(int argc, char** argv) {
     }
     const auto now = std::chrono::steady_clock::now();
     const double window_s = std::chrono::duration<double>(now - window_start).count();
-    const bool done = g_stop.load() ||
+    const bool done = g_stop.load() || enough ||
                       (duration_s > 0 && std::chrono::duration<double>(now - start).count() >= duration_s);
     if (window_s >= period_s || done) {
       const std::uint64_t received = sub->received();

@@ -13,7 +13,8 @@
 // The scene's world frame is `odom`.
 //
 // Timing theory (voxtrav/sim/publish.hpp): sweep k covers trajectory time [k / rate, (k + 1) /
-// rate) and is stamped with start_stamp + k / rate (system clock, as ROS 2 drivers stamp). Like a
+// rate) and is stamped with start_stamp + k / rate (system clock, as ROS 2 drivers stamp, unless
+// --start-stamp fixes start_stamp: then every run publishes the same bytes). Like a
 // real driver, a sweep is published only once it is complete, at wall time start + (k + 1) / rate;
 // odometry and /tf are published at the same moment, stamped with that end time, so a subscriber
 // holds poses bracketing every sweep it has received. If simulating a cycle takes longer than
@@ -75,6 +76,7 @@ int main(int argc, char** argv) {
   int domain = -1;
   bool json = false;
   double wait_s = 0.0;
+  std::int64_t start_stamp_ns = 0;
   std::uint64_t terrain_seed = 0;
   voxtrav::sim::TerrainWalkConfig walk_config;
   double terrain_size_m = walk_config.terrain.size_x;
@@ -95,6 +97,10 @@ int main(int argc, char** argv) {
   app.add_option("--tf-topic", tf_topic)->capture_default_str();
   app.add_option("--wait-for-subscribers", wait_s,
                  "seconds to wait for a subscriber on every cloud topic before the first sweep");
+  app.add_option("--start-stamp", start_stamp_ns,
+                 "header stamp of the first sweep, ns since the epoch (default: the system clock); "
+                 "a fixed stamp makes runs reproducible byte for byte")
+      ->check(CLI::PositiveNumber);
   app.add_flag("--json", json, "one JSON object per second instead of text");
   CLI::Option* terrain_opt =
       app.add_option("--terrain", terrain_seed,
@@ -184,6 +190,7 @@ int main(int argc, char** argv) {
   voxtrav::sim::SweepPublisherConfig publish_config;
   publish_config.rate_hz = rate_hz;
   publish_config.seed = seed;
+  publish_config.start_stamp_ns = start_stamp_ns;
   publish_config.threads = threads;
   publish_config.odom_topic = odom_topic;
   publish_config.tf_topic = tf_topic;

@@ -8,11 +8,13 @@ pub=$1 listener=$2 echo_tool=$3 plan=$4 domain=$5 scratch=$6
 rm -rf "$scratch" && mkdir -p "$scratch"
 fail() { echo "FAIL: $*"; for f in "$scratch"/*.out; do echo "== $f"; cat "$f"; done; exit 1; }
 
-"$pub" "$domain" 20 > "$scratch/publisher.out" 2>&1 &
+"$pub" "$domain" 60 > "$scratch/publisher.out" 2>&1 &
 pub_pid=$!
 trap 'kill $pub_pid 2>/dev/null || true' EXIT
 
-"$listener" --domain "$domain" --duration 3 --json --save "$scratch/map.csv" > "$scratch/listener.out" 2>&1 \
+# --count ends each listener once maps arrived; --duration only bounds a failing run (discovery on
+# a loaded machine can take seconds).
+"$listener" --domain "$domain" --count 3 --duration 20 --json --save "$scratch/map.csv" > "$scratch/listener.out" 2>&1 \
   || fail "voxtrav-risk-listener exited $?"
 grep -q '^{"bench":"risk_listener","maps":[1-9]' "$scratch/listener.out" || fail "no maps in the JSON line"
 grep -q '"voxels":3600}' "$scratch/listener.out" || fail "wrong voxel count"
@@ -22,7 +24,7 @@ sed -n 2p "$scratch/map.csv" | grep -qx 'x,y,z,risk' || fail "CSV columns"
 [ "$(wc -l < "$scratch/map.csv")" -eq 3602 ] || fail "CSV rows"
 sed -n 3p "$scratch/map.csv" | grep -qx -- '-2.950,-2.950,0.050,0.0980' || fail "CSV row: $(sed -n 3p "$scratch/map.csv")"
 
-"$listener" --cloud --domain "$domain" --duration 2 > "$scratch/listener_cloud.out" 2>&1 \
+"$listener" --cloud --domain "$domain" --count 3 --duration 20 > "$scratch/listener_cloud.out" 2>&1 \
   || fail "voxtrav-risk-listener --cloud exited $?"
 grep -q 'voxels 3600  traversable 0.986' "$scratch/listener_cloud.out" || fail "cloud listener line"
 

@@ -20,7 +20,8 @@ using CloudType = sensor_msgs::msg::PointCloud2PubSubType;
 using OdomType = nav_msgs::msg::OdometryPubSubType;
 using namespace std::chrono_literals;
 
-int TestDomain() { return 100 + static_cast<int>(getpid() % 100); }
+// 100..149: clear of the client subscriber test (150..229).
+int TestDomain() { return 100 + static_cast<int>(getpid() % 50); }
 
 std::unique_ptr<Participant> MakeParticipant(Transport transport, const char* name) {
   static const bool once = [] {

@@ -4,6 +4,25 @@
 # refusal to start on a bad model or configuration.
 voxtrav_add_test(runtime_pipeline_test SOURCES pipeline_test.cpp
                  LIBS voxtrav::runtime voxtrav::sim_pipeline)
+# Golden digests of the whole in-process pipeline with the shipped model, once per kernel variant
+# of this architecture (a variant the CPU cannot run skips): every variant on x86-64 and aarch64
+# must give the digests recorded in the test.
+add_executable(runtime_pipeline_golden_test golden_test.cpp)
+target_link_libraries(runtime_pipeline_golden_test PRIVATE voxtrav_test_support GTest::gtest
+                      GTest::gtest_main voxtrav::runtime)
+target_compile_definitions(runtime_pipeline_golden_test PRIVATE
+  VOXTRAV_SHIPPED_MODEL="${PROJECT_SOURCE_DIR}/models/voxtrav.vxw")
+voxtrav_project_flags(runtime_pipeline_golden_test)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "aarch64|arm64")
+  set(_golden_variants scalar neon neondot)
+else()
+  set(_golden_variants scalar avx2 avx512vnni)
+endif()
+foreach(_v ${_golden_variants})
+  add_test(NAME runtime_pipeline_golden_${_v} COMMAND runtime_pipeline_golden_test)
+  set_tests_properties(runtime_pipeline_golden_${_v} PROPERTIES ENVIRONMENT VOXTRAV_KERNELS=${_v}
+                       LABELS golden TIMEOUT 300 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+endforeach()
 # The robot URDF in scan assembly: extrinsics from URDF links and the self filter (trunk hits
 # removed and counted, ground kept, no allocation with the filter active).
 voxtrav_add_test(runtime_pipeline_self_filter_test SOURCES self_filter_test.cpp LIBS voxtrav::runtime)

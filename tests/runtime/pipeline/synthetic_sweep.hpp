@@ -44,10 +44,15 @@ struct WorldPoint {
   bool trunk = false;  // a hit on the robot's own body (self-filter tests)
 };
 
-// The world points as the sensor at T_base_sensor on the robot saw them at their times.
+// T_odom_base(t_ns) of a robot motion.
+using Motion = Eigen::Isometry3d (*)(std::int64_t t_ns);
+
+// The world points as the sensor at T_base_sensor on the robot moving by `motion` saw them at
+// their times.
 inline sensor_msgs::msg::PointCloud2 MakeCloud(const std::string& frame, std::int64_t stamp_ns,
                                                const Eigen::Isometry3d& T_base_sensor,
-                                               const std::vector<WorldPoint>& points) {
+                                               const std::vector<WorldPoint>& points,
+                                               Motion motion = TrueOdomBase) {
   sensor_msgs::msg::PointCloud2 msg;
   msg.header().frame_id(frame);
   msg.header().stamp().sec(static_cast<std::int32_t>(stamp_ns / 1000000000));
@@ -72,7 +77,7 @@ inline sensor_msgs::msg::PointCloud2 MakeCloud(const std::string& frame, std::in
   msg.is_dense(true);
   msg.data().resize(16 * points.size());
   for (std::size_t i = 0; i < points.size(); ++i) {
-    const Eigen::Isometry3d T_odom_sensor = TrueOdomBase(points[i].t_ns) * T_base_sensor;
+    const Eigen::Isometry3d T_odom_sensor = motion(points[i].t_ns) * T_base_sensor;
     const Eigen::Vector3f p = (T_odom_sensor.inverse() * points[i].p_odom).cast<float>();
     const std::uint32_t dt = static_cast<std::uint32_t>(points[i].t_ns - stamp_ns);
     std::uint8_t* d = msg.data().data() + 16 * i;

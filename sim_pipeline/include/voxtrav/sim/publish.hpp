@@ -2,7 +2,8 @@
 // voxtrav-lidar-sim, bench/runtime/e2e_latency.cpp and tests/runtime/pipeline/pipeline_soak_test.cpp.
 //
 // Sweep clock: sweep k covers trajectory time [k / rate, (k + 1) / rate) s and is stamped
-// start_stamp + k * period (system clock, ns since the Unix epoch, as ROS 2 drivers stamp); the
+// start_stamp + k * period (system clock, ns since the Unix epoch, as ROS 2 drivers stamp, or
+// SweepPublisherConfig::start_stamp_ns for reproducible runs); the
 // per-point `timestamp` fields carry the same clock (trajectory time + (start_stamp in s)). Like a
 // real driver, a sweep is published only once complete, at wall time start + (k + 1) * period;
 // the odometry (and /tf, if configured) follow at once, stamped with that end time, so a
@@ -99,6 +100,10 @@ struct SimulatedLidar {
 struct SweepPublisherConfig {
   double rate_hz = 10.0;            // sweeps per second per sensor, (0, 100]
   std::uint64_t seed = 1;           // noise and dropout seed
+  // Header stamp of sweep 0, ns since the epoch; 0: the system clock at the first PublishNext.
+  // A fixed value makes every message of a run the same bytes run after run (reproducible
+  // comparisons, e.g. of two machines' risk maps); stamps then do not follow the wall clock.
+  std::int64_t start_stamp_ns = 0;
   bool new_seed_per_sweep = false;  // true: sweep k uses seed + k
   int threads = 1;                  // ray-casting threads per sweep, 1..64 (> 1 allocates)
   std::string odom_topic = "/odom";
@@ -177,7 +182,7 @@ class SweepPublisher {
   // the odometry and /tf. Fails if a sweep cannot be simulated or packed.
   Status PublishNext(const std::atomic<bool>& stop, SweepCycle* cycle) {
     if (next_ == 0) {
-      start_stamp_ns_ = SystemNowNs();
+      start_stamp_ns_ = config_.start_stamp_ns != 0 ? config_.start_stamp_ns : SystemNowNs();
       start_wall_ = std::chrono::steady_clock::now();
     }
     SweepCycle c;

@@ -1,0 +1,280 @@
+// Golden digests of the whole in-process pipeline (scan assembly -> map ->
+// window -> int8 network
+// -> fusion + island removal -> native risk map) with the shipped model on a
+// fixed input.
+//
+// Theory of operation. The input (two sensors, six sweeps of a moving, turning
+// robot over a scene of ground, a wall and a table) is made with +, -, *, / and
+// sqrt only: the yaw comes from the rational parametrisation cos = (1 - u^2) /
+// (1 + u^2), sin = 2u / (1 + u^2), never from libm, so the clouds are the same
+// bytes on every IEEE-754 machine (the project compiles with
+// -ffp-contract=off). Each stage's output is folded into an FNV-1a digest, and
+// the digests are compared with the ones recorded below. The same test runs
+// once per kernel variant (VOXTRAV_KERNELS, one ctest registration each) on
+// x86-64, and in the aarch64 cross tree under qemu (scripts/test-arm-runtime):
+// every variant on every architecture must give the recorded digests, so the
+// int8 risks published on a Jetson are bit for bit the x86 ones. The stages are
+// compared in order, so a mismatch names the first one that differs.
+//
+// When a change is meant to alter results (new model, map rule, ...), run the
+// test, check that the change is intended, and record the digests it prints.
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "sensor_msgs/msg/PointCloud2.h"
+#include "synthetic_sweep.hpp"
+#include "voxtrav/kernels/dispatch.hpp"
+#include "voxtrav/runtime/input/pose_buffer.hpp"
+#include "voxtrav/runtime/pipeline/config.hpp"
+#include "voxtrav/runtime/pipeline/risk_output.hpp"
+#include "voxtrav/runtime/pipeline/scan_assembly.hpp"
+#include "voxtrav/runtime/pipeline/stages.hpp"
+#include "voxtrav_msgs/msg/RiskMap.h"
+
+namespace {
+
+using voxtrav::test::kMs;
+using voxtrav::test::kT0;
+using voxtrav::test::WorldPoint;
+
+constexpr int kSweeps = 6;
+constexpr std::int64_t kPeriod = 100 * kMs;
+constexpr int kPointsPerCloud = 20000;
+
+// FNV-1a, 64 bit.
+class Digest {
+public:
+  void Bytes(const void *data, std::size_t n) {
+    const auto *p = static_cast<const std::uint8_t *>(data);
+    for (std::size_t i = 0; i < n; ++i)
+      h_ = (h_ ^ p[i]) * 0x100000001b3ULL;
+  }
+  template <typename T> void Value(const T &v) { Bytes(&v, sizeof v); }
+  std::uint64_t value() const { return h_; }
+
+private:
+  std::uint64_t h_ = 0xcbf29ce484222325ULL;
+};
+
+// T_odom_base(t): along (0.8, 0.2) m/s from (0, 0, 0.5), yaw with tan(yaw / 2)
+// = 0.4 t (about 0.8 rad/s at the start). No libm.
+Eigen::Isometry3d OdomBase(std::int64_t t_ns) {
+  const double t = static_cast<double>(t_ns - kT0) * 1e-9;
+  const double u = 0.4 * t;
+  const double c = (1.0 - u * u) / (1.0 + u * u), s = (2.0 * u) / (1.0 + u * u);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() << c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0;
+  T.translation() = Eigen::Vector3d(0.8 * t, 0.2 * t, 0.5);
+  return T;
+}
+
+// A deterministic 32-bit hash (splitmix-like) for point placement.
+std::uint32_t Hash(std::uint32_t x) {
+  x ^= x >> 16;
+  x *= 0x7feb352dU;
+  x ^= x >> 15;
+  x *= 0x846ca68bU;
+  x ^= x >> 16;
+  return x;
+}
+double Unit(std::uint32_t h) {
+  return static_cast<double>(h & 0xffffffU) / 16777216.0;
+}
+
+// World points of one cloud: ground (z = 0), a wall (x = 3.5, 1.5 m high) and a
+// table (top at z = 0.75 over [-2, -1] x [0.5, 2], four legs), around the base,
+// each at its own time.
+std::vector<WorldPoint> ScenePoints(std::int64_t t0, std::uint32_t salt) {
+  std::vector<WorldPoint> pts;
+  pts.reserve(kPointsPerCloud);
+  const std::int64_t dt = kPeriod / kPointsPerCloud;
+  for (int i = 0; i < kPointsPerCloud; ++i) {
+    const std::uint32_t h =
+        Hash(salt * 2654435761U + static_cast<std::uint32_t>(i));
+    const double a = Unit(h), b = Unit(Hash(h)), c = Unit(Hash(h + 1U));
+    const std::int64_t t = t0 + dt * i;
+    Eigen::Vector3d p;
+    switch (h % 8) {
+    case 0:
+      p = Eigen::Vector3d(3.5, -3.0 + 6.0 * a, 1.5 * b);
+      break;
+    case 1:
+      p = Eigen::Vector3d(-2.0 + a, 0.5 + 1.5 * b, 0.75);
+      break;
+    case 2: {
+      const double lx = (h & 256U) ? -1.95 : -1.05,
+                   ly = (h & 512U) ? 0.55 : 1.95;
+      p = Eigen::Vector3d(lx + 0.04 * a, ly + 0.04 * b, 0.75 * c);
+      break;
+    }
+    default:
+      p = Eigen::Vector3d(-3.8 + 7.6 * a, -3.8 + 7.6 * b, 0.0);
+      p.head<2>() += OdomBase(t).translation().head<2>();
+      break;
+    }
+    pts.push_back({p, t});
+  }
+  return pts;
+}
+
+struct StageDigests {
+  std::uint64_t clouds, rays, window, network, published;
+};
+
+// Digests recorded on x86-64 (every variant) and checked on aarch64 (every
+// variant).
+constexpr StageDigests kRecorded = {
+    0x5676a87ef01ad747ULL, 0xd779b987ada9445bULL, 0xa36ad0b034e93fe9ULL,
+    0x76fb0cbe46c650c8ULL, 0x4f4b59c197f87dafULL};
+
+std::string Hex(std::uint64_t v) {
+  char b[24];
+  std::snprintf(b, sizeof b, "0x%016llxULL",
+                static_cast<unsigned long long>(v));
+  return b;
+}
+
+TEST(PipelineGolden, ShippedModelGivesTheRecordedDigestsOnEveryVariant) {
+  const char *forced = std::getenv("VOXTRAV_KERNELS");
+  const voxtrav::kernels::DispatchChoice &choice =
+      voxtrav::kernels::ActiveDispatch();
+  if (forced != nullptr && forced[0] != '\0') {
+    if (choice.forced_ignored)
+      GTEST_SKIP() << "variant '" << forced << "' cannot run here";
+    ASSERT_STREQ(voxtrav::kernels::VariantName(choice.variant), forced);
+  }
+
+  voxtrav::pipeline::PipelineConfig cfg =
+      voxtrav::pipeline::PipelineConfig::Defaults();
+  cfg.model_path = VOXTRAV_SHIPPED_MODEL;
+  for (auto &s : cfg.sensors)
+    s.max_points = kPointsPerCloud;
+  voxtrav::pipeline::SweepAssembler as;
+  voxtrav::pipeline::MapStage map;
+  std::unique_ptr<voxtrav::pipeline::InferenceStage> infer;
+  voxtrav::postprocess::RiskFrame frame;
+  voxtrav::pipeline::RiskOutputStage output;
+  voxtrav_msgs::msg::RiskMap risk_map;
+  voxtrav::input::PoseBuffer poses;
+  voxtrav::pipeline::Scan scan;
+  voxtrav::pipeline::Window window;
+  ASSERT_TRUE(as.Plan(cfg).ok());
+  ASSERT_TRUE(map.Plan(cfg).ok());
+  const voxtrav::Status s =
+      voxtrav::pipeline::InferenceStage::Load(cfg, &infer);
+  ASSERT_TRUE(s.ok()) << s.message();
+  ASSERT_EQ(infer->identity().mode, "int8");
+  ASSERT_TRUE(infer->PlanFrame(&frame).ok());
+  ASSERT_TRUE(output
+                  .Plan(cfg, infer->channel_names(),
+                        voxtrav::pipeline::InferenceStage::kMaxOutputVoxels)
+                  .ok());
+  ASSERT_TRUE(output.PlanRiskMap(&risk_map).ok());
+  ASSERT_TRUE(poses.Plan(1024).ok());
+  ASSERT_TRUE(scan.Plan(as.max_rays()).ok());
+  ASSERT_TRUE(window.Plan().ok());
+
+  Digest clouds, rays, cells, network, published;
+  auto insert_pose = [&](std::int64_t t) {
+    const Eigen::Isometry3d T = OdomBase(t);
+    ASSERT_TRUE(
+        poses.Insert(t, T.translation(), Eigen::Quaterniond(T.rotation()))
+            .ok());
+  };
+  for (int p = 0; p <= 10; ++p)
+    insert_pose(kT0 - 100 * kMs + p * 10 * kMs);
+  std::int64_t voxels = 0, walkable = 0, risky = 0;
+  for (int k = 0; k < kSweeps; ++k) {
+    const std::int64_t stamp = kT0 + k * kPeriod;
+    for (int p = 1; p <= 10; ++p)
+      insert_pose(stamp + p * 10 * kMs);
+    for (std::size_t i = 0; i < cfg.sensors.size(); ++i) {
+      const auto msg = voxtrav::test::MakeCloud(
+          cfg.sensors[i].frame_id, stamp, cfg.sensors[i].T_base_sensor(),
+          ScenePoints(stamp,
+                      static_cast<std::uint32_t>(2 * k + static_cast<int>(i))),
+          OdomBase);
+      clouds.Bytes(msg.data().data(), msg.data().size());
+      ASSERT_TRUE(as.Offer(i, msg, 0).ok());
+    }
+    ASSERT_TRUE(as.TryAssemble(kMs, poses, &scan)) << "sweep " << k;
+    for (std::size_t r = 0; r < scan.count; ++r) {
+      const voxtrav::map::ScanRay &ray = scan.rays[r];
+      for (float v : {ray.ox, ray.oy, ray.oz, ray.ex, ray.ey, ray.ez})
+        rays.Value(v);
+      rays.Value(ray.no_return);
+    }
+    ASSERT_TRUE(map.Run(scan, &window).ok());
+    cells.Value(window.count);
+    for (std::size_t c = 0; c < window.count; ++c) {
+      cells.Value(window.coords[c].x);
+      cells.Value(window.coords[c].y);
+      cells.Value(window.coords[c].z);
+    }
+    const voxtrav::Status r = infer->Run(window, &frame);
+    ASSERT_TRUE(r.ok()) << r.message();
+    // int8 model: each risk is 1 - q / 127 of the head's int8 output q, so its
+    // bits are q's.
+    network.Value(frame.count);
+    for (std::int32_t i = 0; i < frame.count; ++i) {
+      network.Value(frame.keys[i].x);
+      network.Value(frame.keys[i].y);
+      network.Value(frame.keys[i].z);
+      for (int c = 0; c < frame.channels; ++c)
+        network.Value(frame.Risk(i, c));
+    }
+    output.Postprocess(&frame);
+    ASSERT_TRUE(
+        output.WriteRiskMap(frame, static_cast<std::uint32_t>(k), &risk_map)
+            .ok());
+    published.Value(risk_map.origin_x());
+    published.Value(risk_map.origin_y());
+    published.Value(risk_map.origin_z());
+    for (const auto &v : risk_map.voxels()) {
+      published.Value(v.x());
+      published.Value(v.y());
+      published.Value(v.z());
+    }
+    published.Bytes(risk_map.risk().data(), risk_map.risk().size());
+    voxels += frame.count;
+    for (std::int32_t i = 0; i < frame.count; ++i) {
+      walkable += frame.MinRisk(i) < 0.3f;
+      risky += frame.MinRisk(i) > 0.7f;
+    }
+  }
+  // The input is a real scene for the model: thousands of voxels per frame,
+  // both floor it may walk on and obstacles it may not, so the digests cover
+  // risks at both ends.
+  EXPECT_GT(voxels, 2000 * kSweeps);
+  EXPECT_GT(walkable, voxels / 10);
+  EXPECT_GT(risky, voxels / 100);
+
+  const StageDigests got = {clouds.value(), rays.value(), cells.value(),
+                            network.value(), published.value()};
+  std::printf("variant %s, %lld output voxels (%lld walkable, %lld risky); "
+              "digests {%s, %s, %s, %s, %s}\n",
+              voxtrav::kernels::VariantName(choice.variant),
+              static_cast<long long>(voxels), static_cast<long long>(walkable),
+              static_cast<long long>(risky), Hex(got.clouds).c_str(),
+              Hex(got.rays).c_str(), Hex(got.window).c_str(),
+              Hex(got.network).c_str(), Hex(got.published).c_str());
+  // In pipeline order: the first mismatch is the stage that differs.
+  ASSERT_EQ(Hex(got.clouds), Hex(kRecorded.clouds))
+      << "the input clouds differ (test generator)";
+  ASSERT_EQ(Hex(got.rays), Hex(kRecorded.rays))
+      << "decode + deskew + merge differ";
+  ASSERT_EQ(Hex(got.window), Hex(kRecorded.window))
+      << "map integration or window extraction differ";
+  ASSERT_EQ(Hex(got.network), Hex(kRecorded.network))
+      << "the int8 network's outputs differ";
+  ASSERT_EQ(Hex(got.published), Hex(kRecorded.published))
+      << "fusion, islands or the writer differ";
+}
+
+} // namespace
