@@ -38,6 +38,7 @@
 #include <cstdio>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "voxtrav/runtime/dds/participant.hpp"
@@ -77,12 +78,14 @@ int main(int argc, char** argv) {
   bool json = false;
   double wait_s = 0.0;
   std::int64_t start_stamp_ns = 0;
+  double real_time_factor = 1.0;
   std::uint64_t terrain_seed = 0;
   voxtrav::sim::TerrainWalkConfig walk_config;
   double terrain_size_m = walk_config.terrain.size_x;
   std::string terrain_mode = "smooth";
   app.add_option("--duration", duration_s, "seconds to run (0: until Ctrl-C)");
-  app.add_option("--count", max_sweeps, "exit after this many sweeps per sensor (0: no limit)");
+  app.add_option("--count", max_sweeps,
+                 "exit after this many sweeps per sensor, one second after the last (0: no limit)");
   app.add_option("--rate", rate_hz, "sweeps per second per sensor")->capture_default_str();
   app.add_option("--speed", speed_mps,
                  "robot speed along the loop, m/s (default 1 on the demo scene, 0.5 on a terrain)");
@@ -101,6 +104,10 @@ int main(int argc, char** argv) {
                  "header stamp of the first sweep, ns since the epoch (default: the system clock); "
                  "a fixed stamp makes runs reproducible byte for byte")
       ->check(CLI::PositiveNumber);
+  app.add_option("--real-time-factor", real_time_factor,
+                 "simulated seconds per wall second, (0, 100]; 0.1 publishes 10 times slower "
+                 "than real time, stamps unchanged")
+      ->capture_default_str();
   app.add_flag("--json", json, "one JSON object per second instead of text");
   CLI::Option* terrain_opt =
       app.add_option("--terrain", terrain_seed,
@@ -191,6 +198,7 @@ int main(int argc, char** argv) {
   publish_config.rate_hz = rate_hz;
   publish_config.seed = seed;
   publish_config.start_stamp_ns = start_stamp_ns;
+  publish_config.real_time_factor = real_time_factor;
   publish_config.threads = threads;
   publish_config.odom_topic = odom_topic;
   publish_config.tf_topic = tf_topic;
@@ -271,6 +279,14 @@ int main(int argc, char** argv) {
       window_sim_ms_max = 0.0;
     }
     if (done) break;
+  }
+  if (max_sweeps != 0 && sweeps >= max_sweeps) {
+    // The last sweep was just written: stay on the bus for a second (interruptible) so its samples
+    // reach slow readers before the writers go away.
+    const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(1);
+    while (!g_stop.load() && std::chrono::steady_clock::now() < until) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
   }
   return 0;
 }

@@ -124,6 +124,7 @@ Status Participant::Create(const ParticipantOptions& options, std::unique_ptr<Pa
   auto* factory = fdds::DomainParticipantFactory::get_instance();
   std::unique_ptr<Participant> p(new Participant());
   p->domain_id_ = ResolveDomain(options.domain_id);
+  p->udp_only_ = options.transport == Transport::kUdpLoopback;
 
   if (const char* env = std::getenv("FASTRTPS_DEFAULT_PROFILES_FILE");
       env != nullptr && *env != '\0') {
@@ -216,6 +217,7 @@ fdds::DataReaderQos Participant::ReaderQos(QosKind kind) const {
                                                          : "voxtrav_reliable_reader";
   if (profiles_from_file_ && subscriber_->get_datareader_qos_from_profile(profile, qos) ==
                                  frtps::types::ReturnCode_t::RETCODE_OK) {
+    if (udp_only_) qos.data_sharing().off();
     return qos;
   }
   qos.reliability().kind = kind == QosKind::kSensorData ? fdds::BEST_EFFORT_RELIABILITY_QOS
@@ -227,7 +229,11 @@ fdds::DataReaderQos Participant::ReaderQos(QosKind kind) const {
       eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
   if (kind == QosKind::kSharedLatest) {
     qos.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_MEMORY_MODE;
-    qos.data_sharing().automatic();
+    if (udp_only_) {
+      qos.data_sharing().off();
+    } else {
+      qos.data_sharing().automatic();
+    }
     qos.resource_limits().max_samples = kReliableDepth + 1;
     qos.resource_limits().max_instances = 1;
     qos.resource_limits().max_samples_per_instance = kReliableDepth + 1;
@@ -243,6 +249,7 @@ fdds::DataWriterQos Participant::WriterQos(QosKind kind) const {
                                                          : "voxtrav_reliable_writer";
   if (profiles_from_file_ && publisher_->get_datawriter_qos_from_profile(profile, qos) ==
                                  frtps::types::ReturnCode_t::RETCODE_OK) {
+    if (udp_only_) qos.data_sharing().off();
     return qos;
   }
   qos.reliability().kind = kind == QosKind::kSensorData ? fdds::BEST_EFFORT_RELIABILITY_QOS
@@ -254,7 +261,11 @@ fdds::DataWriterQos Participant::WriterQos(QosKind kind) const {
       eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
   if (kind == QosKind::kSharedLatest) {
     qos.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_MEMORY_MODE;
-    qos.data_sharing().automatic();
+    if (udp_only_) {
+      qos.data_sharing().off();
+    } else {
+      qos.data_sharing().automatic();
+    }
     qos.resource_limits().max_samples = kReliableDepth;
     qos.resource_limits().max_instances = 1;
     qos.resource_limits().max_samples_per_instance = kReliableDepth;

@@ -207,6 +207,25 @@ TEST(PubSub, ParticipantUsesShippedProfileByDefault) {
   EXPECT_EQ(wq.history().depth, kReliableDepth);
 }
 
+// Data sharing is shared memory: the shipped profile turns it on for the bounded risk map, and a
+// UDP-only participant (no shared memory wanted or possible: containers, qemu-user) turns it off.
+TEST(PubSub, UdpOnlyParticipantHasNoDataSharing) {
+  namespace fdds = eprosima::fastdds::dds;
+  auto shm = MakeParticipant(Transport::kProfile, "test_shared_profile");
+  auto udp = MakeParticipant(Transport::kUdpLoopback, "test_shared_udp");
+  ASSERT_TRUE(shm && udp);
+  EXPECT_EQ(shm->WriterQos(QosKind::kSharedLatest).data_sharing().kind(), fdds::AUTO);
+  EXPECT_EQ(shm->ReaderQos(QosKind::kSharedLatest).data_sharing().kind(), fdds::AUTO);
+  EXPECT_EQ(udp->WriterQos(QosKind::kSharedLatest).data_sharing().kind(), fdds::OFF);
+  EXPECT_EQ(udp->ReaderQos(QosKind::kSharedLatest).data_sharing().kind(), fdds::OFF);
+  // The rest of the shared profile stays: reliable, never blocking, preallocated.
+  const auto wq = udp->WriterQos(QosKind::kSharedLatest);
+  EXPECT_EQ(wq.reliability().kind, fdds::RELIABLE_RELIABILITY_QOS);
+  EXPECT_EQ(wq.reliability().max_blocking_time.seconds, 0);
+  EXPECT_EQ(wq.reliability().max_blocking_time.nanosec, 0u);
+  EXPECT_EQ(wq.endpoint().history_memory_policy, eprosima::fastrtps::rtps::PREALLOCATED_MEMORY_MODE);
+}
+
 TEST(PubSub, ExplicitMissingProfileIsAnError) {
   ParticipantOptions options;
   options.domain_id = TestDomain();

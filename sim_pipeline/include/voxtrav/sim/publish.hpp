@@ -104,6 +104,9 @@ struct SweepPublisherConfig {
   // A fixed value makes every message of a run the same bytes run after run (reproducible
   // comparisons, e.g. of two machines' risk maps); stamps then do not follow the wall clock.
   std::int64_t start_stamp_ns = 0;
+  // Simulated seconds per wall-clock second, (0, 100]: 0.1 publishes the 10 Hz sweeps one per
+  // second (for a slow consumer, e.g. under an emulator) with their stamps unchanged.
+  double real_time_factor = 1.0;
   bool new_seed_per_sweep = false;  // true: sweep k uses seed + k
   int threads = 1;                  // ray-casting threads per sweep, 1..64 (> 1 allocates)
   std::string odom_topic = "/odom";
@@ -137,11 +140,12 @@ class SweepPublisher {
                        const Trajectory& trajectory, std::vector<SimulatedLidar> lidars,
                        const SweepPublisherConfig& config, std::unique_ptr<SweepPublisher>* out) {
     if (!(config.rate_hz > 0.0 && config.rate_hz <= 100.0) || config.threads < 1 ||
-        config.threads > 64 || lidars.empty()) {
+        config.threads > 64 || lidars.empty() ||
+        !(config.real_time_factor > 0.0 && config.real_time_factor <= 100.0)) {
       return Status::Error(StatusCode::kInvalidArgument,
-                           "sweep publisher: need a rate in (0, 100] Hz, 1..64 threads and at least "
-                           "one sensor (got {} Hz, {}, {})",
-                           config.rate_hz, config.threads, lidars.size());
+                           "sweep publisher: need a rate in (0, 100] Hz, 1..64 threads, at least "
+                           "one sensor and a real-time factor in (0, 100] (got {} Hz, {}, {}, {})",
+                           config.rate_hz, config.threads, lidars.size(), config.real_time_factor);
     }
     std::unique_ptr<SweepPublisher> p(new SweepPublisher(scene, trajectory, config));
     for (SimulatedLidar& lidar : lidars) {
@@ -213,8 +217,9 @@ class SweepPublisher {
                                                          sim_begin)
                    .count();
 
-    const auto due = start_wall_ + std::chrono::nanoseconds(
-                                       static_cast<std::int64_t>(c.index + 1) * period_ns_);
+    const auto due = start_wall_ + std::chrono::nanoseconds(static_cast<std::int64_t>(
+                                       static_cast<double>(c.index + 1) *
+                                       static_cast<double>(period_ns_) / config_.real_time_factor));
     if (std::chrono::steady_clock::now() > due) {
       c.overrun = true;
     } else {

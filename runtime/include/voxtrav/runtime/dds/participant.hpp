@@ -37,7 +37,9 @@ namespace voxtrav::dds {
 enum class Transport {
   kProfile,       // as the profile says (default: shared memory + UDPv4 on loopback)
   kSharedMemory,  // shared memory only (same host)
-  kUdpLoopback,   // UDPv4 on 127.0.0.1 only
+  kUdpLoopback,   // UDPv4 on 127.0.0.1 only; no shared memory at all: kSharedLatest endpoints
+                  // of such a participant have data sharing off (containers without /dev/shm,
+                  // emulators whose shared-memory segments Fast DDS cannot map)
 };
 
 // Parses the tools' and the configuration's transport names: "profile", "shm" or "udp".
@@ -109,6 +111,7 @@ class Participant {
   int domain_id_ = 0;
   std::string profile_source_;
   bool profiles_from_file_ = false;
+  bool udp_only_ = false;  // Transport::kUdpLoopback: data sharing off on every endpoint
 };
 
 }  // namespace voxtrav::dds
