@@ -97,6 +97,29 @@ Status RobotModel::LoadFromString(const std::string& urdf_xml, const std::string
   source_ = source;
   base_frame_ = base_frame;
 
+  // Debian 12's urdfdom 3.0 hands the text of a value it cannot parse to console_bridge as a
+  // printf format, so a value such as "0.%n" makes parseURDF crash (found by fuzz_robot_model).
+  // XML comments never reach its messages; a '%' anywhere else is refused before parsing.
+  {
+    std::size_t line = 1;
+    for (std::size_t i = 0; i < urdf_xml.size(); ++i) {
+      if (urdf_xml.compare(i, 4, "<!--") == 0) {
+        const std::size_t end = urdf_xml.find("-->", i + 4);
+        const std::size_t stop = end == std::string::npos ? urdf_xml.size() : end + 3;
+        for (; i < stop; ++i) line += urdf_xml[i] == '\n';
+        --i;
+        continue;
+      }
+      if (urdf_xml[i] == '\n') ++line;
+      if (urdf_xml[i] == '%') {
+        return Status::Error(StatusCode::kInvalidArgument,
+                             "urdf {}: line {}: '%' outside a comment is not accepted (urdfdom "
+                             "would read it as a printf format in its error messages)",
+                             source, line);
+      }
+    }
+  }
+
   urdf::ModelInterfaceSharedPtr model;
   std::string reason;
   try {
@@ -194,6 +217,14 @@ Status RobotModel::LoadFromString(const std::string& urdf_xml, const std::string
     }
   } catch (const std::bad_alloc&) {
     err = Status::Error(StatusCode::kUnavailable, "urdf {}: out of memory", source);
+  }
+  // urdfdom accepts a loop of joints that does not reach the root (its tree walk starts at the
+  // root and never visits it): every link's parent chain must end.
+  for (std::size_t i = 0; err.ok() && i < links_.size(); ++i) {
+    if (ChainToRoot(static_cast<int>(i)).size() > links_.size()) {
+      err = Status::Error(StatusCode::kCorrupt, "urdf {}: the joints form a cycle through link '{}'",
+                          source, links_[i].name);
+    }
   }
   if (err.ok()) {
     const auto b = index_.find(base_frame);

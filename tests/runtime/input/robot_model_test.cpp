@@ -166,6 +166,43 @@ TEST(RobotModelTest, MissingLinksAndFilesAndMalformedFilesAreErrorsWithTheName) 
   EXPECT_NE(std::string(s.message()).find("inline-test"), std::string::npos) << s.message();
 }
 
+// A loop of joints beside the root: urdfdom accepts it (its tree walk starts at the root), Load
+// must not (found by fuzz_robot_model: TBaseLink of the base frame itself then failed).
+TEST(RobotModelTest, AJointCycleIsRefusedAtLoad) {
+  RobotModel m;
+  const voxtrav::Status s = m.LoadFromString(
+      "<robot name=\"r\"><link name=\"root\"/><link name=\"base\"/><link name=\"leg\"/>"
+      "<joint name=\"a\" type=\"fixed\"><parent link=\"leg\"/><child link=\"base\"/></joint>"
+      "<joint name=\"b\" type=\"fixed\"><parent link=\"base\"/><child link=\"leg\"/></joint>"
+      "</robot>",
+      "base", "cycle-test");
+  EXPECT_EQ(s.code(), StatusCode::kCorrupt) << s.message();
+  EXPECT_NE(std::string(s.message()).find("cycle-test: the joints form a cycle through link"),
+            std::string::npos)
+      << s.message();
+  EXPECT_FALSE(m.loaded());
+}
+
+// urdfdom 3.0 passes unparsable values to printf as a format: "%n" in one crashed parseURDF (found
+// by fuzz_robot_model). A '%' outside comments is refused with its line; comments may hold one.
+TEST(RobotModelTest, APercentSignOutsideCommentsIsRefusedBeforeUrdfdomSeesIt) {
+  RobotModel m;
+  voxtrav::Status s = m.LoadFromString(
+      "<robot name=\"r\">\n<link name=\"base\"/>\n<link name=\"s\"/>\n"
+      "<joint name=\"j\" type=\"fixed\"><parent link=\"base\"/><child link=\"s\"/>"
+      "<origin xyz=\"0.2 0 0.%n\"/></joint>\n</robot>",
+      "base", "percent-test");
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << s.message();
+  EXPECT_NE(std::string(s.message()).find("percent-test: line 4: '%' outside a comment"),
+            std::string::npos)
+      << s.message();
+  EXPECT_FALSE(m.loaded());
+  s = m.LoadFromString(
+      "<robot name=\"r\">\n<!-- 100% rigid:\n %n %s -->\n<link name=\"base\"/>\n</robot>", "base",
+      "comment-test");
+  EXPECT_TRUE(s.ok()) << s.message();
+}
+
 TEST(RobotModelTest, SelfFilterBodiesAreTheFixedComponentsPrimitivesInTheBaseFrame) {
   RobotModel m;
   ASSERT_TRUE(m.Load(kFixture, "base").ok());

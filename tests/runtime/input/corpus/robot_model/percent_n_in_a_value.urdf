@@ -1,0 +1,1 @@
+<robot name="r"><link name="base"><collision>name<origin xyz="0 0 0.1" rpy="0 0.5* 0"/><geometry><cylinder radius="0.1" length="0.5"/></geometry></collision></link><joint name="j" type="fixed"><parent link="base"/><child link="s"/><origin xyz="0.2 0 0.%name" rpy="0 0 1"/></joint><link name="s"><collision><geometry><box size="0.1 0.2 0.3"/></geometry></collision></link></robot>
