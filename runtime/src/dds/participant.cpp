@@ -229,16 +229,13 @@ fdds::DataReaderQos Participant::ReaderQos(QosKind kind) const {
       eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
   if (kind == QosKind::kSharedLatest) {
     qos.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_MEMORY_MODE;
-    if (udp_only_) {
-      qos.data_sharing().off();
-    } else {
-      qos.data_sharing().automatic();
-    }
+    qos.data_sharing().automatic();
     qos.resource_limits().max_samples = kReliableDepth + 1;
     qos.resource_limits().max_instances = 1;
     qos.resource_limits().max_samples_per_instance = kReliableDepth + 1;
     qos.resource_limits().allocated_samples = kReliableDepth + 1;
   }
+  if (udp_only_) qos.data_sharing().off();
   return qos;
 }
 
@@ -261,17 +258,14 @@ fdds::DataWriterQos Participant::WriterQos(QosKind kind) const {
       eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
   if (kind == QosKind::kSharedLatest) {
     qos.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_MEMORY_MODE;
-    if (udp_only_) {
-      qos.data_sharing().off();
-    } else {
-      qos.data_sharing().automatic();
-    }
+    qos.data_sharing().automatic();
     qos.resource_limits().max_samples = kReliableDepth;
     qos.resource_limits().max_instances = 1;
     qos.resource_limits().max_samples_per_instance = kReliableDepth;
     qos.resource_limits().extra_samples = 2;
     qos.reliability().max_blocking_time = eprosima::fastrtps::Duration_t(0, 0);
   }
+  if (udp_only_) qos.data_sharing().off();
   return qos;
 }
 

@@ -100,23 +100,20 @@ Status RobotModel::LoadFromString(const std::string& urdf_xml, const std::string
   // Debian 12's urdfdom 3.0 hands the text of a value it cannot parse to console_bridge as a
   // printf format, so a value such as "0.%n" makes parseURDF crash (found by fuzz_robot_model).
   // XML comments never reach its messages; a '%' anywhere else is refused before parsing.
-  {
-    std::size_t line = 1;
-    for (std::size_t i = 0; i < urdf_xml.size(); ++i) {
-      if (urdf_xml.compare(i, 4, "<!--") == 0) {
-        const std::size_t end = urdf_xml.find("-->", i + 4);
-        const std::size_t stop = end == std::string::npos ? urdf_xml.size() : end + 3;
-        for (; i < stop; ++i) line += urdf_xml[i] == '\n';
-        --i;
-        continue;
-      }
-      if (urdf_xml[i] == '\n') ++line;
-      if (urdf_xml[i] == '%') {
-        return Status::Error(StatusCode::kInvalidArgument,
-                             "urdf {}: line {}: '%' outside a comment is not accepted (urdfdom "
-                             "would read it as a printf format in its error messages)",
-                             source, line);
-      }
+  for (std::size_t pos = urdf_xml.find_first_of("<%"); pos != std::string::npos;
+       pos = urdf_xml.find_first_of("<%", pos)) {
+    if (urdf_xml[pos] == '%') {
+      const auto line =
+          1 + std::count(urdf_xml.begin(), urdf_xml.begin() + static_cast<std::ptrdiff_t>(pos), '\n');
+      return Status::Error(StatusCode::kInvalidArgument,
+                           "urdf {}: line {}: '%' outside a comment is not accepted (urdfdom "
+                           "would read it as a printf format in its error messages)",
+                           source, line);
+    }
+    if (urdf_xml.compare(pos, 4, "<!--") != 0) {
+      ++pos;
+    } else if ((pos = urdf_xml.find("-->", pos + 4)) != std::string::npos) {
+      pos += 3;
     }
   }
 
