@@ -1,4 +1,4 @@
-# kernels: sparse convolution kernels, one family per folder, one source file per ISA variant.
+# kernels: sparse convolution and ray-walk kernels, one family per folder, one source file per ISA variant.
 # See kernels/README.md (naming, the int8 scheme, how to add a variant).
 voxtrav_library(kernels
   src/cpu_features.cpp
@@ -7,7 +7,9 @@ voxtrav_library(kernels
   src/rulebook.cpp
   src/quant.cpp
   src/sparse_conv/sparse_conv.cpp
-  src/sparse_conv/conv_scalar.cpp)
+  src/sparse_conv/conv_scalar.cpp
+  src/ray_walk/ray_walk.cpp
+  src/ray_walk/walk_scalar.cpp)
 target_link_libraries(voxtrav_kernels PUBLIC voxtrav::common)
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   # _xgetbv needs XSAVE enabled for this one file; it runs only after CPUID reported OSXSAVE.
@@ -28,9 +30,11 @@ endfunction()
 
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   voxtrav_kernel_variant(avx2 src/sparse_conv/conv_avx2.cpp -mavx2 -mfma)
+  voxtrav_kernel_variant(avx2 src/ray_walk/walk_avx2.cpp -mavx2)
   voxtrav_kernel_variant(avx512vnni src/sparse_conv/conv_avx512vnni.cpp
                          -mavx512f -mavx512bw -mavx512vl -mavx512vnni)
 elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "aarch64|arm64")
   voxtrav_kernel_variant(neon src/sparse_conv/conv_neon.cpp)
+  voxtrav_kernel_variant(neon src/ray_walk/walk_neon.cpp)
   voxtrav_kernel_variant(neondot src/sparse_conv/conv_neondot.cpp -march=armv8.2-a+dotprod)
 endif()

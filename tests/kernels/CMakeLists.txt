@@ -5,3 +5,6 @@ voxtrav_add_test(kernels_rulebook_test SOURCES rulebook_test.cpp LIBS voxtrav::k
 voxtrav_add_test(kernels_quant_test SOURCES quant_test.cpp LIBS voxtrav::kernels LABELS kernels)
 voxtrav_add_test(kernels_sparse_conv_test SOURCES sparse_conv_test.cpp LIBS voxtrav::kernels LABELS kernels)
 voxtrav_add_test(kernels_dispatch_test SOURCES dispatch_test.cpp LIBS voxtrav::kernels LABELS kernels)
+# The ray-walk test builds its chains with the map's header-only SegmentWalker.
+voxtrav_add_test(kernels_ray_walk_test SOURCES ray_walk_test.cpp LIBS voxtrav::kernels LABELS kernels)
+target_include_directories(kernels_ray_walk_test PRIVATE ${CMAKE_CURRENT_LIST_DIR}/../../runtime/include)

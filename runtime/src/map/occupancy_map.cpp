@@ -20,6 +20,8 @@ namespace {
 constexpr std::uint64_t kHashMultiplier = 0x9E3779B97F4A7C15ull;
 // Work units of the parallel phases: rays per walk chunk, bricks per apply chunk.
 constexpr std::size_t kRayChunk = 2048;
+// Rays prepared per ray-walk kernel call (each thread's chain buffer).
+constexpr std::size_t kChainBatch = 256;
 constexpr std::size_t kBrickChunk = 64;
 // Largest scratch cube edge, voxels.
 constexpr std::int32_t kMaxScratchEdge = 4096;
@@ -70,13 +72,16 @@ struct OccupancyMap::Impl {
   // Scratch cube, voxels per axis; nx is a multiple of 64, ny and nz of 8.
   std::int32_t nx = 0, ny = 0, nz = 0;
   std::int32_t nbx = 0, nby = 0, nbz = 0;  // bricks per axis
-  std::size_t words = 0;                   // 64-bit words per bitmap
+  std::size_t words = 0;                   // 64-bit words per bitmap (one guard word more is
+                                           // allocated: the ray-walk kernel's junk bit)
   std::size_t scratch_bricks = 0;
   std::int32_t range_vox = 0;
   int threads = 1;
 
   std::unique_ptr<std::uint64_t[]> miss[MapConfig::kMaxThreads];
   std::unique_ptr<std::uint64_t[]> hit[MapConfig::kMaxThreads];
+  std::unique_ptr<kernels::WalkChain[]> chains[MapConfig::kMaxThreads];  // kChainBatch each
+  kernels::RayWalkKernel walk;
   // Touched bricks found in phase 2, per z slab of bricks: slab bz writes entries
   // [bz * nbx * nby, ...) and its count into slab_count[bz].
   std::unique_ptr<std::int32_t[]> slab_touched;
@@ -112,6 +117,13 @@ OccupancyMap::~OccupancyMap() = default;
 
 bool OccupancyMap::planned() const noexcept { return impl_ != nullptr; }
 
+kernels::Variant OccupancyMap::walk_variant() const noexcept {
+  return impl_ ? impl_->walk.variant : kernels::Variant::kScalar;
+}
+
+static_assert(SegmentWalker::kNever == kernels::kNeverSteps,
+              "the ray-walk kernels take SegmentWalker's never-stepping t as is");
+
 Status OccupancyMap::Validate(const MapConfig& c) noexcept {
   auto bad = [](const char* what, double v) {
     return Status::Error(StatusCode::kInvalidArgument, "map config: {} = {} is out of range", what,
@@ -133,6 +145,13 @@ Status OccupancyMap::Validate(const MapConfig& c) noexcept {
                          "map config: clamp range [{}, {}] too wide for fixed point (|log-odds| "
                          "<= {:.3f})",
                          c.clamp_min, c.clamp_max, 30000.0 / kLogOddsScale);
+  }
+  const double lupdate = std::max(std::fabs(Logit(c.prob_hit)), std::fabs(Logit(c.prob_miss)));
+  if (lupdate * kLogOddsScale > 30000.0) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "map config: prob_hit {} / prob_miss {} too far from 0.5 for fixed point "
+                         "(|log-odds| <= {:.3f})",
+                         c.prob_hit, c.prob_miss, 30000.0 / kLogOddsScale);
   }
   if (std::lround(Logit(c.prob_hit) * kLogOddsScale) == 0 ||
       std::lround(Logit(c.prob_miss) * kLogOddsScale) == 0) {
@@ -161,9 +180,11 @@ Status OccupancyMap::Validate(const MapConfig& c) noexcept {
   return Status::Ok();
 }
 
-Status OccupancyMap::Plan(const MapConfig& config) {
-  VOXTRAV_RETURN_IF_ERROR(Validate(config));
+Status OccupancyMap::Plan(const MapConfig& config, kernels::Variant variant) {
   impl_.reset();
+  VOXTRAV_RETURN_IF_ERROR(Validate(config));
+  kernels::RayWalkKernel walk;
+  VOXTRAV_RETURN_IF_ERROR(kernels::ResolveRayWalk(variant, &walk).WithContext("map plan"));
   config_ = config;
   inv_res_ = 1.0 / config.resolution_m;
   hit_q_ = Quantize(Logit(config.prob_hit));
@@ -175,6 +196,7 @@ Status OccupancyMap::Plan(const MapConfig& config) {
   auto impl = std::make_unique<Impl>();
   Impl& s = *impl;
   s.threads = config.num_threads;
+  s.walk = walk;
   s.range_vox = static_cast<std::int32_t>(std::ceil(config.max_range_m * inv_res_));
   const std::int32_t spread_vox =
       static_cast<std::int32_t>(std::ceil(config.max_origin_spread_m * inv_res_));
@@ -197,7 +219,8 @@ Status OccupancyMap::Plan(const MapConfig& config) {
   s.scratch_bricks = static_cast<std::size_t>(s.nbx) * s.nby * s.nbz;
 
   const std::size_t T = static_cast<std::size_t>(s.threads);
-  const std::size_t fixed_bytes = T * (2 * s.words * 8 + sizeof(ThreadStats)) +
+  const std::size_t fixed_bytes =
+      T * (2 * (s.words + 1) * 8 + kChainBatch * sizeof(kernels::WalkChain) + sizeof(ThreadStats)) +
                                   s.scratch_bricks * 12 + static_cast<std::size_t>(s.nbz) * 4;
   // Per brick: data, key, stamp, free-list entry, eviction candidate, and (at most) 4 hash slots
   // of 12 bytes (capacity is the power of two >= 2x the pool).
@@ -223,8 +246,9 @@ Status OccupancyMap::Plan(const MapConfig& config) {
 
   try {
     for (std::size_t t = 0; t < T; ++t) {
-      s.miss[t].reset(new std::uint64_t[s.words]());
-      s.hit[t].reset(new std::uint64_t[s.words]());
+      s.miss[t].reset(new std::uint64_t[s.words + 1]());
+      s.hit[t].reset(new std::uint64_t[s.words + 1]());
+      s.chains[t].reset(new kernels::WalkChain[kChainBatch]());
     }
     s.stats.reset(new ThreadStats[T]());
     s.slab_touched.reset(new std::int32_t[s.scratch_bricks]());
@@ -468,36 +492,56 @@ inline bool TestBit(const std::uint8_t* bits, std::int64_t lin) noexcept {
   return (bits[lin >> 3] >> (lin & 7)) & 1u;
 }
 
-// The inner loop of the ray walk: SegmentWalker::Advance (same comparisons, same ties) with the
-// state in registers. Marks the first n voxels of the chain starting at scratch index `lin` and
-// returns the index of the last (n-th step) voxel, unmarked. Kept out of line so the loop gets
-// the registers to itself. Precondition: n >= 1.
-[[gnu::noinline]] std::int64_t MarkChain(std::uint8_t* bits, std::int64_t lin, std::uint32_t n,
-                                         const std::uint64_t* t, const std::uint64_t* dt,
-                                         const std::int64_t* stride) noexcept {
-  std::uint64_t tx = t[0], ty = t[1], tz = t[2];
-  SetBit(bits, lin);
-  for (std::uint32_t left = n - 1; left != 0; --left) {
-    if (tx <= ty && tx <= tz) {
-      lin += stride[0];
-      tx += dt[0];
-    } else if (ty <= tz) {
-      lin += stride[1];
-      ty += dt[1];
-    } else {
-      lin += stride[2];
-      tz += dt[2];
-    }
-    SetBit(bits, lin);
+// Bricks are drawn from a pool far larger than the caches, so the apply phase would wait on
+// memory for every brick; it asks for the brick this many places ahead instead.
+constexpr std::size_t kPrefetchBricks = 4;
+inline void PrefetchBrick(const BrickData* b) noexcept {
+  const char* p = reinterpret_cast<const char*>(b);
+  for (std::size_t o = 0; o < sizeof(BrickData); o += 64) __builtin_prefetch(p + o, 1);
+}
+
+struct UpdateParams {
+  std::int16_t hit, miss, clamp_min, clamp_max, threshold;
+};
+
+// kLaneMasks.lane[b][i] = -1 if bit i of b is set, else 0: a row's bit mask as 8 int16 lanes.
+struct LaneMasks {
+  std::int16_t lane[256][kBrickEdge];
+};
+constexpr LaneMasks MakeLaneMasks() {
+  LaneMasks m{};
+  for (int b = 0; b < 256; ++b) {
+    for (int i = 0; i < kBrickEdge; ++i) m.lane[b][i] = ((b >> i) & 1) != 0 ? -1 : 0;
   }
-  if (tx <= ty && tx <= tz) {
-    lin += stride[0];
-  } else if (ty <= tz) {
-    lin += stride[1];
-  } else {
-    lin += stride[2];
+  return m;
+}
+constexpr LaneMasks kLaneMasks = MakeLaneMasks();
+
+// Applies one scan's marks to one 8-voxel brick row: bit lx of `miss_mask` marks voxel lx as
+// updated, bit lx of `hit_mask` (a subset) as a hit. Updates the log-odds (v[lx]) and bit `zbit`
+// of the occupied-column bytes (cols[lx]) of every marked voxel; the others are rewritten
+// unchanged. Written as element-wise loops over the 8 voxels without branches (a row's marks are
+// as good as random, so a per-voxel branch mispredicts), which compilers vectorize (SSE2, NEON).
+inline void ApplyRow(unsigned miss_mask, unsigned hit_mask, std::uint8_t zbit,
+                     const UpdateParams& q, std::int16_t* v, std::uint8_t* cols) noexcept {
+  const std::int16_t* marked = kLaneMasks.lane[miss_mask & 0xFFu];
+  const std::int16_t* hit = kLaneMasks.lane[hit_mask & 0xFFu];
+  std::int16_t occupied[kBrickEdge];
+  for (int lx = 0; lx < kBrickEdge; ++lx) {
+    const std::int16_t old = v[lx];
+    const std::int32_t base = old == kUnknownLogOdds ? 0 : old;
+    const std::int32_t add = (hit[lx] & q.hit) | (~hit[lx] & q.miss);
+    const std::int32_t n = std::min<std::int32_t>(
+        std::max<std::int32_t>(base + add, q.clamp_min), q.clamp_max);
+    const auto n16 = static_cast<std::int16_t>(n);
+    v[lx] = static_cast<std::int16_t>((n16 & marked[lx]) | (old & ~marked[lx]));
+    occupied[lx] = n16 >= q.threshold ? -1 : 0;
   }
-  return lin;
+  for (int lx = 0; lx < kBrickEdge; ++lx) {
+    const std::uint8_t c = cols[lx];
+    const auto updated = static_cast<std::uint8_t>((c & ~zbit) | (zbit & occupied[lx]));
+    cols[lx] = static_cast<std::uint8_t>((updated & marked[lx]) | (c & ~marked[lx]));
+  }
 }
 
 }  // namespace
@@ -515,10 +559,13 @@ void OccupancyMap::Impl::WalkRange(std::size_t begin, std::size_t end, int t) no
   ThreadStats& st = stats[t];
   const std::int64_t stride_axis[3] = {1, nx, static_cast<std::int64_t>(nx) * ny};
   SegmentWalker w;
+  kernels::WalkChain* const batch = chains[t].get();
+  std::size_t pending = 0;
+  const kernels::WalkBitmaps bitmaps{miss_bits, hit_bits, static_cast<std::int64_t>(words) * 64};
   std::int32_t box_lo[3] = {st.box_lo[0], st.box_lo[1], st.box_lo[2]};
   std::int32_t box_hi[3] = {st.box_hi[0], st.box_hi[1], st.box_hi[2]};
   // A chain lies in the box of its first and last voxel.
-  auto grow_box = [&](const SegmentWalker& sw) {
+  const auto grow_box = [&box_lo, &box_hi, this](const SegmentWalker& sw) noexcept {
     for (int i = 0; i < 3; ++i) {
       const std::int32_t a = sw.start()[i] - lo[i], b = sw.end()[i] - lo[i];
       box_lo[i] = std::min(box_lo[i], std::min(a, b));
@@ -566,17 +613,19 @@ void OccupancyMap::Impl::WalkRange(std::size_t begin, std::size_t end, int t) no
       w.Init(a[0], a[1], a[2], b[0], b[1], b[2]);
       grow_box(w);
       const std::int32_t* s0 = w.start();
-      std::int64_t lin =
+      kernels::WalkChain& ch = batch[pending];
+      ch.lin =
           (static_cast<std::int64_t>(s0[2] - lo[2]) * ny + (s0[1] - lo[1])) * nx + (s0[0] - lo[0]);
-      const std::int64_t stride[3] = {stride_axis[0] * w.step()[0], stride_axis[1] * w.step()[1],
-                                      stride_axis[2] * w.step()[2]};
-      const std::uint32_t n = w.steps();
-      if (n > 0) {
-        lin = MarkChain(miss_bits, lin, n, w.t(), w.dt(), stride);
+      for (int i = 0; i < 3; ++i) {
+        ch.t[i] = w.t()[i];
+        ch.dt[i] = w.dt()[i];
+        ch.stride[i] = stride_axis[i] * w.step()[i];
       }
-      if (is_hit) {
-        SetBit(miss_bits, lin);
-        SetBit(hit_bits, lin);
+      ch.steps = w.steps();
+      ch.hit = is_hit ? 1u : 0u;
+      if (++pending == kChainBatch) {
+        walk.mark(batch, pending, bitmaps);
+        pending = 0;
       }
     } else {
       // Walk from the end back to the origin (Voxblox order): the voxels near the end point are
@@ -609,6 +658,7 @@ void OccupancyMap::Impl::WalkRange(std::size_t begin, std::size_t end, int t) no
       }
     }
   }
+  if (pending > 0) walk.mark(batch, pending, bitmaps);
   for (int i = 0; i < 3; ++i) {
     st.box_lo[i] = box_lo[i];
     st.box_hi[i] = box_hi[i];
@@ -676,8 +726,7 @@ void OccupancyMap::Impl::ApplyJob(void* ctx, int t) noexcept {
     miss_bits[u] = reinterpret_cast<std::uint8_t*>(s.miss[u].get());
     hit_bits[u] = reinterpret_cast<std::uint8_t*>(s.hit[u].get());
   }
-  const std::int16_t hit_q = m.hit_q_, miss_q = m.miss_q_;
-  const std::int16_t cmin = m.clamp_min_q_, cmax = m.clamp_max_q_, thr = m.threshold_q_;
+  const UpdateParams q{m.hit_q_, m.miss_q_, m.clamp_min_q_, m.clamp_max_q_, m.threshold_q_};
   std::uint64_t hits = 0, misses = 0;
   for (;;) {
     const std::size_t chunk = s.next_chunk.fetch_add(1, std::memory_order_relaxed);
@@ -685,6 +734,9 @@ void OccupancyMap::Impl::ApplyJob(void* ctx, int t) noexcept {
     if (begin >= s.touched_count) break;
     const std::size_t end = std::min(s.touched_count, begin + kBrickChunk);
     for (std::size_t i = begin; i < end; ++i) {
+      if (i + kPrefetchBricks < end && s.target[i + kPrefetchBricks] >= 0) {
+        PrefetchBrick(&m.bricks_[static_cast<std::size_t>(s.target[i + kPrefetchBricks])]);
+      }
       const std::int32_t sb = s.touched[i];
       const std::int32_t bx = sb % s.nbx;
       const std::int32_t by = (sb / s.nbx) % s.nby;
@@ -708,31 +760,10 @@ void OccupancyMap::Impl::ApplyJob(void* ctx, int t) noexcept {
             hit_bits[u][off] = 0;
           }
           if (mb == 0 || brick == nullptr) continue;
-          const int base = 8 * ly + 64 * lz;
-          const int col = 8 * ly;
-          const unsigned zbit = 1u << lz;
-          unsigned occ_set = 0, occ_clear = 0;
-          while (mb != 0) {
-            const int lx = __builtin_ctz(mb);
-            mb &= mb - 1;
-            const bool is_hit = (hb >> lx) & 1u;
-            std::int16_t& v = brick->v[base + lx];
-            std::int32_t n = (v == kUnknownLogOdds ? 0 : v) + (is_hit ? hit_q : miss_q);
-            n = n < cmin ? cmin : (n > cmax ? cmax : n);
-            v = static_cast<std::int16_t>(n);
-            if (n >= thr) {
-              occ_set |= 1u << lx;
-            } else {
-              occ_clear |= 1u << lx;
-            }
-            hits += is_hit ? 1 : 0;
-            misses += is_hit ? 0 : 1;
-          }
-          for (int lx = 0; lx < kBrickEdge; ++lx) {
-            std::uint8_t& c = brick->occupied_columns[col + lx];
-            if ((occ_set >> lx) & 1u) c = static_cast<std::uint8_t>(c | zbit);
-            if ((occ_clear >> lx) & 1u) c = static_cast<std::uint8_t>(c & ~zbit);
-          }
+          hits += static_cast<std::uint64_t>(__builtin_popcount(hb));
+          misses += static_cast<std::uint64_t>(__builtin_popcount(mb & ~hb));
+          ApplyRow(mb, hb, static_cast<std::uint8_t>(1u << lz), q, &brick->v[8 * ly + 64 * lz],
+                   &brick->occupied_columns[8 * ly]);
         }
       }
     }

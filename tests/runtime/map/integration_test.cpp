@@ -14,6 +14,7 @@
 
 #include "alloc_counter.hpp"
 #include "map_test_util.hpp"
+#include "voxtrav/kernels/cpu_features.hpp"
 #include "voxtrav/runtime/map/occupancy_map.hpp"
 #include "voxtrav/runtime/map/voxel_traversal.hpp"
 
@@ -171,6 +172,47 @@ TEST(MapIntegration, EqualsReferenceAndIndependentOfThreads) {
   }
 }
 
+// The ray-walk kernel variant (kernels/ray_walk.hpp) changes nothing in the map: every variant
+// this CPU runs, with 1 and 2 threads, gives the reference's map, and the map reports the walk
+// code it planned (avx2 for avx512vnni, neon for neondot).
+TEST(MapIntegration, EveryWalkVariantEqualsReference) {
+  const kernels::CpuFeatures cpu = kernels::DetectCpuFeatures();
+  MapConfig c = SmallConfig(1);
+  ReferenceMap ref(c);
+  std::vector<std::vector<ScanRay>> scans;
+  std::mt19937_64 rng(99);
+  for (int scan = 0; scan < 4; ++scan) {
+    scans.push_back(RandomScan(rng, Eigen::Vector3d(0.4 * scan, 0.1 * scan, 0.3), 1500));
+    ref.Integrate(scans.back());
+  }
+  const Contents expected(ref.voxels().begin(), ref.voxels().end());
+  int runnable = 0;
+  for (int v = 0; v < kernels::kVariantCount; ++v) {
+    const auto variant = static_cast<kernels::Variant>(v);
+    if (!kernels::VariantRunnable(variant, cpu)) continue;
+    ++runnable;
+    for (int threads : {1, 2}) {
+      c.num_threads = threads;
+      OccupancyMap m;
+      ASSERT_TRUE(m.Plan(c, variant).ok()) << kernels::VariantName(variant);
+      EXPECT_EQ(m.walk_variant(), kernels::RayWalkVariantFor(variant));
+      for (const auto& rays : scans) {
+        ASSERT_TRUE(m.Integrate(rays.data(), rays.size(), Eigen::Vector3d::Zero()).ok());
+      }
+      EXPECT_TRUE(ContentsOf(m) == expected)
+          << kernels::VariantName(variant) << ", " << threads << " threads";
+    }
+  }
+  EXPECT_GE(runnable, 1);
+  OccupancyMap refused;
+  for (int v = 0; v < kernels::kVariantCount; ++v) {
+    const auto variant = static_cast<kernels::Variant>(v);
+    if (kernels::VariantRunnable(variant, cpu)) continue;
+    EXPECT_EQ(refused.Plan(c, variant).code(), StatusCode::kUnsupported);
+    EXPECT_FALSE(refused.planned());
+  }
+}
+
 TEST(MapIntegration, HitWinsAndOnceperScan) {
   OccupancyMap m;
   ASSERT_TRUE(m.Plan(SmallConfig(2)).ok());
@@ -265,6 +307,12 @@ TEST(MapIntegration, PlanAndIntegrateRejectBadInput) {
   c = MapConfig{};
   c.num_threads = 0;
   EXPECT_EQ(OccupancyMap::Validate(c).code(), StatusCode::kInvalidArgument);
+  // An update whose fixed-point log-odds would not fit int16 (0.9999: 9.2 * 4096 > 32767).
+  c = MapConfig{};
+  c.prob_hit = 0.9999;
+  EXPECT_EQ(OccupancyMap::Validate(c).code(), StatusCode::kInvalidArgument);
+  c.prob_hit = 0.999;  // 6.9 * 4096 = 28,290 fits
+  EXPECT_TRUE(OccupancyMap::Validate(c).ok());
   c = MapConfig{};
   c.memory_budget_bytes = 1 << 20;  // smaller than the scratch
   OccupancyMap m;

@@ -60,16 +60,19 @@
 //    box of at most max_origin_spread_m per axis. So every voxel a scan touches lies in a cube
 //    around the scan, and each thread owns a dense scratch bitmap pair over that cube (one "miss"
 //    bit and one "hit" bit per voxel, brick-aligned, x fastest, one byte = one 8-voxel brick row).
-//  - Phase 1 (parallel): threads claim chunks of 2048 rays from an atomic counter, walk them and
-//    OR bits into THEIR OWN bitmaps (one add and one OR per voxel, no hashing, no sharing). This
-//    is the per-scan dedup: a voxel crossed by many rays is one bit.
+//  - Phase 1 (parallel): threads claim chunks of 2048 rays from an atomic counter, prepare each
+//    ray's walk (SegmentWalker), and hand batches of 256 to the ray-walk kernel
+//    (kernels/ray_walk.hpp; SIMD lanes walk several rays at once, same bits as the scalar walk),
+//    which ORs bits into the thread's OWN bitmaps (one bit per voxel, no hashing, no sharing).
+//    This is the per-scan dedup: a voxel crossed by many rays is one bit.
 //  - Phase 2 (serial): the union of the threads' bitmaps is scanned, only inside the box of the
 //    voxels the threads marked (tracked per ray from its first and last voxel); each z slab of
 //    scratch bricks lists its touched bricks into its own slot range.
 //  - Phase 3 (serial, a few thousand bricks): the touched bricks are looked up in the hash and
 //    new ones taken from the pool (evicting if needed), in scratch order (slab by slab).
 //  - Phase 4 (parallel, chunks of 64 touched bricks): each brick's bits are ORed over the
-//    threads (hit wins), applied to its voxels once, and the scratch bits are cleared.
+//    threads (hit wins), applied to its voxels once (8 voxels of a brick row at a time, without
+//    branches), and the scratch bits are cleared.
 //  Each chunk is processed by exactly one thread and writes only its own bitmap or bricks;
 //    phases are separated by release/acquire on the pool's job state; OR is order-independent
 //    and every ordered step (phases 2 and 3) is serial. So the map content is bit-identical for
@@ -92,6 +95,8 @@
 #include <memory>
 
 #include "voxtrav/common/status.hpp"
+#include "voxtrav/kernels/dispatch.hpp"
+#include "voxtrav/kernels/ray_walk.hpp"
 
 namespace voxtrav::map {
 
@@ -197,11 +202,14 @@ class OccupancyMap {
   // the worst case (the map is empty afterwards), starts num_threads - 1 worker threads; on
   // failure planned() is false. kBudgetExceeded if the fixed parts
   // (scratch per thread, hash, bookkeeping) leave room for fewer than kMinBricks bricks;
-  // kUnavailable if a thread cannot be started. May be called again (re-plans from scratch).
-  // Allocates.
+  // kUnavailable if a thread cannot be started; kUnsupported if `variant` (the ray-walk kernel,
+  // kernels/ray_walk.hpp; default: the process-wide dispatch) cannot run here. Every variant gives
+  // the same map. May be called again (re-plans from scratch). Allocates.
   static constexpr std::size_t kMinBricks = 64;
-  Status Plan(const MapConfig& config);
+  Status Plan(const MapConfig& config, kernels::Variant variant = kernels::ActiveVariant());
   bool planned() const noexcept;
+  // The ray-walk code Plan chose (avx2 for avx512vnni, neon for neondot); scalar before Plan.
+  kernels::Variant walk_variant() const noexcept;
 
   // Run: integrates one scan (see the header comment for the semantics). `center_world` is the
   // robot position (metres, world) used to choose bricks to evict. Fails without changing the map

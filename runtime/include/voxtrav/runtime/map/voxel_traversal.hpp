@@ -28,6 +28,13 @@
 
 namespace voxtrav::map {
 
+// floor(x) as an integer, exactly, for finite |x| < 2^62 (without a libm call: baseline x86-64
+// has no SSE4.1 ROUNDSD, and std::floor is then a function call per use).
+inline std::int64_t FloorToInt64(double x) noexcept {
+  const auto i = static_cast<std::int64_t>(x);  // truncates towards zero
+  return i - (x < static_cast<double>(i) ? 1 : 0);
+}
+
 class SegmentWalker {
  public:
   static constexpr std::int64_t kSubvoxel = 256;
@@ -42,8 +49,8 @@ class SegmentWalker {
     std::int32_t diff[3];
     steps_ = 0;
     for (int i = 0; i < 3; ++i) {
-      qa[i] = static_cast<std::int64_t>(std::floor(a[i] * kSubvoxel));
-      const auto qb = static_cast<std::int64_t>(std::floor(b[i] * kSubvoxel));
+      qa[i] = FloorToInt64(a[i] * kSubvoxel);
+      const std::int64_t qb = FloorToInt64(b[i] * kSubvoxel);
       start_[i] = static_cast<std::int32_t>(qa[i] >> kSubvoxelShift);
       end_[i] = static_cast<std::int32_t>(qb >> kSubvoxelShift);
       diff[i] = end_[i] - start_[i];

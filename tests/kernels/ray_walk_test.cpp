@@ -1,0 +1,227 @@
+// Ray-walk kernels: the scalar reference against hand-worked chains, and every compiled variant
+// against the scalar reference bit for bit on random chains (oblique, axis-aligned, exact ties,
+// never-stepping axes, zero steps, hits and misses, batch sizes that leave lanes idle). Chains come
+// from the map's own SegmentWalker (header-only, runtime/include), as in the map.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <random>
+#include <vector>
+
+#include "voxtrav/common/status.hpp"
+#include "voxtrav/kernels/cpu_features.hpp"
+#include "voxtrav/kernels/dispatch.hpp"
+#include "voxtrav/kernels/ray_walk.hpp"
+#include "voxtrav/runtime/map/voxel_traversal.hpp"
+
+namespace voxtrav::kernels {
+namespace {
+
+// A cube of kEdge^3 voxels, x fastest, one bit each, plus one guard byte holding the junk bit.
+constexpr std::int64_t kEdge = 64;
+constexpr std::int64_t kVoxels = kEdge * kEdge * kEdge;
+constexpr std::int64_t kJunkBit = kVoxels;
+constexpr std::size_t kBytes = kVoxels / 8 + 1;
+
+struct Bits {
+  std::vector<std::uint8_t> miss = std::vector<std::uint8_t>(kBytes, 0);
+  std::vector<std::uint8_t> hit = std::vector<std::uint8_t>(kBytes, 0);
+  bool Miss(std::int64_t i) const { return (miss[static_cast<std::size_t>(i >> 3)] >> (i & 7)) & 1; }
+  bool Hit(std::int64_t i) const { return (hit[static_cast<std::size_t>(i >> 3)] >> (i & 7)) & 1; }
+  // Bitmaps without the guard byte (what the caller may read).
+  std::vector<std::uint8_t> Visible(const std::vector<std::uint8_t>& b) const {
+    return std::vector<std::uint8_t>(b.begin(), b.end() - 1);
+  }
+};
+
+std::int64_t Lin(std::int64_t x, std::int64_t y, std::int64_t z) { return (z * kEdge + y) * kEdge + x; }
+
+Variant Mark(const RayWalkKernel& k, const std::vector<WalkChain>& chains, Bits* b) {
+  Variant ran = Variant::kNeon;
+  const WalkBitmaps bm{b->miss.data(), b->hit.data(), kJunkBit, &ran};
+  k.mark(chains.data(), chains.size(), bm);
+  return ran;
+}
+
+RayWalkKernel Resolve(Variant v) {
+  RayWalkKernel k;
+  const Status st = ResolveRayWalk(v, &k);
+  EXPECT_TRUE(st.ok()) << st.message();
+  return k;
+}
+
+// The chain of segment a -> b (voxel units, inside the cube) as the map prepares it.
+WalkChain SegmentChain(const double a[3], const double b[3], bool hit) {
+  map::SegmentWalker w;
+  w.Init(a[0], a[1], a[2], b[0], b[1], b[2]);
+  const std::int64_t stride[3] = {1, kEdge, kEdge * kEdge};
+  WalkChain c;
+  c.lin = Lin(w.start()[0], w.start()[1], w.start()[2]);
+  for (int i = 0; i < 3; ++i) {
+    c.t[i] = w.t()[i];
+    c.dt[i] = w.dt()[i];
+    c.stride[i] = stride[i] * w.step()[i];
+  }
+  c.steps = w.steps();
+  c.hit = hit ? 1 : 0;
+  return c;
+}
+
+// Random segments of the shapes that matter: oblique, in a plane, along an axis, through exact
+// voxel corners and edges (integer and half-integer end points give equal t values), zero length.
+std::vector<WalkChain> RandomChains(std::mt19937_64& rng, int n) {
+  std::uniform_real_distribution<double> pos(24.0, 40.0);
+  std::uniform_real_distribution<double> len(-23.0, 23.0);
+  std::uniform_int_distribution<int> kind(0, 5);
+  std::vector<WalkChain> out;
+  for (int i = 0; i < n; ++i) {
+    double a[3], b[3];
+    const int k = kind(rng);
+    for (int j = 0; j < 3; ++j) {
+      a[j] = pos(rng);
+      b[j] = a[j] + len(rng);
+    }
+    if (k == 1) b[2] = a[2];  // in a plane
+    if (k == 2) {             // along x
+      b[1] = a[1];
+      b[2] = a[2];
+    }
+    if (k == 3) {  // integer end points: crossings through voxel edges and corners tie
+      for (int j = 0; j < 3; ++j) {
+        a[j] = std::floor(a[j]);
+        b[j] = std::floor(b[j]);
+      }
+    }
+    if (k == 4) {  // an exact diagonal from a half-integer point
+      const double d = std::floor(len(rng));
+      for (int j = 0; j < 3; ++j) {
+        a[j] = std::floor(a[j]) + 0.5;
+        b[j] = a[j] + (j == 1 ? -d : d);
+      }
+    }
+    if (k == 5 && i % 3 == 0) {  // zero length
+      for (int j = 0; j < 3; ++j) b[j] = a[j];
+    }
+    out.push_back(SegmentChain(a, b, (rng() & 3) != 0));
+  }
+  return out;
+}
+
+TEST(RayWalk, ScalarMarksTheChainAndTheHitVoxel) {
+  const RayWalkKernel k = Resolve(Variant::kScalar);
+  EXPECT_EQ(k.variant, Variant::kScalar);
+  // Along +x from (10, 20, 30), 3 steps, a hit: misses at x = 10, 11, 12, hit (and miss) at 13.
+  WalkChain along;
+  along.lin = Lin(10, 20, 30);
+  along.t[0] = 5;
+  along.dt[0] = 10;
+  along.t[1] = along.t[2] = kNeverSteps;
+  along.stride[0] = 1;
+  along.steps = 3;
+  along.hit = 1;
+  // A cut ray (no hit): from (40, 40, 40) one step -y then one -z at equal times (tie: y first).
+  WalkChain cut;
+  cut.lin = Lin(40, 40, 40);
+  cut.t[0] = kNeverSteps;
+  cut.t[1] = cut.t[2] = 7;
+  cut.dt[1] = cut.dt[2] = 100;
+  cut.stride[1] = -kEdge;
+  cut.stride[2] = -kEdge * kEdge;
+  cut.steps = 2;
+  cut.hit = 0;
+  // Zero steps with a hit marks just the start voxel.
+  WalkChain point;
+  point.lin = Lin(5, 6, 7);
+  point.t[0] = point.t[1] = point.t[2] = kNeverSteps;
+  point.hit = 1;
+  Bits b;
+  EXPECT_EQ(Mark(k, {along, cut, point}, &b), Variant::kScalar);
+  for (int x = 10; x <= 13; ++x) EXPECT_TRUE(b.Miss(Lin(x, 20, 30))) << x;
+  EXPECT_FALSE(b.Miss(Lin(14, 20, 30)));
+  EXPECT_TRUE(b.Hit(Lin(13, 20, 30)));
+  EXPECT_FALSE(b.Hit(Lin(12, 20, 30)));
+  EXPECT_TRUE(b.Miss(Lin(40, 40, 40)));
+  EXPECT_TRUE(b.Miss(Lin(40, 39, 40)));   // y stepped first
+  EXPECT_FALSE(b.Miss(Lin(40, 40, 39)));  // not z first
+  EXPECT_FALSE(b.Miss(Lin(40, 39, 39)));  // end of a cut ray: not marked
+  EXPECT_TRUE(b.Miss(Lin(5, 6, 7)));
+  EXPECT_TRUE(b.Hit(Lin(5, 6, 7)));
+  std::size_t misses = 0, hits = 0;
+  for (std::int64_t i = 0; i < kVoxels; ++i) {
+    misses += b.Miss(i);
+    hits += b.Hit(i);
+  }
+  EXPECT_EQ(misses, 4u + 2u + 1u);
+  EXPECT_EQ(hits, 2u);
+}
+
+// Every runnable variant marks exactly the reference's bits, for batch sizes 0 .. 9 (idle lanes
+// at the start and the end) and for long batches.
+TEST(RayWalk, EveryVariantEqualsScalar) {
+  const CpuFeatures cpu = DetectCpuFeatures();
+  const RayWalkKernel ref = Resolve(Variant::kScalar);
+  std::mt19937_64 rng(7);
+  int compared = 0;
+  for (int v = 0; v < kVariantCount; ++v) {
+    const auto variant = static_cast<Variant>(v);
+    if (!VariantRunnable(variant, cpu)) continue;
+    const RayWalkKernel k = Resolve(variant);
+    EXPECT_EQ(k.variant, RayWalkVariantFor(variant));
+    for (int n : {0, 1, 2, 3, 4, 5, 7, 9, 300, 3000}) {
+      const std::vector<WalkChain> chains = RandomChains(rng, n);
+      Bits want, got;
+      Mark(ref, chains, &want);
+      EXPECT_EQ(Mark(k, chains, &got), k.variant);
+      ASSERT_TRUE(got.Visible(got.miss) == want.Visible(want.miss))
+          << VariantName(variant) << " miss bits differ, " << n << " chains";
+      ASSERT_TRUE(got.Visible(got.hit) == want.Visible(want.hit))
+          << VariantName(variant) << " hit bits differ, " << n << " chains";
+    }
+    ++compared;
+  }
+  EXPECT_GE(compared, 1);
+}
+
+TEST(RayWalk, VariantMapping) {
+  EXPECT_EQ(RayWalkVariantFor(Variant::kScalar), Variant::kScalar);
+  const CpuFeatures cpu = DetectCpuFeatures();
+  if (VariantCompiled(Variant::kAvx2)) {
+    EXPECT_EQ(RayWalkVariantFor(Variant::kAvx2), Variant::kAvx2);
+    EXPECT_EQ(RayWalkVariantFor(Variant::kAvx512Vnni), Variant::kAvx2);
+  }
+  if (VariantCompiled(Variant::kNeon)) {
+    EXPECT_EQ(RayWalkVariantFor(Variant::kNeon), Variant::kNeon);
+    EXPECT_EQ(RayWalkVariantFor(Variant::kNeonDot), Variant::kNeon);
+  }
+  // A variant this CPU cannot run is refused with a reason.
+  for (int v = 0; v < kVariantCount; ++v) {
+    const auto variant = static_cast<Variant>(v);
+    if (VariantRunnable(variant, cpu)) continue;
+    RayWalkKernel k;
+    const Status st = ResolveRayWalk(variant, &k);
+    EXPECT_EQ(st.code(), StatusCode::kUnsupported) << VariantName(variant);
+  }
+}
+
+// The walk the process takes by default. Under the ARM / x86-emulation CI jobs
+// VOXTRAV_EXPECT_KERNELS names the kernel variant the emulated CPU must take.
+TEST(RayWalk, ActiveVariantRuns) {
+  const RayWalkKernel k = Resolve(ActiveVariant());
+  std::mt19937_64 rng(11);
+  Bits b;
+  const Variant ran = Mark(k, RandomChains(rng, 50), &b);
+  EXPECT_EQ(ran, RayWalkVariantFor(ActiveVariant()));
+  std::printf("active kernel variant: %s, ray walk ran: %s\n", VariantName(ActiveVariant()),
+              VariantName(ran));
+  if (const char* expect = std::getenv("VOXTRAV_EXPECT_KERNELS")) {
+    Variant e = Variant::kScalar;
+    ASSERT_TRUE(ParseVariant(expect, &e)) << expect;
+    EXPECT_EQ(ran, RayWalkVariantFor(e));
+  }
+}
+
+}  // namespace
+}  // namespace voxtrav::kernels
