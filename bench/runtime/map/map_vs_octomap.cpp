@@ -24,7 +24,7 @@
 // holds the simulator), window_extract_ms_p50 (80 x 80 x 40 window, every frame). Extras: frames,
 // *_ms_p90, voxtrav_map_mb (OccupancyMap::memory_bytes, fixed at Plan), *_rss_growth_mb,
 // voxtrav_2t_peak_rss_mb, voxtrav_bricks_evicted, *_cpu_ms_p50, speedup_cpu.
-// --only-voxtrav runs just the 1-thread pass in-process (for profiling).
+// --only-voxtrav runs just one voxtrav pass in-process (for profiling; --threads 1 or 2).
 #include <octomap/OcTree.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -348,15 +348,19 @@ int main(int argc, char** argv) {
   app.add_option("--budget-mb", budget_mb, "voxtrav memory budget, MiB")
       ->check(CLI::Range(8.0, 4096.0));
   bool only_voxtrav = false;
-  app.add_flag("--only-voxtrav", only_voxtrav, "run only the 1-thread voxtrav pass (profiling)");
+  app.add_flag("--only-voxtrav", only_voxtrav, "run only a voxtrav pass, in-process (profiling)");
+  int only_threads = 1;
+  app.add_option("--threads", only_threads, "threads of the --only-voxtrav pass")
+      ->check(CLI::Range(1, 2));
   CLI11_PARSE(app, argc, argv);
   const std::size_t budget = static_cast<std::size_t>(budget_mb * 1024 * 1024);
   if (only_voxtrav) {
-    const PassResult r = RunPass(Pass::kVoxtrav1, frames, budget);
+    const PassResult r =
+        RunPass(only_threads == 1 ? Pass::kVoxtrav1 : Pass::kVoxtrav2, frames, budget);
     std::printf(
-        "{\"bench\":\"map_vs_octomap_voxtrav_only\",\"voxtrav_ms_p50\":%.3f,"
+        "{\"bench\":\"map_vs_octomap_voxtrav_only\",\"threads\":%d,\"voxtrav_ms_p50\":%.3f,"
         "\"voxtrav_cpu_ms_p50\":%.3f}\n",
-        Percentile(r.ms, 0.5), Percentile(r.cpu_ms, 0.5));
+        only_threads, Percentile(r.ms, 0.5), Percentile(r.cpu_ms, 0.5));
     return 0;
   }
 

@@ -521,27 +521,33 @@ constexpr LaneMasks kLaneMasks = MakeLaneMasks();
 // updated, bit lx of `hit_mask` (a subset) as a hit. Updates the log-odds (v[lx]) and bit `zbit`
 // of the occupied-column bytes (cols[lx]) of every marked voxel; the others are rewritten
 // unchanged. Written as element-wise loops over the 8 voxels without branches (a row's marks are
-// as good as random, so a per-voxel branch mispredicts), which compilers vectorize (SSE2, NEON).
-inline void ApplyRow(unsigned miss_mask, unsigned hit_mask, std::uint8_t zbit,
+// as good as random, so a per-voxel branch mispredicts), which compilers vectorize (SSE2, NEON)
+// when the function is compiled on its own; inlined into the apply loop, GCC 12 unrolls it to
+// scalar code first, so it is kept out of line.
+[[gnu::noinline]] void ApplyRow(unsigned miss_mask, unsigned hit_mask, std::uint8_t zbit,
                      const UpdateParams& q, std::int16_t* v, std::uint8_t* cols) noexcept {
   const std::int16_t* marked = kLaneMasks.lane[miss_mask & 0xFFu];
   const std::int16_t* hit = kLaneMasks.lane[hit_mask & 0xFFu];
-  std::int16_t occupied[kBrickEdge];
+  // Local copies: the compiler cannot prove v and cols apart, and would not vectorize in place.
+  std::int16_t old[kBrickEdge], now[kBrickEdge], occupied[kBrickEdge];
+  std::uint8_t col[kBrickEdge], col_now[kBrickEdge];
+  std::memcpy(old, v, sizeof old);
+  std::memcpy(col, cols, sizeof col);
   for (int lx = 0; lx < kBrickEdge; ++lx) {
-    const std::int16_t old = v[lx];
-    const std::int32_t base = old == kUnknownLogOdds ? 0 : old;
-    const std::int32_t add = (hit[lx] & q.hit) | (~hit[lx] & q.miss);
+    const std::int16_t base = old[lx] == kUnknownLogOdds ? 0 : old[lx];
+    const auto add = static_cast<std::int16_t>((hit[lx] & q.hit) | (~hit[lx] & q.miss));
     const std::int32_t n = std::min<std::int32_t>(
-        std::max<std::int32_t>(base + add, q.clamp_min), q.clamp_max);
+        std::max<std::int32_t>(static_cast<std::int32_t>(base) + add, q.clamp_min), q.clamp_max);
     const auto n16 = static_cast<std::int16_t>(n);
-    v[lx] = static_cast<std::int16_t>((n16 & marked[lx]) | (old & ~marked[lx]));
+    now[lx] = static_cast<std::int16_t>((n16 & marked[lx]) | (old[lx] & ~marked[lx]));
     occupied[lx] = n16 >= q.threshold ? -1 : 0;
   }
   for (int lx = 0; lx < kBrickEdge; ++lx) {
-    const std::uint8_t c = cols[lx];
-    const auto updated = static_cast<std::uint8_t>((c & ~zbit) | (zbit & occupied[lx]));
-    cols[lx] = static_cast<std::uint8_t>((updated & marked[lx]) | (c & ~marked[lx]));
+    const auto updated = static_cast<std::uint8_t>((col[lx] & ~zbit) | (zbit & occupied[lx]));
+    col_now[lx] = static_cast<std::uint8_t>((updated & marked[lx]) | (col[lx] & ~marked[lx]));
   }
+  std::memcpy(v, now, sizeof now);
+  std::memcpy(cols, col_now, sizeof col_now);
 }
 
 }  // namespace
@@ -789,17 +795,29 @@ Status OccupancyMap::Integrate(const ScanRay* rays, std::size_t count,
     return Status::Error(StatusCode::kInvalidArgument, "map: null rays");
   }
   Impl& s = *impl_;
-  // Origin box of the finite rays; decides where the scratch cube sits.
-  double mn[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL};
-  double mx[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+  // Origin box of the finite rays, in voxel units; decides where the scratch cube sits. The box
+  // is taken over the float origins and scaled once: scaling by inv_res_ > 0 is monotonic, so
+  // this equals the box of the scaled origins exactly. Consecutive rays usually share an origin
+  // (one per firing time), so only a changed origin is looked at.
+  float fmn[3] = {HUGE_VALF, HUGE_VALF, HUGE_VALF};
+  float fmx[3] = {-HUGE_VALF, -HUGE_VALF, -HUGE_VALF};
+  float last[3] = {NAN, NAN, NAN};
   for (std::size_t i = 0; i < count; ++i) {
     const ScanRay& r = rays[i];
+    if (r.ox == last[0] && r.oy == last[1] && r.oz == last[2]) continue;
+    last[0] = r.ox;
+    last[1] = r.oy;
+    last[2] = r.oz;
     if (!Finite3(r.ox, r.oy, r.oz)) continue;
-    const double o[3] = {r.ox * inv_res_, r.oy * inv_res_, r.oz * inv_res_};
     for (int k = 0; k < 3; ++k) {
-      mn[k] = std::min(mn[k], o[k]);
-      mx[k] = std::max(mx[k], o[k]);
+      fmn[k] = std::min(fmn[k], last[k]);
+      fmx[k] = std::max(fmx[k], last[k]);
     }
+  }
+  double mn[3], mx[3];
+  for (int k = 0; k < 3; ++k) {
+    mn[k] = fmn[k] <= fmx[k] ? static_cast<double>(fmn[k]) * inv_res_ : HUGE_VAL;
+    mx[k] = fmn[k] <= fmx[k] ? static_cast<double>(fmx[k]) * inv_res_ : -HUGE_VAL;
   }
   ScanStats local;
   local.rays = count;

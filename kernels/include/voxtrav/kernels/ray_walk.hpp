@@ -23,7 +23,8 @@
 //  - `junk_bit` is a bit index inside both bitmaps that the caller never reads: idle SIMD lanes
 //    write it instead of branching.
 //
-// Theory of operation (SIMD variants): lanes walk independent chains in lock step, one voxel per
+// Theory of operation (SIMD variants): lanes (8 for avx2, 4 for neon) walk independent chains in
+// lock step, one voxel per
 // lane per iteration, without branches on the step axis (a compare-and-blend picks the axis).
 // When a lane's chain ends, that lane alone is finished (its hit bit set) and refilled with the
 // next chain by blending broadcast values into the state vectors (no round trip through memory).
@@ -31,8 +32,8 @@
 // indices). The point is the branch: the scalar walk's axis choice is a data-dependent branch
 // that mispredicts on oblique rays; the lanes replace it with blends.
 //
-// Variants: scalar (reference), avx2 (4 lanes; also used by avx512vnni: more lanes did not pay,
-// see bench/RESULTS.md), neon (4 lanes as two 128-bit halves; also used by neondot).
+// Variants: scalar (reference), avx2 (8 lanes as two 256-bit halves; also used by avx512vnni:
+// AVX-512 lanes did not pay), neon (4 lanes as two 128-bit halves; also used by neondot).
 //
 // Allocation: none. Thread-safety: MarkChains may run concurrently on distinct bitmaps.
 //
