@@ -18,12 +18,20 @@
 // CPU time (robust to other load on a shared machine; for 1 thread they equal wall time on an
 // idle one), speedup_cpu their ratio.
 //
+// Rounds (--rounds, default 3): the four passes (voxtrav 1 thread, 2 threads, OctoMap, voxtrav 1
+// thread with the scalar ray walk) run back to back that many times; the times and speed-ups
+// reported are the median round's (per-round ratios), speedup_min / speedup_2t_min the worst
+// round's; memory, IoU and the map comparison are round 0's.
+//
 // Output: one JSON line. The issue's keys: bench, rays_per_frame, voxtrav_ms_p50 (1 thread),
 // voxtrav_2t_ms_p50 (2 threads), octomap_ms_p50, speedup / speedup_2t (octomap p50 over voxtrav
 // p50), iou, voxtrav_peak_rss_mb / octomap_peak_rss_mb (VmHWM of the pass's process, which also
 // holds the simulator), window_extract_ms_p50 (80 x 80 x 40 window, every frame). Extras: frames,
 // *_ms_p90, voxtrav_map_mb (OccupancyMap::memory_bytes, fixed at Plan), *_rss_growth_mb,
-// voxtrav_2t_peak_rss_mb, voxtrav_bricks_evicted, *_cpu_ms_p50, speedup_cpu.
+// voxtrav_2t_peak_rss_mb, voxtrav_bricks_evicted, *_cpu_ms_p50, speedup_cpu; walk_variant (the
+// ray-walk kernel the map chose), voxtrav_scalar_walk_ms_p50 (a fourth pass: 1 thread with the
+// scalar ray walk, the kernel's reference), walk_speedup_vs_scalar, and scalar_walk_same_map
+// (its windows equal the chosen variant's).
 // --only-voxtrav runs just one voxtrav pass in-process (for profiling; --threads 1 or 2).
 #include <octomap/OcTree.h>
 #include <sys/wait.h>
@@ -42,6 +50,9 @@
 #include <string>
 #include <vector>
 
+#include "voxtrav/common/status.hpp"
+#include "voxtrav/kernels/dispatch.hpp"
+#include "voxtrav/kernels/ray_walk.hpp"
 #include "voxtrav/runtime/map/occupancy_map.hpp"
 #include "voxtrav/runtime/map/window.hpp"
 #include "voxtrav/sim/demo_scene.hpp"
@@ -175,7 +186,7 @@ void SweepRays(const World& w, int s, std::vector<ScanRay>* rays, octomap::Point
   }
 }
 
-enum class Pass { kVoxtrav1, kVoxtrav2, kOctomap };
+enum class Pass { kVoxtrav1, kVoxtrav2, kOctomap, kVoxtrav1Scalar };
 
 PassResult RunPass(Pass pass, int frames, std::size_t budget) {
   PassResult res;
@@ -196,10 +207,11 @@ PassResult RunPass(Pass pass, int frames, std::size_t budget) {
   } else {
     voxtrav::map::MapConfig c;
     c.memory_budget_bytes = budget;
-    c.num_threads = pass == Pass::kVoxtrav1 ? 1 : 2;
+    c.num_threads = pass == Pass::kVoxtrav2 ? 2 : 1;
     c.max_origin_spread_m = 0.5;
     c.max_rays_per_scan = 32 * 900;
-    const voxtrav::Status st = map.Plan(c);
+    const voxtrav::Status st =
+        pass == Pass::kVoxtrav1Scalar ? map.Plan(c, voxtrav::kernels::Variant::kScalar) : map.Plan(c);
     if (!st.ok()) {
       std::fprintf(stderr, "plan: %s\n", st.message());
       _exit(5);
@@ -349,6 +361,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(8.0, 4096.0));
   bool only_voxtrav = false;
   app.add_flag("--only-voxtrav", only_voxtrav, "run only a voxtrav pass, in-process (profiling)");
+  int rounds = 3;
+  app.add_option("--rounds", rounds, "times the four passes run (the median round is reported)")
+      ->check(CLI::Range(1, 20));
   int only_threads = 1;
   app.add_option("--threads", only_threads, "threads of the --only-voxtrav pass")
       ->check(CLI::Range(1, 2));
@@ -364,28 +379,59 @@ int main(int argc, char** argv) {
     return 0;
   }
 
-  PassResult v1, v2, om;
-  if (!RunForked(Pass::kVoxtrav1, frames, budget, &v1) ||
-      !RunForked(Pass::kVoxtrav2, frames, budget, &v2) ||
-      !RunForked(Pass::kOctomap, frames, budget, &om)) {
-    return 1;
+  // Rounds: the four passes run back to back `rounds` times; each round gives its own ratios
+  // (passes of one round are close in time, so a change in the shared machine's speed affects
+  // both sides of a ratio more alike), and the line reports the median round. Memory, IoU and the
+  // map comparison come from round 0 (they do not vary).
+  std::vector<double> s1, s2, sw, t1, t2, to, ts;
+  PassResult v1, v2, om, vs;
+  for (int r = 0; r < rounds; ++r) {
+    PassResult a, b, c, d;
+    if (!RunForked(Pass::kVoxtrav1, frames, budget, &a) ||
+        !RunForked(Pass::kVoxtrav2, frames, budget, &b) ||
+        !RunForked(Pass::kOctomap, frames, budget, &c) ||
+        !RunForked(Pass::kVoxtrav1Scalar, frames, budget, &d)) {
+      return 1;
+    }
+    const double pa = Percentile(a.ms, 0.5), pb = Percentile(b.ms, 0.5),
+                 pc = Percentile(c.ms, 0.5), pd = Percentile(d.ms, 0.5);
+    t1.push_back(pa);
+    t2.push_back(pb);
+    to.push_back(pc);
+    ts.push_back(pd);
+    s1.push_back(pc / pa);
+    s2.push_back(pc / pb);
+    sw.push_back(pd / pa);
+    if (r == 0) {
+      v1 = std::move(a);
+      v2 = std::move(b);
+      om = std::move(c);
+      vs = std::move(d);
+    }
   }
-  const double p1 = Percentile(v1.ms, 0.5), p2 = Percentile(v2.ms, 0.5),
-               po = Percentile(om.ms, 0.5);
+  voxtrav::kernels::RayWalkKernel walk;
+  if (!voxtrav::kernels::ResolveRayWalk(voxtrav::kernels::ActiveVariant(), &walk).ok()) return 1;
   std::printf(
-      "{\"bench\":\"map_vs_octomap\",\"rays_per_frame\":%d,\"frames\":%d,"
+      "{\"bench\":\"map_vs_octomap\",\"rays_per_frame\":%d,\"frames\":%d,\"rounds\":%d,"
       "\"voxtrav_ms_p50\":%.3f,\"voxtrav_2t_ms_p50\":%.3f,\"octomap_ms_p50\":%.3f,"
       "\"speedup\":%.2f,\"speedup_2t\":%.2f,\"iou\":%.4f,"
       "\"voxtrav_peak_rss_mb\":%.1f,\"octomap_peak_rss_mb\":%.1f,"
       "\"window_extract_ms_p50\":%.4f,"
+      "\"speedup_min\":%.2f,\"speedup_2t_min\":%.2f,"
       "\"voxtrav_ms_p90\":%.3f,\"voxtrav_2t_ms_p90\":%.3f,\"octomap_ms_p90\":%.3f,"
       "\"voxtrav_map_mb\":%.1f,\"voxtrav_rss_growth_mb\":%.1f,\"voxtrav_2t_peak_rss_mb\":%.1f,"
       "\"octomap_rss_growth_mb\":%.1f,\"voxtrav_bricks_evicted\":%.0f,"
-      "\"voxtrav_cpu_ms_p50\":%.3f,\"octomap_cpu_ms_p50\":%.3f,\"speedup_cpu\":%.2f}\n",
-      2 * 32 * 900, frames, p1, p2, po, po / p1, po / p2, WindowIoU(v1.windows, om.windows),
-      v1.peak_rss_mb, om.peak_rss_mb, Percentile(v1.window_ms, 0.5), Percentile(v1.ms, 0.9),
-      Percentile(v2.ms, 0.9), Percentile(om.ms, 0.9), v1.map_mb, v1.peak_rss_mb - v1.base_rss_mb,
-      v2.peak_rss_mb, om.peak_rss_mb - om.base_rss_mb, v1.evicted, Percentile(v1.cpu_ms, 0.5),
-      Percentile(om.cpu_ms, 0.5), Percentile(om.cpu_ms, 0.5) / Percentile(v1.cpu_ms, 0.5));
+      "\"voxtrav_cpu_ms_p50\":%.3f,\"octomap_cpu_ms_p50\":%.3f,\"speedup_cpu\":%.2f,"
+      "\"walk_variant\":\"%s\",\"voxtrav_scalar_walk_ms_p50\":%.3f,"
+      "\"walk_speedup_vs_scalar\":%.2f,\"scalar_walk_same_map\":%s}\n",
+      2 * 32 * 900, frames, rounds, Percentile(t1, 0.5), Percentile(t2, 0.5), Percentile(to, 0.5),
+      Percentile(s1, 0.5), Percentile(s2, 0.5), WindowIoU(v1.windows, om.windows), v1.peak_rss_mb,
+      om.peak_rss_mb, Percentile(v1.window_ms, 0.5), *std::min_element(s1.begin(), s1.end()),
+      *std::min_element(s2.begin(), s2.end()), Percentile(v1.ms, 0.9), Percentile(v2.ms, 0.9),
+      Percentile(om.ms, 0.9), v1.map_mb, v1.peak_rss_mb - v1.base_rss_mb, v2.peak_rss_mb,
+      om.peak_rss_mb - om.base_rss_mb, v1.evicted, Percentile(v1.cpu_ms, 0.5),
+      Percentile(om.cpu_ms, 0.5), Percentile(om.cpu_ms, 0.5) / Percentile(v1.cpu_ms, 0.5),
+      voxtrav::kernels::VariantName(walk.variant), Percentile(ts, 0.5), Percentile(sw, 0.5),
+      vs.windows == v1.windows ? "true" : "false");
   return 0;
 }

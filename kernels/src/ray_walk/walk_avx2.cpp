@@ -43,8 +43,9 @@ __m256i Put(__m256i v, std::int64_t x, __m256i lane_mask) {
   return _mm256_blendv_epi8(v, _mm256_set1_epi64x(x), lane_mask);
 }
 
-// Loads chain `c` into the lane selected by `m`.
-void Load(Half* s, const WalkChain& c, __m256i m) {
+// Loads chain `c` into the lane selected by `m`. Forced inline: GCC kept it out of line, and the
+// call (spilling the state vectors) cost about 7% of the map's integration time.
+[[gnu::always_inline]] inline void Load(Half* s, const WalkChain& c, __m256i m) {
   s->tx = Put(s->tx, SignedT(c.t[0]), m);
   s->ty = Put(s->ty, SignedT(c.t[1]), m);
   s->tz = Put(s->tz, SignedT(c.t[2]), m);

@@ -568,12 +568,13 @@ void OccupancyMap::Impl::WalkRange(std::size_t begin, std::size_t end, int t) no
   kernels::WalkChain* const batch = chains[t].get();
   std::size_t pending = 0;
   const kernels::WalkBitmaps bitmaps{miss_bits, hit_bits, static_cast<std::int64_t>(words) * 64};
-  std::int32_t box_lo[3] = {st.box_lo[0], st.box_lo[1], st.box_lo[2]};
-  std::int32_t box_hi[3] = {st.box_hi[0], st.box_hi[1], st.box_hi[2]};
-  // A chain lies in the box of its first and last voxel.
-  const auto grow_box = [&box_lo, &box_hi, this](const SegmentWalker& sw) noexcept {
+  std::int32_t box_lo[3] = {INT32_MAX, INT32_MAX, INT32_MAX};  // world voxels
+  std::int32_t box_hi[3] = {INT32_MIN, INT32_MIN, INT32_MIN};
+  // A chain lies in the box of its first and last voxel (box in scratch voxels: walker - lo;
+  // the offset is applied once at the end).
+  const auto grow_box = [&box_lo, &box_hi](const SegmentWalker& sw) noexcept {
     for (int i = 0; i < 3; ++i) {
-      const std::int32_t a = sw.start()[i] - lo[i], b = sw.end()[i] - lo[i];
+      const std::int32_t a = sw.start()[i], b = sw.end()[i];
       box_lo[i] = std::min(box_lo[i], std::min(a, b));
       box_hi[i] = std::max(box_hi[i], std::max(a, b));
     }
@@ -665,9 +666,11 @@ void OccupancyMap::Impl::WalkRange(std::size_t begin, std::size_t end, int t) no
     }
   }
   if (pending > 0) walk.mark(batch, pending, bitmaps);
-  for (int i = 0; i < 3; ++i) {
-    st.box_lo[i] = box_lo[i];
-    st.box_hi[i] = box_hi[i];
+  if (box_lo[0] <= box_hi[0]) {
+    for (int i = 0; i < 3; ++i) {
+      st.box_lo[i] = std::min(st.box_lo[i], box_lo[i] - lo[i]);
+      st.box_hi[i] = std::max(st.box_hi[i], box_hi[i] - lo[i]);
+    }
   }
 }
 

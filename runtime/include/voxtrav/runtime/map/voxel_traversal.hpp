@@ -45,36 +45,32 @@ class SegmentWalker {
   void Init(double ax, double ay, double az, double bx, double by, double bz) noexcept {
     const double a[3] = {ax, ay, az};
     const double b[3] = {bx, by, bz};
-    std::int64_t qa[3], ad[3];
-    std::int32_t diff[3];
+    std::int64_t qa[3], moving[3];
+    std::uint64_t factor[3];  // |d| on a moving axis, 1 on a still one
     steps_ = 0;
     for (int i = 0; i < 3; ++i) {
       qa[i] = FloorToInt64(a[i] * kSubvoxel);
       const std::int64_t qb = FloorToInt64(b[i] * kSubvoxel);
       start_[i] = static_cast<std::int32_t>(qa[i] >> kSubvoxelShift);
       end_[i] = static_cast<std::int32_t>(qb >> kSubvoxelShift);
-      diff[i] = end_[i] - start_[i];
-      ad[i] = qb > qa[i] ? qb - qa[i] : qa[i] - qb;
-      step_[i] = diff[i] > 0 ? 1 : (diff[i] < 0 ? -1 : 0);
-      steps_ += static_cast<std::uint32_t>(diff[i] < 0 ? -diff[i] : diff[i]);
+      const std::int32_t diff = end_[i] - start_[i];
+      step_[i] = (diff > 0) - (diff < 0);
+      moving[i] = diff != 0;
+      steps_ += static_cast<std::uint32_t>(diff < 0 ? -diff : diff);
+      const std::int64_t ad = qb > qa[i] ? qb - qa[i] : qa[i] - qb;
+      factor[i] = moving[i] ? static_cast<std::uint64_t>(ad) : 1u;
     }
+    // Common denominator of axis i: the product of |d| over the OTHER moving axes.
+    const std::uint64_t others[3] = {factor[1] * factor[2], factor[0] * factor[2],
+                                     factor[0] * factor[1]};
     for (int i = 0; i < 3; ++i) {
-      if (diff[i] == 0) {
-        t_[i] = kNever;
-        dt_[i] = 0;
-        continue;
-      }
-      // Common denominator: the product of |d| over the OTHER moving axes.
-      std::uint64_t others = 1;
-      for (int j = 0; j < 3; ++j) {
-        if (j != i && diff[j] != 0) others *= static_cast<std::uint64_t>(ad[j]);
-      }
       const std::int64_t base = static_cast<std::int64_t>(start_[i]) * kSubvoxel;
-      const std::int64_t dist = diff[i] > 0 ? base + kSubvoxel - qa[i] : qa[i] - base;
+      const std::int64_t dist = step_[i] > 0 ? base + kSubvoxel - qa[i] : qa[i] - base;
       // Doubled, +1 for a negative step: a point ON a boundary belongs to the upper voxel
       // (floor), so a downward crossing happens just after its parameter.
-      t_[i] = 2 * static_cast<std::uint64_t>(dist) * others + (diff[i] < 0 ? 1 : 0);
-      dt_[i] = 2 * static_cast<std::uint64_t>(kSubvoxel) * others;
+      const std::uint64_t t = 2 * static_cast<std::uint64_t>(dist) * others[i] + (step_[i] < 0);
+      t_[i] = moving[i] ? t : kNever;
+      dt_[i] = moving[i] ? 2 * static_cast<std::uint64_t>(kSubvoxel) * others[i] : 0;
     }
   }
 
