@@ -21,7 +21,8 @@
 // Rounds (--rounds, default 3): the four passes (voxtrav 1 thread, 2 threads, OctoMap, voxtrav 1
 // thread with the scalar ray walk) run back to back that many times; the times and speed-ups
 // reported are the median round's (per-round ratios), speedup_min / speedup_2t_min the worst
-// round's; memory, IoU and the map comparison are round 0's.
+// round's; memory, IoU, window time, the p90s, the CPU times (speedup_cpu) and the map comparison
+// are round 0's.
 //
 // Output: one JSON line. The issue's keys: bench, rays_per_frame, voxtrav_ms_p50 (1 thread),
 // voxtrav_2t_ms_p50 (2 threads), octomap_ms_p50, speedup / speedup_2t (octomap p50 over voxtrav
