@@ -580,9 +580,12 @@ void OccupancyMap::Impl::WalkRange(std::size_t begin, std::size_t end, int t) no
     }
   };
 
+  const bool clears = clear_range > 0.0;
   for (std::size_t r = begin; r < end; ++r) {
     const ScanRay& ray = rays[r];
-    if (!Finite3(ray.ox, ray.oy, ray.oz) || !Finite3(ray.ex, ray.ey, ray.ez)) {
+    // No-return beams are often a third of a scan; without clearing they are skipped first.
+    if ((ray.no_return != 0 && !clears) || !Finite3(ray.ox, ray.oy, ray.oz) ||
+        !Finite3(ray.ex, ray.ey, ray.ez)) {
       ++st.skipped;
       continue;
     }
