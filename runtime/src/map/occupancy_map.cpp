@@ -874,10 +874,8 @@ Status OccupancyMap::Integrate(const ScanRay* rays, std::size_t count,
     s.brick_lo[i] = blo > bhi ? 0 : blo >> kBrickShift;
     s.brick_hi[i] = blo > bhi ? -1 : bhi >> kBrickShift;
   }
-  // Serial: with the box it reads little memory, and one fork-join less per scan matters more
-  // on a loaded machine than the parallel speed-up of this phase.
   s.next_chunk.store(0, std::memory_order_relaxed);
-  Impl::FindTouchedJob(&s, 0);
+  s.pool.Run(&Impl::FindTouchedJob, &s);
   // Phase 3: resolve bricks (serial, scratch order).
   std::size_t k = 0;
   std::size_t missing = 0;

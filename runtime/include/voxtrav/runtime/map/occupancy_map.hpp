@@ -65,17 +65,19 @@
 //    (kernels/ray_walk.hpp; SIMD lanes walk several rays at once, same bits as the scalar walk),
 //    which ORs bits into the thread's OWN bitmaps (one bit per voxel, no hashing, no sharing).
 //    This is the per-scan dedup: a voxel crossed by many rays is one bit.
-//  - Phase 2 (serial): the union of the threads' bitmaps is scanned, only inside the box of the
-//    voxels the threads marked (tracked per ray from its first and last voxel); each z slab of
-//    scratch bricks lists its touched bricks into its own slot range.
+//  - Phase 2 (parallel, one z slab of scratch bricks per chunk): the union of the threads'
+//    bitmaps is scanned, only inside the box of the voxels the threads marked (tracked per ray
+//    from its first and last voxel); each slab lists its touched bricks, in scratch order, into
+//    its own slot range.
 //  - Phase 3 (serial, a few thousand bricks): the touched bricks are looked up in the hash and
 //    new ones taken from the pool (evicting if needed), in scratch order (slab by slab).
 //  - Phase 4 (parallel, chunks of 64 touched bricks): each brick's bits are ORed over the
 //    threads (hit wins), applied to its voxels once (8 voxels of a brick row at a time, without
 //    branches), and the scratch bits are cleared.
 //  Each chunk is processed by exactly one thread and writes only its own bitmap or bricks;
-//    phases are separated by release/acquire on the pool's job state; OR is order-independent
-//    and every ordered step (phases 2 and 3) is serial. So the map content is bit-identical for
+//    phases are separated by release/acquire on the pool's job state; OR is order-independent,
+//    phase 2's lists are per slab and read in slab order, and phase 3 (the only step whose order
+//    matters: pool slots, eviction) is serial. So the map content is bit-identical for
 //    any thread count and any scheduling. Chunks are claimed dynamically, so a worker the OS has
 //    not scheduled costs nothing: the calling thread takes its chunks. No mutex anywhere: idle
 //    workers spin briefly and then park on a futex; Integrate wakes them.
