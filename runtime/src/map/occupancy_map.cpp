@@ -110,6 +110,12 @@ struct OccupancyMap::Impl {
   static void ApplyJob(void* ctx, int t) noexcept;
 
   void WalkRange(std::size_t begin, std::size_t end, int t) noexcept;
+  // Hash key of scratch brick `sb` (its index in the scratch cube) in this scan.
+  std::uint64_t BrickKey(std::int32_t sb) const noexcept {
+    return OccupancyMap::PackBrick(sb % nbx + (lo[0] >> kBrickShift),
+                                   (sb / nbx) % nby + (lo[1] >> kBrickShift),
+                                   sb / (nbx * nby) + (lo[2] >> kBrickShift));
+  }
 };
 
 OccupancyMap::OccupancyMap() = default;
@@ -876,27 +882,31 @@ Status OccupancyMap::Integrate(const ScanRay* rays, std::size_t count,
   }
   s.next_chunk.store(0, std::memory_order_relaxed);
   s.pool.Run(&Impl::FindTouchedJob, &s);
-  // Phase 3: resolve bricks (serial, scratch order).
+  // Phase 3: resolve bricks (serial, scratch order). The touched list is gathered first and each
+  // brick's home hash slot requested from memory, so the lookups that follow do not wait on one
+  // cache miss after another.
   std::size_t k = 0;
-  std::size_t missing = 0;
   for (std::int32_t slab = s.brick_lo[2]; slab <= s.brick_hi[2]; ++slab) {
     const std::int32_t* list =
         s.slab_touched.get() + static_cast<std::size_t>(slab) * s.nbx * s.nby;
     for (std::size_t i = 0; i < s.slab_count[slab]; ++i) {
       const std::int32_t sb = list[i];
-      const std::int32_t bx = sb % s.nbx + (s.lo[0] >> kBrickShift);
-      const std::int32_t by = (sb / s.nbx) % s.nby + (s.lo[1] >> kBrickShift);
-      const std::int32_t bz = sb / (s.nbx * s.nby) + (s.lo[2] >> kBrickShift);
-      const std::int32_t idx = FindBrick(PackBrick(bx, by, bz));
-      if (idx >= 0) {
-        brick_stamp_[static_cast<std::size_t>(idx)] = scan_id_;
-      } else {
-        ++missing;
-      }
-      s.touched[k] = sb;
-      s.target[k] = idx;
-      ++k;
+      s.touched[k++] = sb;
+      const std::size_t home =
+          static_cast<std::size_t>((s.BrickKey(sb) * kHashMultiplier) >> hash_shift_);
+      __builtin_prefetch(&hash_keys_[home]);
+      __builtin_prefetch(&hash_values_[home]);
     }
+  }
+  std::size_t missing = 0;
+  for (std::size_t i = 0; i < k; ++i) {
+    const std::int32_t idx = FindBrick(s.BrickKey(s.touched[i]));
+    if (idx >= 0) {
+      brick_stamp_[static_cast<std::size_t>(idx)] = scan_id_;
+    } else {
+      ++missing;
+    }
+    s.target[i] = idx;
   }
   s.touched_count = k;
   local.bricks_touched = k;
@@ -907,11 +917,7 @@ Status OccupancyMap::Integrate(const ScanRay* rays, std::size_t count,
   if (missing > 0) {
     for (std::size_t i = 0; i < k; ++i) {
       if (s.target[i] >= 0) continue;
-      const std::int32_t sb = s.touched[i];
-      const std::int32_t bx = sb % s.nbx + (s.lo[0] >> kBrickShift);
-      const std::int32_t by = (sb / s.nbx) % s.nby + (s.lo[1] >> kBrickShift);
-      const std::int32_t bz = sb / (s.nbx * s.nby) + (s.lo[2] >> kBrickShift);
-      const std::int32_t idx = AllocateBrick(PackBrick(bx, by, bz));
+      const std::int32_t idx = AllocateBrick(s.BrickKey(s.touched[i]));
       if (idx >= 0) {
         brick_stamp_[static_cast<std::size_t>(idx)] = scan_id_;
         ++local.bricks_allocated;
