@@ -227,7 +227,7 @@ Status OccupancyMap::Plan(const MapConfig& config, kernels::Variant variant) {
   const std::size_t T = static_cast<std::size_t>(s.threads);
   const std::size_t fixed_bytes =
       T * (2 * (s.words + 1) * 8 + kChainBatch * sizeof(kernels::WalkChain) + sizeof(ThreadStats)) +
-                                  s.scratch_bricks * 12 + static_cast<std::size_t>(s.nbz) * 4;
+      s.scratch_bricks * 12 + static_cast<std::size_t>(s.nbz) * 4;
   // Per brick: data, key, stamp, free-list entry, eviction candidate, and (at most) 4 hash slots
   // of 12 bytes (capacity is the power of two >= 2x the pool).
   const std::size_t per_brick = sizeof(BrickData) + 8 + 4 + 4 + sizeof(EvictCandidate);
@@ -498,14 +498,6 @@ inline bool TestBit(const std::uint8_t* bits, std::int64_t lin) noexcept {
   return (bits[lin >> 3] >> (lin & 7)) & 1u;
 }
 
-// Bricks are drawn from a pool far larger than the caches, so the apply phase would wait on
-// memory for every brick; it asks for the brick this many places ahead instead.
-constexpr std::size_t kPrefetchBricks = 4;
-inline void PrefetchBrick(const BrickData* b) noexcept {
-  const char* p = reinterpret_cast<const char*>(b);
-  for (std::size_t o = 0; o < sizeof(BrickData); o += 64) __builtin_prefetch(p + o, 1);
-}
-
 struct UpdateParams {
   std::int16_t hit, miss, clamp_min, clamp_max, threshold;
 };
@@ -531,7 +523,8 @@ constexpr LaneMasks kLaneMasks = MakeLaneMasks();
 // when the function is compiled on its own; inlined into the apply loop, GCC 12 unrolls it to
 // scalar code first, so it is kept out of line.
 [[gnu::noinline]] void ApplyRow(unsigned miss_mask, unsigned hit_mask, std::uint8_t zbit,
-                     const UpdateParams& q, std::int16_t* v, std::uint8_t* cols) noexcept {
+                                const UpdateParams& q, std::int16_t* v,
+                                std::uint8_t* cols) noexcept {
   const std::int16_t* marked = kLaneMasks.lane[miss_mask & 0xFFu];
   const std::int16_t* hit = kLaneMasks.lane[hit_mask & 0xFFu];
   // Local copies: the compiler cannot prove v and cols apart, and would not vectorize in place.
@@ -576,8 +569,8 @@ void OccupancyMap::Impl::WalkRange(std::size_t begin, std::size_t end, int t) no
   const kernels::WalkBitmaps bitmaps{miss_bits, hit_bits, static_cast<std::int64_t>(words) * 64};
   std::int32_t box_lo[3] = {INT32_MAX, INT32_MAX, INT32_MAX};  // world voxels
   std::int32_t box_hi[3] = {INT32_MIN, INT32_MIN, INT32_MIN};
-  // A chain lies in the box of its first and last voxel (box in scratch voxels: walker - lo;
-  // the offset is applied once at the end).
+  // A chain lies in the box of its first and last voxel (world voxels here; turned into scratch
+  // voxels, minus lo, once at the end).
   const auto grow_box = [&box_lo, &box_hi](const SegmentWalker& sw) noexcept {
     for (int i = 0; i < 3; ++i) {
       const std::int32_t a = sw.start()[i], b = sw.end()[i];
@@ -752,9 +745,6 @@ void OccupancyMap::Impl::ApplyJob(void* ctx, int t) noexcept {
     if (begin >= s.touched_count) break;
     const std::size_t end = std::min(s.touched_count, begin + kBrickChunk);
     for (std::size_t i = begin; i < end; ++i) {
-      if (i + kPrefetchBricks < end && s.target[i + kPrefetchBricks] >= 0) {
-        PrefetchBrick(&m.bricks_[static_cast<std::size_t>(s.target[i + kPrefetchBricks])]);
-      }
       const std::int32_t sb = s.touched[i];
       const std::int32_t bx = sb % s.nbx;
       const std::int32_t by = (sb / s.nbx) % s.nby;
