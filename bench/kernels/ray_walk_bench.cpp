@@ -59,18 +59,12 @@ std::vector<WalkChain> SweepChains(std::uint64_t* steps) {
       }
       len = std::min(len, kMaxRange);
       voxtrav::map::SegmentWalker w;
-      w.Init(o[0] / kRes, o[1] / kRes, o[2] / kRes, (o[0] + d[0] * len) / kRes, (o[1] + d[1] * len) / kRes, (o[2] + d[2] * len) / kRes);
-      WalkChain c;
-      c.lin = (static_cast<std::int64_t>(w.start()[2]) * kNy + w.start()[1]) * kNx + w.start()[0];
-      for (int i = 0; i < 3; ++i) {
-        c.t[i] = w.t()[i];
-        c.dt[i] = w.dt()[i];
-        c.stride[i] = stride[i] * w.step()[i];
-      }
-      c.steps = w.steps();
-      c.hit = hit ? 1 : 0;
-      *steps += c.steps;
-      chains.push_back(c);
+      w.Init(o[0] / kRes, o[1] / kRes, o[2] / kRes, (o[0] + d[0] * len) / kRes,
+             (o[1] + d[1] * len) / kRes, (o[2] + d[2] * len) / kRes);
+      const std::int64_t lin =
+          (static_cast<std::int64_t>(w.start()[2]) * kNy + w.start()[1]) * kNx + w.start()[0];
+      chains.push_back(voxtrav::map::ToWalkChain(w, lin, stride, hit));
+      *steps += chains.back().steps;
     }
   }
   return chains;

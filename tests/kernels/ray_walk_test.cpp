@@ -58,16 +58,7 @@ WalkChain SegmentChain(const double a[3], const double b[3], bool hit) {
   map::SegmentWalker w;
   w.Init(a[0], a[1], a[2], b[0], b[1], b[2]);
   const std::int64_t stride[3] = {1, kEdge, kEdge * kEdge};
-  WalkChain c;
-  c.lin = Lin(w.start()[0], w.start()[1], w.start()[2]);
-  for (int i = 0; i < 3; ++i) {
-    c.t[i] = w.t()[i];
-    c.dt[i] = w.dt()[i];
-    c.stride[i] = stride[i] * w.step()[i];
-  }
-  c.steps = w.steps();
-  c.hit = hit ? 1 : 0;
-  return c;
+  return map::ToWalkChain(w, Lin(w.start()[0], w.start()[1], w.start()[2]), stride, hit);
 }
 
 // Random segments of the shapes that matter: oblique, in a plane, along an axis, through exact

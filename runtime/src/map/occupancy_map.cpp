@@ -622,16 +622,9 @@ void OccupancyMap::Impl::WalkRange(std::size_t begin, std::size_t end, int t) no
       w.Init(a[0], a[1], a[2], b[0], b[1], b[2]);
       grow_box(w);
       const std::int32_t* s0 = w.start();
-      kernels::WalkChain& ch = batch[pending];
-      ch.lin =
+      const std::int64_t lin =
           (static_cast<std::int64_t>(s0[2] - lo[2]) * ny + (s0[1] - lo[1])) * nx + (s0[0] - lo[0]);
-      for (int i = 0; i < 3; ++i) {
-        ch.t[i] = w.t()[i];
-        ch.dt[i] = w.dt()[i];
-        ch.stride[i] = stride_axis[i] * w.step()[i];
-      }
-      ch.steps = w.steps();
-      ch.hit = is_hit ? 1u : 0u;
+      batch[pending] = ToWalkChain(w, lin, stride_axis, is_hit);
       if (++pending == kChainBatch) {
         walk.mark(batch, pending, bitmaps);
         pending = 0;

@@ -26,6 +26,8 @@
 #include <cstdint>
 #include <limits>
 
+#include "voxtrav/kernels/ray_walk.hpp"
+
 namespace voxtrav::map {
 
 // floor(x) as an integer, exactly, for finite |x| < 2^62 (without a libm call: baseline x86-64
@@ -100,6 +102,23 @@ class SegmentWalker {
   std::int32_t step_[3] = {0, 0, 0};
   std::uint32_t steps_ = 0;
 };
+
+// The walk of `w` as the ray-walk kernels take it (kernels/ray_walk.hpp): `start_lin` is the bit
+// index of w.start() in the caller's bitmap, stride_axis[i] the bit-index change of one voxel in
+// +i. Never allocates.
+inline kernels::WalkChain ToWalkChain(const SegmentWalker& w, std::int64_t start_lin,
+                                      const std::int64_t* stride_axis, bool hit) noexcept {
+  kernels::WalkChain c;
+  c.lin = start_lin;
+  for (int i = 0; i < 3; ++i) {
+    c.t[i] = w.t()[i];
+    c.dt[i] = w.dt()[i];
+    c.stride[i] = stride_axis[i] * w.step()[i];
+  }
+  c.steps = w.steps();
+  c.hit = hit ? 1u : 0u;
+  return c;
+}
 
 // Calls visit(x, y, z) for every voxel of the chain from floor(a) to floor(b) inclusive, in
 // order (steps() + 1 calls). a, b in voxel units. Returns the number of voxels visited.
