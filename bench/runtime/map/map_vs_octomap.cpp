@@ -33,13 +33,20 @@
 // ray-walk kernel the map chose), voxtrav_scalar_walk_ms_p50 (a fourth pass: 1 thread with the
 // scalar ray walk, the kernel's reference), walk_speedup_vs_scalar, and scalar_walk_same_map
 // (its windows equal the chosen variant's).
+// CPU placement (--pin-cpu, default: the first CPU this process may run on; -1: none): the
+// single-thread passes (voxtrav 1 thread, OctoMap, the scalar walk) are pinned to that one CPU,
+// so their ratio does not depend on which core the OS picked for each process (the vCPUs of a
+// cloud guest can differ by 30% in speed); the 2-thread pass is not pinned. pinned_cpu says
+// which CPU was used.
 // --only-voxtrav runs just one voxtrav pass in-process (for profiling; --threads 1 or 2).
 #include <octomap/OcTree.h>
+#include <sched.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -286,13 +293,34 @@ PassResult RunPass(Pass pass, int frames, std::size_t budget) {
   return res;
 }
 
-bool RunForked(Pass pass, int frames, std::size_t budget, PassResult* out) {
+// The first CPU in this process's affinity mask, or -1.
+int FirstAllowedCpu() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof set, &set) != 0) return -1;
+  for (int c = 0; c < CPU_SETSIZE; ++c) {
+    if (CPU_ISSET(c, &set)) return c;
+  }
+  return -1;
+}
+
+// Runs `pass` in a forked process; a single-thread pass is pinned to `pin_cpu` if it is >= 0.
+bool RunForked(Pass pass, int frames, std::size_t budget, int pin_cpu, PassResult* out) {
   int fds[2];
   if (pipe(fds) != 0) return false;
   const pid_t pid = fork();
   if (pid < 0) return false;
   if (pid == 0) {
     close(fds[0]);
+    if (pin_cpu >= 0 && pass != Pass::kVoxtrav2) {
+      cpu_set_t set;
+      CPU_ZERO(&set);
+      CPU_SET(pin_cpu, &set);
+      if (sched_setaffinity(0, sizeof set, &set) != 0) {
+        std::fprintf(stderr, "cannot pin to CPU %d: %s\n", pin_cpu, std::strerror(errno));
+        _exit(11);
+      }
+    }
     const PassResult r = RunPass(pass, frames, budget);
     WriteVec(fds[1], r.ms);
     WriteVec(fds[1], r.cpu_ms);
@@ -368,7 +396,12 @@ int main(int argc, char** argv) {
   int only_threads = 1;
   app.add_option("--threads", only_threads, "threads of the --only-voxtrav pass")
       ->check(CLI::Range(1, 2));
+  int pin_cpu = -2;
+  app.add_option("--pin-cpu", pin_cpu,
+                 "CPU of the single-thread passes (-2: the first allowed CPU, -1: no pinning)")
+      ->check(CLI::Range(-2, CPU_SETSIZE - 1));
   CLI11_PARSE(app, argc, argv);
+  if (pin_cpu == -2) pin_cpu = FirstAllowedCpu();
   const std::size_t budget = static_cast<std::size_t>(budget_mb * 1024 * 1024);
   if (only_voxtrav) {
     const PassResult r =
@@ -388,10 +421,10 @@ int main(int argc, char** argv) {
   PassResult v1, v2, om, vs;
   for (int r = 0; r < rounds; ++r) {
     PassResult a, b, c, d;
-    if (!RunForked(Pass::kVoxtrav1, frames, budget, &a) ||
-        !RunForked(Pass::kVoxtrav2, frames, budget, &b) ||
-        !RunForked(Pass::kOctomap, frames, budget, &c) ||
-        !RunForked(Pass::kVoxtrav1Scalar, frames, budget, &d)) {
+    if (!RunForked(Pass::kVoxtrav1, frames, budget, pin_cpu, &a) ||
+        !RunForked(Pass::kVoxtrav2, frames, budget, pin_cpu, &b) ||
+        !RunForked(Pass::kOctomap, frames, budget, pin_cpu, &c) ||
+        !RunForked(Pass::kVoxtrav1Scalar, frames, budget, pin_cpu, &d)) {
       return 1;
     }
     const double pa = Percentile(a.ms, 0.5), pb = Percentile(b.ms, 0.5),
@@ -424,7 +457,7 @@ int main(int argc, char** argv) {
       "\"octomap_rss_growth_mb\":%.1f,\"voxtrav_bricks_evicted\":%.0f,"
       "\"voxtrav_cpu_ms_p50\":%.3f,\"octomap_cpu_ms_p50\":%.3f,\"speedup_cpu\":%.2f,"
       "\"walk_variant\":\"%s\",\"voxtrav_scalar_walk_ms_p50\":%.3f,"
-      "\"walk_speedup_vs_scalar\":%.2f,\"scalar_walk_same_map\":%s}\n",
+      "\"walk_speedup_vs_scalar\":%.2f,\"scalar_walk_same_map\":%s,\"pinned_cpu\":%d}\n",
       2 * 32 * 900, frames, rounds, Percentile(t1, 0.5), Percentile(t2, 0.5), Percentile(to, 0.5),
       Percentile(s1, 0.5), Percentile(s2, 0.5), WindowIoU(v1.windows, om.windows), v1.peak_rss_mb,
       om.peak_rss_mb, Percentile(v1.window_ms, 0.5), *std::min_element(s1.begin(), s1.end()),
@@ -433,6 +466,6 @@ int main(int argc, char** argv) {
       om.peak_rss_mb - om.base_rss_mb, v1.evicted, Percentile(v1.cpu_ms, 0.5),
       Percentile(om.cpu_ms, 0.5), Percentile(om.cpu_ms, 0.5) / Percentile(v1.cpu_ms, 0.5),
       voxtrav::kernels::VariantName(walk.variant), Percentile(ts, 0.5), Percentile(sw, 0.5),
-      vs.windows == v1.windows ? "true" : "false");
+      vs.windows == v1.windows ? "true" : "false", pin_cpu);
   return 0;
 }
