@@ -26,6 +26,10 @@ Variant RayWalkVariantFor(Variant v) noexcept {
   }
 }
 
+Variant RayPrepVariantFor(Variant v) noexcept {
+  return RayWalkVariantFor(v) == Variant::kAvx2 ? Variant::kAvx2 : Variant::kScalar;
+}
+
 Status ResolveRayWalk(Variant requested, RayWalkKernel* out) noexcept {
   if (!VariantRunnable(requested, DetectCpuFeatures())) {
     return Status::Error(StatusCode::kUnsupported, "kernel variant {} is not {}",
@@ -37,12 +41,21 @@ Status ResolveRayWalk(Variant requested, RayWalkKernel* out) noexcept {
   k.variant = v;
   switch (v) {
 #if defined(VOXTRAV_KERNELS_HAVE_AVX2)
-    case Variant::kAvx2: k.mark = &detail::avx2::MarkChains; break;
+    case Variant::kAvx2:
+      k.mark = &detail::avx2::MarkChains;
+      k.prep = &detail::avx2::PrepChains;
+      break;
 #endif
 #if defined(VOXTRAV_KERNELS_HAVE_NEON)
-    case Variant::kNeon: k.mark = &detail::neon::MarkChains; break;
+    case Variant::kNeon:
+      k.mark = &detail::neon::MarkChains;
+      k.prep = &detail::scalar::PrepChains;
+      break;
 #endif
-    default: k.mark = &detail::scalar::MarkChains; break;
+    default:
+      k.mark = &detail::scalar::MarkChains;
+      k.prep = &detail::scalar::PrepChains;
+      break;
   }
   *out = k;
   return Status::Ok();

@@ -1,7 +1,9 @@
-// Scalar ray walk: the specification of MarkChains (see ray_walk.hpp), in plain C++.
+// Scalar ray walk: the specification of MarkChains and PrepChains (see ray_walk.hpp), in plain
+// C++.
 #include <cstddef>
 #include <cstdint>
 
+#include "voxtrav/kernels/segment_walker.hpp"
 #include "walk_variants.hpp"
 
 namespace voxtrav::kernels::detail::scalar {
@@ -31,6 +33,28 @@ void MarkChains(const WalkChain* chains, std::size_t count, const WalkBitmaps& b
       bm.hit[lin >> 3] = static_cast<std::uint8_t>(bm.hit[lin >> 3] | (1u << (lin & 7)));
     }
   }
+}
+
+std::size_t PrepChains(const ScanRay* rays, std::size_t count, const RayPrepParams& p,
+                       WalkChain* out, RayPrepStats* stats) noexcept {
+  if (p.ran != nullptr) *p.ran = Variant::kScalar;
+  const std::int64_t stride_axis[3] = {1, p.nx, static_cast<std::int64_t>(p.nx) * p.ny};
+  SegmentWalker w;
+  std::size_t n = 0;
+  for (std::size_t r = 0; r < count; ++r) {
+    double a[3], b[3];
+    bool hit = false;
+    if (!PrepareSegment(rays[r], p, a, b, &hit, stats)) continue;
+    w.Init(a[0], a[1], a[2], b[0], b[1], b[2]);
+    for (int i = 0; i < 3; ++i) {
+      const std::int32_t lo = w.start()[i] < w.end()[i] ? w.start()[i] : w.end()[i];
+      const std::int32_t hi = w.start()[i] < w.end()[i] ? w.end()[i] : w.start()[i];
+      if (lo < stats->box_lo[i]) stats->box_lo[i] = lo;
+      if (hi > stats->box_hi[i]) stats->box_hi[i] = hi;
+    }
+    out[n++] = ToWalkChain(w, BitIndex(p, w.start()), stride_axis, hit);
+  }
+  return n;
 }
 
 }  // namespace voxtrav::kernels::detail::scalar

@@ -30,11 +30,6 @@ inline bool Finite3(float x, float y, float z) noexcept {
   return std::isfinite(x) && std::isfinite(y) && std::isfinite(z);
 }
 
-inline bool InGrid(double x, double y, double z) noexcept {
-  const double lim = static_cast<double>(kMaxVoxelCoord);
-  return std::fabs(x) < lim && std::fabs(y) < lim && std::fabs(z) < lim;
-}
-
 inline double Logit(double p) noexcept { return std::log(p / (1.0 - p)); }
 
 inline std::int16_t Quantize(double l) noexcept {
@@ -553,90 +548,51 @@ constexpr LaneMasks kLaneMasks = MakeLaneMasks();
 
 void OccupancyMap::Impl::WalkRange(std::size_t begin, std::size_t end, int t) noexcept {
   const MapConfig& c = map->config_;
-  const double inv = map->inv_res_;
-  const double range = c.max_range_m;
-  const double range2 = range * range;
-  const double clear_range = c.no_return_clear_range_m;
-  const bool shed = c.load_shedding;
-  const int shed_after = c.shed_after_voxels;
   std::uint8_t* miss_bits = reinterpret_cast<std::uint8_t*>(miss[t].get());
   std::uint8_t* hit_bits = reinterpret_cast<std::uint8_t*>(hit[t].get());
   ThreadStats& st = stats[t];
-  const std::int64_t stride_axis[3] = {1, nx, static_cast<std::int64_t>(nx) * ny};
-  SegmentWalker w;
-  kernels::WalkChain* const batch = chains[t].get();
-  std::size_t pending = 0;
-  const kernels::WalkBitmaps bitmaps{miss_bits, hit_bits, static_cast<std::int64_t>(words) * 64};
-  std::int32_t box_lo[3] = {INT32_MAX, INT32_MAX, INT32_MAX};  // world voxels
-  std::int32_t box_hi[3] = {INT32_MIN, INT32_MIN, INT32_MIN};
-  // A chain lies in the box of its first and last voxel (world voxels here; turned into scratch
-  // voxels, minus lo, once at the end).
-  const auto grow_box = [&box_lo, &box_hi](const SegmentWalker& sw) noexcept {
-    for (int i = 0; i < 3; ++i) {
-      const std::int32_t a = sw.start()[i], b = sw.end()[i];
-      box_lo[i] = std::min(box_lo[i], std::min(a, b));
-      box_hi[i] = std::max(box_hi[i], std::max(a, b));
-    }
-  };
-
-  const bool clears = clear_range > 0.0;
-  for (std::size_t r = begin; r < end; ++r) {
-    const ScanRay& ray = rays[r];
-    // No-return beams are often a third of a scan; without clearing they are skipped first.
-    if ((ray.no_return != 0 && !clears) || !Finite3(ray.ox, ray.oy, ray.oz) ||
-        !Finite3(ray.ex, ray.ey, ray.ez)) {
-      ++st.skipped;
-      continue;
-    }
-    const double o[3] = {ray.ox, ray.oy, ray.oz};
-    const double d[3] = {static_cast<double>(ray.ex) - o[0], static_cast<double>(ray.ey) - o[1],
-                         static_cast<double>(ray.ez) - o[2]};
-    const double dist2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-    bool is_hit = false;
-    double e[3];
-    if (ray.no_return != 0) {
-      if (!(clear_range > 0.0) || !(dist2 > 0.0)) {
-        ++st.skipped;
-        continue;
-      }
-      const double f = clear_range / std::sqrt(dist2);
-      for (int i = 0; i < 3; ++i) e[i] = o[i] + d[i] * f;
-      ++st.no_return_cleared;
-    } else if (dist2 <= range2) {
-      e[0] = ray.ex;
-      e[1] = ray.ey;
-      e[2] = ray.ez;
-      is_hit = true;
-    } else {
-      const double f = range / std::sqrt(dist2);
-      for (int i = 0; i < 3; ++i) e[i] = o[i] + d[i] * f;
-      ++st.cut;
-    }
-    const double a[3] = {o[0] * inv, o[1] * inv, o[2] * inv};
-    const double b[3] = {e[0] * inv, e[1] * inv, e[2] * inv};
-    if (!InGrid(a[0], a[1], a[2]) || !InGrid(b[0], b[1], b[2])) {
-      ++st.skipped;
-      continue;
-    }
-    if (!shed) {
-      w.Init(a[0], a[1], a[2], b[0], b[1], b[2]);
-      grow_box(w);
-      const std::int32_t* s0 = w.start();
-      const std::int64_t lin =
-          (static_cast<std::int64_t>(s0[2] - lo[2]) * ny + (s0[1] - lo[1])) * nx + (s0[0] - lo[0]);
-      batch[pending] = ToWalkChain(w, lin, stride_axis, is_hit);
-      if (++pending == kChainBatch) {
+  kernels::RayPrepParams prep;
+  prep.inv_res = map->inv_res_;
+  prep.range_m = c.max_range_m;
+  prep.clear_range_m = c.no_return_clear_range_m;
+  prep.grid_limit = static_cast<double>(kMaxVoxelCoord);
+  for (int i = 0; i < 3; ++i) prep.lo[i] = lo[i];
+  prep.nx = nx;
+  prep.ny = ny;
+  // Counts and the box of every chain's first and last voxel (world voxels here; turned into
+  // scratch voxels, minus lo, once at the end).
+  kernels::RayPrepStats ps;
+  if (!c.load_shedding) {
+    // Rays are prepared straight into the chain buffer, as many at a time as it has room for,
+    // and the buffer is walked when nearly full (a nearly empty call would leave SIMD lanes idle).
+    kernels::WalkChain* const batch = chains[t].get();
+    const kernels::WalkBitmaps bitmaps{miss_bits, hit_bits, static_cast<std::int64_t>(words) * 64};
+    std::size_t pending = 0;
+    for (std::size_t r = begin; r < end;) {
+      const std::size_t n = std::min(end - r, kChainBatch - pending);
+      pending += walk.prep(rays + r, n, prep, batch + pending, &ps);
+      r += n;
+      if (pending > kChainBatch - kChainBatch / 4 || (r == end && pending > 0)) {
         walk.mark(batch, pending, bitmaps);
         pending = 0;
       }
-    } else {
-      // Walk from the end back to the origin (Voxblox order): the voxels near the end point are
-      // always updated; the converging part near the sensor is where rays stop.
+    }
+  } else {
+    // Walk from the end back to the origin (Voxblox order): the voxels near the end point are
+    // always updated; the converging part near the sensor is where rays stop.
+    const int shed_after = c.shed_after_voxels;
+    const std::int64_t stride_axis[3] = {1, nx, static_cast<std::int64_t>(nx) * ny};
+    SegmentWalker w;
+    for (std::size_t r = begin; r < end; ++r) {
+      double a[3], b[3];
+      bool is_hit = false;
+      if (!kernels::PrepareSegment(rays[r], prep, a, b, &is_hit, &ps)) continue;
       w.Init(b[0], b[1], b[2], a[0], a[1], a[2]);
-      grow_box(w);
-      const std::int32_t* s0 = w.start();
-      std::int64_t lin =
-          (static_cast<std::int64_t>(s0[2] - lo[2]) * ny + (s0[1] - lo[1])) * nx + (s0[0] - lo[0]);
+      for (int i = 0; i < 3; ++i) {
+        ps.box_lo[i] = std::min(ps.box_lo[i], std::min(w.start()[i], w.end()[i]));
+        ps.box_hi[i] = std::max(ps.box_hi[i], std::max(w.start()[i], w.end()[i]));
+      }
+      std::int64_t lin = kernels::BitIndex(prep, w.start());
       const std::int64_t stride[3] = {stride_axis[0] * w.step()[0], stride_axis[1] * w.step()[1],
                                       stride_axis[2] * w.step()[2]};
       if (is_hit) {
@@ -660,11 +616,13 @@ void OccupancyMap::Impl::WalkRange(std::size_t begin, std::size_t end, int t) no
       }
     }
   }
-  if (pending > 0) walk.mark(batch, pending, bitmaps);
-  if (box_lo[0] <= box_hi[0]) {
+  st.skipped += ps.skipped;
+  st.cut += ps.cut;
+  st.no_return_cleared += ps.no_return_cleared;
+  if (ps.box_lo[0] <= ps.box_hi[0]) {
     for (int i = 0; i < 3; ++i) {
-      st.box_lo[i] = std::min(st.box_lo[i], box_lo[i] - lo[i]);
-      st.box_hi[i] = std::max(st.box_hi[i], box_hi[i] - lo[i]);
+      st.box_lo[i] = std::min(st.box_lo[i], ps.box_lo[i] - lo[i]);
+      st.box_hi[i] = std::max(st.box_hi[i], ps.box_hi[i] - lo[i]);
     }
   }
 }

@@ -1,10 +1,13 @@
-// Ray walk kernels: mark the voxel chains of many segments in a scratch bitmap.
+// Ray walk kernels: prepare a scan's rays as voxel chains, and mark the chains in a scratch
+// bitmap.
 //
 // This is the inner loop of the occupancy map's scan integration (runtime/map): every ray of a scan
 // is an exact integer Amanatides-Woo walk from its origin voxel to its end voxel, and the voxels it
-// crosses are marked in a per-thread bitmap (one bit per voxel). The caller prepares each segment
-// (voxtrav::map::SegmentWalker computes the start voxel and the integer walk state); the kernel
-// only steps and marks.
+// crosses are marked in a per-thread bitmap (one bit per voxel). Two kernels per variant:
+//  - PrepChains turns rays (world metres) into WalkChains: the per-ray rules (kernels::
+//    PrepareSegment: range cut, no-return clearing, skips) and the integer walk state
+//    (kernels::SegmentWalker::Init), exactly; the scalar variant is those two functions in a loop.
+//  - MarkChains steps and marks (below).
 //
 // Semantics (the scalar variant is the specification; every variant marks exactly the same bits):
 //   lin = chain.lin; t = chain.t
@@ -34,8 +37,10 @@
 //
 // Variants: scalar (reference), avx2 (8 lanes as two 256-bit halves; also used by avx512vnni:
 // AVX-512 lanes did not pay), neon (4 lanes as two 128-bit halves; also used by neondot).
+// PrepChains: scalar, avx2 (4 rays per step in 256-bit doubles); neon uses the scalar one.
 //
-// Allocation: none. Thread-safety: MarkChains may run concurrently on distinct bitmaps.
+// Allocation: none. Thread-safety: MarkChains may run concurrently on distinct bitmaps, PrepChains
+// on distinct outputs.
 //
 // Like dispatch.hpp this header holds plain structs and declarations only: the per-ISA files
 // include it (see src/sparse_conv/variant_ops.hpp for why). Include voxtrav/common/status.hpp to
@@ -65,6 +70,38 @@ struct WalkChain {
   std::uint32_t hit = 0;               // 1: the end voxel is a hit
 };
 
+// One ray of a scan. World frame, metres. (voxtrav::map::ScanRay.)
+struct ScanRay {
+  float ox = 0.0f, oy = 0.0f, oz = 0.0f;  // sensor origin at this point's firing time
+  float ex = 0.0f, ey = 0.0f, ez = 0.0f;  // return point; for a no-return beam any point != origin
+                                          // along the beam
+  std::uint32_t no_return = 0;            // 1: the beam had no return (clears, never hits)
+};
+
+// How PrepChains turns rays into chains of a bitmap: voxel v (voxel units: world metres *
+// inv_res, floored) is bit ((v.z - lo[2]) * ny + (v.y - lo[1])) * nx + (v.x - lo[0]).
+// Contract: every ray that is not skipped has both voxels of its segment inside that bitmap, and
+// |b - a| <= 4096 voxels per axis (the map places its scratch cube so).
+struct RayPrepParams {
+  double inv_res = 1.0;        // 1 / voxel edge, 1/m
+  double range_m = 0.0;        // returns farther than this are cut here (no hit)
+  double clear_range_m = 0.0;  // no-return beams clear this far; <= 0: they are skipped
+  double grid_limit = 0.0;     // a segment end with |coordinate| >= this (voxels) is skipped
+  std::int32_t lo[3] = {0, 0, 0};
+  std::int32_t nx = 0, ny = 0;
+  Variant* ran = nullptr;  // if not null, the variant's code writes its own id here
+};
+
+// What PrepChains counted; added to (box: grown) across calls.
+struct RayPrepStats {
+  std::uint64_t skipped = 0;
+  std::uint64_t cut = 0;
+  std::uint64_t no_return_cleared = 0;
+  // Box of the start and end voxels of the chains written (voxel units; empty: lo > hi).
+  std::int32_t box_lo[3] = {INT32_MAX, INT32_MAX, INT32_MAX};
+  std::int32_t box_hi[3] = {INT32_MIN, INT32_MIN, INT32_MIN};
+};
+
 struct WalkBitmaps {
   std::uint8_t* miss = nullptr;
   std::uint8_t* hit = nullptr;
@@ -74,10 +111,18 @@ struct WalkBitmaps {
 
 using MarkChainsFn = void (*)(const WalkChain* chains, std::size_t count,
                               const WalkBitmaps& bitmaps) noexcept;
+// Writes the chains of the rays that are not skipped to out[0 .. returned count), in ray order
+// (out holds `count`), and adds to *stats. Semantics: for each ray, kernels::PrepareSegment, then
+// kernels::SegmentWalker::Init(a, b) and ToWalkChain (segment_walker.hpp) with the start voxel's
+// bit index and strides {1, nx, nx * ny}.
+using PrepChainsFn = std::size_t (*)(const ScanRay* rays, std::size_t count,
+                                     const RayPrepParams& params, WalkChain* out,
+                                     RayPrepStats* stats) noexcept;
 
 struct RayWalkKernel {
   Variant variant = Variant::kScalar;  // the code that runs (avx2 for avx512vnni, neon for neondot)
   MarkChainsFn mark = nullptr;
+  PrepChainsFn prep = nullptr;
 };
 
 // Plan: the ray walk for kernel variant `requested` (kUnsupported if that variant is not compiled
@@ -86,5 +131,7 @@ struct RayWalkKernel {
 
 // The ray-walk code a kernel variant maps to (avx512vnni -> avx2, neondot -> neon).
 Variant RayWalkVariantFor(Variant v) noexcept;
+// The PrepChains code a kernel variant maps to (avx2 and avx512vnni -> avx2, else scalar).
+Variant RayPrepVariantFor(Variant v) noexcept;
 
 }  // namespace voxtrav::kernels

@@ -128,13 +128,10 @@ struct VoxelKey {
 
 enum class VoxelState : std::uint8_t { kUnknown = 0, kFree, kOccupied };
 
-// One ray of a scan. World frame, metres.
-struct ScanRay {
-  float ox = 0.0f, oy = 0.0f, oz = 0.0f;  // sensor origin at this point's firing time
-  float ex = 0.0f, ey = 0.0f, ez = 0.0f;  // return point; for a no-return beam any point != origin
-                                          // along the beam
-  std::uint32_t no_return = 0;            // 1: the beam had no return (clears, never hits)
-};
+// One ray of a scan (world frame, metres): origin ox, oy, oz at the point's firing time, return
+// point ex, ey, ez (for a no-return beam any point != origin along the beam), no_return. Defined
+// with the ray-walk kernels, which read it.
+using ScanRay = kernels::ScanRay;
 
 struct MapConfig {
   double resolution_m = 0.1;                                // voxel edge, metres (0.01 .. 1)
