@@ -26,9 +26,7 @@ Variant RayWalkVariantFor(Variant v) noexcept {
   }
 }
 
-Variant RayPrepVariantFor(Variant v) noexcept {
-  return RayWalkVariantFor(v) == Variant::kAvx2 ? Variant::kAvx2 : Variant::kScalar;
-}
+Variant RayPrepVariantFor(Variant v) noexcept { return RayWalkVariantFor(v); }
 
 Status ResolveRayWalk(Variant requested, RayWalkKernel* out) noexcept {
   if (!VariantRunnable(requested, DetectCpuFeatures())) {
@@ -49,7 +47,7 @@ Status ResolveRayWalk(Variant requested, RayWalkKernel* out) noexcept {
 #if defined(VOXTRAV_KERNELS_HAVE_NEON)
     case Variant::kNeon:
       k.mark = &detail::neon::MarkChains;
-      k.prep = &detail::scalar::PrepChains;
+      k.prep = &detail::neon::PrepChains;
       break;
 #endif
     default:

@@ -25,6 +25,8 @@ std::size_t PrepChains(const ScanRay* rays, std::size_t count, const RayPrepPara
 }
 namespace neon {
 void MarkChains(const WalkChain* chains, std::size_t count, const WalkBitmaps& bitmaps) noexcept;
+std::size_t PrepChains(const ScanRay* rays, std::size_t count, const RayPrepParams& params,
+                       WalkChain* out, RayPrepStats* stats) noexcept;
 }
 
 }  // namespace voxtrav::kernels::detail

@@ -37,7 +37,7 @@
 //
 // Variants: scalar (reference), avx2 (8 lanes as two 256-bit halves; also used by avx512vnni:
 // AVX-512 lanes did not pay), neon (4 lanes as two 128-bit halves; also used by neondot).
-// PrepChains: scalar, avx2 (4 rays per step in 256-bit doubles); neon uses the scalar one.
+// PrepChains: scalar, avx2 (4 rays per step in 256-bit doubles), neon (2 rays per step).
 //
 // Allocation: none. Thread-safety: MarkChains may run concurrently on distinct bitmaps, PrepChains
 // on distinct outputs.
@@ -131,7 +131,7 @@ struct RayWalkKernel {
 
 // The ray-walk code a kernel variant maps to (avx512vnni -> avx2, neondot -> neon).
 Variant RayWalkVariantFor(Variant v) noexcept;
-// The PrepChains code a kernel variant maps to (avx2 and avx512vnni -> avx2, else scalar).
+// The PrepChains code a kernel variant maps to: the same as the walk's.
 Variant RayPrepVariantFor(Variant v) noexcept;
 
 }  // namespace voxtrav::kernels
