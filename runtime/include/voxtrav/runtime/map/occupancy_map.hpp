@@ -60,9 +60,10 @@
 //    box of at most max_origin_spread_m per axis. So every voxel a scan touches lies in a cube
 //    around the scan, and each thread owns a dense scratch bitmap pair over that cube (one "miss"
 //    bit and one "hit" bit per voxel, brick-aligned, x fastest, one byte = one 8-voxel brick row).
-//  - Phase 1 (parallel): threads claim chunks of 2048 rays from an atomic counter, prepare each
-//    ray's walk (SegmentWalker), and hand batches of 256 to the ray-walk kernel
-//    (kernels/ray_walk.hpp; SIMD lanes walk several rays at once, same bits as the scalar walk),
+//  - Phase 1 (parallel): threads claim chunks of 2048 rays from an atomic counter, prepare the
+//    rays' walks with the ray-walk kernels' PrepChains (kernels/ray_walk.hpp: the range cut and
+//    the SegmentWalker state, several rays per SIMD step), and hand batches of up to 256 chains
+//    to their MarkChains (SIMD lanes walk several rays at once, same bits as the scalar walk),
 //    which ORs bits into the thread's OWN bitmaps (one bit per voxel, no hashing, no sharing).
 //    This is the per-scan dedup: a voxel crossed by many rays is one bit.
 //  - Phase 2 (parallel, one z slab of scratch bricks per chunk): the union of the threads'
