@@ -86,7 +86,9 @@ struct RayPrepParams {
   double inv_res = 1.0;        // 1 / voxel edge, 1/m
   double range_m = 0.0;        // returns farther than this are cut here (no hit)
   double clear_range_m = 0.0;  // no-return beams clear this far; <= 0: they are skipped
-  double grid_limit = 0.0;     // a segment end with |coordinate| >= this (voxels) is skipped
+  double grid_limit = 0.0;     // a segment end with |coordinate| >= this (voxels) is skipped;
+                               // at most 2^22 (SegmentWalker's range, which the SIMD variants
+                               // rely on: floor(a * 256) must fit 32 bits)
   std::int32_t lo[3] = {0, 0, 0};
   std::int32_t nx = 0, ny = 0;
   Variant* ran = nullptr;  // if not null, the variant's code writes its own id here
