@@ -46,12 +46,7 @@ std::size_t PrepChains(const ScanRay* rays, std::size_t count, const RayPrepPara
     bool hit = false;
     if (!PrepareSegment(rays[r], p, a, b, &hit, stats)) continue;
     w.Init(a[0], a[1], a[2], b[0], b[1], b[2]);
-    for (int i = 0; i < 3; ++i) {
-      const std::int32_t lo = w.start()[i] < w.end()[i] ? w.start()[i] : w.end()[i];
-      const std::int32_t hi = w.start()[i] < w.end()[i] ? w.end()[i] : w.start()[i];
-      if (lo < stats->box_lo[i]) stats->box_lo[i] = lo;
-      if (hi > stats->box_hi[i]) stats->box_hi[i] = hi;
-    }
+    GrowBox(w, stats);
     out[n++] = ToWalkChain(w, BitIndex(p, w.start()), stride_axis, hit);
   }
   return n;

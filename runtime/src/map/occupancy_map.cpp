@@ -588,13 +588,11 @@ void OccupancyMap::Impl::WalkRange(std::size_t begin, std::size_t end, int t) no
       bool is_hit = false;
       if (!kernels::PrepareSegment(rays[r], prep, a, b, &is_hit, &ps)) continue;
       w.Init(b[0], b[1], b[2], a[0], a[1], a[2]);
-      for (int i = 0; i < 3; ++i) {
-        ps.box_lo[i] = std::min(ps.box_lo[i], std::min(w.start()[i], w.end()[i]));
-        ps.box_hi[i] = std::max(ps.box_hi[i], std::max(w.start()[i], w.end()[i]));
-      }
-      std::int64_t lin = kernels::BitIndex(prep, w.start());
-      const std::int64_t stride[3] = {stride_axis[0] * w.step()[0], stride_axis[1] * w.step()[1],
-                                      stride_axis[2] * w.step()[2]};
+      kernels::GrowBox(w, &ps);
+      const kernels::WalkChain chain =
+          ToWalkChain(w, kernels::BitIndex(prep, w.start()), stride_axis, is_hit);
+      std::int64_t lin = chain.lin;
+      const std::int64_t* const stride = chain.stride;
       if (is_hit) {
         SetBit(miss_bits, lin);
         SetBit(hit_bits, lin);

@@ -165,6 +165,16 @@ inline bool PrepareSegment(const ScanRay& ray, const RayPrepParams& p, double a[
   return true;
 }
 
+// Grows stats' box to the first and last voxel of `w`.
+inline void GrowBox(const SegmentWalker& w, RayPrepStats* stats) noexcept {
+  for (int i = 0; i < 3; ++i) {
+    const std::int32_t lo = w.start()[i] < w.end()[i] ? w.start()[i] : w.end()[i];
+    const std::int32_t hi = w.start()[i] < w.end()[i] ? w.end()[i] : w.start()[i];
+    if (lo < stats->box_lo[i]) stats->box_lo[i] = lo;
+    if (hi > stats->box_hi[i]) stats->box_hi[i] = hi;
+  }
+}
+
 // Bit index of voxel v in the bitmap of `p` (see RayPrepParams).
 inline std::int64_t BitIndex(const RayPrepParams& p, const std::int32_t* v) noexcept {
   return (static_cast<std::int64_t>(v[2] - p.lo[2]) * p.ny + (v[1] - p.lo[1])) * p.nx +

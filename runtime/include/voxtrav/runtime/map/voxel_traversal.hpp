@@ -11,7 +11,6 @@
 
 namespace voxtrav::map {
 
-using kernels::FloorToInt64;
 using kernels::SegmentWalker;
 using kernels::ToWalkChain;
 
