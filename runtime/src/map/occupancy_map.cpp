@@ -8,6 +8,7 @@
 #include <new>
 
 #include "voxtrav/runtime/map/voxel_traversal.hpp"
+#include "work_parts.hpp"
 #include "worker_pool.hpp"
 
 namespace voxtrav::map {
@@ -18,11 +19,14 @@ static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__,
 namespace {
 
 constexpr std::uint64_t kHashMultiplier = 0x9E3779B97F4A7C15ull;
-// Work units of the parallel phases: rays per walk chunk, bricks per apply chunk.
-constexpr std::size_t kRayChunk = 2048;
 // Rays prepared per ray-walk kernel call (each thread's chain buffer).
 constexpr std::size_t kChainBatch = 256;
-constexpr std::size_t kBrickChunk = 64;
+// Claim sizes of the parallel phases (WorkParts: halving from the largest to the smallest as a
+// part empties): rays of the walk, touched bricks of the apply.
+constexpr std::uint32_t kRayClaimMax = 2048;
+constexpr std::uint32_t kRayClaimMin = kChainBatch;
+constexpr std::uint32_t kBrickClaimMax = 64;
+constexpr std::uint32_t kBrickClaimMin = 8;
 // Largest scratch cube edge, voxels.
 constexpr std::int32_t kMaxScratchEdge = 4096;
 
@@ -54,6 +58,9 @@ struct alignas(64) ThreadStats {
   std::int32_t box_hi[3] = {INT32_MIN, INT32_MIN, INT32_MIN};
 };
 
+static_assert(detail::WorkParts::kMaxParts >= MapConfig::kMaxThreads,
+              "one work part per integration thread");
+
 struct EvictCandidate {
   double d2;
   std::uint64_t key;
@@ -78,14 +85,22 @@ struct OccupancyMap::Impl {
   std::unique_ptr<kernels::WalkChain[]> chains[MapConfig::kMaxThreads];  // kChainBatch each
   kernels::RayWalkKernel walk;
   // Touched bricks found in phase 2, per z slab of bricks: slab bz writes entries
-  // [bz * nbx * nby, ...) and its count into slab_count[bz].
+  // [bz * nbx * nby, ...) and its count into slab_count[bz]; slab_mask has, per entry, bit t set
+  // if thread t marked a voxel of the brick.
   std::unique_ptr<std::int32_t[]> slab_touched;
+  std::unique_ptr<std::uint16_t[]> slab_mask;
   std::unique_ptr<std::uint32_t[]> slab_count;
-  // Chunk counter of the running phase (see WorkerPool::Run).
+  // Chunk counter of phase 2 (see WorkerPool::Run).
   alignas(64) std::atomic<std::size_t> next_chunk{0};
+  // Work of phases 1 and 4: rays, then touched bricks (see "threaded integration").
+  detail::WorkParts parts;
   std::unique_ptr<ThreadStats[]> stats;
-  std::unique_ptr<std::int32_t[]> touched;  // scratch brick index, scratch order
-  std::unique_ptr<std::int32_t[]> target;   // pool index per touched brick, -1 dropped
+  // Touched bricks, scratch order: scratch brick index, the threads that marked it (slab_mask),
+  // pool index (-1: dropped). order lists them in apply order (see phase 3).
+  std::unique_ptr<std::int32_t[]> touched;
+  std::unique_ptr<std::uint16_t[]> mask;
+  std::unique_ptr<std::int32_t[]> target;
+  std::unique_ptr<std::uint32_t[]> order;
   std::size_t touched_count = 0;
   std::unique_ptr<EvictCandidate[]> candidates;
 
@@ -222,7 +237,7 @@ Status OccupancyMap::Plan(const MapConfig& config, kernels::Variant variant) {
   const std::size_t T = static_cast<std::size_t>(s.threads);
   const std::size_t fixed_bytes =
       T * (2 * (s.words + 1) * 8 + kChainBatch * sizeof(kernels::WalkChain) + sizeof(ThreadStats)) +
-      s.scratch_bricks * 12 + static_cast<std::size_t>(s.nbz) * 4;
+      s.scratch_bricks * 20 + static_cast<std::size_t>(s.nbz) * 4;
   // Per brick: data, key, stamp, free-list entry, eviction candidate, and (at most) 4 hash slots
   // of 12 bytes (capacity is the power of two >= 2x the pool).
   const std::size_t per_brick = sizeof(BrickData) + 8 + 4 + 4 + sizeof(EvictCandidate);
@@ -253,8 +268,11 @@ Status OccupancyMap::Plan(const MapConfig& config, kernels::Variant variant) {
     }
     s.stats.reset(new ThreadStats[T]());
     s.slab_touched.reset(new std::int32_t[s.scratch_bricks]());
+    s.slab_mask.reset(new std::uint16_t[s.scratch_bricks]());
     s.slab_count.reset(new std::uint32_t[static_cast<std::size_t>(s.nbz)]());
     s.touched.reset(new std::int32_t[s.scratch_bricks]());
+    s.mask.reset(new std::uint16_t[s.scratch_bricks]());
+    s.order.reset(new std::uint32_t[s.scratch_bricks]());
     s.target.reset(new std::int32_t[s.scratch_bricks]());
     s.candidates.reset(new EvictCandidate[pool]());
     bricks_.reset(new BrickData[pool]());
@@ -544,6 +562,13 @@ constexpr LaneMasks kLaneMasks = MakeLaneMasks();
   std::memcpy(cols, col_now, sizeof col_now);
 }
 
+// Requests every cache line of a brick for writing.
+inline void PrefetchBrick(const BrickData* brick) noexcept {
+  const char* bytes = reinterpret_cast<const char*>(brick);
+  for (std::size_t off = 0; off < sizeof(BrickData); off += 64) __builtin_prefetch(bytes + off, 1);
+  __builtin_prefetch(bytes + sizeof(BrickData) - 1, 1);
+}
+
 }  // namespace
 
 void OccupancyMap::Impl::WalkRange(std::size_t begin, std::size_t end, int t) noexcept {
@@ -627,28 +652,29 @@ void OccupancyMap::Impl::WalkRange(std::size_t begin, std::size_t end, int t) no
 
 void OccupancyMap::Impl::WalkJob(void* ctx, int t) noexcept {
   Impl& s = *static_cast<Impl*>(ctx);
-  for (;;) {
-    const std::size_t c = s.next_chunk.fetch_add(1, std::memory_order_relaxed);
-    const std::size_t begin = c * kRayChunk;
-    if (begin >= s.ray_count) break;
-    s.WalkRange(begin, std::min(s.ray_count, begin + kRayChunk), t);
-  }
+  std::uint32_t begin = 0, end = 0;
+  while (s.parts.Claim(t, kRayClaimMax, kRayClaimMin, &begin, &end)) s.WalkRange(begin, end, t);
 }
 
 void OccupancyMap::Impl::FindTouchedJob(void* ctx, int) noexcept {
   Impl& s = *static_cast<Impl*>(ctx);
   const int T = s.threads;
   const std::int32_t row_words = s.nx / 64;
-  std::uint64_t acc[kMaxScratchEdge / 64];
+  // Per thread, the OR of its miss rows over the brick row's 64 rows.
+  std::uint64_t acc[MapConfig::kMaxThreads][kMaxScratchEdge / 64];
   for (;;) {
     const std::size_t c = s.next_chunk.fetch_add(1, std::memory_order_relaxed);
     const std::int32_t bz = s.brick_lo[2] + static_cast<std::int32_t>(c);
     if (bz > s.brick_hi[2]) break;
-    std::int32_t* out = s.slab_touched.get() + static_cast<std::size_t>(bz) * s.nbx * s.nby;
+    const std::size_t slot = static_cast<std::size_t>(bz) * s.nbx * s.nby;
+    std::int32_t* out = s.slab_touched.get() + slot;
+    std::uint16_t* out_mask = s.slab_mask.get() + slot;
     std::uint32_t count = 0;
     const std::int32_t w_lo = s.brick_lo[0] / 8, w_hi = s.brick_hi[0] / 8;
     for (std::int32_t by = s.brick_lo[1]; by <= s.brick_hi[1]; ++by) {
-      for (std::int32_t w = w_lo; w <= w_hi; ++w) acc[w] = 0;
+      for (int u = 0; u < T; ++u) {
+        for (std::int32_t w = w_lo; w <= w_hi; ++w) acc[u][w] = 0;
+      }
       for (std::int32_t lz = 0; lz < kBrickEdge; ++lz) {
         for (std::int32_t ly = 0; ly < kBrickEdge; ++ly) {
           const std::size_t row =
@@ -656,17 +682,24 @@ void OccupancyMap::Impl::FindTouchedJob(void* ctx, int) noexcept {
               static_cast<std::size_t>(row_words);
           for (int u = 0; u < T; ++u) {
             const std::uint64_t* m = s.miss[u].get() + row;
-            for (std::int32_t w = w_lo; w <= w_hi; ++w) acc[w] |= m[w];
+            for (std::int32_t w = w_lo; w <= w_hi; ++w) acc[u][w] |= m[w];
           }
         }
       }
       for (std::int32_t w = w_lo; w <= w_hi; ++w) {
-        std::uint64_t a = acc[w];
+        std::uint64_t a = 0;
+        for (int u = 0; u < T; ++u) a |= acc[u][w];
         while (a != 0) {
           const int bit = __builtin_ctzll(a);
           const int byte = bit >> 3;
-          a &= ~(std::uint64_t{0xFF} << (byte * 8));
+          const std::uint64_t byte_mask = std::uint64_t{0xFF} << (byte * 8);
+          a &= ~byte_mask;
+          unsigned threads_mask = 0;
+          for (int u = 0; u < T; ++u) {
+            if ((acc[u][w] & byte_mask) != 0) threads_mask |= 1u << u;
+          }
           const std::int32_t bx = w * 8 + byte;
+          out_mask[count] = static_cast<std::uint16_t>(threads_mask);
           out[count++] = (bz * s.nby + by) * s.nbx + bx;
         }
       }
@@ -688,27 +721,34 @@ void OccupancyMap::Impl::ApplyJob(void* ctx, int t) noexcept {
   }
   const UpdateParams q{m.hit_q_, m.miss_q_, m.clamp_min_q_, m.clamp_max_q_, m.threshold_q_};
   std::uint64_t hits = 0, misses = 0;
-  for (;;) {
-    const std::size_t chunk = s.next_chunk.fetch_add(1, std::memory_order_relaxed);
-    const std::size_t begin = chunk * kBrickChunk;
-    if (begin >= s.touched_count) break;
-    const std::size_t end = std::min(s.touched_count, begin + kBrickChunk);
-    for (std::size_t i = begin; i < end; ++i) {
+  std::uint32_t begin = 0, end = 0;
+  while (s.parts.Claim(t, kBrickClaimMax, kBrickClaimMin, &begin, &end)) {
+    for (std::size_t j = begin; j < end; ++j) {
+      const std::uint32_t i = s.order[j];
       const std::int32_t sb = s.touched[i];
       const std::int32_t bx = sb % s.nbx;
       const std::int32_t by = (sb / s.nbx) % s.nby;
       const std::int32_t bz = sb / (s.nbx * s.nby);
       const std::int32_t target = s.target[i];
       BrickData* brick = target >= 0 ? &m.bricks_[static_cast<std::size_t>(target)] : nullptr;
+      const unsigned markers = s.mask[i];
+      // The brick two ahead is requested now: its data is rarely in this core's cache (any
+      // thread may have applied it last, and other work runs between scans).
+      if (j + 2 < s.touched_count) {
+        const std::int32_t ahead = s.target[s.order[j + 2]];
+        if (ahead >= 0) PrefetchBrick(&m.bricks_[static_cast<std::size_t>(ahead)]);
+      }
       for (int lz = 0; lz < kBrickEdge; ++lz) {
         for (int ly = 0; ly < kBrickEdge; ++ly) {
           const std::size_t off =
               (static_cast<std::size_t>(bz * kBrickEdge + lz) * s.ny + (by * kBrickEdge + ly)) *
                   row_bytes +
               static_cast<std::size_t>(bx);
-          // hit bits are a subset of miss bits, so an empty miss row means an empty hit row.
+          // hit bits are a subset of miss bits, so an empty miss row means an empty hit row;
+          // threads not in `markers` have no bits in this brick.
           unsigned mb = 0, hb = 0;
-          for (int u = 0; u < T; ++u) {
+          for (unsigned left = markers; left != 0; left &= left - 1) {
+            const int u = __builtin_ctz(left);
             const unsigned m1 = miss_bits[u][off];
             if (m1 == 0) continue;
             mb |= m1;
@@ -746,6 +786,8 @@ Status OccupancyMap::Integrate(const ScanRay* rays, std::size_t count,
     return Status::Error(StatusCode::kInvalidArgument, "map: null rays");
   }
   Impl& s = *impl_;
+  // The workers wake up while this thread finds the origin box (they join the walk sooner).
+  s.pool.Wake();
   // Origin box of the finite rays, in voxel units; decides where the scratch cube sits. The box
   // is taken over the float origins and scaled once: scaling by inv_res_ > 0 is monotonic, so
   // this equals the box of the scaled origins exactly. Consecutive rays usually share an origin
@@ -806,8 +848,8 @@ Status OccupancyMap::Integrate(const ScanRay* rays, std::size_t count,
   s.ray_count = count;
   for (int t = 0; t < s.threads; ++t) s.stats[t] = ThreadStats{};
 
-  // Phase 1: walk.
-  s.next_chunk.store(0, std::memory_order_relaxed);
+  // Phase 1: walk. Thread t's part is the t-th contiguous block of rays.
+  s.parts.ResetEven(static_cast<std::uint32_t>(count), s.threads);
   s.pool.Run(&Impl::WalkJob, &s);
   // Phase 2: touched bricks, inside the union of the threads' boxes.
   for (int i = 0; i < 3; ++i) {
@@ -824,18 +866,51 @@ Status OccupancyMap::Integrate(const ScanRay* rays, std::size_t count,
   // Phase 3: resolve bricks (serial, scratch order). The touched list is gathered first and each
   // brick's home hash slot requested from memory, so the lookups that follow do not wait on one
   // cache miss after another.
+  const int T = s.threads;
+  std::uint32_t own[MapConfig::kMaxThreads + 1] = {};  // bricks per marker thread; [T]: several
   std::size_t k = 0;
   for (std::int32_t slab = s.brick_lo[2]; slab <= s.brick_hi[2]; ++slab) {
-    const std::int32_t* list =
-        s.slab_touched.get() + static_cast<std::size_t>(slab) * s.nbx * s.nby;
+    const std::size_t slot = static_cast<std::size_t>(slab) * s.nbx * s.nby;
+    const std::int32_t* list = s.slab_touched.get() + slot;
+    const std::uint16_t* masks = s.slab_mask.get() + slot;
     for (std::size_t i = 0; i < s.slab_count[slab]; ++i) {
       const std::int32_t sb = list[i];
-      s.touched[k++] = sb;
+      const unsigned m = masks[i];  // never 0: a brick is listed because some thread marked it
+      ++own[(m & (m - 1)) == 0 ? __builtin_ctz(m) : T];
+      s.touched[k] = sb;
+      s.mask[k++] = static_cast<std::uint16_t>(m);
       const std::size_t home =
           static_cast<std::size_t>((s.BrickKey(sb) * kHashMultiplier) >> hash_shift_);
       __builtin_prefetch(&hash_keys_[home]);
       __builtin_prefetch(&hash_values_[home]);
     }
+  }
+  // Apply order (phase 4's parts): part t holds the bricks only thread t marked, then its share of
+  // the bricks several threads marked; each part in scratch order.
+  std::uint32_t bounds[MapConfig::kMaxThreads + 1];
+  std::uint32_t next_own[MapConfig::kMaxThreads];     // next slot for part t's own bricks
+  std::uint32_t next_shared[MapConfig::kMaxThreads];  // next slot for part t's shared bricks
+  const std::uint32_t shared = own[T];
+  const auto parts = static_cast<std::uint32_t>(T);
+  bounds[0] = 0;
+  for (int t = 0; t < T; ++t) {
+    const std::uint32_t share =
+        shared / parts + (static_cast<std::uint32_t>(t) < shared % parts ? 1u : 0u);
+    next_own[t] = bounds[t];
+    next_shared[t] = bounds[t] + own[t];
+    bounds[t + 1] = next_shared[t] + share;
+  }
+  int shared_part = 0;  // shared bricks fill part 0's share, then part 1's, ...
+  for (std::size_t i = 0; i < k; ++i) {
+    const unsigned m = s.mask[i];
+    std::uint32_t at;
+    if ((m & (m - 1)) == 0) {
+      at = next_own[__builtin_ctz(m)]++;
+    } else {
+      while (next_shared[shared_part] == bounds[shared_part + 1]) ++shared_part;
+      at = next_shared[shared_part]++;
+    }
+    s.order[at] = static_cast<std::uint32_t>(i);
   }
   std::size_t missing = 0;
   for (std::size_t i = 0; i < k; ++i) {
@@ -867,7 +942,7 @@ Status OccupancyMap::Integrate(const ScanRay* rays, std::size_t count,
     }
   }
   // Phase 4: apply and clear the scratch.
-  s.next_chunk.store(0, std::memory_order_relaxed);
+  s.parts.Reset(bounds, T);
   s.pool.Run(&Impl::ApplyJob, &s);
 
   for (int t = 0; t < s.threads; ++t) {

@@ -4,6 +4,7 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <climits>
 #include <exception>
 
@@ -36,8 +37,11 @@ void FutexWakeAll(std::atomic<std::uint32_t>* word) noexcept {
           nullptr, 0);
 }
 
-// Spin iterations before parking (a few tens of microseconds).
-constexpr int kSpinIterations = 20000;
+// How long an idle worker spins before parking. Measured in time, not iterations: one PAUSE is
+// ~65 cycles on Zen, one YIELD a cycle or two on Arm cores. The clock (vDSO, no syscall) is read
+// every kSpinCheck iterations.
+constexpr std::chrono::microseconds kSpinTime{300};
+constexpr unsigned kSpinCheck = 64;
 
 }  // namespace
 
@@ -79,6 +83,10 @@ void WorkerPool::Stop() noexcept {
   threads_ = 1;
 }
 
+void WorkerPool::Wake() noexcept {
+  if (threads_ > 1 && parked_.load(std::memory_order_seq_cst) > 0) FutexWakeAll(&generation_);
+}
+
 void WorkerPool::Run(Job job, void* ctx) noexcept {
   if (threads_ == 1) {
     job(ctx, 0);
@@ -102,11 +110,14 @@ void WorkerPool::WorkerLoop(int index, std::uint32_t seen) noexcept {
   std::uint32_t last_joined = seen;
   for (;;) {
     std::uint32_t now = generation_.load(std::memory_order_acquire);
-    for (int spin = 0; now == seen && spin < kSpinIterations; ++spin) {
-      CpuRelax();
-      now = generation_.load(std::memory_order_acquire);
-    }
     while (now == seen) {
+      const auto spin_end = std::chrono::steady_clock::now() + kSpinTime;
+      for (unsigned spin = 1; now == seen; ++spin) {
+        CpuRelax();
+        now = generation_.load(std::memory_order_acquire);
+        if (spin % kSpinCheck == 0 && std::chrono::steady_clock::now() >= spin_end) break;
+      }
+      if (now != seen) break;
       parked_.fetch_add(1, std::memory_order_seq_cst);
       if (generation_.load(std::memory_order_seq_cst) == seen) FutexWait(&generation_, seen);
       parked_.fetch_sub(1, std::memory_order_seq_cst);

@@ -6,13 +6,17 @@
 //  - Run(fn, ctx) calls fn(ctx, 0) on the calling thread and fn(ctx, t) on every worker t that
 //    wakes up while the job is still open; the job closes when the calling thread's fn returns,
 //    and Run returns when every worker that joined has returned. So fn must split its work into
-//    chunks claimed through an atomic counter: whoever is running takes the next chunk, and a
-//    worker the OS has not scheduled yet costs nothing (no waiting for descheduled threads on a
-//    loaded machine). t identifies per-thread scratch. Everything written before Run is visible to
+//    chunks claimed through atomics (a counter, or WorkParts): whoever is running takes the next
+//    chunk, and a worker the OS has not scheduled yet costs nothing (no waiting for descheduled
+//    threads on a loaded machine). t identifies per-thread scratch. Everything written before Run is visible to
 //    the job and everything the job wrote is visible after Run (release/acquire on the job state
 //    and the completion counter). Run never allocates, locks or throws. fn must not throw.
-//  - Idle workers spin for a short while (so back-to-back phases cost no syscall) and then park
-//    on a futex on the generation counter; Run wakes them only if one is parked.
+//  - Idle workers spin for 300 us (so back-to-back phases cost no syscall) and then park on a
+//    futex on the generation counter; Run wakes them only if one is parked.
+//  - Wake() wakes parked workers without giving them a job: they spin again (300 us) and then
+//    park again. Call it just before a job comes, so that the workers' wake-up latency (50-200 us
+//    on a cloud guest) overlaps the caller's own work instead of delaying the job. One syscall if
+//    a worker is parked, else nothing; never allocates, locks or throws.
 //  - Only the owner thread calls Start, Run and Stop. Stop (and the destructor) joins the workers.
 #pragma once
 
@@ -38,6 +42,7 @@ class WorkerPool {
   void Stop() noexcept;
   int size() const noexcept { return threads_; }
   void Run(Job job, void* ctx) noexcept;
+  void Wake() noexcept;  // owner thread only
 
  private:
   void WorkerLoop(int index, std::uint32_t seen) noexcept;

@@ -334,6 +334,58 @@ TEST(MapIntegration, PlanAndIntegrateRejectBadInput) {
   EXPECT_EQ(m.counters().scans_rejected, 2u);
 }
 
+// Plans m with exactly `bricks` pool bricks (the smallest budget that gives that many).
+::testing::AssertionResult PlanWithCapacity(MapConfig c, std::size_t bricks, OccupancyMap* m) {
+  std::size_t lo = std::size_t{1} << 20, hi = std::size_t{64} << 20;  // capacity(hi) >= bricks
+  while (lo + 1 < hi) {
+    const std::size_t mid = lo + (hi - lo) / 2;
+    c.memory_budget_bytes = mid;
+    if (m->Plan(c).ok() && m->brick_capacity() >= bricks) {
+      hi = mid;
+    } else {
+      lo = mid;
+    }
+  }
+  c.memory_budget_bytes = hi;
+  if (!m->Plan(c).ok()) return ::testing::AssertionFailure() << "no budget plans";
+  if (m->brick_capacity() != bricks) {
+    return ::testing::AssertionFailure() << "capacity " << m->brick_capacity() << " != " << bricks;
+  }
+  return ::testing::AssertionSuccess();
+}
+
+// A pool too small for one scan: which bricks are dropped (and which evicted) does not depend on
+// the thread count, because bricks are resolved in scratch order whatever thread marked them.
+TEST(MapIntegration, DroppedBricksIndependentOfThreads) {
+  std::vector<std::vector<ScanRay>> scans;
+  std::mt19937_64 rng(5);
+  for (int scan = 0; scan < 4; ++scan) {
+    scans.push_back(RandomScan(rng, Eigen::Vector3d(0.7 * scan, 0, 0.5), 1500));
+  }
+  Contents first;
+  std::vector<std::uint64_t> first_counts;
+  for (int threads : {1, 2, 3}) {
+    OccupancyMap m;
+    ASSERT_TRUE(PlanWithCapacity(SmallConfig(threads), 400, &m)) << threads << " threads";
+    std::vector<std::uint64_t> counts;
+    for (const auto& rays : scans) {
+      ScanStats s;
+      ASSERT_TRUE(m.Integrate(rays.data(), rays.size(), Eigen::Vector3d::Zero(), &s).ok());
+      EXPECT_GT(s.bricks_dropped, 0u);
+      counts.insert(counts.end(), {s.bricks_touched, s.bricks_allocated, s.bricks_evicted,
+                                   s.bricks_dropped, s.voxels_hit, s.voxels_missed});
+    }
+    if (threads == 1) {
+      first = ContentsOf(m);
+      first_counts = counts;
+      EXPECT_GT(first.size(), 2000u);
+    } else {
+      EXPECT_TRUE(ContentsOf(m) == first) << threads << " threads differ from 1";
+      EXPECT_EQ(counts, first_counts) << threads << " threads";
+    }
+  }
+}
+
 TEST(MapIntegration, EvictsFarthestBricksWhenFullAndCountsThem) {
   MapConfig c = SmallConfig(2);
   c.memory_budget_bytes = std::size_t{20} << 20;

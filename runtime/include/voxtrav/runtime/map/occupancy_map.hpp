@@ -60,28 +60,37 @@
 //    box of at most max_origin_spread_m per axis. So every voxel a scan touches lies in a cube
 //    around the scan, and each thread owns a dense scratch bitmap pair over that cube (one "miss"
 //    bit and one "hit" bit per voxel, brick-aligned, x fastest, one byte = one 8-voxel brick row).
-//  - Phase 1 (parallel): threads claim chunks of 2048 rays from an atomic counter, prepare the
-//    rays' walks with the ray-walk kernels' PrepChains (kernels/ray_walk.hpp: the range cut and
-//    the SegmentWalker state, several rays per SIMD step), and hand batches of up to 256 chains
+//  - Work distribution of phases 1 and 4: the items are split into one contiguous part per
+//    thread; a thread claims from the front of its own part, then from the back of the others'
+//    (claims of at most 2048 rays / 64 bricks, halving as a part empties; runtime/src/map/
+//    work_parts.hpp). So each thread walks a contiguous block of rays (neighbouring beams of an
+//    organised scan), its bitmap marks stay in its own cache, and phase 4 hands it back the
+//    bricks only it marked.
+//  - Phase 1 (parallel): threads claim blocks of rays, prepare the rays' walks with the ray-walk
+//    kernels' PrepChains (kernels/ray_walk.hpp: the range cut and the SegmentWalker state,
+//    several rays per SIMD step), and hand batches of up to 256 chains
 //    to their MarkChains (SIMD lanes walk several rays at once, same bits as the scalar walk),
 //    which ORs bits into the thread's OWN bitmaps (one bit per voxel, no hashing, no sharing).
 //    This is the per-scan dedup: a voxel crossed by many rays is one bit.
 //  - Phase 2 (parallel, one z slab of scratch bricks per chunk): the union of the threads'
 //    bitmaps is scanned, only inside the box of the voxels the threads marked (tracked per ray
 //    from its first and last voxel); each slab lists its touched bricks, in scratch order, into
-//    its own slot range.
+//    its own slot range, with the set of threads that marked each.
 //  - Phase 3 (serial, a few thousand bricks): the touched bricks are looked up in the hash and
-//    new ones taken from the pool (evicting if needed), in scratch order (slab by slab).
-//  - Phase 4 (parallel, chunks of 64 touched bricks): each brick's bits are ORed over the
-//    threads (hit wins), applied to its voxels once (8 voxels of a brick row at a time, without
-//    branches), and the scratch bits are cleared.
-//  Each chunk is processed by exactly one thread and writes only its own bitmap or bricks;
+//    new ones taken from the pool (evicting if needed), in scratch order (slab by slab). Then the
+//    apply order: part t is the bricks only thread t marked, then its share of those several
+//    threads marked.
+//  - Phase 4 (parallel, claims of touched bricks): each brick's bits are ORed over the threads
+//    that marked it (hit wins), applied to its voxels once (8 voxels of a brick row at a time,
+//    without branches), and the scratch bits are cleared.
+//  Each claim is processed by exactly one thread and writes only its own bitmap or bricks;
 //    phases are separated by release/acquire on the pool's job state; OR is order-independent,
 //    phase 2's lists are per slab and read in slab order, and phase 3 (the only step whose order
-//    matters: pool slots, eviction) is serial. So the map content is bit-identical for
-//    any thread count and any scheduling. Chunks are claimed dynamically, so a worker the OS has
-//    not scheduled costs nothing: the calling thread takes its chunks. No mutex anywhere: idle
-//    workers spin briefly and then park on a futex; Integrate wakes them.
+//    matters: pool slots, eviction) is serial and in scratch order, whichever thread marked what.
+//    So the map content is bit-identical for any thread count and any scheduling. Work is
+//    claimed dynamically, so a worker the OS has not scheduled costs nothing: the calling thread
+//    takes its part. No mutex anywhere: idle workers spin briefly and then park on a futex;
+//    Integrate wakes them on entry, so that they wake up while it computes the origin box.
 //  - Exception: with load_shedding on, a ray stops on bits set by earlier rays of the same thread,
 //    so the result depends on which thread walked which chunk; it is reproducible only with
 //    num_threads = 1.
