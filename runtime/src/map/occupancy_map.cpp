@@ -786,7 +786,8 @@ Status OccupancyMap::Integrate(const ScanRay* rays, std::size_t count,
     return Status::Error(StatusCode::kInvalidArgument, "map: null rays");
   }
   Impl& s = *impl_;
-  // The workers wake up while this thread finds the origin box (they join the walk sooner).
+  // The workers wake up while this thread finds the origin box (they join the walk sooner; if the
+  // scan is then refused, they only spin their 300 us and park again).
   s.pool.Wake();
   // Origin box of the finite rays, in voxel units; decides where the scratch cube sits. The box
   // is taken over the float origins and scaled once: scaling by inv_res_ > 0 is monotonic, so

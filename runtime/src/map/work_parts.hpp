@@ -15,8 +15,8 @@
 //
 // Thread-safety: Reset by the owner thread while no job runs (the worker pool's release/acquire
 // publishes it); Claim from any job thread concurrently. Never allocates, locks or throws. Claim is
-// lock-free: a failed CAS means another claim succeeded, so the retries of one phase are bounded
-// by its number of claims.
+// lock-free: a failed (strong) CAS means another claim succeeded, so the retries of one phase are
+// bounded by its number of claims.
 #pragma once
 
 #include <algorithm>
@@ -37,7 +37,7 @@ class WorkParts {
     }
   }
 
-  // n items in `parts` parts of equal size (the first n % parts one larger).
+  // n items in `parts` parts whose sizes differ by at most one.
   void ResetEven(std::uint32_t n, int parts) noexcept {
     std::uint32_t bounds[kMaxParts + 1];
     for (int p = 0; p <= parts; ++p) {
@@ -62,7 +62,7 @@ class WorkParts {
         const std::uint32_t left = hi - lo;
         const std::uint32_t k = std::min(left, std::clamp(left / 2, min_grain, grain));
         const std::uint64_t next = front ? Pack(lo + k, hi) : Pack(lo, hi - k);
-        if (range.compare_exchange_weak(v, next, std::memory_order_relaxed)) {
+        if (range.compare_exchange_strong(v, next, std::memory_order_relaxed)) {
           *begin = front ? lo : hi - k;
           *end = front ? lo + k : hi;
           return true;

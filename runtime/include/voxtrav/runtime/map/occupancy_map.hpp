@@ -83,10 +83,11 @@
 //  - Phase 4 (parallel, claims of touched bricks): each brick's bits are ORed over the threads
 //    that marked it (hit wins), applied to its voxels once (8 voxels of a brick row at a time,
 //    without branches), and the scratch bits are cleared.
-//  Each claim is processed by exactly one thread and writes only its own bitmap or bricks;
-//    phases are separated by release/acquire on the pool's job state; OR is order-independent,
-//    phase 2's lists are per slab and read in slab order, and phase 3 (the only step whose order
-//    matters: pool slots, eviction) is serial and in scratch order, whichever thread marked what.
+//  Each claim is processed by exactly one thread and writes only its own bitmap (phase 1) or its
+//    bricks and their scratch bits (phase 4); phases are separated by release/acquire on the
+//    pool's job state; OR is order-independent, phase 2's lists are per slab and read in slab
+//    order, and phase 3 (the only step whose order matters: pool slots, eviction) is serial and
+//    in scratch order, whichever thread marked what.
 //    So the map content is bit-identical for any thread count and any scheduling. Work is
 //    claimed dynamically, so a worker the OS has not scheduled costs nothing: the calling thread
 //    takes its part. No mutex anywhere: idle workers spin briefly and then park on a futex;
