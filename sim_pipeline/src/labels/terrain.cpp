@@ -187,12 +187,38 @@ struct Builder {
 
 }  // namespace
 
+const char* ObjectLibraryName(ObjectLibrary l) noexcept {
+  switch (l) {
+    case ObjectLibrary::kAll: return "all";
+    case ObjectLibrary::kTrain: return "train";
+    case ObjectLibrary::kHeldOut: return "heldout";
+  }
+  return "?";
+}
+
+bool LibraryHas(ObjectLibrary library, ObjectType type) noexcept {
+  if (library != ObjectLibrary::kTrain) return type != ObjectType::kCount;
+  return type != ObjectType::kCapsule && type != ObjectType::kArch && type != ObjectType::kTunnel &&
+         type != ObjectType::kCount;
+}
+
 double AppendObject(ObjectType type, double diameter, double scale, double yaw,
-                    const Eigen::Vector3d& position, std::uint64_t* rng, std::vector<Primitive>* out) {
+                    const Eigen::Vector3d& position, std::uint64_t* rng, std::vector<Primitive>* out,
+                    ObjectLibrary library) {
   const std::size_t first = out->size();
   Builder b{Pose(position, yaw), out};
   const double d = std::max(0.05, diameter * scale);
-  auto U = [rng](double lo, double hi) { return UniformRange(rng, lo, hi); };
+  // A shape parameter in [lo, hi). kTrain / kHeldOut map the uniform draw u onto the even / odd
+  // eighths of the range: quarter q = floor(4u) goes to eighth 2q (+1 held out), keeping its
+  // position inside the quarter, so each library covers half of every range, spread over it.
+  auto U = [rng, library](double lo, double hi) {
+    double u = Uniform01(rng);
+    if (library != ObjectLibrary::kAll) {
+      const double q = std::floor(4.0 * u);
+      u = (2.0 * q + (library == ObjectLibrary::kHeldOut ? 1.0 : 0.0) + (4.0 * u - q)) / 8.0;
+    }
+    return lo + (hi - lo) * u;
+  };
   switch (type) {
     case ObjectType::kBox: {
       Eigen::Vector3d s(U(0.3, 1.0), U(0.3, 1.0), U(0.2, 1.0));
@@ -354,6 +380,9 @@ Status GenerateTerrain(const TerrainConfig& c, std::uint64_t seed, TerrainScene*
     int t = std::min(kTypes - 1, static_cast<int>(Uniform01(&rng) * kTypes));
     // Structured objects need room; small ones become basic shapes.
     if (diam < 0.8 && t > static_cast<int>(ObjectType::kRock) && t != static_cast<int>(ObjectType::kPipe)) t = t % 5;
+    // A type outside the library becomes the next type inside it (in kAll every type is inside,
+    // so its scenes are those of the code before libraries existed).
+    while (!LibraryHas(c.library, static_cast<ObjectType>(t))) t = (t + 1) % kTypes;
     const double scale = UniformRange(&rng, c.min_scale, c.max_scale);
     const double yaw = UniformRange(&rng, -M_PI, M_PI);
     const double x = UniformRange(&rng, -0.5 * c.size_x, 0.5 * c.size_x);
@@ -369,7 +398,7 @@ Status GenerateTerrain(const TerrainConfig& c, std::uint64_t seed, TerrainScene*
     o.float_height = fz;
     o.first_primitive = static_cast<std::uint32_t>(s.primitives.size());
     std::vector<Primitive> prims;
-    o.diameter = AppendObject(o.type, diam, scale, yaw, o.position, &obj_rng, &prims);
+    o.diameter = AppendObject(o.type, diam, scale, yaw, o.position, &obj_rng, &prims, c.library);
     if (c.clear_radius > 0.0) {
       bool clear = true;
       for (const Primitive& p : prims) {

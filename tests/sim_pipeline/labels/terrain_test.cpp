@@ -2,6 +2,7 @@
 // fraction, every library object, ground modes and the scene file round trip.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <set>
 
@@ -188,4 +189,44 @@ TEST(sim_pipeline_labels_terrain, RaycastSceneMatchesPrimitives) {
   double top = -1;
   for (const auto& p : s.primitives) top = std::max(top, p.WorldBounds().max().z());
   EXPECT_NEAR(hit.point.z(), top, 1e-6);
+}
+
+// Training and validation libraries are disjoint: the train library never places a capsule, arch
+// or tunnel (validation sees them), and the two libraries draw every shape parameter from
+// disjoint bands. (kAll keeps the scenes of the code before libraries: the golden pipeline digests
+// of the generated demo terrain pin that.)
+TEST(sim_pipeline_labels_terrain, TrainAndHeldOutLibrariesAreDisjoint) {
+  vl::TerrainConfig c;
+  c.size_x = c.size_y = 32.0;
+  std::set<vl::ObjectType> seen_train, seen_heldout;
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    vl::TerrainScene tr, ho;
+    c.library = vl::ObjectLibrary::kTrain;
+    ASSERT_TRUE(vl::GenerateTerrain(c, seed, &tr).ok());
+    c.library = vl::ObjectLibrary::kHeldOut;
+    ASSERT_TRUE(vl::GenerateTerrain(c, seed, &ho).ok());
+    for (const auto& o : tr.objects) seen_train.insert(o.type);
+    for (const auto& o : ho.objects) seen_heldout.insert(o.type);
+  }
+  for (vl::ObjectType t : {vl::ObjectType::kCapsule, vl::ObjectType::kArch, vl::ObjectType::kTunnel}) {
+    EXPECT_EQ(seen_train.count(t), 0u) << vl::ObjectTypeName(t);
+    EXPECT_EQ(seen_heldout.count(t), 1u) << vl::ObjectTypeName(t);
+    EXPECT_FALSE(vl::LibraryHas(vl::ObjectLibrary::kTrain, t));
+    EXPECT_TRUE(vl::LibraryHas(vl::ObjectLibrary::kHeldOut, t));
+  }
+  EXPECT_GE(seen_train.size(), 10u);
+
+  // Parameter bands: a stairs' rise is U(0.08, 0.25); train rises fall in even eighths, held-out
+  // rises in odd eighths of that range.
+  for (auto lib : {vl::ObjectLibrary::kTrain, vl::ObjectLibrary::kHeldOut}) {
+    for (std::uint64_t s = 0; s < 64; ++s) {
+      std::uint64_t rng = s;
+      std::vector<vl::Primitive> prims;
+      vl::AppendObject(vl::ObjectType::kStairs, 3.0, 1.0, 0.0, Eigen::Vector3d::Zero(), &rng, &prims, lib);
+      ASSERT_FALSE(prims.empty());
+      const double rise = prims[0].size.z();  // the first step's height is one rise
+      const int eighth = static_cast<int>(std::floor((rise - 0.08) / (0.25 - 0.08) * 8.0));
+      EXPECT_EQ(eighth % 2, lib == vl::ObjectLibrary::kHeldOut ? 1 : 0) << "rise " << rise;
+    }
+  }
 }

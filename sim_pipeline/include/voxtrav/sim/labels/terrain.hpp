@@ -81,6 +81,20 @@ struct TerrainScene {
 
 enum class GroundMode : std::uint8_t { kSmooth, kStepped };
 
+// Which object library a patch draws from. Training and validation use disjoint libraries, as the
+// paper uses separate asset sets, so validation measures generalisation to unseen objects:
+//   kAll      every object type, every parameter range (the demo, tests, older label files);
+//   kTrain    every type but capsule, arch and tunnel; each continuous shape parameter of
+//             AppendObject (box proportions, radii, heights, angles, rises, ...) drawn from the even
+//             eighths of its range;
+//   kHeldOut  every type (capsule, arch and tunnel are seen only here); each shape parameter drawn
+//             from the odd eighths of its range.
+// Diameter, scale, yaw, position and floating height keep the paper's distributions in all three.
+enum class ObjectLibrary : std::uint8_t { kAll, kTrain, kHeldOut };
+const char* ObjectLibraryName(ObjectLibrary l) noexcept;
+// Whether `type` is in `library`.
+bool LibraryHas(ObjectLibrary library, ObjectType type) noexcept;
+
 struct TerrainConfig {
   double size_x = 32.0;  // metres
   double size_y = 32.0;
@@ -99,6 +113,7 @@ struct TerrainConfig {
   double floating_fraction = 0.1;   // objects floating 0..max_float above the ground
   double max_float = 3.0;
   double clear_radius = 0.0;        // keep objects out of this radius around the origin
+  ObjectLibrary library = ObjectLibrary::kAll;
 };
 
 // Generates a patch centred on the origin. Validates the config (kInvalidArgument).
@@ -106,10 +121,10 @@ Status GenerateTerrain(const TerrainConfig& config, std::uint64_t seed, TerrainS
 
 // Appends the primitives of one library object (diameter ~ `diameter` metres at scale 1) placed
 // at `position` (ground contact point) with `yaw`, to *out. Returns the bounding diameter actually
-// produced. Deterministic given `rng_state`.
+// produced. Deterministic given `rng_state`; `library` picks the parameter bands (ObjectLibrary).
 double AppendObject(ObjectType type, double diameter, double scale, double yaw,
                     const Eigen::Vector3d& position, std::uint64_t* rng_state,
-                    std::vector<Primitive>* out);
+                    std::vector<Primitive>* out, ObjectLibrary library = ObjectLibrary::kAll);
 
 // Scene file (text, line-based, versioned "voxtrav-scene 1"): the ground grid and every
 // primitive with full double precision; round-trips exactly. SaveScene writes FormatScene's text
