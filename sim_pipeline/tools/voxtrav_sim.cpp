@@ -22,6 +22,8 @@
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -46,6 +48,7 @@ struct TerrainArgs {
   std::string scene;
   vl::TerrainConfig config;
   std::string mode = "smooth";
+  std::string library = "all";
 };
 
 void AddTerrainOptions(CLI::App* app, TerrainArgs* a, bool scene_option) {
@@ -60,17 +63,28 @@ void AddTerrainOptions(CLI::App* app, TerrainArgs* a, bool scene_option) {
   app->add_option("--max-objects", a->config.max_objects, "objects per 32 x 32 m, upper bound");
   app->add_option("--floating", a->config.floating_fraction, "fraction of floating objects");
   app->add_option("--clear-radius", a->config.clear_radius, "keep objects this far from the origin, metres");
+  app->add_option("--library", a->library,
+                  "object library: all, train (no capsule/arch/tunnel, even parameter bands) or heldout "
+                  "(every type, odd bands; for validation)")
+      ->check(CLI::IsMember({"all", "train", "heldout"}));
 }
 
 // Provenance of a scene-based run, for the label file's `source` attribute.
 std::string TerrainSource(const TerrainArgs& a) {
-  return a.scene.empty() ? "generated:seed=" + std::to_string(a.seed) : "scene:" + a.scene;
+  if (!a.scene.empty()) return "scene:" + a.scene;
+  std::string s = "generated:seed=" + std::to_string(a.seed);
+  if (a.mode != "smooth") s += ",mode=" + a.mode;
+  if (a.library != "all") s += ",library=" + a.library;
+  return s;
 }
 
 voxtrav::Status GetTerrain(TerrainArgs& a, vl::TerrainScene* out) {
   if (!a.scene.empty()) return vl::LoadScene(a.scene, out);
   a.config.size_y = a.config.size_x;
   a.config.ground_mode = a.mode == "stepped" ? vl::GroundMode::kStepped : vl::GroundMode::kSmooth;
+  a.config.library = a.library == "train"     ? vl::ObjectLibrary::kTrain
+                     : a.library == "heldout" ? vl::ObjectLibrary::kHeldOut
+                                              : vl::ObjectLibrary::kAll;
   return vl::GenerateTerrain(a.config, a.seed, out);
 }
 
@@ -84,6 +98,29 @@ bool ParseShard(const std::string& s, int* index, int* count) {
     return false;
   }
   return *count >= 1 && *index >= 0 && *index < *count;
+}
+
+// A --voxels file: "ix iy iz" per line (non-negative integers); blank lines and '#' comments are
+// skipped. Refuses anything else naming the line.
+voxtrav::Status ReadVoxelList(const std::string& path, std::vector<vl::SupportVoxel>* out) {
+  std::ifstream in(path);
+  if (!in) return voxtrav::Status::Error(voxtrav::StatusCode::kNotFound, "--voxels: cannot open {}", path);
+  std::string line;
+  for (int n = 1; std::getline(in, line); ++n) {
+    const auto hash = line.find('#');
+    if (hash != std::string::npos) line.resize(hash);
+    std::istringstream ls(line);
+    long long x = 0, y = 0, z = 0;
+    std::string rest;
+    if (!(ls >> x)) continue;
+    if (!(ls >> y >> z) || (ls >> rest) || x < 0 || y < 0 || z < 0 || x >= (1 << 21) || y >= (1 << 21) || z >= (1 << 21)) {
+      return voxtrav::Status::Error(voxtrav::StatusCode::kInvalidArgument,
+                                    "--voxels: {} line {}: want three grid indices 'ix iy iz' in [0, 2^21)", path, n);
+    }
+    out->push_back({static_cast<int>(x), static_cast<int>(y), static_cast<int>(z)});
+  }
+  if (out->empty()) return voxtrav::Status::Error(voxtrav::StatusCode::kInvalidArgument, "--voxels: {} lists no voxel", path);
+  return voxtrav::Status::Ok();
 }
 
 }  // namespace
@@ -116,7 +153,7 @@ int main(int argc, char** argv) {
   // label
   TerrainArgs label_args;
   vl::LabelConfig lc;
-  std::string label_out, backend = "mujoco", shard, calib;
+  std::string label_out, backend = "mujoco", shard, calib, label_voxels;
   CLI::App* label = app.add_subcommand("label", "label a patch: start poses x headings x commands x trials");
   AddTerrainOptions(label, &label_args, true);
   std::string label_octomap, label_grid;
@@ -143,6 +180,9 @@ int main(int argc, char** argv) {
   label->add_option("--stride", lc.poses.stride, "keep every k-th support voxel in x and y")->check(CLI::Range(1, 1000));
   label->add_option("--fraction", lc.poses.fraction, "then keep this random fraction")->check(CLI::Range(0.0, 1.0));
   label->add_option("--max-voxels", lc.max_voxels, "cap on support voxels (evenly thinned)");
+  label->add_option("--voxels", label_voxels,
+                    "text file of grid indices 'ix iy iz', one voxel a line: label only these support voxels")
+      ->check(CLI::ExistingFile);
   label->add_option("--z-min", lc.poses.z_min, "support voxels with centres above this height only, metres");
   label->add_option("--z-max", lc.poses.z_max,
                     "support voxels with centres below this height only, metres (e.g. below a scanned ceiling)");
@@ -296,6 +336,10 @@ int main(int argc, char** argv) {
       if (!st.ok()) return Fail(st, "label");
       if (label->count("--label-seed") == 0) lc.seed = s.seed;
       lc.source = TerrainSource(label_args);
+    }
+    if (!label_voxels.empty()) {
+      const voxtrav::Status st = ReadVoxelList(label_voxels, &lc.only_voxels);
+      if (!st.ok()) return Fail(st, "label");
     }
     if (!shard.empty() && !ParseShard(shard, &lc.shard_index, &lc.shard_count)) {
       std::fprintf(stderr, "voxtrav-sim label: --shard must be i/N with 0 <= i < N\n");

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -28,6 +29,7 @@ std::string ConfigJson(const LabelConfig& c) {
   if (c.poses.z_min > -1e300) j["z_min"] = c.poses.z_min;
   if (c.poses.z_max < 1e300) j["z_max"] = c.poses.z_max;
   j["max_voxels"] = c.max_voxels == std::numeric_limits<std::size_t>::max() ? -1 : static_cast<long long>(c.max_voxels);
+  if (!c.only_voxels.empty()) j["voxels_listed"] = c.only_voxels.size();
   j["prescreen"] = c.prescreen;
   const TrialConfig& t = c.trial;
   j["trial"] = {{"stand_time", t.stand_time}, {"time_limit", t.time_limit}, {"linear_offset", t.linear_offset},
@@ -143,6 +145,21 @@ Status RunLabelling(const LabelConfig& c, const TerrainScene* terrain, const Pol
     std::vector<SupportVoxel> kept;
     kept.reserve(c.max_voxels);
     for (std::size_t i = 0; i < c.max_voxels; ++i) kept.push_back(L.support[i * L.support.size() / c.max_voxels]);
+    L.support = std::move(kept);
+  }
+  if (!c.only_voxels.empty()) {
+    auto key = [](const SupportVoxel& v) {
+      return (static_cast<std::uint64_t>(v.ix) << 42) | (static_cast<std::uint64_t>(v.iy) << 21) |
+             static_cast<std::uint64_t>(v.iz);
+    };
+    std::vector<std::uint64_t> want;
+    want.reserve(c.only_voxels.size());
+    for (const SupportVoxel& v : c.only_voxels) want.push_back(key(v));
+    std::sort(want.begin(), want.end());
+    std::vector<SupportVoxel> kept;
+    for (const SupportVoxel& v : L.support) {
+      if (std::binary_search(want.begin(), want.end(), key(v))) kept.push_back(v);
+    }
     L.support = std::move(kept);
   }
   const std::size_t n = L.support.size();

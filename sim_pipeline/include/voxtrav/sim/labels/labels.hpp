@@ -70,6 +70,10 @@ struct LabelConfig {
   std::string policy_spec_path;  // "" = the bundled ANYmal C policy
   std::string urdf_path;         // "" = the bundled ANYmal C URDF
   std::size_t max_voxels = std::numeric_limits<std::size_t>::max();  // cap after subsampling
+  // When not empty: only these support voxels (grid indices) are labelled, after subsampling and
+  // the cap; a listed voxel that is not a support voxel is skipped (counted in the config JSON as
+  // `voxels_listed`). For physics evaluation sets chosen from a kinematic label file.
+  std::vector<SupportVoxel> only_voxels;
   // Where the patch came from, recorded in the config JSON and as the label file's attribute
   // `source` (e.g. "scene:patch7.txt", "generated:seed=7", "octomap:data/octomap/geb079.bt");
   // "" = "scene" for LabelPatch, "grid" for LabelGrid.
