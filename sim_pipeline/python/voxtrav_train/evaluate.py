@@ -10,6 +10,16 @@ _voxtrav_native.Network, i.e. runtime/src/network with its own pruning. Writes t
 layout of the paper's Table II (M1 / M2 x c = 1 / 4 / 18 x train / val / test) as markdown with
 the paper's numbers beside, a JSON line per result on stdout, and PNG renders (top view, label and
 prediction side by side, blue = safe to red = risky) of a few crops of each split.
+
+Printed beside every model, per split (the issue's "a model that does not beat both trivial
+baselines clearly is not shippable"):
+  keep_nothing    nothing kept: every target counts at prediction 0;
+  mean_value      every occupied input cell kept at the training targets' mean traversability;
+  value_only      the fp32 model's values with the true pruning mask enforced (kept set = the
+                  targets), so it measures the risk values alone, not which voxels are kept;
+  sweep           the paper's RMSE of the fp32 file at every pruning threshold of export.THRESHOLDS
+                  on the sweep split (validation by default).
+--json writes docs/training/table.json: one object per run in the issue's schema.
 """
 
 from __future__ import annotations
@@ -26,7 +36,7 @@ from . import crops as cr
 from . import metric
 from .model import MEANINGS
 from .native import native
-from .export import MAX_VOXELS
+from .crops import MAX_VOXELS
 from .model import vw
 
 PAPER = {("m1", 1): (0.124, 0.131, 0.101), ("m1", 4): (0.232, 0.236, 0.162),
@@ -45,6 +55,46 @@ def rmse(path: str, crops: List[cr.Crop], channels: int) -> metric.Rmse:
     for c, (coords, vals) in zip(crops, run_model(path, crops)):
         r.add(metric.rmse_terms(coords, vals, c, channels))
     return r
+
+
+def baselines(crops: List[cr.Crop], channels: int, mean: np.ndarray) -> Dict[str, metric.Rmse]:
+    """The two trivial baselines on `crops` (metric.keep_nothing, metric.mean_value)."""
+    out = {"keep_nothing": metric.Rmse(), "mean_value": metric.Rmse()}
+    for c in crops:
+        out["keep_nothing"].add(metric.keep_nothing(c, channels))
+        out["mean_value"].add(metric.mean_value(c, channels, mean))
+    return out
+
+
+def value_only(fp32_path: str, crops: List[cr.Crop], channels: int) -> metric.Rmse:
+    """RMSE of the fp32 file's values on the true kept set: the folded torch network
+    (model.from_model_file, equal to the C++ executor within 1e-4) with every level's pruning mask
+    forced to the downsampled targets, so TP = targets and FP = FN = 0."""
+    import torch
+    from .model import from_model_file
+    net = from_model_file(fp32_path)
+    r = metric.Rmse()
+    with torch.no_grad():
+        for c in crops:
+            keep, _ = metric.level_targets([c], net.levels)
+            out = net([c.inputs], keep)
+            r.add(metric.rmse_terms(out.coords.coords[0], torch.sigmoid(out.logits).numpy(), c, channels))
+    return r
+
+
+def threshold_sweep(fp32_path: str, crops: List[cr.Crop], channels: int, grid) -> Dict[float, float]:
+    """{pruning threshold: paper RMSE of the C++ executor} for the fp32 file re-written with each
+    threshold of `grid` (arch.decoder.prune_threshold, one for every level)."""
+    import dataclasses
+    import tempfile
+    m = vw.read(fp32_path)
+    scores = {}
+    with tempfile.TemporaryDirectory() as d:
+        tmp = os.path.join(d, "sweep.vxw")
+        for t in grid:
+            vw.write(tmp, dataclasses.replace(m, arch=dataclasses.replace(m.arch, prune_threshold=float(t))))
+            scores[float(t)] = rmse(tmp, crops, channels).value
+    return scores
 
 
 def top_view(coords: np.ndarray, vals: np.ndarray) -> np.ndarray:
@@ -82,29 +132,47 @@ def render(path: str, crop: cr.Crop, coords: np.ndarray, vals: np.ndarray, title
     plt.close(fig)
 
 
+def _f(v, nd=3) -> str:
+    return "-" if v is None or (isinstance(v, float) and np.isnan(v)) else f"{v:.{nd}f}"
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description="paper-metric evaluation of trained runs")
     p.add_argument("--runs", nargs="+", required=True)
     p.add_argument("--split", action="append", required=True, help="name=crops.npz[,more.npz]")
     p.add_argument("--table", help="markdown table to write")
+    p.add_argument("--json", help="table.json to write (one object per run)")
     p.add_argument("--renders", help="directory for PNG renders")
     p.add_argument("--render-crops", type=int, default=2)
+    p.add_argument("--mean-from", default="train",
+                   help="split whose targets give the mean_value baseline's traversability")
+    p.add_argument("--sweep-split", default="val", help="split of the pruning-threshold sweep")
+    p.add_argument("--shipped", default="m2_c1", help="run directory name of the shipped model")
+    p.add_argument("--input-mode", default="geometry", help="input mode the crops were cut in")
     a = p.parse_args(argv)
     splits: Dict[str, List[cr.Crop]] = {}
     for s in a.split:
         name, files = s.split("=", 1)
         splits[name] = [c for f in files.split(",") for c in cr.load(f)]
-    results = {}
+    mean_src = splits.get(a.mean_from) or next(iter(splits.values()))
+    base_cache: Dict[tuple, Dict[str, metric.Rmse]] = {}
+    results, objects = {}, []
     for run in a.runs:
         fp32 = os.path.join(run, "model_fp32.vxw")
         fp32_model = vw.read(fp32)
         arch = fp32_model.arch
         skips = "m1" if list(arch.decoder_skip) == [1, 1, 1, 1, 0] else "m2"
         ch = arch.output_channels
+        mean = metric.label_mean(mean_src, ch)
+        steps = fp32_model.metadata.get("provenance.steps", "?")
+        obj = {"model": skips.upper(), "c": ch, "steps": steps,
+               "shipped": os.path.basename(os.path.normpath(run)) == a.shipped, "input": a.input_mode,
+               "prune_threshold": arch.prune_threshold, "rmse": {}, "rmse_int8": {}, "value_only_rmse": {},
+               "baselines": {"keep_nothing": {}, "mean_value": {}}, "counts": {},
+               "mean_traversability": [float(v) for v in mean]}
         for name, crops in splits.items():
             row = {"run": run, "skips": skips, "channels": ch, "split": name, "crops": len(crops),
-                   "steps": fp32_model.metadata.get("provenance.steps", "?"),
-                   "prune_threshold": arch.prune_threshold}
+                   "steps": steps, "prune_threshold": arch.prune_threshold}
             for mode in ("fp32", "int8"):
                 path = os.path.join(run, f"model_{mode}.vxw")
                 if not os.path.exists(path):
@@ -112,6 +180,21 @@ def main(argv=None) -> int:
                 r = rmse(path, crops, ch)
                 row[f"rmse_{mode}"] = r.value
                 row[f"tp_{mode}"], row[f"fp_{mode}"], row[f"fn_{mode}"] = r.tp, r.fp, r.fn
+            key = (name, ch)
+            if key not in base_cache:
+                base_cache[key] = baselines(crops, ch, mean)
+            for b, r in base_cache[key].items():
+                row[f"baseline_{b}"] = r.value
+                obj["baselines"][b][name] = r.value
+            row["value_only_rmse"] = value_only(fp32, crops, ch).value
+            if name == a.sweep_split:
+                from .export import THRESHOLDS
+                row["threshold_sweep"] = {f"{t:g}": v for t, v in threshold_sweep(fp32, crops, ch, THRESHOLDS).items()}
+                obj["threshold_sweep"] = {"split": name, "rmse_fp32": row["threshold_sweep"]}
+            obj["rmse"][name] = row.get("rmse_fp32")
+            obj["rmse_int8"][name] = row.get("rmse_int8")
+            obj["value_only_rmse"][name] = row["value_only_rmse"]
+            obj["counts"][name] = {k: row[k] for k in ("tp_fp32", "fp_fp32", "fn_fp32") if k in row}
             results[(skips, ch, name)] = row
             print(json.dumps(row))
             if a.renders:
@@ -124,11 +207,14 @@ def main(argv=None) -> int:
                     render(os.path.join(a.renders, f"{skips}_c{ch}_{name}_{k}.png"), c, coords, vals,
                            f"{skips.upper()} c={ch} ({MEANINGS[ch]}), {name} crop {k}, "
                            f"{os.path.basename(model)}; channel 0 shown")
+        objects.append(obj)
     if a.table:
         names = list(splits)
         lines = ["| model | c | steps | " + " | ".join(f"{n} fp32 | {n} int8" for n in names) +
                  " | paper (train / val / test) |",
                  "|---|---|---|" + "---|---|" * len(names) + "---|"]
+        diag = ["| model | c | split | model fp32 | keep nothing | mean value | value only | TP / FP / FN |",
+                "|---|---|---|---|---|---|---|---|"]
         for skips in ("m1", "m2"):
             for ch in (1, 4, 18):
                 if not any((skips, ch, n) in results for n in names):
@@ -137,14 +223,36 @@ def main(argv=None) -> int:
                                   if (skips, ch, n) in results))]
                 for n in names:
                     r = results.get((skips, ch, n), {})
-                    cells.append(f"{r['rmse_fp32']:.3f}" if "rmse_fp32" in r else "-")
-                    cells.append(f"{r['rmse_int8']:.3f}" if "rmse_int8" in r else "-")
+                    cells.append(_f(r.get("rmse_fp32")))
+                    cells.append(_f(r.get("rmse_int8")))
+                    if r:
+                        diag.append(f"| {skips.upper()} | {ch} | {n} | {_f(r.get('rmse_fp32'))} | "
+                                    f"{_f(r['baseline_keep_nothing'])} | {_f(r['baseline_mean_value'])} | "
+                                    f"{_f(r['value_only_rmse'])} | {r.get('tp_fp32', '-')} / "
+                                    f"{r.get('fp_fp32', '-')} / {r.get('fn_fp32', '-')} |")
                 paper = " / ".join(f"{v:.3f}" for v in PAPER[(skips, ch)])
                 lines.append(f"| {skips.upper()} | {ch} | " + " | ".join(cells) + f" | {paper} |")
+        lines += ["", "Baselines and diagnostics (RMSE, paper metric; evaluate.py's docstring defines them):", ""]
+        lines += diag
+        sweeps = [r for r in results.values() if "threshold_sweep" in r]
+        if sweeps:
+            grid = list(sweeps[0]["threshold_sweep"])
+            lines += ["", f"Pruning-threshold sweep on {a.sweep_split} (fp32 RMSE; the file's threshold marked *):", "",
+                      "| model | c | " + " | ".join(grid) + " |", "|---|---|" + "---|" * len(grid)]
+            for r in sweeps:
+                cells = [_f(v) + ("*" if float(t) == r["prune_threshold"] else "")
+                         for t, v in r["threshold_sweep"].items()]
+                lines.append(f"| {r['skips'].upper()} | {r['channels']} | " + " | ".join(cells) + " |")
         os.makedirs(os.path.dirname(os.path.abspath(a.table)), exist_ok=True)
         with open(a.table, "w") as f:
             f.write("\n".join(lines) + "\n")
         print(f"evaluate: wrote {a.table}")
+    if a.json:
+        os.makedirs(os.path.dirname(os.path.abspath(a.json)), exist_ok=True)
+        with open(a.json, "w") as f:
+            json.dump(objects, f, indent=1)
+            f.write("\n")
+        print(f"evaluate: wrote {a.json}")
     return 0
 
 

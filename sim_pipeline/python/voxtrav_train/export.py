@@ -25,11 +25,9 @@ import numpy as np
 import torch
 
 from . import crops as cr
+from .crops import MAX_VOXELS
 from .model import VoxtravNet
 from .native import REPO, native
-
-MAX_VOXELS = 80 * 80 * 40
-
 
 def calibrate(fp32_path: str, calib: List[cr.Crop]) -> List[float]:
     net = native.Network(fp32_path, MAX_VOXELS)
@@ -50,12 +48,7 @@ def tune_threshold(fp32_path: str, crops: List[cr.Crop], channels: int, out_path
     from . import evaluate
     from .model import vw
     m = vw.read(fp32_path)
-    scores = {}
-    for t in THRESHOLDS:
-        trial = dataclasses.replace(m, arch=dataclasses.replace(m.arch, prune_threshold=float(t)))
-        vw.write(out_path + ".tmp", trial)
-        scores[t] = evaluate.rmse(out_path + ".tmp", crops, channels).value
-    os.remove(out_path + ".tmp")
+    scores = evaluate.threshold_sweep(fp32_path, crops, channels, THRESHOLDS)
     best = min(scores, key=lambda t: scores[t])
     meta = dict(m.metadata)
     meta["provenance.prune_threshold_tuned_on"] = f"{len(crops)} training crops, grid {list(THRESHOLDS)}"

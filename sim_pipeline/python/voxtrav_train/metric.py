@@ -125,3 +125,21 @@ def losses(out: ForwardOut, crops: List[Crop], keep, ign, channels: int, mse_wei
     mse = ((pred - torch.nan_to_num(lab)) ** 2 * ok).sum() / ok.sum().clamp(min=1)
     total = sum(bces) + mse_weight * mse
     return total, [b.item() for b in bces], mse.item()
+
+
+def keep_nothing(crop: Crop, channels: int) -> Rmse:
+    """Trivial baseline: nothing kept, so every target is a false negative (prediction 0)."""
+    return rmse_terms(np.zeros((0, 3), np.int32), np.zeros((0, channels), np.float32), crop, channels)
+
+
+def mean_value(crop: Crop, channels: int, mean: np.ndarray) -> Rmse:
+    """Trivial baseline: every occupied input cell kept at `mean` ([C], the training set's mean
+    traversability per channel)."""
+    vals = np.broadcast_to(np.asarray(mean, np.float32), (len(crop.inputs), channels))
+    return rmse_terms(crop.inputs, vals, crop, channels)
+
+
+def label_mean(crops: List[Crop], channels: int) -> np.ndarray:
+    """[C] mean label over every target voxel of `crops` (undefined channels skipped)."""
+    lab = np.concatenate([c.labels(channels) for c in crops])
+    return np.nanmean(lab, axis=0).astype(np.float32)
