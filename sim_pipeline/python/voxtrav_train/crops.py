@@ -10,6 +10,16 @@ The base stands NOMINAL_HEIGHT_M above the top of its support voxel. Crop yaws a
 steps (10 deg for 36 headings) so the orientation (c18) and motion-direction (c4) labels can be
 re-binned exactly into the window frame (labels.aggregate).
 
+Inputs (`input_mode`): "surface" (default) keeps the occupied voxels with a free 6-neighbour, i.e.
+the voxels a surface passes through, as in the paper and as a LiDAR sees the world (the labeller
+voxelizes solids, so the interior of an object is occupied in the label file; labels still come
+from that geometry); "solid" keeps every occupied voxel (the crops of models trained before
+surface inputs existed). Support voxels have free space above, so every target is a surface voxel.
+
+Start poses (`inside`, default on): only windows that lie wholly on the patch are cut, so no crop
+sees the patch's edge as a cliff into nothing. Real maps (the test building) pass inside=False:
+their edge is where the scan ended, as on the robot.
+
 Targets: labelled cells (evaluated support voxels) connected to the start cell through traversable
 labelled cells (c1 >= TRAVERSABLE, 26-neighbourhood flood fill), plus the labelled cells touching
 that region (its frontier, usually the risky ones). Every other occupied cell is a negative of the
@@ -27,6 +37,7 @@ from scipy import ndimage
 from . import labels as lab
 
 WINDOW = (80, 80, 40)
+MAX_VOXELS = WINDOW[0] * WINDOW[1] * WINDOW[2]  # every cell of the window occupied
 NOMINAL_HEIGHT_M = 0.549   # anymal_c base above the foot plane (docs/sim_pipeline.md)
 TRAVERSABLE = 0.5
 
@@ -59,23 +70,52 @@ def window_voxels(b: np.ndarray, yaw: float):
     return x, y, z0
 
 
+INPUT_MODES = ("surface", "solid")
+
+
+def surface(occ: np.ndarray) -> np.ndarray:
+    """Occupied voxels of a [x, y, z] grid with at least one free 6-neighbour, the space below each
+    column's lowest occupied voxel counting as solid (it is under the ground: the labeller's
+    ground is a one-voxel shell, so without this the ground under every object would count as
+    seen). Outside the grid counts as free."""
+    underground = np.cumsum(occ, axis=2) == 0
+    inner = ndimage.binary_erosion(occ | underground, structure=ndimage.generate_binary_structure(3, 1),
+                                   border_value=0)
+    return occ & ~inner
+
+
 class PatchCropper:
     """Cuts crops out of one label file. Holds the patch volumes (allocates at construction)."""
 
-    def __init__(self, L: lab.PatchLabels):
+    def __init__(self, L: lab.PatchLabels, input_mode: str = "surface", inside: bool = True):
+        if input_mode not in INPUT_MODES:
+            raise ValueError(f"input_mode {input_mode!r} is not one of {INPUT_MODES}")
         self.L = L
+        self.input_mode = input_mode
+        self.inside = inside
+        self.occ = surface(L.occupancy) if input_mode == "surface" else L.occupancy
         self.index = np.full(L.occupancy.shape, -1, dtype=np.int32)
         s = L.support
         self.index[s[:, 0], s[:, 1], s[:, 2]] = np.arange(len(s), dtype=np.int32)
         self.c1_world = lab.aggregate(L, 0)[0]
 
     def starts(self) -> np.ndarray:
-        """Support rows a robot can start from: evaluated and traversable."""
-        return np.flatnonzero(self.L.evaluated & (self.c1_world >= TRAVERSABLE))
+        """Support rows a robot can start from: evaluated and traversable (and, with `inside`, at
+        least half a window, 40 voxels, from the patch's x and y edges: no yaw fits closer)."""
+        ok = self.L.evaluated & (self.c1_world >= TRAVERSABLE)
+        if self.inside:
+            X, Y, _ = self.L.occupancy.shape
+            half = WINDOW[0] // 2
+            sx, sy = self.L.support[:, 0], self.L.support[:, 1]
+            ok &= (sx >= half) & (sx < X - half) & (sy >= half) & (sy < Y - half)
+        return np.flatnonzero(ok)
 
-    def crop(self, start: int, shift: int) -> Optional[Crop]:
+    def window(self, start: int, shift: int):
+        """(occupied [80, 80, 40] bool input cells, [80, 80, 40] support row of every occupied cell
+        or -1, z0) of the window of a robot standing on support row `start` turned by `shift`
+        heading steps; None where `inside` is on and the window leaves the patch."""
         L = self.L
-        nx, ny, nz = WINDOW
+        nz = WINDOW[2]
         yaw = 2.0 * np.pi * shift / L.headings
         sv = L.support[start].astype(np.float64)
         b = np.array([sv[0] + 0.5, sv[1] + 0.5, sv[2] + 1.0 + NOMINAL_HEIGHT_M / L.resolution])
@@ -83,18 +123,31 @@ class PatchCropper:
         X, Y, Z = L.occupancy.shape
         zs = z0 + np.arange(nz)
         inside_xy = (x >= 0) & (x < X) & (y >= 0) & (y < Y)
+        if self.inside and not inside_xy.all():
+            return None
         inside_z = (zs >= 0) & (zs < Z)
         xs, ys = np.clip(x, 0, X - 1), np.clip(y, 0, Y - 1)
         zc = np.clip(zs, 0, Z - 1)
         mask = inside_xy[:, :, None] & inside_z[None, None, :]
-        occ = L.occupancy[xs[:, :, None], ys[:, :, None], zc[None, None, :]] & mask
+        occ = self.occ[xs[:, :, None], ys[:, :, None], zc[None, None, :]] & mask
         row = np.where(mask, self.index[xs[:, :, None], ys[:, :, None], zc[None, None, :]], -1)
-        row = np.where(occ, row, -1)
+        return occ, np.where(occ, row, -1), z0
+
+    def crop(self, start: int, shift: int) -> Optional[Crop]:
+        L = self.L
+        nx, ny, nz = WINDOW
+        w = self.window(start, shift)
+        if w is None:
+            return None
+        occ, row, z0 = w
+        sv = L.support[start].astype(np.float64)
         cells = np.argwhere(row >= 0)
         rows = row[row >= 0]
         if len(rows) == 0:
             return None
-        c1, c18, c4 = lab.aggregate(L, shift, rows)
+        # c1 does not depend on the yaw: the world-frame aggregate decides the flood fill, and only
+        # the selected targets are re-binned for c18 / c4 below.
+        c1 = self.c1_world[rows]
         known = ~np.isnan(c1)
         vol_known = np.zeros(WINDOW, bool)
         vol_known[tuple(cells[known].T)] = True
@@ -120,12 +173,14 @@ class PatchCropper:
         sel = known & reached[tuple(cells.T)]
         ignore = cells[~known]
         inputs = np.argwhere(occ).astype(np.int32)  # argwhere is lexicographic: sorted (i, j, k)
-        return Crop(inputs=inputs, targets=cells[sel].astype(np.int32), c1=c1[sel], c18=c18[sel],
-                    c4=c4[sel], ignore=ignore.astype(np.int32), patch=L.path, start=int(start),
+        t1, c18, c4 = lab.aggregate(L, shift, rows[sel])
+        return Crop(inputs=inputs, targets=cells[sel].astype(np.int32), c1=t1, c18=c18,
+                    c4=c4, ignore=ignore.astype(np.int32), patch=L.path, start=int(start),
                     shift=int(shift))
 
     def sample(self, count: int, rng: np.random.Generator, min_targets: int = 50) -> List[Crop]:
-        """Up to `count` crops at random traversable start poses and random whole-step yaws."""
+        """Up to `count` crops at random traversable start poses and random whole-step yaws
+        (at most 10 * count tries; deterministic given the generator's state)."""
         starts = self.starts()
         out: List[Crop] = []
         tries = 0
@@ -135,6 +190,31 @@ class PatchCropper:
             if c is not None and len(c.targets) >= min_targets:
                 out.append(c)
         return out
+
+
+class CropStream:
+    """Crops drawn on the fly from several patches: each draw picks a patch uniformly, then a start
+    pose and yaw (PatchCropper.sample). Deterministic given the generator passed to next()."""
+
+    def __init__(self, croppers: List[PatchCropper], min_targets: int = 50):
+        self.croppers = [c for c in croppers if len(c.starts())]
+        if not self.croppers:
+            raise ValueError(f"no start poses in {[c.L.path for c in croppers]}")
+        self.min_targets = min_targets
+
+    @classmethod
+    def from_files(cls, paths: List[str], input_mode: str = "surface", inside: bool = True,
+                   min_targets: int = 50) -> "CropStream":
+        return cls([PatchCropper(lab.read(p), input_mode, inside) for p in paths], min_targets)
+
+    def next(self, rng: np.random.Generator, tries: int = 100) -> Crop:
+        """One crop; a draw fails only where the reached region is under min_targets (RuntimeError
+        after `tries` rounds of 10 failed draws)."""
+        for _ in range(tries):
+            got = self.croppers[int(rng.integers(len(self.croppers)))].sample(1, rng, self.min_targets)
+            if got:
+                return got[0]
+        raise RuntimeError(f"no crop with {self.min_targets} targets in {10 * tries} draws")
 
 
 def augment(c: Crop, rng: np.random.Generator, drop_max: float = 0.1,
@@ -172,6 +252,20 @@ def save(path: str, crops: List[Crop]) -> None:
     d["shift"] = np.array([c.shift for c in crops])
     d["patch"] = np.array([c.patch for c in crops])
     np.savez_compressed(path, **d)
+
+
+def digest(crops: List[Crop]) -> str:
+    """SHA-256 of a crop list's content (every array's bytes in a fixed order; not the .npz bytes,
+    whose zip container is not canonical), for shipping digests instead of data."""
+    import hashlib
+    h = hashlib.sha256()
+    for c in crops:
+        for a in (c.inputs, c.targets, c.c1, c.c18, c.c4, c.ignore):
+            a = np.ascontiguousarray(a)
+            h.update(str(a.dtype).encode() + str(a.shape).encode())
+            h.update(a.tobytes())
+        h.update(f"{c.start},{c.shift}".encode())
+    return h.hexdigest()
 
 
 def load(path: str) -> List[Crop]:

@@ -3,7 +3,8 @@
     /usr/bin/python3 -m voxtrav_train.dataset --labels labels_7.h5 [...] --per-patch 64 \
         --seed 1 --out crops/train.npz
 
-Per label file, --per-patch crops at random traversable start poses with random whole-step yaws
+Per label file, --per-patch crops (inputs in --input-mode, windows wholly on the patch unless
+--allow-edge, which real maps use) at random traversable start poses with random whole-step yaws
 (crops.PatchCropper.sample); the split into train / validation / test is by patch (one output
 file per split, chosen by the caller), never by crop.
 """
@@ -25,12 +26,15 @@ def main(argv=None) -> int:
     p.add_argument("--per-patch", type=int, default=64)
     p.add_argument("--min-targets", type=int, default=50)
     p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--input-mode", choices=cr.INPUT_MODES, default="surface")
+    p.add_argument("--allow-edge", action="store_true",
+                   help="also windows that run off the map (real maps, whose edge is the scan's)")
     p.add_argument("--out", required=True)
     a = p.parse_args(argv)
     rng = np.random.default_rng(a.seed)
     out = []
     for path in a.labels:
-        cropper = cr.PatchCropper(lab.read(path))
+        cropper = cr.PatchCropper(lab.read(path), a.input_mode, inside=not a.allow_edge)
         got = cropper.sample(a.per_patch, rng, a.min_targets)
         out.extend(got)
         n_in = np.mean([len(c.inputs) for c in got]) if got else 0
@@ -40,7 +44,7 @@ def main(argv=None) -> int:
         print("dataset: no crops (no traversable start poses?)", file=sys.stderr)
         return 1
     cr.save(a.out, out)
-    print(f"dataset: wrote {len(out)} crops to {a.out}")
+    print(f"dataset: wrote {len(out)} crops to {a.out} (digest {cr.digest(out)})")
     return 0
 
 

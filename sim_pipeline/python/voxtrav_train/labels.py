@@ -39,6 +39,10 @@ class PatchLabels:
         return self.pose_status.shape[1]
 
 
+def _text(v) -> str:
+    return v.decode() if isinstance(v, (bytes, np.bytes_)) else str(v)
+
+
 def read(path: str) -> PatchLabels:
     with h5py.File(path, "r") as f:
         occ = f["occupancy"]
@@ -52,8 +56,21 @@ def read(path: str) -> PatchLabels:
             pose_status=f["pose_status"][:],
             successes=f["successes"][:],
             trials=int(f.attrs["trials"]),
-            source=str(f.attrs.get("source", f.attrs.get("backend", ""))),
+            source=_text(f.attrs.get("source", f.attrs.get("backend", ""))),
         )
+
+
+def digest(L: PatchLabels) -> str:
+    """SHA-256 (first 16 hex digits) of a label file's content: occupancy, support voxels, the
+    evaluated mask, pose status and success counts (not the HDF5 bytes, which carry object times)."""
+    import hashlib
+    h = hashlib.sha256()
+    for a in (L.occupancy, L.support, L.evaluated, L.pose_status, L.successes):
+        a = np.ascontiguousarray(a)
+        h.update(str(a.dtype).encode() + str(a.shape).encode())
+        h.update(a.tobytes())
+    h.update(f"{L.resolution!r},{L.trials}".encode())
+    return h.hexdigest()[:16]
 
 
 def aggregate(L: PatchLabels, shift: int, rows: np.ndarray | None = None):

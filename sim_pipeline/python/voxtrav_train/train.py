@@ -1,7 +1,8 @@
 """voxtrav training command.
 
-    /usr/bin/python3 -m voxtrav_train.train --train crops/train_*.npz --val crops/val_*.npz \
-        --skips m2 --channels 1 --steps 4000 --out runs/m2_c1
+    /usr/bin/python3 -m voxtrav_train.train --patches labels/train_*.h5 --val crops/val_*.npz \
+        --skips m2 --channels 1 --steps 30000 --out runs/m2_c1
+    (or --train crops/train_*.npz: a fixed set of pre-cut crops instead of crops drawn on the fly)
     torchrun --standalone --nproc_per_node 2 -m voxtrav_train.train ...   (gloo, CPU)
 
 (run from sim_pipeline/python, or with it on PYTHONPATH). AdamW with a 1cycle schedule to
@@ -34,7 +35,13 @@ from .model import VoxtravNet, architecture
 
 def parse(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--train", nargs="+", required=True, help="training crop files (.npz, crops.save)")
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--patches", nargs="+", help="training label files (.h5): crops drawn on the fly")
+    src.add_argument("--train", nargs="+", help="training crop files (.npz, crops.save)")
+    p.add_argument("--input-mode", choices=cr.INPUT_MODES, default="surface", help="with --patches")
+    p.add_argument("--allow-edge", action="store_true",
+                   help="with --patches: also windows that run off the patch (maps smaller than a window)")
+    p.add_argument("--final-from", choices=["best", "last"], default="best")
     p.add_argument("--val", nargs="*", default=[], help="validation crop files")
     p.add_argument("--skips", choices=["m1", "m2"], default="m2")
     p.add_argument("--channels", type=int, choices=[1, 4, 18], default=1)
@@ -62,17 +69,20 @@ def load_all(paths: List[str]) -> List[cr.Crop]:
     return out
 
 
-def validate(net: VoxtravNet, crops: List[cr.Crop], channels: int) -> float:
-    """The paper's RMSE of the torch model (eval mode: its own pruning) over `crops`."""
+def validate(net: VoxtravNet, crops: List[cr.Crop], channels: int, tmp_dir: str):
+    """(lowest RMSE, its pruning threshold): the paper's RMSE of the C++ executor running the
+    current weights (batch norm folded, as export writes them) on `crops`, at every threshold of
+    export.THRESHOLDS."""
+    from . import evaluate
+    from .export import THRESHOLDS
+    path = os.path.join(tmp_dir, "val_model.vxw")
     net.eval()
-    r = metric.Rmse()
-    with torch.no_grad():
-        for c in crops:
-            out = net([c.inputs])
-            vals = torch.sigmoid(out.logits).numpy()
-            r.add(metric.rmse_terms(out.coords.coords[0], vals, c, channels))
+    net.to_model_file(path, {})
     net.train()
-    return r.value
+    scores = evaluate.threshold_sweep(path, crops, channels, THRESHOLDS)
+    os.remove(path)
+    best = min(scores, key=lambda t: scores[t])
+    return scores[best], best
 
 
 def plot(history, path: str) -> None:
@@ -89,7 +99,15 @@ def plot(history, path: str) -> None:
     ax[0].legend()
     ax[0].set_title("training loss (running mean)")
     if history["val"]:
-        ax[1].plot([h["step"] for h in history["val"]], [h["rmse"] for h in history["val"]], "o-")
+        ax[1].plot([h["step"] for h in history["val"]], [h["rmse"] for h in history["val"]], "o-",
+                   label="model (C++ executor, best pruning threshold)")
+        for key, name in (("keep_nothing", "baseline: keep nothing"), ("mean_value", "baseline: mean value")):
+            if key in history.get("val_baselines", {}):
+                ax[1].axhline(history["val_baselines"][key], ls="--", color="gray" if key == "mean_value" else "k",
+                              label=name)
+        ax[1].legend()
+    else:
+        ax[1].text(0.5, 0.5, "no validation set given", ha="center", transform=ax[1].transAxes)
     ax[1].set_xlabel("step")
     ax[1].set_title("validation RMSE (TP+FN+FP)")
     fig.tight_layout()
@@ -98,11 +116,24 @@ def plot(history, path: str) -> None:
 
 
 def git_commit() -> str:
+    """The checkout's commit, with "-dirty" when tracked files differ from it."""
+    here = os.path.dirname(__file__)
     try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                              cwd=os.path.dirname(__file__), check=True).stdout.strip()
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                                cwd=here, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True,
+                               text=True, cwd=here, check=True).stdout.strip()
+        return commit + ("-dirty" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
+
+
+def data_digest(path: str) -> str:
+    """Content digest of a label file (labels.digest) or of a crop file (crops.digest, 16 digits)."""
+    from . import labels as lab
+    if path.endswith(".npz"):
+        return cr.digest(cr.load(path))[:16]
+    return lab.digest(lab.read(path))
 
 
 def main(argv=None) -> int:
@@ -115,9 +146,10 @@ def main(argv=None) -> int:
         torch.set_num_threads(a.threads)
     torch.manual_seed(a.seed)
     os.makedirs(a.out, exist_ok=True)
-    train = load_all(a.train)
+    train = load_all(a.train) if a.train else []
+    stream = cr.CropStream.from_files(a.patches, a.input_mode, not a.allow_edge) if a.patches else None
     val = load_all(a.val)
-    if not train:
+    if not train and stream is None:
         print("train: no training crops", file=sys.stderr)
         return 2
     arch = architecture(a.skips, a.channels)
@@ -141,6 +173,12 @@ def main(argv=None) -> int:
         if rank == 0:
             print(f"train: resumed from {ckpt} at step {step}")
     val_subset = val[:a.val_crops]
+    if val_subset and "val_baselines" not in history:
+        from . import evaluate
+        mean = metric.label_mean(train[:256] if train else [stream.next(np.random.default_rng(0)) for _ in range(64)],
+                                 a.channels)
+        history["val_baselines"] = {k: r.value for k, r in evaluate.baselines(val_subset, a.channels, mean).items()}
+    best_ckpt = os.path.join(a.out, "best.pt")
     bar = None
     if rank == 0 and not a.no_progress:
         from tqdm import tqdm
@@ -164,11 +202,15 @@ def main(argv=None) -> int:
 
     net.train()
     while step < a.steps:
-        idx = rng.integers(len(train), size=per_rank)
-        batch = [train[i] for i in idx]
+        if stream is not None:
+            batch = [stream.next(rng) for _ in range(per_rank)]
+            key = None
+        else:
+            idx = rng.integers(len(train), size=per_rank)
+            batch = [train[i] for i in idx]
+            key = tuple(int(i) for i in idx)
         inputs = [cr.augment(c, rng) for c in batch]
-        key = tuple(int(i) for i in idx)
-        if key not in keep_cache:
+        if key is None or key not in keep_cache:
             keep_cache.clear()
             keep_cache[key] = metric.level_targets(batch, arch.levels)
         keep, ign = keep_cache[key]
@@ -190,9 +232,17 @@ def main(argv=None) -> int:
             bar.update(1)
             bar.set_postfix(loss=f"{run_loss:.3f}", mse=f"{run_mse:.4f}")
         if val_subset and rank == 0 and (step % a.val_every == 0 or step == a.steps):
-            history["val"].append({"step": step, "rmse": validate(net, val_subset, a.channels)})
+            v, thr = validate(net, val_subset, a.channels, a.out)
+            history["val"].append({"step": step, "rmse": v, "threshold": thr})
+            if v <= min(h["rmse"] for h in history["val"]):
+                tmp = best_ckpt + ".tmp"
+                torch.save({"model": net.state_dict(), "step": step, "rmse": v, "threshold": thr}, tmp)
+                os.replace(tmp, best_ckpt)
+            msg = f"step {step}: val RMSE {v:.4f} (threshold {thr:g})"
             if bar is not None:
-                bar.write(f"step {step}: val RMSE {history['val'][-1]['rmse']:.4f}")
+                bar.write(msg)
+            else:
+                print(f"train: {msg}", flush=True)
         if step % a.ckpt_every == 0 or step == a.steps or step == a.stop_at:
             save()
         if step == a.stop_at:
@@ -203,16 +253,27 @@ def main(argv=None) -> int:
     if bar is not None:
         bar.close()
     if rank == 0:
+        final_step = step
+        if a.final_from == "best" and os.path.exists(best_ckpt):
+            st = torch.load(best_ckpt)
+            net.load_state_dict(st["model"])
+            final_step = st["step"]
         net.eval()
+        data = a.patches or a.train
         meta = {"provenance.trainer": "sim_pipeline/python/voxtrav_train", "provenance.commit": git_commit(),
-                "provenance.date": time.strftime("%Y-%m-%d"), "provenance.steps": int(step),
+                "provenance.date": time.strftime("%Y-%m-%d"), "provenance.steps": int(final_step),
+                "provenance.steps_trained": int(step), "provenance.seed": int(a.seed),
                 "provenance.batch": int(a.batch), "provenance.world_size": int(world),
-                "provenance.dataset": ",".join(sorted({os.path.basename(p) for p in a.train})),
-                "provenance.crops": int(len(train))}
+                "provenance.lr": float(a.lr), "provenance.input_mode": a.input_mode if a.patches else "crops",
+                "provenance.dataset": ",".join(sorted({os.path.basename(p) for p in data})),
+                "provenance.dataset_sha256": ",".join(data_digest(p) for p in sorted(data)),
+                "provenance.crops": int(len(train)) if train else -1}
         if history["val"]:
-            meta["provenance.metric.val_rmse"] = float(history["val"][-1]["rmse"])
+            pick = [h for h in history["val"] if h["step"] == final_step] or history["val"][-1:]
+            meta["provenance.metric.val_rmse"] = float(pick[0]["rmse"])
         net.to_model_file(os.path.join(a.out, "model_fp32.vxw"), meta)
-        print(f"train: {step} steps in {time.time() - t0:.0f} s; wrote {a.out}/model_fp32.vxw")
+        print(f"train: {step} steps in {time.time() - t0:.0f} s; wrote {a.out}/model_fp32.vxw "
+              f"(weights of step {final_step})")
     if world > 1:
         # DDP keeps the replicas identical; prove it before declaring success.
         flat = torch.cat([p.detach().reshape(-1) for p in net.parameters()]).double()

@@ -22,7 +22,8 @@ def patch(tmp_path_factory):
 @pytest.fixture(scope="session")
 def crops(patch, tmp_path_factory):
     from voxtrav_train import crops as cr, labels as lab
-    got = cr.PatchCropper(lab.read(patch)).sample(6, np.random.default_rng(4), min_targets=30)
+    # The 7 m patch is smaller than a window: its crops run off the patch (inside=False).
+    got = cr.PatchCropper(lab.read(patch), inside=False).sample(6, np.random.default_rng(4), min_targets=30)
     assert len(got) >= 4, "the fixture patch must give crops"
     path = tmp_path_factory.mktemp("crops") / "crops.npz"
     cr.save(str(path), got)

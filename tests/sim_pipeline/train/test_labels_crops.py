@@ -61,7 +61,7 @@ def test_crop_invariants(crops, patch):
             nb = t + np.array([[dx, dy, dz] for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)])
             assert sparse.member(nb, tk).any()
         # Labels are those of the sampled patch voxel, re-binned to the crop's yaw.
-        row = cr.PatchCropper(L)
+        row = cr.PatchCropper(L, inside=False)
         full = row.crop(c.start, c.shift)
         assert np.array_equal(full.targets, c.targets)
         assert np.allclose(full.c1, c.c1)
@@ -75,3 +75,73 @@ def test_augment_keeps_targets_and_order(crops):
         assert np.all(np.diff(keys) > 0)
         assert sparse.member(c.targets, keys).all(), "targets are never dropped"
         assert not np.array_equal(a, c.inputs), "augmentation changes the input"
+
+
+def synthetic_patch(nx=140, ny=130):
+    """A flat patch without labelling: ground at z = 2 plus a solid 1 m cube; every ground voxel a
+    traversable support voxel."""
+    occ = np.zeros((nx, ny, 30), bool)
+    occ[:, :, 2] = True
+    occ[60:70, 60:70, 3:13] = True  # a solid block, as the labeller voxelizes objects
+    gx, gy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    free = ~occ[gx, gy, 3]
+    support = np.stack([gx[free], gy[free], np.full(free.sum(), 2)], axis=1).astype(np.int32)
+    top = np.argwhere(occ[60:70, 60:70, 12]) + [60, 60]
+    support = np.concatenate([support, np.c_[top, np.full(len(top), 12)].astype(np.int32)])
+    n, h = len(support), 36
+    return lab.PatchLabels(path="synthetic", occupancy=occ, origin=np.zeros(3), resolution=0.1, support=support,
+                           evaluated=np.ones(n, bool), pose_status=np.zeros((n, h), np.uint8),
+                           successes=np.ones((n, h, 6), np.uint8), trials=1, source="synthetic")
+
+
+def test_surface_keeps_what_a_sensor_can_see():
+    occ = np.zeros((14, 14, 12), bool)
+    occ[:, :, 1] = True             # ground shell
+    occ[2:7, 2:7, 2:7] = True       # a block resting on it
+    occ[9:12, 9:12, 6:9] = True     # a floating block
+    s = cr.surface(occ)
+    assert s[8, 8, 1] and s[0, 0, 1], "open ground is kept"
+    assert not s[2:7, 2:7, 1].any(), "the ground under the resting block is hidden"
+    assert s[2:7, 2:7, 6].all(), "its top is kept"
+    assert not s[3:6, 3:6, 2:6].any(), "its interior and the middle of its underside are hidden"
+    assert s[2, 4, 3] and s[6, 4, 3], "its sides are kept"
+    assert s[9:12, 9:12, 6:9].sum() == 26, "a floating 3^3 block shows all but its centre"
+    assert s[9:12, 9:12, 1].all(), "the ground under a floating block is seen"
+
+
+def test_inside_crops_stay_on_the_patch_and_see_surfaces():
+    L = synthetic_patch()
+    inside = cr.PatchCropper(L)
+    starts = inside.starts()
+    X, Y, _ = L.occupancy.shape
+    sx, sy = L.support[starts, 0], L.support[starts, 1]
+    assert len(starts) and sx.min() >= 40 and sx.max() < X - 40 and sy.min() >= 40 and sy.max() < Y - 40
+    got = inside.sample(40, np.random.default_rng(5), min_targets=30)
+    assert len(got) >= 20
+    for c in got:
+        sv = L.support[c.start].astype(np.float64)
+        b = np.array([sv[0] + 0.5, sv[1] + 0.5, sv[2] + 1.0 + cr.NOMINAL_HEIGHT_M / L.resolution])
+        x, y, _ = cr.window_voxels(b, 2.0 * np.pi * c.shift / L.headings)
+        assert x.min() >= 0 and x.max() < X and y.min() >= 0 and y.max() < Y, "window off the patch"
+        keys = np.sort(sparse.pack(c.inputs))
+        assert sparse.member(c.targets, keys).all(), "targets are surface voxels"
+    # The block's interior is in the solid crops' inputs but never in the surface crops'.
+    solid = cr.PatchCropper(L, input_mode="solid")
+    for c in got[:5]:
+        s = solid.crop(c.start, c.shift)
+        assert len(s.inputs) > len(c.inputs)
+        assert np.array_equal(s.targets, c.targets) and np.allclose(s.c1, c.c1)
+    # A start near the edge is refused at a yaw whose window would leave the patch.
+    edge_row = int(np.flatnonzero((L.support[:, 0] == 45) & (L.support[:, 1] == 65))[0])
+    assert inside.crop(edge_row, 0) is not None and inside.crop(edge_row, 4) is None
+    assert cr.PatchCropper(L, inside=False).crop(edge_row, 4) is not None
+
+
+def test_crop_stream_is_deterministic():
+    L = synthetic_patch()
+    stream = cr.CropStream([cr.PatchCropper(L)], min_targets=30)
+    a = [stream.next(np.random.default_rng(7)) for _ in range(3)]
+    b = [stream.next(np.random.default_rng(7)) for _ in range(3)]
+    assert cr.digest(a) == cr.digest(b)
+    r = np.random.default_rng(8)
+    assert cr.digest([stream.next(r) for _ in range(3)]) != cr.digest(a)

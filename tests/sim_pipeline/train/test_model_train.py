@@ -83,6 +83,42 @@ def test_training_learns_resumes_and_exports(crops, tmp_path):
     export.check(os.path.join(a, "model_int8.vxw"))
 
 
+def test_training_lowers_the_loss(crops, tmp_path):
+    """60 steps on two fixed crops: the running loss at the end is well under the first one, and the
+    validation point beats the untrained network's."""
+    out = str(tmp_path / "fit")
+    cs = cr.load(crops)[:2]
+    two = str(tmp_path / "two.npz")
+    cr.save(two, cs)
+    args = ["--train", two, "--val", two, "--steps", "60", "--batch", "2", "--lr", "3e-3", "--val-every", "60",
+            "--ckpt-every", "60", "--no-progress", "--seed", "4", "--final-from", "last", "--out", out]
+    assert train.main(args) == 0
+    hist = train.json.load(open(os.path.join(out, "history.json")))
+    first, last = hist["train"][0]["loss"], hist["train"][-1]["loss"]
+    assert last < 0.6 * first, (first, last)
+    assert hist["val"][-1]["rmse"] < hist["val_baselines"]["keep_nothing"], hist
+
+
+def test_training_on_the_fly_from_patches_resumes_bit_identically(patch, crops, tmp_path):
+    args = ["--patches", patch, "--allow-edge", "--val", crops, "--steps", "6", "--batch", "2",
+            "--ckpt-every", "3", "--val-every", "3", "--no-progress", "--seed", "5"]
+    a, b = str(tmp_path / "a"), str(tmp_path / "b")
+    assert train.main(args + ["--out", a]) == 0
+    assert train.main(args + ["--out", b, "--stop-at", "3"]) == 0
+    assert train.main(args + ["--out", b, "--resume"]) == 0
+    wa = torch.load(os.path.join(a, "checkpoint.pt"))["model"]
+    wb = torch.load(os.path.join(b, "checkpoint.pt"))["model"]
+    assert all(torch.equal(wa[k], wb[k]) for k in wa)
+    hist = train.json.load(open(os.path.join(a, "history.json")))
+    best = min(hist["val"], key=lambda h: h["rmse"])
+    assert torch.load(os.path.join(a, "best.pt"))["step"] == best["step"]
+    from voxtrav_train.model import vw
+    meta = vw.read(os.path.join(a, "model_fp32.vxw")).metadata
+    assert meta["provenance.steps"] == best["step"] and meta["provenance.steps_trained"] == 6
+    assert meta["provenance.input_mode"] == "surface" and meta["provenance.seed"] == 5
+    assert len(meta["provenance.dataset_sha256"]) == 16
+
+
 def test_two_process_training_under_torchrun(crops, tmp_path):
     out = str(tmp_path / "ddp")
     env = dict(os.environ, OMP_NUM_THREADS="1")
