@@ -1,0 +1,209 @@
+"""The physics-labelled evaluation set: what the policy really does in MuJoCo, against the
+kinematic labels and against the model.
+
+    # 1. choose support voxels of validation patches, stratified by their kinematic c1
+    /usr/bin/python3 -m voxtrav_train.physics select --labels labels/val_*.h5 --per-patch 100 --out physics/
+    # 2. label them with the real policy in MuJoCo (a voxtrav_train.label_dask plan, written by
+    #    `select` as physics/plan.json from each patch's own generator arguments)
+    /usr/bin/python3 -m voxtrav_train.label_dask --sim voxtrav-sim --plan physics/plan.json --out physics/labels
+    # 3. score
+    /usr/bin/python3 -m voxtrav_train.physics score --kinematic labels/val_*.h5 --physics physics/labels/*.h5 \
+        --models runs/m2_c1/model_fp32.vxw runs/m2_c1/model_int8.vxw [--json out.json]
+
+Selection: support voxels that are evaluated, at least half a window from the patch edge (so a
+window around them stays on the patch), split into STRATA by kinematic c1 and drawn uniformly
+without replacement within each stratum, the same number per stratum (fewer where a stratum is
+short). Deterministic per --seed.
+
+Physics c1 of a voxel: successes / trials over the poses that stood (status placed); poses whose
+2 s stand failed are counted and reported separately (`stand_failed`), not folded into 0 as the
+label file's own aggregate does (labels.aggregate; reported too as `physics_c1_folded`). A voxel
+where no pose could be placed or stand has no physics c1 and is left out of the RMSEs (counted).
+
+Model prediction at a voxel: the window of a robot standing on that voxel at heading 0 (the
+runtime's window convention, crops.PatchCropper.window), run through the C++ executor; the
+prediction is channel 0 at the voxel's own window cell, 0 when the network does not keep it (the
+paper's "non-instantiated voxels count as traversability 0").
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from typing import Dict, List
+
+import numpy as np
+
+from . import crops as cr
+from . import labels as lab
+
+STRATA = (0.0, 0.1, 0.4, 0.7, 1.0 + 1e-9)  # kinematic c1 bins [lo, hi)
+
+
+def select(L: lab.PatchLabels, per_patch: int, rng: np.random.Generator) -> np.ndarray:
+    """Support rows of L, stratified by kinematic c1 (module docstring)."""
+    c1 = lab.aggregate(L, 0)[0]
+    X, Y, _ = L.occupancy.shape
+    half = cr.WINDOW[0] // 2
+    sx, sy = L.support[:, 0], L.support[:, 1]
+    ok = L.evaluated & ~np.isnan(c1) & (sx >= half) & (sx < X - half) & (sy >= half) & (sy < Y - half)
+    per = per_patch // (len(STRATA) - 1)
+    picked = []
+    for lo, hi in zip(STRATA[:-1], STRATA[1:]):
+        rows = np.flatnonzero(ok & (c1 >= lo) & (c1 < hi))
+        picked.append(rng.choice(rows, size=min(per, len(rows)), replace=False) if len(rows) else rows)
+    return np.sort(np.concatenate(picked)).astype(np.int64)
+
+
+def physics_c1(P: lab.PatchLabels):
+    """(c1 excluding failed stands [n] (NaN where nothing stood), folded c1 [n], stood poses [n],
+    failed stands [n], placed-or-failed poses [n]) per support row of a physics file."""
+    st = P.pose_status
+    stood = st == lab.STATUS_PLACED
+    failed = st == lab.STATUS_STAND_FAILED
+    succ = (P.successes.astype(np.float64) * stood[:, :, None]).sum(axis=(1, 2))
+    trials = stood.sum(axis=1) * 6.0 * P.trials
+    c1 = np.where(trials > 0, succ / np.maximum(trials, 1), np.nan)
+    c1 = np.where(P.evaluated, c1, np.nan)
+    return c1, lab.aggregate(P, 0)[0], stood.sum(axis=1), failed.sum(axis=1), (stood | failed).sum(axis=1)
+
+
+def predict(models: List[str], K: lab.PatchLabels, rows: np.ndarray, input_mode: str) -> Dict[str, np.ndarray]:
+    """{model path: [len(rows)] channel-0 traversability at each voxel} (module docstring)."""
+    from .native import native
+    cropper = cr.PatchCropper(K, input_mode, inside=True)
+    nets = {m: native.Network(m, cr.MAX_VOXELS) for m in models}
+    out = {m: np.full(len(rows), np.nan) for m in models}
+    for n, r in enumerate(rows):
+        w = cropper.window(int(r), 0)
+        if w is None:
+            continue
+        occ, row, _ = w
+        at = np.argwhere(row == r)
+        if not len(at):
+            continue
+        cell = at[0]
+        inputs = np.argwhere(occ).astype(np.int32)
+        for m, net in nets.items():
+            coords, vals = net.run(inputs)
+            hit = np.flatnonzero((coords == cell).all(axis=1))
+            out[m][n] = float(vals[hit[0], 0]) if len(hit) else 0.0
+    return out
+
+
+def rmse(a: np.ndarray, b: np.ndarray) -> float:
+    ok = ~np.isnan(a) & ~np.isnan(b)
+    return float(np.sqrt(np.mean((a[ok] - b[ok]) ** 2))) if ok.any() else float("nan")
+
+
+def cmd_select(a) -> int:
+    os.makedirs(a.out, exist_ok=True)
+    rng = np.random.default_rng(a.seed)
+    plan = []
+    for path in a.labels:
+        L = lab.read(path)
+        rows = select(L, a.per_patch, rng)
+        name = os.path.splitext(os.path.basename(path))[0]
+        vox = os.path.abspath(os.path.join(a.out, f"{name}.voxels.txt"))
+        with open(vox, "w") as f:
+            f.write(f"# {len(rows)} support voxels of {path}, stratified by kinematic c1 {list(STRATA)}\n")
+            for ix, iy, iz in L.support[rows]:
+                f.write(f"{ix} {iy} {iz}\n")
+        if not L.source.startswith("generated:"):
+            print(f"physics: {path} is not a generated patch ({L.source}); no plan entry", file=sys.stderr)
+            continue
+        args = generator_args(L.source) + ["--size", str(round(L.occupancy.shape[0] * L.resolution, 6)),
+                                           *a.generator_args.split(),
+                                           "--backend", "mujoco", "--headings", str(a.headings),
+                                           "--trials", str(a.trials), "--voxels", vox]
+        plan.append({"name": f"{name}_physics", "args": args})
+        print(f"physics: {name}: {len(rows)} voxels")
+    with open(os.path.join(a.out, "plan.json"), "w") as f:
+        json.dump(plan, f, indent=1)
+    return 0
+
+
+def generator_args(source: str) -> List[str]:
+    """voxtrav-sim terrain arguments from a label file's `source` ("generated:seed=N[,mode=M][,library=L]")."""
+    kv = dict(part.split("=", 1) for part in source[len("generated:"):].split(","))
+    out = ["--seed", kv["seed"]]
+    if "mode" in kv:
+        out += ["--mode", kv["mode"]]
+    if "library" in kv:
+        out += ["--library", kv["library"]]
+    return out
+
+
+def cmd_score(a) -> int:
+    kin = {os.path.splitext(os.path.basename(p))[0]: p for p in a.kinematic}
+    cols: Dict[str, List[np.ndarray]] = {"physics": [], "folded": [], "kinematic": [], "stratum": []}
+    preds: Dict[str, List[np.ndarray]] = {m: [] for m in a.models}
+    stood = failed = tried = unplaced = 0
+    for ppath in a.physics:
+        name = os.path.splitext(os.path.basename(ppath))[0].replace("_physics", "")
+        if name not in kin:
+            print(f"physics: no kinematic file for {ppath}", file=sys.stderr)
+            return 2
+        K, P = lab.read(kin[name]), lab.read(ppath)
+        c1p, folded, n_stood, n_failed, n_tried = physics_c1(P)
+        ev = np.flatnonzero(P.evaluated)
+        kindex = {tuple(v): i for i, v in enumerate(K.support)}
+        krows = np.array([kindex[tuple(v)] for v in P.support[ev]], dtype=np.int64)
+        c1k = lab.aggregate(K, 0)[0][krows]
+        cols["physics"].append(c1p[ev])
+        cols["folded"].append(folded[ev])
+        cols["kinematic"].append(c1k)
+        cols["stratum"].append(np.digitize(c1k, STRATA[1:-1]))
+        stood += int(n_stood[ev].sum())
+        failed += int(n_failed[ev].sum())
+        tried += int(n_tried[ev].sum())
+        unplaced += int(np.isnan(c1p[ev]).sum())
+        for m, v in predict(a.models, K, krows, a.input_mode).items():
+            preds[m].append(v)
+    c = {k: np.concatenate(v) for k, v in cols.items()}
+    result = {"voxels": int(len(c["physics"])), "voxels_without_a_standing_pose": unplaced,
+              "poses_stood": stood, "stand_failed": failed, "poses_placed": tried,
+              "kinematic_vs_physics_rmse": rmse(c["kinematic"], c["physics"]),
+              "kinematic_vs_physics_folded_rmse": rmse(c["kinematic"], c["folded"]),
+              "physics_c1_mean": float(np.nanmean(c["physics"])), "models": {}, "strata": list(STRATA)}
+    for m, v in preds.items():
+        p = np.concatenate(v)
+        per = [rmse(p[c["stratum"] == s], c["physics"][c["stratum"] == s]) for s in range(len(STRATA) - 1)]
+        result["models"][m] = {"model_vs_physics_rmse": rmse(p, c["physics"]),
+                               "model_vs_kinematic_rmse": rmse(p, c["kinematic"]),
+                               "model_vs_physics_rmse_per_stratum": per}
+    text = json.dumps(result)
+    print(text)
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(result, f, indent=1)
+            f.write("\n")
+    return 0
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description="physics-labelled evaluation set")
+    sub = p.add_subparsers(dest="cmd", required=True)
+    s = sub.add_parser("select")
+    s.add_argument("--labels", nargs="+", required=True, help="kinematic label files of validation patches")
+    s.add_argument("--per-patch", type=int, default=100)
+    s.add_argument("--seed", type=int, default=17)
+    s.add_argument("--headings", type=int, default=12)
+    s.add_argument("--trials", type=int, default=3)
+    s.add_argument("--generator-args", default="--min-objects 300 --max-objects 1000",
+                   help="further voxtrav-sim terrain arguments the patches were generated with")
+    s.add_argument("--out", required=True)
+    r = sub.add_parser("score")
+    r.add_argument("--kinematic", nargs="+", required=True)
+    r.add_argument("--physics", nargs="+", required=True)
+    r.add_argument("--models", nargs="*", default=[])
+    r.add_argument("--input-mode", choices=cr.INPUT_MODES, default="surface")
+    r.add_argument("--json")
+    a = p.parse_args(argv)
+    return cmd_select(a) if a.cmd == "select" else cmd_score(a)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

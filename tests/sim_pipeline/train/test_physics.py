@@ -1,0 +1,63 @@
+"""The physics evaluation set end to end on a small patch: stratified selection from kinematic
+labels, a MuJoCo labelling run of exactly those voxels with the plan `select` writes, and scoring
+of the shipped model against physics and the kinematic labels against physics."""
+
+import json
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+from voxtrav_train import labels as lab, label_dask, physics
+
+REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
+GEN = ["--seed", "21", "--size", "9", "--min-objects", "60", "--max-objects", "120", "--library", "heldout"]
+
+
+@pytest.fixture(scope="module")
+def kinematic(tmp_path_factory):
+    out = tmp_path_factory.mktemp("kin") / "val_21.h5"
+    subprocess.run([os.environ["VOXTRAV_SIM"], "label", *GEN, "--backend", "kinematic", "--headings", "36",
+                    "--trials", "1", "--threads", "2", "--quiet", "--out", str(out)], check=True)
+    return str(out)
+
+
+def test_selection_is_stratified_inside_and_deterministic(kinematic):
+    L = lab.read(kinematic)
+    a = physics.select(L, 40, np.random.default_rng(1))
+    b = physics.select(L, 40, np.random.default_rng(1))
+    assert np.array_equal(a, b) and len(a) > 10
+    assert len(np.unique(a)) == len(a)
+    c1 = lab.aggregate(L, 0)[0][a]
+    strata = np.digitize(c1, physics.STRATA[1:-1])
+    assert len(np.unique(strata)) >= 2, "more than one stratum drawn"
+    assert np.bincount(strata).max() <= 10, "at most per_patch / strata from one stratum"
+    X = L.occupancy.shape[0]
+    assert (L.support[a, 0] >= 40).all() and (L.support[a, 0] < X - 40).all()
+
+
+def test_physics_labels_and_score(kinematic, tmp_path):
+    out = tmp_path / "phys"
+    assert physics.main(["select", "--labels", kinematic, "--per-patch", "8", "--headings", "4", "--trials", "1",
+                         "--generator-args", "--min-objects 60 --max-objects 120", "--out", str(out)]) == 0
+    plan = json.load(open(out / "plan.json"))
+    assert len(plan) == 1 and "--voxels" in plan[0]["args"] and "mujoco" in plan[0]["args"]
+    pfile = label_dask.run_shard(os.environ["VOXTRAV_SIM"], plan[0]["args"], str(out / "val_21_physics.h5"),
+                                 0, 1, 2)
+    P, K = lab.read(pfile), lab.read(kinematic)
+    listed = np.loadtxt(out / "val_21.voxels.txt", dtype=np.int64, ndmin=2)
+    assert {tuple(v) for v in P.support} == {tuple(v) for v in listed}, "exactly the listed voxels"
+    assert P.evaluated.all()
+    assert np.array_equal(P.occupancy, K.occupancy), "physics ran on the same generated terrain"
+    model = os.path.join(REPO, "models", "voxtrav_fp32.vxw")
+    res_path = tmp_path / "score.json"
+    assert physics.main(["score", "--kinematic", kinematic, "--physics", pfile, "--models", model,
+                         "--json", str(res_path)]) == 0
+    r = json.load(open(res_path))
+    assert r["voxels"] == len(listed)
+    assert r["poses_stood"] > 0, "some poses stood in physics"
+    assert r["poses_placed"] == r["poses_stood"] + r["stand_failed"]
+    k = r["kinematic_vs_physics_rmse"]
+    m = r["models"][model]["model_vs_physics_rmse"]
+    assert 0.0 <= k <= 1.0 and 0.0 <= m <= 1.0
