@@ -5,17 +5,25 @@
 //   start_poses        PlacePose() over support voxels x headings of that patch: poses_per_s
 //   kinematic          KinematicEvaluator::Run() on placed poses x 6 commands, 1 and 2 threads
 //   mujoco_flat        MujocoWorker::RunTrial() forward trials on a flat plane (after one Stand)
-//   mujoco_patch       Prepare + Stand + 6 commands per placed pose on the generated patch
-//                      (objects cropped to 5 m), 1 and 2 threads; stand time amortized in
+//   mujoco_patch       Prepare + Stand + 6 commands x mujoco_trials per placed pose on the
+//                      generated patch, 1 and 2 threads: everything a labelling run pays per pose
+//                      (its scene compilations, the stand, every command). The poses are spread
+//                      over the patch, so each compiles its own full crop and near model, which a
+//                      labelling run shares between the headings of a voxel and nearby voxels.
+//                      compiles: model compilations; reruns: runs repeated on the full crop (the
+//                      robot left the near square); trials_per_cpu_s: trials per second of process
+//                      CPU time (per core, less sensitive to other jobs on a shared machine)
 //   patch_estimate     hours to label one patch at the paper's density (1e5 support voxels x
 //                      36 headings x 6 commands x 10 trials) per backend on `threads` threads
-// Usage: bench_sim_throughput [mujoco_poses [kinematic_seconds]]   (default 6 poses, 1.0 s)
+// Usage: bench_sim_throughput [mujoco_poses [kinematic_seconds [mujoco_trials]]]
+//   (default 6 poses, 1.0 s, 1 trial per command and pose; labelling runs default to 10)
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <thread>
 #include <vector>
 
@@ -44,6 +52,7 @@ void Check(const voxtrav::Status& s, const char* what) {
 int main(int argc, char** argv) {
   const int mujoco_poses = argc > 1 ? std::atoi(argv[1]) : 6;
   const double kin_seconds = argc > 2 ? std::atof(argv[2]) : 1.0;
+  const int mujoco_trials = argc > 3 ? std::max(1, std::atoi(argv[3])) : 1;
   vl::TerrainScene terrain;
   Check(vl::GenerateTerrain(vl::TerrainConfig(), 1, &terrain), "terrain");
   vl::VoxelGrid grid;
@@ -136,8 +145,9 @@ int main(int argc, char** argv) {
   }
   double mj_rate_best = 0.0;
   for (int threads : {1, 2}) {
-    std::atomic<int> next{0};
-    std::atomic<std::uint64_t> trials{0}, succ{0}, steps{0};
+    std::atomic<int> next{0}, compiles{0};
+    std::atomic<std::uint64_t> trials{0}, succ{0}, steps{0}, reruns{0};
+    const std::clock_t cpu0 = std::clock();
     t0 = Clock::now();
     std::vector<std::thread> pool;
     for (int t = 0; t < threads; ++t) {
@@ -150,25 +160,35 @@ int main(int argc, char** argv) {
           const vl::StartPose& p = poses[static_cast<std::size_t>(k) * poses.size() / static_cast<std::size_t>(mujoco_poses)];
           Check(w->Prepare(terrain, p.position), "prepare");
           if (w->Stand(p) != vl::Outcome::kSuccess) {
-            trials += 6;  // a failed standing check decides all six commands
+            trials += static_cast<std::uint64_t>(6 * mujoco_trials);  // a failed standing check decides them all
             continue;
           }
           for (int c = 0; c < vl::kNumCommands; ++c) {
-            succ += w->RunTrial(static_cast<vl::Command>(c), static_cast<std::uint64_t>(k * 6 + c)).outcome == vl::Outcome::kSuccess;
-            ++trials;
+            for (int i = 0; i < mujoco_trials; ++i) {
+              // Trial 0 keeps the seed of the one-trial runs (k * 6 + c).
+              const std::uint64_t seed = static_cast<std::uint64_t>(k * 6 + c) + 1000003u * static_cast<std::uint64_t>(i);
+              succ += w->RunTrial(static_cast<vl::Command>(c), seed).outcome == vl::Outcome::kSuccess;
+              ++trials;
+            }
           }
         }
         steps += w->physics_steps();
+        compiles += w->compiles();
+        reruns += w->reruns();
       });
     }
     for (auto& th : pool) th.join();
     const double s = Seconds(Clock::now() - t0);
+    const double cpu_s = static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC;
     const double rate = trials.load() / s;
     mj_rate_best = std::max(mj_rate_best, rate);
     std::printf("{\"bench\":\"sim_throughput\",\"case\":\"mujoco_patch\",\"backend\":\"mujoco\",\"trials_per_s\":%.1f,"
-                "\"threads\":%d,\"trials\":%llu,\"success_rate\":%.3f,\"physics_steps_per_s\":%.0f}\n",
+                "\"threads\":%d,\"trials\":%llu,\"success_rate\":%.3f,\"physics_steps_per_s\":%.0f,\"poses\":%d,"
+                "\"trials_per_command\":%d,\"compiles\":%d,\"reruns\":%llu,\"trials_per_cpu_s\":%.1f}\n",
                 rate, threads, static_cast<unsigned long long>(trials.load()),
-                static_cast<double>(succ) / std::max<std::uint64_t>(1, trials), steps.load() / s);
+                static_cast<double>(succ) / std::max<std::uint64_t>(1, trials), steps.load() / s, mujoco_poses,
+                mujoco_trials, compiles.load(), static_cast<unsigned long long>(reruns.load()),
+                trials.load() / std::max(cpu_s, 1e-9));
   }
   const double paper_trials = 1e5 * 36 * 6 * 10;
   std::printf("{\"bench\":\"sim_throughput\",\"case\":\"patch_estimate\",\"backend\":\"kinematic\",\"trials_per_s\":%.0f,"

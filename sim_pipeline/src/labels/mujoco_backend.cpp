@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -298,14 +299,202 @@ Status MujocoEvaluator::Load(const PolicySpec& spec, const TrialConfig& config,
   return Status::Ok();
 }
 
-struct MujocoWorker::Impl {
+namespace {
+
+// Near model (see mujoco_backend.hpp). Performance knobs only: no result depends on them.
+// Half-size of the near square around its centre, m. ANYmal's geoms reach about 0.63 m from the
+// base origin (bounding spheres included), so a robot that started within kNearReuse of the
+// centre leaves the square only after its base moved more than about 0.6 m (the goals are 0.4 m
+// or 45 deg away); then the run is repeated on the full crop (bench_sim_throughput on its
+// generated 32 m patch: 1 repeated run in 60 poses x 6 commands). Smaller squares hold fewer
+// primitives (cheaper steps) but make repeats more frequent.
+constexpr double kNearHalfSize = 1.5;
+// How far a start position may lie from the near centre (per axis, m) for the near model to be
+// reused for it (the headings of a voxel share a start position).
+constexpr double kNearReuse = 0.25;
+// Gap kept between a robot geom's bounding sphere and the near square's edge, on top of the
+// largest contact margin of the model, m (covers the 9-digit rounding of the MJCF text).
+constexpr double kGuardClearance = 1e-3;
+
+// The terrain of one crop cell as the full crop compiles it: the heightfield vertex window and its
+// height normalisation (a plane when the window is smaller than 2 x 2 vertices) and the
+// primitives whose world bounds touch the crop square, in scene order.
+struct Crop {
+  double ccx = 0.0, ccy = 0.0;  // crop centre, world frame, m
+  int hx0 = 0, hy0 = 0, hnx = 0, hny = 0;
+  double zmin = 0.0, zrange = 1.0;  // m
+  std::vector<std::size_t> prims;   // indices into TerrainScene::primitives
+};
+
+bool HasHfield(const Crop& c) { return c.hnx >= 2 && c.hny >= 2; }
+
+// True if the xy extent of `b` meets the square [x_lo, x_hi] x [y_lo, y_hi] (closed).
+bool MeetsSquare(const Eigen::AlignedBox3d& b, double x_lo, double x_hi, double y_lo, double y_hi) {
+  return !(b.min().x() > x_hi || b.max().x() < x_lo || b.min().y() > y_hi || b.max().y() < y_lo);
+}
+
+// The crop of `scene` centred at (ccx, ccy) with half-size R (world frame, m).
+Crop MakeCrop(const TerrainScene& scene, double ccx, double ccy, double R) {
+  Crop c;
+  c.ccx = ccx;
+  c.ccy = ccy;
+  const Heightfield& g = scene.ground;
+  if (!g.empty()) {
+    const double sp = g.spacing();
+    c.hx0 = std::max(0, static_cast<int>(std::floor((ccx - R - g.x0()) / sp)));
+    c.hy0 = std::max(0, static_cast<int>(std::floor((ccy - R - g.y0()) / sp)));
+    const int hx1 = std::min(g.nx() - 1, static_cast<int>(std::ceil((ccx + R - g.x0()) / sp)));
+    const int hy1 = std::min(g.ny() - 1, static_cast<int>(std::ceil((ccy + R - g.y0()) / sp)));
+    c.hnx = hx1 - c.hx0 + 1;
+    c.hny = hy1 - c.hy0 + 1;
+  }
+  if (HasHfield(c)) {
+    double zmax = -1e300;
+    c.zmin = 1e300;
+    for (int iy = c.hy0; iy < c.hy0 + c.hny; ++iy) {
+      for (int ix = c.hx0; ix < c.hx0 + c.hnx; ++ix) {
+        c.zmin = std::min(c.zmin, g.vertex(ix, iy));
+        zmax = std::max(zmax, g.vertex(ix, iy));
+      }
+    }
+    c.zrange = std::max(zmax - c.zmin, 1e-3);
+  }
+  for (std::size_t i = 0; i < scene.primitives.size(); ++i) {
+    if (MeetsSquare(scene.primitives[i].WorldBounds(), ccx - R, ccx + R, ccy - R, ccy + R)) c.prims.push_back(i);
+  }
+  return c;
+}
+
+// The robot MJCF with the crop's ground (hfield heights filled in after compilation) and the
+// primitives `prims` (a subsequence of crop.prims) as world-body geoms (group 0, robot geoms are
+// group 3). A geom's text does not depend on which other primitives are listed.
+std::string CropXml(const std::string& robot_xml, const TerrainScene& scene, const Crop& crop, double R,
+                    const std::vector<std::size_t>& prims) {
+  std::string assets;
+  std::string geoms;
+  const Heightfield& g = scene.ground;
+  if (HasHfield(crop)) {
+    const double sp = g.spacing();
+    const double rx = 0.5 * sp * (crop.hnx - 1), ry = 0.5 * sp * (crop.hny - 1);
+    assets = fmt::format("<asset><hfield name=\"vt_ground\" nrow=\"{}\" ncol=\"{}\" size=\"{} {} {} {}\"/></asset>\n",
+                         crop.hny, crop.hnx, G(rx), G(ry), G(crop.zrange), G(1.0));
+    geoms += fmt::format("<geom name=\"vt_ground\" type=\"hfield\" hfield=\"vt_ground\" pos=\"{} {} {}\"/>\n",
+                         G(g.x0() + sp * crop.hx0 + rx), G(g.y0() + sp * crop.hy0 + ry), G(crop.zmin));
+  } else {
+    const double z = scene.GroundHeight(crop.ccx, crop.ccy);
+    geoms += fmt::format("<geom name=\"vt_ground\" type=\"plane\" size=\"{} {} 0.1\" pos=\"{} {} {}\"/>\n",
+                         G(R + 2.0), G(R + 2.0), G(crop.ccx), G(crop.ccy), G(z));
+  }
+  for (std::size_t i : prims) {
+    const Primitive& p = scene.primitives[i];
+    const Eigen::Vector3d t = p.T_world_prim.translation();
+    const Eigen::Quaterniond q(p.T_world_prim.rotation());
+    std::string type, size;
+    switch (p.shape) {
+      case Shape::kBox: type = "box"; size = fmt::format("{} {} {}", G(p.size.x() / 2), G(p.size.y() / 2), G(p.size.z() / 2)); break;
+      case Shape::kCylinder: type = "cylinder"; size = fmt::format("{} {}", G(p.size.x()), G(p.size.y() / 2)); break;
+      case Shape::kSphere: type = "sphere"; size = G(p.size.x()); break;
+      case Shape::kCapsule: type = "capsule"; size = fmt::format("{} {}", G(p.size.x()), G(p.size.y() / 2)); break;
+    }
+    geoms += fmt::format("<geom type=\"{}\" size=\"{}\" pos=\"{} {} {}\" quat=\"{} {} {} {}\"/>\n", type, size,
+                         G(t.x()), G(t.y()), G(t.z()), G(q.w()), G(q.x()), G(q.y()), G(q.z()));
+  }
+  std::string xml = robot_xml;
+  const std::size_t wb = xml.find("<worldbody>");
+  xml.insert(wb + std::strlen("<worldbody>"), "\n" + geoms);
+  xml.insert(wb, assets);
+  return xml;
+}
+
+// One compiled scene (robot + terrain) with its data and what the trial loop reads from it. The
+// robot's body ids are the same in every scene of a worker (terrain geoms belong to the world
+// body); its geom ids are not.
+struct SceneModel {
   ModelPtr m;
   DataPtr d;
   RobotIndex ix;
   std::vector<std::uint8_t> checked_geom;  // 1: base/thigh/shank geom (not a foot)
   std::vector<std::uint8_t> terrain_geom;  // 1: world-body geom
   std::vector<int> friction_geoms;         // feet and terrain: randomized friction
-  double nominal_base_mass = 0.0;
+  std::vector<int> robot_geoms;            // every geom not on the world body
+  double nominal_base_mass = 0.0;          // kg
+  // Near square shrunk by the guard clearance (world xy, m): while every robot geom's bounding
+  // sphere lies inside it, no primitive left out of this scene can touch the robot. Unguarded
+  // for the full crop.
+  bool guarded = false;
+  double x_lo = 0.0, x_hi = 0.0, y_lo = 0.0, y_hi = 0.0;
+};
+
+// Compiles `xml`, turns the actuators into torque motors, fills the heightfield from `crop` and
+// resolves the robot into *out. `square`: the near square (x_lo, x_hi, y_lo, y_hi; m) this
+// scene's primitives were selected by, or nullptr for the full crop. Allocates.
+Status CompileScene(const std::string& xml, const PolicySpec& spec, const TerrainScene& scene, const Crop& crop,
+                    const std::array<double, 4>* square, SceneModel* out) {
+  // Debug aid: VOXTRAV_DUMP_MJCF=<path> writes the composed model of every compilation there.
+  if (const char* dump = std::getenv("VOXTRAV_DUMP_MJCF"); dump != nullptr && dump[0] != '\0') {
+    std::ofstream(dump) << xml;
+  }
+  mjModel* raw = nullptr;
+  VOXTRAV_RETURN_IF_ERROR(CompileXml(xml, &raw).WithContext("terrain crop"));
+  ModelPtr m(raw);
+  ToTorqueMotors(m.get(), spec);
+  if (HasHfield(crop)) {
+    const Heightfield& g = scene.ground;
+    const int h = mj_name2id(m.get(), mjOBJ_HFIELD, "vt_ground");
+    float* data = m->hfield_data + m->hfield_adr[h];
+    for (int r = 0; r < crop.hny; ++r) {
+      for (int c = 0; c < crop.hnx; ++c) {
+        data[r * crop.hnx + c] = static_cast<float>((g.vertex(crop.hx0 + c, crop.hy0 + r) - crop.zmin) / crop.zrange);
+      }
+    }
+  }
+  SceneModel sm;
+  VOXTRAV_RETURN_IF_ERROR(Resolve(m.get(), spec, &sm.ix));
+  sm.checked_geom.assign(static_cast<std::size_t>(m->ngeom), 0);
+  sm.terrain_geom.assign(static_cast<std::size_t>(m->ngeom), 0);
+  std::vector<int> bodies;
+  for (const std::string& b : spec.collision_bodies) bodies.push_back(mj_name2id(m.get(), mjOBJ_BODY, b.c_str()));
+  double margin = 0.0;
+  for (int gi = 0; gi < m->ngeom; ++gi) {
+    margin = std::max(margin, m->geom_margin[gi]);
+    const int b = m->geom_bodyid[gi];
+    if (b == 0) {
+      sm.terrain_geom[static_cast<std::size_t>(gi)] = 1;
+      sm.friction_geoms.push_back(gi);
+    } else {
+      sm.robot_geoms.push_back(gi);
+    }
+    if (std::find(bodies.begin(), bodies.end(), b) != bodies.end() &&
+        std::find(sm.ix.foot_geoms.begin(), sm.ix.foot_geoms.end(), gi) == sm.ix.foot_geoms.end()) {
+      sm.checked_geom[static_cast<std::size_t>(gi)] = 1;
+    }
+  }
+  for (int f : sm.ix.foot_geoms) sm.friction_geoms.push_back(f);
+  if (square != nullptr) {
+    const double c = margin + kGuardClearance;
+    sm.guarded = true;
+    sm.x_lo = (*square)[0] + c;
+    sm.x_hi = (*square)[1] - c;
+    sm.y_lo = (*square)[2] + c;
+    sm.y_hi = (*square)[3] - c;
+  }
+  sm.nominal_base_mass = m->body_mass[sm.ix.base_body];
+  sm.d.reset(mj_makeData(m.get()));
+  sm.m = std::move(m);
+  *out = std::move(sm);
+  return Status::Ok();
+}
+
+}  // namespace
+
+struct MujocoWorker::Impl {
+  // The full crop of the current crop cell (the reference every result is defined on) and the
+  // near model (same ground, only the primitives near `near_x, near_y`); near_is_full: there is no
+  // separate near model (it would hold every primitive of the crop), `full` serves as both.
+  SceneModel full, near;
+  Crop crop;  // of the current crop cell
+  bool near_is_full = true;
+  double near_x = 0.0, near_y = 0.0;  // near centre, world frame, m
   const TerrainScene* scene = nullptr;
   long long cell_x = 0, cell_y = 0;
   bool compiled = false;
@@ -323,6 +512,8 @@ struct MujocoWorker::Impl {
   std::vector<double> qpos_snap, qvel_snap, act_snap, warm_snap;
   double time_snap = 0.0;
   bool have_snapshot = false;
+
+  SceneModel& Near() { return near_is_full ? full : near; }
 };
 
 MujocoWorker::MujocoWorker(const MujocoEvaluator* ev) : ev_(ev), impl_(std::make_unique<Impl>()) {}
@@ -352,118 +543,42 @@ Status MujocoWorker::Prepare(const TerrainScene& scene, const Eigen::Vector3d& s
   const TrialConfig& cfg = ev_->config_;
   const long long cx = std::llround(start.x() / cfg.crop_cell);
   const long long cy = std::llround(start.y() / cfg.crop_cell);
-  if (s.compiled && s.scene == &scene && cx == s.cell_x && cy == s.cell_y) return Status::Ok();
-  const double ccx = static_cast<double>(cx) * cfg.crop_cell;
-  const double ccy = static_cast<double>(cy) * cfg.crop_cell;
-  const double R = cfg.crop_radius;
-
-  // Terrain as MJCF: the ground crop as an hfield (heights filled in after compilation), objects
-  // touching the crop square as primitive geoms (group 0, robot geoms are group 3).
-  std::string assets;
-  std::string geoms;
-  int hx0 = 0, hy0 = 0, hnx = 0, hny = 0;
-  double zmin = 0.0, zrange = 1.0;
-  const Heightfield& g = scene.ground;
-  if (!g.empty()) {
-    const double sp = g.spacing();
-    hx0 = std::max(0, static_cast<int>(std::floor((ccx - R - g.x0()) / sp)));
-    hy0 = std::max(0, static_cast<int>(std::floor((ccy - R - g.y0()) / sp)));
-    const int hx1 = std::min(g.nx() - 1, static_cast<int>(std::ceil((ccx + R - g.x0()) / sp)));
-    const int hy1 = std::min(g.ny() - 1, static_cast<int>(std::ceil((ccy + R - g.y0()) / sp)));
-    hnx = hx1 - hx0 + 1;
-    hny = hy1 - hy0 + 1;
+  const bool same_cell = s.compiled && s.scene == &scene && cx == s.cell_x && cy == s.cell_y;
+  if (same_cell && (s.near_is_full || (std::fabs(start.x() - s.near_x) <= kNearReuse &&
+                                       std::fabs(start.y() - s.near_y) <= kNearReuse))) {
+    return Status::Ok();
   }
-  if (hnx >= 2 && hny >= 2) {
-    const double sp = g.spacing();
-    double zmax = -1e300;
-    zmin = 1e300;
-    for (int iy = hy0; iy < hy0 + hny; ++iy) {
-      for (int ix = hx0; ix < hx0 + hnx; ++ix) {
-        zmin = std::min(zmin, g.vertex(ix, iy));
-        zmax = std::max(zmax, g.vertex(ix, iy));
-      }
-    }
-    zrange = std::max(zmax - zmin, 1e-3);
-    const double rx = 0.5 * sp * (hnx - 1), ry = 0.5 * sp * (hny - 1);
-    assets = fmt::format("<asset><hfield name=\"vt_ground\" nrow=\"{}\" ncol=\"{}\" size=\"{} {} {} {}\"/></asset>\n",
-                         hny, hnx, G(rx), G(ry), G(zrange), G(1.0));
-    geoms += fmt::format("<geom name=\"vt_ground\" type=\"hfield\" hfield=\"vt_ground\" pos=\"{} {} {}\"/>\n",
-                         G(g.x0() + sp * hx0 + rx), G(g.y0() + sp * hy0 + ry), G(zmin));
-  } else {
-    const double z = scene.GroundHeight(ccx, ccy);
-    geoms += fmt::format("<geom name=\"vt_ground\" type=\"plane\" size=\"{} {} 0.1\" pos=\"{} {} {}\"/>\n",
-                         G(R + 2.0), G(R + 2.0), G(ccx), G(ccy), G(z));
-  }
-  for (const Primitive& p : scene.primitives) {
-    const Eigen::AlignedBox3d b = p.WorldBounds();
-    if (b.min().x() > ccx + R || b.max().x() < ccx - R || b.min().y() > ccy + R || b.max().y() < ccy - R) continue;
-    const Eigen::Vector3d t = p.T_world_prim.translation();
-    const Eigen::Quaterniond q(p.T_world_prim.rotation());
-    std::string type, size;
-    switch (p.shape) {
-      case Shape::kBox: type = "box"; size = fmt::format("{} {} {}", G(p.size.x() / 2), G(p.size.y() / 2), G(p.size.z() / 2)); break;
-      case Shape::kCylinder: type = "cylinder"; size = fmt::format("{} {}", G(p.size.x()), G(p.size.y() / 2)); break;
-      case Shape::kSphere: type = "sphere"; size = G(p.size.x()); break;
-      case Shape::kCapsule: type = "capsule"; size = fmt::format("{} {}", G(p.size.x()), G(p.size.y() / 2)); break;
-    }
-    geoms += fmt::format("<geom type=\"{}\" size=\"{}\" pos=\"{} {} {}\" quat=\"{} {} {} {}\"/>\n", type, size,
-                         G(t.x()), G(t.y()), G(t.z()), G(q.w()), G(q.x()), G(q.y()), G(q.z()));
-  }
-  std::string xml = ev_->robot_xml_;
-  const std::size_t wb = xml.find("<worldbody>");
-  xml.insert(wb + std::strlen("<worldbody>"), "\n" + geoms);
-  xml.insert(wb, assets);
-  // Debug aid: VOXTRAV_DUMP_MJCF=<path> writes the composed model of every compilation there.
-  if (const char* dump = std::getenv("VOXTRAV_DUMP_MJCF"); dump != nullptr && dump[0] != '\0') {
-    std::ofstream(dump) << xml;
-  }
-
-  mjModel* raw = nullptr;
-  VOXTRAV_RETURN_IF_ERROR(CompileXml(xml, &raw).WithContext("terrain crop"));
-  ModelPtr m(raw);
-  ToTorqueMotors(m.get(), ev_->spec_);
-  if (hnx >= 2 && hny >= 2) {
-    const int h = mj_name2id(m.get(), mjOBJ_HFIELD, "vt_ground");
-    float* data = m->hfield_data + m->hfield_adr[h];
-    for (int r = 0; r < hny; ++r) {
-      for (int c = 0; c < hnx; ++c) {
-        data[r * hnx + c] = static_cast<float>((g.vertex(hx0 + c, hy0 + r) - zmin) / zrange);
-      }
-    }
-  }
-  RobotIndex ix;
-  VOXTRAV_RETURN_IF_ERROR(Resolve(m.get(), ev_->spec_, &ix));
-  s.checked_geom.assign(static_cast<std::size_t>(m->ngeom), 0);
-  s.terrain_geom.assign(static_cast<std::size_t>(m->ngeom), 0);
-  s.friction_geoms.clear();
-  std::vector<int> bodies;
-  for (const std::string& b : ev_->spec_.collision_bodies) bodies.push_back(mj_name2id(m.get(), mjOBJ_BODY, b.c_str()));
-  for (int gi = 0; gi < m->ngeom; ++gi) {
-    const int b = m->geom_bodyid[gi];
-    if (b == 0) {
-      s.terrain_geom[static_cast<std::size_t>(gi)] = 1;
-      s.friction_geoms.push_back(gi);
-    }
-    if (std::find(bodies.begin(), bodies.end(), b) != bodies.end() &&
-        std::find(ix.foot_geoms.begin(), ix.foot_geoms.end(), gi) == ix.foot_geoms.end()) {
-      s.checked_geom[static_cast<std::size_t>(gi)] = 1;
-    }
-  }
-  for (int f : ix.foot_geoms) s.friction_geoms.push_back(f);
-  s.nominal_base_mass = m->body_mass[ix.base_body];
-  s.d.reset(mj_makeData(m.get()));
-  s.m = std::move(m);
-  s.ix = std::move(ix);
-  s.qpos_snap.assign(static_cast<std::size_t>(s.m->nq), 0.0);
-  s.qvel_snap.assign(static_cast<std::size_t>(s.m->nv), 0.0);
-  s.warm_snap.assign(static_cast<std::size_t>(s.m->nv), 0.0);
-  s.act_snap.assign(static_cast<std::size_t>(s.m->na), 0.0);
-  s.scene = &scene;
-  s.cell_x = cx;
-  s.cell_y = cy;
-  s.compiled = true;
+  s.compiled = false;
   s.have_snapshot = false;
-  ++compiles_;
+  const double R = cfg.crop_radius;
+  if (!same_cell) {
+    s.crop = MakeCrop(scene, static_cast<double>(cx) * cfg.crop_cell, static_cast<double>(cy) * cfg.crop_cell, R);
+    VOXTRAV_RETURN_IF_ERROR(CompileScene(CropXml(ev_->robot_xml_, scene, s.crop, R, s.crop.prims), ev_->spec_, scene,
+                                         s.crop, nullptr, &s.full));
+    ++compiles_;
+    s.qpos_snap.assign(static_cast<std::size_t>(s.full.m->nq), 0.0);
+    s.qvel_snap.assign(static_cast<std::size_t>(s.full.m->nv), 0.0);
+    s.warm_snap.assign(static_cast<std::size_t>(s.full.m->nv), 0.0);
+    s.act_snap.assign(static_cast<std::size_t>(s.full.m->na), 0.0);
+    s.scene = &scene;
+    s.cell_x = cx;
+    s.cell_y = cy;
+  }
+  const std::array<double, 4> square{start.x() - kNearHalfSize, start.x() + kNearHalfSize,
+                                     start.y() - kNearHalfSize, start.y() + kNearHalfSize};
+  std::vector<std::size_t> near_prims;
+  for (std::size_t i : s.crop.prims) {
+    if (MeetsSquare(scene.primitives[i].WorldBounds(), square[0], square[1], square[2], square[3])) near_prims.push_back(i);
+  }
+  s.near_is_full = near_prims.size() == s.crop.prims.size();
+  if (!s.near_is_full) {
+    VOXTRAV_RETURN_IF_ERROR(CompileScene(CropXml(ev_->robot_xml_, scene, s.crop, R, near_prims), ev_->spec_, scene,
+                                         s.crop, &square, &s.near));
+    ++compiles_;
+    s.near_x = start.x();
+    s.near_y = start.y();
+  }
+  s.compiled = true;
   return Status::Ok();
 }
 
@@ -477,9 +592,9 @@ inline Eigen::Matrix3d BaseRotation(const mjData* d) {
   return q.normalized().toRotationMatrix();
 }
 
-// Fills obs, runs the policy, sets targets.
-void PolicyStep(Impl* s, const PolicySpec& spec, const Mlp& policy, const double cmd[3]) {
-  const mjData* d = s->d.get();
+// Fills obs from sm's state, runs the policy, sets targets.
+void PolicyStep(Impl* s, const SceneModel& sm, const PolicySpec& spec, const Mlp& policy, const double cmd[3]) {
+  const mjData* d = sm.d.get();
   const Eigen::Matrix3d R = BaseRotation(d);
   const Eigen::Vector3d v_b = R.transpose() * Eigen::Vector3d(d->qvel[0], d->qvel[1], d->qvel[2]);
   const Eigen::Vector3d g_b = R.transpose() * Eigen::Vector3d(0.0, 0.0, -1.0);
@@ -491,9 +606,9 @@ void PolicyStep(Impl* s, const PolicySpec& spec, const Mlp& policy, const double
   for (int i = 0; i < 3; ++i) o[k++] = static_cast<float>(cmd[i] * spec.scale_command[static_cast<std::size_t>(i)]);
   for (int p = 0; p < s->nj; ++p) {
     const std::size_t up = static_cast<std::size_t>(p);
-    o[k++] = static_cast<float>((d->qpos[s->ix.qpos[up]] - spec.default_angles[up]) * spec.scale_joint_pos);
+    o[k++] = static_cast<float>((d->qpos[sm.ix.qpos[up]] - spec.default_angles[up]) * spec.scale_joint_pos);
   }
-  for (int p = 0; p < s->nj; ++p) o[k++] = static_cast<float>(d->qvel[s->ix.dof[static_cast<std::size_t>(p)]] * spec.scale_joint_vel);
+  for (int p = 0; p < s->nj; ++p) o[k++] = static_cast<float>(d->qvel[sm.ix.dof[static_cast<std::size_t>(p)]] * spec.scale_joint_vel);
   for (int p = 0; p < s->nj; ++p) o[k++] = s->prev_action[static_cast<std::size_t>(p)];
   const float clip_o = static_cast<float>(spec.clip_observation);
   for (int i = 0; i < k; ++i) o[i] = std::clamp(o[i], -clip_o, clip_o);
@@ -507,13 +622,13 @@ void PolicyStep(Impl* s, const PolicySpec& spec, const Mlp& policy, const double
   }
 }
 
-// Torques for the current targets into ctrl.
-void ActuatorStep(Impl* s, const PolicySpec& spec, const LstmNet& net) {
-  mjData* d = s->d.get();
+// Torques for the current targets into sm's ctrl.
+void ActuatorStep(Impl* s, SceneModel* sm, const PolicySpec& spec, const LstmNet& net) {
+  mjData* d = sm->d.get();
   for (int p = 0; p < s->nj; ++p) {
     const std::size_t up = static_cast<std::size_t>(p);
-    const double q = d->qpos[s->ix.qpos[up]];
-    const double qd = d->qvel[s->ix.dof[up]];
+    const double q = d->qpos[sm->ix.qpos[up]];
+    const double qd = d->qvel[sm->ix.dof[up]];
     double tau = 0.0;
     if (spec.actuator == PolicySpec::Actuator::kNetwork) {
       const float in[2] = {static_cast<float>(s->target[up] - q), static_cast<float>(qd)};
@@ -523,58 +638,60 @@ void ActuatorStep(Impl* s, const PolicySpec& spec, const LstmNet& net) {
     } else {
       tau = spec.kp * (s->target[up] - q) - spec.kd * qd;
     }
-    d->ctrl[s->ix.actuator[up]] = tau;
+    d->ctrl[sm->ix.actuator[up]] = tau;
   }
+}
+
+// After a physics step: true if every robot geom's bounding sphere, where the step's collision
+// detection saw it (geom_xpos), lay inside sm's near square (always true for the full crop).
+bool InsideNear(const SceneModel& sm) {
+  if (!sm.guarded) return true;
+  const mjModel* m = sm.m.get();
+  const mjData* d = sm.d.get();
+  for (int g : sm.robot_geoms) {
+    const double x = d->geom_xpos[3 * g], y = d->geom_xpos[3 * g + 1], r = m->geom_rbound[g];
+    if (x - r < sm.x_lo || x + r > sm.x_hi || y - r < sm.y_lo || y + r > sm.y_hi) return false;
+  }
+  return true;
 }
 
 // Failure criteria after a physics step; kSuccess when none fired. *body: the robot body of a
 // terrain collision.
-Outcome CheckFailure(const Impl* s, const TrialConfig& cfg, int* body) {
-  const mjData* d = s->d.get();
+Outcome CheckFailure(const SceneModel& sm, const TrialConfig& cfg, int* body) {
+  const mjData* d = sm.d.get();
   if (d->warning[mjWARN_BADQACC].number > 0) return Outcome::kUnstable;
   for (int i = 0; i < d->ncon; ++i) {
     const int g1 = d->contact[i].geom1, g2 = d->contact[i].geom2;
-    if ((s->terrain_geom[static_cast<std::size_t>(g1)] && s->checked_geom[static_cast<std::size_t>(g2)]) ||
-        (s->terrain_geom[static_cast<std::size_t>(g2)] && s->checked_geom[static_cast<std::size_t>(g1)])) {
-      *body = s->m->geom_bodyid[s->terrain_geom[static_cast<std::size_t>(g1)] ? g2 : g1];
+    if ((sm.terrain_geom[static_cast<std::size_t>(g1)] && sm.checked_geom[static_cast<std::size_t>(g2)]) ||
+        (sm.terrain_geom[static_cast<std::size_t>(g2)] && sm.checked_geom[static_cast<std::size_t>(g1)])) {
+      *body = sm.m->geom_bodyid[sm.terrain_geom[static_cast<std::size_t>(g1)] ? g2 : g1];
       return Outcome::kCollision;
     }
   }
   const Eigen::Matrix3d R = BaseRotation(d);
   if (R(2, 2) < std::cos(cfg.tilt_limit)) return Outcome::kTilt;
   double feet_z = 0.0;
-  for (int g : s->ix.foot_geoms) feet_z += d->geom_xpos[3 * g + 2];
-  feet_z /= static_cast<double>(s->ix.foot_geoms.size());
+  for (int g : sm.ix.foot_geoms) feet_z += d->geom_xpos[3 * g + 2];
+  feet_z /= static_cast<double>(sm.ix.foot_geoms.size());
   if (d->qpos[2] - feet_z < cfg.min_base_height) return Outcome::kFall;
   return Outcome::kSuccess;
 }
 
-}  // namespace detail_mj
-
-namespace {
-// Per-trial physical parameters: base mass (kg) and sliding friction of feet and terrain.
-void ApplyParams(MujocoWorker::Impl* s, double mass, double friction) {
-  s->m->body_mass[s->ix.base_body] = mass;
-  for (int g : s->friction_geoms) s->m->geom_friction[3 * g] = friction;
-}
-}  // namespace
-
-const char* MujocoWorker::BodyName(int body) const noexcept {
-  const mjModel* m = impl_->m.get();
-  if (m == nullptr || body < 0 || body >= m->nbody) return "";
-  const char* n = mj_id2name(m, mjOBJ_BODY, body);
-  return n != nullptr ? n : "";
+// Per-trial physical parameters of sm: base mass (kg) and sliding friction of feet and terrain.
+void ApplyParams(SceneModel* sm, double mass, double friction) {
+  sm->m->body_mass[sm->ix.base_body] = mass;
+  for (int g : sm->friction_geoms) sm->m->geom_friction[3 * g] = friction;
 }
 
-Outcome MujocoWorker::Stand(const StartPose& pose) noexcept {
-  Impl& s = *impl_;
-  s.have_snapshot = false;
-  if (!s.compiled) return Outcome::kStandFailed;
-  const PolicySpec& spec = ev_->spec_;
-  const TrialConfig& cfg = ev_->config_;
-  mjModel* m = s.m.get();
-  mjData* d = s.d.get();
-  ApplyParams(&s, s.nominal_base_mass, spec.nominal_friction);
+// The standing check on sm (see MujocoWorker::Stand). Returns false, with *o unset, as soon as a
+// robot geom leaves sm's near square; otherwise sets *o and, on success, the snapshot.
+bool StandOn(Impl* s, SceneModel* sm, const MujocoEvaluator& ev, const StartPose& pose, std::uint64_t* steps,
+             Outcome* o) {
+  const PolicySpec& spec = ev.spec();
+  const TrialConfig& cfg = ev.config();
+  mjModel* m = sm->m.get();
+  mjData* d = sm->d.get();
+  ApplyParams(sm, sm->nominal_base_mass, spec.nominal_friction);
   mj_resetData(m, d);
   const Eigen::Quaterniond q = pose.Orientation();
   d->qpos[0] = pose.position.x();
@@ -584,89 +701,83 @@ Outcome MujocoWorker::Stand(const StartPose& pose) noexcept {
   d->qpos[4] = q.x();
   d->qpos[5] = q.y();
   d->qpos[6] = q.z();
-  for (int p = 0; p < s.nj; ++p) {
-    d->qpos[s.ix.qpos[static_cast<std::size_t>(p)]] = spec.default_angles[static_cast<std::size_t>(p)];
+  for (int p = 0; p < s->nj; ++p) {
+    d->qpos[sm->ix.qpos[static_cast<std::size_t>(p)]] = spec.default_angles[static_cast<std::size_t>(p)];
   }
-  for (auto& st : s.lstm) st.Reset();
-  std::fill(s.prev_action.begin(), s.prev_action.end(), 0.0f);
-  for (int p = 0; p < s.nj; ++p) s.target[static_cast<std::size_t>(p)] = spec.default_angles[static_cast<std::size_t>(p)];
+  for (auto& st : s->lstm) st.Reset();
+  std::fill(s->prev_action.begin(), s->prev_action.end(), 0.0f);
+  for (int p = 0; p < s->nj; ++p) s->target[static_cast<std::size_t>(p)] = spec.default_angles[static_cast<std::size_t>(p)];
   mj_forward(m, d);
   const double zero[3] = {0.0, 0.0, 0.0};
   const int policy_steps = static_cast<int>(std::lround(cfg.stand_time / spec.policy_dt));
   for (int k = 0; k < policy_steps; ++k) {
-    detail_mj::PolicyStep(&s, spec, ev_->policy_, zero);
-    for (int j = 0; j < s.substeps; ++j) {
-      detail_mj::ActuatorStep(&s, spec, ev_->actuator_);
+    PolicyStep(s, *sm, spec, ev.policy(), zero);
+    for (int j = 0; j < s->substeps; ++j) {
+      ActuatorStep(s, sm, spec, ev.actuator());
       mj_step(m, d);
-      ++steps_;
+      ++*steps;
+      if (!InsideNear(*sm)) return false;
       int body = -1;
-      const Outcome o = detail_mj::CheckFailure(&s, cfg, &body);
-      if (o != Outcome::kSuccess) return o;
+      *o = CheckFailure(*sm, cfg, &body);
+      if (*o != Outcome::kSuccess) return true;
     }
   }
-  std::copy(d->qpos, d->qpos + m->nq, s.qpos_snap.begin());
-  std::copy(d->qvel, d->qvel + m->nv, s.qvel_snap.begin());
-  std::copy(d->qacc_warmstart, d->qacc_warmstart + m->nv, s.warm_snap.begin());
-  std::copy(d->act, d->act + m->na, s.act_snap.begin());
-  for (std::size_t i = 0; i < s.lstm.size(); ++i) {
-    s.lstm_snap[i].h = s.lstm[i].h;
-    s.lstm_snap[i].c = s.lstm[i].c;
+  std::copy(d->qpos, d->qpos + m->nq, s->qpos_snap.begin());
+  std::copy(d->qvel, d->qvel + m->nv, s->qvel_snap.begin());
+  std::copy(d->qacc_warmstart, d->qacc_warmstart + m->nv, s->warm_snap.begin());
+  std::copy(d->act, d->act + m->na, s->act_snap.begin());
+  for (std::size_t i = 0; i < s->lstm.size(); ++i) {
+    s->lstm_snap[i].h = s->lstm[i].h;
+    s->lstm_snap[i].c = s->lstm[i].c;
   }
-  s.prev_action_snap = s.prev_action;
-  s.time_snap = d->time;
-  s.have_snapshot = true;
-  return Outcome::kSuccess;
+  s->prev_action_snap = s->prev_action;
+  s->time_snap = d->time;
+  s->have_snapshot = true;
+  *o = Outcome::kSuccess;
+  return true;
 }
 
-TrialResult MujocoWorker::RunTrial(Command command, std::uint64_t seed) noexcept {
-  Impl& s = *impl_;
-  TrialResult r;
-  if (!s.have_snapshot) {
-    r.outcome = Outcome::kStandFailed;
-    return r;
-  }
-  const PolicySpec& spec = ev_->spec_;
-  const TrialConfig& cfg = ev_->config_;
-  mjModel* m = s.m.get();
-  mjData* d = s.d.get();
-  std::uint64_t rng = seed;
-  double mass = s.nominal_base_mass, friction = spec.nominal_friction;
-  if (cfg.randomize) {
-    mass = s.nominal_base_mass + UniformRange(&rng, -cfg.mass_delta, cfg.mass_delta);
-    friction = UniformRange(&rng, cfg.friction_min, cfg.friction_max);
-  }
-  ApplyParams(&s, mass, friction);
+// One trial from the snapshot on sm (see MujocoWorker::RunTrial). Returns false, with *r
+// unspecified, as soon as a robot geom leaves sm's near square; otherwise fills *r.
+bool TrialOn(Impl* s, SceneModel* sm, const MujocoEvaluator& ev, Command command, double mass, double friction,
+             std::uint64_t* steps, TrialResult* r) {
+  const PolicySpec& spec = ev.spec();
+  const TrialConfig& cfg = ev.config();
+  mjModel* m = sm->m.get();
+  mjData* d = sm->d.get();
+  *r = TrialResult();
+  ApplyParams(sm, mass, friction);
   mj_resetData(m, d);
-  std::copy(s.qpos_snap.begin(), s.qpos_snap.end(), d->qpos);
-  std::copy(s.qvel_snap.begin(), s.qvel_snap.end(), d->qvel);
-  std::copy(s.warm_snap.begin(), s.warm_snap.end(), d->qacc_warmstart);
-  std::copy(s.act_snap.begin(), s.act_snap.end(), d->act);
-  for (std::size_t i = 0; i < s.lstm.size(); ++i) {
-    s.lstm[i].h = s.lstm_snap[i].h;
-    s.lstm[i].c = s.lstm_snap[i].c;
+  std::copy(s->qpos_snap.begin(), s->qpos_snap.end(), d->qpos);
+  std::copy(s->qvel_snap.begin(), s->qvel_snap.end(), d->qvel);
+  std::copy(s->warm_snap.begin(), s->warm_snap.end(), d->qacc_warmstart);
+  std::copy(s->act_snap.begin(), s->act_snap.end(), d->act);
+  for (std::size_t i = 0; i < s->lstm.size(); ++i) {
+    s->lstm[i].h = s->lstm_snap[i].h;
+    s->lstm[i].c = s->lstm_snap[i].c;
   }
-  s.prev_action = s.prev_action_snap;
-  d->time = s.time_snap;
+  s->prev_action = s->prev_action_snap;
+  d->time = s->time_snap;
   mj_forward(m, d);
 
-  const Eigen::Matrix3d R0 = detail_mj::BaseRotation(d);
+  const Eigen::Matrix3d R0 = BaseRotation(d);
   const Eigen::Vector3d start(d->qpos[0], d->qpos[1], std::atan2(R0(1, 0), R0(0, 0)));
   const Eigen::Vector3d goal = GoalFor(command, start, cfg);
-  r.start_xy_yaw = start;
+  r->start_xy_yaw = start;
   const int policy_steps = static_cast<int>(std::lround(cfg.time_limit / spec.policy_dt));
   for (int k = 0; k <= policy_steps; ++k) {
-    const Eigen::Matrix3d R = detail_mj::BaseRotation(d);
+    const Eigen::Matrix3d R = BaseRotation(d);
     const double yaw = std::atan2(R(1, 0), R(0, 0));
     const double ex = goal.x() - d->qpos[0], ey = goal.y() - d->qpos[1];
     const double dist = std::hypot(ex, ey);
     const double eyaw = WrapAngle(goal.z() - yaw);
-    r.time = k * spec.policy_dt;
-    r.position_error = dist;
-    r.yaw_error = eyaw;
-    r.final_xy_yaw = Eigen::Vector3d(d->qpos[0], d->qpos[1], yaw);
+    r->time = k * spec.policy_dt;
+    r->position_error = dist;
+    r->yaw_error = eyaw;
+    r->final_xy_yaw = Eigen::Vector3d(d->qpos[0], d->qpos[1], yaw);
     if (dist < cfg.position_tolerance && std::fabs(eyaw) < cfg.yaw_tolerance) {
-      r.outcome = Outcome::kSuccess;
-      return r;
+      r->outcome = Outcome::kSuccess;
+      return true;
     }
     if (k == policy_steps) break;
     double cmd[3] = {0.0, 0.0, 0.0};
@@ -679,20 +790,63 @@ TrialResult MujocoWorker::RunTrial(Command command, std::uint64_t seed) noexcept
     if (std::fabs(eyaw) > 0.5 * cfg.yaw_tolerance) {
       cmd[2] = std::copysign(std::clamp(cfg.yaw_gain * std::fabs(eyaw), cfg.min_yaw_rate, cfg.max_yaw_rate), eyaw);
     }
-    detail_mj::PolicyStep(&s, spec, ev_->policy_, cmd);
-    for (int j = 0; j < s.substeps; ++j) {
-      detail_mj::ActuatorStep(&s, spec, ev_->actuator_);
+    PolicyStep(s, *sm, spec, ev.policy(), cmd);
+    for (int j = 0; j < s->substeps; ++j) {
+      ActuatorStep(s, sm, spec, ev.actuator());
       mj_step(m, d);
-      ++steps_;
-      const Outcome o = detail_mj::CheckFailure(&s, cfg, &r.contact_body);
+      ++*steps;
+      if (!InsideNear(*sm)) return false;
+      const Outcome o = CheckFailure(*sm, cfg, &r->contact_body);
       if (o != Outcome::kSuccess) {
-        r.outcome = o;
-        r.time = k * spec.policy_dt + (j + 1) * spec.sim_dt;
-        return r;
+        r->outcome = o;
+        r->time = k * spec.policy_dt + (j + 1) * spec.sim_dt;
+        return true;
       }
     }
   }
-  r.outcome = Outcome::kTimeout;
+  r->outcome = Outcome::kTimeout;
+  return true;
+}
+
+}  // namespace detail_mj
+
+const char* MujocoWorker::BodyName(int body) const noexcept {
+  const mjModel* m = impl_->full.m.get();
+  if (m == nullptr || body < 0 || body >= m->nbody) return "";
+  const char* n = mj_id2name(m, mjOBJ_BODY, body);
+  return n != nullptr ? n : "";
+}
+
+Outcome MujocoWorker::Stand(const StartPose& pose) noexcept {
+  Impl& s = *impl_;
+  s.have_snapshot = false;
+  if (!s.compiled) return Outcome::kStandFailed;
+  Outcome o = Outcome::kStandFailed;
+  if (!detail_mj::StandOn(&s, &s.Near(), *ev_, pose, &steps_, &o)) {
+    ++reruns_;
+    detail_mj::StandOn(&s, &s.full, *ev_, pose, &steps_, &o);
+  }
+  return o;
+}
+
+TrialResult MujocoWorker::RunTrial(Command command, std::uint64_t seed) noexcept {
+  Impl& s = *impl_;
+  TrialResult r;
+  if (!s.have_snapshot) {
+    r.outcome = Outcome::kStandFailed;
+    return r;
+  }
+  const TrialConfig& cfg = ev_->config_;
+  std::uint64_t rng = seed;
+  double mass = s.full.nominal_base_mass, friction = ev_->spec_.nominal_friction;
+  if (cfg.randomize) {
+    mass = s.full.nominal_base_mass + UniformRange(&rng, -cfg.mass_delta, cfg.mass_delta);
+    friction = UniformRange(&rng, cfg.friction_min, cfg.friction_max);
+  }
+  if (!detail_mj::TrialOn(&s, &s.Near(), *ev_, command, mass, friction, &steps_, &r)) {
+    ++reruns_;
+    detail_mj::TrialOn(&s, &s.full, *ev_, command, mass, friction, &steps_, &r);
+  }
   return r;
 }
 

@@ -1,7 +1,9 @@
 // The MuJoCo trial runner on probe scenes: walking on a flat plane, a 40 cm wall, a high table and
-// a bar at 0.4 m; determinism per seed; the trial path does not allocate.
+// a bar at 0.4 m; determinism per seed; the near model gives the full crop's results bit for bit;
+// the trial path does not allocate.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cstdio>
 #include <memory>
 
@@ -243,4 +245,71 @@ TEST(sim_pipeline_labels_mujoco, TrialDoesNotAllocate) {
   EXPECT_EQ(scope.allocations(), 0u);
   EXPECT_EQ(o, vl::Outcome::kSuccess);
   EXPECT_GT(r.time, 0.0);
+}
+
+TEST(sim_pipeline_labels_mujoco, NearModelGivesTheFullCropsResults) {
+  // Runs go on a near model (the crop's primitives within 1.5 m of the prepared start) and are
+  // repeated on the full crop when a robot geom leaves the near square; either way the result
+  // must be the full crop's, bit for bit, whichever near model the worker compiled.
+  vl::TrialConfig cfg;
+  cfg.crop_cell = 4.0;  // starts at x = 0 and x = 1.5 m share the crop cell centred at the origin
+  vl::TerrainScene wall;  // 40 cm wall, its face 0.52 m behind the start: backward must fail
+  wall.primitives.push_back(Box({-0.67, 0.0, 0.2}, {0.3, 3.0, 0.4}));
+  vl::TerrainScene wall_far = wall;  // plus objects 3.5-4.5 m ahead: in the crop, never near the robot
+  for (double y : {-1.5, 0.0, 1.5}) wall_far.primitives.push_back(Box({4.0, y, 0.5}, {1.0, 0.5, 1.0}));
+
+  struct Run {
+    vl::Outcome stood = vl::Outcome::kStandFailed;
+    std::array<vl::TrialResult, vl::kNumCommands> r;
+    int compiles = 0;
+    std::uint64_t reruns = 0;
+    std::uint64_t allocations = 0;
+  };
+  auto run = [&cfg](const vl::TerrainScene& scene, const Eigen::Vector3d& prepared_at) {
+    Fixture f = Make(cfg);
+    Run out;
+    if (!f.ev) return out;
+    EXPECT_TRUE(f.w->Prepare(scene, prepared_at).ok());
+    const vl::StartPose pose = StartAtOrigin(*f.ev);
+    voxtrav::test::AllocScope scope;
+    out.stood = f.w->Stand(pose);
+    for (int c = 0; c < vl::kNumCommands; ++c) {
+      out.r[static_cast<std::size_t>(c)] = f.w->RunTrial(static_cast<vl::Command>(c), static_cast<std::uint64_t>(10 + c));
+    }
+    out.allocations = scope.allocations();
+    out.compiles = f.w->compiles();
+    out.reruns = f.w->reruns();
+    return out;
+  };
+  // The near square [-1.5, 1.5] m holds the wall, the whole crop: one model, nothing to repeat.
+  const Run ref = run(wall, Eigen::Vector3d::Zero());
+  // A near model without the far objects; the robot never leaves its square.
+  const Run far = run(wall_far, Eigen::Vector3d::Zero());
+  // Near square [0, 3] m: the wall is left out and the robot's rear geoms are outside from the first
+  // step, so the stand and all six trials are repeated on the full crop (with the wall).
+  const Run off = run(wall, Eigen::Vector3d(1.5, 0.0, 0.0));
+  EXPECT_EQ(ref.compiles, 1);
+  EXPECT_EQ(ref.reruns, 0u);
+  EXPECT_EQ(far.compiles, 2);
+  EXPECT_EQ(far.reruns, 0u);
+  EXPECT_EQ(off.compiles, 2);
+  EXPECT_EQ(off.reruns, 7u);
+  EXPECT_EQ(off.allocations, 0u);  // repeated runs use the full crop compiled by Prepare()
+  ASSERT_EQ(ref.stood, vl::Outcome::kSuccess);
+  EXPECT_NE(ref.r[static_cast<std::size_t>(vl::Command::kBackward)].outcome, vl::Outcome::kSuccess);
+  for (const Run* other : {&far, &off}) {
+    EXPECT_EQ(other->stood, ref.stood);
+    for (int c = 0; c < vl::kNumCommands; ++c) {
+      const vl::TrialResult& a = ref.r[static_cast<std::size_t>(c)];
+      const vl::TrialResult& b = other->r[static_cast<std::size_t>(c)];
+      std::printf("%s: %s after %.2f s / %s after %.2f s\n", vl::CommandName(static_cast<vl::Command>(c)),
+                  vl::OutcomeName(a.outcome), a.time, vl::OutcomeName(b.outcome), b.time);
+      EXPECT_EQ(a.outcome, b.outcome);
+      EXPECT_EQ(a.time, b.time);
+      EXPECT_EQ(a.position_error, b.position_error);
+      EXPECT_EQ(a.yaw_error, b.yaw_error);
+      EXPECT_EQ(a.final_xy_yaw, b.final_xy_yaw);
+      EXPECT_EQ(a.contact_body, b.contact_body);
+    }
+  }
 }

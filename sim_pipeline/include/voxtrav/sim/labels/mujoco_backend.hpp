@@ -4,31 +4,49 @@
 // Theory of operation
 //   One MujocoEvaluator holds what every thread shares read-only: the robot MJCF text, the policy
 //   (Mlp), the actuator network (LstmNet) and the policy spec. Each worker thread owns one
-//   MujocoWorker: its own compiled mjModel (robot + terrain crop) and mjData, network state and
-//   scratch. Nothing is shared between workers, so they run without locks (model compilation,
+//   MujocoWorker: its own compiled scenes (mjModel + mjData each: the full crop and the near model,
+//   below), network state and scratch. Nothing is shared between workers, so they run without locks (model compilation,
 //   which MuJoCo 2.2.2 does not promise to be re-entrant, is serialised by a global mutex).
 //
-//   Terrain: the worker compiles the robot together with the terrain cropped to crop_radius around
-//   a crop centre snapped to a crop_cell grid (heightfield ground as an mjHField filled after
-//   compilation, objects as primitive geoms). It recompiles only when a start position falls into a
-//   different crop cell, so runs are deterministic whatever the order of poses on a thread.
+//   Terrain: the reference scene of a start position is the robot together with the terrain
+//   cropped to crop_radius around a crop centre snapped to a crop_cell grid (heightfield ground as
+//   an mjHField filled after compilation, objects touching the crop square as primitive geoms), so
+//   it is a pure function of the start position. The worker compiles it (the "full crop") once per
+//   crop cell. Most of its primitives are metres away from the robot, yet MuJoCo 2.2.2 tests every
+//   world geom against every robot geom at every physics step (it pairs the world body, and any
+//   body welded to it, with every robot body without a broad-phase test), which made those tests
+//   the largest cost after the constraint solver. So the worker also
+//   compiles a "near model": the same ground and only the primitives touching a near square of
+//   +-1.5 m around a start position, reused for every start within 0.25 m (per axis) of that
+//   centre in the same crop cell. Stand() and RunTrial() run on the near model and check after every physics step
+//   that every robot geom's bounding sphere lay inside the near square (minus the contact margin
+//   and 1 mm). While that holds, no omitted primitive can have touched the robot, and the contacts
+//   MuJoCo found are those of the full crop in the same order with the same parameters, so the run
+//   is bit for bit the run on the full crop. When it fails the run is repeated from its start on
+//   the full crop (reruns()). Either way the result is the full crop's, whatever near models a
+//   worker happened to compile: deterministic whatever the order of poses on a thread.
 //
 //   Trial: Stand() resets the state, places the robot at the start pose in its default joint pose
-//   and runs the policy with a zero command for stand_time; it fails if any failure criterion
-//   fires. The resulting state (qpos, qvel, act, warm start, network state, previous action) is
-//   the snapshot every RunTrial() of that pose starts from. RunTrial() restores the snapshot,
+//   and runs the policy with a zero command for stand_time (nominal mass and friction); it fails
+//   if any failure criterion fires. The resulting state (qpos, qvel, act, warm start, time, the
+//   actuator network's LSTM state, the previous action; the policy MLP has no state) is the
+//   snapshot every RunTrial() of that pose starts from: one stand serves all commands and trials of
+//   a pose. The snapshot does not depend on which scene model produced it (the robot's state is
+//   the same in both). RunTrial() restores the snapshot,
 //   draws base mass and friction from the trial seed, and runs the policy at 50 Hz (4 physics steps
 //   of 5 ms, the actuator network at every step) with a velocity command that follows the remaining
 //   offset to the goal:
 //     e_b = R_z(yaw)^T (goal_xy - base_xy), v = e_b / |e_b| * clamp(speed_gain |e_b|, min, max)
 //     (zero once |e_b| < tolerance / 2), and likewise for the yaw rate.
-//   After every physics step it checks, in this order: diverged physics, collision of a base /
-//   thigh / shank geom (not the feet) with a terrain geom, tilt, fall; after every policy step the
-//   goal (within position and yaw tolerance) - the trial stops as soon as one of them decides.
+//   After every physics step it checks, in this order: the near square (above), diverged physics,
+//   collision of a base / thigh / shank geom (not the feet) with a terrain geom, tilt, fall; after
+//   every policy step the goal (within position and yaw tolerance) - the trial stops as soon as one
+//   of them decides.
 //
 // Allocation and real time: Load() and MakeWorker() allocate and validate. Prepare() allocates only
-// when it recompiles. Stand() and RunTrial() never allocate (MuJoCo steps in its preallocated
-// arena; network state is sized at compile).
+// when it compiles (the full crop for a new crop cell, a near model for a start outside the
+// current one). Stand() and RunTrial() never allocate (MuJoCo steps in its preallocated arenas;
+// both scene models and the network state exist before the first Stand()).
 // Thread-safety: the evaluator is immutable after Load(); a worker is used by one thread at a time.
 #pragma once
 
@@ -119,23 +137,31 @@ class MujocoWorker {
   MujocoWorker(const MujocoWorker&) = delete;
   MujocoWorker& operator=(const MujocoWorker&) = delete;
 
-  // Makes the compiled scene cover `start` (recompiles when its crop cell differs from the current
-  // one, or when `scene` is a different object than last time). `scene` must outlive the worker's
-  // use of it. Allocates only when recompiling.
+  // Makes the compiled scenes cover `start` (world frame, m): compiles the full crop when its crop
+  // cell differs from the current one or `scene` is a different object than last time, and a near
+  // model when `start` is more than 0.25 m (per axis) from the current near centre or the full
+  // crop was recompiled (none when the near square would hold every primitive of the crop).
+  // `scene` must outlive the worker's use of it. Allocates only when compiling; a compilation
+  // invalidates the last Stand().
   Status Prepare(const TerrainScene& scene, const Eigen::Vector3d& start);
   // Standing check at `pose` (nominal mass and friction). On success keeps the snapshot for
-  // RunTrial() and returns kSuccess; otherwise the failure outcome. Requires Prepare().
+  // RunTrial() and returns kSuccess; otherwise the failure outcome. Requires Prepare(). The result
+  // is the full crop's (see Terrain above), whichever scene model ran it.
   Outcome Stand(const StartPose& pose) noexcept;
-  // One trial of `command` from the last successful Stand(); randomization drawn from `seed`.
+  // One trial of `command` from the last successful Stand(); randomization drawn from `seed`. The
+  // result depends only on that snapshot, `command` and `seed` (not on earlier trials).
   TrialResult RunTrial(Command command, std::uint64_t seed) noexcept;
-  // Number of physics steps run so far (for throughput measurements).
+  // Number of physics steps run so far, those of repeated runs included (for throughput
+  // measurements).
   std::uint64_t physics_steps() const noexcept { return steps_; }
   // Name of a body of the compiled model (e.g. TrialResult::contact_body); "" if out of range.
   const char* BodyName(int body) const noexcept;
-  // Recompilations so far.
+  // Model compilations so far (full crops and near models).
   int compiles() const noexcept { return compiles_; }
+  // Stand() / RunTrial() runs repeated on the full crop because a robot geom left the near square.
+  std::uint64_t reruns() const noexcept { return reruns_; }
 
-  struct Impl;  // opaque: MuJoCo model, data and network state
+  struct Impl;  // opaque: MuJoCo models, data and network state
 
  private:
   friend class MujocoEvaluator;
@@ -143,6 +169,7 @@ class MujocoWorker {
   const MujocoEvaluator* ev_;
   std::unique_ptr<Impl> impl_;
   std::uint64_t steps_ = 0;
+  std::uint64_t reruns_ = 0;
   int compiles_ = 0;
 };
 
