@@ -380,7 +380,9 @@ Status Pipeline::Start() {
     const SweepAssembler& as = self->assembler_;
     const ModelIdentity& model = self->inference_->identity();
     const char* variant = kernels::VariantName(kernels::ActiveVariant());
-    std::uint64_t last_maps = 0, last_jumps = 0, last_rejected = 0;
+    std::uint64_t last_maps = 0, last_jumps = 0, last_rejected = 0, last_pose_undecodable = 0;
+    // Per sensor: undecodable samples (dropped at the DDS boundary) as of the previous period.
+    std::vector<std::uint64_t> last_undecodable(m.cloud_subs.size(), 0);
     const std::int64_t started_ns = dds::WallClockNs();
     auto last_t = std::chrono::steady_clock::now();
     const auto period_ns = static_cast<std::int64_t>(cfg.diagnostics_period_s * 1e9);
@@ -418,6 +420,7 @@ Status Pipeline::Start() {
         const auto& sub = *m.cloud_subs[s];
         kv("clouds_" + n, std::to_string(as.counters().clouds[s].load()));
         kv("dropped_clouds_" + n, std::to_string(sub.dropped()));
+        kv("undecodable_" + n, std::to_string(sub.undecodable()));
         dropped += sub.dropped();
         const input::CloudDecoderCounters& dc = as.decoder(s).counters();
         for (std::size_t r = 0; r < input::kRejectReasonCount; ++r) {
@@ -435,7 +438,10 @@ Status Pipeline::Start() {
       }
       const std::uint64_t pose_dropped = m.odom_sub ? m.odom_sub->dropped() : m.tf_sub->dropped();
       dropped += pose_dropped + ctr.scans_dropped.load() + ctr.windows_skipped.load();
+      const std::uint64_t pose_undecodable =
+          m.odom_sub ? m.odom_sub->undecodable() : m.tf_sub->undecodable();
       kv("dropped_poses", std::to_string(pose_dropped));
+      kv("undecodable_poses", std::to_string(pose_undecodable));
       kv("dropped_scans", std::to_string(ctr.scans_dropped.load()));
       kv("skipped_windows", std::to_string(ctr.windows_skipped.load()));
       kv("poses_received", std::to_string(ctr.pose_received.load()));
@@ -502,6 +508,21 @@ Status Pipeline::Start() {
         problems.push_back(fmt::format("{} clouds rejected", rejected - last_rejected));
       }
       last_rejected = rejected;
+      // Samples no generated type could decode (malformed CDR from some participant), per input.
+      for (std::size_t s = 0; s < m.cloud_subs.size(); ++s) {
+        const std::uint64_t u = m.cloud_subs[s]->undecodable();
+        if (u != last_undecodable[s]) {
+          problems.push_back(fmt::format("{} undecodable samples from sensor '{}' (undecodable_{})",
+                                         u - last_undecodable[s], cfg.sensors[s].name,
+                                         cfg.sensors[s].name));
+        }
+        last_undecodable[s] = u;
+      }
+      if (pose_undecodable != last_pose_undecodable) {
+        problems.push_back(fmt::format("{} undecodable pose samples on {} (undecodable_poses)",
+                                       pose_undecodable - last_pose_undecodable, cfg.pose_topic));
+      }
+      last_pose_undecodable = pose_undecodable;
       if (rate == 0.0) problems.insert(problems.begin(), "no risk map in the last period");
       std::string message = problems.empty()
                                 ? fmt::format("{:.1f} Hz, end-to-end p99 {:.1f} ms", rate,

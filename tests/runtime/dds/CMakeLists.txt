@@ -11,3 +11,37 @@ voxtrav_project_flags(runtime_dds_profile_override_test)
 add_test(NAME runtime_dds_profile_override_test COMMAND runtime_dds_profile_override_test)
 set_tests_properties(runtime_dds_profile_override_test PROPERTIES ENVIRONMENT
   "FASTRTPS_DEFAULT_PROFILES_FILE=${CMAKE_CURRENT_SOURCE_DIR}/user_profile.xml" TIMEOUT 60)
+
+# Undecodable samples (bad encapsulation, truncated, oversize lengths, other types' bytes) from a
+# raw-bytes writer: dropped and counted per topic by SafePubSubType, never fatal.
+voxtrav_add_test(runtime_dds_undecodable_test SOURCES undecodable_test.cpp LIBS voxtrav::runtime
+                 TIMEOUT 120)
+# The daemon fed undecodable clouds and odometry: survives, /diagnostics names them.
+voxtrav_add_test(runtime_dds_daemon_undecodable_test SOURCES daemon_undecodable_test.cpp
+                 LIBS voxtrav::runtime LABELS "dds;pipeline" TIMEOUT 120)
+
+# fuzz_dds_<type>: arbitrary bytes through SafePubSubType<T>::deserialize, the path every
+# Subscriber's take runs, one executable per subscribed type (fuzz_deserialize.cpp).
+set(_dds_fuzz_types
+  pointcloud2      sensor_msgs/msg/PointCloud2          sensor_msgs::msg::PointCloud2PubSubType
+  odometry         nav_msgs/msg/Odometry                nav_msgs::msg::OdometryPubSubType
+  pose_stamped     geometry_msgs/msg/PoseStamped        geometry_msgs::msg::PoseStampedPubSubType
+  tf_message       tf2_msgs/msg/TFMessage               tf2_msgs::msg::TFMessagePubSubType
+  risk_map         voxtrav_msgs/msg/RiskMap             voxtrav_msgs::msg::RiskMapPubSubType
+  diagnostic_array diagnostic_msgs/msg/DiagnosticArray  diagnostic_msgs::msg::DiagnosticArrayPubSubType
+  path             nav_msgs/msg/Path                    nav_msgs::msg::PathPubSubType)
+list(LENGTH _dds_fuzz_types _n)
+math(EXPR _last "${_n} - 1")
+foreach(_i RANGE 0 ${_last} 3)
+  math(EXPR _j "${_i} + 1")
+  math(EXPR _k "${_i} + 2")
+  list(GET _dds_fuzz_types ${_i} _name)
+  list(GET _dds_fuzz_types ${_j} _header)
+  list(GET _dds_fuzz_types ${_k} _type)
+  voxtrav_add_fuzzer(fuzz_dds_${_name} SOURCES fuzz_deserialize.cpp LIBS voxtrav::runtime SECONDS 15
+                     CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/dds_${_name})
+  if(TARGET fuzz_dds_${_name})
+    target_compile_definitions(fuzz_dds_${_name} PRIVATE
+      VOXTRAV_FUZZ_HEADER="${_header}PubSubTypes.h" VOXTRAV_FUZZ_TYPE=${_type})
+  endif()
+endforeach()

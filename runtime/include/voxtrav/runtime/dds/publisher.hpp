@@ -15,6 +15,7 @@
 
 #include "voxtrav/common/status.hpp"
 #include "voxtrav/runtime/dds/participant.hpp"
+#include "voxtrav/runtime/dds/safe_type.hpp"
 
 namespace voxtrav::dds {
 
@@ -27,8 +28,10 @@ class Publisher {
                        std::unique_ptr<Publisher>* out) {
     std::unique_ptr<Publisher> p(new Publisher());
     eprosima::fastdds::dds::Topic* topic = nullptr;
+    // The same registered type as Subscriber's (SafePubSubType: serialize is the generated one),
+    // so a reader created later in this participant on a topic of this type is protected too.
     VOXTRAV_RETURN_IF_ERROR(participant.GetTopic(
-        ros_topic, eprosima::fastdds::dds::TypeSupport(new PubSubType()), &topic));
+        ros_topic, eprosima::fastdds::dds::TypeSupport(new SafePubSubType<PubSubType>()), &topic));
     p->writer_ = participant.publisher()->create_datawriter(topic, participant.WriterQos(qos_kind));
     if (p->writer_ == nullptr) {
       return Status::Error(StatusCode::kUnavailable, "could not create a writer on '{}'",

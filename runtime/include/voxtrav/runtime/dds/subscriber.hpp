@@ -10,9 +10,20 @@
 //   function (e.g. reserving a cloud's data vector for the point budget), so deserialising into a
 //   reused slot does not allocate once the slot is large enough.
 //
+//   Undecodable samples: the topic's type is registered as SafePubSubType<PubSubType>
+//   (safe_type.hpp), whose deserialize() never throws and returns false for any byte sequence the
+//   generated code cannot decode (bad encapsulation, truncated, oversize sequence length, another
+//   type's bytes). Fast DDS then drops that change from the reader's history and take_next_sample()
+//   goes on to the next change (RETCODE_OK) or returns RETCODE_NO_DATA: the bad sample is
+//   consumed once, never retried, and the write slot is not published. The take thread installs
+//   its own counter as the thread's undecodable sink, so undecodable() counts this subscriber's
+//   failures only, although every topic of one type in a participant shares one registered type.
+//
 // Contract
 //   - One consumer thread calls Acquire()/AcquireNewest()/Release()/WaitForData().
 //   - Counters may be read from any thread.
+//   - The take path (TakeAvailable) does not allocate (beyond a slot outgrowing its reservation),
+//     lock in voxtrav code, or throw; an undecodable sample costs two relaxed atomic increments.
 //   - Consumer calls never allocate and never block, except WaitForData(), which blocks up to its
 //     timeout on a POSIX semaphore (no lock is shared with the taking thread).
 #pragma once
@@ -38,6 +49,7 @@
 
 #include "voxtrav/common/status.hpp"
 #include "voxtrav/runtime/dds/participant.hpp"
+#include "voxtrav/runtime/dds/safe_type.hpp"
 #include "voxtrav/runtime/sync/slot_ring.hpp"
 
 namespace voxtrav::dds {
@@ -67,6 +79,8 @@ class Subscriber {
  public:
   using Message = typename PubSubType::type;
   using Slot = Sample<Message>;
+  // What is registered with Fast DDS for the topic: the generated type, made exception-safe.
+  using WireType = SafePubSubType<PubSubType>;
 
   // `reserve` is called once per slot at set-up to size its buffers for the worst case.
   static Status Create(Participant& participant, std::string_view ros_topic, QosKind qos_kind,
@@ -75,7 +89,7 @@ class Subscriber {
     std::unique_ptr<Subscriber> s(new Subscriber(options.ring_capacity, reserve));
     eprosima::fastdds::dds::Topic* topic = nullptr;
     VOXTRAV_RETURN_IF_ERROR(participant.GetTopic(
-        ros_topic, eprosima::fastdds::dds::TypeSupport(new PubSubType()), &topic));
+        ros_topic, eprosima::fastdds::dds::TypeSupport(new WireType()), &topic));
     s->reader_ = participant.subscriber()->create_datareader(topic, participant.ReaderQos(qos_kind));
     if (s->reader_ == nullptr) {
       return Status::Error(StatusCode::kUnavailable, "could not create a reader on '{}'",
@@ -144,6 +158,8 @@ class Subscriber {
   std::uint64_t dropped() const noexcept { return ring_.dropped(); }
   std::uint64_t skipped() const noexcept { return ring_.skipped(); }
   std::uint64_t take_errors() const noexcept { return take_errors_.load(std::memory_order_relaxed); }
+  // Samples of this topic that could not be deserialized and were dropped (each counted once).
+  std::uint64_t undecodable() const noexcept { return undecodable_.load(std::memory_order_relaxed); }
   const std::string& topic_name() const noexcept { return topic_name_; }
 
  private:
@@ -155,6 +171,8 @@ class Subscriber {
   }
 
   void TakeLoop() {
+    // Deserialization runs on this thread, inside take_next_sample(): count its failures here.
+    const ScopedUndecodableSink sink(&undecodable_);
     eprosima::fastdds::dds::ConditionSeq triggered;
     const eprosima::fastrtps::Duration_t period(0, 200000000);  // re-check `running_` at 5 Hz
     while (running_.load(std::memory_order_acquire)) {
@@ -166,6 +184,8 @@ class Subscriber {
   }
 
   // Takes what the reader holds, at most its history depth plus the ring size per wake-up.
+  // RETCODE_NO_DATA also ends the loop when the only changes left were undecodable: Fast DDS
+  // removed them from the history while looking for a decodable one (counted by the sink).
   void TakeAvailable() {
     eprosima::fastdds::dds::SampleInfo info;
     for (std::size_t n = 0; n < kMaxTakesPerWake; ++n) {
@@ -196,6 +216,7 @@ class Subscriber {
   std::thread thread_;
   std::atomic<bool> running_{true};
   std::atomic<std::uint64_t> take_errors_{0};
+  std::atomic<std::uint64_t> undecodable_{0};  // the take thread's undecodable sink
   std::uint64_t taken_ = 0;
   std::string topic_name_;
   sem_t available_{};
