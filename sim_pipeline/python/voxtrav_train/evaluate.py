@@ -149,12 +149,18 @@ def main(argv=None) -> int:
     p.add_argument("--sweep-split", default="val", help="split of the pruning-threshold sweep")
     p.add_argument("--shipped", default="m2_c1", help="run directory name of the shipped model")
     p.add_argument("--input-mode", default="geometry", help="input mode the crops were cut in")
+    p.add_argument("--physics", help="`physics score --json` output whose models are these runs' files "
+                                     "(fills rmse.physics and kinematic_vs_physics_rmse; null without it)")
     a = p.parse_args(argv)
     splits: Dict[str, List[cr.Crop]] = {}
     for s in a.split:
         name, files = s.split("=", 1)
         splits[name] = [c for f in files.split(",") for c in cr.load(f)]
     mean_src = splits.get(a.mean_from) or next(iter(splits.values()))
+    phys = {}
+    if a.physics:
+        with open(a.physics) as f:
+            phys = json.load(f)
     base_cache: Dict[tuple, Dict[str, metric.Rmse]] = {}
     results, objects = {}, []
     for run in a.runs:
@@ -169,7 +175,12 @@ def main(argv=None) -> int:
                "shipped": os.path.basename(os.path.normpath(run)) == a.shipped, "input": a.input_mode,
                "prune_threshold": arch.prune_threshold, "rmse": {}, "rmse_int8": {}, "value_only_rmse": {},
                "baselines": {"keep_nothing": {}, "mean_value": {}}, "counts": {},
-               "mean_traversability": [float(v) for v in mean]}
+               "mean_traversability": [float(v) for v in mean],
+               "kinematic_vs_physics_rmse": phys.get("kinematic_vs_physics_rmse")}
+        for path, r in phys.get("models", {}).items():
+            if os.path.dirname(os.path.abspath(path)) == os.path.abspath(run) and path.endswith("fp32.vxw"):
+                obj["rmse"]["physics"] = r["model_vs_physics_rmse"]
+        obj["rmse"].setdefault("physics", None)
         for name, crops in splits.items():
             row = {"run": run, "skips": skips, "channels": ch, "split": name, "crops": len(crops),
                    "steps": steps, "prune_threshold": arch.prune_threshold}
