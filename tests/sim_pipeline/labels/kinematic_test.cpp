@@ -90,16 +90,21 @@ TEST(sim_pipeline_labels_kinematic, GapMakesTheRobotFall) {
   EXPECT_EQ(ev.Run(s, vl::Command::kForward, 1).outcome, vl::Outcome::kFall);
 }
 
-TEST(sim_pipeline_labels_kinematic, RandomizedLimitsSplitMarginalSteps) {
-  // A step right at the nominal step_up limit: randomization makes some trials pass, some fail.
-  Probe p;
-  const double h = vl::KinematicLimits().step_up + 0.05;
-  p.scene.primitives.push_back(Box({1.2, 0.0, 0.5 * h}, {1.5, 3.0, h}));
-  Finish(&p);
-  const int ok = Successes(p, vl::Command::kForward, 200);
-  std::printf("step %.2f m: %d of 200\n", h, ok);
-  EXPECT_GE(ok, 0);
-  EXPECT_EQ(Successes(p, vl::Command::kForward, 200), ok);  // deterministic per seed
+TEST(sim_pipeline_labels_kinematic, StepOutcomesSwitchAtTheVoxelBoundary) {
+  // Steps from 2 to 20 cm in 5 mm increments, 200 randomized trials each. On the 0.1 m grid a box
+  // up to 0.1 m tall shares the ground's voxel layer, and a taller one adds a voxel: every trial
+  // passes below 10 cm and none at or above it. The randomized limits (+-10 % of step_up = 6 cm)
+  // never cross a voxel boundary, so they cannot split a step's outcomes on this grid: fractional
+  // kinematic labels come from averaging over headings and commands, not from the randomization
+  // (docs/sim_pipeline.md). Deterministic per seed.
+  for (int mm = 20; mm <= 200; mm += 5) {
+    Probe p;
+    const double h = 0.001 * mm;
+    p.scene.primitives.push_back(Box({1.2, 0.0, 0.5 * h}, {1.5, 3.0, h}));
+    Finish(&p);
+    const int ok = Successes(p, vl::Command::kForward, 200);
+    EXPECT_EQ(ok, mm < 100 ? 200 : 0) << "step " << h << " m";
+  }
 }
 
 TEST(sim_pipeline_labels_kinematic, RunDoesNotAllocate) {
