@@ -148,10 +148,10 @@ int main(int argc, char** argv) {
       const std::uint64_t received = sub->received();
       const double rate = window_s > 0 ? static_cast<double>(received - window_first) / window_s : 0.0;
       fmt::print("{}  maps {}  {:.2f} Hz  age p50 {:.2f} ms p99 {:.2f} ms  voxels {}  traversable {:.3f}"
-                 "  (skipped {} dropped {} rejected {})\n",
+                 "  (skipped {} dropped {} rejected {} undecodable {})\n",
                  sub->topic_name(), received, rate, Percentile(window_ages_ms, 0.5),
                  Percentile(window_ages_ms, 0.99), last.size(), last.FractionTraversable(0.5f),
-                 sub->skipped(), sub->dropped(), sub->decode_errors());
+                 sub->skipped(), sub->dropped(), sub->decode_errors(), sub->undecodable());
       if (!last_error.empty()) {
         fmt::print("  rejected: {}\n", last_error);
         last_error.clear();

@@ -91,6 +91,9 @@ std::uint64_t RiskMapSubscriber::received() const noexcept {
 std::uint64_t RiskMapSubscriber::dropped() const noexcept {
   return native_ ? native_->dropped() : cloud_->dropped();
 }
+std::uint64_t RiskMapSubscriber::undecodable() const noexcept {
+  return native_ ? native_->undecodable() : cloud_->undecodable();
+}
 std::uint64_t RiskMapSubscriber::skipped() const noexcept {
   return native_ ? native_->skipped() : cloud_->skipped();
 }

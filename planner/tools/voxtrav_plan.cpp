@@ -223,6 +223,8 @@ int main(int argc, char** argv) {
     std::fflush(stdout);
     path_pub->Write(path);
   }
-  spdlog::info("voxtrav-plan: {} maps, {} plans, {} paths", maps, plans, paths);
+  spdlog::info("voxtrav-plan: {} maps, {} plans, {} paths; undecodable samples: {} risk map{}", maps,
+               plans, paths, risk_sub->undecodable(),
+               goal_sub ? fmt::format(", {} goal", goal_sub->undecodable()) : std::string());
   return paths > 0 ? 0 : 1;
 }

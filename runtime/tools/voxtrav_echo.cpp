@@ -247,15 +247,16 @@ int Run(voxtrav::dds::Participant& participant, const EchoArgs& args, const std:
     if (args.json) {
       fmt::print("{{\"topic\":\"{}\",\"type\":\"{}\",\"received\":{},\"rate_hz\":{:.2f},"
                  "\"size_bytes\":{:.0f},\"age_ms_p50\":{:.3f},\"age_ms_max\":{:.3f},"
-                 "\"dropped\":{},\"summary\":\"{}\"}}\n",
+                 "\"dropped\":{},\"undecodable\":{},\"summary\":\"{}\"}}\n",
                  sub->topic_name(), type_name, total, rate, mean_size, Percentile(ages_ms, 0.5),
                  ages_ms.empty() ? 0.0 : *std::max_element(ages_ms.begin(), ages_ms.end()),
-                 sub->dropped(), last_summary);
+                 sub->dropped(), sub->undecodable(), last_summary);
     } else {
-      fmt::print("{}  {:.2f} Hz  {:.0f} B  age p50 {:.2f} ms max {:.2f} ms  total {}  dropped {}\n  {}\n",
+      fmt::print("{}  {:.2f} Hz  {:.0f} B  age p50 {:.2f} ms max {:.2f} ms  total {}  dropped {}  "
+                 "undecodable {}\n  {}\n",
                  sub->topic_name(), rate, mean_size, Percentile(ages_ms, 0.5),
                  ages_ms.empty() ? 0.0 : *std::max_element(ages_ms.begin(), ages_ms.end()), total,
-                 sub->dropped(), last_summary.empty() ? "(nothing received)" : last_summary);
+                 sub->dropped(), sub->undecodable(), last_summary.empty() ? "(nothing received)" : last_summary);
     }
     std::fflush(stdout);
     ++printed_windows;

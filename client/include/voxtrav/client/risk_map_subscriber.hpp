@@ -84,6 +84,8 @@ class RiskMapSubscriber {
   std::uint64_t received() const noexcept;  // samples taken from DDS
   std::uint64_t dropped() const noexcept;   // dropped by the ring (consumer too slow)
   std::uint64_t skipped() const noexcept;   // skipped by TakeNewest (an older one was pending)
+  // Samples whose CDR bytes could not be decoded (dropped at the DDS boundary, never fatal).
+  std::uint64_t undecodable() const noexcept;
   std::uint64_t decoded() const noexcept { return decoded_.load(std::memory_order_relaxed); }
   std::uint64_t decode_errors() const noexcept {
     return decode_errors_.load(std::memory_order_relaxed);
