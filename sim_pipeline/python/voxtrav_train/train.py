@@ -29,6 +29,7 @@ import torch
 import torch.distributed as dist
 
 from . import crops as cr
+from . import digests
 from . import metric
 from .model import VoxtravNet, architecture
 
@@ -126,14 +127,6 @@ def git_commit() -> str:
         return commit + ("-dirty" if dirty else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
-
-
-def data_digest(path: str) -> str:
-    """Content digest of a label file (labels.digest) or of a crop file (crops.digest, 16 digits)."""
-    from . import labels as lab
-    if path.endswith(".npz"):
-        return cr.digest(cr.load(path))[:16]
-    return lab.digest(lab.read(path))
 
 
 def main(argv=None) -> int:
@@ -266,7 +259,7 @@ def main(argv=None) -> int:
                 "provenance.batch": int(a.batch), "provenance.world_size": int(world),
                 "provenance.lr": float(a.lr), "provenance.input_mode": a.input_mode if a.patches else "crops",
                 "provenance.dataset": ",".join(sorted({os.path.basename(p) for p in data})),
-                "provenance.dataset_sha256": ",".join(data_digest(p) for p in sorted(data)),
+                "provenance.dataset_sha256": ",".join(digests.digest(p) for p in sorted(data)),
                 "provenance.crops": int(len(train)) if train else -1}
         if history["val"]:
             pick = [h for h in history["val"] if h["step"] == final_step] or history["val"][-1:]
