@@ -154,7 +154,7 @@ int RunCase(const char* self, const std::string& transport, const std::string& r
     std::this_thread::sleep_until(next);
     next += period;
     std::memcpy(msg.data().data(), &i, sizeof(i));
-    const std::int64_t now = vd::WallClockNs();
+    const std::int64_t now = voxtrav::WallClockNs();
     msg.header().stamp().sec(static_cast<std::int32_t>(now / 1000000000LL));
     msg.header().stamp().nanosec(static_cast<std::uint32_t>(now % 1000000000LL));
     pub->Write(msg);

@@ -144,7 +144,7 @@ int RunRate(double rate, double seconds, double warmup, int domain, const std::s
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // discovery
 
-  const std::int64_t t_begin = vd::WallClockNs();
+  const std::int64_t t_begin = voxtrav::WallClockNs();
   const std::int64_t from = t_begin + static_cast<std::int64_t>(warmup * 1e9);
   const std::int64_t to = t_begin + static_cast<std::int64_t>((warmup + seconds) * 1e9);
   std::atomic<bool> stop{false};
@@ -154,8 +154,8 @@ int RunRate(double rate, double seconds, double warmup, int domain, const std::s
   double cpu0 = -1.0, sim_cpu0 = 0.0;
   const auto wall0 = std::chrono::steady_clock::now();
   auto wall_from = wall0;
-  while (vd::WallClockNs() < to + 500000000LL) {
-    if (cpu0 < 0.0 && vd::WallClockNs() >= from) {
+  while (voxtrav::WallClockNs() < to + 500000000LL) {
+    if (cpu0 < 0.0 && voxtrav::WallClockNs() >= from) {
       cpu0 = ProcessCpuSeconds();
       sim_cpu0 = sim->cpu_s.load();
       wall_from = std::chrono::steady_clock::now();
@@ -169,7 +169,7 @@ int RunRate(double rate, double seconds, double warmup, int domain, const std::s
         received.insert(stamp);
       }
     }
-    if (vd::WallClockNs() >= to && cpu0 >= 0.0 && !stop.load()) {
+    if (voxtrav::WallClockNs() >= to && cpu0 >= 0.0 && !stop.load()) {
       const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_from).count();
       const double cpu = ProcessCpuSeconds() - cpu0 - (sim->cpu_s.load() - sim_cpu0);
       stop.store(true);

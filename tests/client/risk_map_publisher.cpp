@@ -94,7 +94,7 @@ int main(int argc, char** argv) {
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
   std::uint32_t index = 0;
   while (std::chrono::steady_clock::now() < end) {
-    const std::int64_t now = vdds::WallClockNs();
+    const std::int64_t now = voxtrav::WallClockNs();
     map.stamp().sec(static_cast<std::int32_t>(now / 1000000000LL));
     map.stamp().nanosec(static_cast<std::uint32_t>(now % 1000000000LL));
     map.index(index++);

@@ -4,9 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <array>
-#include <cerrno>
 #include <chrono>
-#include <ctime>
 
 #include "diagnostic_msgs/msg/DiagnosticArrayPubSubTypes.h"
 #include "nav_msgs/msg/OdometryPubSubTypes.h"
@@ -34,25 +32,6 @@ using RiskMapPub = dds::Publisher<voxtrav_msgs::msg::RiskMapPubSubType>;
 constexpr std::size_t kStages = static_cast<std::size_t>(Stage::kCount);
 // An input with nothing for this long is reported silent in the diagnostics (WARN).
 constexpr double kSilentAfterS = 1.0;
-
-// Blocks up to `timeout_ns` on `sem`; false on timeout. Never allocates.
-bool TimedWait(sem_t* sem, std::int64_t timeout_ns) noexcept {
-  timespec deadline{};
-  clock_gettime(CLOCK_REALTIME, &deadline);
-  const std::int64_t ns = deadline.tv_nsec + timeout_ns;
-  deadline.tv_sec += static_cast<time_t>(ns / 1000000000LL);
-  deadline.tv_nsec = static_cast<long>(ns % 1000000000LL);
-  while (sem_timedwait(sem, &deadline) != 0) {
-    if (errno != EINTR) return false;
-  }
-  return true;
-}
-
-std::int64_t MonoNs() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
 
 }  // namespace
 
@@ -222,7 +201,7 @@ Status Pipeline::Start() {
         while (auto* smp = m.odom_sub->Acquire()) {
           ctr.pose_received.fetch_add(1, std::memory_order_relaxed);
           if (m.pose_decoder.Decode(smp->msg, &m.poses).ok()) {
-            ctr.last_pose_ns.store(smp->receive_time_ns, std::memory_order_relaxed);
+            ctr.last_pose_ns.store(smp->receive_mono_ns, std::memory_order_relaxed);
           } else {
             ctr.pose_rejected.fetch_add(1, std::memory_order_relaxed);
           }
@@ -236,7 +215,7 @@ Status Pipeline::Start() {
             ctr.pose_rejected.fetch_add(1, std::memory_order_relaxed);
           }
           ctr.pose_received.fetch_add(inserted, std::memory_order_relaxed);
-          if (inserted != 0) ctr.last_pose_ns.store(smp->receive_time_ns, std::memory_order_relaxed);
+          if (inserted != 0) ctr.last_pose_ns.store(smp->receive_mono_ns, std::memory_order_relaxed);
           progress = true;
         }
         m.tf_sub->Release();
@@ -244,19 +223,19 @@ Status Pipeline::Start() {
       for (std::size_t s = 0; s < ns; ++s) {
         if (as.pending(s)) continue;
         if (auto* smp = m.cloud_subs[s]->Acquire()) {
-          ctr.last_cloud_ns[s].store(smp->receive_time_ns, std::memory_order_relaxed);
+          ctr.last_cloud_ns[s].store(smp->receive_mono_ns, std::memory_order_relaxed);
           // A rejected cloud is counted by its decoder (reason) or the assembler (frame).
-          (void)as.Offer(s, smp->msg, smp->receive_time_ns).ok();
+          (void)as.Offer(s, smp->msg, smp->receive_mono_ns).ok();
           m.cloud_subs[s]->Release();
           progress = true;
         }
       }
       ctr.pose_clock_jumps.store(m.poses.counters().clock_jumps.load(std::memory_order_relaxed),
                                  std::memory_order_relaxed);
-      const std::int64_t t0 = MonoNs();
+      const std::int64_t t0 = MonotonicNs();
       Scan& slot = m.scans.write_slot();
-      if (as.TryAssemble(dds::WallClockNs(), m.poses, &slot)) {
-        m.latency[static_cast<std::size_t>(Stage::kAssemble)].Record(MonoNs() - t0);
+      if (as.TryAssemble(MonotonicNs(), m.poses, &slot)) {
+        m.latency[static_cast<std::size_t>(Stage::kAssemble)].Record(MonotonicNs() - t0);
         m.latency[static_cast<std::size_t>(Stage::kAssembleWait)].Record(slot.assembled_ns -
                                                                         slot.first_receive_ns);
         m.scans.Publish();
@@ -289,10 +268,10 @@ Status Pipeline::Start() {
     while (m.running.load(std::memory_order_acquire)) {
       const Scan* scan = m.scans.Acquire();
       if (scan == nullptr) {
-        TimedWait(&m.scans_sem, 50000000);
+        WaitNs(&m.scans_sem, 50000000);
         continue;
       }
-      const std::int64_t t0 = MonoNs();
+      const std::int64_t t0 = MonotonicNs();
       Window& w = m.windows.write_slot();
       const Status s = self->map_stage_.Run(*scan, &w);
       const map::ScanStats& st = self->map_stage_.last_stats();
@@ -303,8 +282,7 @@ Status Pipeline::Start() {
         ctr.map_errors.fetch_add(1, std::memory_order_relaxed);
         continue;
       }
-      w.mapped_ns = dds::WallClockNs();
-      m.latency[static_cast<std::size_t>(Stage::kMap)].Record(MonoNs() - t0);
+      m.latency[static_cast<std::size_t>(Stage::kMap)].Record(MonotonicNs() - t0);
       ctr.last_window_voxels.store(w.count, std::memory_order_relaxed);
       m.windows.Publish();
       sem_post(&m.windows_sem);
@@ -320,17 +298,17 @@ Status Pipeline::Start() {
     while (m.running.load(std::memory_order_acquire)) {
       const Window* w = m.windows.AcquireNewest();
       if (w == nullptr) {
-        TimedWait(&m.windows_sem, 50000000);
+        WaitNs(&m.windows_sem, 50000000);
         continue;
       }
       ctr.windows_skipped.store(m.windows.skipped() + m.windows.dropped(),
                                 std::memory_order_relaxed);
-      const std::int64_t t0 = MonoNs();
+      const std::int64_t t0 = MonotonicNs();
       if (!self->inference_->Run(*w, &m.frame).ok()) {
         ctr.inference_errors.fetch_add(1, std::memory_order_relaxed);
         continue;
       }
-      const std::int64_t t1 = MonoNs();
+      const std::int64_t t1 = MonotonicNs();
       if (ctr.pose_clock_jumps.load(std::memory_order_relaxed) != clock_jumps_seen) {
         clock_jumps_seen = ctr.pose_clock_jumps.load(std::memory_order_relaxed);
         m.output.ResetFusion();
@@ -355,16 +333,16 @@ Status Pipeline::Start() {
                                             &m.risk_map)
                               .ok();
       if (m.risk_map_pub && !native) ctr.native_skipped.fetch_add(1, std::memory_order_relaxed);
-      const std::int64_t t2 = MonoNs();
+      const std::int64_t t2 = MonotonicNs();
       if (!m.risk_pub->Write(m.risk_msg)) ctr.write_failures.fetch_add(1, std::memory_order_relaxed);
       if (native && !m.risk_map_pub->Write(m.risk_map)) {
         ctr.write_failures.fetch_add(1, std::memory_order_relaxed);
       }
-      const std::int64_t t3 = MonoNs();
+      const std::int64_t t3 = MonotonicNs();
       m.latency[static_cast<std::size_t>(Stage::kInference)].Record(t1 - t0);
       m.latency[static_cast<std::size_t>(Stage::kPostprocess)].Record(t2 - t1);
       m.latency[static_cast<std::size_t>(Stage::kPublish)].Record(t3 - t2);
-      m.latency[static_cast<std::size_t>(Stage::kEndToEnd)].Record(dds::WallClockNs() - w->pose_ns);
+      m.latency[static_cast<std::size_t>(Stage::kEndToEnd)].Record(WallClockNs() - w->pose_ns);
       ctr.last_output_voxels.store(static_cast<std::uint64_t>(m.frame.count),
                                    std::memory_order_relaxed);
       ctr.risk_maps.fetch_add(1, std::memory_order_relaxed);
@@ -383,12 +361,12 @@ Status Pipeline::Start() {
     std::uint64_t last_maps = 0, last_jumps = 0, last_rejected = 0, last_pose_undecodable = 0;
     // Per sensor: undecodable samples (dropped at the DDS boundary) as of the previous period.
     std::vector<std::uint64_t> last_undecodable(m.cloud_subs.size(), 0);
-    const std::int64_t started_ns = dds::WallClockNs();
+    const std::int64_t started_ns = MonotonicNs();
     auto last_t = std::chrono::steady_clock::now();
     const auto period_ns = static_cast<std::int64_t>(cfg.diagnostics_period_s * 1e9);
     diagnostic_msgs::msg::DiagnosticArray array;
     while (m.running.load(std::memory_order_acquire)) {
-      TimedWait(&m.diag_sem, period_ns);
+      WaitNs(&m.diag_sem, period_ns);
       if (!m.running.load(std::memory_order_acquire)) break;
       const auto now = std::chrono::steady_clock::now();
       const double dt = std::chrono::duration<double>(now - last_t).count();
@@ -486,10 +464,10 @@ Status Pipeline::Start() {
       // Problems, worst first; each also has its key above. An input is silent when nothing
       // arrived for kSilentAfterS (or ever, once the daemon has run that long).
       std::vector<std::string> problems;
-      const std::int64_t wall = dds::WallClockNs();
+      const std::int64_t mono = MonotonicNs();
       auto silent_for = [&](std::int64_t last_ns) {
         const std::int64_t since = last_ns != 0 ? last_ns : started_ns;
-        return static_cast<double>(wall - since) * 1e-9;
+        return static_cast<double>(mono - since) * 1e-9;
       };
       const double pose_silent = silent_for(ctr.last_pose_ns.load());
       kv("pose_silent_s", fmt::format("{:.2f}", pose_silent));
@@ -536,6 +514,7 @@ Status Pipeline::Start() {
       status.hardware_id("voxtrav");
       status.message(message);
       status.values(std::move(values));
+      const std::int64_t wall = WallClockNs();  // the header stamp: wall clock, like every ROS stamp
       array.header().stamp().sec(static_cast<std::int32_t>(wall / 1000000000));
       array.header().stamp().nanosec(static_cast<std::uint32_t>(wall % 1000000000));
       array.status({status});

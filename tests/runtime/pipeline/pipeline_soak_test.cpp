@@ -236,7 +236,7 @@ void RunSoak(const SoakParams& p) {
   }
   ASSERT_TRUE(matched()) << "DDS discovery did not complete in 15 s";
 
-  const std::int64_t t_begin = vd::WallClockNs();
+  const std::int64_t t_begin = voxtrav::WallClockNs();
   const std::int64_t from = t_begin + static_cast<std::int64_t>(p.warmup_s * 1e9);
   const std::int64_t to = from + static_cast<std::int64_t>(p.seconds * 1e9);
   const std::int64_t half = from + (to - from) / 2;
@@ -249,7 +249,7 @@ void RunSoak(const SoakParams& p) {
   Diagnostics diag;
   double heap0 = -1.0, heap_max = 0.0, rss0 = -1.0, rss_half = -1.0, rss_max = 0.0, rss_half_max = 0.0;
   std::int64_t next_sample = from;
-  while (vd::WallClockNs() < to && !sim->failed.load()) {
+  while (voxtrav::WallClockNs() < to && !sim->failed.load()) {
     risk_sub->WaitForData(std::chrono::milliseconds(20));
     while (auto* smp = risk_sub->Acquire()) {
       ++risk_samples;
@@ -257,7 +257,7 @@ void RunSoak(const SoakParams& p) {
       if (stamp >= from && stamp < to) received.emplace_back(stamp, smp->receive_time_ns);
     }
     TakeDiagnostics(diag_sub.get(), &diag);
-    const std::int64_t now = vd::WallClockNs();
+    const std::int64_t now = voxtrav::WallClockNs();
     if (now >= next_sample) {
       next_sample = now + 1000000000LL;
       const double heap = HeapInUseBytes(), rss = RssBytes();

@@ -5,6 +5,8 @@
 //   pose gap    odometry stops for 0.6 s while the clouds go on
 //   clock jump  every stamp jumps 100 s back (a restarted simulator, a looped log)
 //   malformed   the front sensor sends clouds whose row_step contradicts their size
+// and, in a second test, the daemon's own wall clock steps 10 s forward and back (through the
+// voxtrav::SetWallClockOffsetNs seam) while the sensors' stamps go on undisturbed.
 // After each phase the daemon must still publish risk maps (PointCloud2 and the native RiskMap),
 // and /diagnostics must name what happened: a WARN status whose message names the silent sensor,
 // the clock jump or the rejected clouds, and the counters for each.
@@ -28,6 +30,7 @@
 #include "diagnostic_msgs/msg/DiagnosticArrayPubSubTypes.h"
 #include "nav_msgs/msg/OdometryPubSubTypes.h"
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
+#include "voxtrav/common/clock.hpp"
 #include "voxtrav/runtime/dds/participant.hpp"
 #include "voxtrav/runtime/dds/publisher.hpp"
 #include "voxtrav/runtime/dds/subscriber.hpp"
@@ -101,7 +104,7 @@ sensor_msgs::msg::PointCloud2 FloorCloud(const vp::SensorConfig& sensor) {
 
 // What the test's subscriber participant saw.
 struct Observer {
-  std::atomic<std::uint64_t> clouds{0}, native{0}, native_mismatch{0};
+  std::atomic<std::uint64_t> clouds{0}, native{0}, native_mismatch{0}, diagnostics{0};
   std::map<std::string, std::string> last_diag;  // key -> value of the newest /diagnostics
   std::vector<std::string> warn_messages;        // every WARN message seen
   int last_level = 0;
@@ -153,6 +156,7 @@ class PipelineRobustness : public ::testing::Test {
 
   void TearDown() override {
     if (pipeline_) pipeline_->Stop();
+    voxtrav::SetWallClockOffsetNs(0);
     std::remove(model_path_.c_str());
   }
 
@@ -163,14 +167,14 @@ class PipelineRobustness : public ::testing::Test {
     const int ticks = static_cast<int>(seconds * 50.0);
     for (int k = 0; k < ticks; ++k) {
       std::this_thread::sleep_until(start + std::chrono::milliseconds(20 * (k + 1)));
-      const std::int64_t now = vd::WallClockNs() + offset_ns_;
+      const std::int64_t now = voxtrav::WallClockNs() + offset_ns_;
       if (odom_on) {
         SetStamp(now, &odom_.header().stamp());
         odom_pub_->Write(odom_);
       }
       if (++tick_ % 5 == 0) {
         for (std::size_t i = 0; i < 2; ++i) {
-          if (i == 1 && !back_on) continue;
+          if ((i == 1 && !back_on) || (i == 0 && !front_on_)) continue;
           sensor_msgs::msg::PointCloud2& msg = clouds_[i];
           SetStamp(now - 40 * kMs, &msg.header().stamp());
           const std::uint32_t row_step = msg.row_step();
@@ -199,6 +203,7 @@ class PipelineRobustness : public ::testing::Test {
     native_sub_->Release();
     while (auto* s = diag_sub_->Acquire()) {
       if (s->msg.status().empty()) continue;
+      ++seen_.diagnostics;
       const auto& st = s->msg.status()[0];
       seen_.last_level = st.level();
       if (st.level() != 0) seen_.warn_messages.push_back(st.message());
@@ -240,6 +245,7 @@ class PipelineRobustness : public ::testing::Test {
   sensor_msgs::msg::PointCloud2 clouds_[2];
   nav_msgs::msg::Odometry odom_;
   std::int64_t offset_ns_ = 0;
+  bool front_on_ = true;  // the front sensor publishes (Run's `back_on` is the back one's)
   std::uint64_t tick_ = 0;
   std::uint32_t last_cloud_points_ = 0;
   Observer seen_;
@@ -287,6 +293,46 @@ TEST_F(PipelineRobustness, FaultsAreReportedAndTheDaemonKeepsPublishing) {
   if (!kSlow) {
     EXPECT_EQ(seen_.last_level, 0) << (seen_.warn_messages.empty() ? "" : seen_.warn_messages.back());
   }
+}
+
+// A step of the daemon's wall clock (NTP, `date -s`) must not stall or rush any stage: waits,
+// sweep timeouts, rates and silence are on CLOCK_MONOTONIC. Measured on the wall clock, a step
+// forward in a pause of the inputs reports them silent for 10 s, and a step back while a sweep
+// waits for a silent sensor holds that sweep, and so every later one, for 10 s.
+TEST_F(PipelineRobustness, WallClockStepsKeepStagesAndDiagnosticsAtRate) {
+  ExpectMapsDuring(1.5, true, true, false, 8, "before the steps");
+  const std::uint64_t incomplete = Diag("incomplete_sweeps");
+  const std::size_t warns = seen_.warn_messages.size();
+  std::int64_t seam_ns = 0;
+  auto step = [&](std::int64_t ns) {
+    seam_ns += ns;
+    voxtrav::SetWallClockOffsetNs(seam_ns);
+    offset_ns_ = -seam_ns;  // the sensors' stamps do not step
+  };
+  // Forward, then back, each in the middle of a 0.3 s pause of every input.
+  for (const std::int64_t ns : {10000 * kMs, -10000 * kMs}) {
+    front_on_ = false;
+    Run(0.15, false, false, false);
+    step(ns);
+    Run(0.15, false, false, false);
+    front_on_ = true;
+    const std::uint64_t diags = seen_.diagnostics.load();
+    const std::string phase = "wall clock stepped by " + std::to_string(ns / kMs / 1000) + " s";
+    ExpectMapsDuring(2.0, true, true, false, 16, phase.c_str());
+    // 2 s at a 0.25 s period: 8 diagnostics messages, give or take one at each end.
+    EXPECT_GE(seen_.diagnostics.load() - diags, AtLeast(6)) << phase;
+    EXPECT_LE(seen_.diagnostics.load() - diags, 10u) << phase;
+  }
+  EXPECT_EQ(Diag("incomplete_sweeps"), incomplete) << "sweeps timed out by a wall-clock step";
+  EXPECT_EQ(Diag("pose_clock_jumps"), 0u);
+  // (The pauses themselves may give "no risk map in the last period"; 0.3 s is no silence.)
+  for (std::size_t i = warns; i < seen_.warn_messages.size(); ++i) {
+    EXPECT_EQ(seen_.warn_messages[i].find("silent"), std::string::npos) << seen_.warn_messages[i];
+  }
+  // Back again while every sweep waits out the silent back sensor's timeout.
+  ExpectMapsDuring(1.0, false, true, false, 5, "back sensor silent");
+  step(-10000 * kMs);
+  ExpectMapsDuring(2.0, false, true, false, 10, "wall clock stepped back, back sensor silent");
 }
 
 }  // namespace

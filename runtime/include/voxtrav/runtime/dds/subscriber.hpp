@@ -25,7 +25,7 @@
 //   - The take path (TakeAvailable) does not allocate (beyond a slot outgrowing its reservation),
 //     lock in voxtrav code, or throw; an undecodable sample costs two relaxed atomic increments.
 //   - Consumer calls never allocate and never block, except WaitForData(), which blocks up to its
-//     timeout on a POSIX semaphore (no lock is shared with the taking thread).
+//     timeout (CLOCK_MONOTONIC) on a POSIX semaphore (no lock is shared with the taking thread).
 #pragma once
 
 #include <semaphore.h>
@@ -38,15 +38,14 @@
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 
 #include <atomic>
-#include <cerrno>
 #include <chrono>
-#include <ctime>
 #include <functional>
 #include <memory>
 #include <string>
 #include <string_view>
 #include <thread>
 
+#include "voxtrav/common/clock.hpp"
 #include "voxtrav/common/status.hpp"
 #include "voxtrav/runtime/dds/participant.hpp"
 #include "voxtrav/runtime/dds/safe_type.hpp"
@@ -54,18 +53,12 @@
 
 namespace voxtrav::dds {
 
-// Wall-clock now in nanoseconds since the Unix epoch (the clock ROS 2 stamps use).
-inline std::int64_t WallClockNs() noexcept {
-  timespec ts{};
-  clock_gettime(CLOCK_REALTIME, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
-}
-
 template <typename Message>
 struct Sample {
   Message msg;
   std::int64_t source_time_ns = 0;   // writer's source timestamp (wall clock, ns)
-  std::int64_t receive_time_ns = 0;  // when the WaitSet thread took it (wall clock, ns)
+  std::int64_t receive_time_ns = 0;  // when the WaitSet thread took it (WallClockNs, for stamps)
+  std::int64_t receive_mono_ns = 0;  // the same moment on MonotonicNs (timeouts, rates, silence)
   std::uint64_t sequence = 0;        // per-subscriber count of samples taken, from 1
 };
 
@@ -136,15 +129,7 @@ class Subscriber {
   // Consumer: blocks until a sample may be pending or the timeout passes. Returns false on
   // timeout. A true return is a hint: Acquire() can still return nullptr after a drop.
   bool WaitForData(std::chrono::nanoseconds timeout) noexcept {
-    timespec deadline{};
-    clock_gettime(CLOCK_REALTIME, &deadline);
-    const std::int64_t ns = deadline.tv_nsec + timeout.count();
-    deadline.tv_sec += static_cast<time_t>(ns / 1000000000LL);
-    deadline.tv_nsec = static_cast<long>(ns % 1000000000LL);
-    while (sem_timedwait(&available_, &deadline) != 0) {
-      if (errno != EINTR) return false;
-    }
-    return true;
+    return WaitNs(&available_, timeout.count());
   }
 
   int matched() const {
@@ -200,6 +185,7 @@ class Subscriber {
       slot.source_time_ns = static_cast<std::int64_t>(info.source_timestamp.seconds()) * 1000000000LL +
                             info.source_timestamp.nanosec();
       slot.receive_time_ns = WallClockNs();
+      slot.receive_mono_ns = MonotonicNs();
       slot.sequence = ++taken_;
       ring_.Publish();
       sem_post(&available_);

@@ -89,7 +89,7 @@ struct PipelineCounters {
   std::atomic<std::uint64_t> islands_removed{0};    // voxels set to risk 1 (total)
   std::atomic<std::uint64_t> islands_no_seed{0};    // frames left unfiltered: no footprint seed
   std::atomic<std::uint64_t> last_removed{0};       // in the latest frame
-  // Wall clock (ns) of the latest cloud taken / pose accepted: silence detection in the
+  // MonotonicNs of the latest cloud taken / pose accepted: silence detection in the
   // diagnostics (a rejected pose does not count as one).
   std::array<std::atomic<std::int64_t>, kMaxSensors> last_cloud_ns{};
   std::atomic<std::int64_t> last_pose_ns{0};

@@ -71,8 +71,8 @@ struct Scan {
   std::int64_t pose_ns = 0;
   Eigen::Vector3d p_odom_base = Eigen::Vector3d::Zero();  // metres, odom
   double yaw = 0.0;                                        // radians about odom +z
-  std::int64_t first_receive_ns = 0;  // wall clock, ns: first cloud of the sweep taken from DDS
-  std::int64_t assembled_ns = 0;      // wall clock, ns
+  std::int64_t first_receive_ns = 0;  // MonotonicNs: first cloud of the sweep taken from DDS
+  std::int64_t assembled_ns = 0;      // MonotonicNs
   std::uint32_t sensor_mask = 0;      // bit i: sensor i contributed
 
   Status Plan(std::size_t max_rays);  // allocates
@@ -160,12 +160,13 @@ class SweepAssembler {
 
   // Decodes a cloud of sensor s (precondition: !pending(s)) into its slot. A rejected cloud
   // (decoder reason, or a frame other than the sensor's) is counted and leaves the slot empty.
-  // receive_ns: wall clock when DDS delivered it. Never allocates.
+  // receive_ns: MonotonicNs when DDS delivered it. Never allocates.
   Status Offer(std::size_t s, const sensor_msgs::msg::PointCloud2& cloud,
                std::int64_t receive_ns) noexcept;
 
   // Emits the earliest sweep into *out when it is due (see the header comment), deskewed with
-  // `poses`. Returns true if *out holds a sweep with at least one ray. now_ns: wall clock.
+  // `poses`. Returns true if *out holds a sweep with at least one ray. now_ns: MonotonicNs, so a
+  // wall-clock step neither times sweeps out nor holds them back.
   // Never allocates.
   bool TryAssemble(std::int64_t now_ns, const input::PoseBuffer& poses, Scan* out) noexcept;
 

@@ -47,8 +47,7 @@ struct Window {
   std::int64_t pose_ns = 0;          // time of the base pose below
   Eigen::Vector3d p_odom_base = Eigen::Vector3d::Zero();  // metres, odom
   double yaw = 0.0;                                        // radians about odom +z
-  std::int64_t first_receive_ns = 0;  // wall clock, ns (see Scan)
-  std::int64_t mapped_ns = 0;         // wall clock, ns: window extracted
+  std::int64_t first_receive_ns = 0;  // MonotonicNs (see Scan)
 
   Status Plan();  // allocates map::kWindowCells coordinates
 };
