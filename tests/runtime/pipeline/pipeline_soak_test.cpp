@@ -152,8 +152,10 @@ struct SoakParams {
   bool check_timing_and_memory = true;
   // Bounds (only with check_timing_and_memory).
   double max_drop_fraction = 0.01;
-  double max_p50_ms = 50.0;
-  double max_p99_ms = 150.0;
+  // Twice the benchmark's recorded figures for this case (bench/RESULTS.md, e2e_latency, random
+  // model at 10 Hz: p50 19.5 ms, p99 36.1 ms): a regression of the pipeline fails CI.
+  double max_p50_ms = 39.0;
+  double max_p99_ms = 72.0;
   double max_heap_growth_mib = 2.0;
   double max_rss_growth_mib = 8.0;  // over the second half of the measured interval
 };
