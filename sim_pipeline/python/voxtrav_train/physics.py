@@ -3,6 +3,7 @@ kinematic labels and against the model.
 
     # 1. choose support voxels of validation patches, stratified by their kinematic c1
     /usr/bin/python3 -m voxtrav_train.physics select --labels labels/val_*.h5 --per-patch 100 --out physics/
+    #    (more voxels later: `select ... --tag b` draws only voxels no earlier selection in physics/ holds)
     # 2. label them with the real policy in MuJoCo (a voxtrav_train.label_dask plan, written by
     #    `select` as physics/plan.json from each patch's own generator arguments)
     /usr/bin/python3 -m voxtrav_train.label_dask --sim voxtrav-sim --plan physics/plan.json --out physics/labels
@@ -42,13 +43,17 @@ from . import labels as lab
 STRATA = (0.0, 0.1, 0.4, 0.7, 1.0 + 1e-9)  # kinematic c1 bins [lo, hi)
 
 
-def select(L: lab.PatchLabels, per_patch: int, rng: np.random.Generator) -> np.ndarray:
-    """Support rows of L, stratified by kinematic c1 (module docstring)."""
+def select(L: lab.PatchLabels, per_patch: int, rng: np.random.Generator,
+           exclude: np.ndarray = None) -> np.ndarray:
+    """Support rows of L, stratified by kinematic c1 (module docstring); rows in `exclude` (an
+    earlier selection) are not drawn again."""
     c1 = lab.aggregate(L, 0)[0]
     X, Y, _ = L.occupancy.shape
     half = cr.WINDOW[0] // 2
     sx, sy = L.support[:, 0], L.support[:, 1]
     ok = L.evaluated & ~np.isnan(c1) & (sx >= half) & (sx < X - half) & (sy >= half) & (sy < Y - half)
+    if exclude is not None:
+        ok[exclude] = False
     per = per_patch // (len(STRATA) - 1)
     picked = []
     for lo, hi in zip(STRATA[:-1], STRATA[1:]):
@@ -102,11 +107,12 @@ def cmd_select(a) -> int:
     os.makedirs(a.out, exist_ok=True)
     rng = np.random.default_rng(a.seed)
     plan = []
+    tag = f".{a.tag}" if a.tag else ""
     for path in a.labels:
         L = lab.read(path)
-        rows = select(L, a.per_patch, rng)
         name = os.path.splitext(os.path.basename(path))[0]
-        vox = os.path.abspath(os.path.join(a.out, f"{name}.voxels.txt"))
+        rows = select(L, a.per_patch, rng, earlier_rows(L, a.out, name) if a.tag else None)
+        vox = os.path.abspath(os.path.join(a.out, f"{name}{tag}.voxels.txt"))
         with open(vox, "w") as f:
             f.write(f"# {len(rows)} support voxels of {path}, stratified by kinematic c1 {list(STRATA)}\n")
             for ix, iy, iz in L.support[rows]:
@@ -118,11 +124,23 @@ def cmd_select(a) -> int:
                                            *a.generator_args.split(),
                                            "--backend", "mujoco", "--headings", str(a.headings),
                                            "--trials", str(a.trials), "--voxels", vox]
-        plan.append({"name": f"{name}_physics", "args": args})
+        plan.append({"name": f"{name}_physics{tag.replace('.', '_')}", "args": args})
         print(f"physics: {name}: {len(rows)} voxels")
-    with open(os.path.join(a.out, "plan.json"), "w") as f:
+    with open(os.path.join(a.out, f"plan{tag}.json"), "w") as f:
         json.dump(plan, f, indent=1)
     return 0
+
+
+def earlier_rows(L: lab.PatchLabels, out: str, name: str) -> np.ndarray:
+    """Support rows of L listed in any earlier selection of patch `name` in `out`
+    (<name>.voxels.txt, <name>.<tag>.voxels.txt)."""
+    index = {tuple(v): i for i, v in enumerate(L.support)}
+    rows = []
+    for f in sorted(os.listdir(out)):
+        if f.startswith(name + ".") and f.endswith(".voxels.txt"):
+            vox = np.loadtxt(os.path.join(out, f), dtype=np.int64, ndmin=2)
+            rows += [index[tuple(v)] for v in vox if tuple(v) in index]
+    return np.array(sorted(set(rows)), dtype=np.int64)
 
 
 def generator_args(source: str) -> List[str]:
@@ -142,7 +160,7 @@ def cmd_score(a) -> int:
     preds: Dict[str, List[np.ndarray]] = {m: [] for m in a.models}
     stood = failed = tried = unplaced = 0
     for ppath in a.physics:
-        name = os.path.splitext(os.path.basename(ppath))[0].replace("_physics", "")
+        name = os.path.splitext(os.path.basename(ppath))[0].split("_physics")[0]
         if name not in kin:
             print(f"physics: no kinematic file for {ppath}", file=sys.stderr)
             return 2
@@ -195,6 +213,8 @@ def main(argv=None) -> int:
     s.add_argument("--generator-args", default="--min-objects 300 --max-objects 1000",
                    help="further voxtrav-sim terrain arguments the patches were generated with")
     s.add_argument("--out", required=True)
+    s.add_argument("--tag", help="a further selection: skips voxels of the earlier ones in --out and "
+                                 "writes <patch>.<tag>.voxels.txt and plan.<tag>.json (patches <patch>_physics_<tag>)")
     r = sub.add_parser("score")
     r.add_argument("--kinematic", nargs="+", required=True)
     r.add_argument("--physics", nargs="+", required=True)

@@ -37,6 +37,18 @@ def test_selection_is_stratified_inside_and_deterministic(kinematic):
     assert (L.support[a, 0] >= 40).all() and (L.support[a, 0] < X - 40).all()
 
 
+def test_a_tagged_selection_draws_new_voxels_only(kinematic, tmp_path):
+    out = str(tmp_path)
+    common = ["select", "--labels", kinematic, "--per-patch", "20", "--out", out]
+    assert physics.main(common) == 0
+    assert physics.main(common + ["--tag", "b", "--seed", "17"]) == 0
+    first = {tuple(v) for v in np.loadtxt(os.path.join(out, "val_21.voxels.txt"), dtype=np.int64, ndmin=2)}
+    more = {tuple(v) for v in np.loadtxt(os.path.join(out, "val_21.b.voxels.txt"), dtype=np.int64, ndmin=2)}
+    assert first and more and not first & more, "the same seed would redraw the first selection"
+    plan = json.load(open(os.path.join(out, "plan.b.json")))
+    assert plan[0]["name"] == "val_21_physics_b" and plan[0]["args"][-1].endswith("val_21.b.voxels.txt")
+
+
 def test_physics_labels_and_score(kinematic, tmp_path):
     out = tmp_path / "phys"
     assert physics.main(["select", "--labels", kinematic, "--per-patch", "8", "--headings", "4", "--trials", "1",
