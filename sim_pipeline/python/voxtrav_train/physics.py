@@ -185,7 +185,12 @@ def cmd_score(a) -> int:
               "poses_stood": stood, "stand_failed": failed, "poses_placed": tried,
               "kinematic_vs_physics_rmse": rmse(c["kinematic"], c["physics"]),
               "kinematic_vs_physics_folded_rmse": rmse(c["kinematic"], c["folded"]),
-              "physics_c1_mean": float(np.nanmean(c["physics"])), "models": {}, "strata": list(STRATA)}
+              "physics_c1_mean": float(np.nanmean(c["physics"])), "models": {}, "strata": list(STRATA),
+              "voxels_per_stratum": [int(((c["stratum"] == s) & ~np.isnan(c["physics"])).sum())
+                                     for s in range(len(STRATA) - 1)],
+              "kinematic_vs_physics_rmse_per_stratum": [rmse(c["kinematic"][c["stratum"] == s],
+                                                             c["physics"][c["stratum"] == s])
+                                                        for s in range(len(STRATA) - 1)]}
     for m, v in preds.items():
         p = np.concatenate(v)
         per = [rmse(p[c["stratum"] == s], c["physics"][c["stratum"] == s]) for s in range(len(STRATA) - 1)]
