@@ -1,6 +1,8 @@
 # voxtrav: real-time, policy-guided traversability for legged robots.
-# One library target per top-level folder; data flows ddsidl -> runtime -> (kernels, weights_format),
-# and the offline sim_pipeline builds on all of them.
+# One library target per top-level folder (interop/ has two: the OctoMap file format, and its
+# conversion to the runtime's map); data flows ddsidl -> runtime -> (kernels, weights_format),
+# interop converts other tools' files to and from the runtime's map off the robot, and the offline
+# sim_pipeline builds on all of them.
 cmake_minimum_required(VERSION 3.16)
 project(voxtrav VERSION 0.1.0 DESCRIPTION "Real-time traversability runtime for legged robots"
         LANGUAGES C CXX)
@@ -46,6 +48,7 @@ add_subdirectory(ddsidl)
 add_subdirectory(kernels)
 add_subdirectory(weights_format)
 add_subdirectory(runtime)
+add_subdirectory(interop)
 add_subdirectory(client)
 add_subdirectory(planner)
 add_subdirectory(sim_pipeline)

@@ -5,6 +5,8 @@
 #   src/pipeline  the daemon's stages; config_yaml.cpp parses its YAML configuration (yaml-cpp,
 #              private)
 #   src/input/robot_model.cpp  the robot URDF (urdfdom, private): sensor extrinsics, self filter
+# No liboctomap: OctoMap interop is voxtrav::octomap_interop (interop/), which the daemon does not
+# link (checked by tests/runtime/tools).
 file(GLOB _runtime_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*/*.cpp)
 find_package(yaml-cpp REQUIRED)
 find_package(urdfdom REQUIRED)
@@ -12,7 +14,7 @@ voxtrav_library(runtime ${_runtime_sources})
 target_link_libraries(voxtrav_runtime PUBLIC voxtrav::common voxtrav::ddsidl voxtrav::kernels
                                              voxtrav::weights_format Eigen3::Eigen
                                              spdlog::spdlog Threads::Threads
-                                      PRIVATE octomap yaml-cpp urdfdom::urdfdom_model)
+                                      PRIVATE yaml-cpp urdfdom::urdfdom_model)
 # The shipped DDS profile, found by the tools in the build tree and after installation.
 target_compile_definitions(voxtrav_runtime PRIVATE
   VOXTRAV_BUILD_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config"

@@ -11,6 +11,8 @@
 #include <istream>
 #include <thread>
 
+#include "voxtrav/interop/octomap_format.hpp"
+
 namespace voxtrav::sim::labels {
 namespace {
 
@@ -286,32 +288,19 @@ Status LoadMeshTriangles(const std::string& path, const Eigen::Isometry3d& T_wor
 
 namespace {
 
-// Reads one node's two child-mask bytes, then its inner children depth first (OcTree format:
-// per child 2 bits, 01 occupied leaf, 10 free leaf, 11 inner node, 00 none).
-Status ReadOctoNode(std::istream& in, const Eigen::Vector3d& centre, double half, int depth,
-                    std::vector<OctoLeaf>* out) {
-  char bytes[2];
-  if (!in.read(bytes, 2)) return Status::Error(StatusCode::kCorrupt, "octomap: truncated tree data");
-  if (depth >= 16) return Status::Error(StatusCode::kCorrupt, "octomap: tree deeper than 16 levels");
-  const unsigned masks[2] = {static_cast<unsigned char>(bytes[0]), static_cast<unsigned char>(bytes[1])};
-  int kind[8];
-  for (int i = 0; i < 8; ++i) {
-    const unsigned m = masks[i / 4];
-    const int j = i % 4;
-    const bool b0 = (m >> (2 * j)) & 1u, b1 = (m >> (2 * j + 1)) & 1u;
-    kind[i] = b0 && b1 ? 3 : (!b0 && b1 ? 1 : (b0 && !b1 ? 2 : 0));
+// The cube of a leaf, its centre summed level by level from the root (centred on the origin, half
+// edge 2^15 res) as a recursive descent would: child centre = parent centre +- half the parent's half.
+OctoLeaf LeafCube(const interop::OctomapLeaf& leaf, double res) {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  double half = 32768.0 * res;
+  for (int d = 1; d <= leaf.depth; ++d) {
+    const double q = 0.5 * half;
+    for (int a = 0; a < 3; ++a) {
+      centre[a] += ((leaf.key[a] >> (interop::kOcTreeDepth - d)) & 1u) ? q : -q;
+    }
+    half = q;
   }
-  const double q = 0.5 * half;
-  for (int i = 0; i < 8; ++i) {
-    const Eigen::Vector3d c = centre + Eigen::Vector3d((i & 1) ? q : -q, (i & 2) ? q : -q, (i & 4) ? q : -q);
-    if (kind[i] == 1) out->push_back({c, q});
-  }
-  for (int i = 0; i < 8; ++i) {
-    if (kind[i] != 3) continue;
-    const Eigen::Vector3d c = centre + Eigen::Vector3d((i & 1) ? q : -q, (i & 2) ? q : -q, (i & 4) ? q : -q);
-    VOXTRAV_RETURN_IF_ERROR(ReadOctoNode(in, c, q, depth + 1, out));
-  }
-  return Status::Ok();
+  return OctoLeaf{centre, half};
 }
 
 }  // namespace
@@ -323,33 +312,27 @@ Status ReadOctomapBinary(const std::string& path, std::vector<OctoLeaf>* occupie
 }
 
 Status ReadOctomapBinary(std::istream& in, std::vector<OctoLeaf>* occupied, double* resolution, std::string_view name) {
-  std::string line;
-  if (!std::getline(in, line) || line.rfind("# Octomap OcTree binary file", 0) != 0) {
-    return Status::Error(StatusCode::kCorrupt, "{}: not an OctoMap binary file", name);
+  // The whole stream (memory grows with the input only), checked by the validator the runtime
+  // map's importer uses (voxtrav::octomap_format): header, then every tree record, iteratively.
+  std::string bytes;
+  char chunk[4096];
+  while (in.read(chunk, sizeof(chunk)) || in.gcount() > 0) {
+    bytes.append(chunk, static_cast<std::size_t>(in.gcount()));
   }
-  std::string id;
-  double res = 0.0;
-  bool data = false;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    if (line.rfind("id ", 0) == 0) id = line.substr(3);
-    if (line.rfind("res ", 0) == 0) {
-      char* end = nullptr;
-      res = std::strtod(line.c_str() + 4, &end);
-      if (end == line.c_str() + 4) res = 0.0;
-    }
-    if (line == "data") {
-      data = true;
-      break;
-    }
+  interop::OctomapLimits limits;
+  limits.require_size = false;  // hand-made trees may omit it; when present it must match
+  interop::OctomapHeader header;
+  interop::OctomapTreeSummary summary;
+  VOXTRAV_RETURN_IF_ERROR(interop::ValidateOctomap(bytes, limits, &header, &summary).WithContext(name));
+  if (header.encoding != interop::OctomapEncoding::kBinary) {
+    return Status::Error(StatusCode::kCorrupt, "{}: not an OctoMap binary file (an .ot full tree)", name);
   }
-  if (!data || !(res > 0.0 && res <= 1000.0)) {
-    return Status::Error(StatusCode::kCorrupt, "{}: header without data or with res outside (0, 1000] m", name);
-  }
-  if (id != "OcTree") return Status::Error(StatusCode::kUnsupported, "{}: tree type '{}' (only OcTree)", name, id);
   std::vector<OctoLeaf> leaves;
-  // Root: depth 0, centred on the origin, half edge 2^15 leaves.
-  VOXTRAV_RETURN_IF_ERROR(ReadOctoNode(in, Eigen::Vector3d::Zero(), 32768.0 * res, 0, &leaves).WithContext(name));
+  leaves.reserve(static_cast<std::size_t>(summary.occupied_leaves));  // no allocation in the walk
+  const double res = header.resolution_m;
+  VOXTRAV_RETURN_IF_ERROR(interop::WalkOctomapTree(bytes, header, nullptr, [&](const interop::OctomapLeaf& l) {
+                            if (l.occupied) leaves.push_back(LeafCube(l, res));
+                          }).WithContext(name));
   *occupied = std::move(leaves);
   *resolution = res;
   return Status::Ok();

@@ -1,7 +1,9 @@
 # Tests of runtime/src/map: voxel traversal, the integration phases' work distribution, scan
-# integration (against a reference, OctoMap and simulated scenarios), window extraction and OctoMap
-# interop. Every gtest suite name starts with "Map". The tests have the label "map", except the
-# long memory test, labelled "soak" (excluded from scripts/test; run it with ctest -L soak).
+# integration (against a reference, OctoMap and simulated scenarios), window extraction and, in
+# octomap_test.cpp, OctoMap interop (voxtrav::octomap_interop, interop/; its validation and fuzzer
+# are in tests/interop). Every gtest suite name starts with "Map". The tests have the label "map",
+# except the long memory test, labelled "soak" (excluded from scripts/test; run it with ctest -L
+# soak).
 set(_octomap_data ${PROJECT_SOURCE_DIR}/data/octomap)
 
 voxtrav_add_test(runtime_map_traversal_test SOURCES traversal_test.cpp
@@ -13,7 +15,7 @@ target_include_directories(runtime_map_work_parts_test PRIVATE
 voxtrav_add_test(runtime_map_integration_test SOURCES integration_test.cpp
                  LIBS voxtrav::runtime voxtrav::sim_pipeline LABELS map)
 voxtrav_add_test(runtime_map_octomap_test SOURCES octomap_test.cpp
-                 LIBS voxtrav::runtime voxtrav::sim_pipeline octomap LABELS map)
+                 LIBS voxtrav::octomap_interop voxtrav::sim_pipeline octomap LABELS map)
 target_compile_definitions(runtime_map_octomap_test PRIVATE
                            VOXTRAV_OCTOMAP_DATA_DIR="${_octomap_data}")
 voxtrav_add_test(runtime_map_scenario_test SOURCES scenario_test.cpp

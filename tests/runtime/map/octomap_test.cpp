@@ -1,5 +1,6 @@
 // Against OctoMap: the same rays into OccupancyMap and OcTree::insertPointCloud give the same
-// occupied voxels (demo scene and the real spherical scan); .bt import and export.
+// occupied voxels (demo scene and the real spherical scan); .bt import and export
+// (voxtrav::octomap_interop).
 #include <gtest/gtest.h>
 #include <octomap/OcTree.h>
 #include <unistd.h>
@@ -15,8 +16,8 @@
 #include <vector>
 
 #include "map_test_util.hpp"
+#include "voxtrav/interop/octomap_interop.hpp"
 #include "voxtrav/runtime/map/occupancy_map.hpp"
-#include "voxtrav/runtime/map/octomap_interop.hpp"
 #include "voxtrav/runtime/map/window.hpp"
 #include "voxtrav/sim/demo_scene.hpp"
 #include "voxtrav/sim/lidar.hpp"
@@ -29,6 +30,11 @@
 namespace voxtrav::map {
 namespace {
 
+using interop::ExportOctomapBt;
+using interop::GraphScan;
+using interop::ImportOctomap;
+using interop::ImportStats;
+using interop::ReadScanGraph;
 using test::KeyTuple;
 
 constexpr std::int32_t kOff = 32768;

@@ -208,12 +208,13 @@ TEST(sim_pipeline_labels_voxelize, OctomapBinaryTree) {
   // A hand-made OcTree (format of OcTree::writeBinary): from the root down the first key of the
   // upper half (key 32768 on every axis) to the last level, where leaves 0 and 3 are occupied and
   // leaf 1 is free. By the key convention leaf key k lies at (k - 32768 + 0.5) * res.
+  // size: 19 nodes (the root, 15 inner nodes, 3 leaves) in 16 records; the reader checks it.
   const double res = 0.08;
   const std::string path = voxtrav::test::TempPath("labels_tree.bt");
   {
     std::FILE* f = std::fopen(path.c_str(), "wb");
     ASSERT_NE(f, nullptr);
-    std::fprintf(f, "# Octomap OcTree binary file\n# a comment\nid OcTree\nsize 16\nres %g\ndata\n", res);
+    std::fprintf(f, "# Octomap OcTree binary file\n# a comment\nid OcTree\nsize 19\nres %g\ndata\n", res);
     const unsigned char root[2] = {0x00, 0xC0};   // child 7: inner
     std::fwrite(root, 1, 2, f);
     for (int d = 1; d < 15; ++d) {

@@ -78,10 +78,14 @@ Status LoadMeshTriangles(const std::string& path, const Eigen::Isometry3d& T_wor
 // OctoMap binary tree (.bt, "id OcTree", written by OcTree::writeBinary): the occupied leaves
 // as axis-aligned cubes (centre, half edge), read without liboctomap. The tree has depth 16 and
 // is centred on the origin (leaf key k lies at (k - 32768 + 0.5) * res); pruned leaves above the
-// last level are larger cubes. Fails with kNotFound / kCorrupt / kUnsupported (other tree ids).
-// The stream overload parses any bytes (the header lines, then the tree data); a malformed stream
-// is refused with kCorrupt naming `name` (res must be finite in (0, 1000] m, the tree at most 16
-// levels deep and complete). Memory grows with the input only: at most 8 leaves per 2 bytes.
+// last level are larger cubes (a root without children is one occupied cube of half 2^15 res, as
+// liboctomap reads it). Fails with kNotFound / kCorrupt / kUnsupported (other tree ids).
+// The stream overload parses any bytes (the header lines, then the tree data) with the validator
+// of voxtrav::octomap_format (interop/octomap_format.hpp, the one ImportOctomap uses, under its
+// default limits except that `size` may be absent); a malformed stream is refused with kCorrupt
+// naming `name` and the byte offset (res must be finite in [1 mm, 10 m], the tree at most 16
+// levels deep, complete, with no empty inner node, and of the header's size when it has one).
+// Memory grows with the input only: the bytes, then at most 8 leaves per 2 bytes.
 struct OctoLeaf {
   Eigen::Vector3d centre;
   double half = 0.0;
