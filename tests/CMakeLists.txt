@@ -7,6 +7,19 @@ add_library(voxtrav_test_support STATIC support/alloc_counter.cpp support/temp_p
 target_include_directories(voxtrav_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 voxtrav_project_flags(voxtrav_test_support)
 
+# The whole-process allocation counter (support/alloc_interposer.cpp, loaded with LD_PRELOAD by
+# the multi-process tests) and voxtrav-alloc-probe, its known allocation pattern. Not in sanitizer
+# or fuzz builds (those replace malloc themselves).
+if(VOXTRAV_SANITIZE STREQUAL "" AND NOT VOXTRAV_FUZZ)
+  add_library(voxtrav_alloc_interposer SHARED support/alloc_interposer.cpp)
+  target_link_libraries(voxtrav_alloc_interposer PRIVATE ${CMAKE_DL_LIBS})
+  set_target_properties(voxtrav_alloc_interposer PROPERTIES CXX_VISIBILITY_PRESET hidden)
+  voxtrav_project_flags(voxtrav_alloc_interposer)
+  add_executable(voxtrav-alloc-probe support/alloc_interposer_probe.cpp)
+  target_link_libraries(voxtrav-alloc-probe PRIVATE fastcdr Threads::Threads)
+  voxtrav_project_flags(voxtrav-alloc-probe)
+endif()
+
 # voxtrav_add_test(<name> SOURCES ... [LIBS ...] [LABELS ...] [TIMEOUT s])
 function(voxtrav_add_test name)
   cmake_parse_arguments(T "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})

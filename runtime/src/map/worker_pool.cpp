@@ -1,11 +1,13 @@
 #include "worker_pool.hpp"
 
 #include <linux/futex.h>
+#include <pthread.h>
 #include <sys/syscall.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <climits>
+#include <cstdio>
 #include <exception>
 
 #if defined(__x86_64__) || defined(__i386__)
@@ -107,6 +109,11 @@ void WorkerPool::Run(Job job, void* ctx) noexcept {
 }
 
 void WorkerPool::WorkerLoop(int index, std::uint32_t seen) noexcept {
+  // Named like the pipeline's threads (vt-*), so tools and the whole-process allocation test
+  // (tests/runtime/pipeline/daemon_no_alloc_test.sh) tell it from Fast DDS's threads.
+  char name[16];
+  std::snprintf(name, sizeof(name), "vt-map-w%d", index);
+  pthread_setname_np(pthread_self(), name);
   std::uint32_t last_joined = seen;
   for (;;) {
     std::uint32_t now = generation_.load(std::memory_order_acquire);

@@ -3,10 +3,13 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
+#include <cstring>
 
 #include "diagnostic_msgs/msg/DiagnosticArrayPubSubTypes.h"
+#include "diagnostics_writer.hpp"
 #include "nav_msgs/msg/OdometryPubSubTypes.h"
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "tf2_msgs/msg/TFMessagePubSubTypes.h"
@@ -350,7 +353,7 @@ Status Pipeline::Start() {
     m.windows.Release();
   });
 
-  // --- diagnostics: 1 Hz DiagnosticArray + log line (allocates, on its own thread) -----------------
+  // --- diagnostics: DiagnosticArray + log line each period (allocation-free after its set-up) -------
   m.diag_thread = std::thread([self, &m] {
     pthread_setname_np(pthread_self(), "vt-diag");
     const PipelineConfig& cfg = self->config_;
@@ -364,7 +367,28 @@ Status Pipeline::Start() {
     const std::int64_t started_ns = MonotonicNs();
     auto last_t = std::chrono::steady_clock::now();
     const auto period_ns = static_cast<std::int64_t>(cfg.diagnostics_period_s * 1e9);
-    diagnostic_msgs::msg::DiagnosticArray array;
+    // Set-up (allocates): every pair, key, value and the message, sized for this configuration;
+    // the periods below reuse them (DiagnosticsWriter) and format the log lines in `line`.
+    DiagnosticsWriter diag;
+    std::vector<char> line;
+    {
+      std::size_t longest_name = 0, longest_reason = 0;
+      for (const SensorConfig& s : cfg.sensors) longest_name = std::max(longest_name, s.name.size());
+      for (std::size_t r = 0; r < input::kRejectReasonCount; ++r) {
+        longest_reason = std::max(
+            longest_reason, std::strlen(input::RejectReasonName(static_cast<input::RejectReason>(r))));
+      }
+      DiagnosticsWriter::Limits limits;
+      limits.values = 96 + cfg.sensors.size() * (6 + input::kRejectReasonCount);
+      limits.key_bytes = 64 + longest_name + longest_reason;
+      limits.value_bytes = 64 + std::max({model.path.size(), model.provenance.size(),
+                                          model.mode.size(), model.output_meaning.size(),
+                                          cfg.native_risk_topic.size(), std::strlen(variant)});
+      limits.message_bytes = 1024 + cfg.pose_topic.size() +
+                             cfg.sensors.size() * (128 + 3 * longest_name);
+      diag.Plan(limits, "voxtrav: pipeline", "voxtrav");
+      line.resize(limits.message_bytes + 512);
+    }
     while (m.running.load(std::memory_order_acquire)) {
       WaitNs(&m.diag_sem, period_ns);
       if (!m.running.load(std::memory_order_acquire)) break;
@@ -375,159 +399,159 @@ Status Pipeline::Start() {
       const double rate = dt > 0 ? static_cast<double>(maps - last_maps) / dt : 0.0;
       last_maps = maps;
 
-      std::vector<diagnostic_msgs::msg::KeyValue> values;
-      auto kv = [&values](std::string key, std::string value) {
-        diagnostic_msgs::msg::KeyValue v;
-        v.key(std::move(key));
-        v.value(std::move(value));
-        values.push_back(std::move(v));
-      };
-      kv("risk_rate_hz", fmt::format("{:.2f}", rate));
-      kv("risk_maps", std::to_string(maps));
+      diag.Begin();
+      auto kv = [&diag](std::string_view key, std::string_view value) { diag.Add(key, value); };
+      auto kvu = [&diag](std::string_view key, std::uint64_t value) { diag.AddF(key, "{}", value); };
+      diag.AddF("risk_rate_hz", "{:.2f}", rate);
+      kvu("risk_maps", maps);
       std::array<LatencyHistogram::Summary, kStages> lat{};
       for (std::size_t i = 0; i < kStages; ++i) {
         lat[i] = m.latency[i].Take(true);
         const char* name = StageName(static_cast<Stage>(i));
-        kv(fmt::format("{}_ms_p50", name), fmt::format("{:.3f}", lat[i].p50_ms));
-        kv(fmt::format("{}_ms_p99", name), fmt::format("{:.3f}", lat[i].p99_ms));
-        kv(fmt::format("{}_ms_max", name), fmt::format("{:.3f}", lat[i].max_ms));
+        diag.AddF(diag.KeyF("{}_ms_p50", name), "{:.3f}", lat[i].p50_ms);
+        diag.AddF(diag.KeyF("{}_ms_p99", name), "{:.3f}", lat[i].p99_ms);
+        diag.AddF(diag.KeyF("{}_ms_max", name), "{:.3f}", lat[i].max_ms);
       }
       std::uint64_t dropped = 0, rejected = 0;
       for (std::size_t s = 0; s < as.sensor_count(); ++s) {
         const std::string& n = cfg.sensors[s].name;
         const auto& sub = *m.cloud_subs[s];
-        kv("clouds_" + n, std::to_string(as.counters().clouds[s].load()));
-        kv("dropped_clouds_" + n, std::to_string(sub.dropped()));
-        kv("undecodable_" + n, std::to_string(sub.undecodable()));
+        kvu(diag.KeyF("clouds_{}", n), as.counters().clouds[s].load());
+        kvu(diag.KeyF("dropped_clouds_{}", n), sub.dropped());
+        kvu(diag.KeyF("undecodable_{}", n), sub.undecodable());
         dropped += sub.dropped();
         const input::CloudDecoderCounters& dc = as.decoder(s).counters();
         for (std::size_t r = 0; r < input::kRejectReasonCount; ++r) {
           const std::uint64_t c = dc.Rejected(static_cast<input::RejectReason>(r));
           if (c == 0) continue;
           rejected += c;
-          kv(fmt::format("rejected_{}_{}", n, input::RejectReasonName(static_cast<input::RejectReason>(r))),
-             std::to_string(c));
+          kvu(diag.KeyF("rejected_{}_{}", n, input::RejectReasonName(static_cast<input::RejectReason>(r))),
+              c);
         }
         const std::uint64_t fm = as.counters().frame_mismatch[s].load();
         if (fm != 0) {
           rejected += fm;
-          kv("rejected_" + n + "_frame_mismatch", std::to_string(fm));
+          kvu(diag.KeyF("rejected_{}_frame_mismatch", n), fm);
         }
       }
       const std::uint64_t pose_dropped = m.odom_sub ? m.odom_sub->dropped() : m.tf_sub->dropped();
       dropped += pose_dropped + ctr.scans_dropped.load() + ctr.windows_skipped.load();
       const std::uint64_t pose_undecodable =
           m.odom_sub ? m.odom_sub->undecodable() : m.tf_sub->undecodable();
-      kv("dropped_poses", std::to_string(pose_dropped));
-      kv("undecodable_poses", std::to_string(pose_undecodable));
-      kv("dropped_scans", std::to_string(ctr.scans_dropped.load()));
-      kv("skipped_windows", std::to_string(ctr.windows_skipped.load()));
-      kv("poses_received", std::to_string(ctr.pose_received.load()));
-      kv("rejected_poses", std::to_string(ctr.pose_rejected.load()));
-      kv("sweeps", std::to_string(as.counters().sweeps.load()));
-      kv("incomplete_sweeps", std::to_string(as.counters().incomplete_sweeps.load()));
-      kv("empty_sweeps", std::to_string(as.counters().empty_sweeps.load()));
-      kv("points_kept", std::to_string(as.counters().points_kept.load()));
-      kv("points_dropped_no_pose", std::to_string(as.counters().points_no_pose.load()));
-      kv("points_dropped_too_close", std::to_string(as.counters().points_too_close.load()));
-      kv("points_dropped_self_filtered", std::to_string(as.counters().points_self_filtered.load()));
-      kv("points_dropped_pose_gap_queries",
-         std::to_string(m.poses.counters().query_in_gap.load(std::memory_order_relaxed)));
-      kv("pose_clock_jumps", std::to_string(ctr.pose_clock_jumps.load()));
-      kv("map_errors", std::to_string(ctr.map_errors.load()));
-      kv("inference_errors", std::to_string(ctr.inference_errors.load()));
+      kvu("dropped_poses", pose_dropped);
+      kvu("undecodable_poses", pose_undecodable);
+      kvu("dropped_scans", ctr.scans_dropped.load());
+      kvu("skipped_windows", ctr.windows_skipped.load());
+      kvu("poses_received", ctr.pose_received.load());
+      kvu("rejected_poses", ctr.pose_rejected.load());
+      kvu("sweeps", as.counters().sweeps.load());
+      kvu("incomplete_sweeps", as.counters().incomplete_sweeps.load());
+      kvu("empty_sweeps", as.counters().empty_sweeps.load());
+      kvu("points_kept", as.counters().points_kept.load());
+      kvu("points_dropped_no_pose", as.counters().points_no_pose.load());
+      kvu("points_dropped_too_close", as.counters().points_too_close.load());
+      kvu("points_dropped_self_filtered", as.counters().points_self_filtered.load());
+      kvu("points_dropped_pose_gap_queries",
+          m.poses.counters().query_in_gap.load(std::memory_order_relaxed));
+      kvu("pose_clock_jumps", ctr.pose_clock_jumps.load());
+      kvu("map_errors", ctr.map_errors.load());
+      kvu("inference_errors", ctr.inference_errors.load());
       const std::uint64_t used = ctr.map_bricks_used.load();
       const std::size_t cap = self->map_stage_.map().brick_capacity();
-      kv("map_bricks_used", std::to_string(used));
-      kv("map_bricks_capacity", std::to_string(cap));
-      kv("map_fill_percent", fmt::format("{:.1f}", cap ? 100.0 * static_cast<double>(used) / cap : 0.0));
-      kv("map_bricks_evicted", std::to_string(ctr.map_bricks_evicted.load()));
-      kv("map_bricks_dropped", std::to_string(ctr.map_bricks_dropped.load()));
-      kv("window_voxels", std::to_string(ctr.last_window_voxels.load()));
-      kv("output_voxels", std::to_string(ctr.last_output_voxels.load()));
+      kvu("map_bricks_used", used);
+      kvu("map_bricks_capacity", cap);
+      diag.AddF("map_fill_percent", "{:.1f}", cap ? 100.0 * static_cast<double>(used) / cap : 0.0);
+      kvu("map_bricks_evicted", ctr.map_bricks_evicted.load());
+      kvu("map_bricks_dropped", ctr.map_bricks_dropped.load());
+      kvu("window_voxels", ctr.last_window_voxels.load());
+      kvu("output_voxels", ctr.last_output_voxels.load());
       kv("fusion", cfg.fusion.enabled ? "on" : "off");
-      kv("fusion_overflow_voxels", std::to_string(ctr.fusion_overflow.load()));
+      kvu("fusion_overflow_voxels", ctr.fusion_overflow.load());
       kv("islands", cfg.islands.enabled ? "on" : "off");
-      kv("islands_removed_voxels", std::to_string(ctr.last_removed.load()));
-      kv("islands_removed_total", std::to_string(ctr.islands_removed.load()));
-      kv("islands_no_seed_frames", std::to_string(ctr.islands_no_seed.load()));
-      kv("native_risk_map", cfg.native_risk_topic.empty() ? "off" : cfg.native_risk_topic);
-      kv("native_risk_map_skipped", std::to_string(ctr.native_skipped.load()));
-      kv("write_failures", std::to_string(ctr.write_failures.load()));
+      kvu("islands_removed_voxels", ctr.last_removed.load());
+      kvu("islands_removed_total", ctr.islands_removed.load());
+      kvu("islands_no_seed_frames", ctr.islands_no_seed.load());
+      kv("native_risk_map", cfg.native_risk_topic.empty() ? std::string_view("off")
+                                                          : std::string_view(cfg.native_risk_topic));
+      kvu("native_risk_map_skipped", ctr.native_skipped.load());
+      kvu("write_failures", ctr.write_failures.load());
       kv("kernel_variant", variant);
       kv("model_path", model.path);
       kv("model_mode", model.mode);
-      kv("model_output", fmt::format("{} x{}", model.output_meaning, model.output_channels));
-      kv("model_file_bytes", std::to_string(model.file_size));
+      diag.AddF("model_output", "{} x{}", model.output_meaning, model.output_channels);
+      kvu("model_file_bytes", model.file_size);
       kv("model_provenance", model.provenance);
 
       // Problems, worst first; each also has its key above. An input is silent when nothing
       // arrived for kSilentAfterS (or ever, once the daemon has run that long).
-      std::vector<std::string> problems;
+      if (rate == 0.0) diag.AddProblem("no risk map in the last period");
       const std::int64_t mono = MonotonicNs();
       auto silent_for = [&](std::int64_t last_ns) {
         const std::int64_t since = last_ns != 0 ? last_ns : started_ns;
         return static_cast<double>(mono - since) * 1e-9;
       };
       const double pose_silent = silent_for(ctr.last_pose_ns.load());
-      kv("pose_silent_s", fmt::format("{:.2f}", pose_silent));
-      if (pose_silent > kSilentAfterS) problems.push_back(fmt::format("poses silent for {:.1f} s", pose_silent));
+      diag.AddF("pose_silent_s", "{:.2f}", pose_silent);
+      if (pose_silent > kSilentAfterS) diag.AddProblemF("poses silent for {:.1f} s", pose_silent);
       for (std::size_t s = 0; s < as.sensor_count(); ++s) {
         const double silent = silent_for(ctr.last_cloud_ns[s].load());
-        kv("silent_s_" + cfg.sensors[s].name, fmt::format("{:.2f}", silent));
+        diag.AddF(diag.KeyF("silent_s_{}", cfg.sensors[s].name), "{:.2f}", silent);
         if (silent > kSilentAfterS) {
-          problems.push_back(fmt::format("sensor '{}' silent for {:.1f} s", cfg.sensors[s].name, silent));
+          diag.AddProblemF("sensor '{}' silent for {:.1f} s", cfg.sensors[s].name, silent);
         }
       }
       const std::uint64_t jumps = ctr.pose_clock_jumps.load();
-      if (jumps != last_jumps) problems.push_back("pose clock jumped back: history cleared");
+      if (jumps != last_jumps) diag.AddProblem("pose clock jumped back: history cleared");
       last_jumps = jumps;
       if (rejected != last_rejected) {
-        problems.push_back(fmt::format("{} clouds rejected", rejected - last_rejected));
+        diag.AddProblemF("{} clouds rejected", rejected - last_rejected);
       }
       last_rejected = rejected;
       // Samples no generated type could decode (malformed CDR from some participant), per input.
       for (std::size_t s = 0; s < m.cloud_subs.size(); ++s) {
         const std::uint64_t u = m.cloud_subs[s]->undecodable();
         if (u != last_undecodable[s]) {
-          problems.push_back(fmt::format("{} undecodable samples from sensor '{}' (undecodable_{})",
-                                         u - last_undecodable[s], cfg.sensors[s].name,
-                                         cfg.sensors[s].name));
+          diag.AddProblemF("{} undecodable samples from sensor '{}' (undecodable_{})",
+                           u - last_undecodable[s], cfg.sensors[s].name, cfg.sensors[s].name);
         }
         last_undecodable[s] = u;
       }
       if (pose_undecodable != last_pose_undecodable) {
-        problems.push_back(fmt::format("{} undecodable pose samples on {} (undecodable_poses)",
-                                       pose_undecodable - last_pose_undecodable, cfg.pose_topic));
+        diag.AddProblemF("{} undecodable pose samples on {} (undecodable_poses)",
+                         pose_undecodable - last_pose_undecodable, cfg.pose_topic);
       }
       last_pose_undecodable = pose_undecodable;
-      if (rate == 0.0) problems.insert(problems.begin(), "no risk map in the last period");
-      std::string message = problems.empty()
-                                ? fmt::format("{:.1f} Hz, end-to-end p99 {:.1f} ms", rate,
-                                              lat[static_cast<std::size_t>(Stage::kEndToEnd)].p99_ms)
-                                : problems.front();
-      for (std::size_t i = 1; i < problems.size(); ++i) message += "; " + problems[i];
-      diagnostic_msgs::msg::DiagnosticStatus status;
-      status.level(problems.empty() ? diagnostic_msgs::msg::DiagnosticStatus_Constants::OK
-                                    : diagnostic_msgs::msg::DiagnosticStatus_Constants::WARN);
-      status.name("voxtrav: pipeline");
-      status.hardware_id("voxtrav");
-      status.message(message);
-      status.values(std::move(values));
-      const std::int64_t wall = WallClockNs();  // the header stamp: wall clock, like every ROS stamp
-      array.header().stamp().sec(static_cast<std::int32_t>(wall / 1000000000));
-      array.header().stamp().nanosec(static_cast<std::uint32_t>(wall % 1000000000));
-      array.status({status});
-      m.diag_pub->Write(array);
+      const bool ok = diag.problems() == 0;
+      if (ok) {
+        diag.SetMessageF("{:.1f} Hz, end-to-end p99 {:.1f} ms", rate,
+                         lat[static_cast<std::size_t>(Stage::kEndToEnd)].p99_ms);
+      }
+      // The header stamp: wall clock, like every ROS stamp.
+      m.diag_pub->Write(diag.Finish(ok ? diagnostic_msgs::msg::DiagnosticStatus_Constants::OK
+                                       : diagnostic_msgs::msg::DiagnosticStatus_Constants::WARN,
+                                    WallClockNs()));
+      // Log lines formatted in place and handed to spdlog as text (its sink formats the line with
+      // its prefix into a 250-byte stack buffer: longer lines would allocate there).
+      auto log = [&line](spdlog::level::level_enum level, std::size_t n) {
+        spdlog::default_logger_raw()->log(level,
+                                          spdlog::string_view_t(line.data(), std::min(n, line.size())));
+      };
       const auto& e2e = lat[static_cast<std::size_t>(Stage::kEndToEnd)];
-      if (!problems.empty()) spdlog::warn("voxtrav: {}", message);
-      spdlog::info("voxtrav: {:.1f} Hz risk maps ({} total), end-to-end p50 {:.1f} / p99 {:.1f} ms, "
-                   "inference p50 {:.1f} ms, map p50 {:.1f} ms, window {} -> {} voxels, drops {}, "
-                   "rejected clouds {}, map fill {}/{} bricks",
-                   rate, maps, e2e.p50_ms, e2e.p99_ms,
-                   lat[static_cast<std::size_t>(Stage::kInference)].p50_ms,
-                   lat[static_cast<std::size_t>(Stage::kMap)].p50_ms, ctr.last_window_voxels.load(),
-                   ctr.last_output_voxels.load(), dropped, rejected, used, cap);
+      if (!ok) {
+        log(spdlog::level::warn,
+            fmt::format_to_n(line.data(), line.size(), "voxtrav: {}", diag.message()).size);
+      }
+      log(spdlog::level::info,
+          fmt::format_to_n(line.data(), line.size(),
+                           "voxtrav: {:.1f} Hz risk maps ({} total), end-to-end p50 {:.1f} / p99 "
+                           "{:.1f} ms, inference p50 {:.1f} ms, map p50 {:.1f} ms, window {} -> {} "
+                           "voxels, drops {}, rejected clouds {}, map fill {}/{} bricks",
+                           rate, maps, e2e.p50_ms, e2e.p99_ms,
+                           lat[static_cast<std::size_t>(Stage::kInference)].p50_ms,
+                           lat[static_cast<std::size_t>(Stage::kMap)].p50_ms,
+                           ctr.last_window_voxels.load(), ctr.last_output_voxels.load(), dropped,
+                           rejected, used, cap)
+              .size);
     }
   });
   return Status::Ok();

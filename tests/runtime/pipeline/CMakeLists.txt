@@ -23,6 +23,12 @@ foreach(_v ${_golden_variants})
   set_tests_properties(runtime_pipeline_golden_${_v} PROPERTIES ENVIRONMENT VOXTRAV_KERNELS=${_v}
                        LABELS golden TIMEOUT 300 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 endforeach()
+# The diagnostics' DiagnosticArray built in place (runtime/src/pipeline/diagnostics_writer.hpp):
+# pairs, message and stamp as planned, the pair count changing between periods, no allocation.
+voxtrav_add_test(runtime_pipeline_diagnostics_writer_test SOURCES diagnostics_writer_test.cpp
+                 LIBS voxtrav::runtime)
+target_include_directories(runtime_pipeline_diagnostics_writer_test PRIVATE
+                           ${PROJECT_SOURCE_DIR}/runtime/src/pipeline)
 # The robot URDF in scan assembly: extrinsics from URDF links and the self filter (trunk hits
 # removed and counted, ground kept, no allocation with the filter active).
 voxtrav_add_test(runtime_pipeline_self_filter_test SOURCES self_filter_test.cpp LIBS voxtrav::runtime)
@@ -45,6 +51,28 @@ if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav AND TARGET voxtrav-lidar-sim AND TARGE
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemon_refuses_test.sh $<TARGET_FILE:voxtrav>
                    $<TARGET_FILE:voxtrav-model> ${PROJECT_SOURCE_DIR}/runtime/config/voxtrav.yaml)
   set_tests_properties(runtime_pipeline_daemon_refuses_bad_inputs PROPERTIES TIMEOUT 60)
+endif()
+# Whole-process allocation proof (daemon_no_alloc_test.sh): the daemon with the shipped model under
+# the LD_PRELOAD allocation interposer (tests/support), fed by the simulator and read by three
+# voxtrav-echo processes; no thread allocates outside Fast DDS while armed, and Fast DDS's
+# allocations are printed per thread. First it shows the check fails on voxtrav-alloc-probe's known
+# allocations. CI: >= 200 risk maps at the real 10 Hz (domain 79, about 35 s); soak: >= 1,000 risk
+# maps with the simulator at 20 Hz, twice real time (domain 69, about 70 s; ctest -R
+# runtime_pipeline_daemon_no_alloc_1000). Not when cross-compiling (qemu) or in sanitizer builds
+# (no interposer there).
+if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav AND TARGET voxtrav-lidar-sim AND TARGET voxtrav-echo
+   AND TARGET voxtrav_alloc_interposer AND NOT CMAKE_CROSSCOMPILING)
+  function(_voxtrav_no_alloc_test name domain maps rate timeout)
+    add_test(NAME ${name}
+             COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemon_no_alloc_test.sh
+                     $<TARGET_FILE:voxtrav_alloc_interposer> $<TARGET_FILE:voxtrav-alloc-probe>
+                     $<TARGET_FILE:voxtrav-lidar-sim> $<TARGET_FILE:voxtrav>
+                     $<TARGET_FILE:voxtrav-echo> ${PROJECT_SOURCE_DIR}/models/voxtrav.vxw ${domain}
+                     ${maps} ${rate})
+    set_tests_properties(${name} PROPERTIES TIMEOUT ${timeout} LABELS "${ARGN}")
+  endfunction()
+  _voxtrav_no_alloc_test(runtime_pipeline_daemon_no_alloc 79 200 10 120 dds two_process alloc)
+  _voxtrav_no_alloc_test(runtime_pipeline_daemon_no_alloc_1000 69 1000 20 300 soak alloc)
 endif()
 # The shipped model on the demo scene, three processes: the floor under the table traversable, the
 # tabletop not walkable (domain 72).
