@@ -5,6 +5,7 @@
 //   voxtrav-sim label    (--scene scene.txt | --seed S) --out labels.h5 [--backend mujoco|kinematic]
 //                        [--trials 10] [--threads N] [--shard i/N] [--resume] [--stride k] ...
 //   voxtrav-sim label    (--octomap map.bt | --grid grid.h5) --backend kinematic --out labels.h5 ...
+//   voxtrav-sim label    ... --backend kinematic [--kinematic-limits limits.json] [--limit-sets sets.json]
 //   voxtrav-sim merge    --out patch.h5 shard0.h5 shard1.h5 ...
 //   voxtrav-sim info     labels.h5
 //   voxtrav-sim compare  kinematic.h5 mujoco.h5
@@ -198,6 +199,21 @@ int main(int argc, char** argv) {
   label->add_option("--body-bottom", lc.kinematic.body_bottom, "kinematic: base underside above ground, metres");
   label->add_option("--max-slope", lc.kinematic.max_slope, "kinematic: slope limit, rad");
   label->add_option("--max-drop", lc.kinematic.max_drop, "kinematic: step-down limit, metres");
+  label->add_option("--leg-length", lc.kinematic.leg_length, "kinematic: length of the legs' zone along the heading, metres");
+  label->add_option("--footprint-length", lc.kinematic.footprint_length, "kinematic: length of the body's zone, metres");
+  label->add_option("--footprint-width", lc.kinematic.footprint_width, "kinematic: width of both zones, metres");
+  label->add_option("--limit-randomize", lc.kinematic.randomize,
+                    "kinematic: relative spread of every limit per trial (0.1 = +-10 %)");
+  std::string label_limits, label_limit_sets;
+  label->add_option("--kinematic-limits", label_limits,
+                    "kinematic: JSON object of KinematicLimits fields (e.g. written by voxtrav_train.calibrate); "
+                    "the limit flags above override it")
+      ->check(CLI::ExistingFile);
+  label->add_option("--limit-sets", label_limit_sets,
+                    "kinematic, no --shard / --resume: JSON list of limit objects (fields left out keep the limits "
+                    "above), each evaluated on the same poses and trial seeds; success counts in dataset "
+                    "limit_set_successes [set, voxel, heading, command]")
+      ->check(CLI::ExistingFile);
   bool quiet = false;
   label->add_flag("--quiet", quiet, "no progress output");
 
@@ -337,6 +353,47 @@ int main(int argc, char** argv) {
       if (label->count("--label-seed") == 0) lc.seed = s.seed;
       lc.source = TerrainSource(label_args);
     }
+    if (!label_limits.empty() || !label_limit_sets.empty()) {
+      // --kinematic-limits first, then the explicit flags on top; --limit-sets are relative to that.
+      const vl::KinematicLimits flags = lc.kinematic;
+      auto read = [](const std::string& path, std::string* text) {
+        std::ifstream in(path);
+        std::stringstream ss;
+        ss << in.rdbuf();
+        *text = ss.str();
+        return static_cast<bool>(in);
+      };
+      std::string text;
+      std::vector<vl::KinematicLimits> sets;
+      if (!label_limits.empty()) {
+        if (!read(label_limits, &text)) return Fail(voxtrav::Status::Error(voxtrav::StatusCode::kIoError, "cannot read {}", label_limits), "label");
+        voxtrav::Status st = vl::ParseKinematicLimits(text, vl::KinematicLimits(), "--kinematic-limits " + label_limits, &sets);
+        if (st.ok() && sets.size() != 1) {
+          st = voxtrav::Status::Error(voxtrav::StatusCode::kInvalidArgument, "--kinematic-limits {}: want one object", label_limits);
+        }
+        if (!st.ok()) return Fail(st, "label");
+        lc.kinematic = sets[0];
+        const std::pair<const char*, double vl::KinematicLimits::*> flag_fields[] = {
+            {"--step-up", &vl::KinematicLimits::step_up},           {"--body-height", &vl::KinematicLimits::body_height},
+            {"--body-bottom", &vl::KinematicLimits::body_bottom},   {"--max-slope", &vl::KinematicLimits::max_slope},
+            {"--max-drop", &vl::KinematicLimits::max_drop},         {"--leg-length", &vl::KinematicLimits::leg_length},
+            {"--footprint-length", &vl::KinematicLimits::footprint_length},
+            {"--footprint-width", &vl::KinematicLimits::footprint_width},
+            {"--limit-randomize", &vl::KinematicLimits::randomize}};
+        for (const auto& [flag, field] : flag_fields) {
+          if (label->count(flag) > 0) lc.kinematic.*field = flags.*field;
+        }
+      }
+      if (!label_limit_sets.empty()) {
+        if (lc.backend != vl::Backend::kKinematic || !shard.empty() || lc.resume) {
+          std::fprintf(stderr, "voxtrav-sim label: --limit-sets needs --backend kinematic, no --shard and no --resume\n");
+          return 2;
+        }
+        if (!read(label_limit_sets, &text)) return Fail(voxtrav::Status::Error(voxtrav::StatusCode::kIoError, "cannot read {}", label_limit_sets), "label");
+        const voxtrav::Status st = vl::ParseKinematicLimits(text, lc.kinematic, "--limit-sets " + label_limit_sets, &lc.limit_sets);
+        if (!st.ok()) return Fail(st, "label");
+      }
+    }
     if (!label_voxels.empty()) {
       const voxtrav::Status st = ReadVoxelList(label_voxels, &lc.only_voxels);
       if (!st.ok()) return Fail(st, "label");
@@ -345,7 +402,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "voxtrav-sim label: --shard must be i/N with 0 <= i < N\n");
       return 2;
     }
-    lc.checkpoint_path = label_out + ".ckpt";
+    if (lc.limit_sets.empty()) lc.checkpoint_path = label_out + ".ckpt";  // limit-set results are not checkpointed
     std::signal(SIGINT, OnSignal);
     std::signal(SIGTERM, OnSignal);
     vl::PatchLabels L;

@@ -40,9 +40,92 @@ std::string ConfigJson(const LabelConfig& c) {
   j["kinematic"] = {{"step_up", k.step_up}, {"max_drop", k.max_drop}, {"max_slope", k.max_slope},
                     {"body_height", k.body_height}, {"footprint_length", k.footprint_length},
                     {"footprint_width", k.footprint_width}, {"randomize", k.randomize}};
+  // Fields added later are recorded only when they differ from the defaults, so the configuration
+  // (and the checkpoint fingerprint) of a run with default limits is what it always was.
+  const KinematicLimits d;
+  if (k.body_bottom != d.body_bottom) j["kinematic"]["body_bottom"] = k.body_bottom;
+  if (k.leg_length != d.leg_length) j["kinematic"]["leg_length"] = k.leg_length;
+  if (k.path_step != d.path_step) j["kinematic"]["path_step"] = k.path_step;
+  if (k.path_yaw_step != d.path_yaw_step) j["kinematic"]["path_yaw_step"] = k.path_yaw_step;
+  if (!c.limit_sets.empty()) j["limit_sets"] = c.limit_sets.size();
   j["policy_spec"] = c.policy_spec_path.empty() ? std::string("bundled:anymal_c_flat") : c.policy_spec_path;
   if (!c.source.empty()) j["source"] = c.source;
   return j.dump();
+}
+
+namespace {
+
+// Every field of KinematicLimits, by its JSON name.
+struct LimitField {
+  const char* name;
+  double KinematicLimits::*field;
+};
+constexpr LimitField kLimitFields[] = {
+    {"step_up", &KinematicLimits::step_up},
+    {"max_drop", &KinematicLimits::max_drop},
+    {"max_slope", &KinematicLimits::max_slope},
+    {"body_height", &KinematicLimits::body_height},
+    {"body_bottom", &KinematicLimits::body_bottom},
+    {"leg_length", &KinematicLimits::leg_length},
+    {"footprint_length", &KinematicLimits::footprint_length},
+    {"footprint_width", &KinematicLimits::footprint_width},
+    {"randomize", &KinematicLimits::randomize},
+    {"path_step", &KinematicLimits::path_step},
+    {"path_yaw_step", &KinematicLimits::path_yaw_step},
+};
+
+nlohmann::json LimitsObject(const KinematicLimits& k) {
+  nlohmann::json j = nlohmann::json::object();
+  for (const LimitField& f : kLimitFields) j[f.name] = k.*(f.field);
+  return j;
+}
+
+Status LimitsFromObject(const nlohmann::json& j, const KinematicLimits& base, const std::string& what,
+                        KinematicLimits* out) {
+  if (!j.is_object()) return Status::Error(StatusCode::kInvalidArgument, "{}: want an object of kinematic limits", what);
+  *out = base;
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const LimitField* f = nullptr;
+    for (const LimitField& g : kLimitFields) {
+      if (it.key() == g.name) f = &g;
+    }
+    if (f == nullptr) return Status::Error(StatusCode::kInvalidArgument, "{}: unknown kinematic limit '{}'", what, it.key());
+    if (!it.value().is_number() || !(it.value().get<double>() >= 0.0)) {
+      return Status::Error(StatusCode::kInvalidArgument, "{}: '{}' must be a number >= 0", what, it.key());
+    }
+    out->*(f->field) = it.value().get<double>();
+  }
+  if (!(out->path_step > 0.0) || !(out->path_yaw_step > 0.0)) {
+    return Status::Error(StatusCode::kInvalidArgument, "{}: path_step and path_yaw_step must be > 0", what);
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+std::string KinematicLimitsJson(const KinematicLimits& k) { return LimitsObject(k).dump(); }
+
+std::string KinematicLimitsJson(const std::vector<KinematicLimits>& sets) {
+  nlohmann::json j = nlohmann::json::array();
+  for (const KinematicLimits& k : sets) j.push_back(LimitsObject(k));
+  return j.dump();
+}
+
+Status ParseKinematicLimits(const std::string& json_text, const KinematicLimits& base, const std::string& what,
+                            std::vector<KinematicLimits>* out) {
+  out->clear();
+  nlohmann::json j = nlohmann::json::parse(json_text, nullptr, false);
+  if (j.is_discarded()) return Status::Error(StatusCode::kInvalidArgument, "{}: not valid JSON", what);
+  if (j.is_object()) j = nlohmann::json::array({j});
+  if (!j.is_array() || j.empty()) {
+    return Status::Error(StatusCode::kInvalidArgument, "{}: want an object or a non-empty list of objects", what);
+  }
+  for (std::size_t i = 0; i < j.size(); ++i) {
+    KinematicLimits k;
+    VOXTRAV_RETURN_IF_ERROR(LimitsFromObject(j[i], base, fmt::format("{} [{}]", what, i), &k));
+    out->push_back(k);
+  }
+  return Status::Ok();
 }
 
 namespace {
@@ -114,6 +197,10 @@ Status CheckConfig(const LabelConfig& c) {
     return Status::Error(StatusCode::kInvalidArgument,
                          "label config: trials 1..255, threads 1..256, 0 <= shard < count, headings 1..360");
   }
+  if (!c.limit_sets.empty() && (c.backend != Backend::kKinematic || c.shard_count != 1 || c.resume)) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "label config: limit sets need the kinematic backend, no shards and no resume");
+  }
   return Status::Ok();
 }
 
@@ -167,6 +254,14 @@ Status RunLabelling(const LabelConfig& c, const TerrainScene* terrain, const Pol
   L.evaluated.assign(n, 0);
   L.pose_status.assign(n * H, 0);
   L.successes.assign(n * H * kNumCommands, 0);
+  const std::size_t S = c.limit_sets.size();
+  if (S > 0) {
+    if (static_cast<double>(S) * static_cast<double>(n * H * kNumCommands) > 2e9) {
+      return Status::Error(StatusCode::kBudgetExceeded, "label: {} limit sets x {} voxels x {} headings is too large", S, n, H);
+    }
+    L.limit_set_successes.assign(S * n * H * kNumCommands, 0);
+    L.limit_sets_json = KinematicLimitsJson(c.limit_sets);
+  }
 
   std::unique_ptr<MujocoEvaluator> mj;
   if (c.backend == Backend::kMujoco) {
@@ -179,6 +274,9 @@ Status RunLabelling(const LabelConfig& c, const TerrainScene* terrain, const Pol
     L.policy_hash = MixSeed(policy.hash(), 0x6B696Eu);  // the limits were calibrated against this policy
   }
   const KinematicEvaluator kin(L.grid, robot, c.kinematic, c.trial);
+  std::vector<KinematicEvaluator> sweep;
+  sweep.reserve(S);
+  for (const KinematicLimits& k : c.limit_sets) sweep.emplace_back(L.grid, robot, k, c.trial);
   KinematicLimits generous = c.kinematic;
   generous.step_up *= 1.5;
   generous.max_drop *= 1.5;
@@ -258,6 +356,19 @@ Status RunLabelling(const LabelConfig& c, const TerrainScene* terrain, const Pol
               }
               succ[cmd] = static_cast<std::uint8_t>(ok);
               local_trials += static_cast<std::uint64_t>(c.trials);
+            }
+            // The same poses and trial seeds with each further limit set.
+            for (std::size_t si = 0; si < S; ++si) {
+              std::uint8_t* ss = &L.limit_set_successes[si * n * H * kNumCommands + L.SuccessIndex(j, h, 0)];
+              for (int cmd = 0; cmd < kNumCommands; ++cmd) {
+                int ok = 0;
+                for (int k = 0; k < c.trials; ++k) {
+                  ok += sweep[si].Run(pose, static_cast<Command>(cmd), TrialSeed(c.seed, j, h, cmd, k)).outcome ==
+                        Outcome::kSuccess;
+                }
+                ss[cmd] = static_cast<std::uint8_t>(ok);
+              }
+              local_trials += static_cast<std::uint64_t>(c.trials) * kNumCommands;
             }
             continue;
           }

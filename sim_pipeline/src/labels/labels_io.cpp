@@ -1,6 +1,7 @@
 // HDF5 label files (C API). Layout: docs/sim_pipeline.md, "Label files".
 #include <hdf5.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -141,6 +142,12 @@ Status WriteLabels(const PatchLabels& L, const std::string& path) {
     VOXTRAV_RETURN_IF_ERROR(Write(r, "labels_c1", H5T_NATIVE_FLOAT, {N}, a.c1.data()));
     VOXTRAV_RETURN_IF_ERROR(Write(r, "labels_c18", H5T_NATIVE_FLOAT, {N, 18}, a.c18.data()));
     VOXTRAV_RETURN_IF_ERROR(Write(r, "labels_c4", H5T_NATIVE_FLOAT, {N, 4}, a.c4.data()));
+    if (!L.limit_set_successes.empty()) {
+      const hsize_t S = L.limit_set_successes.size() / std::max<std::size_t>(1, n * L.headings * kNumCommands);
+      VOXTRAV_RETURN_IF_ERROR(Write(r, "limit_set_successes", H5T_NATIVE_UINT8,
+                                    {S, N, Hh, static_cast<hsize_t>(kNumCommands)}, L.limit_set_successes.data()));
+      AttrString(r, "limit_sets", L.limit_sets_json);
+    }
     const double origin[3] = {g.origin.x(), g.origin.y(), g.origin.z()};
     AttrArray(r, "origin", origin, 3);
     AttrScalar(r, "resolution", H5T_NATIVE_DOUBLE, &g.resolution);

@@ -3,6 +3,7 @@
 // short mujoco run.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -124,6 +125,42 @@ TEST(sim_pipeline_labels_patch, Hdf5RoundTripAndAggregation) {
     EXPECT_LE(a.c1[v], 1.0f);
   }
   EXPECT_EQ(vl::ReadLabels("/nonexistent.h5", &back).code(), voxtrav::StatusCode::kNotFound);
+}
+
+// Limit sets (calibration): each set runs on the same poses and trial seeds as a plain run with
+// those limits, and a set equal to the run's own limits reproduces its successes.
+TEST(sim_pipeline_labels_patch, LimitSetsMatchPlainRunsWithThoseLimits) {
+  const vl::TerrainScene s = SmallPatch();
+  vl::LabelConfig c = KinConfig();
+  c.trials = 3;
+  vl::KinematicLimits other;
+  other.step_up = 0.16;
+  other.footprint_width = 0.4;
+  other.randomize = 0.0;
+  c.limit_sets = {c.kinematic, other};
+  vl::PatchLabels L, plain;
+  ASSERT_TRUE(vl::LabelPatch(s, c, &L).ok());
+  const std::size_t cases = L.successes.size();
+  ASSERT_EQ(L.limit_set_successes.size(), 2 * cases);
+  EXPECT_TRUE(std::equal(L.successes.begin(), L.successes.end(), L.limit_set_successes.begin()));
+  vl::LabelConfig p = KinConfig();
+  p.trials = 3;
+  p.kinematic = other;
+  ASSERT_TRUE(vl::LabelPatch(s, p, &plain).ok());
+  EXPECT_EQ(plain.pose_status, L.pose_status);
+  EXPECT_TRUE(std::equal(plain.successes.begin(), plain.successes.end(), L.limit_set_successes.begin() + cases));
+  EXPECT_NE(plain.successes, L.successes) << "the two limit sets should differ somewhere on this patch";
+  // The sets as JSON parse back to the same limits; unknown fields are refused.
+  std::vector<vl::KinematicLimits> back;
+  ASSERT_TRUE(vl::ParseKinematicLimits(L.limit_sets_json, vl::KinematicLimits(), "t", &back).ok());
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_EQ(back[1].step_up, 0.16);
+  EXPECT_EQ(back[1].randomize, 0.0);
+  EXPECT_EQ(vl::ParseKinematicLimits("{\"step_upp\": 1}", vl::KinematicLimits(), "t", &back).code(),
+            voxtrav::StatusCode::kInvalidArgument);
+  // Physics and shards are refused with limit sets.
+  c.backend = vl::Backend::kMujoco;
+  EXPECT_EQ(vl::LabelPatch(s, c, &L).code(), voxtrav::StatusCode::kInvalidArgument);
 }
 
 TEST(sim_pipeline_labels_patch, AggregationBins) {

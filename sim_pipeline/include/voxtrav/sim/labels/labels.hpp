@@ -78,6 +78,11 @@ struct LabelConfig {
   // `source` (e.g. "scene:patch7.txt", "generated:seed=7", "octomap:data/octomap/geb079.bt");
   // "" = "scene" for LabelPatch, "grid" for LabelGrid.
   std::string source;
+  // Kinematic backend only, no shards or resume: further limit sets evaluated on exactly the same
+  // start poses and trial seeds as `kinematic` (the grid is voxelized and the poses placed once),
+  // their success counts kept in PatchLabels::limit_set_successes. For calibrating the limits
+  // against physics labels of the same voxels (voxtrav_train.calibrate).
+  std::vector<KinematicLimits> limit_sets;
 };
 
 struct PatchLabels {
@@ -97,6 +102,10 @@ struct PatchLabels {
   std::string source;       // LabelConfig::source (attribute `source`; "" in files before it existed)
   std::uint64_t trials_run = 0;
   double seconds = 0.0;
+  // LabelConfig::limit_sets results: limit set x support x headings x 6 success counts (empty
+  // without limit sets), and the sets as KinematicLimitsJson (file attribute `limit_sets`).
+  std::vector<std::uint8_t> limit_set_successes;
+  std::string limit_sets_json;
 
   std::size_t SuccessIndex(std::size_t voxel, int heading, int command) const noexcept {
     return (voxel * static_cast<std::size_t>(headings) + static_cast<std::size_t>(heading)) * kNumCommands +
@@ -138,5 +147,14 @@ Status WriteLabels(const PatchLabels& labels, const std::string& path);
 Status ReadLabels(const std::string& path, PatchLabels* out);
 
 std::string ConfigJson(const LabelConfig& c);
+
+// Kinematic limits as JSON: one object with every field of KinematicLimits, or a list of them.
+std::string KinematicLimitsJson(const KinematicLimits& k);
+std::string KinematicLimitsJson(const std::vector<KinematicLimits>& sets);
+// Parses a JSON object (one set) or a list of objects (several) of KinematicLimits fields; a
+// field left out keeps its value in `base`; an unknown field, a non-number or a negative value is
+// refused (kInvalidArgument). `what` names the source in messages.
+Status ParseKinematicLimits(const std::string& json_text, const KinematicLimits& base, const std::string& what,
+                            std::vector<KinematicLimits>* out);
 
 }  // namespace voxtrav::sim::labels
