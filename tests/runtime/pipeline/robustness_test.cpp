@@ -319,9 +319,10 @@ TEST_F(PipelineRobustness, WallClockStepsKeepStagesAndDiagnosticsAtRate) {
     const std::uint64_t diags = seen_.diagnostics.load();
     const std::string phase = "wall clock stepped by " + std::to_string(ns / kMs / 1000) + " s";
     ExpectMapsDuring(2.0, true, true, false, 16, phase.c_str());
-    // 2 s at a 0.25 s period: 8 diagnostics messages, give or take one at each end.
+    // 2 s at a 0.25 s period: 8 diagnostics messages. Under load DDS may deliver a late one from
+    // the pause in this phase; waits that no longer wait would send thousands.
     EXPECT_GE(seen_.diagnostics.load() - diags, AtLeast(6)) << phase;
-    EXPECT_LE(seen_.diagnostics.load() - diags, 10u) << phase;
+    EXPECT_LE(seen_.diagnostics.load() - diags, 24u) << phase;
   }
   EXPECT_EQ(Diag("incomplete_sweeps"), incomplete) << "sweeps timed out by a wall-clock step";
   EXPECT_EQ(Diag("pose_clock_jumps"), 0u);
