@@ -1,7 +1,12 @@
 #include "voxtrav/runtime/dds/safe_type.hpp"
 
-#include <cstddef>
+#include <fastcdr/Cdr.h>
+#include <fastcdr/FastBuffer.h>
 
+#include <cstddef>
+#include <vector>
+
+#include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "voxtrav_msgs/msg/RiskMapPubSubTypes.h"
 
 namespace voxtrav::dds {
@@ -86,6 +91,42 @@ bool DecodePrecheck<voxtrav_msgs::msg::RiskMapPubSubType>::Ok(
   // Every case above that returns false would be a NotEnoughMemoryException in the generated
   // code too: refusing it here changes no outcome.
   return count <= r.left() / 4;
+}
+
+bool DirectDecoder<sensor_msgs::msg::PointCloud2PubSubType>::Decode(
+    eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) {
+  namespace fcdr = eprosima::fastcdr;
+  auto* m = static_cast<sensor_msgs::msg::PointCloud2*>(data);
+  // As the generated PointCloud2PubSubType::deserialize and PointCloud2::deserialize, except for
+  // `data`. Exceptions propagate to SafePubSubType's guard, like the generated code's.
+  fcdr::FastBuffer buffer(reinterpret_cast<char*>(payload->data), payload->length);
+  fcdr::Cdr d(buffer, fcdr::Cdr::DEFAULT_ENDIAN, fcdr::Cdr::DDS_CDR);
+  d.read_encapsulation();
+  payload->encapsulation = d.endianness() == fcdr::Cdr::BIG_ENDIANNESS ? CDR_BE : CDR_LE;
+  d >> m->header();
+  d >> m->height();
+  d >> m->width();
+  d >> m->fields();
+  d >> m->is_bigendian();
+  d >> m->point_step();
+  d >> m->row_step();
+  // sequence<uint8> data: fastcdr 1.0's Cdr::deserialize(std::vector<T>&), with assign() for
+  // resize() + deserializeArray() (octets: no alignment, no byte swapping).
+  std::uint32_t length = 0;
+  d >> length;
+  std::vector<std::uint8_t>& out = m->data();
+  if (length == 0) {
+    out.clear();
+  } else {
+    const char* at = d.getCurrentPosition();
+    const std::size_t left = payload->length - static_cast<std::size_t>(at - d.getBufferPointer());
+    if (left < length) return false;  // the generated code: NotEnoughMemoryException -> false
+    const auto* src = reinterpret_cast<const std::uint8_t*>(at);
+    out.assign(src, src + length);
+    d.jump(length);
+  }
+  d >> m->is_dense();
+  return true;
 }
 
 }  // namespace voxtrav::dds

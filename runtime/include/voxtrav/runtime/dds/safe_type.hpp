@@ -35,7 +35,8 @@
 //   - deserialize() never throws (noexcept), takes no lock and is safe to call concurrently from
 //     any number of threads (counters are relaxed atomics; fastcdr keeps no shared state).
 //   - Allocation: a sample that decodes allocates only what the generated code allocates (nothing,
-//     into a slot reserved for the worst case). A sample refused by the header check allocates
+//     into a slot reserved for the worst case); a type with a DirectDecoder (PointCloud2) decodes
+//     with one copy of its byte payload and no zero-fill. A sample refused by the header check allocates
 //     nothing. A sample whose body makes fastcdr throw costs that exception object (allocated by
 //     the C++ runtime inside fastcdr): off the nominal path, bounded to one per bad sample.
 //   - On failure the target object may be partly overwritten; the caller must not use it (the
@@ -98,6 +99,9 @@ struct DecodePrecheck {
 namespace voxtrav_msgs::msg {
 class RiskMapPubSubType;
 }  // namespace voxtrav_msgs::msg
+namespace sensor_msgs::msg {
+class PointCloud2PubSubType;
+}  // namespace sensor_msgs::msg
 
 namespace voxtrav::dds {
 
@@ -109,6 +113,29 @@ namespace voxtrav::dds {
 template <>
 struct DecodePrecheck<voxtrav_msgs::msg::RiskMapPubSubType> {
   static bool Ok(const eprosima::fastrtps::rtps::SerializedPayload_t& payload) noexcept;
+};
+
+// DirectDecoder<Generated>: a replacement for the generated deserialize of one type, used inside
+// the same guard (try/catch of everything, after the header check and DecodePrecheck). Default:
+// none (kDefined false: the generated code runs). A specialization's Decode(payload, data) must
+// accept and produce exactly what the generated code does (same fields, same failures: it may
+// throw what the generated code throws, or return false), only faster.
+template <typename Generated>
+struct DirectDecoder {
+  static constexpr bool kDefined = false;
+};
+
+// sensor_msgs/PointCloud2: the generated code (fastcdr's vector read) resize()s `data` to the
+// sequence length, which zero-fills every byte the slot grows by, then memcpy()s the payload over
+// it. This decoder reads every other field with the generated code and fills `data` with one
+// vector::assign from the payload: a single copy, no zero-fill, and no allocation while the
+// length fits the slot's capacity (see Subscriber: slots' reserved bytes are faulted in at
+// set-up). The length check is fastcdr's (NotEnoughMemory -> false). Defined in safe_type.cpp;
+// tests/runtime/dds/pubsub_test.cpp compares it with the generated code, byte for byte.
+template <>
+struct DirectDecoder<sensor_msgs::msg::PointCloud2PubSubType> {
+  static constexpr bool kDefined = true;
+  static bool Decode(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data);
 };
 
 template <typename Generated>
@@ -136,7 +163,11 @@ class SafePubSubType final : public Generated {
  private:
   bool GuardedDeserialize(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) noexcept {
     try {
-      return Generated::deserialize(payload, data);
+      if constexpr (DirectDecoder<Generated>::kDefined) {
+        return DirectDecoder<Generated>::Decode(payload, data);
+      } else {
+        return Generated::deserialize(payload, data);
+      }
     } catch (const eprosima::fastcdr::exception::Exception&) {
       return false;  // BadParamException, NotEnoughMemoryException, ...
     } catch (const std::exception&) {

@@ -8,7 +8,17 @@
 //   write slot, stamps it, and publishes the slot. When the consumer falls behind, the ring drops
 //   the OLDEST pending sample and counts it. Slots are initialised once by the caller's reserve
 //   function (e.g. reserving a cloud's data vector for the point budget), so deserialising into a
-//   reused slot does not allocate once the slot is large enough.
+//   reused slot does not allocate once the slot is large enough. A message's byte payload
+//   (`std::vector<uint8_t>& data()`, as in PointCloud2) is then faulted in, its whole reserved
+//   capacity touched once at set-up: otherwise the first sample into each slot pays the page
+//   faults of its 1.8 MB (measured, bench dds_latency: the first ring-size clouds of a run took
+//   4.6-7.5 ms on a quiet 2-vCPU guest, 6-20 ms loaded, instead of ~1 ms). Memory cost: the
+//   reservation becomes resident, (ring_capacity + 3) x the reserved bytes per subscriber.
+//
+//   Copies: Fast DDS deserializes the sample from its reader history straight into the write slot
+//   (take_next_sample); PointCloud2's data arrives by a single vector::assign, without the
+//   generated code's zero-fill (DirectDecoder, safe_type.hpp). Nothing is copied after that: the
+//   consumer reads the slot in place.
 //
 //   Undecodable samples: the topic's type is registered as SafePubSubType<PubSubType>
 //   (safe_type.hpp), whose deserialize() never throws and returns false for any byte sequence the
@@ -44,6 +54,9 @@
 #include <string>
 #include <string_view>
 #include <thread>
+#include <type_traits>
+#include <utility>
+#include <vector>
 
 #include "voxtrav/common/clock.hpp"
 #include "voxtrav/common/status.hpp"
@@ -52,6 +65,25 @@
 #include "voxtrav/runtime/sync/slot_ring.hpp"
 
 namespace voxtrav::dds {
+
+namespace detail {
+
+// Whether Message has a byte payload `std::vector<uint8_t>& data()` (PointCloud2, Image, ...).
+template <typename M, typename = void>
+struct HasBytePayload : std::false_type {};
+template <typename M>
+struct HasBytePayload<M, std::void_t<decltype(std::declval<M&>().data())>>
+    : std::is_same<decltype(std::declval<M&>().data()), std::vector<std::uint8_t>&> {};
+
+// Set-up only: writes every byte of `v`'s reserved capacity once (so its pages are resident and
+// the first decode into it takes no page faults), then restores its size. Does not reallocate.
+inline void FaultInCapacity(std::vector<std::uint8_t>& v) {
+  const std::size_t size = v.size();
+  v.resize(v.capacity());
+  v.resize(size);
+}
+
+}  // namespace detail
 
 template <typename Message>
 struct Sample {
@@ -151,6 +183,7 @@ class Subscriber {
   Subscriber(std::size_t capacity, const std::function<void(Message&)>& reserve)
       : ring_(capacity, [&reserve](Slot& slot) {
           if (reserve) reserve(slot.msg);
+          if constexpr (detail::HasBytePayload<Message>::value) detail::FaultInCapacity(slot.msg.data());
         }) {
     sem_init(&available_, 0, 0);
   }
