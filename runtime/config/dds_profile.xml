@@ -121,7 +121,10 @@
          sharing, the writer's samples in shared memory read in place by same-host readers.
          PREALLOCATED: the bounded type's maximum size is known. extra_samples 2: a reader's grace
          time before its sample's payload is reused; max_blocking_time 0: a write never waits (it
-         would fail and be counted instead). Readers preallocate 2 samples, not Fast DDS's 100. -->
+         would fail and be counted instead). Readers preallocate 2 samples, not Fast DDS's 100,
+         and do not use data sharing: in Fast DDS 2.9 a data-sharing reader that also receives from
+         a second, non-data-sharing writer on the topic stops delivering for good (see kSharedLatest
+         in runtime/include/voxtrav/runtime/dds/participant.hpp). -->
     <data_reader profile_name="voxtrav_shared_reader">
       <topic>
         <historyQos>
@@ -143,7 +146,7 @@
           <kind>VOLATILE</kind>
         </durability>
         <data_sharing>
-          <kind>AUTOMATIC</kind>
+          <kind>OFF</kind>
         </data_sharing>
       </qos>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>

@@ -229,7 +229,8 @@ fdds::DataReaderQos Participant::ReaderQos(QosKind kind) const {
       eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
   if (kind == QosKind::kSharedLatest) {
     qos.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_MEMORY_MODE;
-    qos.data_sharing().automatic();
+    // Readers do not use data sharing (the writer offers it): see kSharedLatest in participant.hpp.
+    qos.data_sharing().off();
     qos.resource_limits().max_samples = kReliableDepth + 1;
     qos.resource_limits().max_instances = 1;
     qos.resource_limits().max_samples_per_instance = kReliableDepth + 1;

@@ -45,3 +45,28 @@ foreach(_i RANGE 0 ${_last} 3)
       VOXTRAV_FUZZ_HEADER="${_header}PubSubTypes.h" VOXTRAV_FUZZ_TYPE=${_type})
   endif()
 endforeach()
+
+# The native risk map's reader keeps delivering the daemon's samples after a second writer flooded
+# its topic (in Fast DDS 2.9 a data-sharing reader stops for good: kSharedLatest readers have data
+# sharing off). DDS domain 73.
+voxtrav_add_test(runtime_dds_shared_reader_test SOURCES shared_reader_test.cpp LIBS voxtrav::runtime
+                 LABELS dds TIMEOUT 60)
+
+# garbage_publisher: a hostile participant (undecodable payloads under the real ROS 2 type names,
+# with the profile's QoS, built from the fuzz seeds above). With it, the daemon fed by
+# voxtrav-lidar-sim, and voxtrav-risk-listener / voxtrav-plan fed by the daemon, all take garbage
+# on every topic they subscribe to, in separate processes (DDS domain 74): they keep their rate,
+# count the rejections and exit cleanly.
+add_executable(runtime_dds_garbage_publisher garbage_publisher.cpp)
+target_link_libraries(runtime_dds_garbage_publisher PRIVATE voxtrav::runtime CLI11::CLI11)
+voxtrav_project_flags(runtime_dds_garbage_publisher)
+if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav AND TARGET voxtrav-lidar-sim
+   AND TARGET voxtrav-risk-listener AND TARGET voxtrav-plan)
+  add_test(NAME runtime_dds_garbage_e2e
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/garbage_e2e_test.sh
+                   $<TARGET_FILE:runtime_dds_garbage_publisher> $<TARGET_FILE:voxtrav-lidar-sim>
+                   $<TARGET_FILE:voxtrav> $<TARGET_FILE:voxtrav-risk-listener>
+                   $<TARGET_FILE:voxtrav-plan> ${PROJECT_SOURCE_DIR}/models/voxtrav.vxw
+                   ${CMAKE_CURRENT_SOURCE_DIR}/corpus 74)
+  set_tests_properties(runtime_dds_garbage_e2e PROPERTIES TIMEOUT 90 LABELS "dds;two_process")
+endif()

@@ -1,6 +1,7 @@
 // RawBytesType: a TopicDataType that puts arbitrary bytes on the wire, verbatim (encapsulation
 // header included), under any type name: a hostile or broken participant publishing under
-// sensor_msgs::msg::dds_::PointCloud2_ & co. Test-only.
+// sensor_msgs::msg::dds_::PointCloud2_ & co. Test-only; used by the in-process tests and by the
+// garbage_publisher tool (no GoogleTest dependency).
 //
 // Register it on its own Participant (a participant holds one type per name, and the voxtrav
 // Publisher/Subscriber register the real type under the same name): RawWriter does.
@@ -10,10 +11,10 @@
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/topic/TopicDataType.hpp>
 #include <fastdds/rtps/common/SerializedPayload.h>
-#include <gtest/gtest.h>
 
 #include <chrono>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <functional>
 #include <memory>
@@ -21,6 +22,7 @@
 #include <thread>
 #include <vector>
 
+#include "voxtrav/common/status.hpp"
 #include "voxtrav/runtime/dds/participant.hpp"
 
 namespace voxtrav::test {
@@ -64,28 +66,41 @@ class RawBytesType : public eprosima::fastdds::dds::TopicDataType {
   bool getKey(void*, eprosima::fastrtps::rtps::InstanceHandle_t*, bool) override { return false; }
 };
 
-// A reliable writer of raw bytes under `type_name` on `ros_topic`, owning its own participant
-// (which must not be used for anything else): any participant in the domain.
+// A writer of raw bytes under `type_name` on `ros_topic` with the QoS of the project's profile for
+// `qos` (reliable by default: it matches reliable and best-effort readers alike), owning its own
+// participant (which must not be used for anything else): any participant in the domain.
+// A set-up failure is printed to stderr and kept in status(); Write() and WaitForMatched() then
+// return false.
 class RawWriter {
  public:
   RawWriter(std::unique_ptr<dds::Participant> participant, const std::string& ros_topic,
-            const char* type_name, int depth)
+            const char* type_name, int depth, dds::QosKind qos = dds::QosKind::kReliable,
+            std::uint32_t max_bytes = 1u << 16)
       : participant_(std::move(participant)) {
-    eprosima::fastdds::dds::Topic* t = nullptr;
-    const Status s = participant_->GetTopic(
-        ros_topic, eprosima::fastdds::dds::TypeSupport(new RawBytesType(type_name, 1u << 16)), &t);
-    EXPECT_TRUE(s.ok()) << s.message();
-    if (t == nullptr) return;
-    eprosima::fastdds::dds::DataWriterQos qos = participant_->WriterQos(dds::QosKind::kReliable);
-    qos.history().depth = depth;
-    writer_ = participant_->publisher()->create_datawriter(t, qos);
-    EXPECT_NE(writer_, nullptr);
+    if (participant_ == nullptr) {
+      status_ = Status::Error(StatusCode::kInvalidArgument, "raw writer on {}: no participant", ros_topic);
+    } else {
+      eprosima::fastdds::dds::Topic* t = nullptr;
+      status_ = participant_->GetTopic(
+          ros_topic, eprosima::fastdds::dds::TypeSupport(new RawBytesType(type_name, max_bytes)), &t);
+      if (status_.ok()) {
+        eprosima::fastdds::dds::DataWriterQos wq = participant_->WriterQos(qos);
+        wq.history().depth = depth;
+        writer_ = participant_->publisher()->create_datawriter(t, wq);
+        if (writer_ == nullptr) {
+          status_ = Status::Error(StatusCode::kUnavailable, "raw writer on {}: no DataWriter", ros_topic);
+        }
+      }
+    }
+    if (!status_.ok()) std::fprintf(stderr, "RawWriter: %s\n", status_.message());
   }
   ~RawWriter() {
     if (writer_ != nullptr) participant_->publisher()->delete_datawriter(writer_);
   }
   RawWriter(const RawWriter&) = delete;
   RawWriter& operator=(const RawWriter&) = delete;
+
+  const Status& status() const noexcept { return status_; }
 
   bool Write(const std::vector<std::uint8_t>& bytes) {
     RawBytes raw{bytes};
@@ -105,6 +120,7 @@ class RawWriter {
  private:
   std::unique_ptr<dds::Participant> participant_;
   eprosima::fastdds::dds::DataWriter* writer_ = nullptr;
+  Status status_;
 };
 
 }  // namespace voxtrav::test

@@ -10,7 +10,8 @@
 //   counted (decode_errors()) and its Status returned; the caller's map is then empty.
 //
 // QoS: the daemon's: reliable, volatile, keep last 1 (kReliable for the PointCloud2; kSharedLatest,
-// the same plus data sharing and preallocated samples, for the native RiskMap). A reliable reader
+// the same with preallocated samples, for the native RiskMap: the daemon's writer offers data
+// sharing, this reader does not take it, see kSharedLatest in participant.hpp). A reliable reader
 // does not match a best-effort writer.
 //
 // Allocation: Create() allocates (DDS entities, ring slots reserved for max_voxels x max_channels).

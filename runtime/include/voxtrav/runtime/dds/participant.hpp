@@ -51,10 +51,16 @@ enum class QosKind {
   kSensorData,  // best effort, volatile, keep last 5 (ROS 2 sensor-data QoS): inputs, lidar-sim
   kReliable,    // reliable, volatile, keep last 1: outputs (risk map, diagnostics, paths)
   // kReliable plus data sharing for bounded types (voxtrav_msgs/RiskMap): the writer's history
-  // lives in a shared-memory pool that same-host readers deserialize from (no transport copies).
-  // Writers preallocate depth + 2 samples and never block (max_blocking_time 0: if a Fast DDS
-  // version ever made a write wait for readers, it fails and is counted instead); readers
-  // preallocate depth + 1.
+  // lives in a shared-memory pool that same-host data-sharing readers deserialize from (no
+  // transport copies). Writers preallocate depth + 2 samples and never block (max_blocking_time 0:
+  // if a Fast DDS version ever made a write wait for readers, it fails and is counted instead).
+  // Readers preallocate depth + 1 and have data sharing OFF (they get the samples over the
+  // shared-memory or UDP transport): in Fast DDS 2.9 a data-sharing reader that also receives
+  // from a second, non-data-sharing writer on its topic (any participant: a replay, a bridge, a
+  // broken node) can stop delivering for good (its DataSharingListener spins at 100 % CPU and the
+  // process hangs on exit): with voxtrav-risk-listener and a 50 Hz second writer for 10 s, valid
+  // or garbage samples alike, 1 of 4 to 4 of 4 runs stalled, none with data sharing off. Tests:
+  // tests/runtime/dds/shared_reader_test.cpp, garbage_e2e_test.sh.
   kSharedLatest,
 };
 
