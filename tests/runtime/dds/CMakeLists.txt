@@ -68,5 +68,6 @@ if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav AND TARGET voxtrav-lidar-sim
                    $<TARGET_FILE:voxtrav> $<TARGET_FILE:voxtrav-risk-listener>
                    $<TARGET_FILE:voxtrav-plan> ${PROJECT_SOURCE_DIR}/models/voxtrav.vxw
                    ${CMAKE_CURRENT_SOURCE_DIR}/corpus 74)
-  set_tests_properties(runtime_dds_garbage_e2e PROPERTIES TIMEOUT 90 LABELS "dds;two_process")
+  set_tests_properties(runtime_dds_garbage_e2e PROPERTIES TIMEOUT 90 LABELS "dds;two_process"
+                       RESOURCE_LOCK voxtrav_daemon_runs)
 endif()

@@ -46,7 +46,11 @@ if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav AND TARGET voxtrav-lidar-sim AND TARGE
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemon_e2e_test.sh $<TARGET_FILE:voxtrav-lidar-sim>
                    $<TARGET_FILE:voxtrav> $<TARGET_FILE:voxtrav-echo> $<TARGET_FILE:voxtrav-model>
                    71)
-  set_tests_properties(runtime_pipeline_daemon_e2e PROPERTIES TIMEOUT 90 LABELS "dds;two_process")
+  # RESOURCE_LOCK voxtrav_daemon_runs: the tests that run the whole daemon fed by the simulator
+  # (several processes at 10 Hz, each needing a core at times) never overlap under ctest -j; their
+  # rate and drop checks assume the machine's cores.
+  set_tests_properties(runtime_pipeline_daemon_e2e PROPERTIES TIMEOUT 90 LABELS "dds;two_process"
+                       RESOURCE_LOCK voxtrav_daemon_runs)
   add_test(NAME runtime_pipeline_daemon_refuses_bad_inputs
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemon_refuses_test.sh $<TARGET_FILE:voxtrav>
                    $<TARGET_FILE:voxtrav-model> ${PROJECT_SOURCE_DIR}/runtime/config/voxtrav.yaml)
@@ -69,7 +73,8 @@ if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav AND TARGET voxtrav-lidar-sim AND TARGE
                      $<TARGET_FILE:voxtrav-lidar-sim> $<TARGET_FILE:voxtrav>
                      $<TARGET_FILE:voxtrav-echo> ${PROJECT_SOURCE_DIR}/models/voxtrav.vxw ${domain}
                      ${maps} ${rate})
-    set_tests_properties(${name} PROPERTIES TIMEOUT ${timeout} LABELS "${ARGN}")
+    set_tests_properties(${name} PROPERTIES TIMEOUT ${timeout} LABELS "${ARGN}"
+                         RESOURCE_LOCK voxtrav_daemon_runs)
   endfunction()
   _voxtrav_no_alloc_test(runtime_pipeline_daemon_no_alloc 79 200 10 120 dds two_process alloc)
   _voxtrav_no_alloc_test(runtime_pipeline_daemon_no_alloc_1000 69 1000 20 300 soak alloc)
@@ -83,7 +88,7 @@ if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav AND TARGET voxtrav-lidar-sim
                    $<TARGET_FILE:voxtrav-lidar-sim> $<TARGET_FILE:voxtrav>
                    $<TARGET_FILE:voxtrav-risk-listener> ${PROJECT_SOURCE_DIR}/models/voxtrav.vxw 72)
   set_tests_properties(runtime_pipeline_table_traversable PROPERTIES TIMEOUT 90
-                       LABELS "dds;two_process")
+                       LABELS "dds;two_process" RESOURCE_LOCK voxtrav_daemon_runs)
 endif()
 
 # The Pipeline (every stage thread) in process over DDS with the LiDAR simulator at 10 Hz: drops,

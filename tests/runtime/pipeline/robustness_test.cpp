@@ -113,7 +113,7 @@ struct Observer {
 class PipelineRobustness : public ::testing::Test {
  protected:
   void SetUp() override {
-    domain_ = 93;  // unique among the tests (ctest runs them in parallel)
+    domain_ = Domain();  // unique among the tests (ctest runs them in parallel)
     model_path_ = voxtrav::test::TempPath("voxtrav_robustness_model.vxw");
     voxtrav::weights::ModelWriter writer;
     ASSERT_TRUE(voxtrav::weights::GenerateRandomModel(voxtrav::weights::Architecture{}, 5, &writer).ok());
@@ -153,6 +153,9 @@ class PipelineRobustness : public ::testing::Test {
     odom_.pose().pose().position().z(0.5);
     odom_.pose().pose().orientation().w(1.0);
   }
+
+  // Each fixture has its own DDS domain: ctest runs this binary's tests side by side.
+  virtual int Domain() const { return 93; }
 
   void TearDown() override {
     if (pipeline_) pipeline_->Stop();
@@ -299,7 +302,12 @@ TEST_F(PipelineRobustness, FaultsAreReportedAndTheDaemonKeepsPublishing) {
 // sweep timeouts, rates and silence are on CLOCK_MONOTONIC. Measured on the wall clock, a step
 // forward in a pause of the inputs reports them silent for 10 s, and a step back while a sweep
 // waits for a silent sensor holds that sweep, and so every later one, for 10 s.
-TEST_F(PipelineRobustness, WallClockStepsKeepStagesAndDiagnosticsAtRate) {
+class PipelineWallClock : public PipelineRobustness {
+ protected:
+  int Domain() const override { return 94; }
+};
+
+TEST_F(PipelineWallClock, StepsKeepStagesAndDiagnosticsAtRate) {
   ExpectMapsDuring(1.5, true, true, false, 8, "before the steps");
   const std::uint64_t incomplete = Diag("incomplete_sweeps");
   const std::size_t warns = seen_.warn_messages.size();
