@@ -332,11 +332,14 @@ TEST_F(PipelineWallClock, StepsKeepStagesAndDiagnosticsAtRate) {
     EXPECT_GE(seen_.diagnostics.load() - diags, AtLeast(6)) << phase;
     EXPECT_LE(seen_.diagnostics.load() - diags, 24u) << phase;
   }
-  EXPECT_EQ(Diag("incomplete_sweeps"), incomplete) << "sweeps timed out by a wall-clock step";
   EXPECT_EQ(Diag("pose_clock_jumps"), 0u);
+  // Timing checks, not under a sanitizer (there a 0.3 s pause of the publisher lasts over 1 s).
   // (The pauses themselves may give "no risk map in the last period"; 0.3 s is no silence.)
-  for (std::size_t i = warns; i < seen_.warn_messages.size(); ++i) {
-    EXPECT_EQ(seen_.warn_messages[i].find("silent"), std::string::npos) << seen_.warn_messages[i];
+  if (!kSlow) {
+    EXPECT_EQ(Diag("incomplete_sweeps"), incomplete) << "sweeps timed out by a wall-clock step";
+    for (std::size_t i = warns; i < seen_.warn_messages.size(); ++i) {
+      EXPECT_EQ(seen_.warn_messages[i].find("silent"), std::string::npos) << seen_.warn_messages[i];
+    }
   }
   // Back again while every sweep waits out the silent back sensor's timeout.
   ExpectMapsDuring(1.0, false, true, false, 5, "back sensor silent");
