@@ -328,9 +328,10 @@ TEST_F(PipelineWallClock, StepsKeepStagesAndDiagnosticsAtRate) {
     const std::string phase = "wall clock stepped by " + std::to_string(ns / kMs / 1000) + " s";
     ExpectMapsDuring(2.0, true, true, false, 16, phase.c_str());
     // 2 s at a 0.25 s period: 8 diagnostics messages. Under load DDS may deliver a late one from
-    // the pause in this phase; waits that no longer wait would send thousands.
+    // the pause in this phase; waits that no longer wait would send thousands. (Under a sanitizer
+    // the publisher's 2 s take several times as long.)
     EXPECT_GE(seen_.diagnostics.load() - diags, AtLeast(6)) << phase;
-    EXPECT_LE(seen_.diagnostics.load() - diags, 24u) << phase;
+    if (!kSlow) EXPECT_LE(seen_.diagnostics.load() - diags, 24u) << phase;
   }
   EXPECT_EQ(Diag("pose_clock_jumps"), 0u);
   // Timing checks, not under a sanitizer (there a 0.3 s pause of the publisher lasts over 1 s).
