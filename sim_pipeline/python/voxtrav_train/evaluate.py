@@ -162,6 +162,7 @@ def main(argv=None) -> int:
         with open(a.physics) as f:
             phys = json.load(f)
     base_cache: Dict[tuple, Dict[str, metric.Rmse]] = {}
+    physics_cells: Dict[tuple, tuple] = {}  # (skips, c) -> model-vs-physics RMSE (fp32, int8)
     results, objects = {}, []
     for run in a.runs:
         fp32 = os.path.join(run, "model_fp32.vxw")
@@ -178,9 +179,11 @@ def main(argv=None) -> int:
                "mean_traversability": [float(v) for v in mean],
                "kinematic_vs_physics_rmse": phys.get("kinematic_vs_physics_rmse")}
         for path, r in phys.get("models", {}).items():
-            if os.path.dirname(os.path.abspath(path)) == os.path.abspath(run) and path.endswith("fp32.vxw"):
-                obj["rmse"]["physics"] = r["model_vs_physics_rmse"]
+            if os.path.dirname(os.path.abspath(path)) == os.path.abspath(run):
+                key = "rmse" if path.endswith("fp32.vxw") else "rmse_int8"
+                obj[key]["physics"] = r["model_vs_physics_rmse"]
         obj["rmse"].setdefault("physics", None)
+        physics_cells[(skips, ch)] = (obj["rmse"]["physics"], obj["rmse_int8"].get("physics"))
         for name, crops in splits.items():
             row = {"run": run, "skips": skips, "channels": ch, "split": name, "crops": len(crops),
                    "steps": steps, "prune_threshold": arch.prune_threshold}
@@ -222,8 +225,8 @@ def main(argv=None) -> int:
     if a.table:
         names = list(splits)
         lines = ["| model | c | steps | " + " | ".join(f"{n} fp32 | {n} int8" for n in names) +
-                 " | paper (train / val / test) |",
-                 "|---|---|---|" + "---|---|" * len(names) + "---|"]
+                 " | physics fp32 | physics int8 | paper (train / val / test) |",
+                 "|---|---|---|" + "---|---|" * len(names) + "---|---|---|"]
         diag = ["| model | c | split | model fp32 | keep nothing | mean value | value only | TP / FP / FN |",
                 "|---|---|---|---|---|---|---|---|"]
         for skips in ("m1", "m2"):
@@ -241,8 +244,14 @@ def main(argv=None) -> int:
                                     f"{_f(r['baseline_keep_nothing'])} | {_f(r['baseline_mean_value'])} | "
                                     f"{_f(r['value_only_rmse'])} | {r.get('tp_fp32', '-')} / "
                                     f"{r.get('fp_fp32', '-')} / {r.get('fn_fp32', '-')} |")
+                cells += [_f(v) for v in physics_cells.get((skips, ch), (None, None))]
                 paper = " / ".join(f"{v:.3f}" for v in PAPER[(skips, ch)])
                 lines.append(f"| {skips.upper()} | {ch} | " + " | ".join(cells) + f" | {paper} |")
+        if phys:
+            lines += ["", f"Physics: RMSE against the MuJoCo success rate of the real policy on "
+                          f"{phys['voxels'] - phys['voxels_without_a_standing_pose']} validation voxels "
+                          f"(`voxtrav_train.physics`); the kinematic labels themselves: "
+                          f"{_f(phys['kinematic_vs_physics_rmse'])}."]
         lines += ["", "Baselines and diagnostics (RMSE, paper metric; evaluate.py's docstring defines them):", ""]
         lines += diag
         sweeps = [r for r in results.values() if "threshold_sweep" in r]

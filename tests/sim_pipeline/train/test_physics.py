@@ -4,12 +4,13 @@ of the shipped model against physics and the kinematic labels against physics.""
 
 import json
 import os
+import shutil
 import subprocess
 
 import numpy as np
 import pytest
 
-from voxtrav_train import labels as lab, label_dask, physics
+from voxtrav_train import evaluate, labels as lab, label_dask, physics
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", ".."))
 GEN = ["--seed", "21", "--size", "9", "--min-objects", "60", "--max-objects", "120", "--library", "heldout"]
@@ -49,7 +50,7 @@ def test_a_tagged_selection_draws_new_voxels_only(kinematic, tmp_path):
     assert plan[0]["name"] == "val_21_physics_b" and plan[0]["args"][-1].endswith("val_21.b.voxels.txt")
 
 
-def test_physics_labels_and_score(kinematic, tmp_path):
+def test_physics_labels_and_score(kinematic, crops, tmp_path):
     out = tmp_path / "phys"
     assert physics.main(["select", "--labels", kinematic, "--per-patch", "8", "--headings", "4", "--trials", "1",
                          "--generator-args", "--min-objects 60 --max-objects 120", "--out", str(out)]) == 0
@@ -73,3 +74,20 @@ def test_physics_labels_and_score(kinematic, tmp_path):
     k = r["kinematic_vs_physics_rmse"]
     m = r["models"][model]["model_vs_physics_rmse"]
     assert 0.0 <= k <= 1.0 and 0.0 <= m <= 1.0
+
+    # Table II's physics column: evaluate picks each run's models out of the score file.
+    run = tmp_path / "m2_c1"
+    run.mkdir()
+    shutil.copy(model, run / "model_fp32.vxw")
+    shutil.copy(os.path.join(REPO, "models", "voxtrav.vxw"), run / "model_int8.vxw")
+    run_score = tmp_path / "run_score.json"
+    assert physics.main(["score", "--kinematic", kinematic, "--physics", pfile, "--models",
+                         str(run / "model_fp32.vxw"), str(run / "model_int8.vxw"), "--json", str(run_score)]) == 0
+    s = json.load(open(run_score))
+    assert evaluate.main(["--runs", str(run), "--split", f"val={crops}", "--physics", str(run_score),
+                          "--table", str(tmp_path / "table.md"), "--json", str(tmp_path / "table.json")]) == 0
+    t = json.load(open(tmp_path / "table.json"))[0]
+    assert t["rmse"]["physics"] == s["models"][str(run / "model_fp32.vxw")]["model_vs_physics_rmse"]
+    assert t["rmse_int8"]["physics"] == s["models"][str(run / "model_int8.vxw")]["model_vs_physics_rmse"]
+    assert t["kinematic_vs_physics_rmse"] == s["kinematic_vs_physics_rmse"]
+    assert "| physics fp32 | physics int8 |" in open(tmp_path / "table.md").read()
