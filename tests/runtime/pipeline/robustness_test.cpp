@@ -331,7 +331,9 @@ TEST_F(PipelineWallClock, StepsKeepStagesAndDiagnosticsAtRate) {
     // the pause in this phase; waits that no longer wait would send thousands. (Under a sanitizer
     // the publisher's 2 s take several times as long.)
     EXPECT_GE(seen_.diagnostics.load() - diags, AtLeast(6)) << phase;
-    if (!kSlow) EXPECT_LE(seen_.diagnostics.load() - diags, 24u) << phase;
+    if (!kSlow) {
+      EXPECT_LE(seen_.diagnostics.load() - diags, 24u) << phase;
+    }
   }
   EXPECT_EQ(Diag("pose_clock_jumps"), 0u);
   // Timing checks, not under a sanitizer (there a 0.3 s pause of the publisher lasts over 1 s).
