@@ -20,17 +20,22 @@ if(VOXTRAV_SANITIZE STREQUAL "" AND NOT VOXTRAV_FUZZ)
   voxtrav_project_flags(voxtrav-alloc-probe)
 endif()
 
-# voxtrav_add_test(<name> SOURCES ... [LIBS ...] [LABELS ...] [TIMEOUT s])
+# voxtrav_add_test(<name> SOURCES ... [LIBS ...] [LABELS ...] [TIMEOUT s] [RESOURCE_LOCK lock]):
+# RESOURCE_LOCK keeps every test of the binary from running beside another holder of the lock.
 function(voxtrav_add_test name)
-  cmake_parse_arguments(T "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "" "TIMEOUT;RESOURCE_LOCK" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE voxtrav_test_support GTest::gtest GTest::gtest_main ${T_LIBS})
   voxtrav_project_flags(${name})
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 120)
   endif()
+  set(_lock "")
+  if(T_RESOURCE_LOCK)
+    set(_lock RESOURCE_LOCK ${T_RESOURCE_LOCK})
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_PREFIX "${name}."
-                       PROPERTIES TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}")
+                       PROPERTIES TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}" ${_lock})
 endfunction()
 
 # voxtrav_add_fuzzer(<name> SOURCES ... LIBS ... [SECONDS n] [CORPUS dir] [LSAN_SUPPRESSIONS file]):

@@ -110,7 +110,9 @@ set_tests_properties(runtime_pipeline_soak_10min PROPERTIES LABELS soak TIMEOUT 
 add_test(NAME runtime_pipeline_threads
          COMMAND runtime_pipeline_soak_test --gtest_filter=PipelineThreads.*)
 set_tests_properties(runtime_pipeline_threads PROPERTIES LABELS "dds;pipeline;threads" TIMEOUT 120)
-# Faults on the wire (silent sensor, pose gap, clock jump, malformed clouds) against the in-process
-# Pipeline over DDS: diagnostics name them and risk maps keep coming.
+# Faults on the wire (silent sensor, pose gap, clock jump, malformed clouds) and steps of the wall
+# clock against the in-process Pipeline over DDS: diagnostics name them and risk maps keep coming.
+# Its sensor timeouts assume the cores: one test at a time, never beside a daemon run.
 voxtrav_add_test(runtime_pipeline_robustness_test SOURCES robustness_test.cpp
-                 LIBS voxtrav::runtime LABELS "dds;pipeline" TIMEOUT 120)
+                 LIBS voxtrav::runtime LABELS "dds;pipeline" TIMEOUT 120
+                 RESOURCE_LOCK voxtrav_daemon_runs)
