@@ -35,7 +35,7 @@ function(voxtrav_add_test name)
     set(_lock RESOURCE_LOCK ${T_RESOURCE_LOCK})
   endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_PREFIX "${name}."
-                       PROPERTIES TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}" ${_lock})
+                       PROPERTIES ${_lock} TIMEOUT ${T_TIMEOUT} LABELS "${T_LABELS}")
 endfunction()
 
 # voxtrav_add_fuzzer(<name> SOURCES ... LIBS ... [SECONDS n] [CORPUS dir] [LSAN_SUPPRESSIONS file]):
