@@ -52,6 +52,7 @@ add_subdirectory(interop)
 add_subdirectory(client)
 add_subdirectory(planner)
 add_subdirectory(sim_pipeline)
+add_subdirectory(deploy)
 
 if(VOXTRAV_BUILD_TESTS)
   enable_testing()

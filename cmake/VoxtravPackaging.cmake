@@ -1,6 +1,7 @@
 # Debian packages with CPack (`cpack -G DEB` in a build tree; scripts/cross-build runs it):
 #   voxtrav             voxtrav, voxtrav-echo, voxtrav-model; share/voxtrav/ (DDS profile, default
-#                       config, the model models/voxtrav.vxw when the source tree has one);
+#                       config, the model models/voxtrav.vxw when the source tree has one, the ROS 2
+#                       launch file, RViz and Foxglove views and voxtrav_msgs package sources);
 #                       /etc/voxtrav/voxtrav.yaml and /etc/default/voxtrav (conffiles); the systemd
 #                       unit voxtrav.service (deploy/systemd/, not enabled on install)
 #   voxtrav-sim-tools   voxtrav-lidar-sim, voxtrav-sim (simulated sensors for bring-up and tests;

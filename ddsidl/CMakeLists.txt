@@ -78,3 +78,6 @@ target_link_libraries(voxtrav_ddsidl PUBLIC fastrtps fastcdr)
 target_compile_options(voxtrav_ddsidl PRIVATE -w)
 set_property(GLOBAL APPEND PROPERTY VOXTRAV_EXPORTED_TARGETS voxtrav_ddsidl)
 install(DIRECTORY ${VOXTRAV_IDL_ROOT}/ DESTINATION ${CMAKE_INSTALL_DATADIR}/voxtrav/idl)
+# The same voxtrav_msgs types as ROS 2 interface package sources (package.xml, CMakeLists.txt with
+# rosidl_generate_interfaces, msg/*.msg), for ROS 2 users to build with colcon (docs/ros2.md).
+install(DIRECTORY ros2/voxtrav_msgs DESTINATION ${CMAKE_INSTALL_DATADIR}/voxtrav/ros2)
