@@ -234,6 +234,9 @@ TEST(sim_pipeline_labels_grid, BoxOnFloor) {
 TEST(sim_pipeline_labels_grid, DeterministicAcrossThreadsAndRefusesMujoco) {
   const vl::VoxelGrid g = BoxOnFloor();
   vl::LabelConfig c = GridConfig();
+  // A wide spread (+-50 % per limit) so that, around the box, the trials' limits cross voxel
+  // boundaries and the seed shows in the successes.
+  c.kinematic.randomize = 0.5;
   vl::PatchLabels one, two, again;
   ASSERT_TRUE(vl::LabelGrid(g, c, &one).ok());
   c.threads = 2;

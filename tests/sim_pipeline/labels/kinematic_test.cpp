@@ -1,5 +1,7 @@
 // The kinematic backend on the same probe scenes as the mujoco backend: flat plane, 40 cm wall,
 // high table, bar at 0.4 m, a gap; randomization per seed; no allocation.
+#include <algorithm>
+#include <cmath>
 #include <gtest/gtest.h>
 
 #include "alloc_counter.hpp"
@@ -90,20 +92,32 @@ TEST(sim_pipeline_labels_kinematic, GapMakesTheRobotFall) {
   EXPECT_EQ(ev.Run(s, vl::Command::kForward, 1).outcome, vl::Outcome::kFall);
 }
 
-TEST(sim_pipeline_labels_kinematic, StepOutcomesSwitchAtTheVoxelBoundary) {
+TEST(sim_pipeline_labels_kinematic, StepOutcomesFollowTheRandomizedStepLimit) {
   // Steps from 2 to 20 cm in 5 mm increments, 200 randomized trials each. On the 0.1 m grid a box
-  // up to 0.1 m tall shares the ground's voxel layer, and a taller one adds a voxel: every trial
-  // passes below 10 cm and none at or above it. The randomized limits (+-10 % of step_up = 6 cm)
-  // never cross a voxel boundary, so they cannot split a step's outcomes on this grid: fractional
-  // kinematic labels come from averaging over headings and commands, not from the randomization
+  // up to 0.1 m tall shares the ground's voxel layer (every trial passes), one below 0.2 m adds one
+  // voxel (and one of 0.2 m two, which no trial passes): a 0.1 m step, which a trial passes when its randomized step_up (uniform within
+  // +-randomize of the default) reaches 0.1 m. With the fitted defaults (0.105 +- 27.5 %) that is
+  // about 59 % of trials, so the randomization itself makes a ledge's label fractional
   // (docs/sim_pipeline.md). Deterministic per seed.
+  const vl::KinematicLimits lim;
+  const double p_pass = std::clamp((1.0 - (0.1 / lim.step_up - 1.0) / lim.randomize) / 2.0, 0.0, 1.0);
+  ASSERT_GT(p_pass, 0.2);
+  ASSERT_LT(p_pass, 0.8);
+  const double sigma = std::sqrt(200.0 * p_pass * (1.0 - p_pass));
   for (int mm = 20; mm <= 200; mm += 5) {
     Probe p;
     const double h = 0.001 * mm;
     p.scene.primitives.push_back(Box({1.2, 0.0, 0.5 * h}, {1.5, 3.0, h}));
     Finish(&p);
     const int ok = Successes(p, vl::Command::kForward, 200);
-    EXPECT_EQ(ok, mm < 100 ? 200 : 0) << "step " << h << " m";
+    if (mm < 100) {
+      EXPECT_EQ(ok, 200) << "step " << h << " m";
+    } else if (mm < 200) {
+      EXPECT_NEAR(ok, 200.0 * p_pass, 4.0 * sigma) << "step " << h << " m";
+    } else {
+      EXPECT_EQ(ok, 0) << "step " << h << " m";  // two voxels: above any trial's step_up
+    }
+    EXPECT_EQ(ok, Successes(p, vl::Command::kForward, 200)) << "step " << h << " m";
   }
 }
 

@@ -34,24 +34,23 @@
 
 namespace voxtrav::sim::labels {
 
-// Defaults: step_up, body_bottom and body_height as fitted by `voxtrav-sim calibrate --probes 6
-// --trials-mujoco 6 --trials-kinematic 40` against the bundled policy (27 probes; binary agreement
-// 0.74 -> 0.85, mean |rate difference| 0.24 -> 0.16). On a generated patch (seed 2, 10 x 10 m,
-// 144 pose x command cases, 3 mujoco trials each) the fitted kinematic labels agree with physics
-// on 83 % of the cases (mean |rate difference| 0.18), being more pessimistic (67 vs 90 passes).
-// They are effective values on 0.1 m voxels (quantization absorbed); 0.1 m voxels cannot tell a
-// 5-15 cm step or a 10 cm bar (which this blind policy fails) from gentle slopes (which it walks),
-// so the kinematic backend passes those.
+// Defaults: every limit as fitted by `python -m voxtrav_train.calibrate` (docs/training.md,
+// "Calibration") on the training-side physics set: 348 support voxels of the 20 training patches,
+// 12 headings x 6 commands x 3 MuJoCo trials each with the bundled policy. Scored on the 1,105
+// held-out voxels of the validation patches, kinematic-vs-physics success-rate RMSE 0.330 (the
+// previous defaults) -> 0.250, per-voxel binary agreement 0.65 -> 0.75. They are effective values
+// on 0.1 m voxels (quantization absorbed): the fitted slope limit is low because 0.1 m voxels
+// render a 5-15 cm step (which this blind policy often fails) and a slope alike.
 struct KinematicLimits {
-  double step_up = 0.06;          // m, tallest obstacle the legs clear
-  double max_drop = 0.25;         // m, deepest step down
-  double max_slope = 0.45;        // rad
-  double body_height = 0.55;      // m above the foothold estimate: top of the robot (ceilings)
-  double body_bottom = 0.42;      // m above ground: underside of the base
-  double leg_length = 0.85;       // m, along the heading, the legs' zone
-  double footprint_length = 1.05;  // m, along the heading, the base
-  double footprint_width = 0.55;   // m
-  double randomize = 0.1;         // relative spread of every limit per trial
+  double step_up = 0.105;          // m, tallest obstacle the legs clear
+  double max_drop = 0.2625;        // m, deepest step down
+  double max_slope = 0.15;         // rad
+  double body_height = 0.55;       // m above the foothold estimate: top of the robot (ceilings)
+  double body_bottom = 0.43;       // m above ground: underside of the base
+  double leg_length = 0.575;       // m, along the heading, the legs' zone
+  double footprint_length = 0.65;  // m, along the heading, the base
+  double footprint_width = 0.3125; // m
+  double randomize = 0.275;        // relative spread of every limit per trial
   double path_step = 0.1;         // m
   double path_yaw_step = 0.17;    // rad
 };
