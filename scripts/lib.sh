@@ -34,3 +34,21 @@ voxtrav_build_targets() {
   local dir="$1"; shift
   cmake --build "$dir" -j "$VOXTRAV_JOBS" --target "$@"
 }
+
+# The Debian archive's base URI as the system's apt configuration names it (the repository with
+# Label "Debian", i.e. neither security nor a third party), so that private apt roots (other
+# Debian releases, other architectures) use the same mirror. No mirror host names in the tree.
+voxtrav_debian_archive() {
+  local uri sudo=""
+  [[ $(id -u) -eq 0 ]] || sudo=sudo
+  for attempt in 1 2; do
+    uri=$(apt-get indextargets --format '$(LABEL) $(REPO_URI)' 2>/dev/null | awk '$1 == "Debian" { print $2; exit }')
+    [[ -n "$uri" || $attempt -eq 2 ]] && break
+    $sudo apt-get update -q >/dev/null  # no package lists yet (a fresh machine)
+  done
+  if [[ -z "$uri" ]]; then
+    echo "no Debian archive in the system's apt sources (run apt-get update first)" >&2
+    return 1
+  fi
+  echo "${uri%/}"
+}
