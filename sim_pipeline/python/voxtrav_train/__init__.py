@@ -13,5 +13,6 @@ graph the runtime executes. Modules:
   metric    the paper's RMSE over TP, FN and FP voxels
   train     the training command (torchrun-capable)
   evaluate  Table II, renders
+  volumetric  hand-made scenes a 2.5D map gets wrong (table, low overhang, mezzanine): scores, renders
   export    batch-norm folding, fp32 export, calibration and int8 quantization
 """

@@ -108,14 +108,12 @@ def top_view(coords: np.ndarray, vals: np.ndarray) -> np.ndarray:
     return img
 
 
-def render(path: str, crop: cr.Crop, coords: np.ndarray, vals: np.ndarray, title: str) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def draw_top(ax, crop: cr.Crop, coords: np.ndarray, vals: np.ndarray):
+    """The three top views (input height, label, prediction; channel 0) on axes ax[0..2]; returns
+    the traversability image for a colour bar (blue safe to red risky, 0..1)."""
     occ = top_view(crop.inputs, crop.inputs[:, 2].astype(float))
     lab = top_view(crop.targets, crop.c1)
     pred = top_view(coords, vals[:, 0] if len(vals) else vals)
-    fig, ax = plt.subplots(1, 3, figsize=(12, 4.2))
     ax[0].imshow(occ.T, origin="lower", cmap="gray")
     ax[0].set_title("input: height of the top occupied voxel")
     for a_, img, t in ((ax[1], lab, "label (flood-filled targets)"), (ax[2], pred, "prediction (kept voxels)")):
@@ -125,6 +123,15 @@ def render(path: str, crop: cr.Crop, coords: np.ndarray, vals: np.ndarray, title
     for a_ in ax:
         a_.set_xlabel("i (forward)")
         a_.set_ylabel("j (left)")
+    return im
+
+
+def render(path: str, crop: cr.Crop, coords: np.ndarray, vals: np.ndarray, title: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(1, 3, figsize=(12, 4.2))
+    im = draw_top(ax, crop, coords, vals)
     fig.colorbar(im, ax=ax[2], label="traversability (blue safe, red risky)")
     fig.suptitle(title)
     fig.tight_layout()
