@@ -269,10 +269,19 @@ Eigen::Isometry3d BaseTransform(const StartPose& p) noexcept {
 
 PoseReject PlacePose(const TerrainScene& terrain, const Scene& scene, const RobotBodies& robot,
                      const Eigen::Vector3d& top, double yaw, const StartPoseOptions& o, StartPose* out) noexcept {
+  // The foot rays start below the lowest surface over the support top (in its own column), never
+  // above it: under a slab lower than step_search the feet would otherwise land on the slab's top
+  // and the pose be placed on the slab, instead of standing on the floor and colliding with it.
+  constexpr double kAbove = 1e-3;  // m: the upward ray starts clear of the support surface
+  double search = o.step_search;
+  Hit up;
+  if (scene.Raycast(top + Eigen::Vector3d(0, 0, kAbove), Eigen::Vector3d(0, 0, 1), 0.0, o.step_search, &up)) {
+    search = std::min(search, up.point.z() - top.z() - kAbove);
+  }
   auto ray = [&](double x, double y, double* h) {
     Hit hit;
-    const Eigen::Vector3d origin(x, y, top.z() + o.step_search);
-    if (!scene.Raycast(origin, Eigen::Vector3d(0, 0, -1), 0.0, o.step_search + o.max_drop, &hit)) return false;
+    const Eigen::Vector3d origin(x, y, top.z() + search);
+    if (!scene.Raycast(origin, Eigen::Vector3d(0, 0, -1), 0.0, search + o.max_drop, &hit)) return false;
     *h = hit.point.z();
     return true;
   };
@@ -391,8 +400,24 @@ bool GridPlacer::SpawnCollides(const RobotBodies& robot, const Eigen::Isometry3d
 
 PoseReject GridPlacer::Place(const RobotBodies& robot, const Eigen::Vector3d& top, double yaw,
                              const StartPoseOptions& o, StartPose* out) const noexcept {
+  // The foot window ends at the bottom of the first occupied voxel over the support voxel (as
+  // PlacePose's rays): under a low slab the feet stay on the floor and the spawn check decides.
+  double z_hi = top.z() + o.step_search;
+  const VoxelGrid& g = grid_;
+  const double fx = std::floor((top.x() - g.origin.x()) / g.resolution);
+  const double fy = std::floor((top.y() - g.origin.y()) / g.resolution);
+  const double fz = std::round((top.z() - g.origin.z()) / g.resolution);  // support voxel + 1
+  if (fx >= 0.0 && fy >= 0.0 && fx < g.nx && fy < g.ny && fz >= 0.0) {
+    const int ix = static_cast<int>(fx), iy = static_cast<int>(fy);
+    for (int iz = static_cast<int>(fz); iz < g.nz && g.origin.z() + iz * g.resolution < z_hi; ++iz) {
+      if (g.occupancy[g.Index(ix, iy, iz)]) {
+        z_hi = g.origin.z() + iz * g.resolution;
+        break;
+      }
+    }
+  }
   auto column = [&](double x, double y, double* h) {
-    return FootHeight(x, y, top.z() - o.max_drop, top.z() + o.step_search, h);
+    return FootHeight(x, y, top.z() - o.max_drop, z_hi, h);
   };
   StartPose p;
   const PoseReject r = AlignToFeet(robot, top, yaw, o, column, &p);

@@ -2,6 +2,8 @@
 // placement for 36 headings, and the spawn check under tables and inside objects.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "voxtrav/sim/labels/mujoco_backend.hpp"
 #include "voxtrav/sim/labels/start_poses.hpp"
 
@@ -98,6 +100,31 @@ TEST(sim_pipeline_labels_start_poses, SpawnCheckUnderTablesAndInsideObjects) {
     vl::StartPose p;
     const vl::PoseReject r = vl::PlacePose(t, scene, robot, Eigen::Vector3d(0, 0, 0), 0.0, o, &p);
     EXPECT_EQ(r, top < 0.7 ? vl::PoseReject::kSpawnCollision : vl::PoseReject::kNone) << top;
+  }
+  // A slab lower than the foot search (0.5 m): the feet stay on the floor under it, the body
+  // collides. Foot rays from above the slab's top would have placed the pose on the slab.
+  for (double underside : {0.25, 0.38}) {
+    vl::TerrainScene t = Ground(0.0);
+    t.primitives.push_back(Box({0, 0, underside + 0.05}, {3.0, 3.0, 0.1}));
+    voxtrav::sim::Scene scene;
+    ASSERT_TRUE(t.BuildRaycastScene(&scene).ok());
+    vl::StartPose p;
+    EXPECT_EQ(vl::PlacePose(t, scene, robot, Eigen::Vector3d(0, 0, 0), 0.0, o, &p), vl::PoseReject::kSpawnCollision)
+        << underside << ": placed at z " << p.position.z();
+    vl::VoxelGrid g;
+    ASSERT_TRUE(vl::Voxelize(t, vl::VoxelizeOptions(), &g).ok());
+    const vl::GridPlacer placer(g);
+    // The floor's support voxel in the column of (0.05, 0.05) (the slab's top is another one).
+    Eigen::Vector3d floor_top(0, 0, 1e9);
+    for (const vl::SupportVoxel& v : vl::FindSupportVoxels(g, o)) {
+      const Eigen::Vector3d c = g.Center(v.ix, v.iy, v.iz);
+      if (std::abs(c.x() - 0.05) < 0.01 && std::abs(c.y() - 0.05) < 0.01 && c.z() < floor_top.z()) {
+        floor_top = c + Eigen::Vector3d(0, 0, 0.5 * g.resolution);
+      }
+    }
+    ASSERT_LT(floor_top.z(), underside);
+    EXPECT_EQ(placer.Place(robot, floor_top, 0.0, o, &p), vl::PoseReject::kSpawnCollision)
+        << underside << " (grid): placed at z " << p.position.z();
   }
   vl::TerrainScene t = Ground(0.0);
   t.primitives.push_back(Box({0.2, 0, 0.5}, {0.2, 0.2, 1.0}));  // a post through the body

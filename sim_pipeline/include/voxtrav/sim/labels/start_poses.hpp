@@ -59,7 +59,8 @@ struct StartPoseOptions {
   int stride = 1;               // keep every stride-th support voxel in x and y (subsampling)
   double fraction = 1.0;        // then keep this random fraction (deterministic from seed)
   std::uint64_t seed = 0;
-  double step_search = 0.5;     // m above the support top where foot rays start
+  double step_search = 0.5;     // m above the support top where foot rays start (lower under an
+                                // overhead surface: they start below the first one over the top)
   double max_drop = 1.0;        // m below the support top a foot may reach
   double max_tilt = 0.6;        // rad
   double max_foot_dev = 0.15;   // m, foot off the fitted plane
@@ -95,7 +96,8 @@ bool SpawnCollides(const TerrainScene& terrain, const RobotBodies& robot, const 
 // scene's ray casts and primitives replaced by the voxels. Same options, same plane fit, same
 // reject reasons.
 //   Foot height: in the voxel column under the foot, the top of the highest occupied voxel whose
-//   top lies in [support_top - max_drop, support_top + step_search] (none, or the foot outside
+//   top lies in [support_top - max_drop, min(support_top + step_search, c)], c the bottom of the
+//   first occupied voxel over the support voxel in its own column (none, or the foot outside
 //   the grid: no_ground). A foot inside a wall therefore lands at the top of that window and the
 //   pose is rejected as tilt / uneven. Voxel tops are upper bounds of the surface (it lies
 //   somewhere in the voxel), as in the kinematic backend, so base heights are up to one voxel
