@@ -33,6 +33,7 @@ set(VOXTRAV_IDL_TYPES
   diagnostic_msgs/msg/DiagnosticStatus
   diagnostic_msgs/msg/DiagnosticArray
   voxtrav_msgs/msg/RiskMap
+  std_srvs/srv/Trigger
 )
 
 file(GLOB_RECURSE _all_idl CONFIGURE_DEPENDS ${VOXTRAV_IDL_ROOT}/*.idl)

@@ -26,6 +26,8 @@ if(VOXTRAV_BUILD_TOOLS)
   voxtrav_tool(voxtrav-echo SOURCES tools/voxtrav_echo.cpp LIBS voxtrav::runtime voxtrav::client
                                                                 CLI11::CLI11)
   voxtrav_tool(voxtrav SOURCES tools/voxtrav.cpp LIBS voxtrav::runtime CLI11::CLI11)
+  # voxtrav-ctl: calls the daemon's services (reset, save) like `ros2 service call`, without ROS.
+  voxtrav_tool(voxtrav-ctl SOURCES tools/voxtrav_ctl.cpp LIBS voxtrav::runtime CLI11::CLI11)
   target_compile_definitions(voxtrav PRIVATE
     VOXTRAV_BUILD_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config"
     VOXTRAV_INSTALL_CONFIG_DIR="${CMAKE_INSTALL_FULL_DATADIR}/voxtrav")

@@ -1,6 +1,8 @@
 # voxtrav daemon configuration. The defaults match voxtrav-lidar-sim (two RS-BPearl-like domes at
 # 10 Hz, odometry odom -> base). Every key is optional (a missing key keeps the value below);
-# unknown keys are errors. Check a file with `voxtrav --config FILE --check-config`.
+# unknown keys are errors. Check a file with `voxtrav --config FILE --check-config`. SIGHUP makes a
+# running daemon re-read this file: fusion, islands, diagnostics_period_s and log.level apply at
+# once; any other changed key is named in the log and needs a restart (docs/daemon.md, Reload).
 
 frames:
   odom: odom          # world frame of the poses and of the published risk map
@@ -76,6 +78,16 @@ outputs:
   native_risk_topic: /voxtrav/risk_map  # voxtrav_msgs/RiskMap (bounded, data sharing); "" = off
   diagnostics_topic: /diagnostics
   diagnostics_period_s: 1.0
+
+services:                  # ROS 2 services (std_srvs/Trigger); call them with voxtrav-ctl or ros2
+  enabled: true
+  reset: /voxtrav/reset    # clear the occupancy map and the fused risk
+  save_map: /voxtrav/save_map  # write the map (.bt) and the last risk map (.ply) to save_directory
+  save_directory: /var/lib/voxtrav/maps  # created when missing; the reply names the files
+
+log:
+  level: info              # trace | debug | info | warn | error | critical | off (SIGHUP re-reads
+                           # it; --log-level and SPDLOG_LEVEL take precedence)
 
 rings:                     # pending items per stage before the oldest is dropped (and counted)
   cloud: 4

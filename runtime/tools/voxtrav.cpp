@@ -1,6 +1,6 @@
 // voxtrav: the on-robot daemon. LiDAR clouds and odometry in over DDS, per-voxel risk out.
 //   voxtrav [--config FILE] [--model FILE] [--check-config] [--domain N] [--transport T]
-//           [--duration S] [--keep-encoder-sets] [--lock-memory]
+//           [--duration S] [--keep-encoder-sets] [--lock-memory] [--log-level L]
 // Reads the YAML configuration (parsed by pipeline/config_yaml.hpp; default: the installed
 // share/voxtrav/voxtrav.yaml, else the source tree's runtime/config/voxtrav.yaml), loads and plans
 // everything (model, map, network, rings), then runs the pipeline
@@ -10,8 +10,18 @@
 // touches DDS, with a message naming the file and the field. --lock-memory locks every page of the
 // process in RAM once the pipeline runs (mlockall(MCL_CURRENT | MCL_FUTURE)): no page fault can
 // stall a stage; failing to lock is an error (exit 1) naming the reason and RLIMIT_MEMLOCK.
+//
+// Log level: --log-level if given, else SPDLOG_LEVEL (spdlog::cfg::load_env_levels: "debug", or
+// per-logger "voxtrav=debug,..." forms), else the configuration's log.level.
+// SIGHUP re-reads the configuration file (the command-line overrides still apply): the keys that
+// are safe at run time (pipeline/config_reload.hpp: fusion, islands, diagnostics period, log
+// level) are applied, every other changed key is named in a WARN line and left unchanged; a file
+// that does not load or validate changes nothing (ERROR line with the reason). The reload reads
+// and parses on the main thread (allocates there); the stage threads pick the settings up at
+// their next loop without allocating.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <spdlog/cfg/env.h>
 #include <spdlog/spdlog.h>
 
 #include <sys/mman.h>
@@ -21,12 +31,15 @@
 #include <cerrno>
 #include <chrono>
 #include <csignal>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "voxtrav/runtime/pipeline/config.hpp"
+#include "voxtrav/runtime/pipeline/config_reload.hpp"
 #include "voxtrav/runtime/pipeline/config_yaml.hpp"
 #include "voxtrav/runtime/pipeline/pipeline.hpp"
 #include "voxtrav/runtime/pipeline/scan_assembly.hpp"
@@ -38,7 +51,74 @@ using voxtrav::Status;
 namespace vp = voxtrav::pipeline;
 
 std::atomic<bool> g_stop{false};
+std::atomic<bool> g_reload{false};
 void OnSignal(int) { g_stop.store(true); }
+void OnHangup(int) { g_reload.store(true); }
+
+// Where the log level comes from (the first that is set).
+enum class LevelSource { kCommandLine, kEnvironment, kConfig };
+
+void SetLevel(const std::string& name) {
+  int level = 0;
+  if (vp::ParseLogLevel(name, &level).ok()) {
+    spdlog::set_level(static_cast<spdlog::level::level_enum>(level));
+  }
+}
+
+// The command-line overrides of the configuration file (main() and every reload apply them).
+struct Overrides {
+  std::string model_path;
+  bool keep_encoder_sets = false;
+  int domain = -2;
+  std::string transport;
+
+  void ApplyTo(vp::PipelineConfig* c) const {
+    if (!model_path.empty()) c->model_path = model_path;
+    if (keep_encoder_sets) c->keep_encoder_sets = true;
+    if (domain != -2) c->dds_domain = domain;
+    if (!transport.empty()) c->dds_transport = transport;
+  }
+};
+
+std::string Join(const std::vector<std::string>& items) {
+  std::string out;
+  for (const std::string& i : items) out += (out.empty() ? "" : ", ") + i;
+  return out.empty() ? "nothing" : out;
+}
+
+// SIGHUP: re-reads `path` and hands what is safe at run time to the pipeline (see the file comment).
+void Reload(const std::string& path, const Overrides& overrides, LevelSource level_source,
+            vp::Pipeline* pipeline, vp::PipelineConfig* running) {
+  vp::PipelineConfig next;
+  Status s = vp::LoadConfigFile(path, &next);
+  if (s.ok()) {
+    overrides.ApplyTo(&next);
+    s = next.Validate();
+  }
+  if (!s.ok()) {
+    spdlog::error("voxtrav: reload refused, the running configuration is unchanged: {}",
+                  s.message());
+    return;
+  }
+  vp::ReloadPlan plan = vp::PlanReload(*running, next, pipeline->fusion_planned());
+  for (const std::string& key : plan.restart) {
+    spdlog::warn("voxtrav: reload: {} needs a restart; left unchanged", key);
+  }
+  if (const Status a = pipeline->ApplySettings(plan.settings); !a.ok()) {
+    spdlog::error("voxtrav: reload: {}; nothing applied", a.message());
+    return;
+  }
+  if (plan.log_level_changed && level_source != LevelSource::kConfig) {
+    plan.applied.back() += level_source == LevelSource::kCommandLine
+                               ? " [not in effect: --log-level given]"
+                               : " [not in effect: SPDLOG_LEVEL set]";
+  }
+  vp::CommitReload(plan, next, running);
+  // Logged before a new level takes effect, so the line is there whatever the new level is.
+  spdlog::info("voxtrav: reloaded {}: applied {}; needs a restart: {}", path, Join(plan.applied),
+               Join(plan.restart));
+  if (plan.log_level_changed && level_source == LevelSource::kConfig) SetLevel(next.log_level);
+}
 
 std::string DefaultConfigPath() {
   const std::string installed = std::string(VOXTRAV_INSTALL_CONFIG_DIR) + "/voxtrav.yaml";
@@ -92,6 +172,13 @@ void PrintConfig(const vp::PipelineConfig& c, const vp::SweepAssembler& as) {
              c.model_path.empty() ? "(none)" : c.model_path, c.max_input_voxels, c.keep_encoder_sets);
   fmt::print("outputs: risk={} diagnostics={} every {} s\n", c.risk_topic, c.diagnostics_topic,
              c.diagnostics_period_s);
+  if (c.services.enabled) {
+    fmt::print("services: reset={} save_map={} save_directory={}\n", c.services.reset,
+               c.services.save_map, c.services.save_directory);
+  } else {
+    fmt::print("services: off\n");
+  }
+  fmt::print("log: level={}\n", c.log_level);
   fmt::print("dds: domain={} transport={}\n", c.dds_domain, c.dds_transport);
 }
 
@@ -100,27 +187,32 @@ void PrintConfig(const vp::PipelineConfig& c, const vp::SweepAssembler& as) {
 int main(int argc, char** argv) {
   CLI::App app{"voxtrav: LiDAR scans and odometry in over DDS, per-voxel traversability risk out"};
   std::string config_path;
-  std::string model_path;
+  Overrides ov;
   bool check_only = false;
-  bool keep_encoder_sets = false;
-  int domain = -2;
-  std::string transport;
   double duration_s = 0.0;
   bool lock_memory = false;
+  std::string log_level;
   app.add_option("--config", config_path, "YAML configuration (default: the shipped voxtrav.yaml)");
-  app.add_option("--model", model_path, "model file; overrides model.path");
+  app.add_option("--model", ov.model_path, "model file; overrides model.path");
   app.add_flag("--check-config", check_only,
                "validate the configuration and the model, print the effective settings, exit");
-  app.add_option("--domain", domain, "DDS domain; overrides dds.domain");
-  app.add_option("--transport", transport, "profile | shm | udp; overrides dds.transport");
+  app.add_option("--domain", ov.domain, "DDS domain; overrides dds.domain");
+  app.add_option("--transport", ov.transport, "profile | shm | udp; overrides dds.transport");
   app.add_option("--duration", duration_s, "exit after this many seconds (0: until Ctrl-C)");
-  app.add_flag("--keep-encoder-sets", keep_encoder_sets,
+  app.add_flag("--keep-encoder-sets", ov.keep_encoder_sets,
                "random-weight models only (tests, benchmarks): decoder levels keep the encoder "
                "sets instead of pruning; overrides model.keep_encoder_sets");
   app.add_flag("--lock-memory", lock_memory,
                "lock all pages in RAM (mlockall) once running; needs CAP_IPC_LOCK or a large "
                "enough RLIMIT_MEMLOCK (the systemd unit sets LimitMEMLOCK=infinity)");
+  app.add_option("--log-level", log_level,
+                 "trace | debug | info | warn | error | critical | off; overrides SPDLOG_LEVEL "
+                 "and log.level")
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "critical", "off"}));
   CLI11_PARSE(app, argc, argv);
+  // From here on a SIGHUP (whose default action ends the process) only asks for a reload, which
+  // the main loop carries out once the pipeline runs.
+  std::signal(SIGHUP, OnHangup);
 
   if (config_path.empty()) config_path = DefaultConfigPath();
   vp::PipelineConfig config;
@@ -128,13 +220,19 @@ int main(int argc, char** argv) {
     fmt::print(stderr, "voxtrav: {}\n", s.message());
     return 1;
   }
-  if (!model_path.empty()) config.model_path = model_path;
-  if (keep_encoder_sets) config.keep_encoder_sets = true;
-  if (domain != -2) config.dds_domain = domain;
-  if (!transport.empty()) config.dds_transport = transport;
+  ov.ApplyTo(&config);
   if (const Status s = config.Validate(); !s.ok()) {
     fmt::print(stderr, "voxtrav: {}\n", s.message());
     return 1;
+  }
+  const char* env_level = std::getenv("SPDLOG_LEVEL");
+  const LevelSource level_source = !log_level.empty()                       ? LevelSource::kCommandLine
+                                   : env_level != nullptr && *env_level != '\0' ? LevelSource::kEnvironment
+                                                                              : LevelSource::kConfig;
+  switch (level_source) {
+    case LevelSource::kCommandLine: SetLevel(log_level); break;
+    case LevelSource::kEnvironment: spdlog::cfg::load_env_levels(); break;
+    case LevelSource::kConfig: SetLevel(config.log_level); break;
   }
 
   std::unique_ptr<vp::Pipeline> pipeline;
@@ -180,6 +278,7 @@ int main(int argc, char** argv) {
   const auto start = std::chrono::steady_clock::now();
   while (!g_stop.load()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    if (g_reload.exchange(false)) Reload(config_path, ov, level_source, pipeline.get(), &config);
     if (duration_s > 0.0 &&
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >= duration_s) {
       break;

@@ -186,6 +186,11 @@ Status Participant::GetTopic(std::string_view ros_topic, fdds::TypeSupport type,
                              fdds::Topic** topic) {
   std::string dds_name;
   VOXTRAV_RETURN_IF_ERROR(RosTopicToDds(ros_topic, &dds_name));
+  return GetDdsTopic(dds_name, std::move(type), topic);
+}
+
+Status Participant::GetDdsTopic(const std::string& dds_name, fdds::TypeSupport type,
+                                fdds::Topic** topic) {
   auto it = topics_.find(dds_name);
   if (it != topics_.end()) {
     if (it->second->get_type_name() != type.get_type_name()) {
@@ -214,6 +219,7 @@ fdds::DataReaderQos Participant::ReaderQos(QosKind kind) const {
   fdds::DataReaderQos qos = fdds::DATAREADER_QOS_DEFAULT;
   const char* profile = kind == QosKind::kSensorData    ? "voxtrav_sensor_reader"
                         : kind == QosKind::kSharedLatest ? "voxtrav_shared_reader"
+                        : kind == QosKind::kService      ? "voxtrav_service_reader"
                                                          : "voxtrav_reliable_reader";
   if (profiles_from_file_ && subscriber_->get_datareader_qos_from_profile(profile, qos) ==
                                  frtps::types::ReturnCode_t::RETCODE_OK) {
@@ -224,9 +230,12 @@ fdds::DataReaderQos Participant::ReaderQos(QosKind kind) const {
                                                         : fdds::RELIABLE_RELIABILITY_QOS;
   qos.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
   qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
-  qos.history().depth = kind == QosKind::kSensorData ? kSensorDepth : kReliableDepth;
+  qos.history().depth = kind == QosKind::kSensorData ? kSensorDepth
+                        : kind == QosKind::kService  ? kServiceDepth
+                                                     : kReliableDepth;
   qos.endpoint().history_memory_policy =
       eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+  if (kind == QosKind::kService) qos.data_sharing().off();
   if (kind == QosKind::kSharedLatest) {
     qos.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_MEMORY_MODE;
     // Readers do not use data sharing (the writer offers it): see kSharedLatest in participant.hpp.
@@ -244,6 +253,7 @@ fdds::DataWriterQos Participant::WriterQos(QosKind kind) const {
   fdds::DataWriterQos qos = fdds::DATAWRITER_QOS_DEFAULT;
   const char* profile = kind == QosKind::kSensorData    ? "voxtrav_sensor_writer"
                         : kind == QosKind::kSharedLatest ? "voxtrav_shared_writer"
+                        : kind == QosKind::kService      ? "voxtrav_service_writer"
                                                          : "voxtrav_reliable_writer";
   if (profiles_from_file_ && publisher_->get_datawriter_qos_from_profile(profile, qos) ==
                                  frtps::types::ReturnCode_t::RETCODE_OK) {
@@ -254,9 +264,12 @@ fdds::DataWriterQos Participant::WriterQos(QosKind kind) const {
                                                         : fdds::RELIABLE_RELIABILITY_QOS;
   qos.durability().kind = fdds::VOLATILE_DURABILITY_QOS;
   qos.history().kind = fdds::KEEP_LAST_HISTORY_QOS;
-  qos.history().depth = kind == QosKind::kSensorData ? kSensorDepth : kReliableDepth;
+  qos.history().depth = kind == QosKind::kSensorData ? kSensorDepth
+                        : kind == QosKind::kService  ? kServiceDepth
+                                                     : kReliableDepth;
   qos.endpoint().history_memory_policy =
       eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+  if (kind == QosKind::kService) qos.data_sharing().off();
   if (kind == QosKind::kSharedLatest) {
     qos.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_MEMORY_MODE;
     qos.data_sharing().automatic();

@@ -28,4 +28,19 @@ Status RosTopicToDds(std::string_view ros_topic, std::string* dds_topic) {
   return Status::Ok();
 }
 
+Status RosServiceToDds(std::string_view ros_service, std::string* request_topic,
+                       std::string* reply_topic) {
+  if (ros_service.substr(0, 3) == "rq/" || ros_service.substr(0, 3) == "rr/") {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "service '{}' is already a DDS name; give the ROS name ('/x')", ros_service);
+  }
+  std::string topic;
+  const Status s = RosTopicToDds(ros_service, &topic);
+  if (!s.ok()) return s.WithContext("service name");
+  const std::string_view rel = std::string_view(topic).substr(3);  // without "rt/"
+  request_topic->assign("rq/").append(rel.data(), rel.size()).append("Request");
+  reply_topic->assign("rr/").append(rel.data(), rel.size()).append("Reply");
+  return Status::Ok();
+}
+
 }  // namespace voxtrav::dds

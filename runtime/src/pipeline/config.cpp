@@ -1,6 +1,7 @@
 #include "voxtrav/runtime/pipeline/config.hpp"
 
 #include <cmath>
+#include <iterator>
 #include <set>
 
 #include "voxtrav/runtime/dds/participant.hpp"
@@ -44,6 +45,13 @@ Status CheckTopic(const std::string& what, const std::string& topic) {
   return Status::Ok();
 }
 
+Status CheckService(const std::string& what, const std::string& service) {
+  std::string rq, rr;
+  const Status s = dds::RosServiceToDds(service, &rq, &rr);
+  if (!s.ok()) return s.WithContext(what);
+  return Status::Ok();
+}
+
 Status Positive(const char* key, double v) {
   if (!(std::isfinite(v) && v > 0.0)) {
     return Status::Error(StatusCode::kInvalidArgument, "{} must be > 0, got {}", key, v);
@@ -52,6 +60,20 @@ Status Positive(const char* key, double v) {
 }
 
 }  // namespace
+
+Status ParseLogLevel(std::string_view name, int* level) noexcept {
+  // spdlog::level::level_enum order; spdlog's own from_str maps unknown names to "off".
+  static constexpr std::string_view kNames[] = {"trace", "debug", "info", "warn",
+                                                "error", "critical", "off"};
+  for (int i = 0; i < static_cast<int>(std::size(kNames)); ++i) {
+    if (name == kNames[i]) {
+      *level = i;
+      return Status::Ok();
+    }
+  }
+  return Status::Error(StatusCode::kInvalidArgument,
+                       "'{}' is not trace, debug, info, warn, error, critical or off", name);
+}
 
 Status PipelineConfig::Validate() const {
   if (odom_frame.empty() || base_frame.empty() || odom_frame == base_frame) {
@@ -165,6 +187,21 @@ Status PipelineConfig::Validate() const {
   }
   VOXTRAV_RETURN_IF_ERROR(CheckTopic("outputs.diagnostics_topic", diagnostics_topic));
   VOXTRAV_RETURN_IF_ERROR(Positive("outputs.diagnostics_period_s", diagnostics_period_s));
+  if (services.enabled) {
+    VOXTRAV_RETURN_IF_ERROR(CheckService("services.reset", services.reset));
+    VOXTRAV_RETURN_IF_ERROR(CheckService("services.save_map", services.save_map));
+    if (services.reset == services.save_map) {
+      return Status::Error(StatusCode::kInvalidArgument,
+                           "services.reset and services.save_map must differ, both are '{}'",
+                           services.reset);
+    }
+    if (services.save_directory.empty()) {
+      return Status::Error(StatusCode::kInvalidArgument,
+                           "services.save_directory must name a directory");
+    }
+  }
+  int level = 0;
+  VOXTRAV_RETURN_IF_ERROR(ParseLogLevel(log_level, &level).WithContext("log.level"));
   for (const std::size_t ring : {cloud_ring, pose_ring, scan_ring, window_ring}) {
     if (ring < 1 || ring > 1024) {
       return Status::Error(StatusCode::kInvalidArgument, "rings.* must be in 1..1024, got {}", ring);

@@ -153,7 +153,7 @@ void Parse(const YAML::Node& root, PipelineConfig* c) {
   if (root.IsNull()) return;
   CheckKeys(root, "(top level)",
             {"frames", "pose", "robot", "sensors", "assembly", "map", "window", "model",
-             "postprocess", "outputs", "rings", "dds"});
+             "postprocess", "outputs", "services", "log", "rings", "dds"});
   if (const YAML::Node n = root["frames"]) {
     CheckKeys(n, "frames", {"odom", "base"});
     Get(n, "frames", "odom", &c->odom_frame);
@@ -236,6 +236,17 @@ void Parse(const YAML::Node& root, PipelineConfig* c) {
     Get(n, "outputs", "native_risk_topic", &c->native_risk_topic);
     Get(n, "outputs", "diagnostics_topic", &c->diagnostics_topic);
     Get(n, "outputs", "diagnostics_period_s", &c->diagnostics_period_s);
+  }
+  if (const YAML::Node n = root["services"]) {
+    CheckKeys(n, "services", {"enabled", "reset", "save_map", "save_directory"});
+    Get(n, "services", "enabled", &c->services.enabled);
+    Get(n, "services", "reset", &c->services.reset);
+    Get(n, "services", "save_map", &c->services.save_map);
+    Get(n, "services", "save_directory", &c->services.save_directory);
+  }
+  if (const YAML::Node n = root["log"]) {
+    CheckKeys(n, "log", {"level"});
+    Get(n, "log", "level", &c->log_level);
   }
   if (const YAML::Node n = root["rings"]) {
     CheckKeys(n, "rings", {"cloud", "pose", "scan", "window"});

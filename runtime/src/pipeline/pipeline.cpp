@@ -7,11 +7,13 @@
 #include <array>
 #include <chrono>
 #include <cstring>
+#include <thread>
 
 #include "diagnostic_msgs/msg/DiagnosticArrayPubSubTypes.h"
 #include "diagnostics_writer.hpp"
 #include "nav_msgs/msg/OdometryPubSubTypes.h"
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
+#include "service_host.hpp"
 #include "tf2_msgs/msg/TFMessagePubSubTypes.h"
 #include "voxtrav_msgs/msg/RiskMapPubSubTypes.h"
 #include "voxtrav/kernels/dispatch.hpp"
@@ -35,8 +37,29 @@ using RiskMapPub = dds::Publisher<voxtrav_msgs::msg::RiskMapPubSubType>;
 constexpr std::size_t kStages = static_cast<std::size_t>(Stage::kCount);
 // An input with nothing for this long is reported silent in the diagnostics (WARN).
 constexpr double kSilentAfterS = 1.0;
+// How often Reset() / Snapshot() look for the stage threads' acknowledgement.
+constexpr auto kAckPoll = std::chrono::milliseconds(2);
+
+// Polls until `done` reaches `generation` or `timeout` passes.
+bool WaitAcknowledged(const std::atomic<std::uint64_t>& done, std::uint64_t generation,
+                      std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (done.load(std::memory_order_acquire) < generation) {
+    if (std::chrono::steady_clock::now() >= deadline) return false;
+    std::this_thread::sleep_for(kAckPoll);
+  }
+  return true;
+}
 
 }  // namespace
+
+RuntimeSettings RuntimeSettingsOf(const PipelineConfig& config) noexcept {
+  RuntimeSettings s;
+  s.fusion = config.fusion;
+  s.islands = config.islands;
+  s.diagnostics_period_s = config.diagnostics_period_s;
+  return s;
+}
 
 const char* StageName(Stage s) noexcept {
   switch (s) {
@@ -87,6 +110,28 @@ struct Pipeline::Impl {
   std::atomic<bool> running{false};
   std::thread assemble_thread, map_thread, infer_thread, diag_thread;
   sem_t diag_sem{};  // posted by Stop() to end the diagnostics wait early
+
+  // Control (pipeline.hpp): generations requested by Reset()/Snapshot() and acknowledged by the
+  // map and infer threads. The snapshot buffers and the fields below them are written by their
+  // stage thread before its release store of the acknowledgement and read by the requester after
+  // its acquire load of it.
+  std::atomic<std::uint64_t> reset_requested{0};
+  std::atomic<std::uint64_t> map_reset_done{0};
+  std::atomic<std::uint64_t> fusion_reset_done{0};
+  std::uint64_t reset_bricks = 0;  // map thread: bricks the last reset freed
+  std::atomic<std::uint64_t> snapshot_requested{0};
+  std::atomic<std::uint64_t> map_snapshot_done{0};
+  std::atomic<std::uint64_t> risk_snapshot_done{0};
+  bool snapshots_planned = false;
+  MapSnapshot map_snapshot;
+  Status map_snapshot_status;      // map thread: the last capture's result
+  RiskSnapshot risk_snapshot;
+  bool risk_snapshot_valid = false;  // infer thread: a published frame was captured
+  // Main thread -> infer / diagnostics threads (newest wins).
+  sync::SlotRing<RuntimeSettings> infer_settings{1};
+  sync::SlotRing<RuntimeSettings> diag_settings{1};
+
+  std::unique_ptr<ServiceHost> services;
 };
 
 Pipeline::Pipeline() = default;
@@ -130,6 +175,14 @@ Status Pipeline::Create(const PipelineConfig& config, std::unique_ptr<Pipeline>*
                                         InferenceStage::kMaxOutputVoxels));
   m.output.PlanCloud(&m.risk_msg);
   VOXTRAV_RETURN_IF_ERROR(m.output.PlanRiskMap(&m.risk_map));
+  if (config.services.enabled) {
+    VOXTRAV_RETURN_IF_ERROR(m.map_snapshot.Plan(p->map_stage_.map().brick_capacity()));
+    VOXTRAV_RETURN_IF_ERROR(m.risk_snapshot.Plan(InferenceStage::kMaxOutputVoxels,
+                                                 static_cast<int>(p->inference_->channel_names().size())));
+    m.snapshots_planned = true;
+  }
+  p->counters_.fusion_active.store(m.output.fusion_enabled(), std::memory_order_relaxed);
+  p->counters_.islands_active.store(m.output.islands_enabled(), std::memory_order_relaxed);
   *out = std::move(p);
   return Status::Ok();
 }
@@ -188,6 +241,9 @@ Status Pipeline::Start() {
   }
   VOXTRAV_RETURN_IF_ERROR(DiagPub::Create(*m.participant, config_.diagnostics_topic,
                                           dds::QosKind::kReliable, &m.diag_pub));
+  if (config_.services.enabled) {
+    VOXTRAV_RETURN_IF_ERROR(ServiceHost::Create(*this, *m.participant, config_, &m.services));
+  }
 
   m.running.store(true, std::memory_order_release);
   Pipeline* self = this;
@@ -268,7 +324,21 @@ Status Pipeline::Start() {
   m.map_thread = std::thread([self, &m] {
     pthread_setname_np(pthread_self(), "vt-map");
     PipelineCounters& ctr = self->counters_;
+    std::uint64_t map_epoch = 0;  // resets applied by this thread
     while (m.running.load(std::memory_order_acquire)) {
+      // Safe point (no scan in hand): control requests (pipeline.hpp).
+      if (const std::uint64_t g = m.reset_requested.load(std::memory_order_acquire); g != map_epoch) {
+        m.reset_bricks = self->map_stage_.map().bricks_used();
+        self->map_stage_.ClearMap();
+        ctr.map_bricks_used.store(0, std::memory_order_relaxed);
+        map_epoch = g;
+        m.map_reset_done.store(g, std::memory_order_release);
+      }
+      if (const std::uint64_t g = m.snapshot_requested.load(std::memory_order_acquire);
+          g != m.map_snapshot_done.load(std::memory_order_relaxed)) {
+        m.map_snapshot_status = m.map_snapshot.Capture(self->map_stage_.map());
+        m.map_snapshot_done.store(g, std::memory_order_release);
+      }
       const Scan* scan = m.scans.Acquire();
       if (scan == nullptr) {
         WaitNs(&m.scans_sem, 50000000);
@@ -287,6 +357,7 @@ Status Pipeline::Start() {
       }
       m.latency[static_cast<std::size_t>(Stage::kMap)].Record(MonotonicNs() - t0);
       ctr.last_window_voxels.store(w.count, std::memory_order_relaxed);
+      w.map_epoch = map_epoch;
       m.windows.Publish();
       sem_post(&m.windows_sem);
     }
@@ -298,7 +369,29 @@ Status Pipeline::Start() {
     pthread_setname_np(pthread_self(), "vt-infer");
     PipelineCounters& ctr = self->counters_;
     std::uint64_t clock_jumps_seen = 0;
+    std::uint64_t fusion_epoch = 0;  // map resets whose fused risk this thread has forgotten
+    bool frame_valid = false;        // m.frame holds the last published frame
     while (m.running.load(std::memory_order_acquire)) {
+      // Safe point (m.frame not in use): settings and control requests (pipeline.hpp).
+      if (const RuntimeSettings* rs = m.infer_settings.AcquireNewest()) {
+        // ApplySettings refused fusion on without a table, so this cannot fail.
+        (void)m.output.Retune(rs->fusion, rs->islands).ok();
+        m.infer_settings.Release();
+        ctr.fusion_active.store(m.output.fusion_enabled(), std::memory_order_relaxed);
+        ctr.islands_active.store(m.output.islands_enabled(), std::memory_order_relaxed);
+        ctr.settings_applied.fetch_add(1, std::memory_order_relaxed);
+      }
+      if (const std::uint64_t g = m.map_reset_done.load(std::memory_order_acquire); g != fusion_epoch) {
+        m.output.ResetFusion();
+        fusion_epoch = g;
+        frame_valid = false;
+        m.fusion_reset_done.store(g, std::memory_order_release);
+      }
+      if (const std::uint64_t g = m.snapshot_requested.load(std::memory_order_acquire);
+          g != m.risk_snapshot_done.load(std::memory_order_relaxed)) {
+        m.risk_snapshot_valid = frame_valid && m.risk_snapshot.Capture(m.frame).ok();
+        m.risk_snapshot_done.store(g, std::memory_order_release);
+      }
       const Window* w = m.windows.AcquireNewest();
       if (w == nullptr) {
         WaitNs(&m.windows_sem, 50000000);
@@ -306,6 +399,11 @@ Status Pipeline::Start() {
       }
       ctr.windows_skipped.store(m.windows.skipped() + m.windows.dropped(),
                                 std::memory_order_relaxed);
+      if (w->map_epoch < fusion_epoch) {  // cut from the map before the last reset
+        ctr.windows_before_reset.fetch_add(1, std::memory_order_relaxed);
+        continue;
+      }
+      frame_valid = false;
       const std::int64_t t0 = MonotonicNs();
       if (!self->inference_->Run(*w, &m.frame).ok()) {
         ctr.inference_errors.fetch_add(1, std::memory_order_relaxed);
@@ -349,6 +447,7 @@ Status Pipeline::Start() {
       ctr.last_output_voxels.store(static_cast<std::uint64_t>(m.frame.count),
                                    std::memory_order_relaxed);
       ctr.risk_maps.fetch_add(1, std::memory_order_relaxed);
+      frame_valid = true;
     }
     m.windows.Release();
   });
@@ -366,7 +465,8 @@ Status Pipeline::Start() {
     std::vector<std::uint64_t> last_undecodable(m.cloud_subs.size(), 0);
     const std::int64_t started_ns = MonotonicNs();
     auto last_t = std::chrono::steady_clock::now();
-    const auto period_ns = static_cast<std::int64_t>(cfg.diagnostics_period_s * 1e9);
+    auto period_ns = static_cast<std::int64_t>(cfg.diagnostics_period_s * 1e9);
+    std::uint64_t last_service_undecodable = 0;
     // Set-up (allocates): every pair, key, value and the message, sized for this configuration;
     // the periods below reuse them (DiagnosticsWriter) and format the log lines in `line`.
     DiagnosticsWriter diag;
@@ -379,7 +479,7 @@ Status Pipeline::Start() {
             longest_reason, std::strlen(input::RejectReasonName(static_cast<input::RejectReason>(r))));
       }
       DiagnosticsWriter::Limits limits;
-      limits.values = 96 + cfg.sensors.size() * (6 + input::kRejectReasonCount);
+      limits.values = 112 + cfg.sensors.size() * (6 + input::kRejectReasonCount);
       limits.key_bytes = 64 + longest_name + longest_reason;
       limits.value_bytes = 64 + std::max({model.path.size(), model.provenance.size(),
                                           model.mode.size(), model.output_meaning.size(),
@@ -390,6 +490,10 @@ Status Pipeline::Start() {
       line.resize(limits.message_bytes + 512);
     }
     while (m.running.load(std::memory_order_acquire)) {
+      if (const RuntimeSettings* rs = m.diag_settings.AcquireNewest()) {  // a reload
+        period_ns = static_cast<std::int64_t>(rs->diagnostics_period_s * 1e9);
+        m.diag_settings.Release();
+      }
       WaitNs(&m.diag_sem, period_ns);
       if (!m.running.load(std::memory_order_acquire)) break;
       const auto now = std::chrono::steady_clock::now();
@@ -465,9 +569,9 @@ Status Pipeline::Start() {
       kvu("map_bricks_dropped", ctr.map_bricks_dropped.load());
       kvu("window_voxels", ctr.last_window_voxels.load());
       kvu("output_voxels", ctr.last_output_voxels.load());
-      kv("fusion", cfg.fusion.enabled ? "on" : "off");
+      kv("fusion", ctr.fusion_active.load() ? "on" : "off");
       kvu("fusion_overflow_voxels", ctr.fusion_overflow.load());
-      kv("islands", cfg.islands.enabled ? "on" : "off");
+      kv("islands", ctr.islands_active.load() ? "on" : "off");
       kvu("islands_removed_voxels", ctr.last_removed.load());
       kvu("islands_removed_total", ctr.islands_removed.load());
       kvu("islands_no_seed_frames", ctr.islands_no_seed.load());
@@ -475,6 +579,16 @@ Status Pipeline::Start() {
                                                           : std::string_view(cfg.native_risk_topic));
       kvu("native_risk_map_skipped", ctr.native_skipped.load());
       kvu("write_failures", ctr.write_failures.load());
+      kvu("settings_applied", ctr.settings_applied.load());
+      kvu("resets", ctr.resets.load());
+      kvu("windows_before_reset", ctr.windows_before_reset.load());
+      const std::uint64_t service_undecodable = m.services ? m.services->undecodable() : 0;
+      if (m.services) {
+        kvu("service_requests", m.services->requests());
+        kvu("service_failures", m.services->failures());
+        kvu("maps_saved", m.services->saves());
+        kvu("undecodable_service_requests", service_undecodable);
+      }
       kv("kernel_variant", variant);
       kv("model_path", model.path);
       kv("model_mode", model.mode);
@@ -521,6 +635,11 @@ Status Pipeline::Start() {
                          pose_undecodable - last_pose_undecodable, cfg.pose_topic);
       }
       last_pose_undecodable = pose_undecodable;
+      if (service_undecodable != last_service_undecodable) {
+        diag.AddProblemF("{} undecodable service requests (undecodable_service_requests)",
+                         service_undecodable - last_service_undecodable);
+      }
+      last_service_undecodable = service_undecodable;
       const bool ok = diag.problems() == 0;
       if (ok) {
         diag.SetMessageF("{:.1f} Hz, end-to-end p99 {:.1f} ms", rate,
@@ -560,6 +679,7 @@ Status Pipeline::Start() {
 void Pipeline::Stop() {
   if (!impl_) return;
   Impl& m = *impl_;
+  if (m.services) m.services->Stop();  // before the stages: a request in progress finishes first
   m.running.store(false, std::memory_order_release);
   sem_post(&m.diag_sem);
   for (std::thread* t : {&m.assemble_thread, &m.map_thread, &m.infer_thread, &m.diag_thread}) {
@@ -568,6 +688,74 @@ void Pipeline::Stop() {
   for (auto& s : m.cloud_subs) s->Stop();
   if (m.odom_sub) m.odom_sub->Stop();
   if (m.tf_sub) m.tf_sub->Stop();
+}
+
+Status Pipeline::Reset(std::chrono::milliseconds timeout, std::uint64_t* bricks_cleared) {
+  Impl& m = *impl_;
+  if (!m.running.load(std::memory_order_acquire)) {
+    return Status::Error(StatusCode::kUnavailable, "reset: the pipeline is not running");
+  }
+  const std::uint64_t g = m.reset_requested.load(std::memory_order_relaxed) + 1;
+  m.reset_requested.store(g, std::memory_order_release);
+  // The infer thread acknowledges after it saw the map thread's (acquire, then release): the map
+  // thread's reset_bricks is visible once fusion_reset_done is.
+  if (!WaitAcknowledged(m.fusion_reset_done, g, timeout)) {
+    return Status::Error(StatusCode::kUnavailable,
+                         "reset: the map and infer threads did not acknowledge within {} ms (it "
+                         "still applies when they do)",
+                         timeout.count());
+  }
+  if (bricks_cleared != nullptr) *bricks_cleared = m.reset_bricks;
+  counters_.resets.fetch_add(1, std::memory_order_relaxed);
+  return Status::Ok();
+}
+
+Status Pipeline::Snapshot(std::chrono::milliseconds timeout, const MapSnapshot** map,
+                          const RiskSnapshot** risk, bool* risk_valid) {
+  Impl& m = *impl_;
+  if (!m.snapshots_planned) {
+    return Status::Error(StatusCode::kUnsupported,
+                         "snapshot: services are disabled (services.enabled false), nothing planned");
+  }
+  if (!m.running.load(std::memory_order_acquire)) {
+    return Status::Error(StatusCode::kUnavailable, "snapshot: the pipeline is not running");
+  }
+  const std::uint64_t g = m.snapshot_requested.load(std::memory_order_relaxed) + 1;
+  m.snapshot_requested.store(g, std::memory_order_release);
+  const auto start = std::chrono::steady_clock::now();
+  if (!WaitAcknowledged(m.map_snapshot_done, g, timeout)) {
+    return Status::Error(StatusCode::kUnavailable,
+                         "snapshot: the map thread did not hand over the map within {} ms",
+                         timeout.count());
+  }
+  const auto left = timeout - std::chrono::duration_cast<std::chrono::milliseconds>(
+                                  std::chrono::steady_clock::now() - start);
+  if (!WaitAcknowledged(m.risk_snapshot_done, g, std::max(left, std::chrono::milliseconds(0)))) {
+    return Status::Error(StatusCode::kUnavailable,
+                         "snapshot: the infer thread did not hand over the risk map within {} ms",
+                         timeout.count());
+  }
+  VOXTRAV_RETURN_IF_ERROR(m.map_snapshot_status);
+  *map = &m.map_snapshot;
+  *risk = &m.risk_snapshot;
+  *risk_valid = m.risk_snapshot_valid;
+  return Status::Ok();
+}
+
+bool Pipeline::fusion_planned() const noexcept { return impl_->output.fusion_planned(); }
+
+Status Pipeline::ApplySettings(const RuntimeSettings& settings) noexcept {
+  Impl& m = *impl_;
+  if (settings.fusion.enabled && !m.output.fusion_planned()) {
+    return Status::Error(StatusCode::kUnsupported,
+                         "postprocess.fusion.enabled: fusion was off at start, its table is not "
+                         "planned (needs a restart)");
+  }
+  m.infer_settings.write_slot() = settings;
+  m.infer_settings.Publish();
+  m.diag_settings.write_slot() = settings;
+  m.diag_settings.Publish();
+  return Status::Ok();
 }
 
 }  // namespace voxtrav::pipeline

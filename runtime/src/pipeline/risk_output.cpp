@@ -48,14 +48,13 @@ Status RiskOutputStage::Plan(const PipelineConfig& config,
                          config.odom_frame);
   }
   fusion_on_ = config.fusion.enabled;
+  fusion_planned_ = fusion_on_;
   islands_on_ = config.islands.enabled;
   if (fusion_on_) {
     VOXTRAV_RETURN_IF_ERROR(fusion_.Plan(config.fusion, channels).WithContext("postprocess.fusion"));
   }
-  if (islands_on_) {
-    VOXTRAV_RETURN_IF_ERROR(
-        islands_.Plan(config.islands, max_voxels).WithContext("postprocess.islands"));
-  }
+  VOXTRAV_RETURN_IF_ERROR(
+      islands_.Plan(config.islands, max_voxels).WithContext("postprocess.islands"));
   channel_names_ = channel_names;
   odom_frame_ = config.odom_frame;
   max_voxels_ = max_voxels;
@@ -108,6 +107,20 @@ void RiskOutputStage::Postprocess(postprocess::RiskFrame* frame) noexcept {
 
 void RiskOutputStage::ResetFusion() noexcept {
   if (fusion_on_) fusion_.Reset();
+}
+
+Status RiskOutputStage::Retune(const FusionConfig& fusion, const IslandConfig& islands) noexcept {
+  if (fusion.enabled && !fusion_planned_) {
+    return Status::Error(StatusCode::kUnsupported,
+                         "postprocess.fusion.enabled: fusion was off at start, its table is not "
+                         "planned (needs a restart)");
+  }
+  if (fusion_planned_) fusion_.Retune(fusion);
+  if (fusion.enabled && !fusion_on_) fusion_.Reset();
+  fusion_on_ = fusion.enabled;
+  islands_.Retune(islands);
+  islands_on_ = islands.enabled;
+  return Status::Ok();
 }
 
 Status RiskOutputStage::WriteCloud(const postprocess::RiskFrame& frame,

@@ -57,6 +57,13 @@ Status TemporalFusion::Plan(const pipeline::FusionConfig& config, int channels) 
   return Status::Ok();
 }
 
+void TemporalFusion::Retune(const pipeline::FusionConfig& config) noexcept {
+  config_.time_constant_s = config.time_constant_s;
+  config_.max_weight = config.max_weight;
+  config_.max_age_s = config.max_age_s;
+  max_age_ns_ = static_cast<std::int64_t>(config.max_age_s * 1e9);
+}
+
 void TemporalFusion::Reset() noexcept {
   std::fill(keys_.get(), keys_.get() + mask_ + 1, kEmpty);
   frame_ = 0;

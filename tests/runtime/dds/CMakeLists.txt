@@ -29,7 +29,9 @@ set(_dds_fuzz_types
   tf_message       tf2_msgs/msg/TFMessage               tf2_msgs::msg::TFMessagePubSubType
   risk_map         voxtrav_msgs/msg/RiskMap             voxtrav_msgs::msg::RiskMapPubSubType
   diagnostic_array diagnostic_msgs/msg/DiagnosticArray  diagnostic_msgs::msg::DiagnosticArrayPubSubType
-  path             nav_msgs/msg/Path                    nav_msgs::msg::PathPubSubType)
+  path             nav_msgs/msg/Path                    nav_msgs::msg::PathPubSubType
+  trigger_request  std_srvs/srv/Trigger                 std_srvs::srv::Trigger_RequestPubSubType
+  trigger_response std_srvs/srv/Trigger                 std_srvs::srv::Trigger_ResponsePubSubType)
 list(LENGTH _dds_fuzz_types _n)
 math(EXPR _last "${_n} - 1")
 foreach(_i RANGE 0 ${_last} 3)
@@ -71,3 +73,10 @@ if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav AND TARGET voxtrav-lidar-sim
   set_tests_properties(runtime_dds_garbage_e2e PROPERTIES TIMEOUT 90 LABELS "dds;two_process"
                        RESOURCE_LOCK voxtrav_daemon_runs)
 endif()
+
+# ROS 2 services on Fast DDS (dds/service.hpp): names, the CDR of std_srvs/Trigger against hand-written
+# bytes, the request/reply correlation rules, and requesters and a replier over UDP loopback (DDS
+# domain 97): out-of-order replies, a late reply, malformed requests counted.
+voxtrav_add_test(runtime_dds_service_test SOURCES service_test.cpp LIBS voxtrav::runtime
+                 LABELS dds TIMEOUT 60)
+target_include_directories(runtime_dds_service_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/ddsidl)

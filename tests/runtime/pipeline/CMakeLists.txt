@@ -39,6 +39,16 @@ target_compile_definitions(runtime_pipeline_config_yaml_test PRIVATE
   VOXTRAV_SHIPPED_CONFIG="${PROJECT_SOURCE_DIR}/runtime/config/voxtrav.yaml")
 voxtrav_add_fuzzer(fuzz_daemon_config SOURCES fuzz_daemon_config.cpp LIBS voxtrav::runtime SECONDS 20
                    CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/daemon_config)
+# The save_map service's snapshots and files: the daemon's .bt encoder against liboctomap's writer
+# (interop's ExportOctomapBt) and reader, the PLY layout, allocation-free captures.
+voxtrav_add_test(runtime_pipeline_snapshot_test SOURCES snapshot_test.cpp
+                 LIBS voxtrav::runtime voxtrav::octomap_interop octomap LABELS map)
+# SIGHUP reload (pipeline/config_reload.hpp): which changed keys are applied and which need a
+# restart.
+voxtrav_add_test(runtime_pipeline_config_reload_test SOURCES config_reload_test.cpp
+                 LIBS voxtrav::runtime yaml-cpp)
+target_compile_definitions(runtime_pipeline_config_reload_test PRIVATE
+  VOXTRAV_SHIPPED_CONFIG="${PROJECT_SOURCE_DIR}/runtime/config/voxtrav.yaml")
 
 if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav AND TARGET voxtrav-lidar-sim AND TARGET voxtrav-echo
    AND TARGET voxtrav-model)
@@ -65,19 +75,46 @@ endif()
 # runtime_pipeline_daemon_no_alloc_1000). Not when cross-compiling (qemu) or in sanitizer builds
 # (no interposer there).
 if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav AND TARGET voxtrav-lidar-sim AND TARGET voxtrav-echo
-   AND TARGET voxtrav_alloc_interposer AND NOT CMAKE_CROSSCOMPILING)
+   AND TARGET voxtrav-ctl AND TARGET voxtrav_alloc_interposer AND NOT CMAKE_CROSSCOMPILING)
+  # voxtrav-ctl: a save_map, a reset and a save_map while armed (the stages stay allocation-free).
   function(_voxtrav_no_alloc_test name domain maps rate timeout)
     add_test(NAME ${name}
              COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/daemon_no_alloc_test.sh
                      $<TARGET_FILE:voxtrav_alloc_interposer> $<TARGET_FILE:voxtrav-alloc-probe>
                      $<TARGET_FILE:voxtrav-lidar-sim> $<TARGET_FILE:voxtrav>
                      $<TARGET_FILE:voxtrav-echo> ${PROJECT_SOURCE_DIR}/models/voxtrav.vxw ${domain}
-                     ${maps} ${rate})
+                     ${maps} ${rate} $<TARGET_FILE:voxtrav-ctl>)
     set_tests_properties(${name} PROPERTIES TIMEOUT ${timeout} LABELS "${ARGN}"
                          RESOURCE_LOCK voxtrav_daemon_runs)
   endfunction()
   _voxtrav_no_alloc_test(runtime_pipeline_daemon_no_alloc 79 200 10 120 dds two_process alloc)
   _voxtrav_no_alloc_test(runtime_pipeline_daemon_no_alloc_1000 69 1000 20 300 soak alloc)
+endif()
+# The daemon's services (reset, save_map) and SIGHUP reload in separate processes:
+# voxtrav-lidar-sim -> voxtrav, voxtrav-ctl calling the services, diag_listener (tests' helper)
+# following /diagnostics, octomap_read (liboctomap) and Open3D (python3-open3d) reading the saved
+# files. DDS domains 95 (services) and 96 (reload).
+add_executable(runtime_pipeline_diag_listener diag_listener.cpp)
+target_link_libraries(runtime_pipeline_diag_listener PRIVATE voxtrav::runtime)
+voxtrav_project_flags(runtime_pipeline_diag_listener)
+add_executable(runtime_pipeline_octomap_read octomap_read.cpp)
+target_link_libraries(runtime_pipeline_octomap_read PRIVATE octomap)
+voxtrav_project_flags(runtime_pipeline_octomap_read)
+if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav AND TARGET voxtrav-ctl AND TARGET voxtrav-lidar-sim
+   AND TARGET voxtrav-model)
+  add_test(NAME runtime_pipeline_services_e2e
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/services_e2e_test.sh $<TARGET_FILE:voxtrav-lidar-sim>
+                   $<TARGET_FILE:voxtrav> $<TARGET_FILE:voxtrav-ctl> $<TARGET_FILE:voxtrav-model>
+                   $<TARGET_FILE:runtime_pipeline_diag_listener>
+                   $<TARGET_FILE:runtime_pipeline_octomap_read> 95)
+  set_tests_properties(runtime_pipeline_services_e2e PROPERTIES TIMEOUT 60
+                       LABELS "dds;two_process" RESOURCE_LOCK voxtrav_daemon_runs)
+  add_test(NAME runtime_pipeline_reload_e2e
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/reload_e2e_test.sh $<TARGET_FILE:voxtrav-lidar-sim>
+                   $<TARGET_FILE:voxtrav> $<TARGET_FILE:voxtrav-model>
+                   $<TARGET_FILE:runtime_pipeline_diag_listener> 96)
+  set_tests_properties(runtime_pipeline_reload_e2e PROPERTIES TIMEOUT 60
+                       LABELS "dds;two_process" RESOURCE_LOCK voxtrav_daemon_runs)
 endif()
 # The shipped model on the demo scene, three processes: the floor under the table traversable, the
 # tabletop not walkable (domain 72).

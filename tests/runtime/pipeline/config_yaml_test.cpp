@@ -82,6 +82,11 @@ void ExpectSameConfig(const PipelineConfig& a, const PipelineConfig& b) {
   EXPECT_EQ(a.dds_domain, b.dds_domain);
   EXPECT_EQ(a.dds_transport, b.dds_transport);
   EXPECT_EQ(a.dds_profile_file, b.dds_profile_file);
+  EXPECT_EQ(a.services.enabled, b.services.enabled);
+  EXPECT_EQ(a.services.reset, b.services.reset);
+  EXPECT_EQ(a.services.save_map, b.services.save_map);
+  EXPECT_EQ(a.services.save_directory, b.services.save_directory);
+  EXPECT_EQ(a.log_level, b.log_level);
 }
 
 // The error of parsing `yaml`; fails the test if it parses.
@@ -149,6 +154,8 @@ postprocess:
 outputs: {risk_topic: /r, native_risk_topic: /n, diagnostics_topic: /d, diagnostics_period_s: 2.5}
 rings: {cloud: 5, pose: 6, scan: 7, window: 8}
 dds: {domain: 42, transport: udp, profile_file: /p.xml}
+services: {enabled: false, reset: /a/reset, save_map: /a/save, save_directory: /srv/maps}
+log: {level: debug}
 )";
   PipelineConfig c;
   const Status s = ParseConfig(yaml, &c);
@@ -210,7 +217,36 @@ dds: {domain: 42, transport: udp, profile_file: /p.xml}
   EXPECT_EQ(c.dds_domain, 42);
   EXPECT_EQ(c.dds_transport, "udp");
   EXPECT_EQ(c.dds_profile_file, "/p.xml");
+  EXPECT_FALSE(c.services.enabled);
+  EXPECT_EQ(c.services.reset, "/a/reset");
+  EXPECT_EQ(c.services.save_map, "/a/save");
+  EXPECT_EQ(c.services.save_directory, "/srv/maps");
+  EXPECT_EQ(c.log_level, "debug");
   EXPECT_TRUE(c.Validate().ok()) << c.Validate().message();
+}
+
+TEST(ConfigYamlTest, ServicesAndLogLevelAreValidated) {
+  EXPECT_PARSE_ERROR("services: {save_dir: /x}\n", "unknown key services.save_dir (line 1)");
+  EXPECT_PARSE_ERROR("log: {verbosity: 3}\n", "unknown key log.verbosity (line 1) (known: level)");
+  auto invalid = [](const char* yaml, const char* substring) {
+    PipelineConfig c;
+    ASSERT_TRUE(ParseConfig(yaml, &c).ok()) << yaml;
+    const Status s = c.Validate();
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << yaml;
+    EXPECT_NE(std::string(s.message()).find(substring), std::string::npos) << s.message();
+  };
+  invalid("log: {level: loud}\n", "log.level: 'loud' is not trace, debug, info, warn, error");
+  invalid("services: {reset: 'rq/x'}\n", "services.reset");
+  invalid("services: {save_map: /voxtrav/reset}\n", "services.reset and services.save_map must differ");
+  invalid("services: {save_directory: ''}\n", "services.save_directory must name a directory");
+  PipelineConfig off;
+  ASSERT_TRUE(ParseConfig("services: {enabled: false, reset: 'bad name'}\n", &off).ok());
+  EXPECT_TRUE(off.Validate().ok()) << "names of disabled services are not checked";
+  for (const char* level : {"trace", "debug", "info", "warn", "error", "critical", "off"}) {
+    int v = -1;
+    EXPECT_TRUE(voxtrav::pipeline::ParseLogLevel(level, &v).ok()) << level;
+    EXPECT_GE(v, 0);
+  }
 }
 
 TEST(ConfigYamlTest, MissingKeysKeepTheirDefaults) {

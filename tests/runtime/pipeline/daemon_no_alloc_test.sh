@@ -12,24 +12,30 @@
 #     ("voxtrav"-attributed);
 #   - no other thread made one either;
 # and prints what Fast DDS allocated, per thread (not a failure).
+# With CTL (voxtrav-ctl), the armed window also holds a save_map, a reset and another save_map call
+# (each must succeed): the stage threads still make none, while vt-service, which serves them
+# (encodes and writes the files on purpose), is reported but exempt; without CTL vt-service (idle)
+# is held to 0 like every other thread.
 # The check is shown to fail first: voxtrav-alloc-probe allocates a known pattern on a thread named
 # vt-leak (malloc, calloc, realloc, posix_memalign, aligned_alloc, memalign, five operator new
 # forms), nothing on vt-quiet and only inside libfastcdr on take-cdr; its report must hold exactly
 # those counts and the same check must fail on it, naming vt-leak alone.
-# Usage: daemon_no_alloc_test.sh INTERPOSER PROBE LIDAR_SIM VOXTRAV ECHO MODEL DOMAIN MIN_MAPS [RATE_HZ]
+# Usage: daemon_no_alloc_test.sh INTERPOSER PROBE LIDAR_SIM VOXTRAV ECHO MODEL DOMAIN MIN_MAPS [RATE_HZ [CTL]]
 #   (RATE_HZ: the simulator's sweep rate, default 20; VOXTRAV_ALLOC_KEEP=DIR keeps the report)
 set -euo pipefail
 interposer="$1"; probe="$2"; sim="$3"; voxtrav="$4"; echo_bin="$5"; model="$6"; domain="$7"
-min_maps="$8"; rate="${9:-20}"
+min_maps="$8"; rate="${9:-20}"; ctl="${10:-}"
 out="$(mktemp -d)"
 echo_pids=()
 trap 'kill "${sim_pid:-}" "${vt_pid:-}" "${echo_pids[@]}" 2>/dev/null || true; rm -rf "$out"' EXIT
 
 cat >"$out/check.py" <<'PY'
-# check.py REPORT [--expect-probe ROUNDS]: exit 0 if no thread made a voxtrav-attributed allocation.
+# check.py REPORT [--expect-probe ROUNDS | --service-calls]: exit 0 if no thread made a
+# voxtrav-attributed allocation (with --service-calls, vt-service is exempt).
 import json, re, subprocess, sys
 report = json.load(open(sys.argv[1]))
 probe_rounds = int(sys.argv[3]) if len(sys.argv) > 3 and sys.argv[2] == "--expect-probe" else None
+service_calls = len(sys.argv) > 2 and sys.argv[2] == "--service-calls"
 failures = []
 threads = report["threads"]
 
@@ -64,7 +70,9 @@ for t in sorted(threads, key=lambda t: (not project(t), t["name"], t["tid"])):
           f"{f['via_other_code']:>14}")
     for s in sorted(f["sites"], key=lambda s: -s["count"])[:3]:
         print(f"          fastdds x{s['count']} ({s['bytes']} B) in {fastdds_frames(s)}")
-    if v["allocations"]:
+    if v["allocations"] and service_calls and t["name"] == "vt-service":
+        print(f"          (vt-service served the service calls: its allocations are on demand)")
+    elif v["allocations"]:
         kinds = ", ".join(f"{k} {v[k]}" for k in ("malloc", "calloc", "realloc", "memalign", "new") if v[k])
         failures.append(f"thread {t['name']} (tid {t['tid']}{', main' if t['main'] else ''}): "
                         f"{v['allocations']} allocations outside Fast DDS ({kinds}; {v['bytes']} B)")
@@ -124,8 +132,11 @@ echo "ok: the check fails on the probe's vt-leak thread, with exact counts"
 echo "=== voxtrav under the interposer, simulator at $rate Hz, >= $min_maps risk maps armed ==="
 # Run time bound: warm-up + the armed maps at half the simulator's rate + margin.
 budget=$(( 40 + 2 * min_maps / rate ))
+# The shipped configuration, with the saves in this test's directory.
+printf 'services: {save_directory: %s}\n' "$out/maps" >"$out/voxtrav.yaml"
 VOXTRAV_ALLOC_REPORT="$out/voxtrav.json" LD_PRELOAD="$interposer" \
-  "$voxtrav" --model "$model" --domain "$domain" --duration "$budget" >"$out/voxtrav.log" 2>&1 &
+  "$voxtrav" --config "$out/voxtrav.yaml" --model "$model" --domain "$domain" --duration "$budget" \
+  >"$out/voxtrav.log" 2>&1 &
 vt_pid=$!
 "$sim" --domain "$domain" --rate "$rate" --duration "$(( budget + 5 ))" --json >"$out/sim.jsonl" \
   2>"$out/sim.err" &
@@ -157,6 +168,14 @@ kill -USR1 "$vt_pid"
 echo "armed at about $(latest) risk maps"
 wait_for "the first log line after arming" eval '[[ $(totals | wc -l) -gt $lines_at_arm ]]'
 first=$(totals | sed -n "$(( lines_at_arm + 1 ))p")
+if [[ -n "$ctl" ]]; then  # service calls while armed: the stages must stay allocation-free
+  for call in save reset save; do
+    if ! "$ctl" "$call" --domain "$domain" --timeout 20 >>"$out/ctl.log" 2>&1; then
+      echo "FAIL: voxtrav-ctl $call failed while armed"; cat "$out/ctl.log"; exit 1
+    fi
+  done
+  echo "service calls while armed: $(tr '\n' ' ' <"$out/ctl.log" | cut -c1-400)"
+fi
 wait_for "$min_maps armed risk maps" eval '[[ $(( $(latest) - first )) -ge $min_maps ]]'
 last=$(latest)
 kill -USR2 "$vt_pid"
@@ -180,4 +199,4 @@ if [[ -n "${VOXTRAV_ALLOC_KEEP:-}" ]]; then
 fi
 grep -q "stopped after" "$out/voxtrav.log" || { echo "FAIL: voxtrav did not stop cleanly"; exit 1; }
 echo "=== report: allocations per thread while armed ($armed_maps risk maps) ==="
-/usr/bin/python3 "$out/check.py" "$out/voxtrav.json"
+/usr/bin/python3 "$out/check.py" "$out/voxtrav.json" ${ctl:+--service-calls}

@@ -7,8 +7,10 @@
 //   2. ParticipantOptions::profile_file, when given (an error if it cannot be loaded).
 //   3. VOXTRAV_DDS_PROFILE (environment), then the installed share/voxtrav/dds_profile.xml, then the
 //      source tree's runtime/config/dds_profile.xml.
-//   Profiles looked up by name: participant "voxtrav_participant"; readers "voxtrav_sensor_reader"
-//   and "voxtrav_reliable_reader"; writers "voxtrav_sensor_writer" and "voxtrav_reliable_writer".
+//   Profiles looked up by name: participant "voxtrav_participant"; readers "voxtrav_sensor_reader",
+//   "voxtrav_reliable_reader", "voxtrav_shared_reader" and "voxtrav_service_reader"; writers
+//   "voxtrav_sensor_writer", "voxtrav_reliable_writer", "voxtrav_shared_writer" and
+//   "voxtrav_service_writer".
 //   A name missing from the loaded file falls back to the compiled-in default for that entity.
 //
 // Thread-safety: Create() and the topic/QoS helpers are for set-up on one thread; they allocate.
@@ -62,6 +64,11 @@ enum class QosKind {
   // or garbage samples alike, 1 of 4 to 4 of 4 runs stalled, none with data sharing off. Tests:
   // tests/runtime/dds/shared_reader_test.cpp, garbage_e2e_test.sh.
   kSharedLatest,
+  // ROS 2 services (request and reply topics, dds/service.hpp): rmw_qos_profile_services_default,
+  // i.e. reliable, volatile, keep last 10. Data sharing off on both sides: std_srvs/Trigger's
+  // request is a plain bounded type that Fast DDS would otherwise offer by data sharing, with the
+  // reader stall described under kSharedLatest.
+  kService,
 };
 
 struct ParticipantOptions {
@@ -79,6 +86,7 @@ inline constexpr std::uint32_t kShmSegmentBytes = 16u << 20;
 inline constexpr std::uint32_t kUdpSocketBufferBytes = 4u << 20;
 inline constexpr int kSensorDepth = 5;
 inline constexpr int kReliableDepth = 1;
+inline constexpr int kServiceDepth = 10;
 
 class Participant {
  public:
@@ -91,6 +99,9 @@ class Participant {
   // topic name (mapped to "rt/..."); the same topic object on repeated calls. Allocates.
   Status GetTopic(std::string_view ros_topic, eprosima::fastdds::dds::TypeSupport type,
                   eprosima::fastdds::dds::Topic** topic);
+  // The same for a DDS topic name used as is (e.g. a service's "rq/...Request", topic_names.hpp).
+  Status GetDdsTopic(const std::string& dds_topic, eprosima::fastdds::dds::TypeSupport type,
+                     eprosima::fastdds::dds::Topic** topic);
 
   eprosima::fastdds::dds::DataReaderQos ReaderQos(QosKind kind) const;
   eprosima::fastdds::dds::DataWriterQos WriterQos(QosKind kind) const;

@@ -1,5 +1,6 @@
-// ROS 2 topic naming on plain DDS: the ROS topic "/x/y" (or the relative "x/y", resolved against
-// the root namespace) is the DDS topic "rt/x/y".
+// ROS 2 topic and service naming on plain DDS (rmw_fastrtps' prefixes): the ROS topic "/x/y" (or
+// the relative "x/y", resolved against the root namespace) is the DDS topic "rt/x/y"; the ROS
+// service "/x/y" is the request topic "rq/x/yRequest" and the reply topic "rr/x/yReply".
 #pragma once
 
 #include <string>
@@ -13,5 +14,10 @@ namespace voxtrav::dds {
 // allow, empty tokens ("//", trailing "/") and names that already carry the "rt/" prefix.
 // Allocates (writes *dds_topic); call at set-up, not on a Run path.
 Status RosTopicToDds(std::string_view ros_topic, std::string* dds_topic);
+
+// Maps a ROS 2 service name to its two DDS topic names, with the same checks as RosTopicToDds
+// (a name already carrying "rq/" or "rr/" is refused too). Allocates; set-up only.
+Status RosServiceToDds(std::string_view ros_service, std::string* request_topic,
+                       std::string* reply_topic);
 
 }  // namespace voxtrav::dds

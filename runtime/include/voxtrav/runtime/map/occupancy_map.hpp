@@ -274,6 +274,12 @@ class OccupancyMap {
   template <typename Fn>
   void ForEachKnownVoxel(Fn&& fn) const noexcept;
 
+  // Calls fn(std::int32_t bx, std::int32_t by, std::int32_t bz, const BrickData&) for every
+  // allocated brick (brick coordinates = voxel >> kBrickShift), in pool order. Never allocates
+  // itself; O(pool size).
+  template <typename Fn>
+  void ForEachBrick(Fn&& fn) const noexcept;
+
   // Fixed-point parameters in use (valid after Plan).
   std::int16_t hit_q() const noexcept { return hit_q_; }
   std::int16_t miss_q() const noexcept { return miss_q_; }
@@ -356,6 +362,16 @@ void OccupancyMap::ForEachKnownVoxel(Fn&& fn) const noexcept {
                        b[2] * kBrickEdge + (j >> 6)};
       fn(k, brick.v[j]);
     }
+  }
+}
+
+template <typename Fn>
+void OccupancyMap::ForEachBrick(Fn&& fn) const noexcept {
+  for (std::size_t i = 0; i < pool_size_; ++i) {
+    if (brick_keys_[i] == kEmptyKey) continue;
+    std::int32_t b[3];
+    UnpackBrick(brick_keys_[i], b);
+    fn(b[0], b[1], b[2], bricks_[i]);
   }
 }
 

@@ -15,6 +15,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "voxtrav/common/status.hpp"
@@ -72,6 +73,14 @@ struct FusionConfig {
   std::size_t capacity = 262144;  // voxels remembered (power of two)
 };
 
+// ROS 2 services of the daemon (std_srvs/Trigger, dds/service.hpp; pipeline/service_host.hpp).
+struct ServiceConfig {
+  bool enabled = true;
+  std::string reset = "/voxtrav/reset";        // clears the map and the fused risk
+  std::string save_map = "/voxtrav/save_map";  // writes the map (.bt) and the last risk map (.ply)
+  std::string save_directory = "/var/lib/voxtrav/maps";  // created when missing
+};
+
 struct PipelineConfig {
   // frames
   std::string odom_frame = "odom";
@@ -123,6 +132,13 @@ struct PipelineConfig {
   std::string diagnostics_topic = "/diagnostics";
   double diagnostics_period_s = 1.0;
 
+  // services (reset, save_map)
+  ServiceConfig services;
+
+  // spdlog level: trace | debug | info | warn | error | critical | off. The daemon's --log-level
+  // and SPDLOG_LEVEL take precedence (runtime/tools/voxtrav.cpp).
+  std::string log_level = "info";
+
   // stage rings (pending items before the oldest is dropped)
   std::size_t cloud_ring = 4;
   std::size_t pose_ring = 16;
@@ -141,5 +157,10 @@ struct PipelineConfig {
   // ranges, map config via OccupancyMap::Validate, transport). Does not check the model file.
   Status Validate() const;
 };
+
+// A log level name (log.level, --log-level): trace, debug, info, warn, error, critical, off ->
+// *level = spdlog::level::level_enum's value (0 .. 6). kInvalidArgument naming the accepted names
+// otherwise. Never allocates.
+Status ParseLogLevel(std::string_view name, int* level) noexcept;
 
 }  // namespace voxtrav::pipeline

@@ -29,15 +29,39 @@
 //     code with the counting allocator); the diagnostics thread formats strings and allocates,
 //     once per period, on its own thread.
 //
+// Control while running: reset, snapshot, reload (the daemon's services and SIGHUP)
+//   Requests come from non-real-time threads (the vt-service thread of the ROS 2 services,
+//   pipeline/service_host.hpp; the main thread for a reload) and never make a stage thread
+//   allocate, lock or wait: each request is a generation number in an atomic that the owning
+//   stage thread compares at the top of its loop, a safe point between two items (these loops
+//   wake at least every 50 ms), and acknowledges by storing the generation it applied (release).
+//   - Reset(): the map thread clears the OccupancyMap (O(pool), a few ms for 40 MiB) and starts a
+//     new map epoch; windows carry the epoch they were cut in, and the infer thread, once it sees
+//     the map's acknowledgement, forgets the fused risk, drops windows of older epochs (counted in
+//     windows_before_reset) and acknowledges. The caller polls the acknowledgement (2 ms steps) up
+//     to its timeout.
+//   - Snapshot(): the map thread captures the map into a MapSnapshot and the infer thread the last
+//     published risk frame into a RiskSnapshot (snapshot.hpp; both planned at Create when services
+//     are enabled, so capturing never allocates: one pass over the used bricks, a copy of one
+//     frame). After both acknowledgements the caller owns both snapshots until its next
+//     Snapshot(): the stage threads write them only when a new generation is requested. Encoding
+//     and file I/O then run on the caller's thread.
+//   - ApplySettings(): fusion and island settings and the diagnostics period (RuntimeSettings, a
+//     trivially copyable value) go through wait-free SlotRings (newest wins) to the infer and
+//     diagnostics threads, which apply them at their next loop; the infer thread reports what it
+//     runs (fusion_active, islands_active, settings_applied).
+//
 // Load -> Plan -> Run: Create() validates the configuration, loads the model (InferenceStage) and
 // plans every buffer, ring, map and network (allocates); Start() creates DDS entities and threads;
-// Stop() joins them. Thread-safety: Create/Start/Stop from one control thread; counters from any.
+// Stop() joins them. Thread-safety: Create/Start/Stop from one control thread; counters from any;
+// Reset/Snapshot from one thread at a time each, ApplySettings from one thread at a time.
 #pragma once
 
 #include <semaphore.h>
 
 #include <array>
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -50,6 +74,7 @@
 #include "voxtrav/runtime/pipeline/latency.hpp"
 #include "voxtrav/runtime/pipeline/risk_output.hpp"
 #include "voxtrav/runtime/pipeline/scan_assembly.hpp"
+#include "voxtrav/runtime/pipeline/snapshot.hpp"
 #include "voxtrav/runtime/pipeline/stages.hpp"
 
 namespace voxtrav::pipeline {
@@ -93,7 +118,22 @@ struct PipelineCounters {
   // diagnostics (a rejected pose does not count as one).
   std::array<std::atomic<std::int64_t>, kMaxSensors> last_cloud_ns{};
   std::atomic<std::int64_t> last_pose_ns{0};
+  // Control (see the header comment).
+  std::atomic<std::uint64_t> resets{0};                // acknowledged by both threads
+  std::atomic<std::uint64_t> windows_before_reset{0};  // cut before a reset, not published
+  std::atomic<std::uint64_t> settings_applied{0};      // RuntimeSettings taken by the infer thread
+  std::atomic<bool> fusion_active{false};              // what the infer thread runs
+  std::atomic<bool> islands_active{false};
 };
+
+// What a configuration reload may change while the daemon runs (everything else needs a restart,
+// config_reload.hpp). Trivially copyable (handed to stage threads through SlotRings).
+struct RuntimeSettings {
+  FusionConfig fusion;   // enabled and the tunables; capacity is ignored (planned at Create)
+  IslandConfig islands;
+  double diagnostics_period_s = 1.0;
+};
+RuntimeSettings RuntimeSettingsOf(const PipelineConfig& config) noexcept;
 
 class Pipeline {
  public:
@@ -109,8 +149,35 @@ class Pipeline {
   // Stops and joins every thread. Idempotent.
   void Stop();
 
+  // Clears the occupancy map and the fused risk at the stage threads' next safe points and waits
+  // (polling) up to `timeout` for both acknowledgements; *bricks_cleared (may be null) gets the
+  // map bricks freed. kUnavailable if not running or not acknowledged in time (the reset is then
+  // still applied when the threads get to it). Never allocates; blocks only the caller.
+  Status Reset(std::chrono::milliseconds timeout, std::uint64_t* bricks_cleared = nullptr);
+
+  // Has the map thread capture the map and the infer thread the last published risk frame, and
+  // waits up to `timeout` for both. *risk_valid: whether a risk frame was published since start or
+  // the last reset (*risk is empty otherwise). The snapshots are the caller's, unchanged, until its
+  // next Snapshot(). kUnsupported when services are disabled (nothing planned), kUnavailable if
+  // not running or not acknowledged in time, the map capture's error (kBudgetExceeded) otherwise.
+  // Never allocates; blocks only the caller.
+  Status Snapshot(std::chrono::milliseconds timeout, const MapSnapshot** map,
+                  const RiskSnapshot** risk, bool* risk_valid);
+
+  // Hands `settings` to the infer and diagnostics threads (applied at their next loop, newest
+  // wins). kUnsupported, nothing handed over, for fusion on when it was off at Create (its table
+  // is not planned). Never allocates or blocks.
+  Status ApplySettings(const RuntimeSettings& settings) noexcept;
+  bool fusion_planned() const noexcept;
+
+  // The configuration as created (ApplySettings does not change it; the diagnostics and
+  // counters() show what runs).
   const PipelineConfig& config() const noexcept { return config_; }
   const ModelIdentity& model() const noexcept { return inference_->identity(); }
+  // The risk channels' names ("risk", or "risk_<meaning>_<c>"), as in the risk cloud's fields.
+  const std::vector<std::string>& channel_names() const noexcept {
+    return inference_->channel_names();
+  }
   const PipelineCounters& counters() const noexcept { return counters_; }
   // The planned scan assembler: resolved extrinsics T_base_sensor, the self filter. Read-only.
   const SweepAssembler& assembler() const noexcept { return assembler_; }

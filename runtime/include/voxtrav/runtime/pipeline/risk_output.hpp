@@ -34,8 +34,9 @@ namespace voxtrav::pipeline {
 
 class RiskOutputStage {
  public:
-  // Plans fusion and island removal (as enabled in `config`) for frames of up to max_voxels voxels
-  // of `channel_names.size()` channels, and remembers the names and the odom frame. Allocates.
+  // Plans fusion (when enabled in `config`: its table is the large part) and island removal
+  // (always, so a reload can switch it on) for frames of up to max_voxels voxels of
+  // `channel_names.size()` channels, and remembers the names and the odom frame. Allocates.
   Status Plan(const PipelineConfig& config, const std::vector<std::string>& channel_names,
               std::size_t max_voxels);
   // Sizes `msg` for a full frame. Allocates.
@@ -44,8 +45,13 @@ class RiskOutputStage {
 
   // Fusion (if enabled) then island removal (if enabled), in place. Never allocates.
   void Postprocess(postprocess::RiskFrame* frame) noexcept;
-  // Forgets the fused history (after a clock jump). Never allocates.
+  // Forgets the fused history (after a clock jump or a reset). Never allocates.
   void ResetFusion() noexcept;
+  // A configuration reload: fusion and island removal on or off, with their tunables (fusion's
+  // capacity is Plan's). kUnsupported, nothing changed, for fusion on when it was not planned.
+  // Switching fusion on starts from an empty history. Never allocates; O(fusion capacity) when
+  // fusion is switched on.
+  Status Retune(const FusionConfig& fusion, const IslandConfig& islands) noexcept;
 
   // Writes the frame into a planned message. Never allocate.
   Status WriteCloud(const postprocess::RiskFrame& frame,
@@ -54,12 +60,14 @@ class RiskOutputStage {
                       voxtrav_msgs::msg::RiskMap* msg) const noexcept;
 
   bool fusion_enabled() const noexcept { return fusion_on_; }
+  bool fusion_planned() const noexcept { return fusion_planned_; }
   bool islands_enabled() const noexcept { return islands_on_; }
   const postprocess::FusionStats& fusion_stats() const noexcept { return fusion_.last_stats(); }
   const postprocess::IslandStats& island_stats() const noexcept { return islands_.last_stats(); }
 
  private:
   bool fusion_on_ = false;
+  bool fusion_planned_ = false;
   bool islands_on_ = false;
   postprocess::TemporalFusion fusion_;
   postprocess::IslandFilter islands_;

@@ -48,6 +48,7 @@ struct Window {
   Eigen::Vector3d p_odom_base = Eigen::Vector3d::Zero();  // metres, odom
   double yaw = 0.0;                                        // radians about odom +z
   std::int64_t first_receive_ns = 0;  // MonotonicNs (see Scan)
+  std::uint64_t map_epoch = 0;        // resets of the map before this window was cut (pipeline.hpp)
 
   Status Plan();  // allocates map::kWindowCells coordinates
 };
@@ -59,6 +60,8 @@ class MapStage {
   // Integrates `scan` (centre: its base position), then extracts the window at the scan's base
   // pose into *out. Never allocates.
   Status Run(const Scan& scan, Window* out) noexcept;
+  // Empties the map (every voxel unknown), keeping its storage. Never allocates; O(pool).
+  void ClearMap() noexcept { map_.Clear(); }
 
   const map::OccupancyMap& map() const noexcept { return map_; }
   const map::ScanStats& last_stats() const noexcept { return last_stats_; }

@@ -51,6 +51,9 @@ class TemporalFusion {
   void Apply(RiskFrame* frame) noexcept;
   // Forgets everything (a clock jump, a map reset). Never allocates; O(capacity).
   void Reset() noexcept;
+  // Takes time_constant_s, max_weight and max_age_s from `config` for the next Apply (a
+  // configuration reload); the table (capacity) and its entries stay. Never allocates.
+  void Retune(const pipeline::FusionConfig& config) noexcept;
 
   const FusionStats& last_stats() const noexcept { return last_; }
   std::size_t capacity() const noexcept { return mask_ + 1; }

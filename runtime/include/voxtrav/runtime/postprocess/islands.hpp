@@ -39,6 +39,9 @@ class IslandFilter {
   Status Plan(const pipeline::IslandConfig& config, std::size_t max_voxels);
   // Never allocates. Frame cells must lie inside the window (the network's output does).
   void Apply(RiskFrame* frame) noexcept;
+  // Takes traversable_risk, seed_radius_m and seed_below_m from `config` for the next Apply (a
+  // configuration reload). Never allocates.
+  void Retune(const pipeline::IslandConfig& config) noexcept { config_ = config; }
 
   const IslandStats& last_stats() const noexcept { return last_; }
 
