@@ -65,9 +65,9 @@ set(CPACK_DEBIAN_SIMTOOLS_PACKAGE_NAME voxtrav-sim-tools)
 set(CPACK_DEBIAN_DEV_PACKAGE_NAME voxtrav-dev)
 set(CPACK_DEBIAN_DEV_PACKAGE_SECTION libdevel)
 # What find_package(voxtrav) finds in turn (cmake/voxtravConfig.cmake.in) and what the static
-# libraries link (xxhash, HDF5 by path, yaml-cpp by name).
+# libraries link (xxhash, HDF5 by path, yaml-cpp, and voxtrav::bag's sqlite3 / zstd / lz4 by name).
 set(CPACK_DEBIAN_DEV_PACKAGE_DEPENDS
-    "libfmt-dev, libspdlog-dev, libeigen3-dev, libfastcdr-dev, libfastrtps-dev, libassimp-dev, liboctomap-dev, libmujoco-dev, liburdfdom-dev, libhdf5-dev, libxxhash-dev, libyaml-cpp-dev")
+    "libfmt-dev, libspdlog-dev, libeigen3-dev, libfastcdr-dev, libfastrtps-dev, libassimp-dev, liboctomap-dev, libmujoco-dev, liburdfdom-dev, libhdf5-dev, libxxhash-dev, libyaml-cpp-dev, libsqlite3-dev, libzstd-dev, liblz4-dev")
 
 include(CPack)
 cpack_add_component(runtime DISPLAY_NAME "voxtrav daemon and tools"

@@ -30,8 +30,9 @@ target_compile_definitions(voxtrav_sim_pipeline PRIVATE
   VOXTRAV_SIM_ASSET_DIR="${CMAKE_CURRENT_SOURCE_DIR}/assets")
 
 if(VOXTRAV_BUILD_TOOLS)
+  # --record writes MCAP bags through voxtrav::bag_dds (bag/).
   voxtrav_tool(voxtrav-lidar-sim SOURCES tools/voxtrav_lidar_sim.cpp
-               LIBS voxtrav::sim_pipeline voxtrav::runtime CLI11::CLI11)
+               LIBS voxtrav::sim_pipeline voxtrav::runtime voxtrav::bag_dds CLI11::CLI11)
   voxtrav_tool(voxtrav-sim SOURCES tools/voxtrav_sim.cpp LIBS voxtrav::sim_pipeline CLI11::CLI11)
 endif()
 add_subdirectory(bindings)

@@ -21,6 +21,14 @@
 // 1 / rate, the cycle is counted as an overrun and the next one starts at once (the stamps stay on
 // the sweep grid).
 //
+// Recording (--record OUT.mcap): every message published is also written, as the same CDR bytes,
+// to an MCAP bag (voxtrav::bag::McapWriter: profile ros2, ros2msg schemas, zstd chunks unless
+// --record-compression says otherwise), log time = publish time = the message's header stamp
+// (clouds: the sweep start; odometry and /tf: its end), with rosbag2's offered_qos_profiles for
+// the sensor-data QoS. With --start-stamp two runs record the same bytes. The bag is closed, its
+// summary written, when the tool exits, also on Ctrl-C; serializing and compressing take a few ms
+// per sweep on the publishing thread, after the sweep's messages were written.
+//
 // Scenes:
 //   default          the built-in demo scene (voxtrav/sim/demo_scene.hpp) and its loop, 1 m/s
 //   --terrain SEED   labels::GenerateTerrain's patch for SEED (--terrain-size, --terrain-mode),
@@ -41,6 +49,8 @@
 #include <thread>
 #include <vector>
 
+#include "voxtrav/bag/dds_record.hpp"
+#include "voxtrav/bag/mcap_writer.hpp"
 #include "voxtrav/runtime/dds/participant.hpp"
 #include "voxtrav/sim/demo_scene.hpp"
 #include "voxtrav/sim/lidar.hpp"
@@ -55,6 +65,65 @@ using voxtrav::Status;
 
 std::atomic<bool> g_stop{false};
 void OnSignal(int) { g_stop.store(true); }
+
+// rosbag2's offered_qos_profiles for the sensor-data QoS the simulator publishes with (keep last 5,
+// best effort, volatile, automatic liveliness, infinite deadline / lifespan / lease).
+constexpr const char* kSensorQosYaml =
+    "- history: 1\n  depth: 5\n  reliability: 2\n  durability: 2\n"
+    "  deadline:\n    sec: 2147483647\n    nsec: 4294967295\n"
+    "  lifespan:\n    sec: 2147483647\n    nsec: 4294967295\n"
+    "  liveliness: 1\n"
+    "  liveliness_lease_duration:\n    sec: 2147483647\n    nsec: 4294967295\n"
+    "  avoid_ros_namespace_conventions: false\n";
+
+// --record: the publisher's messages into an MCAP bag. Owns the writer; one thread.
+class Recorder {
+ public:
+  Status Open(const std::string& path, voxtrav::bag::McapCompression compression,
+              const voxtrav::sim::SweepPublisher& publisher, const std::string& odom_topic,
+              const std::string& tf_topic) {
+    voxtrav::bag::McapWriterOptions options;
+    options.compression = compression;
+    VOXTRAV_RETURN_IF_ERROR(voxtrav::bag::McapWriter::Create(path, options, &writer_));
+    for (std::size_t i = 0; i < publisher.sensor_count(); ++i) {
+      clouds_.push_back(std::make_unique<CloudChannel>());
+      VOXTRAV_RETURN_IF_ERROR(
+          clouds_.back()->Create(*writer_, publisher.cloud_topic(i), kSensorQosYaml));
+    }
+    VOXTRAV_RETURN_IF_ERROR(odom_.Create(*writer_, odom_topic, kSensorQosYaml));
+    if (publisher.tf() != nullptr) {
+      VOXTRAV_RETURN_IF_ERROR(tf_.Create(*writer_, tf_topic, kSensorQosYaml));
+    }
+    return Status::Ok();
+  }
+
+  // The messages of the cycle just published, each at its own header stamp (a cloud's is the
+  // sweep start as packed, within a microsecond of SweepCycle::stamp_ns).
+  Status Write(const voxtrav::sim::SweepPublisher& publisher) {
+    using voxtrav::sim::StampNs;
+    for (std::size_t i = 0; i < clouds_.size(); ++i) {
+      const auto& cloud = publisher.cloud(i);
+      VOXTRAV_RETURN_IF_ERROR(clouds_[i]->Write(*writer_, cloud, StampNs(cloud.header().stamp())));
+    }
+    const auto& odom = publisher.odometry();
+    VOXTRAV_RETURN_IF_ERROR(odom_.Write(*writer_, odom, StampNs(odom.header().stamp())));
+    if (const tf2_msgs::msg::TFMessage* tf = publisher.tf(); tf != nullptr) {
+      VOXTRAV_RETURN_IF_ERROR(
+          tf_.Write(*writer_, *tf, StampNs(tf->transforms().at(0).header().stamp())));
+    }
+    return Status::Ok();
+  }
+
+  Status Close() { return writer_->Close(); }
+  std::uint64_t messages() const { return writer_->message_count(); }
+
+ private:
+  using CloudChannel = voxtrav::bag::Ros2Channel<sensor_msgs::msg::PointCloud2PubSubType>;
+  std::unique_ptr<voxtrav::bag::McapWriter> writer_;
+  std::vector<std::unique_ptr<CloudChannel>> clouds_;
+  voxtrav::bag::Ros2Channel<nav_msgs::msg::OdometryPubSubType> odom_;
+  voxtrav::bag::Ros2Channel<tf2_msgs::msg::TFMessagePubSubType> tf_;
+};
 
 }  // namespace
 
@@ -109,6 +178,16 @@ int main(int argc, char** argv) {
                  "than real time, stamps unchanged")
       ->capture_default_str();
   app.add_flag("--json", json, "one JSON object per second instead of text");
+  std::string record_path;
+  std::string record_compression = "zstd";
+  CLI::Option* record_opt = app.add_option(
+      "--record", record_path,
+      "also write every published message to this MCAP bag (ros2msg schemas, CDR, log time = "
+      "header stamp)");
+  app.add_option("--record-compression", record_compression, "--record: zstd | lz4 | none")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"zstd", "lz4", "none"}))
+      ->needs(record_opt);
   CLI::Option* terrain_opt =
       app.add_option("--terrain", terrain_seed,
                      "walk a generated training terrain (voxtrav-sim terrain's generator) with "
@@ -218,6 +297,17 @@ int main(int argc, char** argv) {
     spdlog::error("{}", s.message());
     return s.code() == voxtrav::StatusCode::kInvalidArgument ? 2 : 1;
   }
+  std::unique_ptr<Recorder> recorder;
+  if (!record_path.empty()) {
+    voxtrav::bag::McapCompression compression = voxtrav::bag::McapCompression::kZstd;
+    (void)voxtrav::bag::ParseMcapCompression(record_compression, &compression);  // checked above
+    recorder = std::make_unique<Recorder>();
+    if (const Status s = recorder->Open(record_path, compression, *publisher, odom_topic, tf_topic);
+        !s.ok()) {
+      spdlog::error("--record: {}", s.message());
+      return 1;
+    }
+  }
   if (wait_s > 0.0) {
     for (const std::string& topic : publisher->WaitForCloudReaders(
              1, std::chrono::milliseconds(static_cast<std::int64_t>(wait_s * 1000.0)))) {
@@ -244,6 +334,12 @@ int main(int argc, char** argv) {
       return 1;
     }
     if (cycle.stopped) break;
+    if (recorder != nullptr) {
+      if (const Status s = recorder->Write(*publisher); !s.ok()) {
+        spdlog::error("--record: {}", s.message());
+        return 1;
+      }
+    }
     overruns += cycle.overrun ? 1 : 0;
     window_returns += cycle.returns;
     window_sim_ms_max = std::max(window_sim_ms_max, cycle.sim_ms);
@@ -287,6 +383,13 @@ int main(int argc, char** argv) {
     while (!g_stop.load() && std::chrono::steady_clock::now() < until) {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
+  }
+  if (recorder != nullptr) {
+    if (const Status s = recorder->Close(); !s.ok()) {
+      spdlog::error("--record: {}", s.message());
+      return 1;
+    }
+    spdlog::info("voxtrav-lidar-sim: recorded {} messages to {}", recorder->messages(), record_path);
   }
   return 0;
 }

@@ -151,6 +151,7 @@ class SweepPublisher {
     for (SimulatedLidar& lidar : lidars) {
       auto sensor = std::make_unique<Sensor>();
       sensor->mount = std::move(lidar.mount);
+      sensor->topic = lidar.topic;
       sensor->mount.pattern.rate_hz = config.rate_hz;
       VOXTRAV_RETURN_IF_ERROR(ValidatePattern(sensor->mount.pattern));
       VOXTRAV_RETURN_IF_ERROR(sensor->sweep.Allocate(sensor->mount.pattern));
@@ -258,6 +259,17 @@ class SweepPublisher {
 
   std::size_t sensor_count() const noexcept { return sensors_.size(); }
   const LidarMount& mount(std::size_t i) const noexcept { return sensors_[i]->mount; }
+  // What the last PublishNext() wrote, for recording it (voxtrav-lidar-sim --record): sensor i's
+  // cloud and its ROS topic, the odometry, and /tf (null without a tf topic). The messages are
+  // valid until the next PublishNext(); before the first they hold no sweep.
+  const sensor_msgs::msg::PointCloud2& cloud(std::size_t i) const noexcept {
+    return sensors_[i]->msg;
+  }
+  const std::string& cloud_topic(std::size_t i) const noexcept { return sensors_[i]->topic; }
+  const nav_msgs::msg::Odometry& odometry() const noexcept { return odom_; }
+  const tf2_msgs::msg::TFMessage* tf() const noexcept {
+    return tf_writer_ != nullptr ? &tf_ : nullptr;
+  }
   // Readers matched on sensor i's cloud writer right now.
   int cloud_matched(std::size_t i) const { return sensors_[i]->writer->matched(); }
   // Fewest readers matched on any writer (clouds, odometry, /tf) right now.
@@ -285,6 +297,7 @@ class SweepPublisher {
  private:
   struct Sensor {
     LidarMount mount;
+    std::string topic;  // ROS name of the cloud topic
     SweepOutput sweep;
     sensor_msgs::msg::PointCloud2 msg;
     std::unique_ptr<CloudWriter> writer;
