@@ -10,6 +10,8 @@ kinematic labels and against the model.
     # 3. score
     /usr/bin/python3 -m voxtrav_train.physics score --kinematic labels/val_*.h5 --physics physics/labels/*.h5 \
         --models runs/m2_c1/model_fp32.vxw runs/m2_c1/model_int8.vxw [--json out.json]
+    #    (a voxel in several --physics files of one patch counts once, with the last file's values:
+    #    relabel a subset, e.g. after a labeller fix, and give its file after the original ones)
 
 Selection: support voxels that are evaluated, at least half a window from the patch edge (so a
 window around them stays on the patch), split into STRATA by kinematic c1 and drawn uniformly
@@ -159,25 +161,38 @@ def cmd_score(a) -> int:
     cols: Dict[str, List[np.ndarray]] = {"physics": [], "folded": [], "kinematic": [], "stratum": []}
     preds: Dict[str, List[np.ndarray]] = {m: [] for m in a.models}
     stood = failed = tried = unplaced = 0
+    # Per patch: voxel -> (physics c1, folded c1, stood, failed, tried, kinematic row). A voxel in
+    # several physics files of one patch takes the values of the file given last (a relabelled
+    # subset given after the set it corrects).
+    per_patch: Dict[str, Dict[tuple, tuple]] = {}
     for ppath in a.physics:
         name = os.path.splitext(os.path.basename(ppath))[0].split("_physics")[0]
         if name not in kin:
             print(f"physics: no kinematic file for {ppath}", file=sys.stderr)
             return 2
-        K, P = lab.read(kin[name]), lab.read(ppath)
+        if name not in per_patch:
+            per_patch[name] = {}
+        K = lab.read(kin[name])
+        P = lab.read(ppath)
         c1p, folded, n_stood, n_failed, n_tried = physics_c1(P)
-        ev = np.flatnonzero(P.evaluated)
         kindex = {tuple(v): i for i, v in enumerate(K.support)}
-        krows = np.array([kindex[tuple(v)] for v in P.support[ev]], dtype=np.int64)
+        for i in np.flatnonzero(P.evaluated):
+            v = tuple(P.support[i])
+            per_patch[name][v] = (c1p[i], folded[i], int(n_stood[i]), int(n_failed[i]), int(n_tried[i]), kindex[v])
+    for name, rows in per_patch.items():
+        K = lab.read(kin[name])
+        vals = list(rows.values())
+        krows = np.array([r[5] for r in vals], dtype=np.int64)
+        c1p = np.array([r[0] for r in vals], dtype=np.float64)
         c1k = lab.aggregate(K, 0)[0][krows]
-        cols["physics"].append(c1p[ev])
-        cols["folded"].append(folded[ev])
+        cols["physics"].append(c1p)
+        cols["folded"].append(np.array([r[1] for r in vals], dtype=np.float64))
         cols["kinematic"].append(c1k)
         cols["stratum"].append(np.digitize(c1k, STRATA[1:-1]))
-        stood += int(n_stood[ev].sum())
-        failed += int(n_failed[ev].sum())
-        tried += int(n_tried[ev].sum())
-        unplaced += int(np.isnan(c1p[ev]).sum())
+        stood += sum(r[2] for r in vals)
+        failed += sum(r[3] for r in vals)
+        tried += sum(r[4] for r in vals)
+        unplaced += int(np.isnan(c1p).sum())
         for m, v in predict(a.models, K, krows, a.input_mode).items():
             preds[m].append(v)
     c = {k: np.concatenate(v) for k, v in cols.items()}

@@ -75,6 +75,29 @@ def test_physics_labels_and_score(kinematic, crops, tmp_path):
     m = r["models"][model]["model_vs_physics_rmse"]
     assert 0.0 <= k <= 1.0 and 0.0 <= m <= 1.0
 
+    # A relabelled subset (two voxels, other trial seeds) given after the full file replaces those
+    # voxels' values instead of adding them; given first, the full file's values win.
+    sub = out / "val_21.fix.voxels.txt"
+    np.savetxt(sub, listed[:2], fmt="%d")
+    args = list(plan[0]["args"])
+    args[args.index("--voxels") + 1] = str(sub)
+    fix = label_dask.run_shard(os.environ["VOXTRAV_SIM"], args + ["--label-seed", "99"],
+                               str(out / "val_21_physics_fix.h5"), 0, 1, 2)
+    scores = []
+    for files in ([pfile, fix], [fix, pfile]):
+        path = tmp_path / "score_fix.json"
+        assert physics.main(["score", "--kinematic", kinematic, "--physics", *files, "--json", str(path)]) == 0
+        scores.append(json.load(open(path)))
+    assert scores[0]["voxels"] == scores[1]["voxels"] == len(listed), "each voxel once"
+    assert scores[1]["poses_placed"] == r["poses_placed"] and scores[1]["poses_stood"] == r["poses_stood"]
+    F = lab.read(fix)
+    tried_p, tried_f = physics.physics_c1(P)[4], physics.physics_c1(F)[4]
+    fixed = {tuple(v) for v in F.support[F.evaluated]}
+    assert len(fixed) == 2
+    expect = r["poses_placed"] - sum(int(t) for v, t in zip(P.support, tried_p) if tuple(v) in fixed) + \
+        int(tried_f[F.evaluated].sum())
+    assert scores[0]["poses_placed"] == expect, "the two voxels' placements come from the fix file"
+
     # Table II's physics column: evaluate picks each run's models out of the score file.
     run = tmp_path / "m2_c1"
     run.mkdir()
