@@ -4,17 +4,29 @@
 # running daemon re-read this file: fusion, islands, diagnostics_period_s and log.level apply at
 # once; any other changed key is named in the log and needs a restart (docs/daemon.md, Reload).
 
+# REP-105 roles: `odom` is the world frame voxtrav works and publishes in; `base` the robot base
+# (a ROS robot's base_link); a `map` frame needs no name: clouds in it are placed through the TF
+# tree like clouds in any other frame.
 frames:
   odom: odom          # world frame of the poses and of the published risk map
   base: base          # robot base frame
+  base_aliases: [base, base_link]  # other names of the base (an entry equal to `base` is skipped)
 
 pose:
-  source: odom        # odom: nav_msgs/Odometry on `topic`; tf: odom -> base in tf2_msgs/TFMessage
-  topic: /odom
+  source: odom        # odom: nav_msgs/Odometry on `topic`; tf: odom -> ... -> base from the TF tree
+  topic: /odom        # (source odom only)
   buffer_samples: 1024
   wait_ms: 150        # how long a sweep waits for a pose at or after its newest point
   max_gap_ms: 250     # points between poses further apart are dropped (no interpolation)
   clock_jump_s: 1.0   # a pose older than the newest by more: clock jump, history cleared
+
+tf:                        # /tf and /tf_static into a bounded transform buffer
+  enabled: true
+  topic: /tf               # best effort, volatile
+  static_topic: /tf_static # reliable, transient local, keep last 100 (as tf2's static listener)
+  max_frames: 64           # frames in the tree; transforms needing more are dropped and counted
+  max_dynamic_links: 16    # /tf links with a history; more are dropped and counted
+  buffer_samples: 1024     # history per /tf link (the oldest sample is evicted)
 
 robot:
   urdf: ""                 # robot URDF: sensor extrinsics by link name and the self filter
@@ -22,8 +34,10 @@ robot:
   self_filter_padding_m: 0.03
 
 # LiDARs merged into one sweep. T_base_sensor: translation (metres, base frame) and rotation as a
-# unit quaternion [x, y, z, w] (base <- sensor). Values of sim_pipeline/src/lidar.cpp. With
-# robot.urdf set, omit both to take T_base_sensor from the URDF link named frame_id.
+# unit quaternion [x, y, z, w] (base <- sensor). Values of sim_pipeline/src/lidar.cpp. Omit both to
+# take T_base_sensor from the URDF link named frame_id (robot.urdf), else from /tf_static (the
+# static chain base -> ... -> frame_id). frame_id is the sensor's frame (ray origins); clouds may
+# arrive in any frame of the TF tree, odom included (then already deskewed by the driver).
 sensors:
   - name: front
     topic: /lidar/front/points

@@ -128,16 +128,37 @@ std::string DefaultConfigPath() {
 
 // `as` is planned from `c`: it holds the resolved extrinsics (config or URDF) and the self filter.
 void PrintConfig(const vp::PipelineConfig& c, const vp::SweepAssembler& as) {
-  fmt::print("frames: odom={} base={}\n", c.odom_frame, c.base_frame);
-  fmt::print("pose: source={} topic={} buffer_samples={} wait_ms={}\n",
-             c.pose_source == vp::PoseSource::kTf ? "tf" : "odom", c.pose_topic,
-             c.pose_buffer_samples, c.pose_wait_ms);
+  std::string aliases;
+  for (const std::string& a : c.EffectiveBaseAliases()) aliases += (aliases.empty() ? "" : ",") + a;
+  fmt::print("frames: odom={} base={} base_aliases=[{}]\n", c.odom_frame, c.base_frame, aliases);
+  if (c.pose_source == vp::PoseSource::kTf) {
+    fmt::print("pose: source=tf ({} -> {} composed from {} and {}) buffer_samples={} wait_ms={}\n",
+               c.odom_frame, c.base_frame, c.tf.topic, c.tf.static_topic, c.pose_buffer_samples,
+               c.pose_wait_ms);
+  } else {
+    fmt::print("pose: source=odom topic={} buffer_samples={} wait_ms={}\n", c.pose_topic,
+               c.pose_buffer_samples, c.pose_wait_ms);
+  }
+  if (c.tf.enabled) {
+    fmt::print("tf: topic={} static_topic={} max_frames={} max_dynamic_links={} buffer_samples={}\n",
+               c.tf.topic, c.tf.static_topic, c.tf.max_frames, c.tf.max_dynamic_links,
+               c.tf.buffer_samples);
+  } else {
+    fmt::print("tf: off (clouds must be in their sensor's frame or {})\n", c.odom_frame);
+  }
   fmt::print("robot: urdf={} self_filter={} padding_m={}\n",
              c.robot.urdf_path.empty() ? "(none)" : c.robot.urdf_path,
              c.robot.self_filter ? "on" : "off", c.robot.self_filter_padding_m);
   for (std::size_t i = 0; i < c.sensors.size(); ++i) {
     const vp::SensorConfig& s = c.sensors[i];
     const vp::SensorExtrinsic& e = as.extrinsic(i);
+    if (e.source == vp::ExtrinsicSource::kTfStatic) {
+      fmt::print("sensor {}: topic={} frame_id={} max_points={} T_base_sensor from tf_static (the "
+                 "static chain {} -> {} on {}, composed at run time)\n",
+                 s.name, s.topic, s.frame_id, s.max_points, c.base_frame, s.frame_id,
+                 c.tf.static_topic);
+      continue;
+    }
     const Eigen::Vector3d t = e.T_base_sensor.translation();
     const Eigen::Quaterniond q(e.T_base_sensor.linear());
     fmt::print("sensor {}: topic={} frame_id={} max_points={} T_base_sensor translation=[{:.6f}, "
@@ -145,10 +166,10 @@ void PrintConfig(const vp::PipelineConfig& c, const vp::SweepAssembler& as) {
                s.name, s.topic, s.frame_id, s.max_points, t.x(), t.y(), t.z(), q.x(), q.y(), q.z(),
                q.w(),
                e.source == vp::ExtrinsicSource::kUrdf ? fmt::format("urdf link '{}'", s.frame_id)
-                                                      : std::string("config"));
+                                                      : std::string("yaml"));
     if (e.DiffersFromUrdf()) {
-      fmt::print("  note: sensor {}: the config extrinsic differs from urdf link '{}' by {:.1f} mm "
-                 "/ {:.2f} deg; the config's is used\n",
+      fmt::print("  note: sensor {}: the yaml extrinsic differs from urdf link '{}' by {:.1f} mm "
+                 "/ {:.2f} deg; the yaml's is used\n",
                  s.name, s.frame_id, e.urdf_difference_m * 1e3, e.urdf_difference_deg);
     }
   }

@@ -217,10 +217,11 @@ Status Participant::GetDdsTopic(const std::string& dds_name, fdds::TypeSupport t
 
 fdds::DataReaderQos Participant::ReaderQos(QosKind kind) const {
   fdds::DataReaderQos qos = fdds::DATAREADER_QOS_DEFAULT;
-  const char* profile = kind == QosKind::kSensorData    ? "voxtrav_sensor_reader"
-                        : kind == QosKind::kSharedLatest ? "voxtrav_shared_reader"
-                        : kind == QosKind::kService      ? "voxtrav_service_reader"
-                                                         : "voxtrav_reliable_reader";
+  const char* profile = kind == QosKind::kSensorData         ? "voxtrav_sensor_reader"
+                        : kind == QosKind::kSharedLatest      ? "voxtrav_shared_reader"
+                        : kind == QosKind::kService           ? "voxtrav_service_reader"
+                        : kind == QosKind::kStaticTransforms  ? "voxtrav_tf_static_reader"
+                                                              : "voxtrav_reliable_reader";
   if (profiles_from_file_ && subscriber_->get_datareader_qos_from_profile(profile, qos) ==
                                  frtps::types::ReturnCode_t::RETCODE_OK) {
     if (udp_only_) qos.data_sharing().off();
@@ -236,6 +237,11 @@ fdds::DataReaderQos Participant::ReaderQos(QosKind kind) const {
   qos.endpoint().history_memory_policy =
       eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
   if (kind == QosKind::kService) qos.data_sharing().off();
+  if (kind == QosKind::kStaticTransforms) {
+    qos.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
+    qos.history().depth = kStaticReaderDepth;
+    qos.data_sharing().off();
+  }
   if (kind == QosKind::kSharedLatest) {
     qos.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_MEMORY_MODE;
     // Readers do not use data sharing (the writer offers it): see kSharedLatest in participant.hpp.
@@ -251,10 +257,11 @@ fdds::DataReaderQos Participant::ReaderQos(QosKind kind) const {
 
 fdds::DataWriterQos Participant::WriterQos(QosKind kind) const {
   fdds::DataWriterQos qos = fdds::DATAWRITER_QOS_DEFAULT;
-  const char* profile = kind == QosKind::kSensorData    ? "voxtrav_sensor_writer"
-                        : kind == QosKind::kSharedLatest ? "voxtrav_shared_writer"
-                        : kind == QosKind::kService      ? "voxtrav_service_writer"
-                                                         : "voxtrav_reliable_writer";
+  const char* profile = kind == QosKind::kSensorData         ? "voxtrav_sensor_writer"
+                        : kind == QosKind::kSharedLatest      ? "voxtrav_shared_writer"
+                        : kind == QosKind::kService           ? "voxtrav_service_writer"
+                        : kind == QosKind::kStaticTransforms  ? "voxtrav_tf_static_writer"
+                                                              : "voxtrav_reliable_writer";
   if (profiles_from_file_ && publisher_->get_datawriter_qos_from_profile(profile, qos) ==
                                  frtps::types::ReturnCode_t::RETCODE_OK) {
     if (udp_only_) qos.data_sharing().off();
@@ -270,6 +277,11 @@ fdds::DataWriterQos Participant::WriterQos(QosKind kind) const {
   qos.endpoint().history_memory_policy =
       eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
   if (kind == QosKind::kService) qos.data_sharing().off();
+  if (kind == QosKind::kStaticTransforms) {
+    qos.durability().kind = fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
+    qos.history().depth = kStaticWriterDepth;
+    qos.data_sharing().off();
+  }
   if (kind == QosKind::kSharedLatest) {
     qos.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_MEMORY_MODE;
     qos.data_sharing().automatic();

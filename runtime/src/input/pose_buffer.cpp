@@ -120,6 +120,13 @@ Status PoseBuffer::Insert(std::int64_t t_ns, const Eigen::Vector3d& position,
 }
 
 Status PoseBuffer::Query(std::int64_t t_ns, Eigen::Isometry3d* T_world_base) const noexcept {
+  PoseSample sample;
+  VOXTRAV_RETURN_IF_ERROR(QuerySample(t_ns, &sample));
+  Assign(sample, T_world_base);
+  return Status::Ok();
+}
+
+Status PoseBuffer::QuerySample(std::int64_t t_ns, PoseSample* out) const noexcept {
   if (size_ == 0) {
     Bump(&counters_.query_out_of_range);
     return Status::Error(StatusCode::kOutOfRange, "pose query at {} ns: the pose buffer is empty",
@@ -146,7 +153,8 @@ Status PoseBuffer::Query(std::int64_t t_ns, Eigen::Isometry3d* T_world_base) con
   }
   const PoseSample& a = At(lo);
   if (a.t_ns == t_ns || lo + 1 == size_) {
-    Assign(a, T_world_base);
+    *out = a;
+    out->t_ns = t_ns;
     return Status::Ok();
   }
   const PoseSample& b = At(lo + 1);
@@ -163,10 +171,9 @@ Status PoseBuffer::Query(std::int64_t t_ns, Eigen::Isometry3d* T_world_base) con
   const double alpha = static_cast<double>(static_cast<std::uint64_t>(t_ns) -
                                            static_cast<std::uint64_t>(a.t_ns)) /
                        span;
-  const Eigen::Quaterniond q = a.orientation.slerp(alpha, b.orientation).normalized();
-  T_world_base->setIdentity();
-  T_world_base->linear() = q.toRotationMatrix();
-  T_world_base->translation() = a.position + alpha * (b.position - a.position);
+  out->t_ns = t_ns;
+  out->orientation = a.orientation.slerp(alpha, b.orientation).normalized();
+  out->position = a.position + alpha * (b.position - a.position);
   return Status::Ok();
 }
 

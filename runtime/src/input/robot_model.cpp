@@ -74,7 +74,8 @@ const char* RobotModel::JointKindName(JointKind k) noexcept {
   return "unknown";
 }
 
-Status RobotModel::Load(const std::string& urdf_path, const std::string& base_frame) {
+Status RobotModel::Load(const std::string& urdf_path, const std::string& base_frame,
+                        const std::vector<std::string>& base_aliases) {
   std::string xml;
   {
     std::ifstream in(urdf_path, std::ios::binary);
@@ -86,11 +87,12 @@ Status RobotModel::Load(const std::string& urdf_path, const std::string& base_fr
     }
     xml = text.str();
   }
-  return LoadFromString(xml, base_frame, urdf_path);
+  return LoadFromString(xml, base_frame, urdf_path, base_aliases);
 }
 
 Status RobotModel::LoadFromString(const std::string& urdf_xml, const std::string& base_frame,
-                                  const std::string& source) {
+                                  const std::string& source,
+                                  const std::vector<std::string>& base_aliases) {
   links_.clear();
   index_.clear();
   base_ = -1;
@@ -224,12 +226,22 @@ Status RobotModel::LoadFromString(const std::string& urdf_xml, const std::string
     }
   }
   if (err.ok()) {
-    const auto b = index_.find(base_frame);
+    auto b = index_.find(base_frame);
+    for (std::size_t i = 0; b == index_.end() && i < base_aliases.size(); ++i) {
+      b = index_.find(base_aliases[i]);
+    }
     if (b == index_.end()) {
-      err = Status::Error(StatusCode::kNotFound, "urdf {}: no link '{}' (the base frame)", source,
-                          base_frame);
+      std::string aliases;
+      for (const std::string& a : base_aliases) aliases += (aliases.empty() ? "" : "', '") + a;
+      err = aliases.empty()
+                ? Status::Error(StatusCode::kNotFound, "urdf {}: no link '{}' (the base frame)",
+                                source, base_frame)
+                : Status::Error(StatusCode::kNotFound,
+                                "urdf {}: no link '{}' (the base frame) nor '{}' (its aliases)",
+                                source, base_frame, aliases);
     } else {
       base_ = b->second;
+      base_frame_ = b->first;
     }
   }
   if (!err.ok()) {

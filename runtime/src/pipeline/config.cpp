@@ -16,6 +16,27 @@ Eigen::Isometry3d SensorConfig::T_base_sensor() const noexcept {
   return T;
 }
 
+std::vector<std::string> PipelineConfig::EffectiveBaseAliases() const {
+  std::vector<std::string> out;
+  for (const std::string& a : base_aliases) {
+    if (a != base_frame) out.push_back(a);
+  }
+  return out;
+}
+
+input::TransformBufferConfig PipelineConfig::TransformBufferPlan() const {
+  input::TransformBufferConfig c;
+  c.max_frames = tf.max_frames;
+  c.max_dynamic_links = tf.max_dynamic_links;
+  c.history_samples = tf.buffer_samples;
+  c.max_gap_ns = static_cast<std::int64_t>(pose_max_gap_ms * 1e6);
+  c.clock_jump_ns = static_cast<std::int64_t>(pose_clock_jump_s * 1e9);
+  c.frames = {odom_frame, base_frame};
+  for (const SensorConfig& s : sensors) c.frames.push_back(s.frame_id);
+  for (const std::string& a : EffectiveBaseAliases()) c.aliases.emplace_back(a, base_frame);
+  return c;
+}
+
 PipelineConfig PipelineConfig::Defaults() {
   PipelineConfig c;
   // voxtrav-lidar-sim's mounts: front at (0.4, 0, 0.1) with sensor axes (x, y, z) = base
@@ -81,7 +102,41 @@ Status PipelineConfig::Validate() const {
                          "frames.odom and frames.base must be non-empty and differ ('{}', '{}')",
                          odom_frame, base_frame);
   }
-  VOXTRAV_RETURN_IF_ERROR(CheckTopic("pose.topic", pose_topic));
+  if (base_aliases.size() > 8) {
+    return Status::Error(StatusCode::kInvalidArgument, "frames.base_aliases: at most 8 names, got {}",
+                         base_aliases.size());
+  }
+  for (const std::string& a : base_aliases) {
+    if (a.empty() || a.size() > input::TransformBuffer::kMaxFrameName || a == odom_frame) {
+      return Status::Error(StatusCode::kInvalidArgument,
+                           "frames.base_aliases: '{}' must be 1..{} chars and not frames.odom", a,
+                           input::TransformBuffer::kMaxFrameName);
+    }
+    for (const SensorConfig& sc : sensors) {
+      if (sc.frame_id == a) {
+        return Status::Error(StatusCode::kInvalidArgument,
+                             "frames.base_aliases: '{}' is also sensor '{}''s frame_id", a, sc.name);
+      }
+    }
+  }
+  if (pose_source == PoseSource::kOdometry) {
+    VOXTRAV_RETURN_IF_ERROR(CheckTopic("pose.topic", pose_topic));
+  } else if (!tf.enabled) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "pose.source tf needs tf.enabled (the pose comes from the TF tree)");
+  }
+  if (tf.enabled) {
+    VOXTRAV_RETURN_IF_ERROR(CheckTopic("tf.topic", tf.topic));
+    VOXTRAV_RETURN_IF_ERROR(CheckTopic("tf.static_topic", tf.static_topic));
+    if (tf.topic == tf.static_topic) {
+      return Status::Error(StatusCode::kInvalidArgument,
+                           "tf.topic and tf.static_topic must differ, both are '{}'", tf.topic);
+    }
+    if (tf.buffer_samples < 2 || tf.buffer_samples > 65536) {
+      return Status::Error(StatusCode::kInvalidArgument, "tf.buffer_samples must be in 2..65536, got {}",
+                           tf.buffer_samples);
+    }
+  }
   if (pose_buffer_samples < 2 || pose_buffer_samples > input::PoseBuffer::kMaxCapacity) {
     return Status::Error(StatusCode::kInvalidArgument, "pose.buffer_samples must be in 2..{}, got {}",
                          input::PoseBuffer::kMaxCapacity, pose_buffer_samples);
@@ -140,12 +195,12 @@ Status PipelineConfig::Validate() const {
   if (max_input_voxels < 1) {
     return Status::Error(StatusCode::kInvalidArgument, "model.max_input_voxels must be >= 1");
   }
-  if (robot.urdf_path.empty()) {
+  if (robot.urdf_path.empty() && !tf.enabled) {
     for (std::size_t i = 0; i < sensors.size(); ++i) {
       if (!sensors[i].extrinsic_from_config) {
         return Status::Error(StatusCode::kInvalidArgument,
-                             "sensors[{}] ('{}'): no translation/rotation_xyzw and no robot.urdf "
-                             "to take them from",
+                             "sensors[{}] ('{}'): no translation/rotation_xyzw, no robot.urdf and "
+                             "tf.enabled false: nowhere to take T_base_sensor from",
                              i, sensors[i].name);
       }
     }
@@ -206,6 +261,9 @@ Status PipelineConfig::Validate() const {
     if (ring < 1 || ring > 1024) {
       return Status::Error(StatusCode::kInvalidArgument, "rings.* must be in 1..1024, got {}", ring);
     }
+  }
+  if (tf.enabled) {
+    VOXTRAV_RETURN_IF_ERROR(TransformBufferPlan().Validate().WithContext("tf"));
   }
   dds::Transport transport;
   VOXTRAV_RETURN_IF_ERROR(dds::ParseTransport(dds_transport, &transport).WithContext("dds.transport"));

@@ -52,6 +52,21 @@ void DiffRestartKeys(const PipelineConfig& a, const PipelineConfig& b,
                      std::vector<std::string>* r) {
   Diff(r, "frames.odom", a.odom_frame, b.odom_frame);
   Diff(r, "frames.base", a.base_frame, b.base_frame);
+  if (a.base_aliases != b.base_aliases) {
+    auto join = [](const std::vector<std::string>& v) {
+      std::string out;
+      for (const std::string& x : v) out += (out.empty() ? "" : ", ") + x;
+      return "[" + out + "]";
+    };
+    r->push_back(fmt::format("frames.base_aliases ({} -> {})", join(a.base_aliases),
+                             join(b.base_aliases)));
+  }
+  Diff(r, "tf.enabled", a.tf.enabled, b.tf.enabled);
+  Diff(r, "tf.topic", a.tf.topic, b.tf.topic);
+  Diff(r, "tf.static_topic", a.tf.static_topic, b.tf.static_topic);
+  Diff(r, "tf.max_frames", a.tf.max_frames, b.tf.max_frames);
+  Diff(r, "tf.max_dynamic_links", a.tf.max_dynamic_links, b.tf.max_dynamic_links);
+  Diff(r, "tf.buffer_samples", a.tf.buffer_samples, b.tf.buffer_samples);
   Diff(r, "pose.source", std::string(a.pose_source == PoseSource::kTf ? "tf" : "odom"),
        std::string(b.pose_source == PoseSource::kTf ? "tf" : "odom"));
   Diff(r, "pose.topic", a.pose_topic, b.pose_topic);
@@ -76,8 +91,8 @@ void DiffRestartKeys(const PipelineConfig& a, const PipelineConfig& b,
       Diff(r, p + "max_points", x.max_points, y.max_points);
       if (x.extrinsic_from_config != y.extrinsic_from_config) {
         r->push_back(fmt::format("{}translation/rotation_xyzw ({} -> {})", p,
-                                 x.extrinsic_from_config ? "config" : "urdf",
-                                 y.extrinsic_from_config ? "config" : "urdf"));
+                                 x.extrinsic_from_config ? "yaml" : "urdf or tf_static",
+                                 y.extrinsic_from_config ? "yaml" : "urdf or tf_static"));
       } else if (x.extrinsic_from_config) {
         Diff(r, p + "translation", x.translation, y.translation);
         Diff(r, p + "rotation_xyzw", x.rotation, y.rotation);

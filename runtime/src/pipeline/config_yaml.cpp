@@ -75,6 +75,22 @@ std::vector<double> GetVector(const YAML::Node& node, const std::string& path, c
   return out;
 }
 
+std::vector<std::string> GetStrings(const YAML::Node& node, const std::string& path,
+                                    const char* key) {
+  const YAML::Node v = node[key];
+  std::vector<std::string> out;
+  if (!v.IsSequence()) {
+    throw ConfigError{fmt::format("{}.{}{}: expected a list of names", path, key, Where(v))};
+  }
+  for (const auto& e : v) {
+    if (!e.IsScalar()) {
+      throw ConfigError{fmt::format("{}.{}{}: expected a name", path, key, Where(e))};
+    }
+    out.push_back(e.Scalar());
+  }
+  return out;
+}
+
 input::TimeFieldMode ParseTimeField(const std::string& s, const YAML::Node& where) {
   using input::TimeFieldMode;
   if (s == "auto") return TimeFieldMode::kAuto;
@@ -152,12 +168,24 @@ void ParseMap(const YAML::Node& n, map::MapConfig* m) {
 void Parse(const YAML::Node& root, PipelineConfig* c) {
   if (root.IsNull()) return;
   CheckKeys(root, "(top level)",
-            {"frames", "pose", "robot", "sensors", "assembly", "map", "window", "model",
+            {"frames", "pose", "tf", "robot", "sensors", "assembly", "map", "window", "model",
              "postprocess", "outputs", "services", "log", "rings", "dds"});
   if (const YAML::Node n = root["frames"]) {
-    CheckKeys(n, "frames", {"odom", "base"});
+    CheckKeys(n, "frames", {"odom", "base", "base_aliases"});
     Get(n, "frames", "odom", &c->odom_frame);
     Get(n, "frames", "base", &c->base_frame);
+    if (n["base_aliases"]) c->base_aliases = GetStrings(n, "frames", "base_aliases");
+  }
+  if (const YAML::Node n = root["tf"]) {
+    CheckKeys(n, "tf",
+              {"enabled", "topic", "static_topic", "max_frames", "max_dynamic_links",
+               "buffer_samples"});
+    Get(n, "tf", "enabled", &c->tf.enabled);
+    Get(n, "tf", "topic", &c->tf.topic);
+    Get(n, "tf", "static_topic", &c->tf.static_topic);
+    Get(n, "tf", "max_frames", &c->tf.max_frames);
+    Get(n, "tf", "max_dynamic_links", &c->tf.max_dynamic_links);
+    Get(n, "tf", "buffer_samples", &c->tf.buffer_samples);
   }
   if (const YAML::Node n = root["pose"]) {
     CheckKeys(n, "pose",

@@ -21,6 +21,8 @@
 #include "voxtrav/runtime/dds/subscriber.hpp"
 #include "voxtrav/runtime/input/pose_buffer.hpp"
 #include "voxtrav/runtime/input/pose_decoders.hpp"
+#include "voxtrav/runtime/input/tf_decoder.hpp"
+#include "voxtrav/runtime/input/transform_buffer.hpp"
 #include "voxtrav/runtime/sync/slot_ring.hpp"
 
 namespace voxtrav::pipeline {
@@ -92,7 +94,7 @@ struct Pipeline::Impl {
   sem_t windows_sem{};
 
   input::PoseBuffer poses;
-  input::PoseDecoder pose_decoder;
+  input::TransformBuffer tf;  // planned when config.tf.enabled
   postprocess::RiskFrame frame;
   RiskOutputStage output;
   sensor_msgs::msg::PointCloud2 risk_msg;
@@ -101,8 +103,9 @@ struct Pipeline::Impl {
 
   std::unique_ptr<dds::Participant> participant;
   std::vector<std::unique_ptr<CloudSub>> cloud_subs;
-  std::unique_ptr<OdomSub> odom_sub;
-  std::unique_ptr<TfSub> tf_sub;
+  std::unique_ptr<OdomSub> odom_sub;        // pose.source odom
+  std::unique_ptr<TfSub> tf_sub;            // tf.enabled: /tf (and the pose for pose.source tf)
+  std::unique_ptr<TfSub> tf_static_sub;     // tf.enabled: /tf_static
   std::unique_ptr<CloudPub> risk_pub;
   std::unique_ptr<RiskMapPub> risk_map_pub;
   std::unique_ptr<DiagPub> diag_pub;
@@ -166,10 +169,9 @@ Status Pipeline::Create(const PipelineConfig& config, std::unique_ptr<Pipeline>*
   VOXTRAV_RETURN_IF_ERROR(m.poses.Plan(config.pose_buffer_samples));
   m.poses.SetLimits(static_cast<std::int64_t>(config.pose_max_gap_ms * 1e6),
                     static_cast<std::int64_t>(config.pose_clock_jump_s * 1e9));
-  input::PoseDecoderConfig pdc;
-  pdc.tf_parent_frame = config.odom_frame;
-  pdc.tf_child_frame = config.base_frame;
-  VOXTRAV_RETURN_IF_ERROR(input::PoseDecoder::Create(pdc, &m.pose_decoder));
+  if (config.tf.enabled) {
+    VOXTRAV_RETURN_IF_ERROR(m.tf.Plan(config.TransformBufferPlan()).WithContext("tf"));
+  }
   VOXTRAV_RETURN_IF_ERROR(p->inference_->PlanFrame(&m.frame));
   VOXTRAV_RETURN_IF_ERROR(m.output.Plan(config, p->inference_->channel_names(),
                                         InferenceStage::kMaxOutputVoxels));
@@ -225,13 +227,21 @@ Status Pipeline::Start() {
           msg.child_frame_id().reserve(64);
         },
         &m.odom_sub));
-  } else {
-    VOXTRAV_RETURN_IF_ERROR(TfSub::Create(*m.participant, config_.pose_topic,
-                                          dds::QosKind::kSensorData, pso,
-                                          [](tf2_msgs::msg::TFMessage& msg) {
-                                            msg.transforms().reserve(64);
-                                          },
-                                          &m.tf_sub));
+  }
+  if (config_.tf.enabled) {
+    const auto reserve = [](tf2_msgs::msg::TFMessage& msg) { msg.transforms().reserve(64); };
+    dds::SubscriberOptions tso;
+    tso.ring_capacity = config_.pose_ring;
+    tso.thread_name = "take-tf";
+    VOXTRAV_RETURN_IF_ERROR(TfSub::Create(*m.participant, config_.tf.topic,
+                                          dds::QosKind::kSensorData, tso, reserve, &m.tf_sub));
+    // As deep as the reader's history: /tf_static is sent once (a drop would lose a mount for
+    // good), and late-joiner delivery hands over every static publisher's sample at once.
+    tso.ring_capacity = dds::kStaticReaderDepth;
+    tso.thread_name = "take-tf-static";
+    VOXTRAV_RETURN_IF_ERROR(TfSub::Create(*m.participant, config_.tf.static_topic,
+                                          dds::QosKind::kStaticTransforms, tso, reserve,
+                                          &m.tf_static_sub));
   }
   VOXTRAV_RETURN_IF_ERROR(
       CloudPub::Create(*m.participant, config_.risk_topic, dds::QosKind::kReliable, &m.risk_pub));
@@ -254,12 +264,20 @@ Status Pipeline::Start() {
     SweepAssembler& as = self->assembler_;
     PipelineCounters& ctr = self->counters_;
     const std::size_t ns = as.sensor_count();
+    const input::TransformBuffer* tf = self->config_.tf.enabled ? &m.tf : nullptr;
+    // pose.source tf: T_odom_base from the tree into the pose buffer (tf_decoder.hpp).
+    input::TfPoseFeed feed;
+    feed.odom = m.tf.Find(self->config_.odom_frame);
+    feed.base = m.tf.Find(self->config_.base_frame);
+    feed.poses = &m.poses;
+    const input::TfPoseFeed* pose_feed =
+        self->config_.pose_source == PoseSource::kTf ? &feed : nullptr;
     while (m.running.load(std::memory_order_acquire)) {
       bool progress = false;
       if (m.odom_sub) {
         while (auto* smp = m.odom_sub->Acquire()) {
           ctr.pose_received.fetch_add(1, std::memory_order_relaxed);
-          if (m.pose_decoder.Decode(smp->msg, &m.poses).ok()) {
+          if (input::PoseDecoder::Decode(smp->msg, &m.poses).ok()) {
             ctr.last_pose_ns.store(smp->receive_mono_ns, std::memory_order_relaxed);
           } else {
             ctr.pose_rejected.fetch_add(1, std::memory_order_relaxed);
@@ -267,17 +285,23 @@ Status Pipeline::Start() {
           progress = true;
         }
         m.odom_sub->Release();
-      } else {
+      }
+      if (m.tf_sub) {
+        // A bad transform is counted by the buffer (by reason) and skipped, never fatal.
+        input::TfDecodeStats st;
         while (auto* smp = m.tf_sub->Acquire()) {
-          std::size_t inserted = 0;
-          if (!m.pose_decoder.Decode(smp->msg, &m.poses, &inserted).ok()) {
-            ctr.pose_rejected.fetch_add(1, std::memory_order_relaxed);
-          }
-          ctr.pose_received.fetch_add(inserted, std::memory_order_relaxed);
-          if (inserted != 0) ctr.last_pose_ns.store(smp->receive_mono_ns, std::memory_order_relaxed);
+          (void)input::DecodeTf(smp->msg, input::LinkKind::kDynamic, &m.tf, pose_feed, &st).ok();
+          ctr.pose_received.fetch_add(st.poses + st.pose_failures, std::memory_order_relaxed);
+          ctr.pose_rejected.fetch_add(st.pose_failures, std::memory_order_relaxed);
+          if (st.poses != 0) ctr.last_pose_ns.store(smp->receive_mono_ns, std::memory_order_relaxed);
           progress = true;
         }
         m.tf_sub->Release();
+        while (auto* smp = m.tf_static_sub->Acquire()) {
+          (void)input::DecodeTf(smp->msg, input::LinkKind::kStatic, &m.tf, nullptr, &st).ok();
+          progress = true;
+        }
+        m.tf_static_sub->Release();
       }
       for (std::size_t s = 0; s < ns; ++s) {
         if (as.pending(s)) continue;
@@ -293,7 +317,7 @@ Status Pipeline::Start() {
                                  std::memory_order_relaxed);
       const std::int64_t t0 = MonotonicNs();
       Scan& slot = m.scans.write_slot();
-      if (as.TryAssemble(MonotonicNs(), m.poses, &slot)) {
+      if (as.TryAssemble(MonotonicNs(), m.poses, &slot, tf)) {
         m.latency[static_cast<std::size_t>(Stage::kAssemble)].Record(MonotonicNs() - t0);
         m.latency[static_cast<std::size_t>(Stage::kAssembleWait)].Record(slot.assembled_ns -
                                                                         slot.first_receive_ns);
@@ -303,7 +327,8 @@ Status Pipeline::Start() {
         progress = true;
       }
       if (progress) continue;
-      std::uint64_t in_dropped = m.odom_sub ? m.odom_sub->dropped() : m.tf_sub->dropped();
+      std::uint64_t in_dropped = m.odom_sub ? m.odom_sub->dropped() : 0;
+      if (m.tf_sub) in_dropped += m.tf_sub->dropped() + m.tf_static_sub->dropped();
       for (std::size_t s = 0; s < ns; ++s) in_dropped += m.cloud_subs[s]->dropped();
       ctr.inputs_dropped.store(in_dropped, std::memory_order_relaxed);
       // Nothing to do: sleep until a cloud (or, with clouds pending, a pose) may have arrived.
@@ -461,6 +486,7 @@ Status Pipeline::Start() {
     const ModelIdentity& model = self->inference_->identity();
     const char* variant = kernels::VariantName(kernels::ActiveVariant());
     std::uint64_t last_maps = 0, last_jumps = 0, last_rejected = 0, last_pose_undecodable = 0;
+    std::uint64_t last_tf_rejected = 0, last_tf_undecodable = 0;
     // Per sensor: undecodable samples (dropped at the DDS boundary) as of the previous period.
     std::vector<std::uint64_t> last_undecodable(m.cloud_subs.size(), 0);
     const std::int64_t started_ns = MonotonicNs();
@@ -479,13 +505,19 @@ Status Pipeline::Start() {
             longest_reason, std::strlen(input::RejectReasonName(static_cast<input::RejectReason>(r))));
       }
       DiagnosticsWriter::Limits limits;
-      limits.values = 112 + cfg.sensors.size() * (6 + input::kRejectReasonCount);
+      for (std::size_t r = 0; r < input::kTfRejectCount; ++r) {
+        longest_reason =
+            std::max(longest_reason, std::strlen(input::TfRejectName(static_cast<input::TfReject>(r))));
+      }
+      limits.values = 130 + input::kTfRejectCount +
+                      cfg.sensors.size() * (9 + input::kRejectReasonCount);
       limits.key_bytes = 64 + longest_name + longest_reason;
       limits.value_bytes = 64 + std::max({model.path.size(), model.provenance.size(),
                                           model.mode.size(), model.output_meaning.size(),
                                           cfg.native_risk_topic.size(), std::strlen(variant)});
-      limits.message_bytes = 1024 + cfg.pose_topic.size() +
-                             cfg.sensors.size() * (128 + 3 * longest_name);
+      limits.message_bytes = 1024 + cfg.pose_topic.size() + cfg.tf.topic.size() +
+                             cfg.tf.static_topic.size() +
+                             cfg.sensors.size() * (192 + 4 * longest_name);
       diag.Plan(limits, "voxtrav: pipeline", "voxtrav");
       line.resize(limits.message_bytes + 512);
     }
@@ -537,6 +569,18 @@ Status Pipeline::Start() {
           rejected += fm;
           kvu(diag.KeyF("rejected_{}_frame_mismatch", n), fm);
         }
+        const std::uint64_t nt = as.counters().no_transform[s].load();
+        if (nt != 0) {
+          rejected += nt;
+          kvu(diag.KeyF("rejected_{}_no_transform", n), nt);
+        }
+        // Where T_base_sensor came from (tf_static: composed from /tf_static once it arrived).
+        const ExtrinsicSource src = as.extrinsic(s).source;
+        kv(diag.KeyF("extrinsic_{}", n),
+           src != ExtrinsicSource::kTfStatic ? std::string_view(ExtrinsicSourceName(src))
+           : as.counters().extrinsic_known[s].load() ? std::string_view("tf_static")
+                                                     : std::string_view("tf_static (waiting)"));
+        kvu(diag.KeyF("registered_clouds_{}", n), as.counters().registered_clouds[s].load());
       }
       const std::uint64_t pose_dropped = m.odom_sub ? m.odom_sub->dropped() : m.tf_sub->dropped();
       dropped += pose_dropped + ctr.scans_dropped.load() + ctr.windows_skipped.load();
@@ -555,9 +599,28 @@ Status Pipeline::Start() {
       kvu("points_dropped_no_pose", as.counters().points_no_pose.load());
       kvu("points_dropped_too_close", as.counters().points_too_close.load());
       kvu("points_dropped_self_filtered", as.counters().points_self_filtered.load());
+      kvu("points_dropped_no_transform", as.counters().points_no_transform.load());
       kvu("points_dropped_pose_gap_queries",
           m.poses.counters().query_in_gap.load(std::memory_order_relaxed));
       kvu("pose_clock_jumps", ctr.pose_clock_jumps.load());
+      std::uint64_t tf_undecodable = 0, tf_rejected = 0;
+      if (m.tf_sub) {
+        const input::TransformBufferCounters& tc = m.tf.counters();
+        tf_undecodable = m.tf_sub->undecodable() + m.tf_static_sub->undecodable();
+        tf_rejected = tc.TotalRejected();
+        kvu("tf_frames", tc.frames.load());
+        kvu("tf_static_links", tc.static_links.load());
+        kvu("tf_dynamic_links", tc.dynamic_links.load());
+        kvu("tf_static_transforms", tc.accepted_static.load());
+        kvu("tf_transforms", tc.accepted_dynamic.load());
+        kvu("tf_dropped", m.tf_sub->dropped() + m.tf_static_sub->dropped());
+        kvu("tf_undecodable", tf_undecodable);
+        kvu("tf_rejected", tf_rejected);
+        for (std::size_t r = 0; r < input::kTfRejectCount; ++r) {
+          const std::uint64_t c = tc.Rejected(static_cast<input::TfReject>(r));
+          if (c != 0) kvu(diag.KeyF("tf_rejected_{}", input::TfRejectName(static_cast<input::TfReject>(r))), c);
+        }
+      }
       kvu("map_errors", ctr.map_errors.load());
       kvu("inference_errors", ctr.inference_errors.load());
       const std::uint64_t used = ctr.map_bricks_used.load();
@@ -630,6 +693,23 @@ Status Pipeline::Start() {
         }
         last_undecodable[s] = u;
       }
+      for (std::size_t s = 0; s < as.sensor_count(); ++s) {
+        if (as.extrinsic(s).source == ExtrinsicSource::kTfStatic &&
+            !as.counters().extrinsic_known[s].load()) {
+          diag.AddProblemF("sensor '{}': no T_base_sensor on {} yet ({} -> {})", cfg.sensors[s].name,
+                           cfg.tf.static_topic, cfg.base_frame, cfg.sensors[s].frame_id);
+        }
+      }
+      if (tf_rejected != last_tf_rejected) {
+        diag.AddProblemF("{} TF transforms rejected (tf_rejected_<reason>)",
+                         tf_rejected - last_tf_rejected);
+      }
+      last_tf_rejected = tf_rejected;
+      if (tf_undecodable != last_tf_undecodable) {
+        diag.AddProblemF("{} undecodable samples on {} / {} (tf_undecodable)",
+                         tf_undecodable - last_tf_undecodable, cfg.tf.topic, cfg.tf.static_topic);
+      }
+      last_tf_undecodable = tf_undecodable;
       if (pose_undecodable != last_pose_undecodable) {
         diag.AddProblemF("{} undecodable pose samples on {} (undecodable_poses)",
                          pose_undecodable - last_pose_undecodable, cfg.pose_topic);
@@ -688,6 +768,7 @@ void Pipeline::Stop() {
   for (auto& s : m.cloud_subs) s->Stop();
   if (m.odom_sub) m.odom_sub->Stop();
   if (m.tf_sub) m.tf_sub->Stop();
+  if (m.tf_static_sub) m.tf_static_sub->Stop();
 }
 
 Status Pipeline::Reset(std::chrono::milliseconds timeout, std::uint64_t* bricks_cleared) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <new>
+#include <string_view>
 
 #include "sensor_msgs/msg/PointCloud2.h"
 
@@ -34,14 +35,16 @@ Status Deskewer::Plan() {
 }
 
 std::size_t Deskewer::Run(const input::PointBuffer& cloud, const input::PoseBuffer& poses,
-                          const Eigen::Isometry3d& T_base_sensor, double min_range_m,
-                          map::ScanRay* out, std::size_t capacity, DeskewStats* stats,
+                          const CloudTransforms& ct, double min_range_m, map::ScanRay* out,
+                          std::size_t capacity, DeskewStats* stats,
                           const input::SelfFilter* self_filter) noexcept {
   for (std::size_t i = 0; i < kCacheEntries; ++i) cache_[i].used = false;
   const float min_range_sq = static_cast<float>(min_range_m * min_range_m);
+  const Eigen::Isometry3d& T_base_sensor = ct.T_base_sensor;
   // The sensor-to-base map for the self filter (rigid: the same at every point time).
   const Eigen::Matrix3f R_base_sensor = T_base_sensor.linear().cast<float>();
   const Eigen::Vector3f t_base_sensor = T_base_sensor.translation().cast<float>();
+  const bool sensor_frame = ct.mode == CloudFrameMode::kSensor;
   if (self_filter != nullptr && self_filter->empty()) self_filter = nullptr;
   std::size_t n = 0;
   for (const input::Point& p : cloud) {
@@ -52,28 +55,65 @@ std::size_t Deskewer::Run(const input::PointBuffer& cloud, const input::PoseBuff
       Eigen::Isometry3d T_odom_base;
       e.t_ns = p.t_ns;
       e.used = true;
+      e.no_transform = false;
       e.valid = poses.Query(p.t_ns, &T_odom_base).ok();
       if (e.valid) {
         const Eigen::Isometry3d T_odom_sensor = T_odom_base * T_base_sensor;
         e.R = T_odom_sensor.linear().cast<float>();
         e.o = T_odom_sensor.translation().cast<float>();
       }
+      if (e.valid && !sensor_frame) {
+        Eigen::Isometry3d T_base_F = ct.T_fixed;
+        if (ct.mode == CloudFrameMode::kRobotMoving) {
+          input::RigidTransform T;
+          e.valid = ct.tf->Lookup(ct.base, ct.frame, p.t_ns, &T).ok();
+          e.no_transform = !e.valid;
+          T_base_F = T.ToIsometry();
+        } else if (ct.mode == CloudFrameMode::kWorld) {
+          T_base_F = T_odom_base.inverse(Eigen::Isometry) * ct.T_fixed;
+        }
+        const Eigen::Isometry3d T_odom_F =
+            ct.mode == CloudFrameMode::kWorld ? ct.T_fixed : T_odom_base * T_base_F;
+        e.R = T_odom_F.linear().cast<float>();
+        e.oF = T_odom_F.translation().cast<float>();
+        e.Rb = T_base_F.linear().cast<float>();
+        e.tb = T_base_F.translation().cast<float>();
+      }
     }
     if (!e.valid) {
-      ++stats->no_pose;
+      if (e.no_transform) {
+        ++stats->no_transform;
+      } else {
+        ++stats->no_pose;
+      }
       continue;
     }
-    const Eigen::Vector3f p_sensor(p.x, p.y, p.z);
-    if (p_sensor.squaredNorm() < min_range_sq) {
-      ++stats->too_close;
-      continue;
-    }
-    if (self_filter != nullptr && self_filter->Contains(R_base_sensor * p_sensor + t_base_sensor)) {
-      ++stats->self_filtered;
-      continue;
+    const Eigen::Vector3f p_cloud(p.x, p.y, p.z);
+    Eigen::Vector3f end;
+    if (sensor_frame) {
+      if (p_cloud.squaredNorm() < min_range_sq) {
+        ++stats->too_close;
+        continue;
+      }
+      if (self_filter != nullptr &&
+          self_filter->Contains(R_base_sensor * p_cloud + t_base_sensor)) {
+        ++stats->self_filtered;
+        continue;
+      }
+      end = e.R * p_cloud + e.o;
+    } else {
+      const Eigen::Vector3f p_base = e.Rb * p_cloud + e.tb;
+      if ((p_base - t_base_sensor).squaredNorm() < min_range_sq) {
+        ++stats->too_close;
+        continue;
+      }
+      if (self_filter != nullptr && self_filter->Contains(p_base)) {
+        ++stats->self_filtered;
+        continue;
+      }
+      end = e.R * p_cloud + e.oF;
     }
     if (n == capacity) break;  // not reached: callers size `out` for the cloud's point budget
-    const Eigen::Vector3f end = e.R * p_sensor + e.o;
     map::ScanRay& r = out[n++];
     r.ox = e.o.x();
     r.oy = e.o.y();
@@ -88,7 +128,12 @@ std::size_t Deskewer::Run(const input::PointBuffer& cloud, const input::PoseBuff
 }
 
 const char* ExtrinsicSourceName(ExtrinsicSource s) noexcept {
-  return s == ExtrinsicSource::kUrdf ? "urdf" : "config";
+  switch (s) {
+    case ExtrinsicSource::kConfig: return "yaml";
+    case ExtrinsicSource::kUrdf: return "urdf";
+    case ExtrinsicSource::kTfStatic: return "tf_static";
+  }
+  return "unknown";
 }
 
 Status SweepAssembler::Plan(const PipelineConfig& config) {
@@ -101,12 +146,16 @@ Status SweepAssembler::Plan(const PipelineConfig& config) {
   slots_.clear();
   slots_.resize(sensors_.size());
   max_rays_ = 0;
+  odom_frame_ = config.odom_frame;
+  base_frame_ = config.base_frame;
+  tf_enabled_ = config.tf.enabled;
 
   input::RobotModel robot;
   const bool have_urdf = !config.robot.urdf_path.empty();
   if (have_urdf) {
-    VOXTRAV_RETURN_IF_ERROR(
-        robot.Load(config.robot.urdf_path, config.base_frame).WithContext("robot.urdf"));
+    VOXTRAV_RETURN_IF_ERROR(robot.Load(config.robot.urdf_path, config.base_frame,
+                                       config.base_aliases)
+                                .WithContext("robot.urdf"));
   }
   for (std::size_t s = 0; s < sensors_.size(); ++s) {
     SensorConfig& sc = sensors_[s];
@@ -125,8 +174,12 @@ Status SweepAssembler::Plan(const PipelineConfig& config) {
             Eigen::AngleAxisd(T_urdf.linear().transpose() * e.T_base_sensor.linear()).angle() *
             180.0 / M_PI;
       }
+    } else if (config.tf.enabled && !(have_urdf && robot.HasLink(sc.frame_id))) {
+      // Composed from /tf_static once it arrives (TryAssemble).
+      e.source = ExtrinsicSource::kTfStatic;
+      e.known = false;
     } else {
-      // Validate() guarantees a URDF for sensors without a config extrinsic.
+      // Validate() guarantees a URDF for sensors without a config extrinsic and without TF.
       Eigen::Isometry3d T_urdf;
       VOXTRAV_RETURN_IF_ERROR(robot.TBaseLink(sc.frame_id, &T_urdf)
                                   .WithContext("sensor " + sc.name + ": extrinsic from robot.urdf"));
@@ -135,6 +188,7 @@ Status SweepAssembler::Plan(const PipelineConfig& config) {
       sc.translation = T_urdf.translation();
       sc.rotation = Eigen::Quaterniond(T_urdf.linear()).normalized();
     }
+    counters_.extrinsic_known[s].store(e.known, std::memory_order_relaxed);
     extrinsics_.push_back(e);
     input::CloudDecoderConfig dc;
     dc.max_points = sensors_[s].max_points;
@@ -166,7 +220,7 @@ Status SweepAssembler::Offer(std::size_t s, const sensor_msgs::msg::PointCloud2&
   slot.pending = false;
   const Status st = slot.decoder->Decode(cloud, &slot.buffer);
   if (!st.ok()) return st;
-  if (slot.buffer.frame_id() != sensors_[s].frame_id) {
+  if (!tf_enabled_ && slot.buffer.frame_id() != sensors_[s].frame_id) {
     counters_.frame_mismatch[s].fetch_add(1, std::memory_order_relaxed);
     return Status::Error(StatusCode::kInvalidArgument,
                          "sensor {}: cloud in frame '{}', expected '{}'", sensors_[s].name,
@@ -178,8 +232,55 @@ Status SweepAssembler::Offer(std::size_t s, const sensor_msgs::msg::PointCloud2&
   return Status::Ok();
 }
 
-bool SweepAssembler::TryAssemble(std::int64_t now_ns, const input::PoseBuffer& poses,
-                                 Scan* out) noexcept {
+bool SweepAssembler::ResolveCloud(std::size_t s, const input::TransformBuffer* tf,
+                                  CloudTransforms* out) noexcept {
+  using input::TransformBuffer;
+  SensorExtrinsic& e = extrinsics_[s];
+  if (e.source == ExtrinsicSource::kTfStatic && tf != nullptr &&
+      (!e.known || e.static_generation != tf->static_generation())) {
+    input::RigidTransform T;
+    if (tf->LookupStatic(tf->Find(base_frame_), tf->Find(sensors_[s].frame_id), &T).ok()) {
+      e.T_base_sensor = T.ToIsometry();
+      e.static_generation = tf->static_generation();
+      e.known = true;
+      counters_.extrinsic_known[s].store(true, std::memory_order_relaxed);
+    }
+  }
+  if (!e.known) return false;
+  *out = CloudTransforms{};
+  out->T_base_sensor = e.T_base_sensor;
+  const input::PointBuffer& cloud = slots_[s].buffer;
+  const std::string_view frame = cloud.frame_id();
+  if (frame == sensors_[s].frame_id) return true;  // kSensor
+  out->mode = CloudFrameMode::kWorld;
+  if (frame == odom_frame_) return true;  // already in odom: T_odom_F = identity
+  if (tf == nullptr) return false;
+  const TransformBuffer::FrameId f = tf->Find(frame);
+  const TransformBuffer::FrameId base = tf->Find(base_frame_);
+  const TransformBuffer::FrameId odom = tf->Find(odom_frame_);
+  if (f == TransformBuffer::kNoFrame) return false;
+  input::RigidTransform T;
+  if (base != TransformBuffer::kNoFrame && tf->Connected(f, base) &&
+      !(odom != TransformBuffer::kNoFrame && tf->OnPath(f, base, odom))) {
+    // On the robot: T_base_F once (all links static), else per point time (Deskewer).
+    const Status rigid = tf->LookupStatic(base, f, &T);
+    if (!rigid.ok() && rigid.code() != StatusCode::kUnsupported) return false;
+    out->mode = rigid.ok() ? CloudFrameMode::kRobotRigid : CloudFrameMode::kRobotMoving;
+    out->T_fixed = T.ToIsometry();
+    out->tf = tf;
+    out->base = base;
+    out->frame = f;
+    return true;
+  }
+  if (odom == TransformBuffer::kNoFrame || !tf->Lookup(odom, f, cloud.stamp_ns(), &T).ok()) {
+    return false;
+  }
+  out->T_fixed = T.ToIsometry();  // T_odom_F at the stamp
+  return true;
+}
+
+bool SweepAssembler::TryAssemble(std::int64_t now_ns, const input::PoseBuffer& poses, Scan* out,
+                                 const input::TransformBuffer* tf) noexcept {
   const std::size_t ns = slots_.size();
   bool any = false;
   std::int64_t ref = 0;
@@ -209,21 +310,34 @@ bool SweepAssembler::TryAssemble(std::int64_t now_ns, const input::PoseBuffer& p
   const bool complete = settled == ns;
   if (!complete && now_ns - first_receive < sensor_timeout_ns_) return false;
   const bool poses_cover = !poses.empty() && poses.newest_ns() >= newest_point;
-  if (!poses_cover && now_ns - last_receive < pose_wait_ns_) return false;
+  std::array<CloudTransforms, kMaxSensors> transforms;
+  std::uint32_t resolved = 0;
+  for (std::size_t s = 0; s < ns; ++s) {
+    if ((members & (1u << s)) != 0 && ResolveCloud(s, tf, &transforms[s])) resolved |= 1u << s;
+  }
+  if ((!poses_cover || resolved != members) && now_ns - last_receive < pose_wait_ns_) return false;
 
   DeskewStats stats;
   out->count = 0;
   for (std::size_t s = 0; s < ns; ++s) {
     if ((members & (1u << s)) == 0) continue;
-    out->count += deskewer_.Run(slots_[s].buffer, poses, extrinsics_[s].T_base_sensor, min_range_m_,
+    slots_[s].pending = false;
+    if ((resolved & (1u << s)) == 0) {
+      counters_.no_transform[s].fetch_add(1, std::memory_order_relaxed);
+      continue;
+    }
+    if (transforms[s].mode == CloudFrameMode::kWorld) {
+      counters_.registered_clouds[s].fetch_add(1, std::memory_order_relaxed);
+    }
+    out->count += deskewer_.Run(slots_[s].buffer, poses, transforms[s], min_range_m_,
                                 out->rays.get() + out->count, out->capacity - out->count, &stats,
                                 &self_filter_);
-    slots_[s].pending = false;
   }
   counters_.points_kept.fetch_add(stats.kept, std::memory_order_relaxed);
   counters_.points_no_pose.fetch_add(stats.no_pose, std::memory_order_relaxed);
   counters_.points_too_close.fetch_add(stats.too_close, std::memory_order_relaxed);
   counters_.points_self_filtered.fetch_add(stats.self_filtered, std::memory_order_relaxed);
+  counters_.points_no_transform.fetch_add(stats.no_transform, std::memory_order_relaxed);
   if (static_cast<std::size_t>(__builtin_popcount(members)) != ns) {
     counters_.incomplete_sweeps.fetch_add(1, std::memory_order_relaxed);
   }

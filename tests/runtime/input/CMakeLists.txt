@@ -1,7 +1,15 @@
-# Tests of runtime/src/input: PointCloud2 decoding, the pose buffer and the pose message decoders.
+# Tests of runtime/src/input: PointCloud2 decoding, the pose buffer and the pose message decoders,
+# the TF transform buffer and the TFMessage decoder.
 voxtrav_add_test(runtime_input_cloud_decoder_test SOURCES cloud_decoder_test.cpp LIBS voxtrav::runtime)
 voxtrav_add_test(runtime_input_pose_test SOURCES pose_buffer_test.cpp pose_decoders_test.cpp
                  LIBS voxtrav::runtime)
+
+voxtrav_add_test(runtime_input_transform_buffer_test SOURCES transform_buffer_test.cpp
+                 LIBS voxtrav::runtime)
+# fuzz_tf_decoder: CDR bytes -> SafePubSubType<TFMessage> -> DecodeTf into a tiny TransformBuffer,
+# as /tf_static and as /tf with the pose feed (the daemon's TF intake end to end).
+voxtrav_add_fuzzer(fuzz_tf_decoder SOURCES fuzz_tf_decoder.cpp LIBS voxtrav::runtime SECONDS 20
+                   CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/tf_decoder)
 
 voxtrav_add_fuzzer(fuzz_cloud_decoder SOURCES fuzz_cloud_decoder.cpp LIBS voxtrav::runtime SECONDS 20
                    CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/cloud_decoder)

@@ -23,6 +23,9 @@ foreach(_v ${_golden_variants})
   set_tests_properties(runtime_pipeline_golden_${_v} PROPERTIES ENVIRONMENT VOXTRAV_KERNELS=${_v}
                        LABELS golden TIMEOUT 300 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 endforeach()
+# Scan assembly with the TF tree: /tf_static extrinsics (bit for bit the YAML ones), clouds in
+# odom, a base alias, a mount, a moving link or map; unknown frames dropped and counted.
+voxtrav_add_test(runtime_pipeline_tf_assembly_test SOURCES tf_assembly_test.cpp LIBS voxtrav::runtime)
 # The diagnostics' DiagnosticArray built in place (runtime/src/pipeline/diagnostics_writer.hpp):
 # pairs, message and stamp as planned, the pair count changing between periods, no allocation.
 voxtrav_add_test(runtime_pipeline_diagnostics_writer_test SOURCES diagnostics_writer_test.cpp
@@ -114,6 +117,34 @@ if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav AND TARGET voxtrav-ctl AND TARGET voxt
                    $<TARGET_FILE:voxtrav> $<TARGET_FILE:voxtrav-model>
                    $<TARGET_FILE:runtime_pipeline_diag_listener> 96)
   set_tests_properties(runtime_pipeline_reload_e2e PROPERTIES TIMEOUT 60
+                       LABELS "dds;two_process" RESOURCE_LOCK voxtrav_daemon_runs)
+endif()
+# TF end to end (tf_helper.cpp: a static broadcaster, an odometry-to-/tf relay and a registration
+# node, as a ROS 2 robot runs them): tf_e2e_test.sh (DDS domain 98) checks that the extrinsics
+# taken only from /tf_static (three-link chains, published before and after the daemon starts)
+# give the YAML extrinsics' risk maps byte for byte; tf_frames_e2e_test.sh (domain 99) that clouds
+# already registered in odom, and poses composed from an odom -> base_footprint -> base_link
+# chain on /tf, give the reference risk maps up to rounding.
+add_executable(runtime_pipeline_tf_helper tf_helper.cpp)
+target_link_libraries(runtime_pipeline_tf_helper PRIVATE voxtrav::runtime)
+voxtrav_project_flags(runtime_pipeline_tf_helper)
+if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav AND TARGET voxtrav-lidar-sim
+   AND TARGET voxtrav-risk-listener)
+  add_test(NAME runtime_pipeline_tf_e2e
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tf_e2e_test.sh $<TARGET_FILE:voxtrav-lidar-sim>
+                   $<TARGET_FILE:voxtrav> $<TARGET_FILE:voxtrav-risk-listener>
+                   $<TARGET_FILE:runtime_pipeline_tf_helper>
+                   $<TARGET_FILE:runtime_pipeline_diag_listener>
+                   ${PROJECT_SOURCE_DIR}/models/voxtrav.vxw 98)
+  set_tests_properties(runtime_pipeline_tf_e2e PROPERTIES TIMEOUT 60
+                       LABELS "dds;two_process" RESOURCE_LOCK voxtrav_daemon_runs)
+  add_test(NAME runtime_pipeline_tf_frames_e2e
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tf_frames_e2e_test.sh
+                   $<TARGET_FILE:voxtrav-lidar-sim> $<TARGET_FILE:voxtrav>
+                   $<TARGET_FILE:voxtrav-risk-listener> $<TARGET_FILE:runtime_pipeline_tf_helper>
+                   $<TARGET_FILE:runtime_pipeline_diag_listener>
+                   ${PROJECT_SOURCE_DIR}/models/voxtrav.vxw 99)
+  set_tests_properties(runtime_pipeline_tf_frames_e2e PROPERTIES TIMEOUT 60
                        LABELS "dds;two_process" RESOURCE_LOCK voxtrav_daemon_runs)
 endif()
 # The shipped model on the demo scene, three processes: the floor under the table traversable, the

@@ -31,6 +31,13 @@ void ExpectSameConfig(const PipelineConfig& a, const PipelineConfig& b) {
   EXPECT_DOUBLE_EQ(a.pose_wait_ms, b.pose_wait_ms);
   EXPECT_DOUBLE_EQ(a.pose_max_gap_ms, b.pose_max_gap_ms);
   EXPECT_DOUBLE_EQ(a.pose_clock_jump_s, b.pose_clock_jump_s);
+  EXPECT_EQ(a.base_aliases, b.base_aliases);
+  EXPECT_EQ(a.tf.enabled, b.tf.enabled);
+  EXPECT_EQ(a.tf.topic, b.tf.topic);
+  EXPECT_EQ(a.tf.static_topic, b.tf.static_topic);
+  EXPECT_EQ(a.tf.max_frames, b.tf.max_frames);
+  EXPECT_EQ(a.tf.max_dynamic_links, b.tf.max_dynamic_links);
+  EXPECT_EQ(a.tf.buffer_samples, b.tf.buffer_samples);
   ASSERT_EQ(a.sensors.size(), b.sensors.size());
   for (std::size_t i = 0; i < a.sensors.size(); ++i) {
     EXPECT_EQ(a.sensors[i].name, b.sensors[i].name);
@@ -124,8 +131,10 @@ TEST(ConfigYamlTest, EmptyAndCommentOnlyTextGiveTheDefaults) {
 
 TEST(ConfigYamlTest, EveryKeyReachesItsField) {
   const char* yaml = R"(
-frames: {odom: world, base: body}
+frames: {odom: world, base: body, base_aliases: [trunk, base_link]}
 pose: {source: tf, topic: /tf, buffer_samples: 77, wait_ms: 12.5, max_gap_ms: 33, clock_jump_s: 4}
+tf: {enabled: true, topic: /robot/tf, static_topic: /robot/tf_static, max_frames: 99,
+     max_dynamic_links: 9, buffer_samples: 333}
 sensors:
   - name: top
     topic: /top/points
@@ -162,6 +171,13 @@ log: {level: debug}
   ASSERT_TRUE(s.ok()) << s.message();
   EXPECT_EQ(c.odom_frame, "world");
   EXPECT_EQ(c.base_frame, "body");
+  EXPECT_EQ(c.base_aliases, (std::vector<std::string>{"trunk", "base_link"}));
+  EXPECT_TRUE(c.tf.enabled);
+  EXPECT_EQ(c.tf.topic, "/robot/tf");
+  EXPECT_EQ(c.tf.static_topic, "/robot/tf_static");
+  EXPECT_EQ(c.tf.max_frames, 99u);
+  EXPECT_EQ(c.tf.max_dynamic_links, 9u);
+  EXPECT_EQ(c.tf.buffer_samples, 333u);
   EXPECT_EQ(c.pose_source, PoseSource::kTf);
   EXPECT_EQ(c.pose_topic, "/tf");
   EXPECT_EQ(c.pose_buffer_samples, 77u);
@@ -299,6 +315,9 @@ TEST(ConfigYamlTest, WrongListsAreNamed) {
                      "sensors[0].translation (line 5): '(not a scalar)' is not a number");
   EXPECT_PARSE_ERROR("window: {cells: [80, 80]}\n", "window.cells (line 1): expected a list of 3 numbers");
   EXPECT_PARSE_ERROR("window: {cells: [64, 64, 32]}\n", "window.cells (line 1): this build's window is fixed at 80x80x40");
+  EXPECT_PARSE_ERROR("frames: {base_aliases: base_link}\n",
+                     "frames.base_aliases (line 1): expected a list of names");
+  EXPECT_PARSE_ERROR("frames:\n  base_aliases: [[a]]\n", "frames.base_aliases (line 2): expected a name");
 }
 
 TEST(ConfigYamlTest, BadNamesAndRangesAreNamed) {

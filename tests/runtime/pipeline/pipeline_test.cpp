@@ -97,10 +97,27 @@ TEST(PipelineConfigTest, ValidateNamesTheBadSetting) {
   EXPECT_FALSE(c.Validate().ok());
   c = PipelineConfig::Defaults();
   c.sensors[1].extrinsic_from_config = false;
+  EXPECT_TRUE(c.Validate().ok()) << "from /tf_static: " << c.Validate().message();
+  c.tf.enabled = false;
   EXPECT_NE(std::string(c.Validate().message()).find("sensors[1] ('back'): no translation"),
             std::string::npos);
   c.robot.urdf_path = "/robot.urdf";
   EXPECT_TRUE(c.Validate().ok()) << c.Validate().message();
+  c = PipelineConfig::Defaults();
+  c.pose_source = voxtrav::pipeline::PoseSource::kTf;
+  EXPECT_TRUE(c.Validate().ok()) << c.Validate().message();
+  c.tf.enabled = false;
+  EXPECT_NE(std::string(c.Validate().message()).find("needs tf.enabled"), std::string::npos);
+  c = PipelineConfig::Defaults();
+  c.base_aliases = {"odom"};
+  EXPECT_NE(std::string(c.Validate().message()).find("frames.base_aliases"), std::string::npos);
+  c = PipelineConfig::Defaults();
+  c.tf.static_topic = c.tf.topic;
+  EXPECT_NE(std::string(c.Validate().message()).find("tf.static_topic"), std::string::npos);
+  c = PipelineConfig::Defaults();
+  c.base_frame = "base_link";  // the default aliases then name "base" only
+  EXPECT_TRUE(c.Validate().ok()) << c.Validate().message();
+  EXPECT_EQ(c.EffectiveBaseAliases(), std::vector<std::string>{"base"});
   c = PipelineConfig::Defaults();
   c.islands.traversable_risk = 0.0;
   EXPECT_NE(std::string(c.Validate().message()).find("postprocess.islands.traversable_risk"),
@@ -268,7 +285,9 @@ TEST_F(AssemblyTest, PoseWaitEndsAndPointsWithoutPoseAreDropped) {
   EXPECT_LT(scan_.count, 250u);
 }
 
-TEST_F(AssemblyTest, CloudInAnotherFrameIsRejectedAndCounted) {
+TEST_F(AssemblyTest, CloudInAnotherFrameIsRejectedAndCountedWithoutTf) {
+  cfg_.tf.enabled = false;  // with TF the frame is resolved at assembly (tf_assembly_test.cpp)
+  ASSERT_TRUE(as_.Plan(cfg_).ok());
   auto msg = Cloud(0, kT0);
   msg.header().frame_id("lidar_back");
   const voxtrav::Status s = as_.Offer(0, msg, 0);

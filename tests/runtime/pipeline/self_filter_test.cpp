@@ -168,6 +168,22 @@ TEST_F(SelfFilterAssemblyTest, ExtrinsicsFromTheUrdfEqualTheHandComputedOnes) {
   EXPECT_EQ(as.self_filter().size(), 1u);
 }
 
+// A ROS robot's frames.base is base_link; the URDF's base link is `base`: an alias finds it.
+TEST_F(SelfFilterAssemblyTest, TheUrdfBaseIsFoundUnderAnAlias) {
+  cfg_.base_frame = "base_link";  // default aliases: base, base_link -> in effect: base
+  SweepAssembler as;
+  const voxtrav::Status s = as.Plan(cfg_);
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_TRUE(as.T_base_sensor(0).isApprox(HandFront(), 1e-12));
+  EXPECT_EQ(as.extrinsic(0).source, ExtrinsicSource::kUrdf);
+  EXPECT_TRUE(as.self_filter_active());
+  cfg_.base_aliases.clear();
+  const voxtrav::Status refused = as.Plan(cfg_);
+  EXPECT_EQ(refused.code(), voxtrav::StatusCode::kNotFound);
+  EXPECT_NE(std::string(refused.message()).find("no link 'base_link'"), std::string::npos)
+      << refused.message();
+}
+
 TEST_F(SelfFilterAssemblyTest, AConfigExtrinsicIsKeptAndComparedWithTheUrdf) {
   cfg_.sensors[0].extrinsic_from_config = true;
   cfg_.sensors[0].translation = HandFront().translation() + Eigen::Vector3d(0.0, 0.004, 0.0);
@@ -194,6 +210,12 @@ TEST_F(SelfFilterAssemblyTest, PlanFailsForASensorOnAMovingOrMissingLink) {
   EXPECT_NE(std::string(s.message()).find("sensor back"), std::string::npos) << s.message();
   EXPECT_NE(std::string(s.message()).find("joint 'hip'"), std::string::npos) << s.message();
   cfg_.sensors[1].frame_id = "lidar_rear";
+  // Not a URDF link: with TF the extrinsic is left to /tf_static ...
+  ASSERT_TRUE(as.Plan(cfg_).ok());
+  EXPECT_EQ(as.extrinsic(1).source, ExtrinsicSource::kTfStatic);
+  EXPECT_FALSE(as.extrinsic(1).known);
+  // ... without TF it is an error naming the link.
+  cfg_.tf.enabled = false;
   s = as.Plan(cfg_);
   EXPECT_EQ(s.code(), voxtrav::StatusCode::kNotFound) << s.message();
   EXPECT_NE(std::string(s.message()).find("'lidar_rear'"), std::string::npos) << s.message();

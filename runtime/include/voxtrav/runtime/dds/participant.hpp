@@ -8,9 +8,9 @@
 //   3. VOXTRAV_DDS_PROFILE (environment), then the installed share/voxtrav/dds_profile.xml, then the
 //      source tree's runtime/config/dds_profile.xml.
 //   Profiles looked up by name: participant "voxtrav_participant"; readers "voxtrav_sensor_reader",
-//   "voxtrav_reliable_reader", "voxtrav_shared_reader" and "voxtrav_service_reader"; writers
-//   "voxtrav_sensor_writer", "voxtrav_reliable_writer", "voxtrav_shared_writer" and
-//   "voxtrav_service_writer".
+//   "voxtrav_reliable_reader", "voxtrav_shared_reader", "voxtrav_service_reader" and
+//   "voxtrav_tf_static_reader"; writers "voxtrav_sensor_writer", "voxtrav_reliable_writer",
+//   "voxtrav_shared_writer", "voxtrav_service_writer" and "voxtrav_tf_static_writer".
 //   A name missing from the loaded file falls back to the compiled-in default for that entity.
 //
 // Thread-safety: Create() and the topic/QoS helpers are for set-up on one thread; they allocate.
@@ -69,6 +69,11 @@ enum class QosKind {
   // request is a plain bounded type that Fast DDS would otherwise offer by data sharing, with the
   // reader stall described under kSharedLatest.
   kService,
+  // /tf_static as tf2 does it: reliable, transient local, so a late joiner gets what static
+  // publishers sent before it started. Readers keep last 100 (tf2_ros::StaticListenerQoS),
+  // writers keep last 1 (tf2_ros::StaticBroadcasterQoS: one TFMessage holding every static
+  // transform of that publisher). Data sharing off (TFMessage is unbounded anyway).
+  kStaticTransforms,
 };
 
 struct ParticipantOptions {
@@ -87,6 +92,8 @@ inline constexpr std::uint32_t kUdpSocketBufferBytes = 4u << 20;
 inline constexpr int kSensorDepth = 5;
 inline constexpr int kReliableDepth = 1;
 inline constexpr int kServiceDepth = 10;
+inline constexpr int kStaticReaderDepth = 100;
+inline constexpr int kStaticWriterDepth = 1;
 
 class Participant {
  public:

@@ -83,6 +83,10 @@ class PoseBuffer {
   // and the span in the message) when empty or t_ns is outside [oldest_ns(), newest_ns()]; *out is
   // untouched then. Never allocates. Const, but see the thread-safety note above.
   Status Query(std::int64_t t_ns, Eigen::Isometry3d* T_world_base) const noexcept;
+  // The same pose as a sample: position and unit orientation exactly as Query computes them
+  // (Query is this plus the rotation matrix), out->t_ns = t_ns. Same errors, counters and
+  // guarantees as Query; *out is untouched on error. Never allocates.
+  Status QuerySample(std::int64_t t_ns, PoseSample* out) const noexcept;
 
   // Empties the buffer, keeping the storage. Never allocates.
   void Clear() noexcept;

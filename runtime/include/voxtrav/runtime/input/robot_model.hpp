@@ -66,16 +66,21 @@ struct SelfFilterBodySet {
 
 class RobotModel {
  public:
-  // Reads and parses the URDF file at urdf_path; base_frame names the base link. Errors name the
-  // file: kNotFound (cannot open it, or no link base_frame), kCorrupt (urdfdom cannot parse it;
+  // Reads and parses the URDF file at urdf_path; the base link is base_frame or, when the URDF
+  // has no link of that name, the first of base_aliases it has (frames.base_aliases: a URDF's
+  // "base" and a ROS robot's "base_link" name the same frame). Errors name the file: kNotFound
+  // (cannot open it, or no link of any of those names), kCorrupt (urdfdom cannot parse it;
   // urdfdom's own message follows when it gave one). Allocates. Replaces any previous model.
-  Status Load(const std::string& urdf_path, const std::string& base_frame);
+  Status Load(const std::string& urdf_path, const std::string& base_frame,
+              const std::vector<std::string>& base_aliases = {});
   // The same from URDF text; `source` names it in errors (a path or "<string>").
   Status LoadFromString(const std::string& urdf_xml, const std::string& base_frame,
-                        const std::string& source = "<string>");
+                        const std::string& source = "<string>",
+                        const std::vector<std::string>& base_aliases = {});
 
   bool loaded() const noexcept { return !links_.empty(); }
   const std::string& source() const noexcept { return source_; }
+  // The base link's name: base_frame, or the alias found in the URDF.
   const std::string& base_frame() const noexcept { return base_frame_; }
   std::size_t link_count() const noexcept { return links_.size(); }
   bool HasLink(const std::string& link) const { return index_.count(link) != 0; }

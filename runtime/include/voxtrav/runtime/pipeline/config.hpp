@@ -1,10 +1,12 @@
 // PipelineConfig: every setting of the voxtrav daemon (runtime/config/voxtrav.yaml is the shipped
 // copy of these defaults; config_yaml.hpp parses that file into this struct).
 //
-// Frames: poses are T_odom_base (the odometry frame named frames.odom, the robot base named
-// frames.base); each sensor's extrinsic is T_base_sensor (maps sensor-frame points into the base
-// frame; translation = sensor origin in the base frame, metres). The defaults are the mounts of
-// voxtrav-lidar-sim (sim_pipeline/src/lidar.cpp FrontLidarMount / BackLidarMount).
+// Frames (REP-105 roles): poses are T_odom_base (the odometry frame named frames.odom, the robot
+// base named frames.base, also known by frames.base_aliases); REP-105's map frame needs no name:
+// a cloud in it is placed through the TF tree (map -> odom) like a cloud in any other frame. Each
+// sensor's extrinsic is T_base_sensor (maps sensor-frame points into the base frame; translation
+// = sensor origin in the base frame, metres). The defaults are the mounts of voxtrav-lidar-sim
+// (sim_pipeline/src/lidar.cpp FrontLidarMount / BackLidarMount).
 //
 // Allocation: a plain value; copying allocates (strings, the sensor vector). Set-up only.
 #pragma once
@@ -21,6 +23,7 @@
 #include "voxtrav/common/status.hpp"
 #include "voxtrav/runtime/input/cloud_decoder.hpp"
 #include "voxtrav/runtime/input/pose_buffer.hpp"
+#include "voxtrav/runtime/input/transform_buffer.hpp"
 #include "voxtrav/runtime/map/occupancy_map.hpp"
 
 namespace voxtrav::pipeline {
@@ -36,13 +39,27 @@ struct SensorConfig {
   Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();      // T_base_sensor, base <- sensor
   std::size_t max_points = 28800;  // largest cloud accepted (width * height)
   // true: translation/rotation above came from the config; false: they are to be resolved from
-  // the robot URDF (robot.urdf), where frame_id names a link rigidly attached to frames.base.
+  // the robot URDF (robot.urdf), where frame_id names a link rigidly attached to frames.base, or,
+  // when it has no such link (or there is no URDF), from /tf_static (tf.enabled).
   bool extrinsic_from_config = true;
 
   Eigen::Isometry3d T_base_sensor() const noexcept;
 };
 
+// kOdometry: nav_msgs/Odometry on pose.topic. kTf: T_odom_base composed from the TF tree (tf.*):
+// the chain frames.odom -> ... -> frames.base, sampled at each /tf stamp of a link on it.
 enum class PoseSource : std::uint8_t { kOdometry = 0, kTf };
+
+// The TF readers and the bounded transform buffer (input/transform_buffer.hpp).
+struct TfConfig {
+  bool enabled = true;
+  std::string topic = "/tf";                // best effort, volatile (sensor-data QoS)
+  // Reliable, transient local, keep last 100 (tf2's static listener): late joiners get it.
+  std::string static_topic = "/tf_static";
+  std::size_t max_frames = 64;              // frames in the tree; more are dropped and counted
+  std::size_t max_dynamic_links = 16;       // /tf links with a history; more are dropped, counted
+  std::size_t buffer_samples = 1024;        // history per /tf link (oldest evicted)
+};
 
 // The robot description (urdfdom): sensor extrinsics and the self filter.
 struct RobotConfig {
@@ -85,10 +102,22 @@ struct PipelineConfig {
   // frames
   std::string odom_frame = "odom";
   std::string base_frame = "base";
+  // Other names of the base frame: a TF frame, a cloud's frame_id or a URDF link with one of these
+  // names is the base itself (a URDF's "base" is a ROS robot's "base_link"). An entry equal to
+  // base_frame is skipped, so the default works with either name as frames.base.
+  std::vector<std::string> base_aliases = {"base", "base_link"};
+  // The aliases in effect: base_aliases without base_frame.
+  std::vector<std::string> EffectiveBaseAliases() const;
+
+  // TF (/tf, /tf_static)
+  TfConfig tf;
+  // The transform buffer's plan: tf sizes, the pose gap / clock-jump limits for /tf links, the
+  // odom, base and sensor frames interned, the base aliases.
+  input::TransformBufferConfig TransformBufferPlan() const;
 
   // pose input
   PoseSource pose_source = PoseSource::kOdometry;
-  std::string pose_topic = "/odom";       // nav_msgs/Odometry, or tf2_msgs/TFMessage for kTf
+  std::string pose_topic = "/odom";       // nav_msgs/Odometry (kOdometry; unused for kTf)
   std::size_t pose_buffer_samples = 1024;  // history of T_odom_base
   // A sweep waits at most this long (wall clock, after its last cloud arrived) for a pose at or
   // after its newest point; points still without a pose are then dropped and counted.

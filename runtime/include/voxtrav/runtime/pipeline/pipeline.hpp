@@ -4,7 +4,8 @@
 // Theory of operation
 //   thread            owns                                   hands off through
 //   dds-take (1/topic) the Subscriber's DataReader           Subscriber SlotRing (drop oldest)
-//   assemble          PoseBuffer, PoseDecoder, SweepAssembler SlotRing<Scan>   scans_   (drop oldest)
+//   assemble          PoseBuffer, TransformBuffer,           SlotRing<Scan>   scans_   (drop oldest)
+//                     SweepAssembler
 //   map               OccupancyMap, WindowExtractor           SlotRing<Window> windows_ (drop oldest)
 //   infer             Network, RiskOutputStage (fusion,      DDS: risk PointCloud2 (reliable, keep
 //                     islands), both risk messages           last 1) + native RiskMap (data sharing)
@@ -13,9 +14,11 @@
 //
 //   - DDS threads only take samples into preallocated ring slots and post a semaphore; they never
 //     decode, lock or wait on the pipeline.
-//   - assemble drains the pose ring into the PoseBuffer, decodes at most one pending cloud per
-//     sensor (a sensor's next cloud waits in its ring, where drop-oldest applies), deskews and
-//     merges a sweep into the scans_ write slot (SweepAssembler) and publishes it.
+//   - assemble drains the pose ring into the PoseBuffer and the /tf and /tf_static rings into the
+//     TransformBuffer (tf.enabled; with pose.source tf the /tf chain odom -> ... -> base feeds the
+//     PoseBuffer, input/tf_decoder.hpp), decodes at most one pending cloud per sensor (a sensor's
+//     next cloud waits in its ring, where drop-oldest applies), places each through the TF tree,
+//     deskews and merges a sweep into the scans_ write slot (SweepAssembler) and publishes it.
 //   - map takes every scan in order (Acquire), integrates it and extracts the window at the
 //     scan's base pose into the windows_ write slot.
 //   - infer always takes the NEWEST window (AcquireNewest; older ones are skipped and counted),

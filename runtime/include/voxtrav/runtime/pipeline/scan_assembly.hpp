@@ -1,38 +1,60 @@
-// Scan assembly: decoded LiDAR clouds + the pose history -> one deskewed, merged sweep of rays in
-// the odometry frame, ready for OccupancyMap::Integrate.
+// Scan assembly: decoded LiDAR clouds + the pose history (+ the TF tree) -> one deskewed, merged
+// sweep of rays in the odometry frame, ready for OccupancyMap::Integrate.
 //
-// Deskew (per point, exact): with T_odom_base(t) interpolated by PoseBuffer::Query at the point's
-// own time t (PointBuffer's per-point t_ns),
-//   T_odom_sensor(t) = T_odom_base(t) * T_base_sensor
-//   ray end    = T_odom_sensor(t) * p_sensor
-//   ray origin = T_odom_sensor(t).translation()
-// Points are dropped (and counted) when no pose brackets their time (before the oldest or after
-// the newest pose), when they lie closer than min_range_m to their sensor (self hits, dust on the
-// window), or when the self filter is on and the point, in the base frame
-// (p_base = T_base_sensor * p_sensor, the robot at the point's own time, before deskew into odom),
-// lies inside a collision body of a link rigidly attached to the base (input/robot_model.hpp; the
-// legs, on revolute joints, are not filtered). A dropped point is counted once, under the first
-// of these reasons in this order. Non-finite points were already dropped by the CloudDecoder.
+// Frames: the cloud's frame F (its header.frame_id) and the sensor's frame S
+// (sensors[].frame_id, whose extrinsic T_base_sensor gives every ray's origin) may differ. Each
+// cloud is resolved once, when its sweep is assembled, into one of four cases:
+//   sensor  F = S (the usual driver output):
+//             T_odom_sensor(t) = T_odom_base(t) * T_base_sensor
+//             ray end    = T_odom_sensor(t) * p_sensor
+//             ray origin = T_odom_sensor(t).translation()
+//   robot   F is connected to the base in the TF tree without passing through frames.odom (base
+//           itself or an alias, base_footprint, a mount link; a driver that already transformed
+//           into base_link): ray end = T_odom_base(t) * T_base_F(t) * p_F, origin as above.
+//           T_base_F is composed once per cloud when its chain is all static, else looked up at
+//           every point time (points whose time no /tf sample brackets are dropped, counted as
+//           no_transform).
+//   world   F is frames.odom, or reaches the base only through frames.odom (map, a registration
+//           node's frame): the points are already registered (the driver deskewed them), so they
+//           are NOT deskewed: ray end = T_odom_F(stamp) * p_F with the one transform at the
+//           cloud's header stamp (identity for odom itself); ray origin = T_odom_sensor(t) at each
+//           point's own time as above. Counted per sensor (registered_clouds).
+//   none    F or T_base_sensor cannot be resolved yet (a frame not in the tree, /tf_static not
+//           received): the sweep waits up to pose_wait_ms as for a pose, then the cloud is
+//           dropped and counted (no_transform). Without TF (tf.enabled false) a cloud in another
+//           frame than S is rejected at Offer (frame_mismatch), as before TF support.
+// with T_odom_base(t) interpolated by PoseBuffer::Query at the point's own time t (PointBuffer's
+// per-point t_ns). Points are dropped (and counted) when no pose brackets their time (before the
+// oldest or after the newest pose), when they lie closer than min_range_m to their sensor origin
+// (self hits, dust on the window), or when the self filter is on and the point, in the base frame
+// (p_base = T_base_F * p_F, the robot at the point's own time, before deskew into odom), lies
+// inside a collision body of a link rigidly attached to the base (input/robot_model.hpp; the legs,
+// on revolute joints, are not filtered). A dropped point is counted once, under the first of these
+// reasons in this order. Non-finite points were already dropped by the CloudDecoder. The sensor
+// case computes exactly what it computed before the other cases existed (bit for bit).
 //
-// Extrinsics: T_base_sensor of each sensor is resolved once, in Plan, and T_base_sensor(s) is the
-// single source of it: from the config (SensorConfig::extrinsic_from_config), else from the URDF
-// link named the sensor's frame_id (robot.urdf_path). Callers must not use
-// PipelineConfig::sensors[s].T_base_sensor(), which is unset for URDF-resolved sensors.
-// Poses of equal time are computed once: a small direct-mapped cache keyed by t_ns holds
-// T_odom_sensor, so a cloud whose beams fire together (one time per azimuth step) costs one pose
-// query per distinct time. The cache is exact (it never reuses a pose for another time).
+// Extrinsics: T_base_sensor of each sensor comes from, in this order: the YAML
+// (SensorConfig::extrinsic_from_config), the URDF link named the sensor's frame_id
+// (robot.urdf_path; resolved in Plan), else /tf_static (tf.enabled): the chain of static links
+// between the base and the sensor frame, composed by TransformBuffer::LookupStatic when a sweep is
+// assembled, again whenever the static tree changed, never before it arrived (the sensor's clouds
+// wait, then are dropped as no_transform). T_base_sensor(s) is the single source of it: callers
+// must not use PipelineConfig::sensors[s].T_base_sensor(), which is unset for the other sources.
+// Poses of equal time are computed once: a small direct-mapped cache keyed by t_ns holds the
+// per-time transforms, so a cloud whose beams fire together (one time per azimuth step) costs one
+// pose query per distinct time. The cache is exact (it never reuses a pose for another time).
 //
 // Merge: a sweep is the set of at most one cloud per sensor whose header stamps lie within
 // merge_tolerance_ms of the earliest pending one. It is emitted once every sensor has contributed
 // (or has moved on to a later sweep), or incomplete once sensor_timeout_ms passed since its first
-// cloud arrived (a silent sensor); either way only once the pose history reaches its newest point,
-// or pose_wait_ms passed since its last cloud arrived.
+// cloud arrived (a silent sensor); either way only once the pose history reaches its newest point
+// and every cloud's frame resolves, or pose_wait_ms passed since its last cloud arrived.
 //
 // Load / Plan / Run: Plan() allocates every buffer (decoders, one PointBuffer per sensor, the pose
 // cache); Offer() and TryAssemble() never allocate, lock or throw, and run loops bounded by the
 // configured point budgets.
-// Thread-safety: one owner thread calls Plan, Offer, TryAssemble; counters() may be read from any
-// thread (relaxed atomics).
+// Thread-safety: one owner thread calls Plan, Offer, TryAssemble (and owns the PoseBuffer and
+// TransformBuffer it passes); counters() may be read from any thread (relaxed atomics).
 #pragma once
 
 #include <Eigen/Core>
@@ -51,6 +73,7 @@
 #include "voxtrav/runtime/input/point_buffer.hpp"
 #include "voxtrav/runtime/input/pose_buffer.hpp"
 #include "voxtrav/runtime/input/robot_model.hpp"
+#include "voxtrav/runtime/input/transform_buffer.hpp"
 #include "voxtrav/runtime/map/occupancy_map.hpp"
 #include "voxtrav/runtime/pipeline/config.hpp"
 
@@ -81,31 +104,50 @@ struct Scan {
 struct DeskewStats {
   std::uint64_t kept = 0;
   std::uint64_t no_pose = 0;    // no pose brackets the point's time
+  std::uint64_t no_transform = 0;  // a robot-frame cloud: no /tf sample brackets the point's time
   std::uint64_t too_close = 0;  // closer than min_range_m to the sensor
   std::uint64_t self_filtered = 0;  // inside the robot's own (base-fixed) collision bodies
 };
 
-// Deskews one decoded cloud (frame = its sensor) into rays written at out[0..]. Returns the
-// number written; at most `capacity` (the caller sizes out for the cloud's point budget, so no
-// point is cut). self_filter: null (off), or tested with each point in the base frame. Adds to
-// *stats. Never allocates.
+// How a cloud's frame F relates to the base and odom (see the header comment).
+enum class CloudFrameMode : std::uint8_t { kSensor = 0, kRobotRigid, kRobotMoving, kWorld };
+
+// What Deskewer::Run needs to place one cloud's points.
+struct CloudTransforms {
+  CloudFrameMode mode = CloudFrameMode::kSensor;
+  Eigen::Isometry3d T_base_sensor = Eigen::Isometry3d::Identity();  // ray origins
+  // kRobotRigid: T_base_F; kWorld: T_odom_F at the cloud's stamp; unused otherwise.
+  Eigen::Isometry3d T_fixed = Eigen::Isometry3d::Identity();
+  // kRobotMoving: T_base_F(t) is looked up in `tf` per point time (not owned).
+  const input::TransformBuffer* tf = nullptr;
+  input::TransformBuffer::FrameId base = input::TransformBuffer::kNoFrame;
+  input::TransformBuffer::FrameId frame = input::TransformBuffer::kNoFrame;
+};
+
+// Deskews one decoded cloud into rays written at out[0..]. Returns the number written; at most
+// `capacity` (the caller sizes out for the cloud's point budget, so no point is cut). self_filter:
+// null (off), or tested with each point in the base frame. Adds to *stats. Never allocates.
 class Deskewer {
  public:
   static constexpr std::size_t kCacheEntries = 2048;  // power of two
 
   Status Plan();  // allocates the pose cache
   std::size_t Run(const input::PointBuffer& cloud, const input::PoseBuffer& poses,
-                  const Eigen::Isometry3d& T_base_sensor, double min_range_m, map::ScanRay* out,
+                  const CloudTransforms& transforms, double min_range_m, map::ScanRay* out,
                   std::size_t capacity, DeskewStats* stats,
                   const input::SelfFilter* self_filter = nullptr) noexcept;
 
  private:
   struct Entry {
     std::int64_t t_ns = 0;
-    bool valid = false;  // a pose was found for t_ns
-    bool used = false;   // entry filled in this Run
-    Eigen::Matrix3f R;   // odom <- sensor
+    bool valid = false;         // a pose (and, kRobotMoving, a transform) was found for t_ns
+    bool no_transform = false;  // kRobotMoving: the pose was found, the transform was not
+    bool used = false;          // entry filled in this Run
+    Eigen::Matrix3f R;   // odom <- F (sensor case: odom <- sensor)
     Eigen::Vector3f o;   // sensor origin, odom
+    Eigen::Vector3f oF;  // F's origin, odom (other cases; the sensor case uses o)
+    Eigen::Matrix3f Rb;  // base <- F (other cases)
+    Eigen::Vector3f tb;  // F's origin, base (other cases)
   };
   std::unique_ptr<Entry[]> cache_;
 };
@@ -121,15 +163,27 @@ struct AssemblyCounters {
   std::atomic<std::uint64_t> points_no_pose{0};
   std::atomic<std::uint64_t> points_too_close{0};
   std::atomic<std::uint64_t> points_self_filtered{0};  // inside the robot's own collision bodies
+  std::atomic<std::uint64_t> points_no_transform{0};   // robot-frame clouds: no /tf at the time
+  // Clouds whose frame or T_base_sensor could not be resolved in time (dropped whole).
+  std::array<std::atomic<std::uint64_t>, kMaxSensors> no_transform{};
+  // Clouds taken in a world frame (odom, or beyond it: already registered, not deskewed).
+  std::array<std::atomic<std::uint64_t>, kMaxSensors> registered_clouds{};
+  // Whether the sensor's T_base_sensor is known (always for yaml and urdf; tf_static once it
+  // arrived).
+  std::array<std::atomic<bool>, kMaxSensors> extrinsic_known{};
 };
 
 // Where a sensor's resolved T_base_sensor came from.
-enum class ExtrinsicSource : std::uint8_t { kConfig = 0, kUrdf };
-const char* ExtrinsicSourceName(ExtrinsicSource s) noexcept;  // "config" | "urdf"
+enum class ExtrinsicSource : std::uint8_t { kConfig = 0, kUrdf, kTfStatic };
+const char* ExtrinsicSourceName(ExtrinsicSource s) noexcept;  // "yaml" | "urdf" | "tf_static"
 
 struct SensorExtrinsic {
   Eigen::Isometry3d T_base_sensor = Eigen::Isometry3d::Identity();  // the one used
   ExtrinsicSource source = ExtrinsicSource::kConfig;
+  // kTfStatic: whether T_base_sensor was composed from /tf_static yet, and from which static
+  // tree (TransformBuffer::static_generation) it was last composed. Always true otherwise.
+  bool known = true;
+  std::uint64_t static_generation = 0;
   // A config extrinsic whose frame_id is also a URDF link rigidly attached to the base: the URDF's
   // value and how far the config's is from it (the config's is used either way).
   bool urdf_has_link = false;
@@ -145,8 +199,10 @@ struct SensorExtrinsic {
 class SweepAssembler {
  public:
   // Plan: copies the sensor settings, loads the robot URDF when config.robot.urdf_path is set
-  // (resolving the extrinsics of sensors without one in the config, and building the self filter
-  // when config.robot.self_filter), creates one CloudDecoder per sensor and plans every buffer.
+  // (its base link is frames.base or, failing that, the first of frames.base_aliases it has;
+  // resolving the extrinsics of sensors without one in the config whose frame is a URDF link, and
+  // building the self filter when config.robot.self_filter), leaves the others to /tf_static
+  // (config.tf.enabled), creates one CloudDecoder per sensor and plans every buffer.
   // Errors name the sensor and the URDF (file, link, joint). Allocates.
   Status Plan(const PipelineConfig& config);
 
@@ -159,16 +215,21 @@ class SweepAssembler {
   bool pending(std::size_t s) const noexcept { return slots_[s].pending; }
 
   // Decodes a cloud of sensor s (precondition: !pending(s)) into its slot. A rejected cloud
-  // (decoder reason, or a frame other than the sensor's) is counted and leaves the slot empty.
-  // receive_ns: MonotonicNs when DDS delivered it. Never allocates.
+  // (decoder reason, or, without TF, a frame other than the sensor's) is counted and leaves the
+  // slot empty. With TF a cloud in any frame is kept; its frame is resolved by TryAssemble.
+  // receive_ns: when it arrived, on the clock TryAssemble's now_ns runs on (the daemon: MonotonicNs
+  // when DDS delivered it; the replay, replay_driver.hpp: its message time). Never allocates.
   Status Offer(std::size_t s, const sensor_msgs::msg::PointCloud2& cloud,
                std::int64_t receive_ns) noexcept;
 
   // Emits the earliest sweep into *out when it is due (see the header comment), deskewed with
-  // `poses`. Returns true if *out holds a sweep with at least one ray. now_ns: MonotonicNs, so a
-  // wall-clock step neither times sweeps out nor holds them back.
-  // Never allocates.
-  bool TryAssemble(std::int64_t now_ns, const input::PoseBuffer& poses, Scan* out) noexcept;
+  // `poses` (T_odom_base) and the TF tree `tf` (null: no TF; only clouds in their sensor's frame
+  // with a yaml or urdf extrinsic, or in frames.odom, can be placed). Returns true if *out holds a
+  // sweep with at least one ray. now_ns: the clock of Offer's receive_ns (the daemon: MonotonicNs,
+  // so a wall-clock step neither times sweeps out nor holds them back; the replay: message time).
+  // Resolves /tf_static extrinsics (extrinsic()). Never allocates.
+  bool TryAssemble(std::int64_t now_ns, const input::PoseBuffer& poses, Scan* out,
+                   const input::TransformBuffer* tf = nullptr) noexcept;
 
   const AssemblyCounters& counters() const noexcept { return counters_; }
   // The decoder of sensor s (its counters hold the rejected clouds by reason).
@@ -176,7 +237,9 @@ class SweepAssembler {
   // Sensor s's settings; translation/rotation hold the resolved T_base_sensor.
   const SensorConfig& sensor(std::size_t s) const noexcept { return sensors_[s]; }
   // The resolved extrinsic of sensor s (maps sensor-frame points into the base frame): the single
-  // source of T_base_sensor for the daemon. Valid after a successful Plan.
+  // source of T_base_sensor for the daemon. Valid after a successful Plan; for a tf_static sensor
+  // once extrinsic(s).known (set by TryAssemble on the owner thread; other threads read
+  // counters().extrinsic_known).
   const Eigen::Isometry3d& T_base_sensor(std::size_t s) const noexcept {
     return extrinsics_[s].T_base_sensor;
   }
@@ -202,6 +265,9 @@ class SweepAssembler {
   input::SelfFilter self_filter_;
   std::size_t meshes_skipped_ = 0;
   std::string robot_warning_;
+  std::string odom_frame_;
+  std::string base_frame_;
+  bool tf_enabled_ = false;
   std::vector<Slot> slots_;
   Deskewer deskewer_;
   std::size_t max_rays_ = 0;
@@ -210,6 +276,10 @@ class SweepAssembler {
   std::int64_t pose_wait_ns_ = 0;
   double min_range_m_ = 0.0;
   AssemblyCounters counters_;
+
+  // Resolves sensor s's T_base_sensor (tf_static) and its pending cloud's frame into *out; false
+  // when either is not available (yet). Never allocates.
+  bool ResolveCloud(std::size_t s, const input::TransformBuffer* tf, CloudTransforms* out) noexcept;
 };
 
 // Yaw (radians about +z) of a rotation, for the gravity-aligned window.
