@@ -3,7 +3,8 @@
 # conversion to the runtime's map; bag/ a header-only second for recording DDS messages); data
 # flows ddsidl -> runtime -> (kernels, weights_format), interop converts other tools' files to and
 # from the runtime's map off the robot, bag reads and writes ROS 2 bags (MCAP, rosbag2 .db3) for
-# recording and replay, and the offline sim_pipeline builds on all of them.
+# recording and replay, replay runs a bag through the runtime's stages on message time, and the
+# offline sim_pipeline builds on all of them.
 cmake_minimum_required(VERSION 3.16)
 project(voxtrav VERSION 0.1.0 DESCRIPTION "Real-time traversability runtime for legged robots"
         LANGUAGES C CXX)
@@ -51,6 +52,7 @@ add_subdirectory(weights_format)
 add_subdirectory(runtime)
 add_subdirectory(interop)
 add_subdirectory(bag)
+add_subdirectory(replay)
 add_subdirectory(client)
 add_subdirectory(planner)
 add_subdirectory(sim_pipeline)

@@ -193,6 +193,9 @@ Status OccupancyMap::Validate(const MapConfig& c) noexcept {
   if (c.num_threads < 1 || c.num_threads > MapConfig::kMaxThreads) {
     return bad("num_threads", c.num_threads);
   }
+  if (c.budget_threads < 0 || c.budget_threads > MapConfig::kMaxThreads) {
+    return bad("budget_threads", c.budget_threads);
+  }
   return Status::Ok();
 }
 
@@ -235,29 +238,34 @@ Status OccupancyMap::Plan(const MapConfig& config, kernels::Variant variant) {
   s.scratch_bricks = static_cast<std::size_t>(s.nbx) * s.nby * s.nbz;
 
   const std::size_t T = static_cast<std::size_t>(s.threads);
-  const std::size_t fixed_bytes =
-      T * (2 * (s.words + 1) * 8 + kChainBatch * sizeof(kernels::WalkChain) + sizeof(ThreadStats)) +
-      s.scratch_bricks * 20 + static_cast<std::size_t>(s.nbz) * 4;
+  const std::size_t per_thread =
+      2 * (s.words + 1) * 8 + kChainBatch * sizeof(kernels::WalkChain) + sizeof(ThreadStats);
+  const std::size_t shared = s.scratch_bricks * 20 + static_cast<std::size_t>(s.nbz) * 4;
+  const std::size_t fixed_bytes = T * per_thread + shared;
+  // The budget is split for budget_threads (MapConfig): the pool does not depend on T then.
+  const std::size_t TB =
+      config.budget_threads > 0 ? static_cast<std::size_t>(config.budget_threads) : T;
+  const std::size_t budget_fixed = TB * per_thread + shared;
   // Per brick: data, key, stamp, free-list entry, eviction candidate, and (at most) 4 hash slots
   // of 12 bytes (capacity is the power of two >= 2x the pool).
   const std::size_t per_brick = sizeof(BrickData) + 8 + 4 + 4 + sizeof(EvictCandidate);
-  if (config.memory_budget_bytes <= fixed_bytes) {
+  if (config.memory_budget_bytes <= budget_fixed) {
     return Status::Error(StatusCode::kBudgetExceeded,
                          "map plan: budget {} B does not cover the integration scratch ({} B for "
                          "{} threads, max range {} m)",
-                         config.memory_budget_bytes, fixed_bytes, T, config.max_range_m);
+                         config.memory_budget_bytes, budget_fixed, TB, config.max_range_m);
   }
-  std::size_t pool = (config.memory_budget_bytes - fixed_bytes) / (per_brick + 24);
+  std::size_t pool = (config.memory_budget_bytes - budget_fixed) / (per_brick + 24);
   std::size_t cap = 1;
   while (cap < 2 * pool) cap <<= 1;
   // Use what the power-of-two rounding left over, keeping cap >= 2 * pool.
-  const std::size_t room = config.memory_budget_bytes - fixed_bytes - cap * 12;
+  const std::size_t room = config.memory_budget_bytes - budget_fixed - cap * 12;
   pool = std::min(room / per_brick, cap / 2);
   if (pool < kMinBricks) {
     return Status::Error(StatusCode::kBudgetExceeded,
                          "map plan: budget {} B leaves room for {} bricks (need >= {}); the "
                          "integration scratch takes {} B",
-                         config.memory_budget_bytes, pool, kMinBricks, fixed_bytes);
+                         config.memory_budget_bytes, pool, kMinBricks, budget_fixed);
   }
 
   try {

@@ -32,7 +32,8 @@
 //  - Validate(config) checks the configuration (Load). Plan(config) validates, sizes EVERY
 //    buffer for the worst case, allocates and touches them once, starts the worker threads, and
 //    fails with kBudgetExceeded if the fixed parts alone do not fit memory_budget_bytes. What
-//    remains of the budget becomes the brick pool. memory_bytes() never changes after Plan.
+//    remains of the budget becomes the brick pool. memory_bytes() never changes after Plan (it
+//    exceeds the budget by the scratch of the threads beyond MapConfig::budget_threads, if set).
 //  - Integrate, Recenter, the queries and the voxel setters never allocate, lock or throw, and
 //    run bounded loops.
 //
@@ -159,6 +160,13 @@ struct MapConfig {
   double max_origin_spread_m = 2.0;      // extent of one scan's sensor origins, per axis
   std::size_t max_rays_per_scan = 131072;
   int num_threads = 2;  // 1 .. kMaxThreads, including the calling thread
+  // The thread count memory_budget_bytes is split for (0: num_threads): the brick pool is what
+  // the budget leaves after this many threads' integration scratch, and the scratch of threads
+  // beyond it is allocated on top of the budget. So maps planned with the same budget_threads
+  // have the same pool (and, integration being identical on any number of threads, the same
+  // content) whatever num_threads runs them: the replay (pipeline/replay_driver.hpp) plans for
+  // the configuration's map.threads and integrates with --threads.
+  int budget_threads = 0;  // 0 .. kMaxThreads
   static constexpr int kMaxThreads = 16;
 };
 

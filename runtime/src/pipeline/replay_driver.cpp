@@ -1,0 +1,610 @@
+#include "voxtrav/runtime/pipeline/replay_driver.hpp"
+
+#include <fastdds/rtps/common/SerializedPayload.h>
+
+#include <algorithm>
+#include <array>
+#include <cstring>
+#include <limits>
+
+#include "diagnostic_msgs/msg/DiagnosticArrayPubSubTypes.h"
+#include "diagnostics_writer.hpp"
+#include "nav_msgs/msg/OdometryPubSubTypes.h"
+#include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
+#include "tf2_msgs/msg/TFMessagePubSubTypes.h"
+#include "voxtrav/kernels/dispatch.hpp"
+#include "voxtrav/runtime/dds/safe_type.hpp"
+#include "voxtrav/runtime/input/pose_buffer.hpp"
+#include "voxtrav/runtime/input/pose_decoders.hpp"
+#include "voxtrav/runtime/input/tf_decoder.hpp"
+#include "voxtrav/runtime/input/transform_buffer.hpp"
+#include "voxtrav/runtime/pipeline/risk_output.hpp"
+#include "voxtrav_msgs/msg/RiskMapPubSubTypes.h"
+
+namespace voxtrav::pipeline {
+
+namespace {
+
+constexpr const char* kCloudType = "sensor_msgs/msg/PointCloud2";
+constexpr const char* kOdometryType = "nav_msgs/msg/Odometry";
+constexpr const char* kTfType = "tf2_msgs/msg/TFMessage";
+// An input with nothing for this long (message time) is reported silent, as in the daemon.
+constexpr double kSilentAfterS = 1.0;
+
+// Deserializes `size` bytes of CDR into *msg with `type` (never throws: SafePubSubType). The
+// payload only borrows the bytes: it must not free them, so its pointer is cleared before it is
+// destroyed. False when the bytes do not decode (then *msg must not be used).
+template <typename Safe>
+bool DecodeCdr(Safe& type, const std::uint8_t* cdr, std::size_t size, void* msg) noexcept {
+  if (cdr == nullptr || size > std::numeric_limits<std::uint32_t>::max()) return false;
+  eprosima::fastrtps::rtps::SerializedPayload_t payload;
+  payload.data = const_cast<eprosima::fastrtps::rtps::octet*>(cdr);
+  payload.length = static_cast<std::uint32_t>(size);
+  payload.max_size = static_cast<std::uint32_t>(size);
+  const bool ok = type.deserialize(&payload, msg);
+  payload.data = nullptr;
+  payload.length = 0;
+  payload.max_size = 0;
+  return ok;
+}
+
+}  // namespace
+
+struct ReplayDriver::Impl {
+  // One sensor's intake: clouds waiting while the assembler's slot of the sensor is taken (the
+  // daemon's SlotRing, without its drop-oldest). A fixed ring of planned messages.
+  struct QueuedCloud {
+    sensor_msgs::msg::PointCloud2 msg;
+    std::int64_t time_ns = 0;  // message time it was offered at (its "receive" time)
+  };
+  struct CloudQueue {
+    std::vector<QueuedCloud> slots;
+    std::size_t head = 0;
+    std::size_t count = 0;
+    bool full() const noexcept { return count == slots.size(); }
+    QueuedCloud& tail() noexcept { return slots[(head + count) % slots.size()]; }
+    QueuedCloud& front() noexcept { return slots[head]; }
+    void pop() noexcept {
+      head = (head + 1) % slots.size();
+      --count;
+    }
+  };
+
+  PipelineConfig config;
+  SweepAssembler assembler;
+  MapStage map_stage;
+  std::unique_ptr<InferenceStage> inference;
+  input::PoseBuffer poses;
+  input::TransformBuffer tf;  // planned when config.tf.enabled
+  input::TfPoseFeed feed;     // pose.source tf: T_odom_base from the tree
+  RiskOutputStage output;
+  Scan scan;
+  Window window;
+  postprocess::RiskFrame frame;
+  sensor_msgs::msg::PointCloud2 risk_msg;
+  voxtrav_msgs::msg::RiskMap risk_map;
+
+  dds::SafePubSubType<sensor_msgs::msg::PointCloud2PubSubType> cloud_type;
+  dds::SafePubSubType<nav_msgs::msg::OdometryPubSubType> odom_type;
+  dds::SafePubSubType<tf2_msgs::msg::TFMessagePubSubType> tf_type;
+  nav_msgs::msg::Odometry odom;
+  tf2_msgs::msg::TFMessage tf_msg;
+  std::vector<CloudQueue> queues;
+
+  // Message time (ns). started: a message was offered (first_ns, now_ns valid).
+  bool started = false;
+  std::int64_t first_ns = 0;
+  std::int64_t now_ns = 0;
+  std::int64_t period_ns = 0;
+  std::int64_t next_diag_ns = 0;
+  std::int64_t last_diag_ns = 0;
+  std::array<std::int64_t, kMaxSensors> last_cloud_ns{};  // 0: none yet
+  std::int64_t last_pose_ns = 0;                          // 0: none yet
+  std::uint64_t clock_jumps_seen = 0;
+
+  ReplayCounters counters;
+  DiagnosticsWriter diag;
+  // Previous diagnostics' values, for the problems that name what changed.
+  std::uint64_t last_maps = 0, last_jumps = 0, last_rejected = 0, last_forced = 0;
+  std::uint64_t last_pose_undecodable = 0, last_tf_undecodable = 0, last_tf_rejected = 0;
+  std::array<std::uint64_t, kMaxSensors> last_undecodable{};
+
+  const input::TransformBuffer* tf_or_null() const noexcept {
+    return config.tf.enabled ? &tf : nullptr;
+  }
+  std::uint32_t PendingMask() const noexcept {
+    std::uint32_t m = 0;
+    for (std::size_t s = 0; s < assembler.sensor_count(); ++s) {
+      if (assembler.pending(s)) m |= 1u << s;
+    }
+    return m;
+  }
+
+  Status Plan(const PipelineConfig& c);
+  void PlanDiagnostics();
+  Status Advance(std::int64_t time_ns, ReplaySink* sink) noexcept;
+  Status Pump(std::int64_t assemble_now_ns, ReplaySink* sink) noexcept;
+  Status MakeRoom(std::size_t s, ReplaySink* sink) noexcept;
+  Status Process(ReplaySink* sink) noexcept;
+  Status EmitDiagnostics(std::int64_t stamp_ns, ReplaySink* sink) noexcept;
+};
+
+Status ReplayDriver::Impl::Plan(const PipelineConfig& c) {
+  VOXTRAV_RETURN_IF_ERROR(c.Validate());
+  if (c.map.load_shedding && c.map.num_threads > 1) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "map: load shedding with map.threads {} depends on thread scheduling; a "
+                         "replay must be deterministic (use one thread or no shedding)",
+                         c.map.num_threads);
+  }
+  config = c;
+  VOXTRAV_RETURN_IF_ERROR(InferenceStage::Load(config, &inference));
+  VOXTRAV_RETURN_IF_ERROR(assembler.Plan(config));
+  VOXTRAV_RETURN_IF_ERROR(map_stage.Plan(config));
+  VOXTRAV_RETURN_IF_ERROR(scan.Plan(assembler.max_rays()));
+  VOXTRAV_RETURN_IF_ERROR(window.Plan());
+  VOXTRAV_RETURN_IF_ERROR(poses.Plan(config.pose_buffer_samples));
+  poses.SetLimits(static_cast<std::int64_t>(config.pose_max_gap_ms * 1e6),
+                  static_cast<std::int64_t>(config.pose_clock_jump_s * 1e9));
+  if (config.tf.enabled) {
+    VOXTRAV_RETURN_IF_ERROR(tf.Plan(config.TransformBufferPlan()).WithContext("tf"));
+    feed.odom = tf.Find(config.odom_frame);
+    feed.base = tf.Find(config.base_frame);
+    feed.poses = &poses;
+  }
+  VOXTRAV_RETURN_IF_ERROR(inference->PlanFrame(&frame));
+  VOXTRAV_RETURN_IF_ERROR(
+      output.Plan(config, inference->channel_names(), InferenceStage::kMaxOutputVoxels));
+  output.PlanCloud(&risk_msg);
+  VOXTRAV_RETURN_IF_ERROR(output.PlanRiskMap(&risk_map));
+  // Message capacities as the daemon's ring slots (pipeline.cpp, Start).
+  odom.header().frame_id().reserve(64);
+  odom.child_frame_id().reserve(64);
+  tf_msg.transforms().reserve(64);
+  queues.resize(config.sensors.size());
+  for (std::size_t s = 0; s < config.sensors.size(); ++s) {
+    queues[s].slots.resize(std::max<std::size_t>(config.cloud_ring, 1));
+    for (QueuedCloud& q : queues[s].slots) {
+      q.msg.data().reserve(config.sensors[s].max_points * 48);
+      q.msg.fields().reserve(16);
+      q.msg.header().frame_id().reserve(input::PointBuffer::kMaxFrameId + 1);
+    }
+  }
+  period_ns = static_cast<std::int64_t>(config.diagnostics_period_s * 1e9);
+  PlanDiagnostics();
+  return Status::Ok();
+}
+
+void ReplayDriver::Impl::PlanDiagnostics() {
+  const ModelIdentity& model = inference->identity();
+  std::size_t longest_name = 0, longest_reason = 0;
+  for (const SensorConfig& s : config.sensors) longest_name = std::max(longest_name, s.name.size());
+  for (std::size_t r = 0; r < input::kRejectReasonCount; ++r) {
+    longest_reason = std::max(
+        longest_reason, std::strlen(input::RejectReasonName(static_cast<input::RejectReason>(r))));
+  }
+  for (std::size_t r = 0; r < input::kTfRejectCount; ++r) {
+    longest_reason =
+        std::max(longest_reason, std::strlen(input::TfRejectName(static_cast<input::TfReject>(r))));
+  }
+  const char* variant = kernels::VariantName(kernels::ActiveVariant());
+  DiagnosticsWriter::Limits limits;
+  limits.values =
+      96 + input::kTfRejectCount + config.sensors.size() * (8 + input::kRejectReasonCount);
+  limits.key_bytes = 64 + longest_name + longest_reason;
+  limits.value_bytes = 64 + std::max({model.path.size(), model.provenance.size(), model.mode.size(),
+                                      model.output_meaning.size(), config.native_risk_topic.size(),
+                                      std::strlen(variant)});
+  limits.message_bytes = 1024 + config.pose_topic.size() + config.tf.topic.size() +
+                         config.tf.static_topic.size() +
+                         config.sensors.size() * (192 + 4 * longest_name);
+  diag.Plan(limits, "voxtrav: replay", "voxtrav");
+}
+
+// Moves message time to time_ns (never back), before the message at time_ns is taken: what falls
+// due by then is emitted first, with the state as of before that message (as the daemon's
+// assemble thread, which polls its timeouts every few ms, emits a timed-out sweep before the next
+// message arrives). A diagnostics period boundary passed on the way is written at the boundary,
+// after what was due by it.
+Status ReplayDriver::Impl::Advance(std::int64_t time_ns, ReplaySink* sink) noexcept {
+  if (!started) {
+    started = true;
+    first_ns = time_ns;
+    now_ns = time_ns;
+    last_diag_ns = time_ns;
+    next_diag_ns = time_ns + period_ns;
+    return Status::Ok();
+  }
+  if (time_ns <= now_ns) return Status::Ok();
+  if (period_ns > 0 && time_ns >= next_diag_ns) {
+    now_ns = next_diag_ns;
+    VOXTRAV_RETURN_IF_ERROR(Pump(now_ns, sink));
+    VOXTRAV_RETURN_IF_ERROR(EmitDiagnostics(now_ns, sink));
+    // One message per boundary crossed by this message (a gap in the bag writes one).
+    const std::int64_t periods = (time_ns - next_diag_ns) / period_ns + 1;
+    next_diag_ns += periods * period_ns;
+  }
+  now_ns = time_ns;
+  return Pump(now_ns, sink);
+}
+
+// The daemon's assemble loop on one message's worth of input: offer a queued cloud to every free
+// assembler slot, try to assemble at assemble_now_ns, repeat while either made progress.
+Status ReplayDriver::Impl::Pump(std::int64_t assemble_now_ns, ReplaySink* sink) noexcept {
+  for (;;) {
+    bool progress = false;
+    for (std::size_t s = 0; s < assembler.sensor_count(); ++s) {
+      CloudQueue& q = queues[s];
+      if (assembler.pending(s) || q.count == 0) continue;
+      // A rejected cloud is counted by its decoder (reason) or the assembler (frame).
+      (void)assembler.Offer(s, q.front().msg, q.front().time_ns).ok();
+      q.pop();
+      progress = true;
+    }
+    const std::uint32_t before = PendingMask();
+    if (assembler.TryAssemble(assemble_now_ns, poses, &scan, tf_or_null())) {
+      VOXTRAV_RETURN_IF_ERROR(Process(sink));
+      progress = true;
+    } else if (PendingMask() != before) {
+      progress = true;  // a sweep was emitted empty (every point dropped): its slots are free
+    }
+    if (!progress) return Status::Ok();
+  }
+}
+
+// Sensor s's queue is full: assemble the earliest pending sweep now, as if its timeouts had
+// passed, until the queue has room (see the header comment).
+Status ReplayDriver::Impl::MakeRoom(std::size_t s, ReplaySink* sink) noexcept {
+  const std::int64_t wait_ns =
+      static_cast<std::int64_t>(std::max(config.sensor_timeout_ms, config.pose_wait_ms) * 1e6);
+  while (queues[s].full()) {
+    const std::uint32_t before = PendingMask();
+    const bool assembled = assembler.TryAssemble(now_ns + wait_ns + 1, poses, &scan, tf_or_null());
+    if (!assembled && PendingMask() == before) {
+      return Status::Error(StatusCode::kInternal,
+                           "replay: sensor {}: its cloud queue is full and no sweep is pending",
+                           config.sensors[s].name);
+    }
+    ++counters.forced_sweeps;
+    if (assembled) VOXTRAV_RETURN_IF_ERROR(Process(sink));
+    VOXTRAV_RETURN_IF_ERROR(Pump(now_ns, sink));
+  }
+  return Status::Ok();
+}
+
+// The assembled `scan` through map, network and post-processing to the sink (the daemon's map
+// and infer threads, for one item each).
+Status ReplayDriver::Impl::Process(ReplaySink* sink) noexcept {
+  const Status ms = map_stage.Run(scan, &window);
+  if (!ms.ok()) {
+    ++counters.map_errors;
+    return Status::Ok();
+  }
+  if (!inference->Run(window, &frame).ok()) {
+    ++counters.inference_errors;
+    return Status::Ok();
+  }
+  const std::uint64_t jumps = poses.counters().clock_jumps.load(std::memory_order_relaxed);
+  if (jumps != clock_jumps_seen) {
+    clock_jumps_seen = jumps;
+    output.ResetFusion();
+  }
+  output.Postprocess(&frame);
+  counters.fusion_overflow += output.fusion_stats().overflow;
+  const postprocess::IslandStats& isl = output.island_stats();
+  counters.islands_removed += static_cast<std::uint64_t>(isl.removed);
+  if (output.islands_enabled() && isl.no_seed) ++counters.islands_no_seed;
+  if (!output.WriteCloud(frame, &risk_msg).ok()) {
+    ++counters.inference_errors;
+    return Status::Ok();
+  }
+  const bool want_native = !config.native_risk_topic.empty();
+  const bool native =
+      want_native &&
+      output.WriteRiskMap(frame, static_cast<std::uint32_t>(counters.risk_maps), &risk_map).ok();
+  if (want_native && !native) ++counters.native_skipped;
+  VOXTRAV_RETURN_IF_ERROR(sink->OnRisk(now_ns, risk_msg, native ? &risk_map : nullptr));
+  ++counters.risk_maps;
+  return Status::Ok();
+}
+
+Status ReplayDriver::Impl::EmitDiagnostics(std::int64_t stamp_ns, ReplaySink* sink) noexcept {
+  const ModelIdentity& model = inference->identity();
+  const AssemblyCounters& ac = assembler.counters();
+  const double dt = static_cast<double>(stamp_ns - last_diag_ns) * 1e-9;
+  const std::uint64_t maps = counters.risk_maps;
+  const double rate = dt > 0 ? static_cast<double>(maps - last_maps) / dt : 0.0;
+  diag.Begin();
+  auto kv = [this](std::string_view key, std::string_view value) { diag.Add(key, value); };
+  auto kvu = [this](std::string_view key, std::uint64_t value) { diag.AddF(key, "{}", value); };
+  auto silent_for = [&](std::int64_t last_ns) {
+    return static_cast<double>(stamp_ns - (last_ns != 0 ? last_ns : first_ns)) * 1e-9;
+  };
+  diag.AddF("risk_rate_hz", "{:.2f}", rate);
+  kvu("risk_maps", maps);
+  kvu("messages", counters.messages);
+  std::uint64_t rejected = 0;
+  for (std::size_t s = 0; s < config.sensors.size(); ++s) {
+    const std::string& n = config.sensors[s].name;
+    kvu(diag.KeyF("clouds_{}", n), ac.clouds[s].load(std::memory_order_relaxed));
+    kvu(diag.KeyF("undecodable_{}", n), counters.undecodable_clouds[s]);
+    const input::CloudDecoderCounters& dc = assembler.decoder(s).counters();
+    for (std::size_t r = 0; r < input::kRejectReasonCount; ++r) {
+      const std::uint64_t c = dc.Rejected(static_cast<input::RejectReason>(r));
+      if (c == 0) continue;
+      rejected += c;
+      kvu(diag.KeyF("rejected_{}_{}", n,
+                    input::RejectReasonName(static_cast<input::RejectReason>(r))),
+          c);
+    }
+    const std::uint64_t fm = ac.frame_mismatch[s].load(std::memory_order_relaxed);
+    if (fm != 0) {
+      rejected += fm;
+      kvu(diag.KeyF("rejected_{}_frame_mismatch", n), fm);
+    }
+    const std::uint64_t nt = ac.no_transform[s].load(std::memory_order_relaxed);
+    if (nt != 0) {
+      rejected += nt;
+      kvu(diag.KeyF("rejected_{}_no_transform", n), nt);
+    }
+    const ExtrinsicSource src = assembler.extrinsic(s).source;
+    kv(diag.KeyF("extrinsic_{}", n), src != ExtrinsicSource::kTfStatic
+                                         ? std::string_view(ExtrinsicSourceName(src))
+                                     : ac.extrinsic_known[s].load(std::memory_order_relaxed)
+                                         ? std::string_view("tf_static")
+                                         : std::string_view("tf_static (waiting)"));
+    kvu(diag.KeyF("registered_clouds_{}", n),
+        ac.registered_clouds[s].load(std::memory_order_relaxed));
+    diag.AddF(diag.KeyF("silent_s_{}", n), "{:.2f}", silent_for(last_cloud_ns[s]));
+  }
+  kvu("undecodable_poses", counters.undecodable_poses);
+  kvu("poses_received", counters.poses_received);
+  kvu("rejected_poses", counters.poses_rejected);
+  const double pose_silent = silent_for(last_pose_ns);
+  diag.AddF("pose_silent_s", "{:.2f}", pose_silent);
+  kvu("sweeps", ac.sweeps.load(std::memory_order_relaxed));
+  kvu("incomplete_sweeps", ac.incomplete_sweeps.load(std::memory_order_relaxed));
+  kvu("empty_sweeps", ac.empty_sweeps.load(std::memory_order_relaxed));
+  kvu("forced_sweeps", counters.forced_sweeps);
+  kvu("points_kept", ac.points_kept.load(std::memory_order_relaxed));
+  kvu("points_dropped_no_pose", ac.points_no_pose.load(std::memory_order_relaxed));
+  kvu("points_dropped_too_close", ac.points_too_close.load(std::memory_order_relaxed));
+  kvu("points_dropped_self_filtered", ac.points_self_filtered.load(std::memory_order_relaxed));
+  kvu("points_dropped_no_transform", ac.points_no_transform.load(std::memory_order_relaxed));
+  kvu("points_dropped_pose_gap_queries",
+      poses.counters().query_in_gap.load(std::memory_order_relaxed));
+  const std::uint64_t jumps = poses.counters().clock_jumps.load(std::memory_order_relaxed);
+  kvu("pose_clock_jumps", jumps);
+  std::uint64_t tf_rejected = 0;
+  if (config.tf.enabled) {
+    const input::TransformBufferCounters& tc = tf.counters();
+    tf_rejected = tc.TotalRejected();
+    kvu("tf_frames", tc.frames.load(std::memory_order_relaxed));
+    kvu("tf_static_links", tc.static_links.load(std::memory_order_relaxed));
+    kvu("tf_dynamic_links", tc.dynamic_links.load(std::memory_order_relaxed));
+    kvu("tf_static_transforms", tc.accepted_static.load(std::memory_order_relaxed));
+    kvu("tf_transforms", tc.accepted_dynamic.load(std::memory_order_relaxed));
+    kvu("tf_undecodable", counters.undecodable_tf);
+    kvu("tf_rejected", tf_rejected);
+    for (std::size_t r = 0; r < input::kTfRejectCount; ++r) {
+      const std::uint64_t c = tc.Rejected(static_cast<input::TfReject>(r));
+      if (c == 0) continue;
+      kvu(diag.KeyF("tf_rejected_{}", input::TfRejectName(static_cast<input::TfReject>(r))), c);
+    }
+  }
+  kvu("map_errors", counters.map_errors);
+  kvu("inference_errors", counters.inference_errors);
+  const std::size_t used = map_stage.map().bricks_used();
+  const std::size_t cap = map_stage.map().brick_capacity();
+  kvu("map_bricks_used", used);
+  kvu("map_bricks_capacity", cap);
+  diag.AddF("map_fill_percent", "{:.1f}", cap ? 100.0 * static_cast<double>(used) / cap : 0.0);
+  kvu("window_voxels", window.count);
+  kvu("output_voxels", static_cast<std::uint64_t>(std::max(frame.count, 0)));
+  kv("fusion", output.fusion_enabled() ? "on" : "off");
+  kvu("fusion_overflow_voxels", counters.fusion_overflow);
+  kv("islands", output.islands_enabled() ? "on" : "off");
+  kvu("islands_removed_total", counters.islands_removed);
+  kvu("islands_no_seed_frames", counters.islands_no_seed);
+  kv("native_risk_map", config.native_risk_topic.empty()
+                            ? std::string_view("off")
+                            : std::string_view(config.native_risk_topic));
+  kvu("native_risk_map_skipped", counters.native_skipped);
+  kv("kernel_variant", kernels::VariantName(kernels::ActiveVariant()));
+  kv("model_path", model.path);
+  kv("model_mode", model.mode);
+  diag.AddF("model_output", "{} x{}", model.output_meaning, model.output_channels);
+  kvu("model_file_bytes", model.file_size);
+  kv("model_provenance", model.provenance);
+
+  // Problems, worst first, as the daemon's (silence measured in message time).
+  if (maps == last_maps) diag.AddProblem("no risk map in the last period");
+  if (pose_silent > kSilentAfterS) diag.AddProblemF("poses silent for {:.1f} s", pose_silent);
+  for (std::size_t s = 0; s < config.sensors.size(); ++s) {
+    const double silent = silent_for(last_cloud_ns[s]);
+    if (silent > kSilentAfterS) {
+      diag.AddProblemF("sensor '{}' silent for {:.1f} s", config.sensors[s].name, silent);
+    }
+  }
+  if (jumps != last_jumps) diag.AddProblem("pose clock jumped back: history cleared");
+  if (rejected != last_rejected) diag.AddProblemF("{} clouds rejected", rejected - last_rejected);
+  for (std::size_t s = 0; s < config.sensors.size(); ++s) {
+    const std::uint64_t u = counters.undecodable_clouds[s];
+    if (u != last_undecodable[s]) {
+      diag.AddProblemF("{} undecodable samples from sensor '{}' (undecodable_{})",
+                       u - last_undecodable[s], config.sensors[s].name, config.sensors[s].name);
+    }
+    last_undecodable[s] = u;
+    if (assembler.extrinsic(s).source == ExtrinsicSource::kTfStatic &&
+        !assembler.counters().extrinsic_known[s].load(std::memory_order_relaxed)) {
+      diag.AddProblemF("sensor '{}': no T_base_sensor on {} yet ({} -> {})", config.sensors[s].name,
+                       config.tf.static_topic, config.base_frame, config.sensors[s].frame_id);
+    }
+  }
+  if (counters.forced_sweeps != last_forced) {
+    diag.AddProblemF(
+        "{} sweeps assembled early: more than rings.cloud = {} clouds of one sensor "
+        "waited (forced_sweeps)",
+        counters.forced_sweeps - last_forced, config.cloud_ring);
+  }
+  if (tf_rejected != last_tf_rejected) {
+    diag.AddProblemF("{} TF transforms rejected (tf_rejected_<reason>)",
+                     tf_rejected - last_tf_rejected);
+  }
+  if (counters.undecodable_tf != last_tf_undecodable) {
+    diag.AddProblemF("{} undecodable samples on {} / {} (tf_undecodable)",
+                     counters.undecodable_tf - last_tf_undecodable, config.tf.topic,
+                     config.tf.static_topic);
+  }
+  if (counters.undecodable_poses != last_pose_undecodable) {
+    diag.AddProblemF("{} undecodable pose samples on {} (undecodable_poses)",
+                     counters.undecodable_poses - last_pose_undecodable, config.pose_topic);
+  }
+  const bool ok = diag.problems() == 0;
+  if (ok) diag.SetMessageF("{:.1f} Hz (message time)", rate);
+  last_maps = maps;
+  last_jumps = jumps;
+  last_rejected = rejected;
+  last_forced = counters.forced_sweeps;
+  last_tf_rejected = tf_rejected;
+  last_tf_undecodable = counters.undecodable_tf;
+  last_pose_undecodable = counters.undecodable_poses;
+  last_diag_ns = stamp_ns;
+  ++counters.diagnostics;
+  return sink->OnDiagnostics(
+      stamp_ns, diag.Finish(ok ? diagnostic_msgs::msg::DiagnosticStatus_Constants::OK
+                               : diagnostic_msgs::msg::DiagnosticStatus_Constants::WARN,
+                            stamp_ns));
+}
+
+ReplayDriver::ReplayDriver(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+ReplayDriver::~ReplayDriver() = default;
+
+Status ReplayDriver::Create(const PipelineConfig& config, int map_threads,
+                            std::unique_ptr<ReplayDriver>* out) {
+  PipelineConfig c = config;
+  if (c.map.budget_threads == 0) c.map.budget_threads = c.map.num_threads;
+  if (map_threads != 0) c.map.num_threads = map_threads;
+  auto impl = std::make_unique<Impl>();
+  VOXTRAV_RETURN_IF_ERROR(impl->Plan(c));
+  out->reset(new ReplayDriver(std::move(impl)));
+  return Status::Ok();
+}
+
+Status ReplayDriver::Route(std::string_view name, std::string_view ros2_type, bool* is_input,
+                           InputRoute* route) const {
+  const PipelineConfig& c = impl_->config;
+  *is_input = false;
+  auto expect = [&](const char* type, const char* key, InputRoute r) -> Status {
+    if (ros2_type != type) {
+      return Status::Error(
+          StatusCode::kInvalidArgument, "topic {} is {} in the bag, but {} reads it as {}", name,
+          ros2_type.empty() ? std::string_view("(no type)") : ros2_type, key, type);
+    }
+    *is_input = true;
+    *route = r;
+    return Status::Ok();
+  };
+  for (std::size_t s = 0; s < c.sensors.size(); ++s) {
+    if (c.sensors[s].topic == name) {
+      InputRoute r;
+      r.kind = InputKind::kCloud;
+      r.sensor = s;
+      return expect(kCloudType, "sensors[].topic", r);
+    }
+  }
+  if (c.pose_source == PoseSource::kOdometry && c.pose_topic == name) {
+    InputRoute r;
+    r.kind = InputKind::kOdometry;
+    return expect(kOdometryType, "pose.topic", r);
+  }
+  if (c.tf.enabled && c.tf.topic == name) {
+    InputRoute r;
+    r.kind = InputKind::kTf;
+    return expect(kTfType, "tf.topic", r);
+  }
+  if (c.tf.enabled && c.tf.static_topic == name) {
+    InputRoute r;
+    r.kind = InputKind::kTfStatic;
+    return expect(kTfType, "tf.static_topic", r);
+  }
+  return Status::Ok();
+}
+
+Status ReplayDriver::Offer(const InputRoute& route, std::int64_t time_ns, const std::uint8_t* cdr,
+                           std::size_t size, ReplaySink* sink) noexcept {
+  Impl& m = *impl_;
+  VOXTRAV_RETURN_IF_ERROR(m.Advance(time_ns, sink));
+  ++m.counters.messages;
+  switch (route.kind) {
+    case InputKind::kCloud: {
+      const std::size_t s = route.sensor;
+      if (m.queues[s].full()) VOXTRAV_RETURN_IF_ERROR(m.MakeRoom(s, sink));
+      Impl::QueuedCloud& slot = m.queues[s].tail();
+      if (!DecodeCdr(m.cloud_type, cdr, size, &slot.msg)) {
+        ++m.counters.undecodable_clouds[s];
+        return Status::Ok();
+      }
+      slot.time_ns = m.now_ns;
+      ++m.queues[s].count;
+      m.last_cloud_ns[s] = m.now_ns;
+      break;
+    }
+    case InputKind::kOdometry:
+      if (!DecodeCdr(m.odom_type, cdr, size, &m.odom)) {
+        ++m.counters.undecodable_poses;
+        return Status::Ok();
+      }
+      ++m.counters.poses_received;
+      if (input::PoseDecoder::Decode(m.odom, &m.poses).ok()) {
+        m.last_pose_ns = m.now_ns;
+      } else {
+        ++m.counters.poses_rejected;
+      }
+      break;
+    case InputKind::kTf:
+    case InputKind::kTfStatic: {
+      const bool dynamic = route.kind == InputKind::kTf;
+      const bool pose_from_tf = dynamic && m.config.pose_source == PoseSource::kTf;
+      if (!DecodeCdr(m.tf_type, cdr, size, &m.tf_msg)) {
+        ++m.counters.undecodable_tf;
+        if (pose_from_tf) ++m.counters.undecodable_poses;
+        return Status::Ok();
+      }
+      // A bad transform is counted by the buffer (by reason) and skipped, never fatal.
+      input::TfDecodeStats st;
+      (void)input::DecodeTf(m.tf_msg,
+                            dynamic ? input::LinkKind::kDynamic : input::LinkKind::kStatic, &m.tf,
+                            pose_from_tf ? &m.feed : nullptr, &st)
+          .ok();
+      if (pose_from_tf) {
+        m.counters.poses_received += st.poses + st.pose_failures;
+        m.counters.poses_rejected += st.pose_failures;
+        if (st.poses != 0) m.last_pose_ns = m.now_ns;
+      }
+      break;
+    }
+  }
+  return m.Pump(m.now_ns, sink);
+}
+
+Status ReplayDriver::Finish(ReplaySink* sink) noexcept {
+  Impl& m = *impl_;
+  if (!m.started) VOXTRAV_RETURN_IF_ERROR(m.Advance(0, sink));
+  const std::int64_t wait_ns =
+      static_cast<std::int64_t>(std::max(m.config.sensor_timeout_ms, m.config.pose_wait_ms) * 1e6);
+  // Every queued cloud's time is <= now, so each pending sweep is due at now + wait.
+  VOXTRAV_RETURN_IF_ERROR(m.Advance(m.now_ns + wait_ns + 1, sink));
+  return m.EmitDiagnostics(m.now_ns, sink);
+}
+
+std::int64_t ReplayDriver::now_ns() const noexcept { return impl_->now_ns; }
+const ReplayCounters& ReplayDriver::counters() const noexcept { return impl_->counters; }
+const PipelineConfig& ReplayDriver::config() const noexcept { return impl_->config; }
+const SweepAssembler& ReplayDriver::assembler() const noexcept { return impl_->assembler; }
+const ModelIdentity& ReplayDriver::model() const noexcept { return impl_->inference->identity(); }
+const std::vector<std::string>& ReplayDriver::channel_names() const noexcept {
+  return impl_->inference->channel_names();
+}
+
+}  // namespace voxtrav::pipeline
