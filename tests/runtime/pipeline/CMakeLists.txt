@@ -48,6 +48,7 @@ voxtrav_add_test(runtime_pipeline_snapshot_test SOURCES snapshot_test.cpp
                  LIBS voxtrav::runtime voxtrav::octomap_interop octomap LABELS map)
 # SIGHUP reload (pipeline/config_reload.hpp): which changed keys are applied and which need a
 # restart.
+find_package(yaml-cpp REQUIRED)  # its imported target here too (a bare name links -lyaml-cpp)
 voxtrav_add_test(runtime_pipeline_config_reload_test SOURCES config_reload_test.cpp
                  LIBS voxtrav::runtime yaml-cpp)
 target_compile_definitions(runtime_pipeline_config_reload_test PRIVATE
