@@ -119,6 +119,20 @@ class MatchedReaders final : public eprosima::fastdds::dds::DataWriterListener {
   std::vector<Guid> readers_;
 };
 
+// The request and reply topics of `ros_service` (rq/<name>Request, rr/<name>Reply) with their
+// bounds-checked type supports. Allocates.
+template <typename RequestPubSubType, typename ResponsePubSubType>
+Status ServiceTopics(Participant& participant, std::string_view ros_service,
+                     eprosima::fastdds::dds::Topic** request_topic,
+                     eprosima::fastdds::dds::Topic** reply_topic) {
+  std::string rq, rr;
+  VOXTRAV_RETURN_IF_ERROR(RosServiceToDds(ros_service, &rq, &rr));
+  VOXTRAV_RETURN_IF_ERROR(participant.GetDdsTopic(
+      rq, eprosima::fastdds::dds::TypeSupport(new SafePubSubType<RequestPubSubType>()), request_topic));
+  return participant.GetDdsTopic(
+      rr, eprosima::fastdds::dds::TypeSupport(new SafePubSubType<ResponsePubSubType>()), reply_topic);
+}
+
 }  // namespace detail
 
 // The replier of one service. Requests are taken on the caller's thread (Take); the caller waits
@@ -134,16 +148,10 @@ class ServiceServer {
   static Status Create(Participant& participant, std::string_view ros_service,
                        std::unique_ptr<ServiceServer>* out) {
     std::unique_ptr<ServiceServer> s(new ServiceServer());
-    std::string rq, rr;
-    VOXTRAV_RETURN_IF_ERROR(RosServiceToDds(ros_service, &rq, &rr));
     eprosima::fastdds::dds::Topic* request_topic = nullptr;
     eprosima::fastdds::dds::Topic* reply_topic = nullptr;
-    VOXTRAV_RETURN_IF_ERROR(participant.GetDdsTopic(
-        rq, eprosima::fastdds::dds::TypeSupport(new SafePubSubType<RequestPubSubType>()),
-        &request_topic));
-    VOXTRAV_RETURN_IF_ERROR(participant.GetDdsTopic(
-        rr, eprosima::fastdds::dds::TypeSupport(new SafePubSubType<ResponsePubSubType>()),
-        &reply_topic));
+    VOXTRAV_RETURN_IF_ERROR((detail::ServiceTopics<RequestPubSubType, ResponsePubSubType>(
+        participant, ros_service, &request_topic, &reply_topic)));
     s->participant_ = &participant;
     s->writer_ = participant.publisher()->create_datawriter(
         reply_topic, participant.WriterQos(QosKind::kService), &s->matched_,
@@ -241,16 +249,10 @@ class ServiceClient {
   static Status Create(Participant& participant, std::string_view ros_service,
                        std::unique_ptr<ServiceClient>* out) {
     std::unique_ptr<ServiceClient> c(new ServiceClient());
-    std::string rq, rr;
-    VOXTRAV_RETURN_IF_ERROR(RosServiceToDds(ros_service, &rq, &rr));
     eprosima::fastdds::dds::Topic* request_topic = nullptr;
     eprosima::fastdds::dds::Topic* reply_topic = nullptr;
-    VOXTRAV_RETURN_IF_ERROR(participant.GetDdsTopic(
-        rq, eprosima::fastdds::dds::TypeSupport(new SafePubSubType<RequestPubSubType>()),
-        &request_topic));
-    VOXTRAV_RETURN_IF_ERROR(participant.GetDdsTopic(
-        rr, eprosima::fastdds::dds::TypeSupport(new SafePubSubType<ResponsePubSubType>()),
-        &reply_topic));
+    VOXTRAV_RETURN_IF_ERROR((detail::ServiceTopics<RequestPubSubType, ResponsePubSubType>(
+        participant, ros_service, &request_topic, &reply_topic)));
     c->participant_ = &participant;
     c->reader_ = participant.subscriber()->create_datareader(
         reply_topic, participant.ReaderQos(QosKind::kService));
