@@ -22,6 +22,14 @@ endif()
 
 # voxtrav_add_test(<name> SOURCES ... [LIBS ...] [LABELS ...] [TIMEOUT s] [RESOURCE_LOCK lock]):
 # RESOURCE_LOCK keeps every test of the binary from running beside another holder of the lock.
+# Every kernel variant of this architecture: the golden tests run once per variant
+# (VOXTRAV_KERNELS), so every one must give the recorded digests.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "aarch64|arm64")
+  set(VOXTRAV_GOLDEN_VARIANTS scalar neon neondot)
+else()
+  set(VOXTRAV_GOLDEN_VARIANTS scalar avx2 avx512vnni)
+endif()
+
 function(voxtrav_add_test name)
   cmake_parse_arguments(T "" "TIMEOUT;RESOURCE_LOCK" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${T_SOURCES})

@@ -13,12 +13,7 @@ target_link_libraries(runtime_pipeline_golden_test PRIVATE voxtrav_test_support 
 target_compile_definitions(runtime_pipeline_golden_test PRIVATE
   VOXTRAV_SHIPPED_MODEL="${PROJECT_SOURCE_DIR}/models/voxtrav.vxw")
 voxtrav_project_flags(runtime_pipeline_golden_test)
-if(CMAKE_SYSTEM_PROCESSOR MATCHES "aarch64|arm64")
-  set(_golden_variants scalar neon neondot)
-else()
-  set(_golden_variants scalar avx2 avx512vnni)
-endif()
-foreach(_v ${_golden_variants})
+foreach(_v ${VOXTRAV_GOLDEN_VARIANTS})
   add_test(NAME runtime_pipeline_golden_${_v} COMMAND runtime_pipeline_golden_test)
   set_tests_properties(runtime_pipeline_golden_${_v} PROPERTIES ENVIRONMENT VOXTRAV_KERNELS=${_v}
                        LABELS golden TIMEOUT 300 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")

@@ -3,12 +3,9 @@
 // -> fusion + island removal -> native risk map) with the shipped model on a
 // fixed input.
 //
-// Theory of operation. The input (two sensors, six sweeps of a moving, turning
-// robot over a scene of ground, a wall and a table) is made with +, -, *, / and
-// sqrt only: the yaw comes from the rational parametrisation cos = (1 - u^2) /
-// (1 + u^2), sin = 2u / (1 + u^2), never from libm, so the clouds are the same
-// bytes on every IEEE-754 machine (the project compiles with
-// -ffp-contract=off). Each stage's output is folded into an FNV-1a digest, and
+// Theory of operation. The input is golden_scene.hpp's (two sensors, six sweeps
+// of a moving, turning robot over ground, a wall and a table; the same bytes on
+// every IEEE-754 machine). Each stage's output is folded into an FNV-1a digest, and
 // the digests are compared with the ones recorded below. The same test runs
 // once per kernel variant (VOXTRAV_KERNELS, one ctest registration each) on
 // x86-64, and in the aarch64 cross tree under qemu (scripts/test-arm-runtime):
@@ -23,10 +20,10 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <string>
 #include <vector>
 
+#include "golden_scene.hpp"
 #include "sensor_msgs/msg/PointCloud2.h"
 #include "synthetic_sweep.hpp"
 #include "voxtrav/kernels/dispatch.hpp"
@@ -41,87 +38,13 @@ namespace {
 
 using voxtrav::test::kMs;
 using voxtrav::test::kT0;
-using voxtrav::test::WorldPoint;
-
-constexpr int kSweeps = 6;
-constexpr std::int64_t kPeriod = 100 * kMs;
-constexpr int kPointsPerCloud = 20000;
-
-// FNV-1a, 64 bit.
-class Digest {
-public:
-  void Bytes(const void *data, std::size_t n) {
-    const auto *p = static_cast<const std::uint8_t *>(data);
-    for (std::size_t i = 0; i < n; ++i)
-      h_ = (h_ ^ p[i]) * 0x100000001b3ULL;
-  }
-  template <typename T> void Value(const T &v) { Bytes(&v, sizeof v); }
-  std::uint64_t value() const { return h_; }
-
-private:
-  std::uint64_t h_ = 0xcbf29ce484222325ULL;
-};
-
-// T_odom_base(t): along (0.8, 0.2) m/s from (0, 0, 0.5), yaw with tan(yaw / 2)
-// = 0.4 t (about 0.8 rad/s at the start). No libm.
-Eigen::Isometry3d OdomBase(std::int64_t t_ns) {
-  const double t = static_cast<double>(t_ns - kT0) * 1e-9;
-  const double u = 0.4 * t;
-  const double c = (1.0 - u * u) / (1.0 + u * u), s = (2.0 * u) / (1.0 + u * u);
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() << c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0;
-  T.translation() = Eigen::Vector3d(0.8 * t, 0.2 * t, 0.5);
-  return T;
-}
-
-// A deterministic 32-bit hash (splitmix-like) for point placement.
-std::uint32_t Hash(std::uint32_t x) {
-  x ^= x >> 16;
-  x *= 0x7feb352dU;
-  x ^= x >> 15;
-  x *= 0x846ca68bU;
-  x ^= x >> 16;
-  return x;
-}
-double Unit(std::uint32_t h) {
-  return static_cast<double>(h & 0xffffffU) / 16777216.0;
-}
-
-// World points of one cloud: ground (z = 0), a wall (x = 3.5, 1.5 m high) and a
-// table (top at z = 0.75 over [-2, -1] x [0.5, 2], four legs), around the base,
-// each at its own time.
-std::vector<WorldPoint> ScenePoints(std::int64_t t0, std::uint32_t salt) {
-  std::vector<WorldPoint> pts;
-  pts.reserve(kPointsPerCloud);
-  const std::int64_t dt = kPeriod / kPointsPerCloud;
-  for (int i = 0; i < kPointsPerCloud; ++i) {
-    const std::uint32_t h =
-        Hash(salt * 2654435761U + static_cast<std::uint32_t>(i));
-    const double a = Unit(h), b = Unit(Hash(h)), c = Unit(Hash(h + 1U));
-    const std::int64_t t = t0 + dt * i;
-    Eigen::Vector3d p;
-    switch (h % 8) {
-    case 0:
-      p = Eigen::Vector3d(3.5, -3.0 + 6.0 * a, 1.5 * b);
-      break;
-    case 1:
-      p = Eigen::Vector3d(-2.0 + a, 0.5 + 1.5 * b, 0.75);
-      break;
-    case 2: {
-      const double lx = (h & 256U) ? -1.95 : -1.05,
-                   ly = (h & 512U) ? 0.55 : 1.95;
-      p = Eigen::Vector3d(lx + 0.04 * a, ly + 0.04 * b, 0.75 * c);
-      break;
-    }
-    default:
-      p = Eigen::Vector3d(-3.8 + 7.6 * a, -3.8 + 7.6 * b, 0.0);
-      p.head<2>() += OdomBase(t).translation().head<2>();
-      break;
-    }
-    pts.push_back({p, t});
-  }
-  return pts;
-}
+using voxtrav::test::golden::Digest;
+using voxtrav::test::golden::Hex;
+using voxtrav::test::golden::kPeriod;
+using voxtrav::test::golden::kPointsPerCloud;
+using voxtrav::test::golden::kSweeps;
+using voxtrav::test::golden::OdomBase;
+using voxtrav::test::golden::ScenePoints;
 
 struct StageDigests {
   std::uint64_t clouds, rays, window, network, published;
@@ -131,14 +54,7 @@ struct StageDigests {
 // variant).
 constexpr StageDigests kRecorded = {
     0x5676a87ef01ad747ULL, 0xd779b987ada9445bULL, 0xa36ad0b034e93fe9ULL,
-    0x76fb0cbe46c650c8ULL, 0x4f4b59c197f87dafULL};
-
-std::string Hex(std::uint64_t v) {
-  char b[24];
-  std::snprintf(b, sizeof b, "0x%016llxULL",
-                static_cast<unsigned long long>(v));
-  return b;
-}
+    0x76fb0cbe46c650c8ULL, voxtrav::test::golden::kPublishedDigest};
 
 TEST(PipelineGolden, ShippedModelGivesTheRecordedDigestsOnEveryVariant) {
   const char *forced = std::getenv("VOXTRAV_KERNELS");
