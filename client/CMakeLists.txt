@@ -5,7 +5,7 @@
 #   risk_map_io.hpp          the CSV snapshot format (voxtrav-risk-listener --save)
 #   risk_map_subscriber.hpp  a thin DDS subscription that hands the newest decoded map to the
 #                            caller's thread (the only part that needs voxtrav::runtime's DDS adapter)
-#   examples/risk_listener.cpp  the voxtrav-risk-listener tool
+#   examples/risk_listener.cpp  the voxtrav-risk-listener tool (DDS, or a recorded bag with --bag)
 # Decoding (src/risk_map*.cpp) includes only common, ddsidl and Eigen; voxtrav::runtime is linked
 # for the subscriber's Participant / Subscriber (header templates plus participant.cpp).
 voxtrav_library(client src/risk_map.cpp src/risk_map_io.cpp src/risk_map_subscriber.cpp)
@@ -14,5 +14,5 @@ target_link_libraries(voxtrav_client PUBLIC voxtrav::common voxtrav::ddsidl voxt
 
 if(VOXTRAV_BUILD_TOOLS)
   voxtrav_tool(voxtrav-risk-listener SOURCES examples/risk_listener.cpp
-               LIBS voxtrav::client CLI11::CLI11 spdlog::spdlog)
+               LIBS voxtrav::client voxtrav::bag CLI11::CLI11 spdlog::spdlog)
 endif()

@@ -8,8 +8,10 @@
 #                        lz4 / zstd / without summary, .db3, a bag directory), the output read and
 #                        checked by @mcap/core and Foxglove's decoders (node/check_replay.js),
 #                        --rate 1 in real time, truncated and corrupted bags refused with the
-#                        reason and never a crash (DDS domain 65: the simulator publishes while it
-#                        records)
+#                        reason and never a crash, voxtrav-risk-listener --bag on the output (DDS
+#                        domain 65: the simulator publishes while it records)
+#   replay_golden_*      golden_test's input as a recorded bag through BagReplay gives the
+#                        in-process pipeline's risk maps, bit for bit, on every kernel variant
 #   replay_live          the live daemon's risk maps (voxtrav-lidar-sim -> voxtrav, captured over
 #                        DDS) equal, byte for byte, the replay's of the bag recorded in that run
 #                        (DDS domain 66)
@@ -40,13 +42,15 @@ add_executable(replay_test_tool replay_test_tool.cpp)
 target_link_libraries(replay_test_tool PRIVATE voxtrav::replay)
 voxtrav_project_flags(replay_test_tool)
 
-if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav-lidar-sim AND TARGET voxtrav-replay)
+if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav-lidar-sim AND TARGET voxtrav-replay AND
+   TARGET voxtrav-risk-listener)
   add_test(NAME replay_bag
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/replay_bag_test.sh $<TARGET_FILE:voxtrav-lidar-sim>
                    $<TARGET_FILE:voxtrav-replay> $<TARGET_FILE:replay_test_tool>
                    ${PROJECT_SOURCE_DIR}/models/voxtrav.vxw ${VOXTRAV_NODE_MODULES}
                    ${PROJECT_SOURCE_DIR}/ddsidl/ros2/voxtrav_msgs/msg
-                   ${PROJECT_SOURCE_DIR}/runtime/config/voxtrav.yaml 65)
+                   ${PROJECT_SOURCE_DIR}/runtime/config/voxtrav.yaml 65
+                   $<TARGET_FILE:voxtrav-risk-listener>)
   set_tests_properties(replay_bag PROPERTIES LABELS "replay;bag;two_process" TIMEOUT 60)
 endif()
 if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav-lidar-sim AND TARGET voxtrav-replay AND TARGET voxtrav)

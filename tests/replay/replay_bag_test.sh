@@ -10,11 +10,14 @@
 #   - --rate 1 takes the bag's duration of wall time and writes the same bytes as --rate 0;
 #   - damaged messages in a valid container are counted, and the replay runs to the end;
 #   - a truncated MCAP or .db3, corrupted bytes, topics of the wrong type and a bad model are
-#     refused with the reason (exit 1, or 2 for the model), never a crash, and leave no output.
+#     refused with the reason (exit 1, or 2 for the model), never a crash, and leave no output;
+#   - voxtrav-risk-listener --bag (what scripts/demo --bag renders from) decodes every risk map and
+#     risk cloud of the output, saves the last one as CSV, and refuses a truncated file.
 # Usage: replay_bag_test.sh LIDAR_SIM VOXTRAV_REPLAY TEST_TOOL MODEL NODE_MODULES MSG_DIR CONFIG DOMAIN
+#                           RISK_LISTENER
 set -euo pipefail
 sim="$1"; replay="$2"; tool="$3"; model="$4"; node_modules="$5"; msg_dir="$6"; config="$7"
-domain="$8"
+domain="$8"; listener="$9"
 here="$(cd "$(dirname "$0")" && pwd)"
 [[ -d "$node_modules/@mcap/core" ]] || { echo "FAIL: no $node_modules/@mcap/core (run scripts/setup-deps)"; exit 1; }
 export NODE_PATH="$node_modules"
@@ -62,6 +65,25 @@ if node "$here/node/check_replay.js" "$out/t1_bad.mcap" "$maps" "$msg_dir" >"$ou
   echo "FAIL: check_replay.js accepted a changed byte"; exit 1
 fi
 cat "$out/neg.log"
+# The listener on the output: every map decoded, both topics the same voxels, the last one saved.
+"$listener" --bag "$out/t1.mcap" --json --save "$out/last.csv" >"$out/listen.log"
+"$listener" --bag "$out/t1.mcap" --cloud --json >"$out/listen_cloud.log"
+cat "$out/listen.log" "$out/listen_cloud.log"
+/usr/bin/python3 - "$out/listen.log" "$out/listen_cloud.log" "$out/last.csv" "$maps" <<'PY'
+import json, sys
+native, cloud = [json.loads(open(p).read().splitlines()[-1]) for p in sys.argv[1:3]]
+maps = int(sys.argv[4])
+assert native["maps"] == maps and cloud["maps"] == maps, (native, cloud)
+assert abs(native["rate_hz"] - 10.0) < 0.01, native  # one map per 100 ms of message time
+assert native["voxels"] == cloud["voxels"] > 1000, (native, cloud)
+rows = open(sys.argv[3]).read().splitlines()
+assert rows[0].startswith("# voxtrav risk map frame=odom ") and len(rows) == 2 + native["voxels"], rows[:2]
+PY
+head -c 100000 "$out/t1.mcap" >"$out/t1_trunc.mcap"
+if "$listener" --bag "$out/t1_trunc.mcap" >"$out/listen_trunc.log" 2>&1; then
+  echo "FAIL: voxtrav-risk-listener accepted a truncated bag"; exit 1
+fi
+grep -q "truncated" "$out/listen_trunc.log" || { echo "FAIL: no reason given"; cat "$out/listen_trunc.log"; exit 1; }
 run "$out/in.mcap" "$out/sim.mcap" --inputs --compression lz4
 node "$here/node/check_replay.js" "$out/in.mcap" "$maps" "$msg_dir" --inputs "$sweeps"
 
