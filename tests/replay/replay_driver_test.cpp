@@ -18,6 +18,7 @@
 #include "alloc_counter.hpp"
 #include "diagnostic_msgs/msg/DiagnosticArray.h"
 #include "nav_msgs/msg/OdometryPubSubTypes.h"
+#include "odometry_msg.hpp"
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "synthetic_sweep.hpp"
 #include "tf2_msgs/msg/TFMessagePubSubTypes.h"
@@ -46,21 +47,8 @@ std::vector<std::uint8_t> Cdr(const typename PubSubType::type& msg) {
 }
 
 std::vector<std::uint8_t> OdomCdr(std::int64_t t_ns) {
-  nav_msgs::msg::Odometry m;
-  m.header().frame_id("odom");
-  m.header().stamp().sec(static_cast<std::int32_t>(t_ns / 1000000000));
-  m.header().stamp().nanosec(static_cast<std::uint32_t>(t_ns % 1000000000));
-  m.child_frame_id("base");
-  const Eigen::Isometry3d T = voxtrav::test::TrueOdomBase(t_ns);
-  const Eigen::Quaterniond q(T.rotation());
-  m.pose().pose().position().x(T.translation().x());
-  m.pose().pose().position().y(T.translation().y());
-  m.pose().pose().position().z(T.translation().z());
-  m.pose().pose().orientation().x(q.x());
-  m.pose().pose().orientation().y(q.y());
-  m.pose().pose().orientation().z(q.z());
-  m.pose().pose().orientation().w(q.w());
-  return Cdr<nav_msgs::msg::OdometryPubSubType>(m);
+  return Cdr<nav_msgs::msg::OdometryPubSubType>(
+      voxtrav::test::MakeOdometry(t_ns, voxtrav::test::TrueOdomBase));
 }
 
 // Sweep k of sensor s: a floor (z = 0) and a box's top (z = 0.4) around the robot, points timed

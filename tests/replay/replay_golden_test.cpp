@@ -22,6 +22,7 @@
 
 #include "golden_scene.hpp"
 #include "nav_msgs/msg/OdometryPubSubTypes.h"
+#include "odometry_msg.hpp"
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "synthetic_sweep.hpp"
 #include "temp_path.hpp"
@@ -43,28 +44,6 @@ namespace golden = voxtrav::test::golden;
 // The CDR bytes of the replay's risk messages (PointCloud2 and RiskMap, in file order).
 constexpr std::uint64_t kRecordedRiskCdr = 0x1ad3aa50cd6f7224ULL;
 
-void Stamp(std::int64_t t_ns, builtin_interfaces::msg::Time* stamp) {
-  stamp->sec(static_cast<std::int32_t>(t_ns / 1000000000));
-  stamp->nanosec(static_cast<std::uint32_t>(t_ns % 1000000000));
-}
-
-nav_msgs::msg::Odometry Odom(std::int64_t t_ns) {
-  nav_msgs::msg::Odometry m;
-  m.header().frame_id("odom");
-  Stamp(t_ns, &m.header().stamp());
-  m.child_frame_id("base");
-  const Eigen::Isometry3d T = golden::OdomBase(t_ns);
-  const Eigen::Quaterniond q(T.rotation());
-  m.pose().pose().position().x(T.translation().x());
-  m.pose().pose().position().y(T.translation().y());
-  m.pose().pose().position().z(T.translation().z());
-  m.pose().pose().orientation().x(q.x());
-  m.pose().pose().orientation().y(q.y());
-  m.pose().pose().orientation().z(q.z());
-  m.pose().pose().orientation().w(q.w());
-  return m;
-}
-
 // The golden input as a bag at `path`: in log-time order, odometry at its stamp, each sweep's two
 // clouds at the end of the sweep (after the odometry of that instant), as a driver publishes them.
 Status WriteGoldenBag(const voxtrav::pipeline::PipelineConfig& cfg, const std::string& path) {
@@ -80,7 +59,7 @@ Status WriteGoldenBag(const voxtrav::pipeline::PipelineConfig& cfg, const std::s
     VOXTRAV_RETURN_IF_ERROR(clouds.back()->Create(*writer, s.topic, ""));
   }
   for (const std::int64_t t : golden::PoseTimes()) {
-    VOXTRAV_RETURN_IF_ERROR(odom.Write(*writer, Odom(t), t));
+    VOXTRAV_RETURN_IF_ERROR(odom.Write(*writer, voxtrav::test::MakeOdometry(t, golden::OdomBase), t));
     const std::int64_t k = (t - kT0) / golden::kPeriod - 1;  // the sweep that ends at t
     if (t <= kT0 || (t - kT0) % golden::kPeriod != 0 || k >= golden::kSweeps) continue;
     const std::int64_t stamp = kT0 + k * golden::kPeriod;
@@ -150,15 +129,7 @@ TEST(ReplayGolden, RecordedBagGivesTheInProcessRiskOnEveryVariant) {
     voxtrav_msgs::msg::RiskMap map;
     ASSERT_TRUE(type.deserialize(&payload, &map));
     ++maps;
-    published.Value(map.origin_x());
-    published.Value(map.origin_y());
-    published.Value(map.origin_z());
-    for (const auto& v : map.voxels()) {
-      published.Value(v.x());
-      published.Value(v.y());
-      published.Value(v.z());
-    }
-    published.Bytes(map.risk().data(), map.risk().size());
+    golden::FoldRiskMap(map, &published);
   }
   EXPECT_EQ(maps, golden::kSweeps);
   std::printf("variant %s: risk maps digest %s, risk CDR digest %s\n",

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "synthetic_sweep.hpp"
+#include "voxtrav_msgs/msg/RiskMap.h"
 
 namespace voxtrav::test::golden {
 
@@ -24,8 +25,8 @@ inline constexpr std::int64_t kPeriod = 100 * kMs;  // ns per sweep
 inline constexpr int kPointsPerCloud = 20000;
 
 // The recorded digest of the native risk maps (voxtrav_msgs/RiskMap) the pipeline publishes for
-// this input with the shipped model, on every kernel variant and architecture: per map, origin_x,
-// origin_y, origin_z, each voxel's x, y, z, then the risk bytes. golden_test.cpp's last stage;
+// this input with the shipped model, on every kernel variant and architecture, folded by
+// FoldRiskMap (below) map after map. golden_test.cpp's last stage;
 // tests/replay/replay_golden_test.cpp requires the same from the input replayed as a bag.
 inline constexpr std::uint64_t kPublishedDigest = 0x4f4b59c197f87dafULL;
 
@@ -50,6 +51,20 @@ inline std::string Hex(std::uint64_t v) {
   char b[24];
   std::snprintf(b, sizeof b, "0x%016llxULL", static_cast<unsigned long long>(v));
   return b;
+}
+
+// Folds a native risk map into `d` as kPublishedDigest is made: origin_x, origin_y, origin_z,
+// each voxel's x, y, z, then the risk bytes.
+inline void FoldRiskMap(const voxtrav_msgs::msg::RiskMap& map, Digest* d) {
+  d->Value(map.origin_x());
+  d->Value(map.origin_y());
+  d->Value(map.origin_z());
+  for (const auto& v : map.voxels()) {
+    d->Value(v.x());
+    d->Value(v.y());
+    d->Value(v.z());
+  }
+  d->Bytes(map.risk().data(), map.risk().size());
 }
 
 // T_odom_base(t): along (0.8, 0.2) m/s from (0, 0, 0.5), yaw with tan(yaw / 2) = 0.4 t (about

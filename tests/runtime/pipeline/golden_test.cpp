@@ -149,15 +149,7 @@ TEST(PipelineGolden, ShippedModelGivesTheRecordedDigestsOnEveryVariant) {
     ASSERT_TRUE(
         output.WriteRiskMap(frame, static_cast<std::uint32_t>(k), &risk_map)
             .ok());
-    published.Value(risk_map.origin_x());
-    published.Value(risk_map.origin_y());
-    published.Value(risk_map.origin_z());
-    for (const auto &v : risk_map.voxels()) {
-      published.Value(v.x());
-      published.Value(v.y());
-      published.Value(v.z());
-    }
-    published.Bytes(risk_map.risk().data(), risk_map.risk().size());
+    voxtrav::test::golden::FoldRiskMap(risk_map, &published);
     voxels += frame.count;
     for (std::int32_t i = 0; i < frame.count; ++i) {
       walkable += frame.MinRisk(i) < 0.3f;
