@@ -5,8 +5,9 @@ file(GLOB _sim_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp
 voxtrav_library(sim_pipeline ${_sim_sources})
 # The OctoMap .bt reader (src/labels/voxelize.cpp) walks the tree with voxtrav::octomap_format
 # (interop/, no liboctomap), the validator that the runtime map's importer uses too.
+# src/inputs (sensor-realistic training inputs) integrates into the runtime's own map.
 target_link_libraries(voxtrav_sim_pipeline PUBLIC voxtrav::common voxtrav::ddsidl Eigen3::Eigen
-                                                  Threads::Threads
+                                                  Threads::Threads voxtrav::runtime
                                            PRIVATE voxtrav::octomap_format assimp::assimp)
 
 # Labelling (src/labels): MuJoCo 2.2.2 for the physics backend, urdfdom for the robot's collision

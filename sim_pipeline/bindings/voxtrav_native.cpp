@@ -13,6 +13,10 @@
 //   layer_names(path)                  weights::LayerNames of a model file's architecture
 //   window_cell_voxel(resolution, p_world_base, yaw, i, j, k) -> (x, y, z) map voxel of a window
 //                                      cell (map::WindowCellVoxel: the crops' convention)
+//   LidarWindow(scene_path, sweeps=5, approach_speed=0.5)   sim::LidarWindowSampler on a scene
+//     .sample(p_world_base, yaw, seed) -> int32 [N, 3] window cells (i, j, k), sorted, that the
+//                                      robot's LiDARs put in the runtime's map (crops "lidar")
+//     .last_rays, .last_no_return, .last_bricks_dropped
 //
 // Arrays: coordinates are C-contiguous int32 [N, 3] (x, y, z cells at the given level, sorted
 // ascending and unique where the C++ side requires it; it validates and refuses otherwise). Every
@@ -24,6 +28,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <array>
 #include <cstring>
 #include <memory>
@@ -36,6 +41,8 @@
 #include "voxtrav/runtime/map/window.hpp"
 #include "voxtrav/runtime/network/network.hpp"
 #include "voxtrav/runtime/network/quantize.hpp"
+#include "voxtrav/sim/inputs/lidar_window.hpp"
+#include "voxtrav/sim/labels/terrain.hpp"
 #include "voxtrav/weights_format/model_file.hpp"
 
 namespace py = pybind11;
@@ -163,6 +170,40 @@ std::array<std::int32_t, 3> WindowCellVoxel(double resolution, std::array<double
   return {v.x, v.y, v.z};
 }
 
+class PyLidarWindow {
+ public:
+  PyLidarWindow(const std::string& scene_path, int sweeps, double approach_speed) {
+    voxtrav::sim::labels::TerrainScene scene;
+    Check(voxtrav::sim::labels::LoadScene(scene_path, &scene));
+    voxtrav::sim::LidarWindowConfig config;
+    config.sweeps = sweeps;
+    config.approach_speed_mps = approach_speed;
+    Check(voxtrav::sim::LidarWindowSampler::Create(scene, config, &sampler_));
+  }
+
+  I32Array Sample(std::array<double, 3> p_world_base, double yaw, std::uint64_t seed) {
+    Check(sampler_->Sample(Eigen::Vector3d(p_world_base[0], p_world_base[1], p_world_base[2]), yaw,
+                           seed, &packed_));
+    std::sort(packed_.begin(), packed_.end());  // packed i, j, k: numeric order is (i, j, k)
+    I32Array out({static_cast<py::ssize_t>(packed_.size()), py::ssize_t{3}});
+    auto o = out.mutable_unchecked<2>();
+    for (std::size_t n = 0; n < packed_.size(); ++n) {
+      const auto i = static_cast<py::ssize_t>(n);
+      o(i, 0) = static_cast<std::int32_t>(voxtrav::map::WindowI(packed_[n]));
+      o(i, 1) = static_cast<std::int32_t>(voxtrav::map::WindowJ(packed_[n]));
+      o(i, 2) = static_cast<std::int32_t>(voxtrav::map::WindowK(packed_[n]));
+    }
+    return out;
+  }
+  std::uint64_t LastRays() const { return sampler_->last_rays(); }
+  std::uint64_t LastNoReturn() const { return sampler_->last_no_return(); }
+  std::uint64_t LastBricksDropped() const { return sampler_->last_bricks_dropped(); }
+
+ private:
+  std::unique_ptr<voxtrav::sim::LidarWindowSampler> sampler_;
+  std::vector<std::uint32_t> packed_;
+};
+
 }  // namespace
 
 PYBIND11_MODULE(_voxtrav_native, m) {
@@ -182,6 +223,13 @@ PYBIND11_MODULE(_voxtrav_native, m) {
       .def_property_readonly("int8", &PyNetwork::Int8);
   m.def("quantize", &Quantize, py::arg("fp32_path"), py::arg("ranges"), py::arg("out_path"));
   m.def("layer_names", &LayerNames, py::arg("path"));
+  py::class_<PyLidarWindow>(m, "LidarWindow")
+      .def(py::init<const std::string&, int, double>(), py::arg("scene_path"), py::arg("sweeps") = 5,
+           py::arg("approach_speed") = 0.5)
+      .def("sample", &PyLidarWindow::Sample, py::arg("p_world_base"), py::arg("yaw"), py::arg("seed"))
+      .def_property_readonly("last_rays", &PyLidarWindow::LastRays)
+      .def_property_readonly("last_no_return", &PyLidarWindow::LastNoReturn)
+      .def_property_readonly("last_bricks_dropped", &PyLidarWindow::LastBricksDropped);
   m.def("window_cell_voxel", &WindowCellVoxel, py::arg("resolution"), py::arg("p_world_base"), py::arg("yaw"),
         py::arg("i"), py::arg("j"), py::arg("k"));
 }

@@ -10,5 +10,6 @@ voxtrav_add_test(sim_pipeline_terrain_walk_test SOURCES terrain_walk_test.cpp
                  LIBS voxtrav::sim_pipeline)
 voxtrav_add_test(sim_pipeline_lidar_test SOURCES lidar_test.cpp pointcloud2_test.cpp
                  LIBS voxtrav::sim_pipeline voxtrav::runtime)
+add_subdirectory(inputs)
 add_subdirectory(labels)
 add_subdirectory(train)

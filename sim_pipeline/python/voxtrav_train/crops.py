@@ -14,7 +14,16 @@ Inputs (`input_mode`): "surface" (default) keeps the occupied voxels with a free
 the voxels a surface passes through, as in the paper and as a LiDAR sees the world (the labeller
 voxelizes solids, so the interior of an object is occupied in the label file; labels still come
 from that geometry); "solid" keeps every occupied voxel (the crops of models trained before
-surface inputs existed). Support voxels have free space above, so every target is a surface voxel.
+surface inputs existed); "lidar" (beyond the paper) takes the input cells from what the robot's own
+sensors put in the runtime's map on arriving at the start pose (_voxtrav_native.LidarWindow,
+sim_pipeline/include/voxtrav/sim/inputs/lidar_window.hpp: the LiDAR simulator's two domes over
+several sweeps into an OccupancyMap with the daemon's settings, cut by the runtime's window
+extractor) out of the patch's scene file (`voxtrav-sim terrain` with the label file's generation
+arguments), with noise seeded by (start, yaw) so a crop is the same every time. Support voxels have
+free space above, so in the geometry modes every target is a surface voxel; in "lidar" the targets
+the scan did not see are moved to `ignore` (the network cannot answer where the map holds nothing,
+and the runtime publishes nothing there), and scanned cells that are not labelled surface are
+negatives like every other input.
 
 Start poses (`inside`, default on): only windows that lie wholly on the patch are cut, so no crop
 sees the patch's edge as a cliff into nothing. Real maps (the test building) pass inside=False:
@@ -29,6 +38,7 @@ pruning heads. Unevaluated support cells are `ignore`: masked out of the losses 
 from __future__ import annotations
 
 import dataclasses
+import os
 from typing import List, Optional
 
 import numpy as np
@@ -70,7 +80,9 @@ def window_voxels(b: np.ndarray, yaw: float):
     return x, y, z0
 
 
-INPUT_MODES = ("surface", "solid")
+INPUT_MODES = ("surface", "solid", "lidar")
+LIDAR_SWEEPS = 5             # sweeps integrated per lidar crop (10 Hz)
+LIDAR_APPROACH_MPS = 0.5     # the robot walks to the start pose at this speed
 
 
 def surface(occ: np.ndarray) -> np.ndarray:
@@ -87,13 +99,20 @@ def surface(occ: np.ndarray) -> np.ndarray:
 class PatchCropper:
     """Cuts crops out of one label file. Holds the patch volumes (allocates at construction)."""
 
-    def __init__(self, L: lab.PatchLabels, input_mode: str = "surface", inside: bool = True):
+    def __init__(self, L: lab.PatchLabels, input_mode: str = "surface", inside: bool = True,
+                 scene: Optional[str] = None):
         if input_mode not in INPUT_MODES:
             raise ValueError(f"input_mode {input_mode!r} is not one of {INPUT_MODES}")
+        if (input_mode == "lidar") != (scene is not None):
+            raise ValueError("input_mode 'lidar' needs the patch's scene file, and only it takes one")
         self.L = L
         self.input_mode = input_mode
         self.inside = inside
-        self.occ = surface(L.occupancy) if input_mode == "surface" else L.occupancy
+        self.occ = L.occupancy if input_mode == "solid" else surface(L.occupancy)
+        self.lidar = None
+        if scene is not None:
+            from .native import native
+            self.lidar = native.LidarWindow(scene, LIDAR_SWEEPS, LIDAR_APPROACH_MPS)
         self.index = np.full(L.occupancy.shape, -1, dtype=np.int32)
         s = L.support
         self.index[s[:, 0], s[:, 1], s[:, 2]] = np.arange(len(s), dtype=np.int32)
@@ -173,10 +192,30 @@ class PatchCropper:
         sel = known & reached[tuple(cells.T)]
         ignore = cells[~known]
         inputs = np.argwhere(occ).astype(np.int32)  # argwhere is lexicographic: sorted (i, j, k)
+        if self.lidar is not None:
+            inputs = self.lidar_inputs(start, shift)
+            seen = np.zeros(WINDOW, bool)
+            seen[tuple(inputs.T)] = True
+            unseen = sel & ~seen[tuple(cells.T)]
+            ignore = np.concatenate([ignore, cells[unseen]])
+            ignore = ignore[np.lexsort(ignore.T[::-1])] if len(ignore) else ignore
+            sel &= ~unseen
+            if not sel.any():
+                return None
         t1, c18, c4 = lab.aggregate(L, shift, rows[sel])
         return Crop(inputs=inputs, targets=cells[sel].astype(np.int32), c1=t1, c18=c18,
                     c4=c4, ignore=ignore.astype(np.int32), patch=L.path, start=int(start),
                     shift=int(shift))
+
+    def lidar_inputs(self, start: int, shift: int) -> np.ndarray:
+        """The window cells (int32 [n, 3], sorted) the robot's LiDARs and map hold on arriving at
+        support row `start` turned by `shift` heading steps; noise seeded by (start, shift)."""
+        L = self.L
+        sv = L.support[start].astype(np.float64)
+        b = np.array([sv[0] + 0.5, sv[1] + 0.5, sv[2] + 1.0 + NOMINAL_HEIGHT_M / L.resolution])
+        p = np.asarray(L.origin, np.float64) + L.resolution * b  # metres, the scene's frame
+        seed = int(start) * L.headings + int(shift)
+        return self.lidar.sample(p.tolist(), 2.0 * np.pi * shift / L.headings, seed)
 
     def sample(self, count: int, rng: np.random.Generator, min_targets: int = 50) -> List[Crop]:
         """Up to `count` crops at random traversable start poses and random whole-step yaws
@@ -204,8 +243,10 @@ class CropStream:
 
     @classmethod
     def from_files(cls, paths: List[str], input_mode: str = "surface", inside: bool = True,
-                   min_targets: int = 50) -> "CropStream":
-        return cls([PatchCropper(lab.read(p), input_mode, inside) for p in paths], min_targets)
+                   min_targets: int = 50, scenes: Optional[str] = None) -> "CropStream":
+        """`scenes`: the directory of the patches' scene files (input_mode "lidar" only)."""
+        return cls([PatchCropper(lab.read(p), input_mode, inside, scene_path(scenes, p))
+                    for p in paths], min_targets)
 
     def next(self, rng: np.random.Generator, tries: int = 100) -> Crop:
         """One crop; a draw fails only where the reached region is under min_targets (RuntimeError
@@ -215,6 +256,13 @@ class CropStream:
             if got:
                 return got[0]
         raise RuntimeError(f"no crop with {self.min_targets} targets in {10 * tries} draws")
+
+
+def scene_path(scenes: Optional[str], label_path: str) -> Optional[str]:
+    """<scenes>/<label file stem>.scene (None without a scenes directory)."""
+    if scenes is None:
+        return None
+    return os.path.join(scenes, os.path.splitext(os.path.basename(label_path))[0] + ".scene")
 
 
 def augment(c: Crop, rng: np.random.Generator, drop_max: float = 0.1,

@@ -4,7 +4,8 @@
         --seed 1 --out crops/train.npz
 
 Per label file, --per-patch crops (inputs in --input-mode, windows wholly on the patch unless
---allow-edge, which real maps use) at random traversable start poses with random whole-step yaws
+--allow-edge, which real maps use; --input-mode lidar needs --scenes DIR with each patch's scene
+file, DIR/<label stem>.scene) at random traversable start poses with random whole-step yaws
 (crops.PatchCropper.sample); the split into train / validation / test is by patch (one output
 file per split, chosen by the caller), never by crop.
 """
@@ -29,12 +30,15 @@ def main(argv=None) -> int:
     p.add_argument("--input-mode", choices=cr.INPUT_MODES, default="surface")
     p.add_argument("--allow-edge", action="store_true",
                    help="also windows that run off the map (real maps, whose edge is the scan's)")
+    p.add_argument("--scenes", help="directory of the patches' scene files, <label stem>.scene "
+                   "(--input-mode lidar)")
     p.add_argument("--out", required=True)
     a = p.parse_args(argv)
     rng = np.random.default_rng(a.seed)
     out = []
     for path in a.labels:
-        cropper = cr.PatchCropper(lab.read(path), a.input_mode, inside=not a.allow_edge)
+        cropper = cr.PatchCropper(lab.read(path), a.input_mode, inside=not a.allow_edge,
+                                  scene=cr.scene_path(a.scenes, path))
         got = cropper.sample(a.per_patch, rng, a.min_targets)
         out.extend(got)
         n_in = np.mean([len(c.inputs) for c in got]) if got else 0

@@ -1,8 +1,12 @@
 """Label aggregation in the window frame and the crops' window convention."""
 
+import os
+import subprocess
+
 import h5py
 import numpy as np
 import pytest
+from scipy import ndimage
 
 from voxtrav_train import crops as cr, labels as lab, sparse
 from voxtrav_train.native import native
@@ -145,3 +149,79 @@ def test_crop_stream_is_deterministic():
     assert cr.digest(a) == cr.digest(b)
     r = np.random.default_rng(8)
     assert cr.digest([stream.next(r) for _ in range(3)]) != cr.digest(a)
+
+
+@pytest.fixture(scope="module")
+def scene(patch, tmp_path_factory):
+    """The fixture patch's scene file, made as scripts/train-default makes them (voxtrav_train.scenes
+    from a plan entry with conftest's labelling arguments)."""
+    import json
+    from voxtrav_train import scenes
+    d = tmp_path_factory.mktemp("scenes")
+    plan = d / "plan.json"
+    plan.write_text(json.dumps([{"name": "patch", "args": [
+        "--seed", "5", "--size", "7", "--min-objects", "150", "--max-objects", "400",
+        "--backend", "kinematic", "--headings", "36", "--trials", "1"]}]))
+    labels_dir = os.path.dirname(patch)
+    assert scenes.main(["--plan", str(plan), "--sim", os.environ["VOXTRAV_SIM"], "--out", str(d),
+                        "--check", labels_dir]) == 0
+    return str(d / "patch.scene")
+
+
+def test_scene_of_another_patch_is_refused(patch, tmp_path):
+    from voxtrav_train import scenes
+    other = tmp_path / "other.scene"
+    subprocess.run([os.environ["VOXTRAV_SIM"], "terrain", "--seed", "6", "--size", "7",
+                    "--min-objects", "150", "--max-objects", "400", "--out", str(other)], check=True,
+                   stdout=subprocess.DEVNULL)
+    assert not scenes.matches(os.environ["VOXTRAV_SIM"], str(other), patch)
+
+
+def test_lidar_crops_see_the_labelled_surfaces(patch, scene):
+    L = lab.read(patch)
+    geo = cr.PatchCropper(L, inside=False)
+    lid = cr.PatchCropper(L, "lidar", inside=False, scene=scene)
+    again = cr.PatchCropper(L, "lidar", inside=False, scene=scene)
+    rng = np.random.default_rng(3)
+    starts = geo.starts()
+    compared = 0
+    for _ in range(12):
+        s, shift = int(rng.choice(starts)), int(rng.integers(L.headings))
+        g, c = geo.crop(s, shift), lid.crop(s, shift)
+        if g is None or c is None:
+            continue
+        compared += 1
+        assert cr.digest([c]) == cr.digest([again.crop(s, shift)])  # noise seeded by the pose
+        inputs = set(map(tuple, c.inputs))
+        assert len(inputs) == len(c.inputs) and (np.diff(sparse.pack(c.inputs)) > 0).all()
+        # Every target was scanned; the geometry's targets the scan missed are ignored instead.
+        targets, gt = set(map(tuple, c.targets)), set(map(tuple, g.targets))
+        assert targets <= inputs and targets <= gt
+        missed = gt - targets
+        assert missed <= set(map(tuple, c.ignore)) and not (missed & inputs)
+        # What the LiDAR puts in the map is the labelled geometry's surface, up to one voxel of
+        # range noise and voxel boundaries, and not all of it (occlusion, the dome's pattern).
+        # Compared where the window samples the label grid (one voxel in from its edges: the 7 m
+        # patch is smaller than the window, and the scene's objects reach past the grid).
+        surf = np.zeros(cr.WINDOW, bool)
+        surf[tuple(g.inputs.T)] = True
+        near = ndimage.binary_dilation(surf, structure=np.ones((3, 3, 3), bool))
+        sv = L.support[s].astype(np.float64)
+        b = np.array([sv[0] + 0.5, sv[1] + 0.5, sv[2] + 1.0 + cr.NOMINAL_HEIGHT_M / L.resolution])
+        x, y, z0 = cr.window_voxels(b, 2.0 * np.pi * shift / L.headings)
+        X, Y, Z = L.occupancy.shape
+        on_grid = (x >= 1) & (x < X - 1) & (y >= 1) & (y < Y - 1)
+        i, j, k = c.inputs.T
+        inner = on_grid[i, j] & (z0 + k >= 1) & (z0 + k < Z - 1)
+        assert inner.sum() > 500
+        assert near[i[inner], j[inner], k[inner]].mean() > 0.95
+        assert len(c.inputs) < 0.9 * len(g.inputs)
+    assert compared >= 4
+
+
+def test_lidar_mode_needs_its_scene(patch, scene):
+    L = lab.read(patch)
+    with pytest.raises(ValueError):
+        cr.PatchCropper(L, "lidar")
+    with pytest.raises(ValueError):
+        cr.PatchCropper(L, "surface", scene=scene)
