@@ -40,6 +40,8 @@ def parse(argv=None):
     src.add_argument("--patches", nargs="+", help="training label files (.h5): crops drawn on the fly")
     src.add_argument("--train", nargs="+", help="training crop files (.npz, crops.save)")
     p.add_argument("--input-mode", choices=cr.INPUT_MODES, default="surface", help="with --patches")
+    p.add_argument("--scenes", help="with --patches and --input-mode lidar: the directory of the "
+                   "patches' scene files (<label stem>.scene, voxtrav_train.scenes)")
     p.add_argument("--allow-edge", action="store_true",
                    help="with --patches: also windows that run off the patch (maps smaller than a window)")
     p.add_argument("--final-from", choices=["best", "last"], default="best")
@@ -140,7 +142,8 @@ def main(argv=None) -> int:
     torch.manual_seed(a.seed)
     os.makedirs(a.out, exist_ok=True)
     train = load_all(a.train) if a.train else []
-    stream = cr.CropStream.from_files(a.patches, a.input_mode, not a.allow_edge) if a.patches else None
+    stream = (cr.CropStream.from_files(a.patches, a.input_mode, not a.allow_edge, scenes=a.scenes)
+              if a.patches else None)
     val = load_all(a.val)
     if not train and stream is None:
         print("train: no training crops", file=sys.stderr)

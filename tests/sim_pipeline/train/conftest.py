@@ -1,5 +1,6 @@
 """Fixtures of the training-pipeline tests: a small kinematically labelled patch (labelled once per
-session by the voxtrav-sim binary CTest passes in $VOXTRAV_SIM) and crops cut from it."""
+session by the voxtrav-sim binary CTest passes in $VOXTRAV_SIM), crops cut from it, and its scene
+file (the lidar input mode)."""
 
 import os
 import subprocess
@@ -28,3 +29,20 @@ def crops(patch, tmp_path_factory):
     path = tmp_path_factory.mktemp("crops") / "crops.npz"
     cr.save(str(path), got)
     return str(path)
+
+
+@pytest.fixture(scope="session")
+def scene(patch, tmp_path_factory):
+    """The fixture patch's scene file, made as scripts/train-default makes them (voxtrav_train.scenes
+    from a plan entry with conftest's labelling arguments)."""
+    import json
+    from voxtrav_train import scenes
+    d = tmp_path_factory.mktemp("scenes")
+    plan = d / "plan.json"
+    plan.write_text(json.dumps([{"name": "patch", "args": [
+        "--seed", "5", "--size", "7", "--min-objects", "150", "--max-objects", "400",
+        "--backend", "kinematic", "--headings", "36", "--trials", "1"]}]))
+    labels_dir = os.path.dirname(patch)
+    assert scenes.main(["--plan", str(plan), "--sim", os.environ["VOXTRAV_SIM"], "--out", str(d),
+                        "--check", labels_dir]) == 0
+    return str(d / "patch.scene")

@@ -151,23 +151,6 @@ def test_crop_stream_is_deterministic():
     assert cr.digest([stream.next(r) for _ in range(3)]) != cr.digest(a)
 
 
-@pytest.fixture(scope="module")
-def scene(patch, tmp_path_factory):
-    """The fixture patch's scene file, made as scripts/train-default makes them (voxtrav_train.scenes
-    from a plan entry with conftest's labelling arguments)."""
-    import json
-    from voxtrav_train import scenes
-    d = tmp_path_factory.mktemp("scenes")
-    plan = d / "plan.json"
-    plan.write_text(json.dumps([{"name": "patch", "args": [
-        "--seed", "5", "--size", "7", "--min-objects", "150", "--max-objects", "400",
-        "--backend", "kinematic", "--headings", "36", "--trials", "1"]}]))
-    labels_dir = os.path.dirname(patch)
-    assert scenes.main(["--plan", str(plan), "--sim", os.environ["VOXTRAV_SIM"], "--out", str(d),
-                        "--check", labels_dir]) == 0
-    return str(d / "patch.scene")
-
-
 def test_scene_of_another_patch_is_refused(patch, tmp_path):
     from voxtrav_train import scenes
     other = tmp_path / "other.scene"

@@ -119,6 +119,15 @@ def test_training_on_the_fly_from_patches_resumes_bit_identically(patch, crops, 
     assert len(meta["provenance.dataset_sha256"]) == 16
 
 
+def test_training_on_lidar_inputs(patch, scene, crops, tmp_path):
+    out = str(tmp_path / "lidar")
+    assert train.main(["--patches", patch, "--allow-edge", "--input-mode", "lidar", "--scenes",
+                       os.path.dirname(scene), "--val", crops, "--steps", "2", "--batch", "2",
+                       "--no-progress", "--out", out]) == 0
+    from voxtrav_train.model import vw
+    assert vw.read(os.path.join(out, "model_fp32.vxw")).metadata["provenance.input_mode"] == "lidar"
+
+
 def test_two_process_training_under_torchrun(crops, tmp_path):
     out = str(tmp_path / "ddp")
     env = dict(os.environ, OMP_NUM_THREADS="1")
