@@ -1,6 +1,6 @@
 # Tests of the training pipeline (sim_pipeline/python/voxtrav_train) on Debian's /usr/bin/python3
-# with python3-torch: label aggregation and crops (surface and lidar inputs, the scene files), sparse convolution against dense PyTorch and its
-# gradients, torch vs the C++ executor on exported files, quantization, training with resume and
+# with python3-torch: label aggregation and crops (surface and lidar inputs, the scene files),
+# sparse convolution against dense PyTorch and its gradients, torch vs the C++ executor on exported files, quantization, training with resume and
 # under torchrun (two processes), and the shipped model's parity.
 if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav-sim AND TARGET _voxtrav_native AND TARGET voxtrav-model)
   add_test(NAME sim_pipeline_train_python
