@@ -26,7 +26,10 @@ tf:                        # /tf and /tf_static into a bounded transform buffer
   static_topic: /tf_static # reliable, transient local, keep last 100 (as tf2's static listener)
   max_frames: 64           # frames in the tree; transforms needing more are dropped and counted
   max_dynamic_links: 16    # /tf links with a history; more are dropped and counted
-  buffer_samples: 1024     # history per /tf link (the oldest sample is evicted)
+  buffer_samples: 1024     # history per /tf link (the oldest sample is evicted); links x
+                           # samples at most 2^21 (128 MiB)
+  link_horizon_s: 10.0     # a /tf link this far behind the newest /tf sample gives its slot to
+                           # a new link when all are taken (counted: tf_reclaimed_links)
 
 robot:
   urdf: ""                 # robot URDF: sensor extrinsics by link name and the self filter

@@ -9,6 +9,10 @@ SampleIdentity ReplyIdentity(const eprosima::fastdds::dds::SampleInfo& request_i
   return id;
 }
 
+bool NamesReplyReader(const SampleIdentity& reply_to) noexcept {
+  return reply_to.writer_guid() != Guid::unknown() && reply_to.writer_guid().entityId.is_reader();
+}
+
 bool IsReplyTo(const eprosima::fastdds::dds::SampleInfo& reply_info, const SampleIdentity& request,
                const Guid& reply_reader) noexcept {
   const SampleIdentity& related = reply_info.related_sample_identity;

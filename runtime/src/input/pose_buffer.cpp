@@ -1,5 +1,7 @@
 #include "voxtrav/runtime/input/pose_buffer.hpp"
 
+#include <new>
+
 namespace voxtrav::input {
 namespace {
 
@@ -20,7 +22,15 @@ Status PoseBuffer::Plan(std::size_t capacity) {
     return Status::Error(StatusCode::kInvalidArgument, "pose buffer capacity {} is outside 1..{}",
                          capacity, kMaxCapacity);
   }
-  samples_.assign(capacity, PoseSample{});
+  try {
+    samples_.assign(capacity, PoseSample{});
+  } catch (const std::bad_alloc&) {
+    samples_.clear();
+    samples_.shrink_to_fit();
+    Clear();
+    return Status::Error(StatusCode::kUnavailable, "pose buffer: out of memory for {} samples",
+                         capacity);
+  }
   Clear();
   return Status::Ok();
 }
@@ -126,21 +136,34 @@ Status PoseBuffer::Query(std::int64_t t_ns, Eigen::Isometry3d* T_world_base) con
   return Status::Ok();
 }
 
+PoseQuery PoseBuffer::TryQuery(std::int64_t t_ns, Eigen::Isometry3d* T_world_base) const noexcept {
+  PoseSample sample;
+  const PoseQuery q = TryQuerySample(t_ns, &sample);
+  if (q == PoseQuery::kOk) Assign(sample, T_world_base);
+  return q;
+}
+
 Status PoseBuffer::QuerySample(std::int64_t t_ns, PoseSample* out) const noexcept {
-  if (size_ == 0) {
-    Bump(&counters_.query_out_of_range);
-    return Status::Error(StatusCode::kOutOfRange, "pose query at {} ns: the pose buffer is empty",
-                         t_ns);
+  switch (TryQuerySample(t_ns, out)) {
+    case PoseQuery::kOk: return Status::Ok();
+    case PoseQuery::kOutOfRange:
+      if (size_ == 0) {
+        return Status::Error(StatusCode::kOutOfRange,
+                             "pose query at {} ns: the pose buffer is empty", t_ns);
+      }
+      return Status::Error(StatusCode::kOutOfRange,
+                           "pose query at {} ns is outside the buffer's span [{}, {}] ns ({} "
+                           "samples)",
+                           t_ns, oldest_ns(), newest_ns(), size_);
+    case PoseQuery::kInGap: break;
   }
-  const std::int64_t oldest = oldest_ns();
-  const std::int64_t newest = newest_ns();
-  if (t_ns < oldest || t_ns > newest) {
-    Bump(&counters_.query_out_of_range);
-    return Status::Error(StatusCode::kOutOfRange,
-                         "pose query at {} ns is outside the buffer's span [{}, {}] ns ({} samples)",
-                         t_ns, oldest, newest, size_);
-  }
-  // Largest i with At(i).t_ns <= t_ns; At(0).t_ns <= t_ns holds. O(log size).
+  const std::size_t lo = Bracket(t_ns);
+  return Status::Error(StatusCode::kOutOfRange,
+                       "pose query at {} ns falls in a gap of the pose stream: [{}, {}] ns", t_ns,
+                       At(lo).t_ns, At(lo + 1).t_ns);
+}
+
+std::size_t PoseBuffer::Bracket(std::int64_t t_ns) const noexcept {
   std::size_t lo = 0;
   std::size_t hi = size_ - 1;
   while (lo < hi) {
@@ -151,19 +174,26 @@ Status PoseBuffer::QuerySample(std::int64_t t_ns, PoseSample* out) const noexcep
       hi = mid - 1;
     }
   }
+  return lo;
+}
+
+PoseQuery PoseBuffer::TryQuerySample(std::int64_t t_ns, PoseSample* out) const noexcept {
+  if (size_ == 0 || t_ns < oldest_ns() || t_ns > newest_ns()) {
+    Bump(&counters_.query_out_of_range);
+    return PoseQuery::kOutOfRange;
+  }
+  const std::size_t lo = Bracket(t_ns);
   const PoseSample& a = At(lo);
   if (a.t_ns == t_ns || lo + 1 == size_) {
     *out = a;
     out->t_ns = t_ns;
-    return Status::Ok();
+    return PoseQuery::kOk;
   }
   const PoseSample& b = At(lo + 1);
   if (max_gap_ns_ > 0 && static_cast<std::uint64_t>(b.t_ns) - static_cast<std::uint64_t>(a.t_ns) >
                              static_cast<std::uint64_t>(max_gap_ns_)) {
     Bump(&counters_.query_in_gap);
-    return Status::Error(StatusCode::kOutOfRange,
-                         "pose query at {} ns falls in a gap of the pose stream: [{}, {}] ns",
-                         t_ns, a.t_ns, b.t_ns);
+    return PoseQuery::kInGap;
   }
   // Differences in uint64: exact for any ordered pair of int64 times.
   const double span = static_cast<double>(static_cast<std::uint64_t>(b.t_ns) -
@@ -174,7 +204,7 @@ Status PoseBuffer::QuerySample(std::int64_t t_ns, PoseSample* out) const noexcep
   out->t_ns = t_ns;
   out->orientation = a.orientation.slerp(alpha, b.orientation).normalized();
   out->position = a.position + alpha * (b.position - a.position);
-  return Status::Ok();
+  return PoseQuery::kOk;
 }
 
 }  // namespace voxtrav::input

@@ -56,6 +56,14 @@ Status TransformBufferConfig::Validate() const noexcept {
     return Status::Error(StatusCode::kInvalidArgument, "buffer_samples must be in 2..{}, got {}",
                          PoseBuffer::kMaxCapacity, history_samples);
   }
+  if (max_dynamic_links * history_samples > TransformBuffer::kMaxHistorySamples) {
+    return Status::Error(StatusCode::kBudgetExceeded,
+                         "max_dynamic_links {} x buffer_samples {} = {} history samples, more "
+                         "than the budget of {} ({} MiB)",
+                         max_dynamic_links, history_samples, max_dynamic_links * history_samples,
+                         TransformBuffer::kMaxHistorySamples,
+                         TransformBuffer::kMaxHistorySamples * sizeof(PoseSample) >> 20);
+  }
   // Distinct frames needed at Plan: the listed frames and the aliases' frames.
   std::size_t distinct = 0;
   for (std::size_t i = 0; i < frames.size(); ++i) {
@@ -121,6 +129,7 @@ Status TransformBuffer::Plan(const TransformBufferConfig& config) {
     frames_.reset(new Frame[frame_capacity_]());
     history_capacity_ = config.max_dynamic_links;
     histories_.reset(new PoseBuffer[history_capacity_]);
+    free_histories_.reset(new std::int32_t[history_capacity_]);
   } catch (const std::bad_alloc&) {
     return Status::Error(StatusCode::kUnavailable, "tf buffer: out of memory");
   }
@@ -128,7 +137,13 @@ Status TransformBuffer::Plan(const TransformBufferConfig& config) {
   for (std::size_t h = 0; h < history_capacity_; ++h) {
     VOXTRAV_RETURN_IF_ERROR(histories_[h].Plan(config.history_samples).WithContext("tf buffer"));
     histories_[h].SetLimits(config.max_gap_ns, config.clock_jump_ns);
+    // Popped from the top: slot 0 first.
+    free_histories_[h] = static_cast<std::int32_t>(history_capacity_ - 1 - h);
   }
+  free_count_ = history_capacity_;
+  link_horizon_ns_ = config.link_horizon_ns;
+  have_newest_ = false;
+  newest_dynamic_ns_ = 0;
   name_count_ = 0;
   frame_count_ = 0;
   history_count_ = 0;
@@ -263,7 +278,8 @@ Status TransformBuffer::Insert(std::string_view parent, std::string_view child, 
                   reason);
   }
   const bool new_link = c == kNoFrame || frames_[static_cast<std::size_t>(c)].parent == kNoFrame;
-  if (new_link && kind == LinkKind::kDynamic && history_count_ == history_capacity_) {
+  if (new_link && kind == LinkKind::kDynamic && free_count_ == 0) (void)ReclaimStaleLinks();
+  if (new_link && kind == LinkKind::kDynamic && free_count_ == 0) {
     return Reject(TfReject::kLinksFull,
                   Status::Error(StatusCode::kBudgetExceeded,
                                 "tf '{}' -> '{}': no room for another /tf link ({} links)", parent,
@@ -307,7 +323,9 @@ Status TransformBuffer::Insert(std::string_view parent, std::string_view child, 
     cf.parent = p;
     cf.kind = kind;
     if (kind == LinkKind::kDynamic) {
-      cf.history = static_cast<std::int32_t>(history_count_++);
+      cf.history = free_histories_[--free_count_];
+      histories_[static_cast<std::size_t>(cf.history)].Clear();  // a reclaimed slot's old samples
+      history_count_ = history_capacity_ - free_count_;
       counters_.dynamic_links.store(history_count_, std::memory_order_relaxed);
     } else {
       Bump(&counters_.static_links);
@@ -329,8 +347,40 @@ Status TransformBuffer::Insert(std::string_view parent, std::string_view child, 
   const Status s =
       histories_[static_cast<std::size_t>(cf.history)].Insert(t_ns, translation, rotation);
   if (!s.ok()) return Reject(TfReject::kHistory, s.WithContext("tf"), reason);
+  // The latest accepted time, not the largest: after a clock jump back the horizon follows the
+  // new clock (links not yet seen on it are newer than it, never stale).
+  newest_dynamic_ns_ = t_ns;
+  have_newest_ = true;
   Bump(&counters_.accepted_dynamic);
   return Status::Ok();
+}
+
+std::size_t TransformBuffer::ReclaimStaleLinks() noexcept {
+  if (link_horizon_ns_ <= 0 || !have_newest_) return 0;
+  std::size_t reclaimed = 0;
+  for (std::size_t i = 0; i < frame_count_; ++i) {
+    Frame& f = frames_[i];
+    if (f.kind != LinkKind::kDynamic) continue;
+    const PoseBuffer& h = histories_[static_cast<std::size_t>(f.history)];
+    const bool stale =
+        h.empty() || (h.newest_ns() < newest_dynamic_ns_ &&
+                      static_cast<std::uint64_t>(newest_dynamic_ns_) -
+                              static_cast<std::uint64_t>(h.newest_ns()) >
+                          static_cast<std::uint64_t>(link_horizon_ns_));
+    if (!stale) continue;
+    free_histories_[free_count_++] = f.history;
+    f.parent = kNoFrame;
+    f.kind = LinkKind::kNone;
+    f.history = -1;
+    ++reclaimed;
+  }
+  if (reclaimed != 0) {
+    history_count_ = history_capacity_ - free_count_;
+    counters_.dynamic_links.store(history_count_, std::memory_order_relaxed);
+    counters_.reclaimed_links.fetch_add(reclaimed, std::memory_order_relaxed);
+    ++topology_generation_;
+  }
+  return reclaimed;
 }
 
 std::size_t TransformBuffer::Depth(FrameId f) const noexcept {
@@ -354,8 +404,9 @@ TransformBuffer::FrameId TransformBuffer::Top(FrameId a, FrameId b) const noexce
   return a;
 }
 
-bool TransformBuffer::ChainUp(FrameId f, FrameId ancestor, std::int64_t t_ns, bool static_only,
-                              RigidTransform* out, bool* all_static, Status* err) const noexcept {
+TfLookup TransformBuffer::ChainUp(FrameId f, FrameId ancestor, std::int64_t t_ns,
+                                  bool static_only, RigidTransform* out, bool* all_static,
+                                  FrameId* failed) const noexcept {
   RigidTransform T;  // T_x_f for the current x, starting at x = f (identity)
   bool first = true;
   for (FrameId x = f; x != ancestor; x = frames_[static_cast<std::size_t>(x)].parent) {
@@ -364,17 +415,12 @@ bool TransformBuffer::ChainUp(FrameId f, FrameId ancestor, std::int64_t t_ns, bo
     if (fr.kind == LinkKind::kStatic) {
       link = fr.T_parent;
     } else {
-      if (static_only) {
-        *err = Status::Error(StatusCode::kUnsupported,
-                             "'{}' -> '{}' is a /tf link (not rigid)", Name(fr.parent), Name(x));
-        return false;
-      }
+      *failed = x;
+      if (static_only) return TfLookup::kNotRigid;
       PoseSample s;
-      const Status q = histories_[static_cast<std::size_t>(fr.history)].QuerySample(t_ns, &s);
-      if (!q.ok()) {
-        *err = Status::Error(StatusCode::kOutOfRange, "'{}' -> '{}': {}", Name(fr.parent), Name(x),
-                             q.message());
-        return false;
+      if (histories_[static_cast<std::size_t>(fr.history)].TryQuerySample(t_ns, &s) !=
+          PoseQuery::kOk) {
+        return TfLookup::kNoSample;
       }
       link.rotation = s.orientation;
       link.translation = s.position;
@@ -384,47 +430,81 @@ bool TransformBuffer::ChainUp(FrameId f, FrameId ancestor, std::int64_t t_ns, bo
     first = false;
   }
   *out = T;
-  return true;
+  return TfLookup::kOk;
 }
 
-Status TransformBuffer::Compose(FrameId target, FrameId source, std::int64_t t_ns,
-                                bool static_only, RigidTransform* out,
-                                bool* all_static) const noexcept {
-  const char* what = static_only ? "tf static lookup" : "tf lookup";
+TfLookup TransformBuffer::Compose(FrameId target, FrameId source, std::int64_t t_ns,
+                                  bool static_only, RigidTransform* out, bool* all_static,
+                                  FrameId* failed) const noexcept {
   const auto n = static_cast<FrameId>(frame_count_);
-  if (target < 0 || source < 0 || target >= n || source >= n) {
-    return Status::Error(StatusCode::kNotFound, "{}: frame id {} or {} is not a frame", what,
-                         target, source);
-  }
+  if (target < 0 || source < 0 || target >= n || source >= n) return TfLookup::kNotFound;
   bool st = true;
   RigidTransform result;
   if (target != source) {
     const FrameId top = Top(target, source);
-    if (top == kNoFrame) {
-        return Status::Error(StatusCode::kNotFound, "{}: '{}' and '{}' are not connected", what,
-                           Name(target), Name(source));
-    }
+    if (top == kNoFrame) return TfLookup::kNotFound;
     RigidTransform T_top_source, T_top_target;
-    Status err;
-    if (!ChainUp(source, top, t_ns, static_only, &T_top_source, &st, &err) ||
-        !ChainUp(target, top, t_ns, static_only, &T_top_target, &st, &err)) {
-        return err.WithContext(what);
-    }
+    TfLookup r = ChainUp(source, top, t_ns, static_only, &T_top_source, &st, failed);
+    if (r == TfLookup::kOk) r = ChainUp(target, top, t_ns, static_only, &T_top_target, &st, failed);
+    if (r != TfLookup::kOk) return r;
     result = target == top ? T_top_source : T_top_target.Inverse() * T_top_source;
   }
   *out = result;
   if (all_static != nullptr) *all_static = st;
-  return Status::Ok();
+  return TfLookup::kOk;
+}
+
+Status TransformBuffer::ComposeStatus(FrameId target, FrameId source, std::int64_t t_ns,
+                                      bool static_only, RigidTransform* out,
+                                      bool* all_static) const noexcept {
+  const char* what = static_only ? "tf static lookup" : "tf lookup";
+  FrameId failed = kNoFrame;
+  switch (Compose(target, source, t_ns, static_only, out, all_static, &failed)) {
+    case TfLookup::kOk: return Status::Ok();
+    case TfLookup::kNotFound: {
+      const auto n = static_cast<FrameId>(frame_count_);
+      if (target < 0 || source < 0 || target >= n || source >= n) {
+        return Status::Error(StatusCode::kNotFound, "{}: frame id {} or {} is not a frame", what,
+                             target, source);
+      }
+      return Status::Error(StatusCode::kNotFound, "{}: '{}' and '{}' are not connected", what,
+                           Name(target), Name(source));
+    }
+    case TfLookup::kNotRigid: {
+      const Frame& fr = frames_[static_cast<std::size_t>(failed)];
+      return Status::Error(StatusCode::kUnsupported, "{}: '{}' -> '{}' is a /tf link (not rigid)",
+                           what, Name(fr.parent), Name(failed));
+    }
+    case TfLookup::kNoSample: break;
+  }
+  // The history's own reason (its span or gap), queried again only to format it.
+  const Frame& fr = frames_[static_cast<std::size_t>(failed)];
+  PoseSample s;
+  const Status q = histories_[static_cast<std::size_t>(fr.history)].QuerySample(t_ns, &s);
+  return Status::Error(StatusCode::kOutOfRange, "{}: '{}' -> '{}': {}", what, Name(fr.parent),
+                       Name(failed), q.message());
 }
 
 Status TransformBuffer::Lookup(FrameId target, FrameId source, std::int64_t t_ns,
                                RigidTransform* out, bool* all_static) const noexcept {
-  return Compose(target, source, t_ns, false, out, all_static);
+  return ComposeStatus(target, source, t_ns, false, out, all_static);
 }
 
 Status TransformBuffer::LookupStatic(FrameId target, FrameId source,
                                      RigidTransform* out) const noexcept {
-  return Compose(target, source, 0, true, out, nullptr);
+  return ComposeStatus(target, source, 0, true, out, nullptr);
+}
+
+TfLookup TransformBuffer::TryLookup(FrameId target, FrameId source, std::int64_t t_ns,
+                                    RigidTransform* out, bool* all_static) const noexcept {
+  FrameId failed = kNoFrame;
+  return Compose(target, source, t_ns, false, out, all_static, &failed);
+}
+
+TfLookup TransformBuffer::TryLookupStatic(FrameId target, FrameId source,
+                                          RigidTransform* out) const noexcept {
+  FrameId failed = kNoFrame;
+  return Compose(target, source, 0, true, out, nullptr, &failed);
 }
 
 bool TransformBuffer::OnPath(FrameId a, FrameId b, FrameId x, bool* x_is_top) const noexcept {

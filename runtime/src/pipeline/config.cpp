@@ -31,6 +31,7 @@ input::TransformBufferConfig PipelineConfig::TransformBufferPlan() const {
   c.history_samples = tf.buffer_samples;
   c.max_gap_ns = static_cast<std::int64_t>(pose_max_gap_ms * 1e6);
   c.clock_jump_ns = static_cast<std::int64_t>(pose_clock_jump_s * 1e9);
+  c.link_horizon_ns = static_cast<std::int64_t>(tf.link_horizon_s * 1e9);
   c.frames = {odom_frame, base_frame};
   for (const SensorConfig& s : sensors) c.frames.push_back(s.frame_id);
   for (const std::string& a : EffectiveBaseAliases()) c.aliases.emplace_back(a, base_frame);
@@ -135,6 +136,11 @@ Status PipelineConfig::Validate() const {
     if (tf.buffer_samples < 2 || tf.buffer_samples > 65536) {
       return Status::Error(StatusCode::kInvalidArgument, "tf.buffer_samples must be in 2..65536, got {}",
                            tf.buffer_samples);
+    }
+    VOXTRAV_RETURN_IF_ERROR(Positive("tf.link_horizon_s", tf.link_horizon_s));
+    if (tf.link_horizon_s > 3.6e6) {
+      return Status::Error(StatusCode::kInvalidArgument, "tf.link_horizon_s must be <= 3.6e6, got {}",
+                           tf.link_horizon_s);
     }
   }
   if (pose_buffer_samples < 2 || pose_buffer_samples > input::PoseBuffer::kMaxCapacity) {

@@ -67,6 +67,7 @@ void DiffRestartKeys(const PipelineConfig& a, const PipelineConfig& b,
   Diff(r, "tf.max_frames", a.tf.max_frames, b.tf.max_frames);
   Diff(r, "tf.max_dynamic_links", a.tf.max_dynamic_links, b.tf.max_dynamic_links);
   Diff(r, "tf.buffer_samples", a.tf.buffer_samples, b.tf.buffer_samples);
+  Diff(r, "tf.link_horizon_s", a.tf.link_horizon_s, b.tf.link_horizon_s);
   Diff(r, "pose.source", std::string(a.pose_source == PoseSource::kTf ? "tf" : "odom"),
        std::string(b.pose_source == PoseSource::kTf ? "tf" : "odom"));
   Diff(r, "pose.topic", a.pose_topic, b.pose_topic);

@@ -179,13 +179,14 @@ void Parse(const YAML::Node& root, PipelineConfig* c) {
   if (const YAML::Node n = root["tf"]) {
     CheckKeys(n, "tf",
               {"enabled", "topic", "static_topic", "max_frames", "max_dynamic_links",
-               "buffer_samples"});
+               "buffer_samples", "link_horizon_s"});
     Get(n, "tf", "enabled", &c->tf.enabled);
     Get(n, "tf", "topic", &c->tf.topic);
     Get(n, "tf", "static_topic", &c->tf.static_topic);
     Get(n, "tf", "max_frames", &c->tf.max_frames);
     Get(n, "tf", "max_dynamic_links", &c->tf.max_dynamic_links);
     Get(n, "tf", "buffer_samples", &c->tf.buffer_samples);
+    Get(n, "tf", "link_horizon_s", &c->tf.link_horizon_s);
   }
   if (const YAML::Node n = root["pose"]) {
     CheckKeys(n, "pose",

@@ -6,11 +6,11 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
-#include <cstring>
 #include <thread>
 
 #include "diagnostic_msgs/msg/DiagnosticArrayPubSubTypes.h"
 #include "diagnostics_writer.hpp"
+#include "pipeline_steps.hpp"
 #include "nav_msgs/msg/OdometryPubSubTypes.h"
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "service_host.hpp"
@@ -166,17 +166,9 @@ Status Pipeline::Create(const PipelineConfig& config, std::unique_ptr<Pipeline>*
   sem_init(&m.windows_sem, 0, 0);
   sem_init(&m.diag_sem, 0, 0);
   VOXTRAV_RETURN_IF_ERROR(planned);
-  VOXTRAV_RETURN_IF_ERROR(m.poses.Plan(config.pose_buffer_samples));
-  m.poses.SetLimits(static_cast<std::int64_t>(config.pose_max_gap_ms * 1e6),
-                    static_cast<std::int64_t>(config.pose_clock_jump_s * 1e9));
-  if (config.tf.enabled) {
-    VOXTRAV_RETURN_IF_ERROR(m.tf.Plan(config.TransformBufferPlan()).WithContext("tf"));
-  }
-  VOXTRAV_RETURN_IF_ERROR(p->inference_->PlanFrame(&m.frame));
-  VOXTRAV_RETURN_IF_ERROR(m.output.Plan(config, p->inference_->channel_names(),
-                                        InferenceStage::kMaxOutputVoxels));
-  m.output.PlanCloud(&m.risk_msg);
-  VOXTRAV_RETURN_IF_ERROR(m.output.PlanRiskMap(&m.risk_map));
+  VOXTRAV_RETURN_IF_ERROR(PlanInputs(config, &m.poses, &m.tf));
+  VOXTRAV_RETURN_IF_ERROR(
+      PlanOutputs(config, *p->inference_, &m.frame, &m.output, &m.risk_msg, &m.risk_map));
   if (config.services.enabled) {
     VOXTRAV_RETURN_IF_ERROR(m.map_snapshot.Plan(p->map_stage_.map().brick_capacity()));
     VOXTRAV_RETURN_IF_ERROR(m.risk_snapshot.Plan(InferenceStage::kMaxOutputVoxels,
@@ -203,17 +195,10 @@ Status Pipeline::Start() {
     dds::SubscriberOptions so;
     so.ring_capacity = config_.cloud_ring;
     so.thread_name = "take-" + sc.name;
-    // Worst case of one cloud: 48 bytes per point covers every common driver layout.
-    const std::size_t bytes = sc.max_points * 48;
     std::unique_ptr<CloudSub> sub;
     VOXTRAV_RETURN_IF_ERROR(CloudSub::Create(
         *m.participant, sc.topic, dds::QosKind::kSensorData, so,
-        [bytes](sensor_msgs::msg::PointCloud2& msg) {
-          msg.data().reserve(bytes);
-          msg.fields().reserve(16);
-          msg.header().frame_id().reserve(input::PointBuffer::kMaxFrameId + 1);
-        },
-        &sub));
+        [&sc](sensor_msgs::msg::PointCloud2& msg) { ReserveCloud(sc, &msg); }, &sub));
     m.cloud_subs.push_back(std::move(sub));
   }
   dds::SubscriberOptions pso;
@@ -222,14 +207,10 @@ Status Pipeline::Start() {
   if (config_.pose_source == PoseSource::kOdometry) {
     VOXTRAV_RETURN_IF_ERROR(OdomSub::Create(
         *m.participant, config_.pose_topic, dds::QosKind::kSensorData, pso,
-        [](nav_msgs::msg::Odometry& msg) {
-          msg.header().frame_id().reserve(64);
-          msg.child_frame_id().reserve(64);
-        },
-        &m.odom_sub));
+        [](nav_msgs::msg::Odometry& msg) { ReserveOdometry(&msg); }, &m.odom_sub));
   }
   if (config_.tf.enabled) {
-    const auto reserve = [](tf2_msgs::msg::TFMessage& msg) { msg.transforms().reserve(64); };
+    const auto reserve = [](tf2_msgs::msg::TFMessage& msg) { ReserveTf(&msg); };
     dds::SubscriberOptions tso;
     tso.ring_capacity = config_.pose_ring;
     tso.thread_name = "take-tf";
@@ -251,9 +232,6 @@ Status Pipeline::Start() {
   }
   VOXTRAV_RETURN_IF_ERROR(DiagPub::Create(*m.participant, config_.diagnostics_topic,
                                           dds::QosKind::kReliable, &m.diag_pub));
-  if (config_.services.enabled) {
-    VOXTRAV_RETURN_IF_ERROR(ServiceHost::Create(*this, *m.participant, config_, &m.services));
-  }
 
   m.running.store(true, std::memory_order_release);
   Pipeline* self = this;
@@ -274,34 +252,30 @@ Status Pipeline::Start() {
         self->config_.pose_source == PoseSource::kTf ? &feed : nullptr;
     while (m.running.load(std::memory_order_acquire)) {
       bool progress = false;
+      // Each input ring at most its capacity per pass (what arrives meanwhile waits a pass), so
+      // a fast publisher cannot hold the loop: clouds and sweeps are served every pass.
       if (m.odom_sub) {
-        while (auto* smp = m.odom_sub->Acquire()) {
+        progress |= DrainBounded(*m.odom_sub, m.odom_sub->capacity(), [&](auto& smp) {
           ctr.pose_received.fetch_add(1, std::memory_order_relaxed);
-          if (input::PoseDecoder::Decode(smp->msg, &m.poses).ok()) {
-            ctr.last_pose_ns.store(smp->receive_mono_ns, std::memory_order_relaxed);
+          if (input::PoseDecoder::Decode(smp.msg, &m.poses).ok()) {
+            ctr.last_pose_ns.store(smp.receive_mono_ns, std::memory_order_relaxed);
           } else {
             ctr.pose_rejected.fetch_add(1, std::memory_order_relaxed);
           }
-          progress = true;
-        }
-        m.odom_sub->Release();
+        }) != 0;
       }
       if (m.tf_sub) {
         // A bad transform is counted by the buffer (by reason) and skipped, never fatal.
         input::TfDecodeStats st;
-        while (auto* smp = m.tf_sub->Acquire()) {
-          (void)input::DecodeTf(smp->msg, input::LinkKind::kDynamic, &m.tf, pose_feed, &st).ok();
+        progress |= DrainBounded(*m.tf_sub, m.tf_sub->capacity(), [&](auto& smp) {
+          (void)input::DecodeTf(smp.msg, input::LinkKind::kDynamic, &m.tf, pose_feed, &st).ok();
           ctr.pose_received.fetch_add(st.poses + st.pose_failures, std::memory_order_relaxed);
           ctr.pose_rejected.fetch_add(st.pose_failures, std::memory_order_relaxed);
-          if (st.poses != 0) ctr.last_pose_ns.store(smp->receive_mono_ns, std::memory_order_relaxed);
-          progress = true;
-        }
-        m.tf_sub->Release();
-        while (auto* smp = m.tf_static_sub->Acquire()) {
-          (void)input::DecodeTf(smp->msg, input::LinkKind::kStatic, &m.tf, nullptr, &st).ok();
-          progress = true;
-        }
-        m.tf_static_sub->Release();
+          if (st.poses != 0) ctr.last_pose_ns.store(smp.receive_mono_ns, std::memory_order_relaxed);
+        }) != 0;
+        progress |= DrainBounded(*m.tf_static_sub, m.tf_static_sub->capacity(), [&](auto& smp) {
+          (void)input::DecodeTf(smp.msg, input::LinkKind::kStatic, &m.tf, nullptr, &st).ok();
+        }) != 0;
       }
       for (std::size_t s = 0; s < ns; ++s) {
         if (as.pending(s)) continue;
@@ -318,6 +292,7 @@ Status Pipeline::Start() {
       const std::int64_t t0 = MonotonicNs();
       Scan& slot = m.scans.write_slot();
       if (as.TryAssemble(MonotonicNs(), m.poses, &slot, tf)) {
+        slot.reset_epoch = m.reset_requested.load(std::memory_order_acquire);
         m.latency[static_cast<std::size_t>(Stage::kAssemble)].Record(MonotonicNs() - t0);
         m.latency[static_cast<std::size_t>(Stage::kAssembleWait)].Record(slot.assembled_ns -
                                                                         slot.first_receive_ns);
@@ -350,15 +325,19 @@ Status Pipeline::Start() {
     pthread_setname_np(pthread_self(), "vt-map");
     PipelineCounters& ctr = self->counters_;
     std::uint64_t map_epoch = 0;  // resets applied by this thread
+    // A reset requested since the last one applied (pipeline.hpp): clears the map, acknowledges.
+    const auto apply_reset = [&] {
+      const std::uint64_t g = m.reset_requested.load(std::memory_order_acquire);
+      if (g == map_epoch) return;
+      m.reset_bricks = self->map_stage_.map().bricks_used();
+      self->map_stage_.ClearMap();
+      ctr.map_bricks_used.store(0, std::memory_order_relaxed);
+      map_epoch = g;
+      m.map_reset_done.store(g, std::memory_order_release);
+    };
     while (m.running.load(std::memory_order_acquire)) {
       // Safe point (no scan in hand): control requests (pipeline.hpp).
-      if (const std::uint64_t g = m.reset_requested.load(std::memory_order_acquire); g != map_epoch) {
-        m.reset_bricks = self->map_stage_.map().bricks_used();
-        self->map_stage_.ClearMap();
-        ctr.map_bricks_used.store(0, std::memory_order_relaxed);
-        map_epoch = g;
-        m.map_reset_done.store(g, std::memory_order_release);
-      }
+      apply_reset();
       if (const std::uint64_t g = m.snapshot_requested.load(std::memory_order_acquire);
           g != m.map_snapshot_done.load(std::memory_order_relaxed)) {
         m.map_snapshot_status = m.map_snapshot.Capture(self->map_stage_.map());
@@ -369,6 +348,12 @@ Status Pipeline::Start() {
         WaitNs(&m.scans_sem, 50000000);
         continue;
       }
+      const EpochAdmission scan_admission = AdmitEpoch(scan->reset_epoch, map_epoch);
+      if (scan_admission == EpochAdmission::kBeforeReset) {
+        ctr.scans_before_reset.fetch_add(1, std::memory_order_relaxed);
+        continue;
+      }
+      if (scan_admission == EpochAdmission::kAfterReset) apply_reset();
       const std::int64_t t0 = MonotonicNs();
       Window& w = m.windows.write_slot();
       const Status s = self->map_stage_.Run(*scan, &w);
@@ -396,6 +381,15 @@ Status Pipeline::Start() {
     std::uint64_t clock_jumps_seen = 0;
     std::uint64_t fusion_epoch = 0;  // map resets whose fused risk this thread has forgotten
     bool frame_valid = false;        // m.frame holds the last published frame
+    // A map reset acknowledged since the last one applied: forgets the fused risk, acknowledges.
+    const auto apply_reset = [&] {
+      const std::uint64_t g = m.map_reset_done.load(std::memory_order_acquire);
+      if (g == fusion_epoch) return;
+      m.output.ResetFusion();
+      fusion_epoch = g;
+      frame_valid = false;
+      m.fusion_reset_done.store(g, std::memory_order_release);
+    };
     while (m.running.load(std::memory_order_acquire)) {
       // Safe point (m.frame not in use): settings and control requests (pipeline.hpp).
       if (const RuntimeSettings* rs = m.infer_settings.AcquireNewest()) {
@@ -406,12 +400,7 @@ Status Pipeline::Start() {
         ctr.islands_active.store(m.output.islands_enabled(), std::memory_order_relaxed);
         ctr.settings_applied.fetch_add(1, std::memory_order_relaxed);
       }
-      if (const std::uint64_t g = m.map_reset_done.load(std::memory_order_acquire); g != fusion_epoch) {
-        m.output.ResetFusion();
-        fusion_epoch = g;
-        frame_valid = false;
-        m.fusion_reset_done.store(g, std::memory_order_release);
-      }
+      apply_reset();
       if (const std::uint64_t g = m.snapshot_requested.load(std::memory_order_acquire);
           g != m.risk_snapshot_done.load(std::memory_order_relaxed)) {
         m.risk_snapshot_valid = frame_valid && m.risk_snapshot.Capture(m.frame).ok();
@@ -424,10 +413,13 @@ Status Pipeline::Start() {
       }
       ctr.windows_skipped.store(m.windows.skipped() + m.windows.dropped(),
                                 std::memory_order_relaxed);
-      if (w->map_epoch < fusion_epoch) {  // cut from the map before the last reset
+      const EpochAdmission admission = AdmitEpoch(w->map_epoch, fusion_epoch);
+      if (admission == EpochAdmission::kBeforeReset) {  // cut from the map before the last reset
         ctr.windows_before_reset.fetch_add(1, std::memory_order_relaxed);
         continue;
       }
+      // Cut after a reset acknowledged since the safe point above: never fused with the history.
+      if (admission == EpochAdmission::kAfterReset) apply_reset();
       frame_valid = false;
       const std::int64_t t0 = MonotonicNs();
       if (!self->inference_->Run(*w, &m.frame).ok()) {
@@ -435,33 +427,24 @@ Status Pipeline::Start() {
         continue;
       }
       const std::int64_t t1 = MonotonicNs();
-      if (ctr.pose_clock_jumps.load(std::memory_order_relaxed) != clock_jumps_seen) {
-        clock_jumps_seen = ctr.pose_clock_jumps.load(std::memory_order_relaxed);
-        m.output.ResetFusion();
-      }
-      m.output.Postprocess(&m.frame);
-      ctr.fusion_overflow.fetch_add(m.output.fusion_stats().overflow, std::memory_order_relaxed);
-      const postprocess::IslandStats& isl = m.output.island_stats();
-      ctr.islands_removed.fetch_add(static_cast<std::uint64_t>(isl.removed), std::memory_order_relaxed);
-      ctr.last_removed.store(static_cast<std::uint64_t>(isl.removed), std::memory_order_relaxed);
-      if (m.output.islands_enabled() && isl.no_seed) {
-        ctr.islands_no_seed.fetch_add(1, std::memory_order_relaxed);
-      }
-      if (!m.output.WriteCloud(m.frame, &m.risk_msg).ok()) {
+      const std::uint64_t jumps = ctr.pose_clock_jumps.load(std::memory_order_relaxed);
+      const FrameWrite fw = FinishFrame(
+          jumps != clock_jumps_seen, m.risk_map_pub != nullptr,
+          static_cast<std::uint32_t>(ctr.risk_maps.load(std::memory_order_relaxed)), &m.output,
+          &m.frame, &m.risk_msg, &m.risk_map);
+      clock_jumps_seen = jumps;
+      ctr.fusion_overflow.fetch_add(fw.fusion_overflow, std::memory_order_relaxed);
+      ctr.islands_removed.fetch_add(fw.islands_removed, std::memory_order_relaxed);
+      ctr.last_removed.store(fw.islands_removed, std::memory_order_relaxed);
+      if (fw.islands_no_seed) ctr.islands_no_seed.fetch_add(1, std::memory_order_relaxed);
+      if (!fw.cloud) {
         ctr.inference_errors.fetch_add(1, std::memory_order_relaxed);
         continue;
       }
-      const bool native = m.risk_map_pub &&
-                          m.output
-                              .WriteRiskMap(m.frame,
-                                            static_cast<std::uint32_t>(ctr.risk_maps.load(
-                                                std::memory_order_relaxed)),
-                                            &m.risk_map)
-                              .ok();
-      if (m.risk_map_pub && !native) ctr.native_skipped.fetch_add(1, std::memory_order_relaxed);
+      if (fw.native_skipped) ctr.native_skipped.fetch_add(1, std::memory_order_relaxed);
       const std::int64_t t2 = MonotonicNs();
       if (!m.risk_pub->Write(m.risk_msg)) ctr.write_failures.fetch_add(1, std::memory_order_relaxed);
-      if (native && !m.risk_map_pub->Write(m.risk_map)) {
+      if (fw.native && !m.risk_map_pub->Write(m.risk_map)) {
         ctr.write_failures.fetch_add(1, std::memory_order_relaxed);
       }
       const std::int64_t t3 = MonotonicNs();
@@ -485,8 +468,8 @@ Status Pipeline::Start() {
     const SweepAssembler& as = self->assembler_;
     const ModelIdentity& model = self->inference_->identity();
     const char* variant = kernels::VariantName(kernels::ActiveVariant());
-    std::uint64_t last_maps = 0, last_jumps = 0, last_rejected = 0, last_pose_undecodable = 0;
-    std::uint64_t last_tf_rejected = 0, last_tf_undecodable = 0;
+    std::uint64_t last_maps = 0, last_jumps = 0, last_rejected = 0;
+    InputChanges last_inputs;
     // Per sensor: undecodable samples (dropped at the DDS boundary) as of the previous period.
     std::vector<std::uint64_t> last_undecodable(m.cloud_subs.size(), 0);
     const std::int64_t started_ns = MonotonicNs();
@@ -498,26 +481,7 @@ Status Pipeline::Start() {
     DiagnosticsWriter diag;
     std::vector<char> line;
     {
-      std::size_t longest_name = 0, longest_reason = 0;
-      for (const SensorConfig& s : cfg.sensors) longest_name = std::max(longest_name, s.name.size());
-      for (std::size_t r = 0; r < input::kRejectReasonCount; ++r) {
-        longest_reason = std::max(
-            longest_reason, std::strlen(input::RejectReasonName(static_cast<input::RejectReason>(r))));
-      }
-      DiagnosticsWriter::Limits limits;
-      for (std::size_t r = 0; r < input::kTfRejectCount; ++r) {
-        longest_reason =
-            std::max(longest_reason, std::strlen(input::TfRejectName(static_cast<input::TfReject>(r))));
-      }
-      limits.values = 130 + input::kTfRejectCount +
-                      cfg.sensors.size() * (9 + input::kRejectReasonCount);
-      limits.key_bytes = 64 + longest_name + longest_reason;
-      limits.value_bytes = 64 + std::max({model.path.size(), model.provenance.size(),
-                                          model.mode.size(), model.output_meaning.size(),
-                                          cfg.native_risk_topic.size(), std::strlen(variant)});
-      limits.message_bytes = 1024 + cfg.pose_topic.size() + cfg.tf.topic.size() +
-                             cfg.tf.static_topic.size() +
-                             cfg.sensors.size() * (192 + 4 * longest_name);
+      const DiagnosticsWriter::Limits limits = DiagnosticsLimits(cfg, model, 130, 9);
       diag.Plan(limits, "voxtrav: pipeline", "voxtrav");
       line.resize(limits.message_bytes + 512);
     }
@@ -556,31 +520,7 @@ Status Pipeline::Start() {
         kvu(diag.KeyF("dropped_clouds_{}", n), sub.dropped());
         kvu(diag.KeyF("undecodable_{}", n), sub.undecodable());
         dropped += sub.dropped();
-        const input::CloudDecoderCounters& dc = as.decoder(s).counters();
-        for (std::size_t r = 0; r < input::kRejectReasonCount; ++r) {
-          const std::uint64_t c = dc.Rejected(static_cast<input::RejectReason>(r));
-          if (c == 0) continue;
-          rejected += c;
-          kvu(diag.KeyF("rejected_{}_{}", n, input::RejectReasonName(static_cast<input::RejectReason>(r))),
-              c);
-        }
-        const std::uint64_t fm = as.counters().frame_mismatch[s].load();
-        if (fm != 0) {
-          rejected += fm;
-          kvu(diag.KeyF("rejected_{}_frame_mismatch", n), fm);
-        }
-        const std::uint64_t nt = as.counters().no_transform[s].load();
-        if (nt != 0) {
-          rejected += nt;
-          kvu(diag.KeyF("rejected_{}_no_transform", n), nt);
-        }
-        // Where T_base_sensor came from (tf_static: composed from /tf_static once it arrived).
-        const ExtrinsicSource src = as.extrinsic(s).source;
-        kv(diag.KeyF("extrinsic_{}", n),
-           src != ExtrinsicSource::kTfStatic ? std::string_view(ExtrinsicSourceName(src))
-           : as.counters().extrinsic_known[s].load() ? std::string_view("tf_static")
-                                                     : std::string_view("tf_static (waiting)"));
-        kvu(diag.KeyF("registered_clouds_{}", n), as.counters().registered_clouds[s].load());
+        rejected += AddSensorKeys(&diag, cfg, as, s);
       }
       const std::uint64_t pose_dropped = m.odom_sub ? m.odom_sub->dropped() : m.tf_sub->dropped();
       dropped += pose_dropped + ctr.scans_dropped.load() + ctr.windows_skipped.load();
@@ -603,23 +543,18 @@ Status Pipeline::Start() {
       kvu("points_dropped_pose_gap_queries",
           m.poses.counters().query_in_gap.load(std::memory_order_relaxed));
       kvu("pose_clock_jumps", ctr.pose_clock_jumps.load());
-      std::uint64_t tf_undecodable = 0, tf_rejected = 0;
+      InputChanges inputs;
+      inputs.pose_undecodable = pose_undecodable;
       if (m.tf_sub) {
         const input::TransformBufferCounters& tc = m.tf.counters();
-        tf_undecodable = m.tf_sub->undecodable() + m.tf_static_sub->undecodable();
-        tf_rejected = tc.TotalRejected();
-        kvu("tf_frames", tc.frames.load());
-        kvu("tf_static_links", tc.static_links.load());
-        kvu("tf_dynamic_links", tc.dynamic_links.load());
-        kvu("tf_static_transforms", tc.accepted_static.load());
-        kvu("tf_transforms", tc.accepted_dynamic.load());
+        inputs.tf_undecodable = m.tf_sub->undecodable() + m.tf_static_sub->undecodable();
+        inputs.tf_rejected = tc.TotalRejected();
+        AddTfTreeKeys(&diag, tc);
+        kvu("tf_reclaimed_links", tc.reclaimed_links.load());
         kvu("tf_dropped", m.tf_sub->dropped() + m.tf_static_sub->dropped());
-        kvu("tf_undecodable", tf_undecodable);
-        kvu("tf_rejected", tf_rejected);
-        for (std::size_t r = 0; r < input::kTfRejectCount; ++r) {
-          const std::uint64_t c = tc.Rejected(static_cast<input::TfReject>(r));
-          if (c != 0) kvu(diag.KeyF("tf_rejected_{}", input::TfRejectName(static_cast<input::TfReject>(r))), c);
-        }
+        kvu("tf_undecodable", inputs.tf_undecodable);
+        kvu("tf_rejected", inputs.tf_rejected);
+        AddTfRejectionKeys(&diag, tc);
       }
       kvu("map_errors", ctr.map_errors.load());
       kvu("inference_errors", ctr.inference_errors.load());
@@ -645,6 +580,7 @@ Status Pipeline::Start() {
       kvu("settings_applied", ctr.settings_applied.load());
       kvu("resets", ctr.resets.load());
       kvu("windows_before_reset", ctr.windows_before_reset.load());
+      kvu("scans_before_reset", ctr.scans_before_reset.load());
       const std::uint64_t service_undecodable = m.services ? m.services->undecodable() : 0;
       if (m.services) {
         kvu("service_requests", m.services->requests());
@@ -669,14 +605,12 @@ Status Pipeline::Start() {
       };
       const double pose_silent = silent_for(ctr.last_pose_ns.load());
       diag.AddF("pose_silent_s", "{:.2f}", pose_silent);
-      if (pose_silent > kSilentAfterS) diag.AddProblemF("poses silent for {:.1f} s", pose_silent);
+      std::array<double, kMaxSensors> sensor_silent{};
       for (std::size_t s = 0; s < as.sensor_count(); ++s) {
-        const double silent = silent_for(ctr.last_cloud_ns[s].load());
-        diag.AddF(diag.KeyF("silent_s_{}", cfg.sensors[s].name), "{:.2f}", silent);
-        if (silent > kSilentAfterS) {
-          diag.AddProblemF("sensor '{}' silent for {:.1f} s", cfg.sensors[s].name, silent);
-        }
+        sensor_silent[s] = silent_for(ctr.last_cloud_ns[s].load());
+        diag.AddF(diag.KeyF("silent_s_{}", cfg.sensors[s].name), "{:.2f}", sensor_silent[s]);
       }
+      AddSilenceProblems(&diag, cfg, kSilentAfterS, pose_silent, sensor_silent.data());
       const std::uint64_t jumps = ctr.pose_clock_jumps.load();
       if (jumps != last_jumps) diag.AddProblem("pose clock jumped back: history cleared");
       last_jumps = jumps;
@@ -687,34 +621,12 @@ Status Pipeline::Start() {
       // Samples no generated type could decode (malformed CDR from some participant), per input.
       for (std::size_t s = 0; s < m.cloud_subs.size(); ++s) {
         const std::uint64_t u = m.cloud_subs[s]->undecodable();
-        if (u != last_undecodable[s]) {
-          diag.AddProblemF("{} undecodable samples from sensor '{}' (undecodable_{})",
-                           u - last_undecodable[s], cfg.sensors[s].name, cfg.sensors[s].name);
-        }
+        AddUndecodableCloudProblem(&diag, cfg, s, u, last_undecodable[s]);
         last_undecodable[s] = u;
       }
-      for (std::size_t s = 0; s < as.sensor_count(); ++s) {
-        if (as.extrinsic(s).source == ExtrinsicSource::kTfStatic &&
-            !as.counters().extrinsic_known[s].load()) {
-          diag.AddProblemF("sensor '{}': no T_base_sensor on {} yet ({} -> {})", cfg.sensors[s].name,
-                           cfg.tf.static_topic, cfg.base_frame, cfg.sensors[s].frame_id);
-        }
-      }
-      if (tf_rejected != last_tf_rejected) {
-        diag.AddProblemF("{} TF transforms rejected (tf_rejected_<reason>)",
-                         tf_rejected - last_tf_rejected);
-      }
-      last_tf_rejected = tf_rejected;
-      if (tf_undecodable != last_tf_undecodable) {
-        diag.AddProblemF("{} undecodable samples on {} / {} (tf_undecodable)",
-                         tf_undecodable - last_tf_undecodable, cfg.tf.topic, cfg.tf.static_topic);
-      }
-      last_tf_undecodable = tf_undecodable;
-      if (pose_undecodable != last_pose_undecodable) {
-        diag.AddProblemF("{} undecodable pose samples on {} (undecodable_poses)",
-                         pose_undecodable - last_pose_undecodable, cfg.pose_topic);
-      }
-      last_pose_undecodable = pose_undecodable;
+      for (std::size_t s = 0; s < as.sensor_count(); ++s) AddExtrinsicProblem(&diag, cfg, as, s);
+      AddInputProblems(&diag, cfg, inputs, last_inputs);
+      last_inputs = inputs;
       if (service_undecodable != last_service_undecodable) {
         diag.AddProblemF("{} undecodable service requests (undecodable_service_requests)",
                          service_undecodable - last_service_undecodable);
@@ -753,6 +665,14 @@ Status Pipeline::Start() {
               .size);
     }
   });
+  // The services last: a request arriving at once finds every stage thread running.
+  if (config_.services.enabled) {
+    const Status services = ServiceHost::Create(*this, *m.participant, config_, &m.services);
+    if (!services.ok()) {
+      Stop();
+      return services;
+    }
+  }
   return Status::Ok();
 }
 

@@ -4,11 +4,11 @@
 
 #include <algorithm>
 #include <array>
-#include <cstring>
 #include <limits>
 
 #include "diagnostic_msgs/msg/DiagnosticArrayPubSubTypes.h"
 #include "diagnostics_writer.hpp"
+#include "pipeline_steps.hpp"
 #include "nav_msgs/msg/OdometryPubSubTypes.h"
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "tf2_msgs/msg/TFMessagePubSubTypes.h"
@@ -106,7 +106,7 @@ struct ReplayDriver::Impl {
   DiagnosticsWriter diag;
   // Previous diagnostics' values, for the problems that name what changed.
   std::uint64_t last_maps = 0, last_jumps = 0, last_rejected = 0, last_forced = 0;
-  std::uint64_t last_pose_undecodable = 0, last_tf_undecodable = 0, last_tf_rejected = 0;
+  InputChanges last_inputs;
   std::array<std::uint64_t, kMaxSensors> last_undecodable{};
 
   const input::TransformBuffer* tf_or_null() const noexcept {
@@ -143,32 +143,20 @@ Status ReplayDriver::Impl::Plan(const PipelineConfig& c) {
   VOXTRAV_RETURN_IF_ERROR(map_stage.Plan(config));
   VOXTRAV_RETURN_IF_ERROR(scan.Plan(assembler.max_rays()));
   VOXTRAV_RETURN_IF_ERROR(window.Plan());
-  VOXTRAV_RETURN_IF_ERROR(poses.Plan(config.pose_buffer_samples));
-  poses.SetLimits(static_cast<std::int64_t>(config.pose_max_gap_ms * 1e6),
-                  static_cast<std::int64_t>(config.pose_clock_jump_s * 1e9));
+  VOXTRAV_RETURN_IF_ERROR(PlanInputs(config, &poses, &tf));
   if (config.tf.enabled) {
-    VOXTRAV_RETURN_IF_ERROR(tf.Plan(config.TransformBufferPlan()).WithContext("tf"));
     feed.odom = tf.Find(config.odom_frame);
     feed.base = tf.Find(config.base_frame);
     feed.poses = &poses;
   }
-  VOXTRAV_RETURN_IF_ERROR(inference->PlanFrame(&frame));
-  VOXTRAV_RETURN_IF_ERROR(
-      output.Plan(config, inference->channel_names(), InferenceStage::kMaxOutputVoxels));
-  output.PlanCloud(&risk_msg);
-  VOXTRAV_RETURN_IF_ERROR(output.PlanRiskMap(&risk_map));
+  VOXTRAV_RETURN_IF_ERROR(PlanOutputs(config, *inference, &frame, &output, &risk_msg, &risk_map));
   // Message capacities as the daemon's ring slots (pipeline.cpp, Start).
-  odom.header().frame_id().reserve(64);
-  odom.child_frame_id().reserve(64);
-  tf_msg.transforms().reserve(64);
+  ReserveOdometry(&odom);
+  ReserveTf(&tf_msg);
   queues.resize(config.sensors.size());
   for (std::size_t s = 0; s < config.sensors.size(); ++s) {
     queues[s].slots.resize(std::max<std::size_t>(config.cloud_ring, 1));
-    for (QueuedCloud& q : queues[s].slots) {
-      q.msg.data().reserve(config.sensors[s].max_points * 48);
-      q.msg.fields().reserve(16);
-      q.msg.header().frame_id().reserve(input::PointBuffer::kMaxFrameId + 1);
-    }
+    for (QueuedCloud& q : queues[s].slots) ReserveCloud(config.sensors[s], &q.msg);
   }
   period_ns = static_cast<std::int64_t>(config.diagnostics_period_s * 1e9);
   PlanDiagnostics();
@@ -176,29 +164,7 @@ Status ReplayDriver::Impl::Plan(const PipelineConfig& c) {
 }
 
 void ReplayDriver::Impl::PlanDiagnostics() {
-  const ModelIdentity& model = inference->identity();
-  std::size_t longest_name = 0, longest_reason = 0;
-  for (const SensorConfig& s : config.sensors) longest_name = std::max(longest_name, s.name.size());
-  for (std::size_t r = 0; r < input::kRejectReasonCount; ++r) {
-    longest_reason = std::max(
-        longest_reason, std::strlen(input::RejectReasonName(static_cast<input::RejectReason>(r))));
-  }
-  for (std::size_t r = 0; r < input::kTfRejectCount; ++r) {
-    longest_reason =
-        std::max(longest_reason, std::strlen(input::TfRejectName(static_cast<input::TfReject>(r))));
-  }
-  const char* variant = kernels::VariantName(kernels::ActiveVariant());
-  DiagnosticsWriter::Limits limits;
-  limits.values =
-      96 + input::kTfRejectCount + config.sensors.size() * (8 + input::kRejectReasonCount);
-  limits.key_bytes = 64 + longest_name + longest_reason;
-  limits.value_bytes = 64 + std::max({model.path.size(), model.provenance.size(), model.mode.size(),
-                                      model.output_meaning.size(), config.native_risk_topic.size(),
-                                      std::strlen(variant)});
-  limits.message_bytes = 1024 + config.pose_topic.size() + config.tf.topic.size() +
-                         config.tf.static_topic.size() +
-                         config.sensors.size() * (192 + 4 * longest_name);
-  diag.Plan(limits, "voxtrav: replay", "voxtrav");
+  diag.Plan(DiagnosticsLimits(config, inference->identity(), 96, 8), "voxtrav: replay", "voxtrav");
 }
 
 // Moves message time to time_ns (never back), before the message at time_ns is taken: what falls
@@ -285,25 +251,20 @@ Status ReplayDriver::Impl::Process(ReplaySink* sink) noexcept {
     return Status::Ok();
   }
   const std::uint64_t jumps = poses.counters().clock_jumps.load(std::memory_order_relaxed);
-  if (jumps != clock_jumps_seen) {
-    clock_jumps_seen = jumps;
-    output.ResetFusion();
-  }
-  output.Postprocess(&frame);
-  counters.fusion_overflow += output.fusion_stats().overflow;
-  const postprocess::IslandStats& isl = output.island_stats();
-  counters.islands_removed += static_cast<std::uint64_t>(isl.removed);
-  if (output.islands_enabled() && isl.no_seed) ++counters.islands_no_seed;
-  if (!output.WriteCloud(frame, &risk_msg).ok()) {
+  const FrameWrite fw =
+      FinishFrame(jumps != clock_jumps_seen, !config.native_risk_topic.empty(),
+                  static_cast<std::uint32_t>(counters.risk_maps), &output, &frame, &risk_msg,
+                  &risk_map);
+  clock_jumps_seen = jumps;
+  counters.fusion_overflow += fw.fusion_overflow;
+  counters.islands_removed += fw.islands_removed;
+  if (fw.islands_no_seed) ++counters.islands_no_seed;
+  if (!fw.cloud) {
     ++counters.inference_errors;
     return Status::Ok();
   }
-  const bool want_native = !config.native_risk_topic.empty();
-  const bool native =
-      want_native &&
-      output.WriteRiskMap(frame, static_cast<std::uint32_t>(counters.risk_maps), &risk_map).ok();
-  if (want_native && !native) ++counters.native_skipped;
-  VOXTRAV_RETURN_IF_ERROR(sink->OnRisk(now_ns, risk_msg, native ? &risk_map : nullptr));
+  if (fw.native_skipped) ++counters.native_skipped;
+  VOXTRAV_RETURN_IF_ERROR(sink->OnRisk(now_ns, risk_msg, fw.native ? &risk_map : nullptr));
   ++counters.risk_maps;
   return Status::Ok();
 }
@@ -324,38 +285,14 @@ Status ReplayDriver::Impl::EmitDiagnostics(std::int64_t stamp_ns, ReplaySink* si
   kvu("risk_maps", maps);
   kvu("messages", counters.messages);
   std::uint64_t rejected = 0;
+  std::array<double, kMaxSensors> sensor_silent{};
   for (std::size_t s = 0; s < config.sensors.size(); ++s) {
     const std::string& n = config.sensors[s].name;
     kvu(diag.KeyF("clouds_{}", n), ac.clouds[s].load(std::memory_order_relaxed));
     kvu(diag.KeyF("undecodable_{}", n), counters.undecodable_clouds[s]);
-    const input::CloudDecoderCounters& dc = assembler.decoder(s).counters();
-    for (std::size_t r = 0; r < input::kRejectReasonCount; ++r) {
-      const std::uint64_t c = dc.Rejected(static_cast<input::RejectReason>(r));
-      if (c == 0) continue;
-      rejected += c;
-      kvu(diag.KeyF("rejected_{}_{}", n,
-                    input::RejectReasonName(static_cast<input::RejectReason>(r))),
-          c);
-    }
-    const std::uint64_t fm = ac.frame_mismatch[s].load(std::memory_order_relaxed);
-    if (fm != 0) {
-      rejected += fm;
-      kvu(diag.KeyF("rejected_{}_frame_mismatch", n), fm);
-    }
-    const std::uint64_t nt = ac.no_transform[s].load(std::memory_order_relaxed);
-    if (nt != 0) {
-      rejected += nt;
-      kvu(diag.KeyF("rejected_{}_no_transform", n), nt);
-    }
-    const ExtrinsicSource src = assembler.extrinsic(s).source;
-    kv(diag.KeyF("extrinsic_{}", n), src != ExtrinsicSource::kTfStatic
-                                         ? std::string_view(ExtrinsicSourceName(src))
-                                     : ac.extrinsic_known[s].load(std::memory_order_relaxed)
-                                         ? std::string_view("tf_static")
-                                         : std::string_view("tf_static (waiting)"));
-    kvu(diag.KeyF("registered_clouds_{}", n),
-        ac.registered_clouds[s].load(std::memory_order_relaxed));
-    diag.AddF(diag.KeyF("silent_s_{}", n), "{:.2f}", silent_for(last_cloud_ns[s]));
+    rejected += AddSensorKeys(&diag, config, assembler, s);
+    sensor_silent[s] = silent_for(last_cloud_ns[s]);
+    diag.AddF(diag.KeyF("silent_s_{}", n), "{:.2f}", sensor_silent[s]);
   }
   kvu("undecodable_poses", counters.undecodable_poses);
   kvu("poses_received", counters.poses_received);
@@ -375,22 +312,16 @@ Status ReplayDriver::Impl::EmitDiagnostics(std::int64_t stamp_ns, ReplaySink* si
       poses.counters().query_in_gap.load(std::memory_order_relaxed));
   const std::uint64_t jumps = poses.counters().clock_jumps.load(std::memory_order_relaxed);
   kvu("pose_clock_jumps", jumps);
-  std::uint64_t tf_rejected = 0;
+  InputChanges inputs;
+  inputs.tf_undecodable = counters.undecodable_tf;
+  inputs.pose_undecodable = counters.undecodable_poses;
   if (config.tf.enabled) {
     const input::TransformBufferCounters& tc = tf.counters();
-    tf_rejected = tc.TotalRejected();
-    kvu("tf_frames", tc.frames.load(std::memory_order_relaxed));
-    kvu("tf_static_links", tc.static_links.load(std::memory_order_relaxed));
-    kvu("tf_dynamic_links", tc.dynamic_links.load(std::memory_order_relaxed));
-    kvu("tf_static_transforms", tc.accepted_static.load(std::memory_order_relaxed));
-    kvu("tf_transforms", tc.accepted_dynamic.load(std::memory_order_relaxed));
+    inputs.tf_rejected = tc.TotalRejected();
+    AddTfTreeKeys(&diag, tc);
     kvu("tf_undecodable", counters.undecodable_tf);
-    kvu("tf_rejected", tf_rejected);
-    for (std::size_t r = 0; r < input::kTfRejectCount; ++r) {
-      const std::uint64_t c = tc.Rejected(static_cast<input::TfReject>(r));
-      if (c == 0) continue;
-      kvu(diag.KeyF("tf_rejected_{}", input::TfRejectName(static_cast<input::TfReject>(r))), c);
-    }
+    kvu("tf_rejected", inputs.tf_rejected);
+    AddTfRejectionKeys(&diag, tc);
   }
   kvu("map_errors", counters.map_errors);
   kvu("inference_errors", counters.inference_errors);
@@ -419,27 +350,14 @@ Status ReplayDriver::Impl::EmitDiagnostics(std::int64_t stamp_ns, ReplaySink* si
 
   // Problems, worst first, as the daemon's (silence measured in message time).
   if (maps == last_maps) diag.AddProblem("no risk map in the last period");
-  if (pose_silent > kSilentAfterS) diag.AddProblemF("poses silent for {:.1f} s", pose_silent);
-  for (std::size_t s = 0; s < config.sensors.size(); ++s) {
-    const double silent = silent_for(last_cloud_ns[s]);
-    if (silent > kSilentAfterS) {
-      diag.AddProblemF("sensor '{}' silent for {:.1f} s", config.sensors[s].name, silent);
-    }
-  }
+  AddSilenceProblems(&diag, config, kSilentAfterS, pose_silent, sensor_silent.data());
   if (jumps != last_jumps) diag.AddProblem("pose clock jumped back: history cleared");
   if (rejected != last_rejected) diag.AddProblemF("{} clouds rejected", rejected - last_rejected);
   for (std::size_t s = 0; s < config.sensors.size(); ++s) {
-    const std::uint64_t u = counters.undecodable_clouds[s];
-    if (u != last_undecodable[s]) {
-      diag.AddProblemF("{} undecodable samples from sensor '{}' (undecodable_{})",
-                       u - last_undecodable[s], config.sensors[s].name, config.sensors[s].name);
-    }
-    last_undecodable[s] = u;
-    if (assembler.extrinsic(s).source == ExtrinsicSource::kTfStatic &&
-        !assembler.counters().extrinsic_known[s].load(std::memory_order_relaxed)) {
-      diag.AddProblemF("sensor '{}': no T_base_sensor on {} yet ({} -> {})", config.sensors[s].name,
-                       config.tf.static_topic, config.base_frame, config.sensors[s].frame_id);
-    }
+    AddUndecodableCloudProblem(&diag, config, s, counters.undecodable_clouds[s],
+                               last_undecodable[s]);
+    last_undecodable[s] = counters.undecodable_clouds[s];
+    AddExtrinsicProblem(&diag, config, assembler, s);
   }
   if (counters.forced_sweeps != last_forced) {
     diag.AddProblemF(
@@ -447,28 +365,14 @@ Status ReplayDriver::Impl::EmitDiagnostics(std::int64_t stamp_ns, ReplaySink* si
         "waited (forced_sweeps)",
         counters.forced_sweeps - last_forced, config.cloud_ring);
   }
-  if (tf_rejected != last_tf_rejected) {
-    diag.AddProblemF("{} TF transforms rejected (tf_rejected_<reason>)",
-                     tf_rejected - last_tf_rejected);
-  }
-  if (counters.undecodable_tf != last_tf_undecodable) {
-    diag.AddProblemF("{} undecodable samples on {} / {} (tf_undecodable)",
-                     counters.undecodable_tf - last_tf_undecodable, config.tf.topic,
-                     config.tf.static_topic);
-  }
-  if (counters.undecodable_poses != last_pose_undecodable) {
-    diag.AddProblemF("{} undecodable pose samples on {} (undecodable_poses)",
-                     counters.undecodable_poses - last_pose_undecodable, config.pose_topic);
-  }
+  AddInputProblems(&diag, config, inputs, last_inputs);
   const bool ok = diag.problems() == 0;
   if (ok) diag.SetMessageF("{:.1f} Hz (message time)", rate);
   last_maps = maps;
   last_jumps = jumps;
   last_rejected = rejected;
   last_forced = counters.forced_sweeps;
-  last_tf_rejected = tf_rejected;
-  last_tf_undecodable = counters.undecodable_tf;
-  last_pose_undecodable = counters.undecodable_poses;
+  last_inputs = inputs;
   last_diag_ns = stamp_ns;
   ++counters.diagnostics;
   return sink->OnDiagnostics(

@@ -56,7 +56,7 @@ std::size_t Deskewer::Run(const input::PointBuffer& cloud, const input::PoseBuff
       e.t_ns = p.t_ns;
       e.used = true;
       e.no_transform = false;
-      e.valid = poses.Query(p.t_ns, &T_odom_base).ok();
+      e.valid = poses.TryQuery(p.t_ns, &T_odom_base) == input::PoseQuery::kOk;
       if (e.valid) {
         const Eigen::Isometry3d T_odom_sensor = T_odom_base * T_base_sensor;
         e.R = T_odom_sensor.linear().cast<float>();
@@ -66,7 +66,7 @@ std::size_t Deskewer::Run(const input::PointBuffer& cloud, const input::PoseBuff
         Eigen::Isometry3d T_base_F = ct.T_fixed;
         if (ct.mode == CloudFrameMode::kRobotMoving) {
           input::RigidTransform T;
-          e.valid = ct.tf->Lookup(ct.base, ct.frame, p.t_ns, &T).ok();
+          e.valid = ct.tf->TryLookup(ct.base, ct.frame, p.t_ns, &T) == input::TfLookup::kOk;
           e.no_transform = !e.valid;
           T_base_F = T.ToIsometry();
         } else if (ct.mode == CloudFrameMode::kWorld) {
@@ -145,6 +145,10 @@ Status SweepAssembler::Plan(const PipelineConfig& config) {
   robot_warning_.clear();
   slots_.clear();
   slots_.resize(sensors_.size());
+  unresolvable_ = 0;
+  for (std::size_t s = 0; s < kMaxSensors; ++s) {
+    counters_.unresolvable[s].store(false, std::memory_order_relaxed);
+  }
   max_rays_ = 0;
   odom_frame_ = config.odom_frame;
   base_frame_ = config.base_frame;
@@ -312,10 +316,24 @@ bool SweepAssembler::TryAssemble(std::int64_t now_ns, const input::PoseBuffer& p
   const bool poses_cover = !poses.empty() && poses.newest_ns() >= newest_point;
   std::array<CloudTransforms, kMaxSensors> transforms;
   std::uint32_t resolved = 0;
+  bool tf_covers = true;  // every moving robot-frame cloud's links reach its newest point
   for (std::size_t s = 0; s < ns; ++s) {
-    if ((members & (1u << s)) != 0 && ResolveCloud(s, tf, &transforms[s])) resolved |= 1u << s;
+    if ((members & (1u << s)) == 0 || !ResolveCloud(s, tf, &transforms[s])) continue;
+    resolved |= 1u << s;
+    const CloudTransforms& ct = transforms[s];
+    input::RigidTransform T;
+    if (ct.mode == CloudFrameMode::kRobotMoving &&
+        ct.tf->TryLookup(ct.base, ct.frame, slots_[s].buffer.max_time_ns(), &T) !=
+            input::TfLookup::kOk) {
+      tf_covers = false;
+    }
   }
-  if ((!poses_cover || resolved != members) && now_ns - last_receive < pose_wait_ns_) return false;
+  // Sensors known unresolvable (their last cloud was dropped as no_transform) are not waited for.
+  const std::uint32_t awaited = members & ~unresolvable_;
+  if ((!poses_cover || !tf_covers || (resolved & awaited) != awaited) &&
+      now_ns - last_receive < pose_wait_ns_) {
+    return false;
+  }
 
   DeskewStats stats;
   out->count = 0;
@@ -324,7 +342,16 @@ bool SweepAssembler::TryAssemble(std::int64_t now_ns, const input::PoseBuffer& p
     slots_[s].pending = false;
     if ((resolved & (1u << s)) == 0) {
       counters_.no_transform[s].fetch_add(1, std::memory_order_relaxed);
+      if ((unresolvable_ & (1u << s)) != 0) {
+        counters_.no_transform_unwaited[s].fetch_add(1, std::memory_order_relaxed);
+      }
+      unresolvable_ |= 1u << s;
+      counters_.unresolvable[s].store(true, std::memory_order_relaxed);
       continue;
+    }
+    if ((unresolvable_ & (1u << s)) != 0) {
+      unresolvable_ &= ~(1u << s);
+      counters_.unresolvable[s].store(false, std::memory_order_relaxed);
     }
     if (transforms[s].mode == CloudFrameMode::kWorld) {
       counters_.registered_clouds[s].fetch_add(1, std::memory_order_relaxed);

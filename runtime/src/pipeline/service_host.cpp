@@ -61,9 +61,9 @@ void ServiceHost::Loop() {
       while (running_.load(std::memory_order_acquire) && server->Take(&request, &reply_to)) {
         // The request's single member carries nothing (rosidl's placeholder for an empty request).
         if (server == reset_.get()) {
-          HandleReset(&response);
+          Answer(config_.services.reset, &ServiceHost::ResetMap, &response);
         } else {
-          HandleSave(&response);
+          Answer(config_.services.save_map, &ServiceHost::Save, &response);
         }
         if (!response.success()) failures_.fetch_add(1, std::memory_order_relaxed);
         if (!server->Reply(reply_to, response, kReplyMatchTimeout)) {
@@ -74,31 +74,35 @@ void ServiceHost::Loop() {
   }
 }
 
-void ServiceHost::HandleReset(std_srvs::srv::Trigger_Response* response) {
-  std::uint64_t bricks = 0;
-  const Status s = pipeline_->Reset(kAckTimeout, &bricks);
-  response->success(s.ok());
-  response->message(s.ok() ? fmt::format("map and fused risk cleared ({} map bricks freed)", bricks)
-                           : std::string(s.message()));
-  spdlog::info("voxtrav: {}: {}", config_.services.reset, response->message());
+void ServiceHost::Answer(const std::string& service, Status (ServiceHost::*work)(std::string*),
+                         std_srvs::srv::Trigger_Response* response) noexcept {
+  try {
+    std::string message;
+    Status s;
+    try {
+      s = (this->*work)(&message);
+    } catch (const std::exception& e) {  // std::filesystem, strings: out of memory and the like
+      s = Status::Error(StatusCode::kInternal, "{}: {}", service, e.what());
+    }
+    response->success(s.ok());
+    response->message(s.ok() ? message : std::string(s.message()));
+    if (s.ok()) {
+      if (work == &ServiceHost::Save) saves_.fetch_add(1, std::memory_order_relaxed);
+      spdlog::info("voxtrav: {}: {}", service, message);
+    } else {
+      spdlog::warn("voxtrav: {}: {}", service, s.message());
+    }
+  } catch (...) {  // the reply itself could not be built: a failure without text (no allocation)
+    response->success(false);
+    response->message().clear();
+  }
 }
 
-void ServiceHost::HandleSave(std_srvs::srv::Trigger_Response* response) {
-  std::string message;
-  Status s;
-  try {
-    s = Save(&message);
-  } catch (const std::exception& e) {  // std::filesystem, strings: out of memory and the like
-    s = Status::Error(StatusCode::kInternal, "save_map: {}", e.what());
-  }
-  response->success(s.ok());
-  response->message(s.ok() ? message : std::string(s.message()));
-  if (s.ok()) {
-    saves_.fetch_add(1, std::memory_order_relaxed);
-    spdlog::info("voxtrav: {}: {}", config_.services.save_map, message);
-  } else {
-    spdlog::warn("voxtrav: {}: {}", config_.services.save_map, s.message());
-  }
+Status ServiceHost::ResetMap(std::string* message) {
+  std::uint64_t bricks = 0;
+  VOXTRAV_RETURN_IF_ERROR(pipeline_->Reset(kAckTimeout, &bricks));
+  *message = fmt::format("map and fused risk cleared ({} map bricks freed)", bricks);
+  return Status::Ok();
 }
 
 Status ServiceHost::Save(std::string* message) {

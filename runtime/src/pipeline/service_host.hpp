@@ -77,8 +77,13 @@ class ServiceHost {
  private:
   ServiceHost() = default;
   void Loop();
-  void HandleReset(std_srvs::srv::Trigger_Response* response);
-  void HandleSave(std_srvs::srv::Trigger_Response* response);
+  // Runs `work` (ResetMap or Save) and fills *response from its result: success and the message
+  // on success, else the reason; logged under `service`. Every exception (formatting, strings,
+  // std::filesystem) becomes a failed reply, never escapes. Allocates (this thread only).
+  void Answer(const std::string& service, Status (ServiceHost::*work)(std::string*),
+              std_srvs::srv::Trigger_Response* response) noexcept;
+  // Pipeline::Reset; the reply's message (the bricks freed) on success.
+  Status ResetMap(std::string* message);
   // Writes the snapshots' files; the reply's message on success.
   Status Save(std::string* message);
 

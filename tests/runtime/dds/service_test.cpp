@@ -215,6 +215,23 @@ TEST(ServiceCorrelation, ReplyCarriesTheRequestIdentityWithTheReplyReaderGuid) {
   EXPECT_EQ(ReplyIdentity(info).sequence_number(), SequenceNumber_t(3, 0xfffffffeu));
 }
 
+// Finding: the replier waited for a reply reader even when the request named none (its reply
+// identity then carries the request writer's GUID, which no reader has). The RTPS entity kind
+// tells the two apart.
+TEST(ServiceCorrelation, OnlyAReaderGuidNamesAReplyReader) {
+  Guid reader = MakeGuid(1, 0x12);
+  reader.entityId.value[3] = 0x04;  // RTPS user reader, no key
+  const Guid writer = MakeGuid(1, 0x11);  // 0x03: user writer, no key
+  SampleInfo info;
+  info.sample_identity = Identity(writer, 0, 7);
+  info.related_sample_identity = SampleIdentity::unknown();
+  info.related_sample_identity.writer_guid(reader);
+  EXPECT_TRUE(voxtrav::dds::NamesReplyReader(ReplyIdentity(info)));
+  info.related_sample_identity = SampleIdentity::unknown();  // an older requester: none named
+  EXPECT_FALSE(voxtrav::dds::NamesReplyReader(ReplyIdentity(info)));
+  EXPECT_FALSE(voxtrav::dds::NamesReplyReader(SampleIdentity::unknown()));
+}
+
 TEST(ServiceCorrelation, RequesterKeepsOnlyRepliesToItsPendingRequest) {
   const Guid writer = MakeGuid(1, 0x11), reader = MakeGuid(1, 0x12), other = MakeGuid(2, 0x12);
   const SampleIdentity request = Identity(writer, 0, 5);
@@ -280,6 +297,32 @@ std::vector<std::pair<Trigger_Request, SampleIdentity>> TakeRequests(Server& ser
     }
   }
   return out;
+}
+
+// A plain DataWriter of `type` on the request topic of `service` (no WriteParams: it names no
+// reply reader), once it matched the server's request reader (up to 10 s); nullptr on failure.
+eprosima::fastdds::dds::DataWriter* MatchedRequestWriter(Participant& p, const std::string& service,
+                                                         eprosima::fastdds::dds::TypeSupport type) {
+  std::string rq, rr;
+  eprosima::fastdds::dds::Topic* topic = nullptr;
+  if (!voxtrav::dds::RosServiceToDds(service, &rq, &rr).ok() ||
+      !p.GetDdsTopic(rq, type, &topic).ok()) {
+    return nullptr;
+  }
+  eprosima::fastdds::dds::DataWriter* w =
+      p.publisher()->create_datawriter(topic, p.WriterQos(voxtrav::dds::QosKind::kService));
+  if (w == nullptr) return nullptr;
+  const auto deadline = std::chrono::steady_clock::now() + 10s;
+  eprosima::fastdds::dds::PublicationMatchedStatus matched;
+  do {
+    std::this_thread::sleep_for(5ms);
+    w->get_publication_matched_status(matched);
+  } while (matched.current_count < 1 && std::chrono::steady_clock::now() < deadline);
+  if (matched.current_count < 1) {
+    p.publisher()->delete_datawriter(w);
+    return nullptr;
+  }
+  return w;
 }
 
 Trigger_Response Answer(const Trigger_Request& r) {
@@ -389,24 +432,11 @@ TEST(ServiceOverDds, MalformedRequestsAreCountedAndTheServerKeepsServing) {
 
   // A hostile participant: bytes that are no Trigger_Request under its type name.
   auto pg = MakeParticipant("garbage");
-  std::string rq, rr;
-  ASSERT_TRUE(voxtrav::dds::RosServiceToDds(name, &rq, &rr).ok());
-  eprosima::fastdds::dds::Topic* topic = nullptr;
-  ASSERT_TRUE(pg->GetDdsTopic(rq,
-                              eprosima::fastdds::dds::TypeSupport(new voxtrav::test::RawBytesType(
-                                  "std_srvs::srv::dds_::Trigger_Request_", 64)),
-                              &topic)
-                  .ok());
-  eprosima::fastdds::dds::DataWriter* raw = pg->publisher()->create_datawriter(
-      topic, pg->WriterQos(voxtrav::dds::QosKind::kService));
+  eprosima::fastdds::dds::DataWriter* raw = MatchedRequestWriter(
+      *pg, name,
+      eprosima::fastdds::dds::TypeSupport(
+          new voxtrav::test::RawBytesType("std_srvs::srv::dds_::Trigger_Request_", 64)));
   ASSERT_NE(raw, nullptr);
-  const auto deadline = std::chrono::steady_clock::now() + 10s;
-  eprosima::fastdds::dds::PublicationMatchedStatus matched;
-  do {
-    std::this_thread::sleep_for(5ms);
-    raw->get_publication_matched_status(matched);
-  } while (matched.current_count < 1 && std::chrono::steady_clock::now() < deadline);
-  ASSERT_GE(matched.current_count, 1);
   const std::vector<std::vector<std::uint8_t>> garbage = {
       {0x00, 0x01, 0x00, 0x00}, {0xff, 0x01, 0x00, 0x00, 0x00}, {0x00, 0x09, 0x00, 0x00, 0x00}};
   for (const auto& g : garbage) {
@@ -440,6 +470,30 @@ TEST(ServiceOverDds, MalformedRequestsAreCountedAndTheServerKeepsServing) {
   EXPECT_EQ(server->undecodable(), garbage.size());
   EXPECT_EQ(server->requests(), 1u);
   pg->publisher()->delete_datawriter(raw);
+}
+
+// A requester that names no reply reader (a plain DataWriter, no WriteParams): the reply goes out
+// at once instead of after the match timeout (there is no reader to wait for).
+TEST(ServiceOverDds, ARequestNamingNoReplyReaderIsAnsweredWithoutWaiting) {
+  auto ps = MakeParticipant("server");
+  auto pl = MakeParticipant("legacy");
+  const std::string name = ServiceName("legacy");
+  std::unique_ptr<Server> server;
+  ASSERT_TRUE(Server::Create(*ps, name, &server).ok());
+  eprosima::fastdds::dds::DataWriter* legacy = MatchedRequestWriter(
+      *pl, name,
+      eprosima::fastdds::dds::TypeSupport(new SafePubSubType<Trigger_RequestPubSubType>()));
+  ASSERT_NE(legacy, nullptr);
+  Trigger_Request request;
+  request.structure_needs_at_least_one_member(4);
+  ASSERT_TRUE(legacy->write(&request));
+  auto requests = TakeRequests(*server, 1, 10s);
+  ASSERT_EQ(requests.size(), 1u);
+  EXPECT_FALSE(voxtrav::dds::NamesReplyReader(requests[0].second));
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_TRUE(server->Reply(requests[0].second, Answer(requests[0].first), 3s));
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 1s) << "the reply waited for a reader";
+  pl->publisher()->delete_datawriter(legacy);
 }
 
 TEST(ServiceOverDds, NoReplierMeansNoServiceAndNoReply) {

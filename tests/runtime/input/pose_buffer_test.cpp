@@ -246,6 +246,38 @@ TEST(PoseBuffer, QueryAcrossAGapIsRefusedAndCounted) {
   EXPECT_TRUE(b.Query(600, &T).ok());
 }
 
+// TryQuery / TryQuerySample (the Run path's per-point queries): Query's poses bit for bit, the
+// same counters, the failure's kind instead of a formatted reason.
+TEST(PoseBuffer, TryQueryIsQueryWithoutTheReasonText) {
+  PoseBuffer b;
+  Plan(&b, 16);
+  Eigen::Isometry3d T;
+  EXPECT_EQ(b.TryQuery(5, &T), PoseQuery::kOutOfRange);  // empty
+  b.SetLimits(/*max_gap_ns=*/250, /*clock_jump_ns=*/0);
+  for (std::int64_t t : {0, 100, 200, 1000, 1100}) {
+    ASSERT_TRUE(b.Insert(t, Eigen::Vector3d(t * 1e-3, 0, 0), Yaw(t * 1e-3)).ok());
+  }
+  for (std::int64_t t : {0, 37, 100, 150, 1000, 1077, 1100}) {
+    Eigen::Isometry3d a, tried;
+    ASSERT_TRUE(b.Query(t, &a).ok());
+    ASSERT_EQ(b.TryQuery(t, &tried), PoseQuery::kOk);
+    EXPECT_EQ(tried.matrix(), a.matrix()) << t;
+  }
+  Eigen::Isometry3d untouched = Eigen::Isometry3d::Identity();
+  untouched.translation() = Eigen::Vector3d(7, 7, 7);
+  T = untouched;
+  EXPECT_EQ(b.TryQuery(600, &T), PoseQuery::kInGap);
+  EXPECT_EQ(b.TryQuery(-1, &T), PoseQuery::kOutOfRange);
+  EXPECT_EQ(b.TryQuery(1101, &T), PoseQuery::kOutOfRange);
+  EXPECT_EQ(T.matrix(), untouched.matrix());
+  EXPECT_EQ(b.counters().query_in_gap.load(), 1u);
+  EXPECT_EQ(b.counters().query_out_of_range.load(), 3u);
+  // The Status form counts once per query too, and keeps the gap's bounds in its reason.
+  const Status s = b.Query(600, &T);
+  EXPECT_TRUE(Contains(s, "[200, 1000]")) << s.message();
+  EXPECT_EQ(b.counters().query_in_gap.load(), 2u);
+}
+
 TEST(PoseBuffer, ClockJumpBackClearsTheHistoryButReorderingIsStillRejected) {
   PoseBuffer b;
   Plan(&b, 16);

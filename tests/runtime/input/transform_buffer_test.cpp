@@ -277,6 +277,128 @@ TEST(TransformBufferTest, ConfigIsValidated) {
   EXPECT_NE(std::string(s.message()).find("3 frames named"), std::string::npos) << s.message();
 }
 
+// Finding: tf.buffer_samples x max_dynamic_links was unbounded, so a large configuration made
+// Plan allocate without limit (std::bad_alloc out of Create). The product has a budget now.
+TEST(TransformBufferTest, HistoriesOverTheBudgetAreRefusedBeforeAnyAllocation) {
+  TransformBufferConfig c = Config();
+  c.max_frames = TransformBuffer::kMaxFrames;
+  c.max_dynamic_links = TransformBuffer::kMaxFrames;
+  c.history_samples = 65536;  // 4096 x 65536 x 64 bytes = 16 GiB
+  Status s = c.Validate();
+  EXPECT_EQ(s.code(), StatusCode::kBudgetExceeded) << s.message();
+  EXPECT_NE(std::string(s.message()).find("history samples"), std::string::npos) << s.message();
+  // 64 x 65536 = 2^22 samples (256 MiB): over the budget too, refused by Plan with the reason.
+  c.max_dynamic_links = 64;
+  TransformBuffer b;
+  s = b.Plan(c);
+  EXPECT_EQ(s.code(), StatusCode::kBudgetExceeded) << s.message();
+  // At the budget (32 x 65536 = 2^21 samples) it is valid.
+  c.max_dynamic_links = 32;
+  EXPECT_TRUE(c.Validate().ok());
+}
+
+// Finding: per-point lookups formatted a Status on every failure. TryLookup gives the same
+// transforms bit for bit and the failures as a TfLookup.
+TEST(TransformBufferTest, TryLookupIsLookupWithoutTheReasonText) {
+  TransformBufferConfig c = Config();
+  c.max_gap_ns = kSec / 2;
+  TransformBuffer b;
+  Plan(&b, c);
+  Insert(&b, "odom", "base_footprint", 10 * kSec, Eigen::Vector3d(0, 0, 0), Yaw(0.0),
+         LinkKind::kDynamic);
+  Insert(&b, "odom", "base_footprint", 10 * kSec + kSec / 4, Eigen::Vector3d(1, 2, 0),
+         Yaw(M_PI / 2), LinkKind::kDynamic);
+  Insert(&b, "odom", "base_footprint", 12 * kSec, Eigen::Vector3d(3, 2, 0), Yaw(M_PI / 3),
+         LinkKind::kDynamic);
+  Insert(&b, "base_footprint", "base", 0, Eigen::Vector3d(0, 0, 0.3), Pitch(0.2), LinkKind::kStatic);
+  Insert(&b, "base", "lidar", 0, Eigen::Vector3d(0.4, 0, 0.1), Yaw(0.1), LinkKind::kStatic);
+  const auto odom = b.Find("odom"), base = b.Find("base"), lidar = b.Find("lidar");
+  for (const std::int64_t t : {10 * kSec, 10 * kSec + kSec / 8, 10 * kSec + kSec / 4}) {
+    RigidTransform a, tried;
+    bool st_a = true, st_t = true;
+    ASSERT_TRUE(b.Lookup(lidar, odom, t, &a, &st_a).ok());
+    ASSERT_EQ(b.TryLookup(lidar, odom, t, &tried, &st_t), TfLookup::kOk);
+    EXPECT_EQ(tried.rotation.coeffs(), a.rotation.coeffs());
+    EXPECT_EQ(tried.translation, a.translation);
+    EXPECT_EQ(st_t, st_a);
+  }
+  RigidTransform T, untouched;
+  untouched.translation = Eigen::Vector3d(7, 7, 7);
+  T = untouched;
+  EXPECT_EQ(b.TryLookup(odom, base, 9 * kSec, &T), TfLookup::kNoSample);   // before the history
+  EXPECT_EQ(b.TryLookup(odom, base, 13 * kSec, &T), TfLookup::kNoSample);  // after it
+  EXPECT_EQ(b.TryLookup(odom, base, 11 * kSec, &T), TfLookup::kNoSample);  // in its gap
+  EXPECT_EQ(T.translation, untouched.translation);
+  EXPECT_EQ(b.TryLookup(odom, 999, 11 * kSec, &T), TfLookup::kNotFound);
+  Insert(&b, "elsewhere", "nowhere", 0, Eigen::Vector3d::Zero(), Yaw(0), LinkKind::kStatic);
+  EXPECT_EQ(b.TryLookup(odom, b.Find("nowhere"), 0, &T), TfLookup::kNotFound);
+  EXPECT_EQ(b.TryLookupStatic(odom, base, &T), TfLookup::kNotRigid);
+  const auto footprint = b.Find("base_footprint");
+  ASSERT_EQ(b.TryLookupStatic(footprint, lidar, &T), TfLookup::kOk);
+  RigidTransform S;
+  ASSERT_TRUE(b.LookupStatic(footprint, lidar, &S).ok());
+  EXPECT_EQ(T.translation, S.translation);
+  // The Status forms keep their reasons.
+  const Status gap = b.Lookup(odom, base, 11 * kSec, &T);
+  EXPECT_EQ(gap.code(), StatusCode::kOutOfRange);
+  EXPECT_NE(std::string(gap.message()).find("'odom' -> 'base_footprint'"), std::string::npos)
+      << gap.message();
+  EXPECT_NE(std::string(gap.message()).find("gap"), std::string::npos) << gap.message();
+  const Status rigid = b.LookupStatic(odom, base, &T);
+  EXPECT_EQ(rigid.code(), StatusCode::kUnsupported);
+  EXPECT_NE(std::string(rigid.message()).find("is a /tf link"), std::string::npos)
+      << rigid.message();
+}
+
+// Finding: a dynamic link that stops being published kept its slot forever, so new links were
+// refused. Links beyond the horizon are reclaimed when the pool is empty, and counted.
+TEST(TransformBufferTest, StaleDynamicLinksGiveTheirSlotsToNewLinks) {
+  TransformBufferConfig c = Config();  // 4 dynamic links
+  c.link_horizon_ns = 2 * kSec;
+  TransformBuffer b;
+  Plan(&b, c);
+  for (const char* child : {"wheel_a", "wheel_b", "wheel_c", "wheel_d"}) {
+    Insert(&b, "base", child, kSec, Eigen::Vector3d::UnitX(), Yaw(0), LinkKind::kDynamic);
+  }
+  TfReject why = TfReject::kCount;
+  // Every link is recent: a fifth is refused as before.
+  EXPECT_EQ(b.Insert("base", "arm", kSec, Eigen::Vector3d::Zero(), Yaw(0), LinkKind::kDynamic, &why)
+                .code(),
+            StatusCode::kBudgetExceeded);
+  EXPECT_EQ(why, TfReject::kLinksFull);
+  // wheel_a keeps being published; the others stop.
+  for (int i = 2; i <= 4; ++i) {
+    Insert(&b, "base", "wheel_a", i * kSec, Eigen::Vector3d::UnitX(), Yaw(0), LinkKind::kDynamic);
+  }
+  const std::uint64_t topo = b.topology_generation();
+  Insert(&b, "base", "arm", 4 * kSec, Eigen::Vector3d::UnitY(), Yaw(0), LinkKind::kDynamic);
+  EXPECT_EQ(b.counters().reclaimed_links.load(), 3u);
+  EXPECT_EQ(b.counters().dynamic_links.load(), 2u);
+  EXPECT_GT(b.topology_generation(), topo);
+  EXPECT_EQ(b.Parent(b.Find("wheel_b")), TransformBuffer::kNoFrame);
+  RigidTransform T;
+  EXPECT_EQ(b.TryLookup(b.Find("base"), b.Find("wheel_b"), kSec, &T), TfLookup::kNotFound);
+  EXPECT_EQ(Lookup(b, "base", "arm", 4 * kSec).translation(), Eigen::Vector3d::UnitY());
+  EXPECT_EQ(Lookup(b, "base", "wheel_a", 3 * kSec).translation(), Eigen::Vector3d::UnitX());
+  // A reclaimed link published again is a new link with a fresh history (not its old samples).
+  Insert(&b, "base", "wheel_b", 5 * kSec, Eigen::Vector3d::UnitZ(), Yaw(0), LinkKind::kDynamic);
+  EXPECT_EQ(b.TryLookup(b.Find("base"), b.Find("wheel_b"), kSec, &T), TfLookup::kNoSample);
+  EXPECT_EQ(Lookup(b, "base", "wheel_b", 5 * kSec).translation(), Eigen::Vector3d::UnitZ());
+  EXPECT_EQ(b.counters().dynamic_links.load(), 3u);
+  // Without a horizon nothing is reclaimed.
+  TransformBufferConfig never = Config();
+  TransformBuffer n;
+  Plan(&n, never);
+  for (const char* child : {"wheel_a", "wheel_b", "wheel_c", "wheel_d"}) {
+    Insert(&n, "base", child, kSec, Eigen::Vector3d::UnitX(), Yaw(0), LinkKind::kDynamic);
+  }
+  Insert(&n, "base", "wheel_a", 100 * kSec, Eigen::Vector3d::UnitX(), Yaw(0), LinkKind::kDynamic);
+  EXPECT_EQ(n.Insert("base", "arm", 100 * kSec, Eigen::Vector3d::Zero(), Yaw(0), LinkKind::kDynamic)
+                .code(),
+            StatusCode::kBudgetExceeded);
+  EXPECT_EQ(n.counters().reclaimed_links.load(), 0u);
+}
+
 TEST(TransformBufferTest, OnPathFindsTheLinksBetweenTwoFrames) {
   TransformBuffer b;
   Plan(&b);

@@ -27,6 +27,11 @@ voxtrav_add_test(runtime_pipeline_diagnostics_writer_test SOURCES diagnostics_wr
                  LIBS voxtrav::runtime)
 target_include_directories(runtime_pipeline_diagnostics_writer_test PRIVATE
                            ${PROJECT_SOURCE_DIR}/runtime/src/pipeline)
+# The stage threads' shared steps (runtime/src/pipeline/pipeline_steps.hpp): reset epochs of
+# scans and windows, bounded draining of the input rings.
+voxtrav_add_test(runtime_pipeline_steps_test SOURCES pipeline_steps_test.cpp LIBS voxtrav::runtime)
+target_include_directories(runtime_pipeline_steps_test PRIVATE
+                           ${PROJECT_SOURCE_DIR}/runtime/src/pipeline)
 # The robot URDF in scan assembly: extrinsics from URDF links and the self filter (trunk hits
 # removed and counted, ground kept, no allocation with the filter active).
 voxtrav_add_test(runtime_pipeline_self_filter_test SOURCES self_filter_test.cpp LIBS voxtrav::runtime)

@@ -136,6 +136,26 @@ TEST(PipelineConfigTest, ValidateNamesTheBadSetting) {
             std::string::npos);
   c.native_risk_topic.clear();
   EXPECT_TRUE(c.Validate().ok()) << c.Validate().message();
+  c = PipelineConfig::Defaults();
+  c.tf.link_horizon_s = 0.0;
+  EXPECT_NE(std::string(c.Validate().message()).find("tf.link_horizon_s"), std::string::npos);
+}
+
+// Finding: tf.buffer_samples x tf.max_dynamic_links was unbounded, so Create's Plan allocated
+// without limit and std::bad_alloc escaped it. Validate (the first step of Create) refuses it with
+// the budget named.
+TEST(PipelineConfigTest, TfHistoriesBeyondTheBudgetAreRefused) {
+  PipelineConfig c = PipelineConfig::Defaults();
+  c.tf.max_frames = 4096;
+  c.tf.max_dynamic_links = 4096;
+  c.tf.buffer_samples = 65536;  // 16 GiB of histories
+  const voxtrav::Status s = c.Validate();
+  EXPECT_EQ(s.code(), voxtrav::StatusCode::kBudgetExceeded) << s.message();
+  EXPECT_NE(std::string(s.message()).find("tf: max_dynamic_links 4096 x buffer_samples 65536"),
+            std::string::npos)
+      << s.message();
+  c.tf.max_dynamic_links = 32;  // 2^21 samples: the budget
+  EXPECT_TRUE(c.Validate().ok()) << c.Validate().message();
 }
 
 TEST(DeskewTest, EveryPointLandsOnItsWorldPositionWithItsOwnOrigin) {

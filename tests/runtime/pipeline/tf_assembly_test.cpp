@@ -235,6 +235,54 @@ TEST_F(TfAssemblyTest, CloudOnAMovingLinkIsPlacedAtEveryPointTime) {
   EXPECT_EQ(late.counters().points_no_pose.load(), 0u);
 }
 
+// Finding: a cloud on a moving /tf link was assembled as soon as its frame resolved, before the
+// link's samples reached the sweep's points, so the newer half of it was dropped. It waits (up to
+// pose_wait_ms, as for poses) for the link to cover its newest point.
+TEST_F(TfAssemblyTest, CloudOnAMovingLinkWaitsForTheLinkToCoverItsPoints) {
+  SweepAssembler as;
+  Scan scan;
+  Plan(cfg_, &as, &scan);
+  const auto spin = [&](int k) {
+    const std::int64_t t = kT0 + k * 50 * kMs;
+    const Eigen::Isometry3d T = BaseSpinner(t);
+    ASSERT_TRUE(tf_.Insert("base", "spinner", t, T.translation(), Eigen::Quaterniond(T.linear()),
+                           LinkKind::kDynamic)
+                    .ok());
+  };
+  for (int k = 0; k <= 3; ++k) spin(k);  // up to 150 ms; the points reach 199 ms
+  ASSERT_TRUE(as.Offer(0, MakeCloud("spinner", kT0 + 100 * kMs, Eigen::Isometry3d::Identity(),
+                                    pts_, OdomSpinner),
+                       0)
+                  .ok());
+  EXPECT_FALSE(as.TryAssemble(1, poses_, &scan, &tf_));
+  EXPECT_TRUE(as.pending(0)) << "the cloud waits for /tf";
+  for (int k = 4; k <= 6; ++k) spin(k);
+  ASSERT_TRUE(as.TryAssemble(2, poses_, &scan, &tf_));
+  ExpectRaysOnTheWorldPoints(scan, 1e-5);
+  EXPECT_EQ(as.counters().points_no_transform.load(), 0u);
+  // The wait is bounded: without more /tf the cloud goes at pose_wait_ms, its uncovered points
+  // dropped and counted.
+  SweepAssembler stalled;
+  Scan stalled_scan;
+  Plan(cfg_, &stalled, &stalled_scan);
+  TransformBuffer young;
+  ASSERT_TRUE(young.Plan(cfg_.TransformBufferPlan()).ok());
+  for (int k = 0; k <= 3; ++k) {
+    const std::int64_t t = kT0 + k * 50 * kMs;
+    ASSERT_TRUE(young.Insert("base", "spinner", t, BaseSpinner(t).translation(),
+                             Eigen::Quaterniond(BaseSpinner(t).linear()), LinkKind::kDynamic)
+                    .ok());
+  }
+  ASSERT_TRUE(stalled.Offer(0, MakeCloud("spinner", kT0 + 100 * kMs,
+                                         Eigen::Isometry3d::Identity(), pts_, OdomSpinner),
+                            0)
+                  .ok());
+  EXPECT_FALSE(stalled.TryAssemble(19 * kMs, poses_, &stalled_scan, &young));
+  ASSERT_TRUE(stalled.TryAssemble(20 * kMs, poses_, &stalled_scan, &young));
+  EXPECT_GT(stalled.counters().points_no_transform.load(), 400u);  // t > 150 ms: half the sweep
+  EXPECT_EQ(stalled.counters().no_transform[0].load(), 0u);
+}
+
 TEST_F(TfAssemblyTest, CloudInAFrameBeyondOdomIsTakenAtItsStamp) {
   SweepAssembler as;
   Scan scan;
@@ -275,6 +323,47 @@ TEST_F(TfAssemblyTest, UnknownFrameWaitsThenIsDroppedAndCounted) {
   Plan(off, &no_tf, &s2);
   EXPECT_FALSE(no_tf.Offer(0, MakeCloud("somewhere", kT0 + 100 * kMs, T_bs_, pts_), 0).ok());
   EXPECT_EQ(no_tf.counters().frame_mismatch[0].load(), 1u);
+}
+
+// Finding: a sensor whose frame never resolves held every sweep for pose_wait_ms. Once one of
+// its clouds was dropped as unresolvable, later ones are still resolved (and taken when they
+// do) but no sweep waits for them.
+TEST_F(TfAssemblyTest, AnUnresolvableSensorIsNotWaitedForOnceKnown) {
+  PipelineConfig two = cfg_;
+  two.sensors = PipelineConfig::Defaults().sensors;  // front and back
+  for (auto& sc : two.sensors) sc.max_points = 4096;
+  SweepAssembler as;
+  Scan scan;
+  Plan(two, &as, &scan);
+  TransformBuffer tf;
+  ASSERT_TRUE(tf.Plan(two.TransformBufferPlan()).ok());
+  const Eigen::Isometry3d T_front = two.sensors[0].T_base_sensor();
+  const auto sweep = [&](std::int64_t stamp, std::int64_t received, const char* back_frame) {
+    ASSERT_TRUE(as.Offer(0, MakeCloud("lidar_front", stamp, T_front, pts_), received).ok());
+    ASSERT_TRUE(as.Offer(1, MakeCloud(back_frame, stamp, T_front, pts_), received).ok());
+  };
+  // The first sweep waits pose_wait_ms for the back sensor's frame, then goes without it.
+  sweep(kT0 + 100 * kMs, 0, "somewhere");
+  EXPECT_FALSE(as.TryAssemble(1, poses_, &scan, &tf));
+  ASSERT_TRUE(as.TryAssemble(20 * kMs, poses_, &scan, &tf));
+  EXPECT_EQ(as.counters().no_transform[1].load(), 1u);
+  EXPECT_TRUE(as.counters().unresolvable[1].load());
+  // Known unresolvable: the next sweep goes at once, the back cloud dropped and counted.
+  sweep(kT0 + 100 * kMs, 30 * kMs, "somewhere");
+  ASSERT_TRUE(as.TryAssemble(30 * kMs + 1, poses_, &scan, &tf));
+  EXPECT_FALSE(as.pending(1));
+  EXPECT_EQ(as.counters().no_transform[1].load(), 2u);
+  EXPECT_EQ(as.counters().no_transform_unwaited[1].load(), 1u);
+  EXPECT_EQ(scan.count, pts_.size());
+  // Still resolved at every sweep: once its frame is in the tree, its clouds are taken again.
+  ASSERT_TRUE(tf.Insert("base", "somewhere", 0, T_front.translation(),
+                        Eigen::Quaterniond(T_front.linear()), LinkKind::kStatic)
+                  .ok());
+  sweep(kT0 + 100 * kMs, 60 * kMs, "somewhere");
+  ASSERT_TRUE(as.TryAssemble(60 * kMs + 1, poses_, &scan, &tf));
+  EXPECT_EQ(as.counters().no_transform[1].load(), 2u);
+  EXPECT_FALSE(as.counters().unresolvable[1].load());
+  EXPECT_EQ(scan.count, 2 * pts_.size());
 }
 
 TEST_F(TfAssemblyTest, AssemblingWithTfDoesNotAllocate) {

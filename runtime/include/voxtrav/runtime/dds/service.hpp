@@ -19,7 +19,9 @@
 //     and its pending request's sequence number (IsReplyTo below); others are not for it.
 //   - the replier waits a moment for the requester's reply reader to match before writing (as
 //     rmw_fastrtps does: discovery is not symmetric, and a reliable write before the match is lost
-//     for that reader).
+//     for that reader), but only when the request named its reply reader: a reply identity that
+//     carries the request writer's GUID (a requester that named none) names no reader to wait for
+//     (RTPS entity kind, NamesReplyReader below), so the reply goes out at once.
 //
 // Malformed requests and replies: both types are registered as SafePubSubType (safe_type.hpp), so
 // a sample that does not decode is dropped inside take_next_sample and counted (undecodable()),
@@ -70,6 +72,11 @@ using Guid = eprosima::fastrtps::rtps::GUID_t;
 // carries: the request's sample identity, its writer GUID replaced by the requester's reply-reader
 // GUID (request_info.related_sample_identity.writer_guid()) when that is known. Pure; no allocation.
 SampleIdentity ReplyIdentity(const eprosima::fastdds::dds::SampleInfo& request_info) noexcept;
+
+// Replier side: whether `reply_to` (ReplyIdentity's result) names the requester's reply reader,
+// i.e. its GUID's RTPS entity kind is a reader's (RTPS 9.3.1.2: kind bit 0x04), rather than the
+// request writer's GUID of a requester that named none. Pure; no allocation.
+bool NamesReplyReader(const SampleIdentity& reply_to) noexcept;
 
 // Requester side: whether a reply whose SampleInfo is `reply_info` answers the request this
 // requester wrote with identity `request` (as returned in WriteParams::sample_identity()), where
@@ -192,11 +199,12 @@ class ServiceServer {
   }
 
   // Writes `response` as the reply to the request identified by `reply_to`, after waiting up to
-  // `match_timeout` for the requester's reply reader to be matched (the write goes ahead either
-  // way). false if Fast DDS refused the write (counted in reply_failures()).
+  // `match_timeout` for the requester's reply reader to be matched when the request named one
+  // (NamesReplyReader; the write goes ahead either way). false if Fast DDS refused the write
+  // (counted in reply_failures()).
   bool Reply(const SampleIdentity& reply_to, const Response& response,
              std::chrono::milliseconds match_timeout) {
-    (void)matched_.WaitFor(reply_to.writer_guid(), match_timeout);
+    if (NamesReplyReader(reply_to)) (void)matched_.WaitFor(reply_to.writer_guid(), match_timeout);
     eprosima::fastrtps::rtps::WriteParams params;
     params.related_sample_identity(reply_to);
     const bool ok = writer_->write(const_cast<Response*>(&response), params);

@@ -152,6 +152,9 @@ class Subscriber {
     }
   }
 
+  // Pending samples the ring holds at most (SubscriberOptions::ring_capacity).
+  std::size_t capacity() const noexcept { return ring_.capacity(); }
+
   // Consumer: the oldest pending sample (or nullptr), valid until the next consumer call.
   Slot* Acquire() noexcept { return ring_.Acquire(); }
   // Consumer: the newest pending sample; older pending ones are skipped (counted).

@@ -36,6 +36,14 @@
 
 namespace voxtrav::input {
 
+// Result of a query without a reason text (TryQuerySample): for the Run path's per-point queries,
+// which only count their failures.
+enum class PoseQuery : std::uint8_t {
+  kOk = 0,
+  kOutOfRange,  // empty, or the time lies outside [oldest_ns(), newest_ns()]
+  kInGap,       // the time falls between two samples more than max_gap_ns apart
+};
+
 struct PoseSample {
   std::int64_t t_ns = 0;
   Eigen::Vector3d position = Eigen::Vector3d::Zero();                 // world, metres
@@ -68,7 +76,7 @@ class PoseBuffer {
   PoseBuffer& operator=(const PoseBuffer&) = delete;
 
   // Plan: allocates room for `capacity` samples (1 .. kMaxCapacity) and empties the buffer.
-  // Allocates.
+  // kUnavailable (never an exception) when the memory is not there. Allocates.
   Status Plan(std::size_t capacity);
 
   // Appends T_world_base at t_ns. `orientation` need not be normalised (it is normalised here).
@@ -87,6 +95,11 @@ class PoseBuffer {
   // (Query is this plus the rotation matrix), out->t_ns = t_ns. Same errors, counters and
   // guarantees as Query; *out is untouched on error. Never allocates.
   Status QuerySample(std::int64_t t_ns, PoseSample* out) const noexcept;
+  // QuerySample without the reason text: the same sample, counters and guarantees; the failure's
+  // kind instead of a formatted Status (nothing is formatted). Never allocates.
+  PoseQuery TryQuerySample(std::int64_t t_ns, PoseSample* out) const noexcept;
+  // Query without the reason text, as TryQuerySample. Never allocates.
+  PoseQuery TryQuery(std::int64_t t_ns, Eigen::Isometry3d* T_world_base) const noexcept;
 
   // Empties the buffer, keeping the storage. Never allocates.
   void Clear() noexcept;
@@ -115,6 +128,9 @@ class PoseBuffer {
   }
 
  private:
+  // The largest i with At(i).t_ns <= t_ns. Precondition: oldest_ns() <= t_ns. O(log size).
+  std::size_t Bracket(std::int64_t t_ns) const noexcept;
+
   std::vector<PoseSample> samples_;  // ring storage, sized by Plan
   std::size_t head_ = 0;             // index of the oldest sample
   std::size_t size_ = 0;

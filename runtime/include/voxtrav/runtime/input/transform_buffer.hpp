@@ -18,6 +18,13 @@
 //     history, a PoseBuffer of config.history_samples samples per link from a pool of
 //     config.max_dynamic_links; the oldest sample is evicted when full, gaps and clock jumps as
 //     PoseBuffer::SetLimits). A link's kind is fixed by its first transform too.
+//   - Horizon: the buffer's newest /tf time is the latest sample time any dynamic link accepted.
+//     A dynamic link whose newest sample is older than that by more than config.link_horizon_ns
+//     (a publisher that stopped) can no longer serve a lookup at a current time: when a new
+//     dynamic link finds the pool empty, such links are reclaimed first (the child frame loses its
+//     parent, its history slot goes back to the pool; counted in reclaimed_links) and the new link
+//     takes a slot. Frames are never reclaimed. A reclaimed link that is published again is
+//     created anew by its next transform.
 //   - Bounded capacity, drop and count: a transform needing a new frame when the table is full,
 //     or a new dynamic link when the pool is empty, is dropped and counted; so is every other bad
 //     transform (names empty or too long, non-finite values, a translation beyond 1e9 m, a zero
@@ -32,14 +39,18 @@
 //     are identities or pure translations / pure rotations compose without rounding.
 //   - LookupStatic() uses static links only (a rigid mount, e.g. T_base_sensor from /tf_static)
 //     and refuses a chain with a dynamic link.
-//   - Generations: topology_generation() changes when a link is created, static_generation()
+//   - TryLookup() / TryLookupStatic() are the same lookups without a reason text (a TfLookup
+//     instead of a formatted Status), for per-point lookups on the Run path.
+//   - Generations: topology_generation() changes when a link is created or reclaimed,
+//     static_generation()
 //     when a static link is created or changes value, so callers re-resolve cached results only
 //     then.
 //
-// Load -> Plan -> Run: Plan() validates the configuration and allocates everything (frame table,
-// hash index, the dynamic links' histories); Insert, Find, Lookup, LookupStatic, OnPath and
-// Connected never allocate, lock or throw, and run in O(max_frames) (a lookup adds O(log
-// history_samples) per dynamic link on the chain).
+// Load -> Plan -> Run: Plan() validates the configuration (the histories' total size against
+// kMaxHistorySamples) and allocates everything (frame table, hash index, the dynamic links'
+// histories); Insert, Find, Lookup, TryLookup, LookupStatic, OnPath and Connected never allocate,
+// lock or throw, and run in O(max_frames) (a lookup adds O(log history_samples) per dynamic link
+// on the chain; an Insert that reclaims stale links O(max_frames) once).
 // Thread-safety: NOT thread-safe. One owner thread calls every method (in the daemon: the
 // assemble thread, which drains the /tf and /tf_static rings into it); counters() may be read
 // from any thread (relaxed atomics).
@@ -115,6 +126,14 @@ constexpr std::size_t kTfRejectCount = static_cast<std::size_t>(TfReject::kCount
 // Stable lowercase name, e.g. "frames_full". Never null.
 const char* TfRejectName(TfReject reason) noexcept;
 
+// Result of TryLookup / TryLookupStatic (Lookup's errors without their reason text).
+enum class TfLookup : std::uint8_t {
+  kOk = 0,
+  kNotFound,  // an id is not a frame, or the frames are not connected
+  kNotRigid,  // static lookup: a dynamic link is on the chain
+  kNoSample,  // a dynamic link on the chain has no sample bracketing the time (or it is in a gap)
+};
+
 // Counters since Plan; relaxed atomics, readable from any thread.
 struct TransformBufferCounters {
   std::array<std::atomic<std::uint64_t>, kTfRejectCount> rejected{};
@@ -122,7 +141,8 @@ struct TransformBufferCounters {
   std::atomic<std::uint64_t> accepted_dynamic{0};  // /tf samples stored
   std::atomic<std::uint64_t> frames{0};            // frames known (Plan's names included)
   std::atomic<std::uint64_t> static_links{0};
-  std::atomic<std::uint64_t> dynamic_links{0};
+  std::atomic<std::uint64_t> dynamic_links{0};   // dynamic links in use
+  std::atomic<std::uint64_t> reclaimed_links{0};  // stale dynamic links reclaimed (see Horizon)
 
   std::uint64_t Rejected(TfReject r) const noexcept {
     return rejected[static_cast<std::size_t>(r)].load(std::memory_order_relaxed);
@@ -136,13 +156,17 @@ struct TransformBufferConfig {
   std::size_t history_samples = 1024;  // samples per dynamic link, 2 .. PoseBuffer::kMaxCapacity
   std::int64_t max_gap_ns = 0;         // per dynamic link (PoseBuffer::SetLimits); <= 0: off
   std::int64_t clock_jump_ns = 0;      // per dynamic link (PoseBuffer::SetLimits); <= 0: off
+  // A dynamic link this much older than the newest /tf time is reclaimable (header comment); ns,
+  // <= 0: links are never reclaimed.
+  std::int64_t link_horizon_ns = 0;
   // Frames interned at Plan (ids stable from the start), e.g. odom, base, the sensor frames.
   std::vector<std::string> frames;
   // {alias, frame}: `alias` names `frame` (which is interned at Plan if not listed in frames).
   std::vector<std::pair<std::string, std::string>> aliases;
 
   // kInvalidArgument naming the bad setting (sizes, names, an alias of itself, an alias that is
-  // also a frame, a name given twice as alias). Does not allocate.
+  // also a frame, a name given twice as alias); kBudgetExceeded when max_dynamic_links x
+  // history_samples exceeds TransformBuffer::kMaxHistorySamples. Does not allocate.
   Status Validate() const noexcept;
 };
 
@@ -154,19 +178,23 @@ class TransformBuffer {
   static constexpr std::size_t kMaxFrames = 4096;
   // Largest translation component accepted (metres): a chain of kMaxFrames links stays finite.
   static constexpr double kMaxTranslationM = 1e9;
+  // Budget of all dynamic links' histories together (max_dynamic_links x history_samples):
+  // 2^21 samples of sizeof(PoseSample) = 64 bytes, 128 MiB.
+  static constexpr std::size_t kMaxHistorySamples = std::size_t{1} << 21;
 
   TransformBuffer() = default;
   TransformBuffer(const TransformBuffer&) = delete;
   TransformBuffer& operator=(const TransformBuffer&) = delete;
 
   // Plan: validates `config` and allocates everything; the buffer starts with config.frames and
-  // the aliases' frames interned and no links. Allocates.
+  // the aliases' frames interned and no links. kUnavailable (never an exception) when the memory
+  // is not there. Allocates.
   Status Plan(const TransformBufferConfig& config);
 
   // Stores T_parent_child (rotation need not be normalised; it is normalised here) as a `kind`
   // link at t_ns (ignored for kStatic). Drops and counts (see TfReject) with kInvalidArgument or
-  // kBudgetExceeded (frames or links full) otherwise; *reason (if not null) is set then.
-  // Never allocates.
+  // kBudgetExceeded (frames or links full, after reclaiming stale links) otherwise; *reason (if
+  // not null) is set then. Never allocates.
   Status Insert(std::string_view parent, std::string_view child, std::int64_t t_ns,
                 const Eigen::Vector3d& translation, const Eigen::Quaterniond& rotation,
                 LinkKind kind, TfReject* reason = nullptr) noexcept;
@@ -189,6 +217,12 @@ class TransformBuffer {
                 bool* all_static = nullptr) const noexcept;
   // The same through static links only: kUnsupported naming the first dynamic link on the chain.
   Status LookupStatic(FrameId target, FrameId source, RigidTransform* out) const noexcept;
+  // Lookup / LookupStatic without the reason text: the same transform (bit for bit) and the same
+  // failures as a TfLookup (kNotFound, kNoSample; kNotRigid for TryLookupStatic); nothing is
+  // formatted. *out untouched unless kOk. Never allocates.
+  TfLookup TryLookup(FrameId target, FrameId source, std::int64_t t_ns, RigidTransform* out,
+                     bool* all_static = nullptr) const noexcept;
+  TfLookup TryLookupStatic(FrameId target, FrameId source, RigidTransform* out) const noexcept;
 
   // Whether frame x lies on the tree path between a and b (a and b included); *x_is_top (if not
   // null) is set to whether x is their lowest common ancestor (x's own link is then not on the
@@ -226,12 +260,18 @@ class TransformBuffer {
   void IndexName(std::uint32_t name) noexcept;
   std::size_t Depth(FrameId f) const noexcept;
   FrameId Top(FrameId a, FrameId b) const noexcept;  // lowest common ancestor or kNoFrame
-  // T_ancestor_f at t along f's parent links; false (and *err set) when a dynamic link has no
-  // sample there, or (static_only) is dynamic.
-  bool ChainUp(FrameId f, FrameId ancestor, std::int64_t t_ns, bool static_only,
-               RigidTransform* out, bool* all_static, Status* err) const noexcept;
-  Status Compose(FrameId target, FrameId source, std::int64_t t_ns, bool static_only,
-                 RigidTransform* out, bool* all_static) const noexcept;
+  // T_ancestor_f at t along f's parent links; not kOk (and *failed = the child frame of the link)
+  // when a dynamic link has no sample there (kNoSample), or (static_only) is dynamic (kNotRigid).
+  TfLookup ChainUp(FrameId f, FrameId ancestor, std::int64_t t_ns, bool static_only,
+                   RigidTransform* out, bool* all_static, FrameId* failed) const noexcept;
+  // T_target_source (TryLookup's work); *failed as ChainUp's.
+  TfLookup Compose(FrameId target, FrameId source, std::int64_t t_ns, bool static_only,
+                   RigidTransform* out, bool* all_static, FrameId* failed) const noexcept;
+  // Lookup / LookupStatic: Compose, and the failure's reason formatted.
+  Status ComposeStatus(FrameId target, FrameId source, std::int64_t t_ns, bool static_only,
+                       RigidTransform* out, bool* all_static) const noexcept;
+  // Frees the history slots of the dynamic links older than the horizon; how many. O(frames).
+  std::size_t ReclaimStaleLinks() noexcept;
   Status Reject(TfReject r, Status s, TfReject* reason) noexcept;
 
   std::unique_ptr<NameEntry[]> names_;       // frames' names then aliases
@@ -244,7 +284,13 @@ class TransformBuffer {
   std::size_t frame_count_ = 0;
   std::unique_ptr<PoseBuffer[]> histories_;  // dynamic links' histories, planned at Plan
   std::size_t history_capacity_ = 0;
-  std::size_t history_count_ = 0;
+  std::size_t history_count_ = 0;  // slots in use
+  // Free history slots (a stack of history_capacity_ indices; the top free_count_ are free).
+  std::unique_ptr<std::int32_t[]> free_histories_;
+  std::size_t free_count_ = 0;
+  std::int64_t link_horizon_ns_ = 0;
+  bool have_newest_ = false;  // a dynamic sample was accepted: newest_dynamic_ns_ is valid
+  std::int64_t newest_dynamic_ns_ = 0;
   std::uint64_t topology_generation_ = 0;
   std::uint64_t static_generation_ = 0;
   TransformBufferCounters counters_;

@@ -59,6 +59,10 @@ struct TfConfig {
   std::size_t max_frames = 64;              // frames in the tree; more are dropped and counted
   std::size_t max_dynamic_links = 16;       // /tf links with a history; more are dropped, counted
   std::size_t buffer_samples = 1024;        // history per /tf link (oldest evicted)
+  // max_dynamic_links x buffer_samples is bounded by TransformBuffer::kMaxHistorySamples.
+  // A /tf link whose newest sample is this far behind the newest /tf sample (its publisher
+  // stopped) gives its history to a new link when they are all taken; seconds.
+  double link_horizon_s = 10.0;
 };
 
 // The robot description (urdfdom): sensor extrinsics and the self filter.

@@ -39,10 +39,17 @@
 //   stage thread compares at the top of its loop, a safe point between two items (these loops
 //   wake at least every 50 ms), and acknowledges by storing the generation it applied (release).
 //   - Reset(): the map thread clears the OccupancyMap (O(pool), a few ms for 40 MiB) and starts a
-//     new map epoch; windows carry the epoch they were cut in, and the infer thread, once it sees
-//     the map's acknowledgement, forgets the fused risk, drops windows of older epochs (counted in
-//     windows_before_reset) and acknowledges. The caller polls the acknowledgement (2 ms steps) up
-//     to its timeout.
+//     new map epoch; scans carry the reset generation requested when they were assembled and
+//     windows the map epoch they were cut in. The map thread drops scans assembled before its last
+//     reset (counted in scans_before_reset); the infer thread, once it sees the map's
+//     acknowledgement, forgets the fused risk, drops windows of older epochs (counted in
+//     windows_before_reset) and acknowledges. A scan or window of a newer generation than its
+//     consumer applied (the request came between the consumer's safe point and its take) makes
+//     the consumer apply the reset before using it (pipeline_steps.hpp AdmitEpoch), so nothing
+//     from before a reset meets anything after it. The caller polls the acknowledgement (2 ms
+//     steps) up to its timeout.
+//   - The services (service_host.hpp) start after the stage threads run, so a request never
+//     meets a half-started pipeline.
 //   - Snapshot(): the map thread captures the map into a MapSnapshot and the infer thread the last
 //     published risk frame into a RiskSnapshot (snapshot.hpp; both planned at Create when services
 //     are enabled, so capturing never allocates: one pass over the used bricks, a copy of one
@@ -124,6 +131,7 @@ struct PipelineCounters {
   // Control (see the header comment).
   std::atomic<std::uint64_t> resets{0};                // acknowledged by both threads
   std::atomic<std::uint64_t> windows_before_reset{0};  // cut before a reset, not published
+  std::atomic<std::uint64_t> scans_before_reset{0};    // assembled before a reset, not mapped
   std::atomic<std::uint64_t> settings_applied{0};      // RuntimeSettings taken by the infer thread
   std::atomic<bool> fusion_active{false};              // what the infer thread runs
   std::atomic<bool> islands_active{false};

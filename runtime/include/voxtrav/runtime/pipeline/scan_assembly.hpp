@@ -21,8 +21,12 @@
 //           point's own time as above. Counted per sensor (registered_clouds).
 //   none    F or T_base_sensor cannot be resolved yet (a frame not in the tree, /tf_static not
 //           received): the sweep waits up to pose_wait_ms as for a pose, then the cloud is
-//           dropped and counted (no_transform). Without TF (tf.enabled false) a cloud in another
-//           frame than S is rejected at Offer (frame_mismatch), as before TF support.
+//           dropped and counted (no_transform), and the sensor is known unresolvable
+//           (counters().unresolvable): its later clouds are still resolved at every sweep (a few
+//           hash and tree lookups), but a sweep no longer waits for them; one that does not
+//           resolve is dropped at once (also counted in no_transform_unwaited) until one
+//           resolves again. Without TF (tf.enabled false) a cloud in another frame than S is
+//           rejected at Offer (frame_mismatch), as before TF support.
 // with T_odom_base(t) interpolated by PoseBuffer::Query at the point's own time t (PointBuffer's
 // per-point t_ns). Points are dropped (and counted) when no pose brackets their time (before the
 // oldest or after the newest pose), when they lie closer than min_range_m to their sensor origin
@@ -47,12 +51,15 @@
 // Merge: a sweep is the set of at most one cloud per sensor whose header stamps lie within
 // merge_tolerance_ms of the earliest pending one. It is emitted once every sensor has contributed
 // (or has moved on to a later sweep), or incomplete once sensor_timeout_ms passed since its first
-// cloud arrived (a silent sensor); either way only once the pose history reaches its newest point
-// and every cloud's frame resolves, or pose_wait_ms passed since its last cloud arrived.
+// cloud arrived (a silent sensor); either way only once the pose history reaches its newest point,
+// every cloud's frame resolves (but a sensor known unresolvable's, see "none") and every robot
+// cloud on a moving chain has its /tf links' samples reach the cloud's newest point time, or
+// pose_wait_ms passed since its last cloud arrived.
 //
 // Load / Plan / Run: Plan() allocates every buffer (decoders, one PointBuffer per sensor, the pose
-// cache); Offer() and TryAssemble() never allocate, lock or throw, and run loops bounded by the
-// configured point budgets.
+// cache); Offer() and TryAssemble() never allocate, lock or throw, format nothing per point (pose
+// and transform lookups use PoseBuffer::TryQuery / TransformBuffer::TryLookup), and run loops
+// bounded by the configured point budgets.
 // Thread-safety: one owner thread calls Plan, Offer, TryAssemble (and owns the PoseBuffer and
 // TransformBuffer it passes); counters() may be read from any thread (relaxed atomics).
 #pragma once
@@ -97,6 +104,8 @@ struct Scan {
   std::int64_t first_receive_ns = 0;  // MonotonicNs: first cloud of the sweep taken from DDS
   std::int64_t assembled_ns = 0;      // MonotonicNs
   std::uint32_t sensor_mask = 0;      // bit i: sensor i contributed
+  // The daemon's reset generation requested when it was assembled (pipeline.hpp); 0 otherwise.
+  std::uint64_t reset_epoch = 0;
 
   Status Plan(std::size_t max_rays);  // allocates
 };
@@ -166,6 +175,10 @@ struct AssemblyCounters {
   std::atomic<std::uint64_t> points_no_transform{0};   // robot-frame clouds: no /tf at the time
   // Clouds whose frame or T_base_sensor could not be resolved in time (dropped whole).
   std::array<std::atomic<std::uint64_t>, kMaxSensors> no_transform{};
+  // Of those, dropped without waiting: the sensor was known unresolvable (header comment, none).
+  std::array<std::atomic<std::uint64_t>, kMaxSensors> no_transform_unwaited{};
+  // Whether the sensor's last cloud could not be resolved (sweeps do not wait for it).
+  std::array<std::atomic<bool>, kMaxSensors> unresolvable{};
   // Clouds taken in a world frame (odom, or beyond it: already registered, not deskewed).
   std::array<std::atomic<std::uint64_t>, kMaxSensors> registered_clouds{};
   // Whether the sensor's T_base_sensor is known (always for yaml and urdf; tf_static once it
@@ -275,6 +288,7 @@ class SweepAssembler {
   std::int64_t sensor_timeout_ns_ = 0;
   std::int64_t pose_wait_ns_ = 0;
   double min_range_m_ = 0.0;
+  std::uint32_t unresolvable_ = 0;  // bit s: sensor s's last cloud did not resolve
   AssemblyCounters counters_;
 
   // Resolves sensor s's T_base_sensor (tf_static) and its pending cloud's frame into *out; false

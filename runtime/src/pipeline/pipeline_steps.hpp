@@ -1,0 +1,153 @@
+// Steps shared by the two runners of the stages: the daemon's stage threads (pipeline.cpp) and the
+// replay on message time (replay_driver.cpp). One definition each, so the replay does exactly the
+// daemon's per-message work: planning the input and output buffers and the intake messages, the
+// window step after the network (post-processing and the published forms), the diagnostics'
+// sizes and the keys and problems both report, and (daemon) reset epochs and bounded draining.
+// Internal to runtime/src/pipeline (not installed).
+//
+// Load -> Plan -> Run: the Plan* and Reserve* functions allocate (set-up); everything else never
+// allocates, locks or throws and runs a bounded number of steps. Thread-safety: each call on the
+// thread that owns the objects it is given; AdmitEpoch is pure.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "diagnostics_writer.hpp"
+#include "nav_msgs/msg/Odometry.h"
+#include "sensor_msgs/msg/PointCloud2.h"
+#include "tf2_msgs/msg/TFMessage.h"
+#include "voxtrav/common/status.hpp"
+#include "voxtrav/runtime/input/pose_buffer.hpp"
+#include "voxtrav/runtime/input/transform_buffer.hpp"
+#include "voxtrav/runtime/pipeline/config.hpp"
+#include "voxtrav/runtime/pipeline/risk_output.hpp"
+#include "voxtrav/runtime/pipeline/scan_assembly.hpp"
+#include "voxtrav/runtime/pipeline/stages.hpp"
+#include "voxtrav/runtime/postprocess/risk_frame.hpp"
+#include "voxtrav_msgs/msg/RiskMap.h"
+
+namespace voxtrav::pipeline {
+
+// --- Plan -------------------------------------------------------------------------------------
+
+// The pose history (pose.buffer_samples, with pose.max_gap_ms / clock_jump_s) and, when
+// tf.enabled, the transform buffer (PipelineConfig::TransformBufferPlan). Errors as their Plan's
+// (the transform buffer's prefixed "tf"). Allocates.
+Status PlanInputs(const PipelineConfig& config, input::PoseBuffer* poses,
+                  input::TransformBuffer* tf);
+
+// Everything after the network: the frame it writes (InferenceStage::PlanFrame), the output stage
+// (fusion, islands) and both published messages, sized for InferenceStage::kMaxOutputVoxels.
+// Allocates.
+Status PlanOutputs(const PipelineConfig& config, const InferenceStage& inference,
+                   postprocess::RiskFrame* frame, RiskOutputStage* output,
+                   sensor_msgs::msg::PointCloud2* cloud, voxtrav_msgs::msg::RiskMap* native);
+
+// Intake message capacities (one DDS ring slot or replay queue slot each), so that taking a
+// message of the configured worst case does not allocate: a cloud of `sensor.max_points` x 48
+// bytes (every common driver layout), 16 fields and the longest frame id; an odometry message's
+// and a TFMessage's frame names (64 bytes, 64 transforms). Allocate.
+void ReserveCloud(const SensorConfig& sensor, sensor_msgs::msg::PointCloud2* msg);
+void ReserveOdometry(nav_msgs::msg::Odometry* msg);
+void ReserveTf(tf2_msgs::msg::TFMessage* msg);
+
+// --- Run: the window step ----------------------------------------------------------------------
+
+// What FinishFrame did with one frame.
+struct FrameWrite {
+  bool cloud = false;           // the risk cloud is written (false: count an inference error)
+  bool native = false;          // the native risk map is written too
+  bool native_skipped = false;  // wanted, but the frame has more voxels than a RiskMap holds
+  std::uint64_t fusion_overflow = 0;  // voxels fusion could not keep (its table was full)
+  std::uint64_t islands_removed = 0;  // voxels island removal cut
+  bool islands_no_seed = false;       // island removal on, and no seed near the base
+};
+
+// The work after InferenceStage::Run wrote *frame: fusion forgets its history first when
+// `clock_jumped` (the pose clock jumped back since the last frame), then post-processing in place
+// (RiskOutputStage::Postprocess), then the risk cloud into *cloud and, when `want_native` (and the
+// cloud was written), the native map numbered `index` into *native. Never allocates.
+FrameWrite FinishFrame(bool clock_jumped, bool want_native, std::uint32_t index,
+                       RiskOutputStage* output, postprocess::RiskFrame* frame,
+                       sensor_msgs::msg::PointCloud2* cloud,
+                       voxtrav_msgs::msg::RiskMap* native) noexcept;
+
+// --- Diagnostics -------------------------------------------------------------------------------
+
+// The diagnostics' capacities for `config` and `model`: `values` pairs plus one per TF rejection
+// reason plus `per_sensor` + one per cloud rejection reason for each sensor; keys for the sensors'
+// names and the longest reason; values for the model's identity, the native topic and the kernel
+// variant; the message for every problem of every sensor and the input topics.
+DiagnosticsWriter::Limits DiagnosticsLimits(const PipelineConfig& config,
+                                            const ModelIdentity& model, std::size_t values,
+                                            std::size_t per_sensor);
+
+// Sensor s's keys after its intake counts: rejected_<name>_<reason> (each reason seen),
+// rejected_<name>_frame_mismatch, _no_transform and _no_transform_unwaited (when non-zero; the
+// last is part of the one before, not counted twice), extrinsic_<name> (where its
+// T_base_sensor came from) and registered_clouds_<name>. Returns the clouds it rejected.
+std::uint64_t AddSensorKeys(DiagnosticsWriter* diag, const PipelineConfig& config,
+                            const SweepAssembler& assembler, std::size_t s) noexcept;
+// The TF tree: tf_frames, tf_static_links, tf_dynamic_links, tf_static_transforms, tf_transforms.
+void AddTfTreeKeys(DiagnosticsWriter* diag, const input::TransformBufferCounters& tc) noexcept;
+// tf_rejected_<reason> for each reason seen.
+void AddTfRejectionKeys(DiagnosticsWriter* diag,
+                        const input::TransformBufferCounters& tc) noexcept;
+
+// "poses silent ..." and "sensor '<name>' silent ..." for inputs silent longer than
+// silent_after_s (seconds, on the runner's clock; sensor_silent_s[s] per sensor).
+void AddSilenceProblems(DiagnosticsWriter* diag, const PipelineConfig& config,
+                        double silent_after_s, double pose_silent_s,
+                        const double* sensor_silent_s) noexcept;
+// "<n> undecodable samples from sensor ..." when sensor s's count moved from `before` to `now`.
+void AddUndecodableCloudProblem(DiagnosticsWriter* diag, const PipelineConfig& config,
+                                std::size_t s, std::uint64_t now, std::uint64_t before) noexcept;
+// "sensor '<name>': no T_base_sensor on <tf.static_topic> yet ..." while sensor s waits for one.
+void AddExtrinsicProblem(DiagnosticsWriter* diag, const PipelineConfig& config,
+                         const SweepAssembler& assembler, std::size_t s) noexcept;
+// Counts whose change since the previous period is a problem.
+struct InputChanges {
+  std::uint64_t tf_rejected = 0;       // TF transforms rejected (all reasons)
+  std::uint64_t tf_undecodable = 0;    // undecodable /tf and /tf_static samples
+  std::uint64_t pose_undecodable = 0;  // undecodable pose samples (odometry, or /tf)
+};
+// The TF and pose problems, in this order, each when its count changed from `before` to `now`.
+void AddInputProblems(DiagnosticsWriter* diag, const PipelineConfig& config,
+                      const InputChanges& now, const InputChanges& before) noexcept;
+
+// --- Run: the daemon's control and intake --------------------------------------------------------
+
+// Where a work item (a scan, a window) cut in reset generation `item_epoch` stands for a consumer
+// that has applied the resets up to `applied_epoch` (Pipeline::Reset, pipeline.hpp):
+//   kCurrent      the same generation: use it;
+//   kAfterReset   cut after a reset the consumer has not applied yet (the reset was posted between
+//                 the consumer's safe point and its take): apply the reset first, then use it, so
+//                 nothing from before the reset meets it (the map, the fused risk);
+//   kBeforeReset  cut before the consumer's last reset: drop it.
+enum class EpochAdmission : std::uint8_t { kCurrent = 0, kAfterReset, kBeforeReset };
+
+constexpr EpochAdmission AdmitEpoch(std::uint64_t item_epoch, std::uint64_t applied_epoch) noexcept {
+  return item_epoch < applied_epoch   ? EpochAdmission::kBeforeReset
+         : item_epoch > applied_epoch ? EpochAdmission::kAfterReset
+                                      : EpochAdmission::kCurrent;
+}
+
+// Takes at most `max` samples from `ring` (a dds::Subscriber or sync::SlotRing: Acquire() until
+// nullptr, then Release()) and hands each to `use`, so one pass of a loop stays bounded while a
+// producer keeps publishing (what arrives meanwhile waits for the next pass; the ring drops the
+// oldest if it fills). Returns the number taken.
+template <typename Ring, typename Use>
+std::size_t DrainBounded(Ring& ring, std::size_t max, Use&& use) noexcept {
+  std::size_t n = 0;
+  while (n < max) {
+    auto* sample = ring.Acquire();
+    if (sample == nullptr) break;
+    use(*sample);
+    ++n;
+  }
+  ring.Release();
+  return n;
+}
+
+}  // namespace voxtrav::pipeline
