@@ -52,3 +52,40 @@ voxtrav_debian_archive() {
   fi
   echo "${uri%/}"
 }
+
+# A private apt configuration for another Debian release (or architectures) than the system's:
+# its own sources list on voxtrav_debian_archive's mirror, state and cache under <apt-dir>; the
+# system's apt sources, lists and installed packages are not touched.
+#   voxtrav_private_apt <apt-dir> <suite> <arch>[,<arch>...] [src]
+# (the first architecture is native; "src" adds the suite's source packages, for apt-get source)
+# Runs apt-get update and sets the array VOXTRAV_APT_OPTS: `apt-get "${VOXTRAV_APT_OPTS[@]}" ...`,
+# `apt-cache "${VOXTRAV_APT_OPTS[@]}" ...` then use the private configuration. Its dpkg status
+# file (<apt-dir>/state/status) starts empty: apt-get install --download-only resolves every
+# dependency as if nothing were installed.
+voxtrav_private_apt() {
+  local dir="$1" suite="$2" archs="$3" src="${4:-}" archive
+  mkdir -p "$dir/etc/sources.list.d" "$dir/etc/preferences.d" "$dir/etc/apt.conf.d" \
+    "$dir/state/lists/partial" "$dir/cache/archives/partial"
+  touch "$dir/state/status"
+  archive=$(voxtrav_debian_archive)
+  echo "deb [arch=$archs signed-by=/usr/share/keyrings/debian-archive-keyring.gpg] $archive $suite main" \
+    >"$dir/etc/sources.list"
+  if [[ $src == src ]]; then
+    echo "deb-src [signed-by=/usr/share/keyrings/debian-archive-keyring.gpg] $archive $suite main" \
+      >>"$dir/etc/sources.list"
+  fi
+  VOXTRAV_APT_OPTS=(-o "Dir::Etc=$dir/etc" -o "Dir::State=$dir/state" -o "Dir::Cache=$dir/cache"
+                    -o "Dir::State::status=$dir/state/status"
+                    -o "APT::Architecture=${archs%%,*}" -o "APT::Architectures=$archs")
+  apt-get "${VOXTRAV_APT_OPTS[@]}" update -q >/dev/null
+}
+
+# Fetches .debs with the private configuration into <dir> (apt-get download: exactly the named
+# packages, no dependencies). As root apt drops privileges to _apt, which must write there.
+#   voxtrav_private_apt_download <dir> <package[:arch][=version]...>
+voxtrav_private_apt_download() {
+  local dir="$1"; shift
+  mkdir -p "$dir"
+  chmod 777 "$dir"
+  (cd "$dir" && apt-get "${VOXTRAV_APT_OPTS[@]}" download -q "$@" 2>&1 | grep -v "unsandboxed" || true)
+}
