@@ -22,6 +22,14 @@ endif()
 option(VOXTRAV_BUILD_TESTS "Build the ctest suite" ON)
 option(VOXTRAV_BUILD_BENCH "Build the benchmarks in bench/" ON)
 option(VOXTRAV_BUILD_TOOLS "Build the command-line tools" ON)
+# Off for a deployment-only build (the JetPack package, cmake/aarch64-jetpack.cmake: Debian 11 has
+# no MuJoCo): no sim_pipeline, so neither MuJoCo, assimp nor HDF5 is needed; the tests and the
+# benchmarks use the simulator and must be off too.
+option(VOXTRAV_BUILD_SIM "Build sim_pipeline (LiDAR simulator, labelling, training support)" ON)
+if(NOT VOXTRAV_BUILD_SIM AND (VOXTRAV_BUILD_TESTS OR VOXTRAV_BUILD_BENCH))
+  message(FATAL_ERROR "VOXTRAV_BUILD_SIM=OFF needs VOXTRAV_BUILD_TESTS=OFF and "
+                      "VOXTRAV_BUILD_BENCH=OFF (both use the simulator)")
+endif()
 option(VOXTRAV_ASSERTS "Keep assert() active in Release builds (tests run this way)" ON)
 option(VOXTRAV_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 set(VOXTRAV_SANITIZE "" CACHE STRING "Sanitizer build: '' | address (address+undefined) | thread")
@@ -37,8 +45,24 @@ find_package(spdlog REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(fastcdr REQUIRED)
 find_package(fastrtps REQUIRED)
-find_package(assimp REQUIRED)
+if(VOXTRAV_BUILD_SIM)
+  find_package(assimp REQUIRED)
+endif()
 find_package(CLI11 REQUIRED)
+# The robot URDF (runtime's robot model, sim_pipeline's collision bodies). urdfdom 1.0.4 (Debian 11,
+# the JetPack build) exports variables only, no urdfdom::urdfdom_model target: make one.
+find_package(urdfdom REQUIRED)
+if(NOT TARGET urdfdom::urdfdom_model)
+  find_library(VOXTRAV_URDFDOM_MODEL urdfdom_model HINTS ${urdfdom_LIBRARY_DIRS})
+  if(NOT VOXTRAV_URDFDOM_MODEL)
+    message(FATAL_ERROR "urdfdom found, but neither its target urdfdom::urdfdom_model nor "
+                        "liburdfdom_model")
+  endif()
+  add_library(urdfdom::urdfdom_model INTERFACE IMPORTED)
+  set_target_properties(urdfdom::urdfdom_model PROPERTIES
+    INTERFACE_INCLUDE_DIRECTORIES "${urdfdom_INCLUDE_DIRS}"
+    INTERFACE_LINK_LIBRARIES "${VOXTRAV_URDFDOM_MODEL};${console_bridge_LIBRARIES}")
+endif()
 find_package(octomap REQUIRED)
 
 # Where installed data (DDS profile, default config) lives; compiled into the tools so an installed
@@ -55,7 +79,9 @@ add_subdirectory(bag)
 add_subdirectory(replay)
 add_subdirectory(client)
 add_subdirectory(planner)
-add_subdirectory(sim_pipeline)
+if(VOXTRAV_BUILD_SIM)
+  add_subdirectory(sim_pipeline)
+endif()
 add_subdirectory(deploy)
 
 if(VOXTRAV_BUILD_TESTS)

@@ -9,7 +9,6 @@
 # link (checked by tests/runtime/tools).
 file(GLOB _runtime_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*/*.cpp)
 find_package(yaml-cpp REQUIRED)
-find_package(urdfdom REQUIRED)
 voxtrav_library(runtime ${_runtime_sources})
 target_link_libraries(voxtrav_runtime PUBLIC voxtrav::common voxtrav::ddsidl voxtrav::kernels
                                              voxtrav::weights_format Eigen3::Eigen

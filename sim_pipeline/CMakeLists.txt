@@ -22,7 +22,6 @@ foreach(_dir IN LISTS _mujoco_inc)
   endif()
 endforeach()
 set_target_properties(mujoco::mujoco PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_mujoco_inc}")
-find_package(urdfdom REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
 target_link_libraries(voxtrav_sim_pipeline PRIVATE mujoco::mujoco urdfdom::urdfdom_model
                                                    ${HDF5_C_LIBRARIES})
