@@ -29,6 +29,25 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "aarch64|arm64")
 else()
   set(VOXTRAV_GOLDEN_VARIANTS scalar avx2 avx512vnni)
 endif()
+# A golden test: the gtest executable `name` (SOURCES, LIBS; the shipped model's path in
+# VOXTRAV_SHIPPED_MODEL, tests/runtime/pipeline on the include path) registered once per variant
+# as <name minus _test>_<variant>, labels golden and LABELS; a variant the CPU cannot run skips.
+function(voxtrav_add_golden_test name)
+  cmake_parse_arguments(G "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${G_SOURCES})
+  target_link_libraries(${name} PRIVATE voxtrav_test_support GTest::gtest GTest::gtest_main ${G_LIBS})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime/pipeline)
+  target_compile_definitions(${name} PRIVATE
+    VOXTRAV_SHIPPED_MODEL="${PROJECT_SOURCE_DIR}/models/voxtrav.vxw")
+  voxtrav_project_flags(${name})
+  string(REGEX REPLACE "_test$" "" _base ${name})
+  foreach(_v ${VOXTRAV_GOLDEN_VARIANTS})
+    add_test(NAME ${_base}_${_v} COMMAND ${name})
+    set_tests_properties(${_base}_${_v} PROPERTIES ENVIRONMENT VOXTRAV_KERNELS=${_v}
+                         LABELS "golden;${G_LABELS}" TIMEOUT 300
+                         SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+  endforeach()
+endfunction()
 
 function(voxtrav_add_test name)
   cmake_parse_arguments(T "" "TIMEOUT;RESOURCE_LOCK" "SOURCES;LIBS;LABELS" ${ARGN})

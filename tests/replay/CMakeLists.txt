@@ -25,18 +25,8 @@ target_compile_definitions(replay_driver_test PRIVATE
 
 # The golden input as a recorded bag through BagReplay: one registration per kernel variant, as
 # runtime_pipeline_golden_* (tests/runtime/pipeline/CMakeLists.txt).
-add_executable(replay_golden_test replay_golden_test.cpp)
-target_link_libraries(replay_golden_test PRIVATE voxtrav::replay voxtrav::bag_dds voxtrav_test_support GTest::gtest
-                      GTest::gtest_main)
-target_include_directories(replay_golden_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime/pipeline)
-target_compile_definitions(replay_golden_test PRIVATE
-  VOXTRAV_SHIPPED_MODEL="${PROJECT_SOURCE_DIR}/models/voxtrav.vxw")
-voxtrav_project_flags(replay_golden_test)
-foreach(_v ${VOXTRAV_GOLDEN_VARIANTS})
-  add_test(NAME replay_golden_${_v} COMMAND replay_golden_test)
-  set_tests_properties(replay_golden_${_v} PROPERTIES ENVIRONMENT VOXTRAV_KERNELS=${_v}
-                       LABELS "golden;replay" TIMEOUT 300 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
-endforeach()
+voxtrav_add_golden_test(replay_golden_test SOURCES replay_golden_test.cpp
+                        LIBS voxtrav::replay voxtrav::bag_dds LABELS replay)
 
 add_executable(replay_test_tool replay_test_tool.cpp)
 target_link_libraries(replay_test_tool PRIVATE voxtrav::replay)

@@ -7,17 +7,7 @@ voxtrav_add_test(runtime_pipeline_test SOURCES pipeline_test.cpp
 # Golden digests of the whole in-process pipeline with the shipped model, once per kernel variant
 # of this architecture (a variant the CPU cannot run skips): every variant on x86-64 and aarch64
 # must give the digests recorded in the test.
-add_executable(runtime_pipeline_golden_test golden_test.cpp)
-target_link_libraries(runtime_pipeline_golden_test PRIVATE voxtrav_test_support GTest::gtest
-                      GTest::gtest_main voxtrav::runtime)
-target_compile_definitions(runtime_pipeline_golden_test PRIVATE
-  VOXTRAV_SHIPPED_MODEL="${PROJECT_SOURCE_DIR}/models/voxtrav.vxw")
-voxtrav_project_flags(runtime_pipeline_golden_test)
-foreach(_v ${VOXTRAV_GOLDEN_VARIANTS})
-  add_test(NAME runtime_pipeline_golden_${_v} COMMAND runtime_pipeline_golden_test)
-  set_tests_properties(runtime_pipeline_golden_${_v} PROPERTIES ENVIRONMENT VOXTRAV_KERNELS=${_v}
-                       LABELS golden TIMEOUT 300 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
-endforeach()
+voxtrav_add_golden_test(runtime_pipeline_golden_test SOURCES golden_test.cpp LIBS voxtrav::runtime)
 # Scan assembly with the TF tree: /tf_static extrinsics (bit for bit the YAML ones), clouds in
 # odom, a base alias, a mount, a moving link or map; unknown frames dropped and counted.
 voxtrav_add_test(runtime_pipeline_tf_assembly_test SOURCES tf_assembly_test.cpp LIBS voxtrav::runtime)
