@@ -1,8 +1,11 @@
 #include "voxtrav/interop/octomap_format.hpp"
 
+#include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
+#include <string>
 #include <system_error>
 
 namespace voxtrav::interop {
@@ -29,6 +32,45 @@ std::string_view TakeToken(std::string_view* s) {
 
 // Shown in reasons: at most 32 bytes of a header value.
 std::string_view Shown(std::string_view s) { return s.substr(0, 32); }
+
+// The whole of `text` as a double: std::errc() on success, result_out_of_range when it overflows,
+// invalid_argument otherwise (nothing or something else after the number).
+// std::from_chars for double where the library has it (GCC 11+); GCC 10's libstdc++ (the JetPack
+// build, cmake/aarch64-jetpack.cmake) has only the integer overloads, so there the text must be
+// a plain decimal ([-]digits[.digits][(e|E)[+|-]digits], what OctoMap writes; from_chars also
+// takes "inf" and "nan", which the range check refuses anyway) and strtod converts it (the
+// process keeps the "C" locale: nothing calls setlocale).
+std::errc ParseWholeDouble(std::string_view text, double* out) {
+#if defined(__cpp_lib_to_chars) && __cpp_lib_to_chars >= 201611L
+  const auto r = std::from_chars(text.data(), text.data() + text.size(), *out);
+  if (r.ec != std::errc()) return r.ec;
+  return r.ptr == text.data() + text.size() ? std::errc() : std::errc::invalid_argument;
+#else
+  std::size_t i = 0;
+  const auto digits = [&] {
+    const std::size_t from = i;
+    while (i < text.size() && text[i] >= '0' && text[i] <= '9') ++i;
+    return i - from;
+  };
+  if (i < text.size() && text[i] == '-') ++i;
+  std::size_t mantissa = digits();
+  if (i < text.size() && text[i] == '.') {
+    ++i;
+    mantissa += digits();
+  }
+  if (mantissa == 0) return std::errc::invalid_argument;
+  if (i < text.size() && (text[i] == 'e' || text[i] == 'E')) {
+    ++i;
+    if (i < text.size() && (text[i] == '+' || text[i] == '-')) ++i;
+    if (digits() == 0) return std::errc::invalid_argument;
+  }
+  if (i != text.size()) return std::errc::invalid_argument;
+  const std::string copy(text);  // strtod needs the terminating NUL
+  errno = 0;
+  *out = std::strtod(copy.c_str(), nullptr);
+  return errno == ERANGE ? std::errc::result_out_of_range : std::errc();
+#endif
+}
 
 // A node whose record is still to be read: its lowest key corner and depth.
 struct Pending {
@@ -236,12 +278,12 @@ Status ParseOctomapHeader(std::string_view bytes, const OctomapLimits& limits,
   if (!have_res) return Status::Error(StatusCode::kCorrupt, "header without a res line");
   {
     double res = 0.0;
-    const auto r = std::from_chars(res_text.data(), res_text.data() + res_text.size(), res);
-    if (r.ec == std::errc::result_out_of_range) {
+    const std::errc ec = ParseWholeDouble(res_text, &res);
+    if (ec == std::errc::result_out_of_range) {
       return Status::Error(StatusCode::kCorrupt, "res '{}' is outside [{}, {}] m", Shown(res_text),
                            limits.min_resolution_m, limits.max_resolution_m);
     }
-    if (r.ec != std::errc() || r.ptr != res_text.data() + res_text.size()) {
+    if (ec != std::errc()) {
       return Status::Error(StatusCode::kCorrupt, "res '{}' is not a number", Shown(res_text));
     }
     if (!std::isfinite(res) || !(res >= limits.min_resolution_m) ||
