@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <thread>
 
@@ -134,7 +135,10 @@ struct Pipeline::Impl {
   sync::SlotRing<RuntimeSettings> infer_settings{1};
   sync::SlotRing<RuntimeSettings> diag_settings{1};
 
+  // Owned by the main thread (created in Start after the stage threads, destroyed with Impl);
+  // vt-diag reads its counters through `services_live`, published once Create succeeded.
   std::unique_ptr<ServiceHost> services;
+  std::atomic<const ServiceHost*> services_live{nullptr};
 };
 
 Pipeline::Pipeline() = default;
@@ -581,11 +585,12 @@ Status Pipeline::Start() {
       kvu("resets", ctr.resets.load());
       kvu("windows_before_reset", ctr.windows_before_reset.load());
       kvu("scans_before_reset", ctr.scans_before_reset.load());
-      const std::uint64_t service_undecodable = m.services ? m.services->undecodable() : 0;
-      if (m.services) {
-        kvu("service_requests", m.services->requests());
-        kvu("service_failures", m.services->failures());
-        kvu("maps_saved", m.services->saves());
+      const ServiceHost* const services = m.services_live.load(std::memory_order_acquire);
+      const std::uint64_t service_undecodable = services ? services->undecodable() : 0;
+      if (services) {
+        kvu("service_requests", services->requests());
+        kvu("service_failures", services->failures());
+        kvu("maps_saved", services->saves());
         kvu("undecodable_service_requests", service_undecodable);
       }
       kv("kernel_variant", variant);
@@ -672,6 +677,7 @@ Status Pipeline::Start() {
       Stop();
       return services;
     }
+    m.services_live.store(m.services.get(), std::memory_order_release);
   }
   return Status::Ok();
 }
