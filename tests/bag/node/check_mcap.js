@@ -14,26 +14,12 @@
 //       per-point times of the simulator (README "Topics published by voxtrav-lidar-sim").
 "use strict";
 
-const fs = require("fs");
-const path = require("path");
-const { ready, readIndexed, readStream, parse } = require("./mcap_read.js");
+const { ready, readIndexed, readStream } = require("./mcap_read.js");
+const { Mismatch, expect, eq, stampNs, checkMsgDir } = require("./checks.js");
 
-class Mismatch extends Error {}
-function expect(ok, what) {
-  if (!ok) throw new Mismatch(what);
-}
-function eq(actual, expected, what) {
-  const a = typeof actual === "bigint" ? actual.toString() : actual;
-  const e = typeof expected === "bigint" ? expected.toString() : expected;
-  expect(a === e, `${what}: ${JSON.stringify(a)}, expected ${JSON.stringify(e)}`);
-}
 function near(actual, expected, tol, what) {
   expect(Math.abs(actual - expected) <= tol, `${what}: ${actual}, expected ${expected}`);
 }
-function stampNs(t) {
-  return BigInt(t.sec) * 1000000000n + BigInt(t.nanosec);
-}
-
 const T0 = 1700000000n * 1000000000n;
 const f32 = Math.fround;
 
@@ -177,25 +163,6 @@ function checkCounts(messages, want, what) {
 }
 
 // The voxtrav_msgs package's .msg files parse to the same RiskMap definitions as the schema.
-function checkMsgDir(dir, schemaText) {
-  // Sections in name order (the root, unnamed, first): only their content must agree.
-  const strip = (defs) => [...defs].sort((a, b) => (a.name ?? "").localeCompare(b.name ?? "")).map((d) => ({
-    name: d.name,
-    definitions: d.definitions.map((f) => ({
-      name: f.name, type: f.type, isArray: !!f.isArray, arrayLength: f.arrayLength,
-      arrayUpperBound: f.arrayUpperBound, upperBound: f.upperBound, isComplex: !!f.isComplex,
-      isConstant: !!f.isConstant, value: f.value,
-    })),
-  }));
-  const sep = "=".repeat(80);
-  const pkgText = fs.readFileSync(path.join(dir, "RiskMap.msg"), "utf8") +
-    `\n${sep}\nMSG: voxtrav_msgs/RiskVoxel\n` + fs.readFileSync(path.join(dir, "RiskVoxel.msg"), "utf8") +
-    `\n${sep}\nMSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n`;
-  const ours = strip(parse(schemaText, { ros2: true }));
-  const theirs = strip(parse(pkgText, { ros2: true }));
-  eq(JSON.stringify(ours), JSON.stringify(theirs), "RiskMap schema vs the voxtrav_msgs package's .msg files");
-}
-
 async function fixture(file, compression, msgDir, validateCrcs) {
   const indexed = await readIndexed(file, { validateCrcs });
   eq(indexed.header.profile, "ros2", "header profile");

@@ -2,7 +2,7 @@
 // indexes, message indexes) and McapStreamReader (record by record from the start), chunks
 // decompressed by @foxglove/wasm-zstd and @foxglove/wasm-lz4, and every message decoded from its
 // channel's ros2msg schema by @foxglove/rosmsg (parse) and @foxglove/rosmsg2-serialization
-// (MessageReader). Shared by check_mcap.js.
+// (MessageReader). Shared by check_mcap.js and tests/replay/node/check_replay.js.
 "use strict";
 
 const fs = require("fs");
