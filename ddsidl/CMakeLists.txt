@@ -16,6 +16,7 @@ set(VOXTRAV_IDL_TYPES
   std_msgs/msg/Header
   sensor_msgs/msg/PointField
   sensor_msgs/msg/PointCloud2
+  sensor_msgs/msg/JointState
   geometry_msgs/msg/Vector3
   geometry_msgs/msg/Point
   geometry_msgs/msg/Quaternion

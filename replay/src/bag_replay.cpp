@@ -168,6 +168,8 @@ Status BagReplay::Open(const ReplayOptions& options, std::unique_ptr<pipeline::R
         case pipeline::InputKind::kTfStatic:
           tf_static_seen = true;
           break;
+        case pipeline::InputKind::kJointState:
+          break;  // optional: without it the moving links are not self-filtered (counted)
       }
     }
     use.input = input;

@@ -33,8 +33,15 @@ tf:                        # /tf and /tf_static into a bounded transform buffer
 
 robot:
   urdf: ""                 # robot URDF: sensor extrinsics by link name and the self filter
-  self_filter: true        # drop points inside the base-fixed links' collision bodies (needs urdf)
+  self_filter: true        # drop points inside the robot's collision bodies (needs urdf): the
+                           # base-fixed links', and the moving links' posed from joint states
   self_filter_padding_m: 0.03
+  joint_states_topic: /joint_states  # sensor_msgs/JointState, read only when the URDF has bodies
+                           # on moving joints; "" : moving links not filtered
+  joint_buffer_samples: 256  # history per joint (oldest evicted), 2..65536
+  joint_max_gap_ms: 100    # no interpolation across wider joint-state gaps; a sweep waits (at
+                           # most pose.wait_ms) for joint states only while they are this fresh
+  joint_bucket_ms: 1.0     # moving-body poses computed once per this much point time (0.1..20)
 
 # LiDARs merged into one sweep. T_base_sensor: translation (metres, base frame) and rotation as a
 # unit quaternion [x, y, z, w] (base <- sensor). Values of sim_pipeline/src/lidar.cpp. Omit both to

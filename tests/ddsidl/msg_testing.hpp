@@ -30,6 +30,7 @@
 #include "geometry_msgs/msg/Vector3PubSubTypes.h"
 #include "nav_msgs/msg/OdometryPubSubTypes.h"
 #include "nav_msgs/msg/PathPubSubTypes.h"
+#include "sensor_msgs/msg/JointStatePubSubTypes.h"
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "sensor_msgs/msg/PointFieldPubSubTypes.h"
 #include "std_msgs/msg/HeaderPubSubTypes.h"
@@ -118,6 +119,14 @@ inline void ExpectSame(const sensor_msgs::msg::PointCloud2& a,
   EXPECT_TRUE(a.data() == b.data())
       << "data differs (" << a.data().size() << " vs " << b.data().size() << " bytes)";
   EXPECT_EQ(a.is_dense(), b.is_dense());
+}
+inline void ExpectSame(const sensor_msgs::msg::JointState& a,
+                       const sensor_msgs::msg::JointState& b) {
+  ExpectSame(a.header(), b.header());
+  EXPECT_EQ(a.name(), b.name());
+  EXPECT_EQ(a.position(), b.position());  // bit-exact doubles (no NaN in the tests' values)
+  EXPECT_EQ(a.velocity(), b.velocity());
+  EXPECT_EQ(a.effort(), b.effort());
 }
 inline void ExpectSame(const geometry_msgs::msg::Vector3& a, const geometry_msgs::msg::Vector3& b) {
   EXPECT_EQ(Bits(a.x()), Bits(b.x()));

@@ -32,6 +32,7 @@ using geometry_msgs::msg::TwistWithCovariance;
 using geometry_msgs::msg::Vector3;
 using nav_msgs::msg::Odometry;
 using nav_msgs::msg::Path;
+using sensor_msgs::msg::JointState;
 using sensor_msgs::msg::PointCloud2;
 using sensor_msgs::msg::PointField;
 using std_msgs::msg::Header;
@@ -297,6 +298,17 @@ TEST(DdsIdlRoundTrip, TFMessage) {
        MakeTransformStamped(5, "base_link", kLong)});
   ExpectRoundTrip<tf2_msgs::msg::TFMessagePubSubType>(empty, tf);
   ExpectRoundTrip<tf2_msgs::msg::TFMessagePubSubType>(tf);
+}
+
+TEST(DdsIdlRoundTrip, JointState) {
+  JointState empty;
+  JointState js;
+  js.header(MakeHeader(7, ""));
+  js.name({"LF_HAA", "LF_HFE", "", kLong});
+  js.position({0.25, -1.5, 0.0, std::numeric_limits<double>::infinity()});
+  js.velocity({1.0, 2.0});  // ROS allows velocity and effort to be empty or shorter
+  ExpectRoundTrip<sensor_msgs::msg::JointStatePubSubType>(empty, js);
+  ExpectRoundTrip<sensor_msgs::msg::JointStatePubSubType>(js, empty);
 }
 
 TEST(DdsIdlRoundTrip, KeyValueAndDiagnosticStatus) {

@@ -73,6 +73,8 @@ TEST(DdsIdlTypeNames, AllTwentyTypesRegisterUnderRos2NamesWithoutKeys) {
   ExpectRosType<nav_msgs::msg::OdometryPubSubType>("nav_msgs::msg::dds_::Odometry_", false);
   ExpectRosType<nav_msgs::msg::PathPubSubType>("nav_msgs::msg::dds_::Path_", false);
   ExpectRosType<tf2_msgs::msg::TFMessagePubSubType>("tf2_msgs::msg::dds_::TFMessage_", false);
+  ExpectRosType<sensor_msgs::msg::JointStatePubSubType>("sensor_msgs::msg::dds_::JointState_",
+                                                        false);
   ExpectRosType<diagnostic_msgs::msg::KeyValuePubSubType>("diagnostic_msgs::msg::dds_::KeyValue_",
                                                           false);
   ExpectRosType<diagnostic_msgs::msg::DiagnosticStatusPubSubType>(

@@ -208,6 +208,7 @@ Status RobotModel::LoadFromString(const std::string& urdf_xml, const std::string
         case urdf::Joint::PLANAR: l.joint_kind = JointKind::kPlanar; break;
         default: l.joint_kind = JointKind::kUnknown; break;
       }
+      l.axis = Eigen::Vector3d(joint->axis.x, joint->axis.y, joint->axis.z);
       if (!ToIsometry(joint->parent_to_joint_origin_transform, &l.T_parent_link)) {
         err = Status::Error(StatusCode::kInvalidArgument, "urdf {}: joint '{}': non-finite origin",
                             source, name);
@@ -312,18 +313,8 @@ Status RobotModel::TBaseLink(const std::string& link, Eigen::Isometry3d* T_base_
   return Status::Ok();
 }
 
-Status RobotModel::SelfFilterBodies(double padding_m, SelfFilterBodySet* out) const {
-  if (!loaded()) {
-    return Status::Error(StatusCode::kInternal, "robot model: SelfFilterBodies before Load");
-  }
-  if (!FiniteNonNegative(padding_m)) {
-    return Status::Error(StatusCode::kInvalidArgument, "self filter: padding must be >= 0, got {}",
-                         padding_m);
-  }
-  out->bodies.clear();
-  out->meshes_skipped = 0;
-  out->warning.clear();
-  // base's fixed-joint component: flood over fixed joints in both directions.
+std::vector<char> RobotModel::FixedComponent() const {
+  // Flood over fixed joints in both directions from base.
   const std::size_t n = links_.size();
   std::vector<char> in_component(n, 0);
   in_component[static_cast<std::size_t>(base_)] = 1;
@@ -339,8 +330,59 @@ Status RobotModel::SelfFilterBodies(double padding_m, SelfFilterBodySet* out) co
       }
     }
   }
+  return in_component;
+}
+
+Status RobotModel::PaddedBody(const Geometry& g, const std::string& link, double padding_m,
+                              BodyShape* shape, Eigen::Vector3d* half_size) const {
+  if (!g.size.allFinite() || (g.size.array() < 0.0).any()) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "urdf {}: link '{}': collision size must be finite and >= 0", source_,
+                         link);
+  }
+  switch (g.kind) {
+    case Geometry::Kind::kBox:
+      *shape = BodyShape::kBox;
+      *half_size = 0.5 * g.size + Eigen::Vector3d::Constant(padding_m);
+      break;
+    case Geometry::Kind::kCylinder:
+      *shape = BodyShape::kCylinder;
+      *half_size = Eigen::Vector3d(g.size.x() + padding_m, 0.0, 0.5 * g.size.y() + padding_m);
+      break;
+    case Geometry::Kind::kSphere:
+    case Geometry::Kind::kMesh:
+      *shape = BodyShape::kSphere;
+      *half_size = Eigen::Vector3d(g.size.x() + padding_m, 0.0, 0.0);
+      break;
+  }
+  return Status::Ok();
+}
+
+namespace {
+
+// Appends 'name' to a "'a', 'b'" list unless it is there.
+void NameOnce(const std::string& name, std::string* list) {
+  if (list->find("'" + name + "'") == std::string::npos) {
+    *list += (list->empty() ? "'" : ", '") + name + "'";
+  }
+}
+
+}  // namespace
+
+Status RobotModel::SelfFilterBodies(double padding_m, SelfFilterBodySet* out) const {
+  if (!loaded()) {
+    return Status::Error(StatusCode::kInternal, "robot model: SelfFilterBodies before Load");
+  }
+  if (!FiniteNonNegative(padding_m)) {
+    return Status::Error(StatusCode::kInvalidArgument, "self filter: padding must be >= 0, got {}",
+                         padding_m);
+  }
+  out->bodies.clear();
+  out->meshes_skipped = 0;
+  out->warning.clear();
+  const std::vector<char> in_component = FixedComponent();
   std::string mesh_links;
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t i = 0; i < links_.size(); ++i) {
     if (!in_component[i]) continue;
     const Link& l = links_[i];
     if (l.collisions.empty()) continue;
@@ -349,34 +391,13 @@ Status RobotModel::SelfFilterBodies(double padding_m, SelfFilterBodySet* out) co
     for (const Geometry& g : l.collisions) {
       if (g.kind == Geometry::Kind::kMesh) {
         ++out->meshes_skipped;
-        if (mesh_links.find("'" + l.name + "'") == std::string::npos) {
-          mesh_links += (mesh_links.empty() ? "'" : ", '") + l.name + "'";
-        }
+        NameOnce(l.name, &mesh_links);
         continue;
-      }
-      if (!g.size.allFinite() || (g.size.array() < 0.0).any()) {
-        return Status::Error(StatusCode::kInvalidArgument,
-                             "urdf {}: link '{}': collision size must be finite and >= 0",
-                             source_, l.name);
       }
       CollisionBody b;
       b.link = l.name;
       b.T_base_collision = T_base_link * g.T_link_collision;
-      switch (g.kind) {
-        case Geometry::Kind::kBox:
-          b.shape = BodyShape::kBox;
-          b.half_size = 0.5 * g.size + Eigen::Vector3d::Constant(padding_m);
-          break;
-        case Geometry::Kind::kCylinder:
-          b.shape = BodyShape::kCylinder;
-          b.half_size = Eigen::Vector3d(g.size.x() + padding_m, 0.0, 0.5 * g.size.y() + padding_m);
-          break;
-        case Geometry::Kind::kSphere:
-        case Geometry::Kind::kMesh:
-          b.shape = BodyShape::kSphere;
-          b.half_size = Eigen::Vector3d(g.size.x() + padding_m, 0.0, 0.0);
-          break;
-      }
+      VOXTRAV_RETURN_IF_ERROR(PaddedBody(g, l.name, padding_m, &b.shape, &b.half_size));
       out->bodies.push_back(std::move(b));
     }
   }
@@ -386,6 +407,113 @@ Status RobotModel::SelfFilterBodies(double padding_m, SelfFilterBodySet* out) co
                    "): the self filter does not cover them";
   }
   return Status::Ok();
+}
+
+Status RobotModel::MovingTree(double padding_m, KinematicTree* out) const {
+  if (!loaded()) {
+    return Status::Error(StatusCode::kInternal, "robot model: MovingTree before Load");
+  }
+  if (!FiniteNonNegative(padding_m)) {
+    return Status::Error(StatusCode::kInvalidArgument, "self filter: padding must be >= 0, got {}",
+                         padding_m);
+  }
+  *out = KinematicTree{};
+  const std::size_t n = links_.size();
+  std::vector<std::vector<int>> children(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (links_[i].parent >= 0) children[static_cast<std::size_t>(links_[i].parent)].push_back(static_cast<int>(i));
+  }
+  const std::vector<char> in_component = FixedComponent();
+  // Breadth first from the component: (link, its frame: a joint index or -1 for base, T_frame_link).
+  struct Item {
+    int link;
+    int frame;
+    Eigen::Isometry3d T_frame_link;
+  };
+  std::vector<Item, Eigen::aligned_allocator<Item>> queue;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!in_component[i]) continue;
+    Item it{static_cast<int>(i), -1, Eigen::Isometry3d::Identity()};
+    VOXTRAV_RETURN_IF_ERROR(TBaseLink(links_[i].name, &it.T_frame_link));
+    queue.push_back(it);
+  }
+  std::string mesh_links, unsupported;
+  for (std::size_t head = 0; head < queue.size(); ++head) {  // bounded: each link enters once
+    const Item item = queue[head];
+    const Link& l = links_[static_cast<std::size_t>(item.link)];
+    if (item.frame >= 0 && !l.collisions.empty()) {
+      const int li = static_cast<int>(out->links_.size());
+      out->links_.push_back(MovingLink{l.name, item.frame, item.T_frame_link});
+      for (const Geometry& g : l.collisions) {
+        if (g.kind == Geometry::Kind::kMesh) {
+          ++out->meshes_skipped_;
+          NameOnce(l.name, &mesh_links);
+          continue;
+        }
+        MovingBody b;
+        b.link = li;
+        b.frame = item.frame;
+        b.T_frame_collision = item.T_frame_link * g.T_link_collision;
+        VOXTRAV_RETURN_IF_ERROR(PaddedBody(g, l.name, padding_m, &b.shape, &b.half_size));
+        out->bodies_.push_back(b);
+      }
+    }
+    for (const int c : children[static_cast<std::size_t>(item.link)]) {
+      if (in_component[static_cast<std::size_t>(c)]) continue;
+      const Link& cl = links_[static_cast<std::size_t>(c)];
+      const Eigen::Isometry3d T_frame_origin = item.T_frame_link * cl.T_parent_link;
+      if (cl.joint_kind == JointKind::kFixed) {
+        queue.push_back(Item{c, item.frame, T_frame_origin});
+        continue;
+      }
+      KinematicJoint j;
+      switch (cl.joint_kind) {
+        case JointKind::kRevolute: j.type = JointType::kRevolute; break;
+        case JointKind::kContinuous: j.type = JointType::kContinuous; break;
+        case JointKind::kPrismatic: j.type = JointType::kPrismatic; break;
+        default:
+          NameOnce(cl.joint, &unsupported);  // floating, planar, unknown: its subtree is skipped
+          continue;
+      }
+      const double norm = cl.axis.norm();
+      if (!std::isfinite(norm) || norm < 1e-9) {
+        return Status::Error(StatusCode::kInvalidArgument,
+                             "urdf {}: joint '{}' ({}): zero or non-finite axis", source_,
+                             cl.joint, JointKindName(cl.joint_kind));
+      }
+      j.name = cl.joint;
+      j.parent = item.frame;
+      j.T_parent_joint = T_frame_origin;
+      j.axis = cl.axis / norm;
+      queue.push_back(Item{c, static_cast<int>(out->joints_.size()), Eigen::Isometry3d::Identity()});
+      out->joints_.push_back(std::move(j));
+    }
+  }
+  std::string& w = out->warning_;
+  if (out->meshes_skipped_ > 0) {
+    w = "urdf " + source_ + ": " + std::to_string(out->meshes_skipped_) +
+        " mesh collision bodies of moving links skipped (links " + mesh_links +
+        "): the self filter does not cover them";
+  }
+  if (!unsupported.empty()) {
+    w += (w.empty() ? "urdf " + source_ + ": " : "; ") + std::string("joints ") + unsupported +
+         " are floating, planar or unknown: the links below them are not self-filtered";
+  }
+  return Status::Ok();
+}
+
+void KinematicTree::Forward(const double* q, Eigen::Isometry3d* T_base_frame) const noexcept {
+  for (std::size_t j = 0; j < joints_.size(); ++j) {
+    const KinematicJoint& k = joints_[j];
+    Eigen::Isometry3d motion = Eigen::Isometry3d::Identity();
+    if (k.type == JointType::kPrismatic) {
+      motion.translation() = k.axis * q[j];
+    } else {
+      motion.linear() = Eigen::AngleAxisd(q[j], k.axis).toRotationMatrix();
+    }
+    const Eigen::Isometry3d T_parent = k.T_parent_joint * motion;
+    T_base_frame[j] = k.parent < 0 ? T_parent : T_base_frame[k.parent] * T_parent;
+  }
 }
 
 Status SelfFilter::Plan(const std::vector<CollisionBody>& bodies) {
@@ -409,41 +537,10 @@ Status SelfFilter::Plan(const std::vector<CollisionBody>& bodies) {
                            in.link);
     }
     Body b;
-    b.shape = in.shape;
-    b.R_collision_base = in.T_base_collision.linear().transpose().cast<float>();
-    b.c_base = in.T_base_collision.translation().cast<float>();
+    b.shape = in.shape == BodyShape::kBox || in.shape == BodyShape::kCylinder ? in.shape
+                                                                              : BodyShape::kSphere;
     b.half = in.half_size.cast<float>();
-    // Extent of the body along each base axis, about c_base (for the common AABB).
-    Eigen::Vector3f extent;
-    switch (in.shape) {
-      case BodyShape::kBox:
-        b.bound_sq = b.half.squaredNorm();
-        extent = in.T_base_collision.linear().cwiseAbs().cast<float>() * b.half;
-        break;
-      case BodyShape::kCylinder: {
-        const float r = b.half.x(), h = b.half.z();
-        b.half.y() = r * r;
-        b.bound_sq = r * r + h * h;
-        // A disc of radius r perpendicular to axis a spans r * sqrt(1 - a_k^2) along base axis k.
-        const Eigen::Vector3f a = in.T_base_collision.linear().col(2).cast<float>();
-        for (int k = 0; k < 3; ++k) {
-          extent[k] = std::fabs(a[k]) * h + r * std::sqrt(std::max(0.0f, 1.0f - a[k] * a[k]));
-        }
-        break;
-      }
-      case BodyShape::kSphere:
-      default:
-        b.shape = BodyShape::kSphere;
-        b.bound_sq = b.half.x() * b.half.x();
-        extent = Eigen::Vector3f::Constant(b.half.x());
-        break;
-    }
-    // Float rounding must never turn a point on the surface into "outside" of the rejects: widen
-    // them by a relative epsilon (the exact test decides).
-    b.bound_sq *= 1.0f + 1e-5f;
-    extent += Eigen::Vector3f::Constant(1e-5f * (1.0f + std::sqrt(b.bound_sq)));
-    lo = lo.cwiseMin(b.c_base - extent);
-    hi = hi.cwiseMax(b.c_base + extent);
+    PoseBody(in.T_base_collision, &b, &lo, &hi);
     bodies_.push_back(b);
   }
   if (!bodies_.empty()) {
@@ -451,6 +548,52 @@ Status SelfFilter::Plan(const std::vector<CollisionBody>& bodies) {
     hi_ = hi;
   }
   return Status::Ok();
+}
+
+void SelfFilter::Repose(const Eigen::Isometry3d* T_base_collision) noexcept {
+  if (bodies_.empty()) return;
+  constexpr float kInf = std::numeric_limits<float>::infinity();
+  Eigen::Vector3f lo = Eigen::Vector3f::Constant(kInf), hi = Eigen::Vector3f::Constant(-kInf);
+  for (std::size_t i = 0; i < bodies_.size(); ++i) PoseBody(T_base_collision[i], &bodies_[i], &lo, &hi);
+  lo_ = lo;
+  hi_ = hi;
+}
+
+void SelfFilter::PoseBody(const Eigen::Isometry3d& T_base_collision, Body* body,
+                          Eigen::Vector3f* lo, Eigen::Vector3f* hi) noexcept {
+  Body& b = *body;
+  b.R_collision_base = T_base_collision.linear().transpose().cast<float>();
+  b.c_base = T_base_collision.translation().cast<float>();
+  // Extent of the body along each base axis, about c_base (for the common AABB).
+  Eigen::Vector3f extent;
+  switch (b.shape) {
+    case BodyShape::kBox:
+      b.bound_sq = b.half.squaredNorm();
+      extent = T_base_collision.linear().cwiseAbs().cast<float>() * b.half;
+      break;
+    case BodyShape::kCylinder: {
+      const float r = b.half.x(), h = b.half.z();
+      b.half.y() = r * r;  // idempotent: y holds radius^2 (CollisionBody: unused)
+      b.bound_sq = r * r + h * h;
+      // A disc of radius r perpendicular to axis a spans r * sqrt(1 - a_k^2) along base axis k.
+      const Eigen::Vector3f a = T_base_collision.linear().col(2).cast<float>();
+      for (int k = 0; k < 3; ++k) {
+        extent[k] = std::fabs(a[k]) * h + r * std::sqrt(std::max(0.0f, 1.0f - a[k] * a[k]));
+      }
+      break;
+    }
+    case BodyShape::kSphere:
+    default:
+      b.bound_sq = b.half.x() * b.half.x();
+      extent = Eigen::Vector3f::Constant(b.half.x());
+      break;
+  }
+  // Float rounding must never turn a point on the surface into "outside" of the rejects: widen
+  // them by a relative epsilon (the exact test decides).
+  b.bound_sq *= 1.0f + 1e-5f;
+  extent += Eigen::Vector3f::Constant(1e-5f * (1.0f + std::sqrt(b.bound_sq)));
+  *lo = lo->cwiseMin(b.c_base - extent);
+  *hi = hi->cwiseMax(b.c_base + extent);
 }
 
 bool SelfFilter::ContainsSlow(const Eigen::Vector3f& p_base) const noexcept {

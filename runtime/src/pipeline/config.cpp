@@ -6,6 +6,7 @@
 
 #include "voxtrav/runtime/dds/participant.hpp"
 #include "voxtrav/runtime/dds/topic_names.hpp"
+#include "voxtrav/runtime/input/joint_state_buffer.hpp"
 
 namespace voxtrav::pipeline {
 
@@ -216,6 +217,25 @@ Status PipelineConfig::Validate() const {
     return Status::Error(StatusCode::kInvalidArgument,
                          "robot.self_filter_padding_m must be in [0, 1], got {}",
                          robot.self_filter_padding_m);
+  }
+  if (robot.joint_buffer_samples < 2 || robot.joint_buffer_samples > input::JointStateBuffer::kMaxSamples) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "robot.joint_buffer_samples must be in 2..{}, got {}",
+                         input::JointStateBuffer::kMaxSamples, robot.joint_buffer_samples);
+  }
+  if (!robot.joint_states_topic.empty()) {
+    VOXTRAV_RETURN_IF_ERROR(CheckTopic("robot.joint_states_topic", robot.joint_states_topic));
+  }
+  if (!(std::isfinite(robot.joint_max_gap_ms) && robot.joint_max_gap_ms > 0.0 &&
+        robot.joint_max_gap_ms <= 3.6e6)) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "robot.joint_max_gap_ms must be in (0, 3.6e6], got {}",
+                         robot.joint_max_gap_ms);
+  }
+  if (!(std::isfinite(robot.joint_bucket_ms) && robot.joint_bucket_ms >= 0.1 &&
+        robot.joint_bucket_ms <= 20.0)) {
+    return Status::Error(StatusCode::kInvalidArgument,
+                         "robot.joint_bucket_ms must be in [0.1, 20], got {}", robot.joint_bucket_ms);
   }
   if (!(std::isfinite(islands.traversable_risk) && islands.traversable_risk > 0.0 &&
         islands.traversable_risk <= 1.0)) {

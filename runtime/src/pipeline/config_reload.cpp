@@ -79,6 +79,10 @@ void DiffRestartKeys(const PipelineConfig& a, const PipelineConfig& b,
   Diff(r, "robot.self_filter", a.robot.self_filter, b.robot.self_filter);
   Diff(r, "robot.self_filter_padding_m", a.robot.self_filter_padding_m,
        b.robot.self_filter_padding_m);
+  Diff(r, "robot.joint_states_topic", a.robot.joint_states_topic, b.robot.joint_states_topic);
+  Diff(r, "robot.joint_buffer_samples", a.robot.joint_buffer_samples, b.robot.joint_buffer_samples);
+  Diff(r, "robot.joint_max_gap_ms", a.robot.joint_max_gap_ms, b.robot.joint_max_gap_ms);
+  Diff(r, "robot.joint_bucket_ms", a.robot.joint_bucket_ms, b.robot.joint_bucket_ms);
   if (a.sensors.size() != b.sensors.size()) {
     r->push_back(fmt::format("sensors ({} -> {} sensors)", a.sensors.size(), b.sensors.size()));
   } else {

@@ -204,10 +204,15 @@ void Parse(const YAML::Node& root, PipelineConfig* c) {
     Get(n, "pose", "clock_jump_s", &c->pose_clock_jump_s);
   }
   if (const YAML::Node n = root["robot"]) {
-    CheckKeys(n, "robot", {"urdf", "self_filter", "self_filter_padding_m"});
+    CheckKeys(n, "robot", {"urdf", "self_filter", "self_filter_padding_m", "joint_states_topic",
+                           "joint_buffer_samples", "joint_max_gap_ms", "joint_bucket_ms"});
     Get(n, "robot", "urdf", &c->robot.urdf_path);
     Get(n, "robot", "self_filter", &c->robot.self_filter);
     Get(n, "robot", "self_filter_padding_m", &c->robot.self_filter_padding_m);
+    Get(n, "robot", "joint_states_topic", &c->robot.joint_states_topic);
+    Get(n, "robot", "joint_buffer_samples", &c->robot.joint_buffer_samples);
+    Get(n, "robot", "joint_max_gap_ms", &c->robot.joint_max_gap_ms);
+    Get(n, "robot", "joint_bucket_ms", &c->robot.joint_bucket_ms);
   }
   if (const YAML::Node n = root["sensors"]) ParseSensors(n, c);
   if (const YAML::Node n = root["assembly"]) {

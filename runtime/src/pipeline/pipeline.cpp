@@ -13,6 +13,7 @@
 #include "diagnostics_writer.hpp"
 #include "pipeline_steps.hpp"
 #include "nav_msgs/msg/OdometryPubSubTypes.h"
+#include "sensor_msgs/msg/JointStatePubSubTypes.h"
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "service_host.hpp"
 #include "tf2_msgs/msg/TFMessagePubSubTypes.h"
@@ -20,6 +21,7 @@
 #include "voxtrav/kernels/dispatch.hpp"
 #include "voxtrav/runtime/dds/publisher.hpp"
 #include "voxtrav/runtime/dds/subscriber.hpp"
+#include "voxtrav/runtime/input/joint_state_buffer.hpp"
 #include "voxtrav/runtime/input/pose_buffer.hpp"
 #include "voxtrav/runtime/input/pose_decoders.hpp"
 #include "voxtrav/runtime/input/tf_decoder.hpp"
@@ -33,6 +35,7 @@ namespace {
 using CloudSub = dds::Subscriber<sensor_msgs::msg::PointCloud2PubSubType>;
 using OdomSub = dds::Subscriber<nav_msgs::msg::OdometryPubSubType>;
 using TfSub = dds::Subscriber<tf2_msgs::msg::TFMessagePubSubType>;
+using JointSub = dds::Subscriber<sensor_msgs::msg::JointStatePubSubType>;
 using CloudPub = dds::Publisher<sensor_msgs::msg::PointCloud2PubSubType>;
 using DiagPub = dds::Publisher<diagnostic_msgs::msg::DiagnosticArrayPubSubType>;
 using RiskMapPub = dds::Publisher<voxtrav_msgs::msg::RiskMapPubSubType>;
@@ -96,6 +99,7 @@ struct Pipeline::Impl {
 
   input::PoseBuffer poses;
   input::TransformBuffer tf;  // planned when config.tf.enabled
+  input::JointStateBuffer joints;  // planned when the assembler has the moving self filter
   postprocess::RiskFrame frame;
   RiskOutputStage output;
   sensor_msgs::msg::PointCloud2 risk_msg;
@@ -107,6 +111,7 @@ struct Pipeline::Impl {
   std::unique_ptr<OdomSub> odom_sub;        // pose.source odom
   std::unique_ptr<TfSub> tf_sub;            // tf.enabled: /tf (and the pose for pose.source tf)
   std::unique_ptr<TfSub> tf_static_sub;     // tf.enabled: /tf_static
+  std::unique_ptr<JointSub> joint_sub;      // the moving self filter: robot.joint_states_topic
   std::unique_ptr<CloudPub> risk_pub;
   std::unique_ptr<RiskMapPub> risk_map_pub;
   std::unique_ptr<DiagPub> diag_pub;
@@ -170,7 +175,7 @@ Status Pipeline::Create(const PipelineConfig& config, std::unique_ptr<Pipeline>*
   sem_init(&m.windows_sem, 0, 0);
   sem_init(&m.diag_sem, 0, 0);
   VOXTRAV_RETURN_IF_ERROR(planned);
-  VOXTRAV_RETURN_IF_ERROR(PlanInputs(config, &m.poses, &m.tf));
+  VOXTRAV_RETURN_IF_ERROR(PlanInputs(config, p->assembler_, &m.poses, &m.tf, &m.joints));
   VOXTRAV_RETURN_IF_ERROR(
       PlanOutputs(config, *p->inference_, &m.frame, &m.output, &m.risk_msg, &m.risk_map));
   if (config.services.enabled) {
@@ -228,6 +233,14 @@ Status Pipeline::Start() {
                                           dds::QosKind::kStaticTransforms, tso, reserve,
                                           &m.tf_static_sub));
   }
+  if (assembler_.moving_self_filter_active()) {
+    dds::SubscriberOptions jso;
+    jso.ring_capacity = config_.pose_ring;
+    jso.thread_name = "take-joints";
+    VOXTRAV_RETURN_IF_ERROR(JointSub::Create(
+        *m.participant, config_.robot.joint_states_topic, dds::QosKind::kSensorData, jso,
+        [](sensor_msgs::msg::JointState& msg) { ReserveJointState(&msg); }, &m.joint_sub));
+  }
   VOXTRAV_RETURN_IF_ERROR(
       CloudPub::Create(*m.participant, config_.risk_topic, dds::QosKind::kReliable, &m.risk_pub));
   if (!config_.native_risk_topic.empty()) {
@@ -281,6 +294,12 @@ Status Pipeline::Start() {
           (void)input::DecodeTf(smp.msg, input::LinkKind::kStatic, &m.tf, nullptr, &st).ok();
         }) != 0;
       }
+      if (m.joint_sub) {
+        // A rejected message is counted by the buffer (by reason), never fatal.
+        progress |= DrainBounded(*m.joint_sub, m.joint_sub->capacity(), [&](auto& smp) {
+          (void)m.joints.Insert(smp.msg).ok();
+        }) != 0;
+      }
       for (std::size_t s = 0; s < ns; ++s) {
         if (as.pending(s)) continue;
         if (auto* smp = m.cloud_subs[s]->Acquire()) {
@@ -295,7 +314,7 @@ Status Pipeline::Start() {
                                  std::memory_order_relaxed);
       const std::int64_t t0 = MonotonicNs();
       Scan& slot = m.scans.write_slot();
-      if (as.TryAssemble(MonotonicNs(), m.poses, &slot, tf)) {
+      if (as.TryAssemble(MonotonicNs(), m.poses, &slot, tf, m.joint_sub ? &m.joints : nullptr)) {
         slot.reset_epoch = m.reset_requested.load(std::memory_order_acquire);
         m.latency[static_cast<std::size_t>(Stage::kAssemble)].Record(MonotonicNs() - t0);
         m.latency[static_cast<std::size_t>(Stage::kAssembleWait)].Record(slot.assembled_ns -
@@ -308,6 +327,7 @@ Status Pipeline::Start() {
       if (progress) continue;
       std::uint64_t in_dropped = m.odom_sub ? m.odom_sub->dropped() : 0;
       if (m.tf_sub) in_dropped += m.tf_sub->dropped() + m.tf_static_sub->dropped();
+      if (m.joint_sub) in_dropped += m.joint_sub->dropped();
       for (std::size_t s = 0; s < ns; ++s) in_dropped += m.cloud_subs[s]->dropped();
       ctr.inputs_dropped.store(in_dropped, std::memory_order_relaxed);
       // Nothing to do: sleep until a cloud (or, with clouds pending, a pose) may have arrived.
@@ -485,7 +505,7 @@ Status Pipeline::Start() {
     DiagnosticsWriter diag;
     std::vector<char> line;
     {
-      const DiagnosticsWriter::Limits limits = DiagnosticsLimits(cfg, model, 130, 9);
+      const DiagnosticsWriter::Limits limits = DiagnosticsLimits(cfg, model, 132, 9);
       diag.Plan(limits, "voxtrav: pipeline", "voxtrav");
       line.resize(limits.message_bytes + 512);
     }
@@ -549,6 +569,13 @@ Status Pipeline::Start() {
       kvu("pose_clock_jumps", ctr.pose_clock_jumps.load());
       InputChanges inputs;
       inputs.pose_undecodable = pose_undecodable;
+      AddMovingSelfFilterKeys(&diag, as, m.joints.counters());
+      if (m.joint_sub) {
+        inputs.joint_undecodable = m.joint_sub->undecodable();
+        inputs.joint_stale_sweeps = as.counters().joint_stale_sweeps.load();
+        kvu("joint_states_dropped", m.joint_sub->dropped());
+        kvu("undecodable_joint_states", inputs.joint_undecodable);
+      }
       if (m.tf_sub) {
         const input::TransformBufferCounters& tc = m.tf.counters();
         inputs.tf_undecodable = m.tf_sub->undecodable() + m.tf_static_sub->undecodable();
@@ -695,6 +722,7 @@ void Pipeline::Stop() {
   if (m.odom_sub) m.odom_sub->Stop();
   if (m.tf_sub) m.tf_sub->Stop();
   if (m.tf_static_sub) m.tf_static_sub->Stop();
+  if (m.joint_sub) m.joint_sub->Stop();
 }
 
 Status Pipeline::Reset(std::chrono::milliseconds timeout, std::uint64_t* bricks_cleared) {

@@ -9,13 +9,22 @@
 
 namespace voxtrav::pipeline {
 
-Status PlanInputs(const PipelineConfig& config, input::PoseBuffer* poses,
-                  input::TransformBuffer* tf) {
+Status PlanInputs(const PipelineConfig& config, const SweepAssembler& assembler,
+                  input::PoseBuffer* poses, input::TransformBuffer* tf,
+                  input::JointStateBuffer* joints) {
   VOXTRAV_RETURN_IF_ERROR(poses->Plan(config.pose_buffer_samples));
   poses->SetLimits(static_cast<std::int64_t>(config.pose_max_gap_ms * 1e6),
                    static_cast<std::int64_t>(config.pose_clock_jump_s * 1e9));
   if (config.tf.enabled) {
     VOXTRAV_RETURN_IF_ERROR(tf->Plan(config.TransformBufferPlan()).WithContext("tf"));
+  }
+  if (assembler.moving_self_filter_active()) {
+    VOXTRAV_RETURN_IF_ERROR(
+        joints
+            ->Plan(assembler.moving_joint_specs(), config.robot.joint_buffer_samples,
+                   static_cast<std::int64_t>(config.robot.joint_max_gap_ms * 1e6),
+                   static_cast<std::int64_t>(config.pose_clock_jump_s * 1e9))
+            .WithContext("robot.joint_states_topic"));
   }
   return Status::Ok();
 }
@@ -43,6 +52,14 @@ void ReserveOdometry(nav_msgs::msg::Odometry* msg) {
 
 void ReserveTf(tf2_msgs::msg::TFMessage* msg) { msg->transforms().reserve(64); }
 
+void ReserveJointState(sensor_msgs::msg::JointState* msg) {
+  msg->header().frame_id().reserve(64);
+  msg->name().reserve(64);
+  msg->position().reserve(64);
+  msg->velocity().reserve(64);
+  msg->effort().reserve(64);
+}
+
 FrameWrite FinishFrame(bool clock_jumped, bool want_native, std::uint32_t index,
                        RiskOutputStage* output, postprocess::RiskFrame* frame,
                        sensor_msgs::msg::PointCloud2* cloud,
@@ -61,6 +78,9 @@ FrameWrite FinishFrame(bool clock_jumped, bool want_native, std::uint32_t index,
   return w;
 }
 
+// Keys AddMovingSelfFilterKeys writes, at most.
+constexpr std::size_t kMovingSelfFilterKeys = 10;
+
 DiagnosticsWriter::Limits DiagnosticsLimits(const PipelineConfig& config,
                                             const ModelIdentity& model, std::size_t values,
                                             std::size_t per_sensor) {
@@ -76,14 +96,14 @@ DiagnosticsWriter::Limits DiagnosticsLimits(const PipelineConfig& config,
   }
   const char* variant = kernels::VariantName(kernels::ActiveVariant());
   DiagnosticsWriter::Limits limits;
-  limits.values = values + input::kTfRejectCount +
+  limits.values = values + kMovingSelfFilterKeys + input::kTfRejectCount +
                   config.sensors.size() * (per_sensor + input::kRejectReasonCount);
   limits.key_bytes = 64 + longest_name + longest_reason;
   limits.value_bytes = 64 + std::max({model.path.size(), model.provenance.size(), model.mode.size(),
                                       model.output_meaning.size(), config.native_risk_topic.size(),
                                       std::strlen(variant)});
   limits.message_bytes = 1024 + config.pose_topic.size() + config.tf.topic.size() +
-                         config.tf.static_topic.size() +
+                         config.tf.static_topic.size() + config.robot.joint_states_topic.size() +
                          config.sensors.size() * (192 + 4 * longest_name);
   return limits;
 }
@@ -125,6 +145,25 @@ std::uint64_t AddSensorKeys(DiagnosticsWriter* diag, const PipelineConfig& confi
                 : std::string_view("tf_static (waiting)"));
   kvu(diag->KeyF("registered_clouds_{}", n), ac.registered_clouds[s].load(std::memory_order_relaxed));
   return rejected;
+}
+
+void AddMovingSelfFilterKeys(DiagnosticsWriter* diag, const SweepAssembler& assembler,
+                             const input::JointStateCounters& jc) noexcept {
+  if (!assembler.moving_self_filter_active()) return;
+  const AssemblyCounters& ac = assembler.counters();
+  auto kvu = [diag](std::string_view key, std::uint64_t value) { diag->AddF(key, "{}", value); };
+  constexpr auto relaxed = std::memory_order_relaxed;
+  kvu("points_dropped_self_filtered_moving", ac.points_self_filtered_moving.load(relaxed));
+  kvu("points_self_filter_no_joints", ac.points_no_joints.load(relaxed));
+  kvu("self_filter_stale_joint_sweeps", ac.joint_stale_sweeps.load(relaxed));
+  kvu("self_filter_moving_bodies", assembler.moving_self_filter().body_count());
+  kvu("joint_states_received", jc.messages.load(relaxed));
+  kvu("joint_states_rejected", jc.Rejected());
+  kvu("joint_states_unknown_names", jc.unknown_names.load(relaxed));
+  kvu("joint_states_remaps", jc.remaps.load(relaxed));
+  kvu("joint_states_clock_jumps", jc.clock_jumps.load(relaxed));
+  kvu("joint_samples_rejected",
+      jc.rejected_out_of_order.load(relaxed) + jc.rejected_non_finite.load(relaxed));
 }
 
 void AddTfTreeKeys(DiagnosticsWriter* diag, const input::TransformBufferCounters& tc) noexcept {
@@ -188,6 +227,17 @@ void AddInputProblems(DiagnosticsWriter* diag, const PipelineConfig& config,
   if (now.pose_undecodable != before.pose_undecodable) {
     diag->AddProblemF("{} undecodable pose samples on {} (undecodable_poses)",
                       now.pose_undecodable - before.pose_undecodable, config.pose_topic);
+  }
+  if (now.joint_undecodable != before.joint_undecodable) {
+    diag->AddProblemF("{} undecodable samples on {} (undecodable_joint_states)",
+                      now.joint_undecodable - before.joint_undecodable,
+                      config.robot.joint_states_topic);
+  }
+  if (now.joint_stale_sweeps != before.joint_stale_sweeps) {
+    diag->AddProblemF("{} sweeps without joint states from {}: moving links not self-filtered "
+                      "(self_filter_stale_joint_sweeps)",
+                      now.joint_stale_sweeps - before.joint_stale_sweeps,
+                      config.robot.joint_states_topic);
   }
 }
 

@@ -15,9 +15,11 @@
 
 #include "diagnostics_writer.hpp"
 #include "nav_msgs/msg/Odometry.h"
+#include "sensor_msgs/msg/JointState.h"
 #include "sensor_msgs/msg/PointCloud2.h"
 #include "tf2_msgs/msg/TFMessage.h"
 #include "voxtrav/common/status.hpp"
+#include "voxtrav/runtime/input/joint_state_buffer.hpp"
 #include "voxtrav/runtime/input/pose_buffer.hpp"
 #include "voxtrav/runtime/input/transform_buffer.hpp"
 #include "voxtrav/runtime/pipeline/config.hpp"
@@ -31,11 +33,14 @@ namespace voxtrav::pipeline {
 
 // --- Plan -------------------------------------------------------------------------------------
 
-// The pose history (pose.buffer_samples, with pose.max_gap_ms / clock_jump_s) and, when
-// tf.enabled, the transform buffer (PipelineConfig::TransformBufferPlan). Errors as their Plan's
-// (the transform buffer's prefixed "tf"). Allocates.
-Status PlanInputs(const PipelineConfig& config, input::PoseBuffer* poses,
-                  input::TransformBuffer* tf);
+// The pose history (pose.buffer_samples, with pose.max_gap_ms / clock_jump_s), when tf.enabled,
+// the transform buffer (PipelineConfig::TransformBufferPlan), and, when the planned `assembler`
+// has the moving self filter, the joint history (its joints, robot.joint_buffer_samples,
+// robot.joint_max_gap_ms, pose.clock_jump_s). Errors as their Plan's (prefixed "tf", "robot").
+// Allocates.
+Status PlanInputs(const PipelineConfig& config, const SweepAssembler& assembler,
+                  input::PoseBuffer* poses, input::TransformBuffer* tf,
+                  input::JointStateBuffer* joints);
 
 // Everything after the network: the frame it writes (InferenceStage::PlanFrame), the output stage
 // (fusion, islands) and both published messages, sized for InferenceStage::kMaxOutputVoxels.
@@ -47,10 +52,13 @@ Status PlanOutputs(const PipelineConfig& config, const InferenceStage& inference
 // Intake message capacities (one DDS ring slot or replay queue slot each), so that taking a
 // message of the configured worst case does not allocate: a cloud of `sensor.max_points` x 48
 // bytes (every common driver layout), 16 fields and the longest frame id; an odometry message's
-// and a TFMessage's frame names (64 bytes, 64 transforms). Allocate.
+// and a TFMessage's frame names (64 bytes, 64 transforms); a JointState's sequences for 64 joints
+// (its names are strings fastcdr assigns anew: a name longer than 15 bytes allocates on the DDS
+// take thread, off the pipeline's threads). Allocate.
 void ReserveCloud(const SensorConfig& sensor, sensor_msgs::msg::PointCloud2* msg);
 void ReserveOdometry(nav_msgs::msg::Odometry* msg);
 void ReserveTf(tf2_msgs::msg::TFMessage* msg);
+void ReserveJointState(sensor_msgs::msg::JointState* msg);
 
 // --- Run: the window step ----------------------------------------------------------------------
 
@@ -89,6 +97,12 @@ DiagnosticsWriter::Limits DiagnosticsLimits(const PipelineConfig& config,
 // T_base_sensor came from) and registered_clouds_<name>. Returns the clouds it rejected.
 std::uint64_t AddSensorKeys(DiagnosticsWriter* diag, const PipelineConfig& config,
                             const SweepAssembler& assembler, std::size_t s) noexcept;
+// The moving self filter's keys, when the assembler has it (nothing otherwise):
+// points_dropped_self_filtered_moving, points_self_filter_no_joints, self_filter_stale_joint_sweeps,
+// self_filter_moving_bodies, and the joint history's joint_states_received / _rejected /
+// _unknown_names / _remaps / _clock_jumps / joint_samples_rejected.
+void AddMovingSelfFilterKeys(DiagnosticsWriter* diag, const SweepAssembler& assembler,
+                             const input::JointStateCounters& jc) noexcept;
 // The TF tree: tf_frames, tf_static_links, tf_dynamic_links, tf_static_transforms, tf_transforms.
 void AddTfTreeKeys(DiagnosticsWriter* diag, const input::TransformBufferCounters& tc) noexcept;
 // tf_rejected_<reason> for each reason seen.
@@ -111,8 +125,10 @@ struct InputChanges {
   std::uint64_t tf_rejected = 0;       // TF transforms rejected (all reasons)
   std::uint64_t tf_undecodable = 0;    // undecodable /tf and /tf_static samples
   std::uint64_t pose_undecodable = 0;  // undecodable pose samples (odometry, or /tf)
+  std::uint64_t joint_undecodable = 0;   // undecodable joint-state samples
+  std::uint64_t joint_stale_sweeps = 0;  // sweeps filtered by the fixed bodies only
 };
-// The TF and pose problems, in this order, each when its count changed from `before` to `now`.
+// The TF, pose and joint-state problems, in this order, each when its count changed from `before` to `now`.
 void AddInputProblems(DiagnosticsWriter* diag, const PipelineConfig& config,
                       const InputChanges& now, const InputChanges& before) noexcept;
 

@@ -10,10 +10,12 @@
 #include "diagnostics_writer.hpp"
 #include "pipeline_steps.hpp"
 #include "nav_msgs/msg/OdometryPubSubTypes.h"
+#include "sensor_msgs/msg/JointStatePubSubTypes.h"
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "tf2_msgs/msg/TFMessagePubSubTypes.h"
 #include "voxtrav/kernels/dispatch.hpp"
 #include "voxtrav/runtime/dds/safe_type.hpp"
+#include "voxtrav/runtime/input/joint_state_buffer.hpp"
 #include "voxtrav/runtime/input/pose_buffer.hpp"
 #include "voxtrav/runtime/input/pose_decoders.hpp"
 #include "voxtrav/runtime/input/tf_decoder.hpp"
@@ -28,6 +30,7 @@ namespace {
 constexpr const char* kCloudType = "sensor_msgs/msg/PointCloud2";
 constexpr const char* kOdometryType = "nav_msgs/msg/Odometry";
 constexpr const char* kTfType = "tf2_msgs/msg/TFMessage";
+constexpr const char* kJointStateType = "sensor_msgs/msg/JointState";
 // An input with nothing for this long (message time) is reported silent, as in the daemon.
 constexpr double kSilentAfterS = 1.0;
 
@@ -77,6 +80,7 @@ struct ReplayDriver::Impl {
   input::PoseBuffer poses;
   input::TransformBuffer tf;  // planned when config.tf.enabled
   input::TfPoseFeed feed;     // pose.source tf: T_odom_base from the tree
+  input::JointStateBuffer joints;  // planned when the assembler has the moving self filter
   RiskOutputStage output;
   Scan scan;
   Window window;
@@ -87,6 +91,8 @@ struct ReplayDriver::Impl {
   dds::SafePubSubType<sensor_msgs::msg::PointCloud2PubSubType> cloud_type;
   dds::SafePubSubType<nav_msgs::msg::OdometryPubSubType> odom_type;
   dds::SafePubSubType<tf2_msgs::msg::TFMessagePubSubType> tf_type;
+  dds::SafePubSubType<sensor_msgs::msg::JointStatePubSubType> joint_type;
+  sensor_msgs::msg::JointState joint_msg;
   nav_msgs::msg::Odometry odom;
   tf2_msgs::msg::TFMessage tf_msg;
   std::vector<CloudQueue> queues;
@@ -111,6 +117,9 @@ struct ReplayDriver::Impl {
 
   const input::TransformBuffer* tf_or_null() const noexcept {
     return config.tf.enabled ? &tf : nullptr;
+  }
+  const input::JointStateBuffer* joints_or_null() const noexcept {
+    return assembler.moving_self_filter_active() ? &joints : nullptr;
   }
   std::uint32_t PendingMask() const noexcept {
     std::uint32_t m = 0;
@@ -143,7 +152,7 @@ Status ReplayDriver::Impl::Plan(const PipelineConfig& c) {
   VOXTRAV_RETURN_IF_ERROR(map_stage.Plan(config));
   VOXTRAV_RETURN_IF_ERROR(scan.Plan(assembler.max_rays()));
   VOXTRAV_RETURN_IF_ERROR(window.Plan());
-  VOXTRAV_RETURN_IF_ERROR(PlanInputs(config, &poses, &tf));
+  VOXTRAV_RETURN_IF_ERROR(PlanInputs(config, assembler, &poses, &tf, &joints));
   if (config.tf.enabled) {
     feed.odom = tf.Find(config.odom_frame);
     feed.base = tf.Find(config.base_frame);
@@ -153,6 +162,7 @@ Status ReplayDriver::Impl::Plan(const PipelineConfig& c) {
   // Message capacities as the daemon's ring slots (pipeline.cpp, Start).
   ReserveOdometry(&odom);
   ReserveTf(&tf_msg);
+  ReserveJointState(&joint_msg);
   queues.resize(config.sensors.size());
   for (std::size_t s = 0; s < config.sensors.size(); ++s) {
     queues[s].slots.resize(std::max<std::size_t>(config.cloud_ring, 1));
@@ -208,7 +218,7 @@ Status ReplayDriver::Impl::Pump(std::int64_t assemble_now_ns, ReplaySink* sink) 
       progress = true;
     }
     const std::uint32_t before = PendingMask();
-    if (assembler.TryAssemble(assemble_now_ns, poses, &scan, tf_or_null())) {
+    if (assembler.TryAssemble(assemble_now_ns, poses, &scan, tf_or_null(), joints_or_null())) {
       VOXTRAV_RETURN_IF_ERROR(Process(sink));
       progress = true;
     } else if (PendingMask() != before) {
@@ -225,7 +235,8 @@ Status ReplayDriver::Impl::MakeRoom(std::size_t s, ReplaySink* sink) noexcept {
       static_cast<std::int64_t>(std::max(config.sensor_timeout_ms, config.pose_wait_ms) * 1e6);
   while (queues[s].full()) {
     const std::uint32_t before = PendingMask();
-    const bool assembled = assembler.TryAssemble(now_ns + wait_ns + 1, poses, &scan, tf_or_null());
+    const bool assembled =
+        assembler.TryAssemble(now_ns + wait_ns + 1, poses, &scan, tf_or_null(), joints_or_null());
     if (!assembled && PendingMask() == before) {
       return Status::Error(StatusCode::kInternal,
                            "replay: sensor {}: its cloud queue is full and no sweep is pending",
@@ -315,6 +326,12 @@ Status ReplayDriver::Impl::EmitDiagnostics(std::int64_t stamp_ns, ReplaySink* si
   InputChanges inputs;
   inputs.tf_undecodable = counters.undecodable_tf;
   inputs.pose_undecodable = counters.undecodable_poses;
+  AddMovingSelfFilterKeys(&diag, assembler, joints.counters());
+  if (assembler.moving_self_filter_active()) {
+    inputs.joint_undecodable = counters.undecodable_joint_states;
+    inputs.joint_stale_sweeps = ac.joint_stale_sweeps.load(std::memory_order_relaxed);
+    kvu("undecodable_joint_states", counters.undecodable_joint_states);
+  }
   if (config.tf.enabled) {
     const input::TransformBufferCounters& tc = tf.counters();
     inputs.tf_rejected = tc.TotalRejected();
@@ -432,6 +449,11 @@ Status ReplayDriver::Route(std::string_view name, std::string_view ros2_type, bo
     r.kind = InputKind::kTfStatic;
     return expect(kTfType, "tf.static_topic", r);
   }
+  if (impl_->assembler.moving_self_filter_active() && c.robot.joint_states_topic == name) {
+    InputRoute r;
+    r.kind = InputKind::kJointState;
+    return expect(kJointStateType, "robot.joint_states_topic", r);
+  }
   return Status::Ok();
 }
 
@@ -488,6 +510,14 @@ Status ReplayDriver::Offer(const InputRoute& route, std::int64_t time_ns, const 
       }
       break;
     }
+    case InputKind::kJointState:
+      if (!DecodeCdr(m.joint_type, cdr, size, &m.joint_msg)) {
+        ++m.counters.undecodable_joint_states;
+        return Status::Ok();
+      }
+      // A rejected message is counted by the buffer (by reason), never fatal.
+      (void)m.joints.Insert(m.joint_msg).ok();
+      break;
   }
   return m.Pump(m.now_ns, sink);
 }

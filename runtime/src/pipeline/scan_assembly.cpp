@@ -34,10 +34,33 @@ Status Deskewer::Plan() {
   return Status::Ok();
 }
 
+namespace {
+
+// The self filters on one point (base frame, at its time t_ns): true when it is dropped (counted
+// under the first filter containing it). Never allocates.
+inline bool SelfFiltered(const Eigen::Vector3f& p_base, std::int64_t t_ns,
+                         const input::SelfFilter* fixed, const MovingFilterInput& moving,
+                         DeskewStats* stats) noexcept {
+  if (fixed != nullptr && fixed->Contains(p_base)) {
+    ++stats->self_filtered;
+    return true;
+  }
+  if (moving.filter == nullptr) return false;
+  switch (moving.filter->Test(p_base, t_ns, *moving.joints)) {
+    case input::MovingHit::kInside: ++stats->self_filtered_moving; return true;
+    case input::MovingHit::kNoJoints: ++stats->no_joints; return false;
+    case input::MovingHit::kOutside: break;
+  }
+  return false;
+}
+
+}  // namespace
+
 std::size_t Deskewer::Run(const input::PointBuffer& cloud, const input::PoseBuffer& poses,
                           const CloudTransforms& ct, double min_range_m, map::ScanRay* out,
                           std::size_t capacity, DeskewStats* stats,
-                          const input::SelfFilter* self_filter) noexcept {
+                          const input::SelfFilter* self_filter,
+                          const MovingFilterInput& moving_in) noexcept {
   for (std::size_t i = 0; i < kCacheEntries; ++i) cache_[i].used = false;
   const float min_range_sq = static_cast<float>(min_range_m * min_range_m);
   const Eigen::Isometry3d& T_base_sensor = ct.T_base_sensor;
@@ -46,6 +69,11 @@ std::size_t Deskewer::Run(const input::PointBuffer& cloud, const input::PoseBuff
   const Eigen::Vector3f t_base_sensor = T_base_sensor.translation().cast<float>();
   const bool sensor_frame = ct.mode == CloudFrameMode::kSensor;
   if (self_filter != nullptr && self_filter->empty()) self_filter = nullptr;
+  MovingFilterInput moving = moving_in;
+  if (moving.filter == nullptr || moving.joints == nullptr || moving.filter->empty()) {
+    moving = MovingFilterInput{};
+  }
+  const bool any_filter = self_filter != nullptr || moving.filter != nullptr;
   std::size_t n = 0;
   for (const input::Point& p : cloud) {
     // Fibonacci hashing of the time: equal times share an entry; a collision recomputes.
@@ -95,9 +123,8 @@ std::size_t Deskewer::Run(const input::PointBuffer& cloud, const input::PoseBuff
         ++stats->too_close;
         continue;
       }
-      if (self_filter != nullptr &&
-          self_filter->Contains(R_base_sensor * p_cloud + t_base_sensor)) {
-        ++stats->self_filtered;
+      if (any_filter &&
+          SelfFiltered(R_base_sensor * p_cloud + t_base_sensor, p.t_ns, self_filter, moving, stats)) {
         continue;
       }
       end = e.R * p_cloud + e.o;
@@ -107,10 +134,7 @@ std::size_t Deskewer::Run(const input::PointBuffer& cloud, const input::PoseBuff
         ++stats->too_close;
         continue;
       }
-      if (self_filter != nullptr && self_filter->Contains(p_base)) {
-        ++stats->self_filtered;
-        continue;
-      }
+      if (any_filter && SelfFiltered(p_base, p.t_ns, self_filter, moving, stats)) continue;
       end = e.R * p_cloud + e.oF;
     }
     if (n == capacity) break;  // not reached: callers size `out` for the cloud's point budget
@@ -141,6 +165,7 @@ Status SweepAssembler::Plan(const PipelineConfig& config) {
   sensors_ = config.sensors;
   extrinsics_.clear();
   VOXTRAV_RETURN_IF_ERROR(self_filter_.Plan({}));
+  VOXTRAV_RETURN_IF_ERROR(moving_filter_.Plan(input::KinematicTree{}, 1, 1));
   meshes_skipped_ = 0;
   robot_warning_.clear();
   slots_.clear();
@@ -209,6 +234,22 @@ Status SweepAssembler::Plan(const PipelineConfig& config) {
     VOXTRAV_RETURN_IF_ERROR(self_filter_.Plan(set.bodies).WithContext("robot.self_filter"));
     meshes_skipped_ = set.meshes_skipped;
     robot_warning_ = set.warning;
+    if (!config.robot.joint_states_topic.empty()) {
+      input::KinematicTree tree;
+      VOXTRAV_RETURN_IF_ERROR(robot.MovingTree(config.robot.self_filter_padding_m, &tree)
+                                  .WithContext("robot.self_filter"));
+      // Point times of one sweep: its clouds' stamps within merge_tolerance_ms, each cloud up to a
+      // 5 Hz LiDAR's revolution (200 ms) long.
+      const auto span_ns = static_cast<std::int64_t>((config.merge_tolerance_ms + 200.0) * 1e6);
+      VOXTRAV_RETURN_IF_ERROR(
+          moving_filter_
+              .Plan(tree, static_cast<std::int64_t>(config.robot.joint_bucket_ms * 1e6), span_ns)
+              .WithContext("robot.self_filter"));
+      meshes_skipped_ += tree.meshes_skipped();
+      if (!tree.warning().empty()) {
+        robot_warning_ += (robot_warning_.empty() ? "" : "; ") + tree.warning();
+      }
+    }
   }
   VOXTRAV_RETURN_IF_ERROR(deskewer_.Plan());
   merge_tolerance_ns_ = static_cast<std::int64_t>(config.merge_tolerance_ms * 1e6);
@@ -216,6 +257,14 @@ Status SweepAssembler::Plan(const PipelineConfig& config) {
   pose_wait_ns_ = static_cast<std::int64_t>(config.pose_wait_ms * 1e6);
   min_range_m_ = config.min_range_m;
   return Status::Ok();
+}
+
+std::vector<input::JointSpec> SweepAssembler::moving_joint_specs() const {
+  std::vector<input::JointSpec> specs;
+  for (const input::KinematicJoint& j : moving_filter_.tree().joints()) {
+    specs.push_back(input::JointSpec{j.name, j.type == input::JointType::kContinuous});
+  }
+  return specs;
 }
 
 Status SweepAssembler::Offer(std::size_t s, const sensor_msgs::msg::PointCloud2& cloud,
@@ -284,7 +333,8 @@ bool SweepAssembler::ResolveCloud(std::size_t s, const input::TransformBuffer* t
 }
 
 bool SweepAssembler::TryAssemble(std::int64_t now_ns, const input::PoseBuffer& poses, Scan* out,
-                                 const input::TransformBuffer* tf) noexcept {
+                                 const input::TransformBuffer* tf,
+                                 const input::JointStateBuffer* joints) noexcept {
   const std::size_t ns = slots_.size();
   bool any = false;
   std::int64_t ref = 0;
@@ -328,14 +378,23 @@ bool SweepAssembler::TryAssemble(std::int64_t now_ns, const input::PoseBuffer& p
       tf_covers = false;
     }
   }
+  // Joint states: waited for only while they flow (a silent publisher never delays a sweep).
+  const bool moving = joints != nullptr && !moving_filter_.empty();
+  const bool joints_cover =
+      !moving || !joints->Live(newest_point) || joints->Covers(newest_point);
   // Sensors known unresolvable (their last cloud was dropped as no_transform) are not waited for.
   const std::uint32_t awaited = members & ~unresolvable_;
-  if ((!poses_cover || !tf_covers || (resolved & awaited) != awaited) &&
+  if ((!poses_cover || !tf_covers || !joints_cover || (resolved & awaited) != awaited) &&
       now_ns - last_receive < pose_wait_ns_) {
     return false;
   }
 
   DeskewStats stats;
+  MovingFilterInput moving_input;
+  if (moving) {
+    moving_filter_.BeginSweep();
+    moving_input = MovingFilterInput{&moving_filter_, joints};
+  }
   out->count = 0;
   for (std::size_t s = 0; s < ns; ++s) {
     if ((members & (1u << s)) == 0) continue;
@@ -358,12 +417,16 @@ bool SweepAssembler::TryAssemble(std::int64_t now_ns, const input::PoseBuffer& p
     }
     out->count += deskewer_.Run(slots_[s].buffer, poses, transforms[s], min_range_m_,
                                 out->rays.get() + out->count, out->capacity - out->count, &stats,
-                                &self_filter_);
+                                &self_filter_, moving_input);
   }
   counters_.points_kept.fetch_add(stats.kept, std::memory_order_relaxed);
   counters_.points_no_pose.fetch_add(stats.no_pose, std::memory_order_relaxed);
   counters_.points_too_close.fetch_add(stats.too_close, std::memory_order_relaxed);
   counters_.points_self_filtered.fetch_add(stats.self_filtered, std::memory_order_relaxed);
+  counters_.points_self_filtered_moving.fetch_add(stats.self_filtered_moving,
+                                                  std::memory_order_relaxed);
+  counters_.points_no_joints.fetch_add(stats.no_joints, std::memory_order_relaxed);
+  if (stats.no_joints != 0) counters_.joint_stale_sweeps.fetch_add(1, std::memory_order_relaxed);
   counters_.points_no_transform.fetch_add(stats.no_transform, std::memory_order_relaxed);
   if (static_cast<std::size_t>(__builtin_popcount(members)) != ns) {
     counters_.incomplete_sweeps.fetch_add(1, std::memory_order_relaxed);

@@ -23,3 +23,12 @@ target_compile_definitions(runtime_input_robot_model_test PRIVATE
 voxtrav_add_fuzzer(fuzz_robot_model SOURCES fuzz_robot_model.cpp LIBS voxtrav::runtime SECONDS 20
                    CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/robot_model
                    LSAN_SUPPRESSIONS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_robot_model.lsan.supp)
+
+# The moving self filter: KinematicTree forward kinematics on data/test_leg.urdf (poses computed by
+# hand), the JointStateBuffer and the MovingSelfFilter.
+voxtrav_add_test(runtime_input_joint_model_test SOURCES joint_model_test.cpp LIBS voxtrav::runtime)
+target_compile_definitions(runtime_input_joint_model_test PRIVATE
+  VOXTRAV_TEST_LEG_URDF="${CMAKE_CURRENT_SOURCE_DIR}/data/test_leg.urdf")
+# fuzz_joint_state: CDR bytes -> SafePubSubType<JointState> -> JointStateBuffer::Insert and queries.
+voxtrav_add_fuzzer(fuzz_joint_state SOURCES fuzz_joint_state.cpp LIBS voxtrav::runtime SECONDS 20
+                   CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/joint_state)

@@ -138,6 +138,23 @@ if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav AND TARGET voxtrav-lidar-sim
   set_tests_properties(runtime_pipeline_tf_frames_e2e PROPERTIES TIMEOUT 60
                        LABELS "dds;two_process" RESOURCE_LOCK voxtrav_daemon_runs)
 endif()
+# The moving self filter end to end (leg_helper.cpp: a robot swinging a leg of
+# tests/runtime/input/data/test_leg.urdf through its LiDAR's view, with and without /joint_states):
+# leg_filter_e2e_test.sh (DDS domain 83) checks the leg's points are dropped and counted and leave
+# no voxels, and that without joint states they are mapped (the negative control).
+add_executable(runtime_pipeline_leg_helper leg_helper.cpp)
+target_link_libraries(runtime_pipeline_leg_helper PRIVATE voxtrav::runtime)
+voxtrav_project_flags(runtime_pipeline_leg_helper)
+if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav AND TARGET voxtrav-risk-listener)
+  add_test(NAME runtime_pipeline_leg_filter_e2e
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/leg_filter_e2e_test.sh $<TARGET_FILE:voxtrav>
+                   $<TARGET_FILE:voxtrav-risk-listener> $<TARGET_FILE:runtime_pipeline_leg_helper>
+                   $<TARGET_FILE:runtime_pipeline_diag_listener>
+                   ${PROJECT_SOURCE_DIR}/models/voxtrav.vxw
+                   ${PROJECT_SOURCE_DIR}/tests/runtime/input/data/test_leg.urdf 83)
+  set_tests_properties(runtime_pipeline_leg_filter_e2e PROPERTIES TIMEOUT 90
+                       LABELS "dds;two_process" RESOURCE_LOCK voxtrav_daemon_runs)
+endif()
 # The shipped model on the demo scene, three processes: the floor under the table traversable, the
 # tabletop not walkable (domain 72).
 if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav AND TARGET voxtrav-lidar-sim

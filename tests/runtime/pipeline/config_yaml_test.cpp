@@ -69,6 +69,10 @@ void ExpectSameConfig(const PipelineConfig& a, const PipelineConfig& b) {
   EXPECT_EQ(a.robot.urdf_path, b.robot.urdf_path);
   EXPECT_EQ(a.robot.self_filter, b.robot.self_filter);
   EXPECT_DOUBLE_EQ(a.robot.self_filter_padding_m, b.robot.self_filter_padding_m);
+  EXPECT_EQ(a.robot.joint_states_topic, b.robot.joint_states_topic);
+  EXPECT_EQ(a.robot.joint_buffer_samples, b.robot.joint_buffer_samples);
+  EXPECT_DOUBLE_EQ(a.robot.joint_max_gap_ms, b.robot.joint_max_gap_ms);
+  EXPECT_DOUBLE_EQ(a.robot.joint_bucket_ms, b.robot.joint_bucket_ms);
   EXPECT_EQ(a.islands.enabled, b.islands.enabled);
   EXPECT_DOUBLE_EQ(a.islands.traversable_risk, b.islands.traversable_risk);
   EXPECT_DOUBLE_EQ(a.islands.seed_radius_m, b.islands.seed_radius_m);
@@ -156,7 +160,9 @@ map:
   occupancy_threshold: 0.6
 window: {cells: [80, 80, 40]}
 model: {path: /m.vxw, max_input_voxels: 5000, keep_encoder_sets: true}
-robot: {urdf: /robot.urdf, self_filter: false, self_filter_padding_m: 0.07}
+robot: {urdf: /robot.urdf, self_filter: false, self_filter_padding_m: 0.07,
+        joint_states_topic: /legs/joint_states, joint_buffer_samples: 64, joint_max_gap_ms: 40,
+        joint_bucket_ms: 2}
 postprocess:
   islands: {enabled: false, traversable_risk: 0.3, seed_radius_m: 0.9, seed_below_m: 2}
   fusion: {enabled: false, time_constant_s: 2, max_weight: 9, max_age_s: 11, capacity: 4096}
@@ -213,6 +219,10 @@ log: {level: debug}
   EXPECT_EQ(c.robot.urdf_path, "/robot.urdf");
   EXPECT_FALSE(c.robot.self_filter);
   EXPECT_DOUBLE_EQ(c.robot.self_filter_padding_m, 0.07);
+  EXPECT_EQ(c.robot.joint_states_topic, "/legs/joint_states");
+  EXPECT_EQ(c.robot.joint_buffer_samples, 64u);
+  EXPECT_DOUBLE_EQ(c.robot.joint_max_gap_ms, 40.0);
+  EXPECT_DOUBLE_EQ(c.robot.joint_bucket_ms, 2.0);
   EXPECT_FALSE(c.islands.enabled);
   EXPECT_DOUBLE_EQ(c.islands.traversable_risk, 0.3);
   EXPECT_DOUBLE_EQ(c.islands.seed_radius_m, 0.9);

@@ -1,29 +1,36 @@
 // RobotModel: the robot description (URDF, parsed with urdfdom) as far as the runtime needs it:
-// the rigid transforms of the links attached to the base (sensor extrinsics) and the collision
-// bodies of those links (the self filter). SelfFilter: the per-point test against those bodies.
+// the rigid transforms of the links attached to the base (sensor extrinsics), the collision
+// bodies of those links (the fixed self filter) and the kinematic tree of the links hanging from
+// them on moving joints (the moving self filter). SelfFilter: the per-point test against a set of
+// bodies, which can be moved (Repose) without allocating.
 //
 // Frames: T_a_b maps points in frame b into frame a (translation = b's origin in a, metres).
 // "base" is the link named by Load's base_frame (PipelineConfig::base_frame, frames.base).
 // A URDF joint's <origin> is T_parent_child at zero joint position.
 //
 // Rigid attachment: only links connected to the base by FIXED joints have a transform that does
-// not depend on joint states, so only they are used:
+// not depend on joint states:
 //   - TBaseLink() composes the fixed joints on the chain between base and the link (the link may
 //     be a descendant, an ancestor or on a sibling branch of base); a non-fixed joint on that chain
 //     is an error naming it.
 //   - SelfFilterBodies() collects the collision bodies of every link in base's fixed-joint
 //     component.
-// Limitation: the legs of a legged robot hang from revolute joints, and the runtime has no joint
-// states, so the legs (and anything else on a moving joint) are NOT self-filtered. Hits on the
-// legs stay in the cloud; PipelineConfig::min_range_m (assembly.min_range_m) still drops points
-// very close to each sensor, whatever they hit.
+// Moving links: MovingTree() builds the KinematicTree of every link below that component through
+// at least one revolute, continuous or prismatic joint (the legs), fixed joints folded into the
+// movable joints' frames; KinematicTree::Forward gives T_base_link(q) from the joint positions.
+// Not covered (documented limits): links reached only through a floating, planar or unknown joint
+// (skipped, named in the warning), links above the base's component (the base's own parent chain
+// through a moving joint: a URDF rooted at a foot), mimic joints (taken from /joint_states like any
+// other joint, not computed from their leader), joint limits (positions are used as published).
 //
-// Load -> Plan -> Run: RobotModel is set-up only (Load, TBaseLink, SelfFilterBodies allocate).
-// SelfFilter::Plan allocates; SelfFilter::Contains never allocates, locks or throws.
+// Load -> Plan -> Run: RobotModel is set-up only (Load, TBaseLink, SelfFilterBodies, MovingTree
+// allocate). SelfFilter::Plan allocates; SelfFilter::Contains and Repose and KinematicTree::Forward
+// never allocate, lock or throw.
 // Thread-safety: RobotModel::Load swaps console_bridge's global output handler while urdfdom
 // parses (to capture its error message), so do not Load concurrently with other urdfdom or
-// console_bridge users. A loaded RobotModel and a planned SelfFilter are immutable: their const
-// methods may be called from any number of threads.
+// console_bridge users. A loaded RobotModel, a KinematicTree and a planned SelfFilter are
+// immutable but for Repose: their const methods may be called from any number of threads; Repose
+// only by the filter's owner, with no concurrent Contains.
 #pragma once
 
 #include <Eigen/Core>
@@ -55,6 +62,71 @@ struct CollisionBody {
   //   cylinder: x = radius, z = half length (the axis is the collision frame's z), y unused (0)
   //   sphere:   x = radius, y and z unused (0)
   Eigen::Vector3d half_size = Eigen::Vector3d::Zero();
+};
+
+// The kind of a movable joint (URDF revolute, continuous, prismatic).
+enum class JointType : std::uint8_t { kRevolute = 0, kContinuous, kPrismatic };
+
+// One movable joint of a KinematicTree; its frame is its child link's frame (URDF convention).
+struct KinematicJoint {
+  std::string name;  // the URDF joint name (what /joint_states names)
+  JointType type = JointType::kRevolute;
+  int parent = -1;   // index of the joint whose frame this one hangs from; -1: the base frame
+  // Parent frame -> this joint's frame at q = 0: the fixed joints between the parent frame and
+  // this joint folded into its <origin>.
+  Eigen::Isometry3d T_parent_joint = Eigen::Isometry3d::Identity();
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitX();  // unit, joint frame (URDF <axis>)
+};
+
+// A link with collision geometry on a moving joint: rigidly attached to joint `frame`'s frame.
+struct MovingLink {
+  std::string name;
+  int frame = 0;  // index into KinematicTree::joints()
+  Eigen::Isometry3d T_frame_link = Eigen::Isometry3d::Identity();
+};
+
+// A collision body of a moving link, in its joint frame (sizes as CollisionBody::half_size).
+struct MovingBody {
+  int link = 0;   // index into KinematicTree::links()
+  int frame = 0;  // the link's frame (index into joints())
+  BodyShape shape = BodyShape::kSphere;
+  Eigen::Isometry3d T_frame_collision = Eigen::Isometry3d::Identity();
+  Eigen::Vector3d half_size = Eigen::Vector3d::Zero();  // metres, padding included
+};
+
+// The moving part of the robot: joints in topological order (a joint's parent has a smaller
+// index), the links with collision geometry on them and their bodies. A value (copying
+// allocates); Forward never allocates.
+class KinematicTree {
+ public:
+  template <typename T>
+  using Vector = std::vector<T, Eigen::aligned_allocator<T>>;  // of fixed-size Eigen members
+
+  const Vector<KinematicJoint>& joints() const noexcept { return joints_; }
+  const Vector<MovingLink>& links() const noexcept { return links_; }
+  const Vector<MovingBody>& bodies() const noexcept { return bodies_; }
+  std::size_t meshes_skipped() const noexcept { return meshes_skipped_; }
+  // Empty, or names the links not covered (meshes, joints of an unsupported type).
+  const std::string& warning() const noexcept { return warning_; }
+
+  // Forward kinematics: T_base_frame[j] for every joint j (joints().size() entries written) from
+  // q[j] (radians for revolute and continuous, metres for prismatic, joints() order):
+  //   T_base_frame[j] = T_base_frame[parent] * T_parent_joint * motion(axis, q[j]).
+  // Never allocates, locks or throws.
+  void Forward(const double* q, Eigen::Isometry3d* T_base_frame) const noexcept;
+  // T_base_link of links()[i] from Forward's output. Never allocates.
+  Eigen::Isometry3d TBaseLink(std::size_t i, const Eigen::Isometry3d* T_base_frame) const noexcept {
+    const MovingLink& l = links_[i];
+    return T_base_frame[l.frame] * l.T_frame_link;
+  }
+
+ private:
+  friend class RobotModel;
+  Vector<KinematicJoint> joints_;
+  Vector<MovingLink> links_;
+  Vector<MovingBody> bodies_;
+  std::size_t meshes_skipped_ = 0;
+  std::string warning_;
 };
 
 // What SelfFilterBodies() found.
@@ -100,6 +172,12 @@ class RobotModel {
   // size (naming the link). Allocates.
   Status SelfFilterBodies(double padding_m, SelfFilterBodySet* out) const;
 
+  // The kinematic tree of the moving links (header comment), their box, cylinder and sphere
+  // bodies grown by padding_m as SelfFilterBodies'. kInvalidArgument for a bad padding, a body
+  // size as SelfFilterBodies, a revolute or prismatic joint with a zero or non-finite axis
+  // (naming it). An empty tree when nothing moves. Allocates.
+  Status MovingTree(double padding_m, KinematicTree* out) const;
+
  private:
   enum class JointKind : std::uint8_t { kFixed = 0, kRevolute, kContinuous, kPrismatic, kFloating,
                                         kPlanar, kUnknown };
@@ -114,11 +192,18 @@ class RobotModel {
     std::string joint;           // joint to the parent (empty for the root)
     JointKind joint_kind = JointKind::kFixed;
     Eigen::Isometry3d T_parent_link = Eigen::Isometry3d::Identity();  // joint origin
+    Eigen::Vector3d axis = Eigen::Vector3d::UnitX();                   // joint <axis>, raw
     std::vector<Geometry> collisions;
   };
   static const char* JointKindName(JointKind k) noexcept;
   // Chain of link indices from `index` up to the root (index first); bounded by links_.size().
   std::vector<int> ChainToRoot(int index) const;
+  // in[i]: link i is in base's fixed-joint component.
+  std::vector<char> FixedComponent() const;
+  // A box/cylinder/sphere body of `g` grown by padding_m in its link frame (*T_link_collision,
+  // *shape, *half_size); kInvalidArgument for a bad size naming `link`. Precondition: not a mesh.
+  Status PaddedBody(const Geometry& g, const std::string& link, double padding_m, BodyShape* shape,
+                    Eigen::Vector3d* half_size) const;
 
   std::string source_;
   std::string base_frame_;
@@ -138,6 +223,10 @@ class SelfFilter {
   // Copies `bodies` into float storage (allocates). kInvalidArgument for a body with a non-finite
   // pose or a non-finite or negative size. An empty set is valid (Contains is always false).
   Status Plan(const std::vector<CollisionBody>& bodies);
+
+  // Moves the planned bodies: body i (Plan's order) to T_base_collision[i] (size() entries, finite),
+  // shapes and sizes unchanged; recomputes the bounding box. Never allocates, locks or throws.
+  void Repose(const Eigen::Isometry3d* T_base_collision) noexcept;
 
   std::size_t size() const noexcept { return bodies_.size(); }
   bool empty() const noexcept { return bodies_.empty(); }
@@ -163,6 +252,9 @@ class SelfFilter {
     BodyShape shape = BodyShape::kSphere;
   };
   bool ContainsSlow(const Eigen::Vector3f& p_base) const noexcept;
+  // Sets b's pose from T_base_collision and widens [*lo, *hi] by its extent. Never allocates.
+  static void PoseBody(const Eigen::Isometry3d& T_base_collision, Body* b, Eigen::Vector3f* lo,
+                       Eigen::Vector3f* hi) noexcept;
 
   std::vector<Body> bodies_;
   // Common axis-aligned bounding box, base frame, metres; empty (lo_ > hi_) without bodies.

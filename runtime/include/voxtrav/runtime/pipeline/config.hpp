@@ -69,9 +69,20 @@ struct TfConfig {
 struct RobotConfig {
   std::string urdf_path;              // empty: no URDF (extrinsics from the config, no self filter)
   // Drop points inside the collision bodies (box, cylinder, sphere) of the links rigidly attached
-  // to frames.base, each grown by self_filter_padding_m. Needs urdf_path.
+  // to frames.base, and of the links on moving joints posed with the joint states at each point's
+  // time (joint_states_topic), each grown by self_filter_padding_m. Needs urdf_path.
   bool self_filter = true;
   double self_filter_padding_m = 0.03;  // metres
+  // sensor_msgs/JointState (best effort reader; matches reliable writers). Subscribed only when the
+  // URDF has collision bodies on moving joints; empty: moving links are not filtered.
+  std::string joint_states_topic = "/joint_states";
+  std::size_t joint_buffer_samples = 256;  // history per joint (oldest evicted); 2..65536
+  // Points whose time falls between two joint samples further apart than this are not tested
+  // against the moving bodies (counted); a sweep waits (at most pose.wait_ms) for joint states
+  // reaching its newest point only while the newest joint sample is at most this old.
+  double joint_max_gap_ms = 100.0;
+  // Moving-body poses are computed once per bucket of point time (moving_self_filter.hpp).
+  double joint_bucket_ms = 1.0;
 };
 
 // Removal of traversable islands: voxels predicted traversable that no 26-connected path of

@@ -14,15 +14,17 @@
 //     in the daemon), and temporal fusion ages by the windows' pose stamps (as in the daemon).
 //   - Inputs are picked as the daemon subscribes them (Route): each sensors[].topic
 //     (sensor_msgs/msg/PointCloud2), pose.topic (nav_msgs/msg/Odometry) for pose.source odom, and
-//     tf.topic / tf.static_topic (tf2_msgs/msg/TFMessage) when tf.enabled. Offer() deserializes
+//     tf.topic / tf.static_topic (tf2_msgs/msg/TFMessage) when tf.enabled, and
+//     robot.joint_states_topic (sensor_msgs/msg/JointState) when the assembler has the moving self
+//     filter (a URDF with collision bodies on moving joints). Offer() deserializes
 //     the CDR bytes with the same exception-safe types as the daemon's DDS readers
 //     (dds::SafePubSubType); bytes that do not decode are counted per input, never fatal.
 //   - Each message is handled whole before the next, in the order the daemon's assemble thread
 //     handles a loop. First `now` moves to the message's time and the pump runs, so what fell due
 //     in between (a sweep whose sensor_timeout_ms or pose.wait_ms ran out) is emitted with the
 //     state as of before the message, as the daemon, which polls its timeouts every few ms, emits
-//     it before the next message arrives. Then a pose or transform goes into the PoseBuffer /
-//     TransformBuffer, a cloud into its sensor's queue (rings.cloud deep, as the daemon's intake
+//     it before the next message arrives. Then a pose, transform or joint state goes into the
+//     PoseBuffer / TransformBuffer / JointStateBuffer, a cloud into its sensor's queue (rings.cloud deep, as the daemon's intake
 //     ring), and the pump runs again. The pump: every sensor whose assembler slot is free takes
 //     its oldest queued cloud (SweepAssembler::Offer with the cloud's message time as receive
 //     time) and TryAssemble(now) runs, until neither makes progress. Every assembled sweep goes at
@@ -82,7 +84,7 @@ class DiagnosticArray;
 namespace voxtrav::pipeline {
 
 // What an input topic is to the pipeline.
-enum class InputKind : std::uint8_t { kCloud = 0, kOdometry, kTf, kTfStatic };
+enum class InputKind : std::uint8_t { kCloud = 0, kOdometry, kTf, kTfStatic, kJointState };
 
 struct InputRoute {
   InputKind kind = InputKind::kCloud;
@@ -111,6 +113,7 @@ struct ReplayCounters {
   std::array<std::uint64_t, kMaxSensors> undecodable_clouds{};
   std::uint64_t undecodable_poses = 0;  // odometry, or /tf when pose.source tf
   std::uint64_t undecodable_tf = 0;     // /tf and /tf_static (tf.enabled)
+  std::uint64_t undecodable_joint_states = 0;  // robot.joint_states_topic (moving self filter)
   std::uint64_t poses_received = 0;     // as the daemon's poses_received
   std::uint64_t poses_rejected = 0;
   std::uint64_t forced_sweeps = 0;  // assembled early because a cloud queue was full

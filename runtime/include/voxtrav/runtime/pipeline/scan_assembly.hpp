@@ -32,9 +32,12 @@
 // oldest or after the newest pose), when they lie closer than min_range_m to their sensor origin
 // (self hits, dust on the window), or when the self filter is on and the point, in the base frame
 // (p_base = T_base_F * p_F, the robot at the point's own time, before deskew into odom), lies
-// inside a collision body of a link rigidly attached to the base (input/robot_model.hpp; the legs,
-// on revolute joints, are not filtered). A dropped point is counted once, under the first of these
-// reasons in this order. Non-finite points were already dropped by the CloudDecoder. The sensor
+// inside a collision body of a link rigidly attached to the base (input/robot_model.hpp), or, with
+// joint states (robot.joint_states_topic), inside a body of a link on a moving joint posed at the
+// point's time (input/moving_self_filter.hpp; counted apart: self_filtered_moving). A point whose
+// time the joint history does not answer is tested against the fixed bodies only (counted:
+// no_joints, and the sweep in joint_stale_sweeps). A dropped point is counted once, under the
+// first of these reasons in this order. Non-finite points were already dropped by the CloudDecoder. The sensor
 // case computes exactly what it computed before the other cases existed (bit for bit).
 //
 // Extrinsics: T_base_sensor of each sensor comes from, in this order: the YAML
@@ -52,8 +55,10 @@
 // merge_tolerance_ms of the earliest pending one. It is emitted once every sensor has contributed
 // (or has moved on to a later sweep), or incomplete once sensor_timeout_ms passed since its first
 // cloud arrived (a silent sensor); either way only once the pose history reaches its newest point,
-// every cloud's frame resolves (but a sensor known unresolvable's, see "none") and every robot
-// cloud on a moving chain has its /tf links' samples reach the cloud's newest point time, or
+// every cloud's frame resolves (but a sensor known unresolvable's, see "none"), every robot
+// cloud on a moving chain has its /tf links' samples reach the cloud's newest point time and, with
+// the moving self filter, the joint states reach the newest point time (waited for only while
+// they are live: JointStateBuffer::Live; a silent joint-state publisher never delays a sweep), or
 // pose_wait_ms passed since its last cloud arrived.
 //
 // Load / Plan / Run: Plan() allocates every buffer (decoders, one PointBuffer per sensor, the pose
@@ -77,6 +82,8 @@
 
 #include "voxtrav/common/status.hpp"
 #include "voxtrav/runtime/input/cloud_decoder.hpp"
+#include "voxtrav/runtime/input/joint_state_buffer.hpp"
+#include "voxtrav/runtime/input/moving_self_filter.hpp"
 #include "voxtrav/runtime/input/point_buffer.hpp"
 #include "voxtrav/runtime/input/pose_buffer.hpp"
 #include "voxtrav/runtime/input/robot_model.hpp"
@@ -116,6 +123,8 @@ struct DeskewStats {
   std::uint64_t no_transform = 0;  // a robot-frame cloud: no /tf sample brackets the point's time
   std::uint64_t too_close = 0;  // closer than min_range_m to the sensor
   std::uint64_t self_filtered = 0;  // inside the robot's own (base-fixed) collision bodies
+  std::uint64_t self_filtered_moving = 0;  // inside a moving link's body at the point's time
+  std::uint64_t no_joints = 0;  // moving bodies not tested: no joint state at the point's time
 };
 
 // How a cloud's frame F relates to the base and odom (see the header comment).
@@ -133,9 +142,17 @@ struct CloudTransforms {
   input::TransformBuffer::FrameId frame = input::TransformBuffer::kNoFrame;
 };
 
+// The moving self filter and the joint history it poses its bodies with (neither owned).
+struct MovingFilterInput {
+  input::MovingSelfFilter* filter = nullptr;
+  const input::JointStateBuffer* joints = nullptr;
+};
+
 // Deskews one decoded cloud into rays written at out[0..]. Returns the number written; at most
 // `capacity` (the caller sizes out for the cloud's point budget, so no point is cut). self_filter:
-// null (off), or tested with each point in the base frame. Adds to *stats. Never allocates.
+// null (off), or tested with each point in the base frame; moving: the moving bodies (both members
+// non-null: on; tested after the fixed bodies, at each point's time). Adds to *stats. Never
+// allocates.
 class Deskewer {
  public:
   static constexpr std::size_t kCacheEntries = 2048;  // power of two
@@ -144,7 +161,8 @@ class Deskewer {
   std::size_t Run(const input::PointBuffer& cloud, const input::PoseBuffer& poses,
                   const CloudTransforms& transforms, double min_range_m, map::ScanRay* out,
                   std::size_t capacity, DeskewStats* stats,
-                  const input::SelfFilter* self_filter = nullptr) noexcept;
+                  const input::SelfFilter* self_filter = nullptr,
+                  const MovingFilterInput& moving = {}) noexcept;
 
  private:
   struct Entry {
@@ -171,7 +189,11 @@ struct AssemblyCounters {
   std::atomic<std::uint64_t> points_kept{0};
   std::atomic<std::uint64_t> points_no_pose{0};
   std::atomic<std::uint64_t> points_too_close{0};
-  std::atomic<std::uint64_t> points_self_filtered{0};  // inside the robot's own collision bodies
+  std::atomic<std::uint64_t> points_self_filtered{0};  // inside the robot's base-fixed bodies
+  std::atomic<std::uint64_t> points_self_filtered_moving{0};  // inside a moving link's body
+  std::atomic<std::uint64_t> points_no_joints{0};  // moving bodies untested: no joint state
+  // Sweeps with at least one such point (joint states missing or stale: fixed bodies only).
+  std::atomic<std::uint64_t> joint_stale_sweeps{0};
   std::atomic<std::uint64_t> points_no_transform{0};   // robot-frame clouds: no /tf at the time
   // Clouds whose frame or T_base_sensor could not be resolved in time (dropped whole).
   std::array<std::atomic<std::uint64_t>, kMaxSensors> no_transform{};
@@ -214,7 +236,8 @@ class SweepAssembler {
   // Plan: copies the sensor settings, loads the robot URDF when config.robot.urdf_path is set
   // (its base link is frames.base or, failing that, the first of frames.base_aliases it has;
   // resolving the extrinsics of sensors without one in the config whose frame is a URDF link, and
-  // building the self filter when config.robot.self_filter), leaves the others to /tf_static
+  // building the self filter when config.robot.self_filter: the fixed bodies, and the moving ones
+  // when robot.joint_states_topic is set and the URDF has any), leaves the others to /tf_static
   // (config.tf.enabled), creates one CloudDecoder per sensor and plans every buffer.
   // Errors name the sensor and the URDF (file, link, joint). Allocates.
   Status Plan(const PipelineConfig& config);
@@ -241,8 +264,11 @@ class SweepAssembler {
   // sweep with at least one ray. now_ns: the clock of Offer's receive_ns (the daemon: MonotonicNs,
   // so a wall-clock step neither times sweeps out nor holds them back; the replay: message time).
   // Resolves /tf_static extrinsics (extrinsic()). Never allocates.
+  // joints: the joint history (planned with moving_joint_specs()); null, or the moving self
+  // filter off: moving bodies not tested.
   bool TryAssemble(std::int64_t now_ns, const input::PoseBuffer& poses, Scan* out,
-                   const input::TransformBuffer* tf = nullptr) noexcept;
+                   const input::TransformBuffer* tf = nullptr,
+                   const input::JointStateBuffer* joints = nullptr) noexcept;
 
   const AssemblyCounters& counters() const noexcept { return counters_; }
   // The decoder of sensor s (its counters hold the rejected clouds by reason).
@@ -263,6 +289,12 @@ class SweepAssembler {
   // Mesh collision bodies the self filter skipped, and the warning naming their links (empty when
   // none).
   std::size_t self_filter_meshes_skipped() const noexcept { return meshes_skipped_; }
+  // The moving self filter: planned (non-empty) when the URDF has collision bodies on moving
+  // joints, robot.self_filter is on and robot.joint_states_topic is set. Its joints, in the order
+  // the JointStateBuffer must be planned with (allocates).
+  bool moving_self_filter_active() const noexcept { return !moving_filter_.empty(); }
+  const input::MovingSelfFilter& moving_self_filter() const noexcept { return moving_filter_; }
+  std::vector<input::JointSpec> moving_joint_specs() const;
   const std::string& robot_warning() const noexcept { return robot_warning_; }
 
  private:
@@ -276,6 +308,7 @@ class SweepAssembler {
   std::vector<SensorConfig> sensors_;
   std::vector<SensorExtrinsic, Eigen::aligned_allocator<SensorExtrinsic>> extrinsics_;
   input::SelfFilter self_filter_;
+  input::MovingSelfFilter moving_filter_;
   std::size_t meshes_skipped_ = 0;
   std::string robot_warning_;
   std::string odom_frame_;
