@@ -52,9 +52,10 @@ Status PlanOutputs(const PipelineConfig& config, const InferenceStage& inference
 // Intake message capacities (one DDS ring slot or replay queue slot each), so that taking a
 // message of the configured worst case does not allocate: a cloud of `sensor.max_points` x 48
 // bytes (every common driver layout), 16 fields and the longest frame id; an odometry message's
-// and a TFMessage's frame names (64 bytes, 64 transforms); a JointState's sequences for 64 joints
-// (its names are strings fastcdr assigns anew: a name longer than 15 bytes allocates on the DDS
-// take thread, off the pipeline's threads). Allocate.
+// and a TFMessage's frame names (64 bytes, 64 transforms); a JointState's sequences for 64 joints.
+// Strings inside sequences (joint names, TF frame names) are built by the first message that
+// holds them in each slot; the DirectDecoders (dds/safe_type.hpp) decode every later one in place.
+// Allocate.
 void ReserveCloud(const SensorConfig& sensor, sensor_msgs::msg::PointCloud2* msg);
 void ReserveOdometry(nav_msgs::msg::Odometry* msg);
 void ReserveTf(tf2_msgs::msg::TFMessage* msg);

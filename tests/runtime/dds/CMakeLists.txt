@@ -1,6 +1,9 @@
 voxtrav_add_test(runtime_dds_slot_ring_test SOURCES slot_ring_test.cpp LIBS voxtrav::runtime)
 voxtrav_add_test(runtime_dds_topic_names_test SOURCES topic_names_test.cpp LIBS voxtrav::runtime)
 voxtrav_add_test(runtime_dds_pubsub_test SOURCES pubsub_test.cpp LIBS voxtrav::runtime TIMEOUT 180)
+# The DirectDecoders (PointCloud2, JointState, Odometry, PoseStamped, TFMessage) against the
+# generated code, and their allocation-free repeated decode.
+voxtrav_add_test(runtime_dds_decode_test SOURCES decode_test.cpp LIBS voxtrav::runtime TIMEOUT 120)
 
 # The user's profile replaces ours when FASTRTPS_DEFAULT_PROFILES_FILE is set (Fast DDS reads it
 # once per process, so this runs as its own test process).

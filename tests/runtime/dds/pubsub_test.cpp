@@ -3,12 +3,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
-#include <fastcdr/Cdr.h>
-#include <fastcdr/FastBuffer.h>
-
 #include <chrono>
-#include <cstring>
-#include <random>
 #include <thread>
 #include <vector>
 
@@ -240,115 +235,6 @@ TEST(PubSub, ExplicitMissingProfileIsAnError) {
   const Status s = Participant::Create(options, &p);
   EXPECT_EQ(s.code(), StatusCode::kNotFound);
   EXPECT_NE(std::string(s.message()).find("/nonexistent/profile.xml"), std::string::npos);
-}
-
-// PointCloud2's DirectDecoder (safe_type.hpp: data by one assign, no zero-fill) against the
-// generated deserialize: same acceptance and same decoded message for well-formed payloads of
-// both byte orders and many sizes, every truncation of one, and a corrupted length; into a
-// reused slot that grows and shrinks, as a ring slot does.
-using Payload = eprosima::fastrtps::rtps::SerializedPayload_t;
-
-Payload SerializeCloud(const sensor_msgs::msg::PointCloud2& m, bool big_endian) {
-  CloudType gen;
-  Payload p(gen.getSerializedSizeProvider(const_cast<sensor_msgs::msg::PointCloud2*>(&m))() + 8);
-  eprosima::fastcdr::FastBuffer fb(reinterpret_cast<char*>(p.data), p.max_size);
-  eprosima::fastcdr::Cdr ser(fb,
-                             big_endian ? eprosima::fastcdr::Cdr::BIG_ENDIANNESS
-                                        : eprosima::fastcdr::Cdr::LITTLE_ENDIANNESS,
-                             eprosima::fastcdr::Cdr::DDS_CDR);
-  ser.serialize_encapsulation();
-  m.serialize(ser);
-  p.length = static_cast<std::uint32_t>(ser.getSerializedDataLength());
-  return p;
-}
-
-// The generated code's verdict, with its escaping exceptions counted as refusals.
-bool GeneratedDecode(Payload* p, sensor_msgs::msg::PointCloud2* out) {
-  CloudType gen;
-  try {
-    return gen.deserialize(p, out);
-  } catch (...) {
-    return false;
-  }
-}
-
-sensor_msgs::msg::PointCloud2 RandomCloud(std::mt19937* rng, std::size_t bytes) {
-  sensor_msgs::msg::PointCloud2 m;
-  m.header().stamp().sec(static_cast<std::int32_t>((*rng)()));
-  m.header().stamp().nanosec((*rng)() % 1000000000u);
-  m.header().frame_id(std::string((*rng)() % 40, 'f'));
-  m.height(1);
-  m.width(static_cast<std::uint32_t>(bytes / 16));
-  const char* names[] = {"x", "y", "z", "intensity", "a_rather_long_field_name"};
-  const std::size_t nfields = (*rng)() % 6;
-  for (std::size_t i = 0; i < nfields; ++i) {
-    sensor_msgs::msg::PointField f;
-    f.name(names[i % 5]);
-    f.offset(static_cast<std::uint32_t>(4 * i));
-    f.datatype(static_cast<std::uint8_t>(1 + (*rng)() % 8));
-    f.count(1);
-    m.fields().push_back(f);
-  }
-  m.is_bigendian(((*rng)() & 1u) != 0);
-  m.point_step(16);
-  m.row_step(static_cast<std::uint32_t>(bytes));
-  m.data().resize(bytes);
-  for (auto& b : m.data()) b = static_cast<std::uint8_t>((*rng)());
-  m.is_dense(((*rng)() & 1u) != 0);
-  return m;
-}
-
-TEST(CloudDecode, DirectDecoderMatchesGeneratedCode) {
-  SafePubSubType<CloudType> safe;
-  std::mt19937 rng(7);
-  sensor_msgs::msg::PointCloud2 slot;  // reused, like a ring slot
-  slot.data().reserve(1u << 16);
-  const std::size_t sizes[] = {0, 1, 3, 4, 7, 64, 1000, 65536, 200000, 5, 65536, 0, 17};
-  for (const bool big_endian : {false, true}) {
-    for (const std::size_t bytes : sizes) {
-      const sensor_msgs::msg::PointCloud2 m = RandomCloud(&rng, bytes);
-      Payload a = SerializeCloud(m, big_endian);
-      Payload b = SerializeCloud(m, big_endian);
-      sensor_msgs::msg::PointCloud2 expected;
-      ASSERT_TRUE(GeneratedDecode(&a, &expected)) << bytes;
-      ASSERT_TRUE(expected == m) << bytes;
-      ASSERT_TRUE(safe.deserialize(&b, &slot)) << bytes << (big_endian ? " BE" : " LE");
-      EXPECT_TRUE(slot == expected) << bytes << (big_endian ? " BE" : " LE");
-      EXPECT_EQ(b.encapsulation, a.encapsulation);
-    }
-  }
-  EXPECT_EQ(safe.undecodable(), 0u);
-}
-
-TEST(CloudDecode, DirectDecoderRefusesWhatGeneratedCodeRefuses) {
-  SafePubSubType<CloudType> safe;
-  std::mt19937 rng(11);
-  sensor_msgs::msg::PointCloud2 slot;
-  for (const bool big_endian : {false, true}) {
-    const sensor_msgs::msg::PointCloud2 m = RandomCloud(&rng, 40);
-    const Payload whole = SerializeCloud(m, big_endian);
-    std::uint64_t refused = 0;
-    // Every truncation, and every single-byte corruption to 0xff (lengths, bools, counts).
-    for (std::uint32_t cut = 0; cut <= whole.length; ++cut) {
-      for (std::int64_t flip = -1; flip < static_cast<std::int64_t>(cut); ++flip) {
-        Payload a(whole.length + 1);
-        Payload b(whole.length + 1);
-        std::memcpy(a.data, whole.data, cut);
-        if (flip >= 0) a.data[flip] = 0xff;
-        std::memcpy(b.data, a.data, cut);
-        a.length = b.length = cut;
-        sensor_msgs::msg::PointCloud2 expected;
-        const bool want = GeneratedDecode(&a, &expected);
-        const bool got = safe.deserialize(&b, &slot);
-        ASSERT_EQ(got, want) << "cut " << cut << " flip " << flip;
-        if (want) {
-          ASSERT_TRUE(slot == expected) << "cut " << cut << " flip " << flip;
-        }
-        if (!got) ++refused;
-      }
-    }
-    EXPECT_GT(refused, 0u);
-  }
 }
 
 // Subscriber slots' byte payloads are faulted in at set-up: the reservation is resident

@@ -35,8 +35,10 @@
 //   - deserialize() never throws (noexcept), takes no lock and is safe to call concurrently from
 //     any number of threads (counters are relaxed atomics; fastcdr keeps no shared state).
 //   - Allocation: a sample that decodes allocates only what the generated code allocates (nothing,
-//     into a slot reserved for the worst case); a type with a DirectDecoder (PointCloud2) decodes
-//     with one copy of its byte payload and no zero-fill. A sample refused by the header check allocates
+//     into a slot reserved for the worst case); a type with a DirectDecoder (PointCloud2,
+//     JointState, Odometry, PoseStamped, TFMessage) decodes its strings in place (nothing once the
+//     slot has held the same strings), and PointCloud2 its byte payload with one copy and no
+//     zero-fill. A sample refused by the header check allocates
 //     nothing. A sample whose body makes fastcdr throw costs that exception object (allocated by
 //     the C++ runtime inside fastcdr): off the nominal path, bounded to one per bad sample.
 //   - On failure the target object may be partly overwritten; the caller must not use it (the
@@ -100,8 +102,18 @@ namespace voxtrav_msgs::msg {
 class RiskMapPubSubType;
 }  // namespace voxtrav_msgs::msg
 namespace sensor_msgs::msg {
+class JointStatePubSubType;
 class PointCloud2PubSubType;
 }  // namespace sensor_msgs::msg
+namespace nav_msgs::msg {
+class OdometryPubSubType;
+}  // namespace nav_msgs::msg
+namespace geometry_msgs::msg {
+class PoseStampedPubSubType;
+}  // namespace geometry_msgs::msg
+namespace tf2_msgs::msg {
+class TFMessagePubSubType;
+}  // namespace tf2_msgs::msg
 
 namespace voxtrav::dds {
 
@@ -125,15 +137,53 @@ struct DirectDecoder {
   static constexpr bool kDefined = false;
 };
 
-// sensor_msgs/PointCloud2: the generated code (fastcdr's vector read) resize()s `data` to the
-// sequence length, which zero-fills every byte the slot grows by, then memcpy()s the payload over
-// it. This decoder reads every other field with the generated code and fills `data` with one
-// vector::assign from the payload: a single copy, no zero-fill, and no allocation while the
-// length fits the slot's capacity (see Subscriber: slots' reserved bytes are faulted in at
-// set-up). The length check is fastcdr's (NotEnoughMemory -> false). Defined in safe_type.cpp;
-// tests/runtime/dds/pubsub_test.cpp compares it with the generated code, byte for byte.
+// Strings in place (every DirectDecoder below): fastcdr 1.0's Cdr::deserialize(std::string&)
+// move-assigns a freshly built std::string, so a string longer than libstdc++'s small-string
+// buffer (15 bytes: e.g. "front_lidar_link", most URDF joint names) allocates on every sample
+// and discards the slot's reserved capacity. The decoders read the same bytes and fail in the
+// same cases, but assign() each string (frame ids, child frame ids, joint and field names) into
+// the slot's existing one: once a slot has held a message with the same strings (the first
+// samples into each ring slot), decoding the next allocates nothing. A sequence of strings or
+// structs that grows past what the slot held constructs the new elements (as the generated code
+// does); shrinking destroys the surplus.
+//
+// sensor_msgs/PointCloud2: also, the generated code (fastcdr's vector read) resize()s `data` to
+// the sequence length, which zero-fills every byte the slot grows by, then memcpy()s the payload
+// over it. This decoder fills `data` with one vector::assign from the payload: a single copy, no
+// zero-fill, and no allocation while the length fits the slot's capacity (see Subscriber: slots'
+// reserved bytes are faulted in at set-up). The length check is fastcdr's (NotEnoughMemory ->
+// false).
+// Defined in safe_type.cpp; tests/runtime/dds/decode_test.cpp compares every decoder with the
+// generated code byte for byte (both byte orders, every truncation and single-byte corruption)
+// and counts the allocations of a repeated decode.
 template <>
 struct DirectDecoder<sensor_msgs::msg::PointCloud2PubSubType> {
+  static constexpr bool kDefined = true;
+  static bool Decode(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data);
+};
+// sensor_msgs/JointState: header and names in place; the position, velocity and effort
+// sequences by fastcdr (resize + copy: no allocation within the slot's capacity).
+template <>
+struct DirectDecoder<sensor_msgs::msg::JointStatePubSubType> {
+  static constexpr bool kDefined = true;
+  static bool Decode(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data);
+};
+// nav_msgs/Odometry: header and child_frame_id in place; pose and twist by the generated code.
+template <>
+struct DirectDecoder<nav_msgs::msg::OdometryPubSubType> {
+  static constexpr bool kDefined = true;
+  static bool Decode(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data);
+};
+// geometry_msgs/PoseStamped: header in place; pose by the generated code.
+template <>
+struct DirectDecoder<geometry_msgs::msg::PoseStampedPubSubType> {
+  static constexpr bool kDefined = true;
+  static bool Decode(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data);
+};
+// tf2_msgs/TFMessage: every transform's header and child_frame_id in place; transform by the
+// generated code.
+template <>
+struct DirectDecoder<tf2_msgs::msg::TFMessagePubSubType> {
   static constexpr bool kDefined = true;
   static bool Decode(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data);
 };
