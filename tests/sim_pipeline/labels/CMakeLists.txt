@@ -5,6 +5,11 @@ voxtrav_add_test(sim_pipeline_labels_nn_test SOURCES nn_test.cpp LIBS voxtrav::s
                  LABELS labels)
 voxtrav_add_test(sim_pipeline_labels_mujoco_test SOURCES mujoco_test.cpp LIBS voxtrav::sim_pipeline
                  LABELS labels TIMEOUT 300)
+# Outcome identity on a generated patch, bit for bit against golden/mujoco_patch_trials.txt.
+voxtrav_add_test(sim_pipeline_labels_mujoco_golden_test SOURCES mujoco_golden_test.cpp
+                 LIBS voxtrav::sim_pipeline LABELS labels TIMEOUT 600)
+target_compile_definitions(sim_pipeline_labels_mujoco_golden_test PRIVATE
+  VOXTRAV_MUJOCO_GOLDEN="${CMAKE_CURRENT_SOURCE_DIR}/golden/mujoco_patch_trials.txt")
 voxtrav_add_test(sim_pipeline_labels_terrain_test SOURCES terrain_test.cpp voxelize_test.cpp
                  LIBS voxtrav::sim_pipeline LABELS labels)
 voxtrav_add_test(sim_pipeline_labels_start_poses_test SOURCES start_poses_test.cpp
