@@ -3,8 +3,10 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# Header-only helpers (support/fuzz_sample.hpp) are found here by the fuzz targets too.
+set(VOXTRAV_TEST_SUPPORT_DIR ${CMAKE_CURRENT_SOURCE_DIR}/support)
 add_library(voxtrav_test_support STATIC support/alloc_counter.cpp support/temp_path.cpp)
-target_include_directories(voxtrav_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_include_directories(voxtrav_test_support PUBLIC ${VOXTRAV_TEST_SUPPORT_DIR})
 voxtrav_project_flags(voxtrav_test_support)
 
 # The whole-process allocation counter (support/alloc_interposer.cpp, loaded with LD_PRELOAD by
@@ -78,6 +80,7 @@ function(voxtrav_add_fuzzer name)
   endif()
   add_executable(${name} ${F_SOURCES})
   target_link_libraries(${name} PRIVATE ${F_LIBS})
+  target_include_directories(${name} PRIVATE ${VOXTRAV_TEST_SUPPORT_DIR})
   target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer)
   voxtrav_project_flags(${name})

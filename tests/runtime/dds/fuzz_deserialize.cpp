@@ -18,6 +18,7 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "fuzz_sample.hpp"
 #include "voxtrav/runtime/dds/safe_type.hpp"
 #include VOXTRAV_FUZZ_HEADER
 
@@ -39,11 +40,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   static Message slot;  // reused across inputs, like a ring slot
   static std::atomic<std::uint64_t> sink{0};
   static const voxtrav::dds::ScopedUndecodableSink scope(&sink);
-  if (size > (1u << 20)) return 0;
+  if (size > voxtrav::test::FuzzSample::kMaxBytes) return 0;
 
-  Payload payload(static_cast<std::uint32_t>(size == 0 ? 1 : size));
-  if (size != 0) std::memcpy(payload.data, data, size);
-  payload.length = static_cast<std::uint32_t>(size);
+  voxtrav::test::FuzzSample sample(data, size);
+  Payload& payload = sample.payload;
 
   const std::uint64_t total_before = safe.undecodable();
   const std::uint64_t sink_before = sink.load();

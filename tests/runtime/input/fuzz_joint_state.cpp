@@ -12,16 +12,15 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
-#include <cstring>
 
 #include "sensor_msgs/msg/JointStatePubSubTypes.h"
+#include "fuzz_sample.hpp"
 #include "voxtrav/runtime/dds/safe_type.hpp"
 #include "voxtrav/runtime/input/joint_state_buffer.hpp"
 
 namespace {
 
 using Safe = voxtrav::dds::SafePubSubType<sensor_msgs::msg::JointStatePubSubType>;
-using Payload = eprosima::fastrtps::rtps::SerializedPayload_t;
 using voxtrav::input::JointQuery;
 using voxtrav::input::JointStateBuffer;
 
@@ -34,11 +33,9 @@ void Check(bool ok) {
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static Safe safe;
   static sensor_msgs::msg::JointState slot;  // reused across inputs, like a ring slot
-  if (size > (1u << 20)) return 0;
-  Payload payload(static_cast<std::uint32_t>(size == 0 ? 1 : size));
-  if (size != 0) std::memcpy(payload.data, data, size);
-  payload.length = static_cast<std::uint32_t>(size);
-  if (!safe.deserialize(&payload, &slot)) return 0;
+  if (size > voxtrav::test::FuzzSample::kMaxBytes) return 0;
+  voxtrav::test::FuzzSample sample(data, size);
+  if (!safe.deserialize(&sample.payload, &slot)) return 0;
 
   JointStateBuffer b;
   Check(b.Plan({{"hip", false}, {"knee", false}, {"wheel", true}}, 4, 1000000000, 1000000000).ok());

@@ -16,9 +16,9 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
-#include <cstring>
 
 #include "tf2_msgs/msg/TFMessagePubSubTypes.h"
+#include "fuzz_sample.hpp"
 #include "voxtrav/runtime/dds/safe_type.hpp"
 #include "voxtrav/runtime/input/tf_decoder.hpp"
 #include "voxtrav/runtime/input/transform_buffer.hpp"
@@ -26,7 +26,6 @@
 namespace {
 
 using Safe = voxtrav::dds::SafePubSubType<tf2_msgs::msg::TFMessagePubSubType>;
-using Payload = eprosima::fastrtps::rtps::SerializedPayload_t;
 using voxtrav::input::LinkKind;
 using voxtrav::input::RigidTransform;
 using voxtrav::input::TransformBuffer;
@@ -70,11 +69,9 @@ void CheckBuffer(const TransformBuffer& b, const voxtrav::input::TfDecodeStats& 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static Safe safe;
   static tf2_msgs::msg::TFMessage slot;  // reused across inputs, like a ring slot
-  if (size > (1u << 20)) return 0;
-  Payload payload(static_cast<std::uint32_t>(size == 0 ? 1 : size));
-  if (size != 0) std::memcpy(payload.data, data, size);
-  payload.length = static_cast<std::uint32_t>(size);
-  if (!safe.deserialize(&payload, &slot)) return 0;
+  if (size > voxtrav::test::FuzzSample::kMaxBytes) return 0;
+  voxtrav::test::FuzzSample sample(data, size);
+  if (!safe.deserialize(&sample.payload, &slot)) return 0;
 
   voxtrav::input::TransformBufferConfig config;
   config.max_frames = 8;
