@@ -23,12 +23,12 @@ option(VOXTRAV_BUILD_TESTS "Build the ctest suite" ON)
 option(VOXTRAV_BUILD_BENCH "Build the benchmarks in bench/" ON)
 option(VOXTRAV_BUILD_TOOLS "Build the command-line tools" ON)
 # Off for a deployment-only build (the JetPack package, cmake/aarch64-jetpack.cmake: Debian 11 has
-# no MuJoCo): no sim_pipeline, so neither MuJoCo, assimp nor HDF5 is needed; the tests and the
+# no MuJoCo): no sim_pipeline, so neither MuJoCo, assimp nor HDF5 is needed. The tests that link
+# sim_pipeline or run the simulator are then not defined (tests/CMakeLists.txt lists them); the
 # benchmarks use the simulator and must be off too.
 option(VOXTRAV_BUILD_SIM "Build sim_pipeline (LiDAR simulator, labelling, training support)" ON)
-if(NOT VOXTRAV_BUILD_SIM AND (VOXTRAV_BUILD_TESTS OR VOXTRAV_BUILD_BENCH))
-  message(FATAL_ERROR "VOXTRAV_BUILD_SIM=OFF needs VOXTRAV_BUILD_TESTS=OFF and "
-                      "VOXTRAV_BUILD_BENCH=OFF (both use the simulator)")
+if(NOT VOXTRAV_BUILD_SIM AND VOXTRAV_BUILD_BENCH)
+  message(FATAL_ERROR "VOXTRAV_BUILD_SIM=OFF needs VOXTRAV_BUILD_BENCH=OFF (it uses the simulator)")
 endif()
 option(VOXTRAV_ASSERTS "Keep assert() active in Release builds (tests run this way)" ON)
 option(VOXTRAV_FUZZ "Build libFuzzer targets (needs clang)" OFF)

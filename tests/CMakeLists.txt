@@ -22,6 +22,20 @@ if(VOXTRAV_SANITIZE STREQUAL "" AND NOT VOXTRAV_FUZZ)
   voxtrav_project_flags(voxtrav-alloc-probe)
 endif()
 
+# Without sim_pipeline (VOXTRAV_BUILD_SIM=OFF) a test executable whose LIBS name
+# voxtrav::sim_pipeline is not defined: _voxtrav_needs_missing_sim(<out> <name> <libs...>) sets
+# <out> to TRUE then and records <name> in the global property VOXTRAV_TESTS_WITHOUT_SIM (printed
+# at the end of this file), else to FALSE.
+function(_voxtrav_needs_missing_sim out name)
+  set(_libs ${ARGN})
+  if(NOT VOXTRAV_BUILD_SIM AND "voxtrav::sim_pipeline" IN_LIST _libs)
+    set_property(GLOBAL APPEND PROPERTY VOXTRAV_TESTS_WITHOUT_SIM ${name})
+    set(${out} TRUE PARENT_SCOPE)
+  else()
+    set(${out} FALSE PARENT_SCOPE)
+  endif()
+endfunction()
+
 # voxtrav_add_test(<name> SOURCES ... [LIBS ...] [LABELS ...] [TIMEOUT s] [RESOURCE_LOCK lock]):
 # RESOURCE_LOCK keeps every test of the binary from running beside another holder of the lock.
 # Every kernel variant of this architecture: the golden tests run once per variant
@@ -36,6 +50,10 @@ endif()
 # as <name minus _test>_<variant>, labels golden and LABELS; a variant the CPU cannot run skips.
 function(voxtrav_add_golden_test name)
   cmake_parse_arguments(G "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  _voxtrav_needs_missing_sim(_no_sim ${name} ${G_LIBS})
+  if(_no_sim)
+    return()
+  endif()
   add_executable(${name} ${G_SOURCES})
   target_link_libraries(${name} PRIVATE voxtrav_test_support GTest::gtest GTest::gtest_main ${G_LIBS})
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime/pipeline)
@@ -53,6 +71,10 @@ endfunction()
 
 function(voxtrav_add_test name)
   cmake_parse_arguments(T "" "TIMEOUT;RESOURCE_LOCK" "SOURCES;LIBS;LABELS" ${ARGN})
+  _voxtrav_needs_missing_sim(_no_sim ${name} ${T_LIBS})
+  if(_no_sim)
+    return()
+  endif()
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE voxtrav_test_support GTest::gtest GTest::gtest_main ${T_LIBS})
   voxtrav_project_flags(${name})
@@ -105,10 +127,19 @@ add_subdirectory(interop)
 add_subdirectory(bag)
 add_subdirectory(replay)
 add_subdirectory(weights_format)
-add_subdirectory(sim_pipeline)
+if(VOXTRAV_BUILD_SIM)
+  add_subdirectory(sim_pipeline)
+endif()
 add_subdirectory(packaging)
 add_subdirectory(kernels)
 add_subdirectory(client)
 add_subdirectory(planner)
 add_subdirectory(scripts)
 add_subdirectory(deploy)
+
+if(NOT VOXTRAV_BUILD_SIM)
+  get_property(_without_sim GLOBAL PROPERTY VOXTRAV_TESTS_WITHOUT_SIM)
+  list(JOIN _without_sim " " _without_sim)
+  message(STATUS "VOXTRAV_BUILD_SIM=OFF: not built: tests/sim_pipeline, every test that runs "
+                 "voxtrav-lidar-sim, and ${_without_sim}")
+endif()

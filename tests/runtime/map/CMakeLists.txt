@@ -16,8 +16,10 @@ voxtrav_add_test(runtime_map_integration_test SOURCES integration_test.cpp
                  LIBS voxtrav::runtime voxtrav::sim_pipeline LABELS map)
 voxtrav_add_test(runtime_map_octomap_test SOURCES octomap_test.cpp
                  LIBS voxtrav::octomap_interop voxtrav::sim_pipeline octomap LABELS map)
-target_compile_definitions(runtime_map_octomap_test PRIVATE
-                           VOXTRAV_OCTOMAP_DATA_DIR="${_octomap_data}")
+if(TARGET runtime_map_octomap_test)  # not defined without the simulator (VOXTRAV_BUILD_SIM=OFF)
+  target_compile_definitions(runtime_map_octomap_test PRIVATE
+                             VOXTRAV_OCTOMAP_DATA_DIR="${_octomap_data}")
+endif()
 voxtrav_add_test(runtime_map_scenario_test SOURCES scenario_test.cpp
                  LIBS voxtrav::runtime voxtrav::sim_pipeline LABELS map)
 voxtrav_add_test(runtime_map_soak_test SOURCES soak_test.cpp

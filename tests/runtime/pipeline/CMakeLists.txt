@@ -171,21 +171,24 @@ endif()
 # latency percentiles, flat heap and RSS, consistent counters. One binary, three registrations:
 # the 30 s version for CI (serial: it measures latency), the 10-minute soak (label "soak", excluded
 # from scripts/test: ctest -R runtime_pipeline_soak_10min), and a 5 s small-sweep run of the
-# threads that scripts/test-tsan runs under ThreadSanitizer. DDS domains 76, 77, 78.
-add_executable(runtime_pipeline_soak_test pipeline_soak_test.cpp)
-target_link_libraries(runtime_pipeline_soak_test PRIVATE voxtrav_test_support GTest::gtest
-                      GTest::gtest_main voxtrav::runtime voxtrav::sim_pipeline)
-voxtrav_project_flags(runtime_pipeline_soak_test)
-add_test(NAME runtime_pipeline_soak_30s
-         COMMAND runtime_pipeline_soak_test --gtest_filter=PipelineSoak.Short)
-set_tests_properties(runtime_pipeline_soak_30s PROPERTIES LABELS "dds;pipeline" TIMEOUT 120
-                     RUN_SERIAL TRUE)
-add_test(NAME runtime_pipeline_soak_10min
-         COMMAND runtime_pipeline_soak_test --gtest_filter=PipelineSoak.Long)
-set_tests_properties(runtime_pipeline_soak_10min PROPERTIES LABELS soak TIMEOUT 900)
-add_test(NAME runtime_pipeline_threads
-         COMMAND runtime_pipeline_soak_test --gtest_filter=PipelineThreads.*)
-set_tests_properties(runtime_pipeline_threads PROPERTIES LABELS "dds;pipeline;threads" TIMEOUT 120)
+# threads that scripts/test-tsan runs under ThreadSanitizer. DDS domains 76, 77, 78. Needs the
+# simulator (not built with VOXTRAV_BUILD_SIM=OFF).
+if(VOXTRAV_BUILD_SIM)
+  add_executable(runtime_pipeline_soak_test pipeline_soak_test.cpp)
+  target_link_libraries(runtime_pipeline_soak_test PRIVATE voxtrav_test_support GTest::gtest
+                        GTest::gtest_main voxtrav::runtime voxtrav::sim_pipeline)
+  voxtrav_project_flags(runtime_pipeline_soak_test)
+  add_test(NAME runtime_pipeline_soak_30s
+           COMMAND runtime_pipeline_soak_test --gtest_filter=PipelineSoak.Short)
+  set_tests_properties(runtime_pipeline_soak_30s PROPERTIES LABELS "dds;pipeline" TIMEOUT 120
+                       RUN_SERIAL TRUE)
+  add_test(NAME runtime_pipeline_soak_10min
+           COMMAND runtime_pipeline_soak_test --gtest_filter=PipelineSoak.Long)
+  set_tests_properties(runtime_pipeline_soak_10min PROPERTIES LABELS soak TIMEOUT 900)
+  add_test(NAME runtime_pipeline_threads
+           COMMAND runtime_pipeline_soak_test --gtest_filter=PipelineThreads.*)
+  set_tests_properties(runtime_pipeline_threads PROPERTIES LABELS "dds;pipeline;threads" TIMEOUT 120)
+endif()
 # Faults on the wire (silent sensor, pose gap, clock jump, malformed clouds) and steps of the wall
 # clock against the in-process Pipeline over DDS: diagnostics name them and risk maps keep coming.
 # Its sensor timeouts assume the cores: one test at a time, never beside a daemon run.
