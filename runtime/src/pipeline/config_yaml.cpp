@@ -45,6 +45,12 @@ void Get(const YAML::Node& node, const std::string& path, const char* key, T* ou
   const YAML::Node v = node[key];
   if (!v) return;
   try {
+    // yaml-cpp 0.6 (Debian 11's, in the JetPack package) reads "-1" as an unsigned integer by
+    // wrapping it around; later versions refuse it. Refused here whatever the version.
+    if (std::is_unsigned<T>::value && !std::is_same<T, bool>::value && v.IsScalar() &&
+        !v.Scalar().empty() && v.Scalar()[0] == '-') {
+      throw YAML::BadConversion(v.Mark());
+    }
     *out = v.as<T>();
   } catch (const YAML::Exception&) {
     throw ConfigError{fmt::format("{}.{}{}: cannot read '{}' as {}", path, key, Where(v),
