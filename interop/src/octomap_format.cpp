@@ -1,5 +1,6 @@
 #include "voxtrav/interop/octomap_format.hpp"
 
+#include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -37,9 +38,10 @@ std::string_view Shown(std::string_view s) { return s.substr(0, 32); }
 // invalid_argument otherwise (nothing or something else after the number).
 // std::from_chars for double where the library has it (GCC 11+); GCC 10's libstdc++ (the JetPack
 // build, cmake/aarch64-jetpack.cmake) has only the integer overloads, so there the text must be
-// a plain decimal ([-]digits[.digits][(e|E)[+|-]digits], what OctoMap writes; from_chars also
-// takes "inf" and "nan", which the range check refuses anyway) and strtod converts it (the
-// process keeps the "C" locale: nothing calls setlocale).
+// a plain decimal ([-]digits[.digits][(e|E)[+|-]digits], what OctoMap writes), converted by
+// strtod (the process keeps the "C" locale: nothing calls setlocale), or, as from_chars takes
+// them, [-]inf, [-]infinity or [-]nan in any case (the callers' range checks refuse them with
+// the same reason on both paths).
 std::errc ParseWholeDouble(std::string_view text, double* out) {
 #if defined(__cpp_lib_to_chars) && __cpp_lib_to_chars >= 201611L
   const auto r = std::from_chars(text.data(), text.data() + text.size(), *out);
@@ -47,6 +49,17 @@ std::errc ParseWholeDouble(std::string_view text, double* out) {
   return r.ptr == text.data() + text.size() ? std::errc() : std::errc::invalid_argument;
 #else
   std::size_t i = 0;
+  const bool negative = !text.empty() && text[0] == '-';
+  std::string word(text.substr(negative ? 1 : 0));
+  for (char& c : word) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (word == "inf" || word == "infinity") {
+    *out = negative ? -HUGE_VAL : HUGE_VAL;
+    return std::errc();
+  }
+  if (word == "nan") {
+    *out = negative ? -std::nan("") : std::nan("");
+    return std::errc();
+  }
   const auto digits = [&] {
     const std::size_t from = i;
     while (i < text.size() && text[i] >= '0' && text[i] <= '9') ++i;
