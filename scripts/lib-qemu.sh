@@ -9,14 +9,15 @@
 #    they start the binaries directly; the smoke run below covers that chain under qemu);
 #  - soak, fuzz, python and packaging tests, and the `deploy` checks (a host Python script that
 #    runs the built tools directly, not through qemu);
-#  - MapWindowTest.FastAndAllocationFree: it asserts a wall-clock bound of 0.5 ms, which says
-#    nothing under emulation;
+#  - MapWindowTest.FastAndAllocationFree and SelfFilterTest.ContainsIsCheapAndDoesNotAllocate:
+#    they assert wall-clock bounds (0.5 ms a window, 100 ns a point), which say nothing under
+#    emulation;
 #  - the robustness and shared-reader tests: they deliver the native risk map through Fast DDS's
 #    shared-memory transport (voxtrav's readers take it without data sharing), which aborts under
 #    qemu-user (see below); they run natively and under TSan.
 VOXTRAV_QEMU_CTEST_SELECT=(
   -LE "soak|fuzz|python|packaging|labels|two_process|pipeline|deploy"
-  -E "runtime_pipeline_daemon_refuses_bad_inputs|MapWindowTest\.FastAndAllocationFree|runtime_pipeline_robustness_test\.|runtime_dds_shared_reader_test\."
+  -E "runtime_pipeline_daemon_refuses_bad_inputs|MapWindowTest\.FastAndAllocationFree|SelfFilterTest\.ContainsIsCheapAndDoesNotAllocate|runtime_pipeline_robustness_test\.|runtime_dds_shared_reader_test\."
 )
 
 # The smoke run: voxtrav-lidar-sim -> voxtrav -> x86-64 voxtrav-risk-listener (plus, optionally, x86-64
