@@ -104,9 +104,8 @@ namespace {
 namespace fcdr = eprosima::fastcdr;
 using eprosima::fastrtps::rtps::SerializedPayload_t;
 
-// The generated PubSubType::deserialize's frame around a message body: the encapsulation, then
-// `body(cdr, reader)`. fastcdr exceptions propagate to SafePubSubType's guard, like the generated
-// code's. Not thread-safe per payload; allocates nothing itself.
+// Reads strings and sequence counts of one payload as fastcdr does, into the target's existing
+// objects (see safe_type.hpp, "Strings in place"). One per decode; allocates nothing itself.
 class InPlaceReader {
  public:
   InPlaceReader(fcdr::Cdr* d, const SerializedPayload_t& p) noexcept
@@ -155,6 +154,9 @@ class InPlaceReader {
   const char* end_;
 };
 
+// The generated PubSubType::deserialize's frame around a message body: the encapsulation, then
+// `body(cdr, reader)`. fastcdr exceptions propagate to SafePubSubType's guard, like the generated
+// code's.
 template <typename Body>
 bool DecodeFramed(SerializedPayload_t* payload, Body body) {
   fcdr::FastBuffer buffer(reinterpret_cast<char*>(payload->data), payload->length);
