@@ -1,10 +1,14 @@
 # voxtrav: real-time, policy-guided traversability for legged robots.
 # One library target per top-level folder (interop/ has two: the OctoMap file format, and its
-# conversion to the runtime's map; bag/ a header-only second for recording DDS messages); data
-# flows ddsidl -> runtime -> (kernels, weights_format), interop converts other tools' files to and
-# from the runtime's map off the robot, bag reads and writes ROS 2 bags (MCAP, rosbag2 .db3) for
-# recording and replay, replay runs a bag through the runtime's stages on message time, and the
-# offline sim_pipeline builds on all of them.
+# conversion to the runtime's map; bag/ a header-only second for recording DDS messages). Layers,
+# each folder using only those to its left:
+#   common <- ddsidl (generated ROS 2 types) <- dds (the wire layer), codecs (message layouts)
+#   <- kernels, weights_format
+#   <- runtime (the daemon's stages) <- client, planner (risk-map consumers: common, ddsidl, dds
+#   and codecs only), interop, bag, replay, tools (voxtrav-echo) <- sim_pipeline (offline, on all of them).
+# interop converts other tools' files to and from the runtime's map off the robot, bag reads and
+# writes ROS 2 bags (MCAP, rosbag2 .db3) for recording and replay, replay runs a bag through the
+# runtime's stages on message time.
 cmake_minimum_required(VERSION 3.16)
 project(voxtrav VERSION 0.1.0 DESCRIPTION "Real-time traversability runtime for legged robots"
         LANGUAGES C CXX)
@@ -71,6 +75,8 @@ set(VOXTRAV_DATA_INSTALL_DIR "${CMAKE_INSTALL_DATADIR}/voxtrav")
 
 add_subdirectory(common)
 add_subdirectory(ddsidl)
+add_subdirectory(dds)
+add_subdirectory(codecs)
 add_subdirectory(kernels)
 add_subdirectory(weights_format)
 add_subdirectory(runtime)
@@ -79,6 +85,7 @@ add_subdirectory(bag)
 add_subdirectory(replay)
 add_subdirectory(client)
 add_subdirectory(planner)
+add_subdirectory(tools)
 if(VOXTRAV_BUILD_SIM)
   add_subdirectory(sim_pipeline)
 endif()

@@ -10,6 +10,7 @@ function(voxtrav_add_bench name)
   voxtrav_project_flags(bench_${name})
 endfunction()
 
+add_subdirectory(dds)
 add_subdirectory(runtime)
 add_subdirectory(sim_pipeline)
 add_subdirectory(kernels)

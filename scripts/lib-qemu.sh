@@ -17,7 +17,7 @@
 #    qemu-user (see below); they run natively and under TSan.
 VOXTRAV_QEMU_CTEST_SELECT=(
   -LE "soak|fuzz|python|packaging|labels|two_process|pipeline|deploy"
-  -E "runtime_pipeline_daemon_refuses_bad_inputs|MapWindowTest\.FastAndAllocationFree|SelfFilterTest\.ContainsIsCheapAndDoesNotAllocate|runtime_pipeline_robustness_test\.|runtime_dds_shared_reader_test\."
+  -E "runtime_pipeline_daemon_refuses_bad_inputs|MapWindowTest\.FastAndAllocationFree|SelfFilterTest\.ContainsIsCheapAndDoesNotAllocate|runtime_pipeline_robustness_test\.|dds_shared_reader_test\."
 )
 
 # The smoke run: voxtrav-lidar-sim -> voxtrav -> x86-64 voxtrav-risk-listener (plus, optionally, x86-64
@@ -108,7 +108,7 @@ voxtrav_smoke_run() {
   pids+=($!)
   if [[ $echo == echo ]]; then
     for f in risk:/voxtrav/risk diag:/diagnostics; do
-      "$hdir/runtime/voxtrav-echo" "${f#*:}" --domain "$dom" --transport udp --json --period 5 \
+      "$hdir/tools/voxtrav-echo" "${f#*:}" --domain "$dom" --transport udp --json --period 5 \
         --count 2 --duration "$smoke_limit" --discovery-timeout 60 \
         >"$out/$name.${f%%:*}.jsonl" 2>"$out/$name.${f%%:*}.err" &
       pids+=($!)

@@ -1,13 +1,15 @@
-# sim_pipeline: the offline side. Scenes and ray casting, the LiDAR simulator (and later terrain
-# generation, labelling and training support).
+# sim_pipeline: the offline side. Scenes and ray casting, the LiDAR simulator and its DDS publisher
+# (publish.hpp, on voxtrav::dds), terrain generation, labelling (kinematic and MuJoCo), the
+# sensor-realistic training inputs, and the Python bindings the training (python/) uses.
 file(GLOB _sim_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp
                                          ${CMAKE_CURRENT_SOURCE_DIR}/src/*/*.cpp)
 voxtrav_library(sim_pipeline ${_sim_sources})
 # The OctoMap .bt reader (src/labels/voxelize.cpp) walks the tree with voxtrav::octomap_format
 # (interop/, no liboctomap), the validator that the runtime map's importer uses too.
 # src/inputs (sensor-realistic training inputs) integrates into the runtime's own map.
-target_link_libraries(voxtrav_sim_pipeline PUBLIC voxtrav::common voxtrav::ddsidl Eigen3::Eigen
-                                                  Threads::Threads voxtrav::runtime
+target_link_libraries(voxtrav_sim_pipeline PUBLIC voxtrav::common voxtrav::ddsidl voxtrav::dds
+                                                  voxtrav::codecs voxtrav::runtime Eigen3::Eigen
+                                                  Threads::Threads
                                            PRIVATE voxtrav::octomap_format assimp::assimp)
 
 # Labelling (src/labels): MuJoCo 2.2.2 for the physics backend, urdfdom for the robot's collision

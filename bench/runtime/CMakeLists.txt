@@ -1,4 +1,3 @@
-voxtrav_add_bench(dds_latency SOURCES dds_latency.cpp LIBS voxtrav::runtime CLI11::CLI11)
 add_subdirectory(map)
 voxtrav_add_bench(network SOURCES network.cpp LIBS voxtrav::runtime CLI11::CLI11 octomap)
 target_compile_definitions(bench_network PRIVATE VOXTRAV_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

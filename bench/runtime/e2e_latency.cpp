@@ -39,8 +39,8 @@
 
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "voxtrav/kernels/dispatch.hpp"
-#include "voxtrav/runtime/dds/participant.hpp"
-#include "voxtrav/runtime/dds/subscriber.hpp"
+#include "voxtrav/dds/participant.hpp"
+#include "voxtrav/dds/subscriber.hpp"
 #include "voxtrav/runtime/pipeline/pipeline.hpp"
 #include "voxtrav/sim/demo_scene.hpp"
 #include "voxtrav/sim/lidar.hpp"

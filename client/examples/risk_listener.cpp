@@ -33,7 +33,7 @@
 #include "voxtrav/client/risk_map.hpp"
 #include "voxtrav/client/risk_map_io.hpp"
 #include "voxtrav/client/risk_map_subscriber.hpp"
-#include "voxtrav/runtime/dds/participant.hpp"
+#include "voxtrav/dds/participant.hpp"
 #include "voxtrav_msgs/msg/RiskMapPubSubTypes.h"
 
 namespace {

@@ -295,7 +295,7 @@ void RiskMap::AddVoxel(const VoxelIndex& key, const Eigen::Vector3f& position,
 
 // ---- PointCloud2 --------------------------------------------------------------------------------
 
-Status DecodeRiskCloud(const RiskCloudView& cloud, const RiskCloudOptions& options, RiskMap* out,
+Status DecodeRiskCloud(const codecs::CloudView& cloud, const RiskCloudOptions& options, RiskMap* out,
                        RiskDecodeError* error) noexcept {
   using E = RiskDecodeError;
   using C = StatusCode;
@@ -331,13 +331,13 @@ Status DecodeRiskCloud(const RiskCloudView& cloud, const RiskCloudOptions& optio
 
   // Field names: x, y, z and the channels; nothing else. Channel c is the field "risk_<meaning>_c"
   // wherever it sits in the table (or the single field "risk").
-  const RiskFieldView* xyz[3] = {nullptr, nullptr, nullptr};
-  const RiskFieldView* channels[kMaxCloudFields] = {};
+  const codecs::CloudFieldView* xyz[3] = {nullptr, nullptr, nullptr};
+  const codecs::CloudFieldView* channels[kMaxCloudFields] = {};
   std::size_t channel_count = 0;
-  const RiskFieldView* single = nullptr;  // the field named "risk"
+  const codecs::CloudFieldView* single = nullptr;  // the field named "risk"
   std::string_view meaning;
   for (std::size_t k = 0; k < cloud.field_count; ++k) {
-    const RiskFieldView& f = cloud.fields[k];
+    const codecs::CloudFieldView& f = cloud.fields[k];
     const int axis = f.name == "x" ? 0 : f.name == "y" ? 1 : f.name == "z" ? 2 : -1;
     if (axis >= 0) {
       if (xyz[axis] != nullptr) {
@@ -437,11 +437,11 @@ Status DecodeRiskCloud(const RiskCloudView& cloud, const RiskCloudOptions& optio
   }
 
   // Field types and placement.
-  const RiskFieldView* used[3 + kMaxCloudFields] = {xyz[0], xyz[1], xyz[2]};
+  const codecs::CloudFieldView* used[3 + kMaxCloudFields] = {xyz[0], xyz[1], xyz[2]};
   const std::size_t used_count = 3 + channel_count;
   for (std::size_t c = 0; c < channel_count; ++c) used[3 + c] = channels[c];
   for (std::size_t k = 0; k < used_count; ++k) {
-    const RiskFieldView& f = *used[k];
+    const codecs::CloudFieldView& f = *used[k];
     if (f.datatype != kFloat32) {
       return Fail(out, error, E::kBadDatatype, C::kInvalidArgument,
                   "risk cloud: field '{}' has datatype {}, expected 7 (FLOAT32)", f.name,
@@ -531,31 +531,12 @@ Status DecodeRiskCloud(const RiskCloudView& cloud, const RiskCloudOptions& optio
 
 Status DecodeRiskCloud(const sensor_msgs::msg::PointCloud2& cloud, const RiskCloudOptions& options,
                        RiskMap* out, RiskDecodeError* error) noexcept {
-  if (cloud.fields().size() > kMaxCloudFields) {
+  codecs::CloudFieldView fields[kMaxCloudFields];
+  codecs::CloudView view;
+  if (!codecs::ViewOf(cloud, fields, kMaxCloudFields, &view)) {
     return Fail(out, error, RiskDecodeError::kTooManyFields, StatusCode::kInvalidArgument,
                 "risk cloud: {} fields, more than {}", cloud.fields().size(), kMaxCloudFields);
   }
-  RiskFieldView fields[kMaxCloudFields];
-  for (std::size_t k = 0; k < cloud.fields().size(); ++k) {
-    const auto& f = cloud.fields()[k];
-    fields[k].name = f.name();
-    fields[k].offset = f.offset();
-    fields[k].datatype = f.datatype();
-    fields[k].count = f.count();
-  }
-  RiskCloudView view;
-  view.stamp_sec = cloud.header().stamp().sec();
-  view.stamp_nanosec = cloud.header().stamp().nanosec();
-  view.frame_id = cloud.header().frame_id();
-  view.height = cloud.height();
-  view.width = cloud.width();
-  view.fields = fields;
-  view.field_count = cloud.fields().size();
-  view.is_bigendian = cloud.is_bigendian();
-  view.point_step = cloud.point_step();
-  view.row_step = cloud.row_step();
-  view.data = cloud.data().empty() ? nullptr : cloud.data().data();
-  view.data_size = cloud.data().size();
   return DecodeRiskCloud(view, options, out, error);
 }
 

@@ -32,9 +32,9 @@
 #include "voxtrav/client/risk_map_subscriber.hpp"
 #include "voxtrav/planner/path_message.hpp"
 #include "voxtrav/planner/planner.hpp"
-#include "voxtrav/runtime/dds/participant.hpp"
-#include "voxtrav/runtime/dds/publisher.hpp"
-#include "voxtrav/runtime/dds/subscriber.hpp"
+#include "voxtrav/dds/participant.hpp"
+#include "voxtrav/dds/publisher.hpp"
+#include "voxtrav/dds/subscriber.hpp"
 
 namespace {
 

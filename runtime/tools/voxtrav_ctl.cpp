@@ -20,8 +20,8 @@
 #include <string>
 
 #include "std_srvs/srv/TriggerPubSubTypes.h"
-#include "voxtrav/runtime/dds/participant.hpp"
-#include "voxtrav/runtime/dds/service.hpp"
+#include "voxtrav/dds/participant.hpp"
+#include "voxtrav/dds/service.hpp"
 
 namespace {
 

@@ -2,8 +2,10 @@
 
 #include <cmath>
 #include <cstring>
-#include <utility>
+#include <iterator>
 #include <vector>
+
+#include "voxtrav/codecs/pointcloud2.hpp"
 
 #if defined(__BYTE_ORDER__) && __BYTE_ORDER__ != __ORDER_LITTLE_ENDIAN__
 #error "PackPointCloud2 writes host-order bytes and declares is_bigendian = false"
@@ -13,32 +15,15 @@ namespace voxtrav::sim {
 
 namespace {
 
-struct FieldSpec {
-  const char* name;
-  std::uint32_t offset;
-  std::uint8_t datatype;
+using codecs::PointDatatype;
+constexpr codecs::FieldSpec kFields[] = {
+    {"x", kXyzirtOffsetX, PointDatatype::kFloat32},
+    {"y", kXyzirtOffsetY, PointDatatype::kFloat32},
+    {"z", kXyzirtOffsetZ, PointDatatype::kFloat32},
+    {"intensity", kXyzirtOffsetIntensity, PointDatatype::kFloat32},
+    {"ring", kXyzirtOffsetRing, PointDatatype::kUint16},
+    {"timestamp", kXyzirtOffsetTimestamp, PointDatatype::kFloat64},
 };
-
-constexpr FieldSpec kFields[] = {
-    {"x", kXyzirtOffsetX, sensor_msgs::msg::PointField_Constants::FLOAT32},
-    {"y", kXyzirtOffsetY, sensor_msgs::msg::PointField_Constants::FLOAT32},
-    {"z", kXyzirtOffsetZ, sensor_msgs::msg::PointField_Constants::FLOAT32},
-    {"intensity", kXyzirtOffsetIntensity, sensor_msgs::msg::PointField_Constants::FLOAT32},
-    {"ring", kXyzirtOffsetRing, sensor_msgs::msg::PointField_Constants::UINT16},
-    {"timestamp", kXyzirtOffsetTimestamp, sensor_msgs::msg::PointField_Constants::FLOAT64},
-};
-constexpr std::size_t kFieldCount = sizeof(kFields) / sizeof(kFields[0]);
-
-bool FieldsMatch(const std::vector<sensor_msgs::msg::PointField>& fields) {
-  if (fields.size() != kFieldCount) return false;
-  for (std::size_t i = 0; i < kFieldCount; ++i) {
-    if (fields[i].name() != kFields[i].name || fields[i].offset() != kFields[i].offset ||
-        fields[i].datatype() != kFields[i].datatype || fields[i].count() != 1) {
-      return false;
-    }
-  }
-  return true;
-}
 
 }  // namespace
 
@@ -65,16 +50,7 @@ Status PackPointCloud2(const SweepOutput& sweep, std::string_view frame_id,
   msg.header().stamp().nanosec(static_cast<std::uint32_t>(nsec));
   msg.header().frame_id().assign(frame_id.data(), frame_id.size());
 
-  if (!FieldsMatch(msg.fields())) {
-    std::vector<sensor_msgs::msg::PointField> fields(kFieldCount);
-    for (std::size_t i = 0; i < kFieldCount; ++i) {
-      fields[i].name(kFields[i].name);
-      fields[i].offset(kFields[i].offset);
-      fields[i].datatype(kFields[i].datatype);
-      fields[i].count(1);
-    }
-    msg.fields(std::move(fields));
-  }
+  codecs::SetFields(kFields, std::size(kFields), &msg);
   msg.height(static_cast<std::uint32_t>(sweep.height));
   msg.width(static_cast<std::uint32_t>(sweep.width));
   msg.is_bigendian(false);

@@ -51,7 +51,7 @@
 
 #include "voxtrav/bag/dds_record.hpp"
 #include "voxtrav/bag/mcap_writer.hpp"
-#include "voxtrav/runtime/dds/participant.hpp"
+#include "voxtrav/dds/participant.hpp"
 #include "voxtrav/sim/demo_scene.hpp"
 #include "voxtrav/sim/lidar.hpp"
 #include "voxtrav/sim/publish.hpp"

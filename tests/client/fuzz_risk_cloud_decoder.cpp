@@ -1,4 +1,4 @@
-// libFuzzer target for client::DecodeRiskCloud: arbitrary bytes become a RiskCloudView (dimensions,
+// libFuzzer target for client::DecodeRiskCloud: arbitrary bytes become a CloudView (dimensions,
 // steps, field table, endianness, stamp, resolution and data all attacker-controlled) and are
 // decoded into a planned map. Properties checked beyond "no crash, no out-of-bounds read"
 // (AddressSanitizer):
@@ -29,9 +29,9 @@ namespace {
 
 using voxtrav::client::DecodeRiskCloud;
 using voxtrav::client::RiskCloudOptions;
-using voxtrav::client::RiskCloudView;
+using voxtrav::codecs::CloudView;
 using voxtrav::client::RiskDecodeError;
-using voxtrav::client::RiskFieldView;
+using voxtrav::codecs::CloudFieldView;
 using voxtrav::client::RiskMap;
 using voxtrav::client::RiskSource;
 
@@ -80,7 +80,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   RiskCloudOptions options;
   options.resolution_m = kResolutions[(flags >> 2) & 3u];
   if ((flags & 2u) != 0) options.centre_tolerance = 0.5f;
-  RiskCloudView view;
+  CloudView view;
   view.is_bigendian = (flags & 1u) != 0;
   view.width = in.Take<std::uint32_t>();
   view.height = in.Take<std::uint32_t>();
@@ -90,8 +90,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   view.stamp_nanosec = in.Take<std::uint32_t>();
   view.frame_id = "odom";
   const std::size_t field_count = in.Take<std::uint8_t>() % 72u;
-  std::vector<RiskFieldView> fields(field_count);
-  for (RiskFieldView& f : fields) {
+  std::vector<CloudFieldView> fields(field_count);
+  for (CloudFieldView& f : fields) {
     f.name = kNames[in.Take<std::uint8_t>() % (sizeof(kNames) / sizeof(kNames[0]))];
     f.offset = in.Take<std::uint32_t>();
     f.datatype = in.Take<std::uint8_t>();

@@ -190,7 +190,7 @@ TEST(CloudMalformed, NullPointersWithSizesAreRejected) {
   RiskMap map;
   ASSERT_TRUE(map.Plan(16, 4).ok());
   CloudSpec spec = ValidCloud();
-  RiskCloudView view = spec.View();
+  codecs::CloudView view = spec.View();
   view.data = nullptr;
   RiskDecodeError error{};
   EXPECT_FALSE(DecodeRiskCloud(view, {}, &map, &error).ok());

@@ -14,9 +14,9 @@
 #include <thread>
 
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
-#include "voxtrav/runtime/dds/participant.hpp"
-#include "voxtrav/runtime/dds/publisher.hpp"
-#include "voxtrav/runtime/dds/subscriber.hpp"
+#include "voxtrav/dds/participant.hpp"
+#include "voxtrav/dds/publisher.hpp"
+#include "voxtrav/dds/subscriber.hpp"
 #include "voxtrav_msgs/msg/RiskMapPubSubTypes.h"
 
 int main(int argc, char** argv) {

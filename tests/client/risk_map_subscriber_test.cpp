@@ -12,8 +12,8 @@
 #include "risk_test_util.hpp"
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "voxtrav/client/risk_map_subscriber.hpp"
-#include "voxtrav/runtime/dds/participant.hpp"
-#include "voxtrav/runtime/dds/publisher.hpp"
+#include "voxtrav/dds/participant.hpp"
+#include "voxtrav/dds/publisher.hpp"
 #include "voxtrav_msgs/msg/RiskMapPubSubTypes.h"
 
 namespace voxtrav::client {

@@ -33,13 +33,13 @@ struct CloudSpec {
   bool big_endian = false;
   std::vector<FieldSpec> fields;
   std::vector<std::uint8_t> data;
-  std::vector<RiskFieldView> views;  // filled by View()
+  std::vector<codecs::CloudFieldView> views;  // filled by View()
 
   // Borrows this spec; valid while it lives and is not modified.
-  RiskCloudView View() {
+  codecs::CloudView View() {
     views.clear();
     for (const FieldSpec& f : fields) views.push_back({f.name, f.offset, f.datatype, f.count});
-    RiskCloudView v;
+    codecs::CloudView v;
     v.stamp_sec = sec;
     v.stamp_nanosec = nanosec;
     v.frame_id = frame_id;

@@ -7,7 +7,7 @@ voxtrav_add_test(ddsidl_wire_test SOURCES wire_test.cpp roundtrip_test.cpp LIBS 
 # with negative controls (two members swapped, one missing). DDS domain 87.
 find_package(nlohmann_json REQUIRED)
 add_executable(ddsidl_risk_capture risk_capture.cpp)
-target_include_directories(ddsidl_risk_capture PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime/dds)
+target_include_directories(ddsidl_risk_capture PRIVATE ${PROJECT_SOURCE_DIR}/tests/dds)
 target_link_libraries(ddsidl_risk_capture PRIVATE voxtrav::runtime voxtrav::client CLI11::CLI11
                                                   nlohmann_json::nlohmann_json)
 voxtrav_project_flags(ddsidl_risk_capture)

@@ -302,7 +302,7 @@ function fnv1a(bytes) {
   return h;
 }
 
-// The daemon's quantization (runtime/src/pipeline/risk_output.cpp): clamp to [0, 1] (NaN -> 0),
+// The daemon's quantization (runtime/src/output/risk_encoder.cpp): clamp to [0, 1] (NaN -> 0),
 // times 255 in float32, round half to even.
 function quantize(risk) {
   const r = !(risk > 0) ? 0 : risk > 1 ? 1 : risk;

@@ -37,7 +37,7 @@
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "voxtrav/client/risk_map.hpp"
 #include "voxtrav/client/risk_map_subscriber.hpp"
-#include "voxtrav/runtime/dds/topic_names.hpp"
+#include "voxtrav/dds/topic_names.hpp"
 #include "voxtrav/runtime/pipeline/config.hpp"
 #include "voxtrav_msgs/msg/RiskMapPubSubTypes.h"
 
@@ -180,7 +180,7 @@ bool CreateReader(fdds::DomainParticipant* p, fdds::Subscriber* sub, const std::
   qos.endpoint().history_memory_policy =
       eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
   // Over a transport, not data sharing: the bytes are the same, and Fast DDS 2.9's data-sharing
-  // readers can stall (kSharedLatest in runtime/include/voxtrav/runtime/dds/participant.hpp).
+  // readers can stall (kSharedLatest in dds/include/voxtrav/dds/participant.hpp).
   qos.data_sharing().off();
   out->reader = sub->create_datareader(topic, qos);
   return out->reader != nullptr;

@@ -37,9 +37,9 @@
 #include "voxtrav/bag/db3.hpp"
 #include "voxtrav/bag/dds_record.hpp"
 #include "voxtrav/bag/mcap_writer.hpp"
-#include "voxtrav/runtime/dds/participant.hpp"
-#include "voxtrav/runtime/dds/safe_type.hpp"
-#include "voxtrav/runtime/dds/subscriber.hpp"
+#include "voxtrav/dds/participant.hpp"
+#include "voxtrav/dds/safe_type.hpp"
+#include "voxtrav/dds/subscriber.hpp"
 #include "voxtrav_msgs/msg/RiskMapPubSubTypes.h"
 
 namespace {

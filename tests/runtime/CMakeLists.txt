@@ -1,7 +1,7 @@
-add_subdirectory(dds)
 add_subdirectory(input)
 add_subdirectory(network)
 add_subdirectory(map)
 add_subdirectory(tools)
 add_subdirectory(pipeline)
 add_subdirectory(postprocess)
+add_subdirectory(output)

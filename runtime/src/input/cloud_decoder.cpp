@@ -27,20 +27,6 @@ constexpr TimeForm kSlotForms[kSlots] = {
 // room for adding a stamp's sub-second part.
 constexpr double kMaxTimeNs = 9.2e18;
 
-const char* DatatypeName(std::uint8_t datatype) noexcept {
-  switch (datatype) {
-    case 1: return "int8";
-    case 2: return "uint8";
-    case 3: return "int16";
-    case 4: return "uint16";
-    case 5: return "int32";
-    case 6: return "uint32";
-    case 7: return "float32";
-    case 8: return "float64";
-    default: return "unknown";
-  }
-}
-
 template <typename T>
 T Load(const std::uint8_t* p, bool swap) noexcept {
   unsigned char bytes[sizeof(T)];
@@ -152,11 +138,6 @@ struct Resolved {
 };
 
 }  // namespace
-
-std::uint32_t DatatypeSize(std::uint8_t datatype) noexcept {
-  constexpr std::uint32_t kSizes[9] = {0, 1, 1, 2, 2, 4, 4, 4, 8};
-  return datatype < 9 ? kSizes[datatype] : 0;
-}
 
 const char* RejectReasonName(RejectReason reason) noexcept {
   switch (reason) {
@@ -361,7 +342,7 @@ Status CloudDecoder::Decode(const CloudView& c, PointBuffer* buffer, RejectReaso
     const bool used = s <= kIntensity ? slots[s].present : s == time_slot;
     if (!used) continue;
     const CloudFieldView& f = c.fields[slots[s].index];
-    const std::uint32_t size = DatatypeSize(f.datatype);
+    const std::uint32_t size = codecs::DatatypeSize(f.datatype);
     if (size == 0) {
       return Reject(k, R::kUnknownDatatype, buffer, reason,
                     Status::Error(C::kInvalidArgument, "field '{}' has unknown datatype {}",
@@ -374,7 +355,7 @@ Status CloudDecoder::Decode(const CloudView& c, PointBuffer* buffer, RejectReaso
                                   "field '{}' has datatype {} ({}); coordinates must be float32 "
                                   "or float64",
                                   kSlotNames[s], static_cast<unsigned>(f.datatype),
-                                  DatatypeName(f.datatype)));
+                                  codecs::DatatypeName(f.datatype)));
     }
     if (f.count == 0) {
       return Reject(k, R::kZeroCount, buffer, reason,
@@ -449,32 +430,13 @@ Status CloudDecoder::Decode(const CloudView& c, PointBuffer* buffer, RejectReaso
 
 Status CloudDecoder::Decode(const sensor_msgs::msg::PointCloud2& cloud, PointBuffer* buffer,
                             RejectReason* reason) noexcept {
-  const auto& fields = cloud.fields();
-  if (fields.size() > kMaxFields) {
-    return Reject(&counters_, RejectReason::kTooManyFields, buffer, reason,
-                  Status::Error(StatusCode::kInvalidArgument,
-                                "cloud declares {} fields, more than {}", fields.size(), kMaxFields));
-  }
   CloudFieldView views[kMaxFields];
-  for (std::size_t i = 0; i < fields.size(); ++i) {
-    views[i].name = fields[i].name();
-    views[i].offset = fields[i].offset();
-    views[i].datatype = fields[i].datatype();
-    views[i].count = fields[i].count();
-  }
   CloudView view;
-  view.stamp_sec = cloud.header().stamp().sec();
-  view.stamp_nanosec = cloud.header().stamp().nanosec();
-  view.frame_id = cloud.header().frame_id();
-  view.height = cloud.height();
-  view.width = cloud.width();
-  view.fields = views;
-  view.field_count = fields.size();
-  view.is_bigendian = cloud.is_bigendian();
-  view.point_step = cloud.point_step();
-  view.row_step = cloud.row_step();
-  view.data = cloud.data().data();
-  view.data_size = cloud.data().size();
+  if (!codecs::ViewOf(cloud, views, kMaxFields, &view)) {
+    return Reject(&counters_, RejectReason::kTooManyFields, buffer, reason,
+                  Status::Error(StatusCode::kInvalidArgument, "cloud declares {} fields, more than {}",
+                                cloud.fields().size(), kMaxFields));
+  }
   return Decode(view, buffer, reason);
 }
 

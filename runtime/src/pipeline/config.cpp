@@ -4,8 +4,8 @@
 #include <iterator>
 #include <set>
 
-#include "voxtrav/runtime/dds/participant.hpp"
-#include "voxtrav/runtime/dds/topic_names.hpp"
+#include "voxtrav/dds/participant.hpp"
+#include "voxtrav/dds/topic_names.hpp"
 #include "voxtrav/runtime/input/joint_state_buffer.hpp"
 
 namespace voxtrav::pipeline {

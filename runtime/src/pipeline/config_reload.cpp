@@ -149,8 +149,8 @@ ReloadPlan PlanReload(const PipelineConfig& running, const PipelineConfig& next,
   RuntimeSettings& s = plan.settings;
   std::vector<std::string>* applied = &plan.applied;
 
-  const FusionConfig& fa = running.fusion;
-  const FusionConfig& fb = next.fusion;
+  const postprocess::FusionConfig& fa = running.fusion;
+  const postprocess::FusionConfig& fb = next.fusion;
   if (fb.enabled && !fa.enabled && !fusion_planned) {
     plan.restart.push_back(
         "postprocess.fusion.enabled (false -> true; fusion was off at start, its table is planned "
@@ -167,8 +167,8 @@ ReloadPlan PlanReload(const PipelineConfig& running, const PipelineConfig& next,
   if (Diff(applied, "postprocess.fusion.max_age_s", fa.max_age_s, fb.max_age_s)) {
     s.fusion.max_age_s = fb.max_age_s;
   }
-  const IslandConfig& ia = running.islands;
-  const IslandConfig& ib = next.islands;
+  const postprocess::IslandConfig& ia = running.islands;
+  const postprocess::IslandConfig& ib = next.islands;
   if (Diff(applied, "postprocess.islands.enabled", ia.enabled, ib.enabled)) {
     s.islands.enabled = ib.enabled;
   }

@@ -10,7 +10,7 @@
 #include <thread>
 
 #include "diagnostic_msgs/msg/DiagnosticArrayPubSubTypes.h"
-#include "diagnostics_writer.hpp"
+#include "voxtrav/runtime/output/diagnostics_writer.hpp"
 #include "pipeline_steps.hpp"
 #include "nav_msgs/msg/OdometryPubSubTypes.h"
 #include "sensor_msgs/msg/JointStatePubSubTypes.h"
@@ -19,14 +19,14 @@
 #include "tf2_msgs/msg/TFMessagePubSubTypes.h"
 #include "voxtrav_msgs/msg/RiskMapPubSubTypes.h"
 #include "voxtrav/kernels/dispatch.hpp"
-#include "voxtrav/runtime/dds/publisher.hpp"
-#include "voxtrav/runtime/dds/subscriber.hpp"
+#include "voxtrav/dds/publisher.hpp"
+#include "voxtrav/dds/subscriber.hpp"
 #include "voxtrav/runtime/input/joint_state_buffer.hpp"
 #include "voxtrav/runtime/input/pose_buffer.hpp"
 #include "voxtrav/runtime/input/pose_decoders.hpp"
 #include "voxtrav/runtime/input/tf_decoder.hpp"
 #include "voxtrav/runtime/input/transform_buffer.hpp"
-#include "voxtrav/runtime/sync/slot_ring.hpp"
+#include "voxtrav/dds/slot_ring.hpp"
 
 namespace voxtrav::pipeline {
 
@@ -92,8 +92,8 @@ struct Pipeline::Impl {
           if (status->ok()) *status = slot.Plan();
         }) {}
 
-  sync::SlotRing<Scan> scans;
-  sync::SlotRing<Window> windows;
+  dds::SlotRing<Scan> scans;
+  dds::SlotRing<Window> windows;
   sem_t scans_sem{};
   sem_t windows_sem{};
 
@@ -101,7 +101,7 @@ struct Pipeline::Impl {
   input::TransformBuffer tf;  // planned when config.tf.enabled
   input::JointStateBuffer joints;  // planned when the assembler has the moving self filter
   postprocess::RiskFrame frame;
-  RiskOutputStage output;
+  RiskOutputs output;
   sensor_msgs::msg::PointCloud2 risk_msg;
   voxtrav_msgs::msg::RiskMap risk_map;
   std::array<LatencyHistogram, kStages> latency;
@@ -137,8 +137,8 @@ struct Pipeline::Impl {
   RiskSnapshot risk_snapshot;
   bool risk_snapshot_valid = false;  // infer thread: a published frame was captured
   // Main thread -> infer / diagnostics threads (newest wins).
-  sync::SlotRing<RuntimeSettings> infer_settings{1};
-  sync::SlotRing<RuntimeSettings> diag_settings{1};
+  dds::SlotRing<RuntimeSettings> infer_settings{1};
+  dds::SlotRing<RuntimeSettings> diag_settings{1};
 
   // Owned by the main thread (created in Start after the stage threads, destroyed with Impl);
   // vt-diag reads its counters through `services_live`, published once Create succeeded.
@@ -184,8 +184,8 @@ Status Pipeline::Create(const PipelineConfig& config, std::unique_ptr<Pipeline>*
                                                  static_cast<int>(p->inference_->channel_names().size())));
     m.snapshots_planned = true;
   }
-  p->counters_.fusion_active.store(m.output.fusion_enabled(), std::memory_order_relaxed);
-  p->counters_.islands_active.store(m.output.islands_enabled(), std::memory_order_relaxed);
+  p->counters_.fusion_active.store(m.output.post.fusion_enabled(), std::memory_order_relaxed);
+  p->counters_.islands_active.store(m.output.post.islands_enabled(), std::memory_order_relaxed);
   *out = std::move(p);
   return Status::Ok();
 }
@@ -409,7 +409,7 @@ Status Pipeline::Start() {
     const auto apply_reset = [&] {
       const std::uint64_t g = m.map_reset_done.load(std::memory_order_acquire);
       if (g == fusion_epoch) return;
-      m.output.ResetFusion();
+      m.output.post.ResetFusion();
       fusion_epoch = g;
       frame_valid = false;
       m.fusion_reset_done.store(g, std::memory_order_release);
@@ -418,10 +418,10 @@ Status Pipeline::Start() {
       // Safe point (m.frame not in use): settings and control requests (pipeline.hpp).
       if (const RuntimeSettings* rs = m.infer_settings.AcquireNewest()) {
         // ApplySettings refused fusion on without a table, so this cannot fail.
-        (void)m.output.Retune(rs->fusion, rs->islands).ok();
+        (void)m.output.post.Retune(rs->fusion, rs->islands).ok();
         m.infer_settings.Release();
-        ctr.fusion_active.store(m.output.fusion_enabled(), std::memory_order_relaxed);
-        ctr.islands_active.store(m.output.islands_enabled(), std::memory_order_relaxed);
+        ctr.fusion_active.store(m.output.post.fusion_enabled(), std::memory_order_relaxed);
+        ctr.islands_active.store(m.output.post.islands_enabled(), std::memory_order_relaxed);
         ctr.settings_applied.fetch_add(1, std::memory_order_relaxed);
       }
       apply_reset();
@@ -501,11 +501,11 @@ Status Pipeline::Start() {
     auto period_ns = static_cast<std::int64_t>(cfg.diagnostics_period_s * 1e9);
     std::uint64_t last_service_undecodable = 0;
     // Set-up (allocates): every pair, key, value and the message, sized for this configuration;
-    // the periods below reuse them (DiagnosticsWriter) and format the log lines in `line`.
-    DiagnosticsWriter diag;
+    // the periods below reuse them (output::DiagnosticsWriter) and format the log lines in `line`.
+    output::DiagnosticsWriter diag;
     std::vector<char> line;
     {
-      const DiagnosticsWriter::Limits limits = DiagnosticsLimits(cfg, model, 132, 9);
+      const output::DiagnosticsWriter::Limits limits = DiagnosticsLimits(cfg, model, 132, 9);
       diag.Plan(limits, "voxtrav: pipeline", "voxtrav");
       line.resize(limits.message_bytes + 512);
     }
@@ -777,11 +777,11 @@ Status Pipeline::Snapshot(std::chrono::milliseconds timeout, const MapSnapshot**
   return Status::Ok();
 }
 
-bool Pipeline::fusion_planned() const noexcept { return impl_->output.fusion_planned(); }
+bool Pipeline::fusion_planned() const noexcept { return impl_->output.post.fusion_planned(); }
 
 Status Pipeline::ApplySettings(const RuntimeSettings& settings) noexcept {
   Impl& m = *impl_;
-  if (settings.fusion.enabled && !m.output.fusion_planned()) {
+  if (settings.fusion.enabled && !m.output.post.fusion_planned()) {
     return Status::Error(StatusCode::kUnsupported,
                          "postprocess.fusion.enabled: fusion was off at start, its table is not "
                          "planned (needs a restart)");

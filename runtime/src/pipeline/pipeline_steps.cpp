@@ -30,13 +30,16 @@ Status PlanInputs(const PipelineConfig& config, const SweepAssembler& assembler,
 }
 
 Status PlanOutputs(const PipelineConfig& config, const InferenceStage& inference,
-                   postprocess::RiskFrame* frame, RiskOutputStage* output,
+                   postprocess::RiskFrame* frame, RiskOutputs* output,
                    sensor_msgs::msg::PointCloud2* cloud, voxtrav_msgs::msg::RiskMap* native) {
   VOXTRAV_RETURN_IF_ERROR(inference.PlanFrame(frame));
-  VOXTRAV_RETURN_IF_ERROR(
-      output->Plan(config, inference.channel_names(), InferenceStage::kMaxOutputVoxels));
-  output->PlanCloud(cloud);
-  return output->PlanRiskMap(native);
+  VOXTRAV_RETURN_IF_ERROR(output->encoder.Plan(inference.channel_names(), config.odom_frame,
+                                               InferenceStage::kMaxOutputVoxels));
+  VOXTRAV_RETURN_IF_ERROR(output->post.Plan(config.fusion, config.islands,
+                                            static_cast<int>(inference.channel_names().size()),
+                                            InferenceStage::kMaxOutputVoxels));
+  output->encoder.PlanCloud(cloud);
+  return output->encoder.PlanRiskMap(native);
 }
 
 void ReserveCloud(const SensorConfig& sensor, sensor_msgs::msg::PointCloud2* msg) {
@@ -61,19 +64,19 @@ void ReserveJointState(sensor_msgs::msg::JointState* msg) {
 }
 
 FrameWrite FinishFrame(bool clock_jumped, bool want_native, std::uint32_t index,
-                       RiskOutputStage* output, postprocess::RiskFrame* frame,
+                       RiskOutputs* output, postprocess::RiskFrame* frame,
                        sensor_msgs::msg::PointCloud2* cloud,
                        voxtrav_msgs::msg::RiskMap* native) noexcept {
   FrameWrite w;
-  if (clock_jumped) output->ResetFusion();
-  output->Postprocess(frame);
-  w.fusion_overflow = output->fusion_stats().overflow;
-  const postprocess::IslandStats& isl = output->island_stats();
+  if (clock_jumped) output->post.ResetFusion();
+  output->post.Apply(frame);
+  w.fusion_overflow = output->post.fusion_stats().overflow;
+  const postprocess::IslandStats& isl = output->post.island_stats();
   w.islands_removed = static_cast<std::uint64_t>(isl.removed);
-  w.islands_no_seed = output->islands_enabled() && isl.no_seed;
-  w.cloud = output->WriteCloud(*frame, cloud).ok();
+  w.islands_no_seed = output->post.islands_enabled() && isl.no_seed;
+  w.cloud = output->encoder.WriteCloud(*frame, cloud).ok();
   if (!w.cloud) return w;
-  w.native = want_native && output->WriteRiskMap(*frame, index, native).ok();
+  w.native = want_native && output->encoder.WriteRiskMap(*frame, index, native).ok();
   w.native_skipped = want_native && !w.native;
   return w;
 }
@@ -81,7 +84,7 @@ FrameWrite FinishFrame(bool clock_jumped, bool want_native, std::uint32_t index,
 // Keys AddMovingSelfFilterKeys writes, at most.
 constexpr std::size_t kMovingSelfFilterKeys = 10;
 
-DiagnosticsWriter::Limits DiagnosticsLimits(const PipelineConfig& config,
+output::DiagnosticsWriter::Limits DiagnosticsLimits(const PipelineConfig& config,
                                             const ModelIdentity& model, std::size_t values,
                                             std::size_t per_sensor) {
   std::size_t longest_name = 0, longest_reason = 0;
@@ -95,7 +98,7 @@ DiagnosticsWriter::Limits DiagnosticsLimits(const PipelineConfig& config,
         std::max(longest_reason, std::strlen(input::TfRejectName(static_cast<input::TfReject>(r))));
   }
   const char* variant = kernels::VariantName(kernels::ActiveVariant());
-  DiagnosticsWriter::Limits limits;
+  output::DiagnosticsWriter::Limits limits;
   limits.values = values + kMovingSelfFilterKeys + input::kTfRejectCount +
                   config.sensors.size() * (per_sensor + input::kRejectReasonCount);
   limits.key_bytes = 64 + longest_name + longest_reason;
@@ -108,7 +111,7 @@ DiagnosticsWriter::Limits DiagnosticsLimits(const PipelineConfig& config,
   return limits;
 }
 
-std::uint64_t AddSensorKeys(DiagnosticsWriter* diag, const PipelineConfig& config,
+std::uint64_t AddSensorKeys(output::DiagnosticsWriter* diag, const PipelineConfig& config,
                             const SweepAssembler& assembler, std::size_t s) noexcept {
   const std::string& n = config.sensors[s].name;
   const AssemblyCounters& ac = assembler.counters();
@@ -147,7 +150,7 @@ std::uint64_t AddSensorKeys(DiagnosticsWriter* diag, const PipelineConfig& confi
   return rejected;
 }
 
-void AddMovingSelfFilterKeys(DiagnosticsWriter* diag, const SweepAssembler& assembler,
+void AddMovingSelfFilterKeys(output::DiagnosticsWriter* diag, const SweepAssembler& assembler,
                              const input::JointStateCounters& jc) noexcept {
   if (!assembler.moving_self_filter_active()) return;
   const AssemblyCounters& ac = assembler.counters();
@@ -166,7 +169,7 @@ void AddMovingSelfFilterKeys(DiagnosticsWriter* diag, const SweepAssembler& asse
       jc.rejected_out_of_order.load(relaxed) + jc.rejected_non_finite.load(relaxed));
 }
 
-void AddTfTreeKeys(DiagnosticsWriter* diag, const input::TransformBufferCounters& tc) noexcept {
+void AddTfTreeKeys(output::DiagnosticsWriter* diag, const input::TransformBufferCounters& tc) noexcept {
   diag->AddF("tf_frames", "{}", tc.frames.load(std::memory_order_relaxed));
   diag->AddF("tf_static_links", "{}", tc.static_links.load(std::memory_order_relaxed));
   diag->AddF("tf_dynamic_links", "{}", tc.dynamic_links.load(std::memory_order_relaxed));
@@ -174,7 +177,7 @@ void AddTfTreeKeys(DiagnosticsWriter* diag, const input::TransformBufferCounters
   diag->AddF("tf_transforms", "{}", tc.accepted_dynamic.load(std::memory_order_relaxed));
 }
 
-void AddTfRejectionKeys(DiagnosticsWriter* diag,
+void AddTfRejectionKeys(output::DiagnosticsWriter* diag,
                         const input::TransformBufferCounters& tc) noexcept {
   for (std::size_t r = 0; r < input::kTfRejectCount; ++r) {
     const std::uint64_t c = tc.Rejected(static_cast<input::TfReject>(r));
@@ -184,7 +187,7 @@ void AddTfRejectionKeys(DiagnosticsWriter* diag,
   }
 }
 
-void AddSilenceProblems(DiagnosticsWriter* diag, const PipelineConfig& config,
+void AddSilenceProblems(output::DiagnosticsWriter* diag, const PipelineConfig& config,
                         double silent_after_s, double pose_silent_s,
                         const double* sensor_silent_s) noexcept {
   if (pose_silent_s > silent_after_s) diag->AddProblemF("poses silent for {:.1f} s", pose_silent_s);
@@ -196,14 +199,14 @@ void AddSilenceProblems(DiagnosticsWriter* diag, const PipelineConfig& config,
   }
 }
 
-void AddUndecodableCloudProblem(DiagnosticsWriter* diag, const PipelineConfig& config,
+void AddUndecodableCloudProblem(output::DiagnosticsWriter* diag, const PipelineConfig& config,
                                 std::size_t s, std::uint64_t now, std::uint64_t before) noexcept {
   if (now == before) return;
   diag->AddProblemF("{} undecodable samples from sensor '{}' (undecodable_{})", now - before,
                     config.sensors[s].name, config.sensors[s].name);
 }
 
-void AddExtrinsicProblem(DiagnosticsWriter* diag, const PipelineConfig& config,
+void AddExtrinsicProblem(output::DiagnosticsWriter* diag, const PipelineConfig& config,
                          const SweepAssembler& assembler, std::size_t s) noexcept {
   if (assembler.extrinsic(s).source != ExtrinsicSource::kTfStatic ||
       assembler.counters().extrinsic_known[s].load(std::memory_order_relaxed)) {
@@ -213,7 +216,7 @@ void AddExtrinsicProblem(DiagnosticsWriter* diag, const PipelineConfig& config,
                     config.tf.static_topic, config.base_frame, config.sensors[s].frame_id);
 }
 
-void AddInputProblems(DiagnosticsWriter* diag, const PipelineConfig& config,
+void AddInputProblems(output::DiagnosticsWriter* diag, const PipelineConfig& config,
                       const InputChanges& now, const InputChanges& before) noexcept {
   if (now.tf_rejected != before.tf_rejected) {
     diag->AddProblemF("{} TF transforms rejected (tf_rejected_<reason>)",

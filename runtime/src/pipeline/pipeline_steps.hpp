@@ -13,7 +13,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "diagnostics_writer.hpp"
+#include "voxtrav/runtime/output/diagnostics_writer.hpp"
 #include "nav_msgs/msg/Odometry.h"
 #include "sensor_msgs/msg/JointState.h"
 #include "sensor_msgs/msg/PointCloud2.h"
@@ -23,7 +23,8 @@
 #include "voxtrav/runtime/input/pose_buffer.hpp"
 #include "voxtrav/runtime/input/transform_buffer.hpp"
 #include "voxtrav/runtime/pipeline/config.hpp"
-#include "voxtrav/runtime/pipeline/risk_output.hpp"
+#include "voxtrav/runtime/output/risk_encoder.hpp"
+#include "voxtrav/runtime/postprocess/postprocessor.hpp"
 #include "voxtrav/runtime/pipeline/scan_assembly.hpp"
 #include "voxtrav/runtime/pipeline/stages.hpp"
 #include "voxtrav/runtime/postprocess/risk_frame.hpp"
@@ -42,11 +43,17 @@ Status PlanInputs(const PipelineConfig& config, const SweepAssembler& assembler,
                   input::PoseBuffer* poses, input::TransformBuffer* tf,
                   input::JointStateBuffer* joints);
 
-// Everything after the network: the frame it writes (InferenceStage::PlanFrame), the output stage
-// (fusion, islands) and both published messages, sized for InferenceStage::kMaxOutputVoxels.
-// Allocates.
+// The stages after the network, owned by the infer thread (or the replay driver's one thread).
+struct RiskOutputs {
+  postprocess::Postprocessor post;  // fusion, island removal
+  output::RiskEncoder encoder;      // the risk cloud and the native risk map
+};
+
+// Everything after the network: the frame it writes (InferenceStage::PlanFrame), post-processing
+// (config.fusion, config.islands), the encoders and both published messages, sized for
+// InferenceStage::kMaxOutputVoxels. Allocates.
 Status PlanOutputs(const PipelineConfig& config, const InferenceStage& inference,
-                   postprocess::RiskFrame* frame, RiskOutputStage* output,
+                   postprocess::RiskFrame* frame, RiskOutputs* output,
                    sensor_msgs::msg::PointCloud2* cloud, voxtrav_msgs::msg::RiskMap* native);
 
 // Intake message capacities (one DDS ring slot or replay queue slot each), so that taking a
@@ -75,10 +82,10 @@ struct FrameWrite {
 
 // The work after InferenceStage::Run wrote *frame: fusion forgets its history first when
 // `clock_jumped` (the pose clock jumped back since the last frame), then post-processing in place
-// (RiskOutputStage::Postprocess), then the risk cloud into *cloud and, when `want_native` (and the
+// (Postprocessor::Apply), then the risk cloud into *cloud and, when `want_native` (and the
 // cloud was written), the native map numbered `index` into *native. Never allocates.
 FrameWrite FinishFrame(bool clock_jumped, bool want_native, std::uint32_t index,
-                       RiskOutputStage* output, postprocess::RiskFrame* frame,
+                       RiskOutputs* output, postprocess::RiskFrame* frame,
                        sensor_msgs::msg::PointCloud2* cloud,
                        voxtrav_msgs::msg::RiskMap* native) noexcept;
 
@@ -88,7 +95,7 @@ FrameWrite FinishFrame(bool clock_jumped, bool want_native, std::uint32_t index,
 // reason plus `per_sensor` + one per cloud rejection reason for each sensor; keys for the sensors'
 // names and the longest reason; values for the model's identity, the native topic and the kernel
 // variant; the message for every problem of every sensor and the input topics.
-DiagnosticsWriter::Limits DiagnosticsLimits(const PipelineConfig& config,
+output::DiagnosticsWriter::Limits DiagnosticsLimits(const PipelineConfig& config,
                                             const ModelIdentity& model, std::size_t values,
                                             std::size_t per_sensor);
 
@@ -96,30 +103,30 @@ DiagnosticsWriter::Limits DiagnosticsLimits(const PipelineConfig& config,
 // rejected_<name>_frame_mismatch, _no_transform and _no_transform_unwaited (when non-zero; the
 // last is part of the one before, not counted twice), extrinsic_<name> (where its
 // T_base_sensor came from) and registered_clouds_<name>. Returns the clouds it rejected.
-std::uint64_t AddSensorKeys(DiagnosticsWriter* diag, const PipelineConfig& config,
+std::uint64_t AddSensorKeys(output::DiagnosticsWriter* diag, const PipelineConfig& config,
                             const SweepAssembler& assembler, std::size_t s) noexcept;
 // The moving self filter's keys, when the assembler has it (nothing otherwise):
 // points_dropped_self_filtered_moving, points_self_filter_no_joints, self_filter_stale_joint_sweeps,
 // self_filter_moving_bodies, and the joint history's joint_states_received / _rejected /
 // _unknown_names / _remaps / _clock_jumps / joint_samples_rejected.
-void AddMovingSelfFilterKeys(DiagnosticsWriter* diag, const SweepAssembler& assembler,
+void AddMovingSelfFilterKeys(output::DiagnosticsWriter* diag, const SweepAssembler& assembler,
                              const input::JointStateCounters& jc) noexcept;
 // The TF tree: tf_frames, tf_static_links, tf_dynamic_links, tf_static_transforms, tf_transforms.
-void AddTfTreeKeys(DiagnosticsWriter* diag, const input::TransformBufferCounters& tc) noexcept;
+void AddTfTreeKeys(output::DiagnosticsWriter* diag, const input::TransformBufferCounters& tc) noexcept;
 // tf_rejected_<reason> for each reason seen.
-void AddTfRejectionKeys(DiagnosticsWriter* diag,
+void AddTfRejectionKeys(output::DiagnosticsWriter* diag,
                         const input::TransformBufferCounters& tc) noexcept;
 
 // "poses silent ..." and "sensor '<name>' silent ..." for inputs silent longer than
 // silent_after_s (seconds, on the runner's clock; sensor_silent_s[s] per sensor).
-void AddSilenceProblems(DiagnosticsWriter* diag, const PipelineConfig& config,
+void AddSilenceProblems(output::DiagnosticsWriter* diag, const PipelineConfig& config,
                         double silent_after_s, double pose_silent_s,
                         const double* sensor_silent_s) noexcept;
 // "<n> undecodable samples from sensor ..." when sensor s's count moved from `before` to `now`.
-void AddUndecodableCloudProblem(DiagnosticsWriter* diag, const PipelineConfig& config,
+void AddUndecodableCloudProblem(output::DiagnosticsWriter* diag, const PipelineConfig& config,
                                 std::size_t s, std::uint64_t now, std::uint64_t before) noexcept;
 // "sensor '<name>': no T_base_sensor on <tf.static_topic> yet ..." while sensor s waits for one.
-void AddExtrinsicProblem(DiagnosticsWriter* diag, const PipelineConfig& config,
+void AddExtrinsicProblem(output::DiagnosticsWriter* diag, const PipelineConfig& config,
                          const SweepAssembler& assembler, std::size_t s) noexcept;
 // Counts whose change since the previous period is a problem.
 struct InputChanges {
@@ -130,7 +137,7 @@ struct InputChanges {
   std::uint64_t joint_stale_sweeps = 0;  // sweeps filtered by the fixed bodies only
 };
 // The TF, pose and joint-state problems, in this order, each when its count changed from `before` to `now`.
-void AddInputProblems(DiagnosticsWriter* diag, const PipelineConfig& config,
+void AddInputProblems(output::DiagnosticsWriter* diag, const PipelineConfig& config,
                       const InputChanges& now, const InputChanges& before) noexcept;
 
 // --- Run: the daemon's control and intake --------------------------------------------------------
@@ -150,7 +157,7 @@ constexpr EpochAdmission AdmitEpoch(std::uint64_t item_epoch, std::uint64_t appl
                                       : EpochAdmission::kCurrent;
 }
 
-// Takes at most `max` samples from `ring` (a dds::Subscriber or sync::SlotRing: Acquire() until
+// Takes at most `max` samples from `ring` (a dds::Subscriber or dds::SlotRing: Acquire() until
 // nullptr, then Release()) and hands each to `use`, so one pass of a loop stays bounded while a
 // producer keeps publishing (what arrives meanwhile waits for the next pass; the ring drops the
 // oldest if it fills). Returns the number taken.

@@ -7,20 +7,19 @@
 #include <limits>
 
 #include "diagnostic_msgs/msg/DiagnosticArrayPubSubTypes.h"
-#include "diagnostics_writer.hpp"
+#include "voxtrav/runtime/output/diagnostics_writer.hpp"
 #include "pipeline_steps.hpp"
 #include "nav_msgs/msg/OdometryPubSubTypes.h"
 #include "sensor_msgs/msg/JointStatePubSubTypes.h"
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "tf2_msgs/msg/TFMessagePubSubTypes.h"
 #include "voxtrav/kernels/dispatch.hpp"
-#include "voxtrav/runtime/dds/safe_type.hpp"
+#include "voxtrav/dds/safe_type.hpp"
 #include "voxtrav/runtime/input/joint_state_buffer.hpp"
 #include "voxtrav/runtime/input/pose_buffer.hpp"
 #include "voxtrav/runtime/input/pose_decoders.hpp"
 #include "voxtrav/runtime/input/tf_decoder.hpp"
 #include "voxtrav/runtime/input/transform_buffer.hpp"
-#include "voxtrav/runtime/pipeline/risk_output.hpp"
 #include "voxtrav_msgs/msg/RiskMapPubSubTypes.h"
 
 namespace voxtrav::pipeline {
@@ -81,7 +80,7 @@ struct ReplayDriver::Impl {
   input::TransformBuffer tf;  // planned when config.tf.enabled
   input::TfPoseFeed feed;     // pose.source tf: T_odom_base from the tree
   input::JointStateBuffer joints;  // planned when the assembler has the moving self filter
-  RiskOutputStage output;
+  RiskOutputs output;
   Scan scan;
   Window window;
   postprocess::RiskFrame frame;
@@ -109,7 +108,7 @@ struct ReplayDriver::Impl {
   std::uint64_t clock_jumps_seen = 0;
 
   ReplayCounters counters;
-  DiagnosticsWriter diag;
+  output::DiagnosticsWriter diag;
   // Previous diagnostics' values, for the problems that name what changed.
   std::uint64_t last_maps = 0, last_jumps = 0, last_rejected = 0, last_forced = 0;
   InputChanges last_inputs;
@@ -349,9 +348,9 @@ Status ReplayDriver::Impl::EmitDiagnostics(std::int64_t stamp_ns, ReplaySink* si
   diag.AddF("map_fill_percent", "{:.1f}", cap ? 100.0 * static_cast<double>(used) / cap : 0.0);
   kvu("window_voxels", window.count);
   kvu("output_voxels", static_cast<std::uint64_t>(std::max(frame.count, 0)));
-  kv("fusion", output.fusion_enabled() ? "on" : "off");
+  kv("fusion", output.post.fusion_enabled() ? "on" : "off");
   kvu("fusion_overflow_voxels", counters.fusion_overflow);
-  kv("islands", output.islands_enabled() ? "on" : "off");
+  kv("islands", output.post.islands_enabled() ? "on" : "off");
   kvu("islands_removed_total", counters.islands_removed);
   kvu("islands_no_seed_frames", counters.islands_no_seed);
   kv("native_risk_map", config.native_risk_topic.empty()

@@ -37,8 +37,8 @@
 
 #include "std_srvs/srv/TriggerPubSubTypes.h"
 #include "voxtrav/common/status.hpp"
-#include "voxtrav/runtime/dds/participant.hpp"
-#include "voxtrav/runtime/dds/service.hpp"
+#include "voxtrav/dds/participant.hpp"
+#include "voxtrav/dds/service.hpp"
 #include "voxtrav/runtime/pipeline/config.hpp"
 
 namespace voxtrav::pipeline {

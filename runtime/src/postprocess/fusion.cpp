@@ -33,7 +33,7 @@ std::uint64_t Mix(std::uint64_t x) noexcept {
 
 }  // namespace
 
-Status TemporalFusion::Plan(const pipeline::FusionConfig& config, int channels) {
+Status TemporalFusion::Plan(const FusionConfig& config, int channels) {
   const std::size_t cap = config.capacity;
   if (cap < 2 || (cap & (cap - 1)) != 0 || channels < 1) {
     return Status::Error(StatusCode::kInvalidArgument,
@@ -57,7 +57,7 @@ Status TemporalFusion::Plan(const pipeline::FusionConfig& config, int channels) 
   return Status::Ok();
 }
 
-void TemporalFusion::Retune(const pipeline::FusionConfig& config) noexcept {
+void TemporalFusion::Retune(const FusionConfig& config) noexcept {
   config_.time_constant_s = config.time_constant_s;
   config_.max_weight = config.max_weight;
   config_.max_age_s = config.max_age_s;

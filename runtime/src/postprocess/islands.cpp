@@ -20,7 +20,7 @@ inline bool InWindow(const kernels::Coord& c) noexcept {
 
 }  // namespace
 
-Status IslandFilter::Plan(const pipeline::IslandConfig& config, std::size_t max_voxels) {
+Status IslandFilter::Plan(const IslandConfig& config, std::size_t max_voxels) {
   if (max_voxels == 0) {
     return Status::Error(StatusCode::kInvalidArgument, "islands: max_voxels must be >= 1");
   }

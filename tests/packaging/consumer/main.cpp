@@ -3,7 +3,7 @@
 #include <string>
 
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
-#include "voxtrav/runtime/dds/topic_names.hpp"
+#include "voxtrav/dds/topic_names.hpp"
 
 int main() {
   std::string dds;

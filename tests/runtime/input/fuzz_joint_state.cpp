@@ -15,7 +15,7 @@
 
 #include "sensor_msgs/msg/JointStatePubSubTypes.h"
 #include "fuzz_sample.hpp"
-#include "voxtrav/runtime/dds/safe_type.hpp"
+#include "voxtrav/dds/safe_type.hpp"
 #include "voxtrav/runtime/input/joint_state_buffer.hpp"
 
 namespace {

@@ -19,7 +19,7 @@
 
 #include "tf2_msgs/msg/TFMessagePubSubTypes.h"
 #include "fuzz_sample.hpp"
-#include "voxtrav/runtime/dds/safe_type.hpp"
+#include "voxtrav/dds/safe_type.hpp"
 #include "voxtrav/runtime/input/tf_decoder.hpp"
 #include "voxtrav/runtime/input/transform_buffer.hpp"
 

@@ -11,12 +11,6 @@ voxtrav_add_golden_test(runtime_pipeline_golden_test SOURCES golden_test.cpp LIB
 # Scan assembly with the TF tree: /tf_static extrinsics (bit for bit the YAML ones), clouds in
 # odom, a base alias, a mount, a moving link or map; unknown frames dropped and counted.
 voxtrav_add_test(runtime_pipeline_tf_assembly_test SOURCES tf_assembly_test.cpp LIBS voxtrav::runtime)
-# The diagnostics' DiagnosticArray built in place (runtime/src/pipeline/diagnostics_writer.hpp):
-# pairs, message and stamp as planned, the pair count changing between periods, no allocation.
-voxtrav_add_test(runtime_pipeline_diagnostics_writer_test SOURCES diagnostics_writer_test.cpp
-                 LIBS voxtrav::runtime)
-target_include_directories(runtime_pipeline_diagnostics_writer_test PRIVATE
-                           ${PROJECT_SOURCE_DIR}/runtime/src/pipeline)
 # The stage threads' shared steps (runtime/src/pipeline/pipeline_steps.hpp): reset epochs of
 # scans and windows, bounded draining of the input rings.
 voxtrav_add_test(runtime_pipeline_steps_test SOURCES pipeline_steps_test.cpp LIBS voxtrav::runtime)
@@ -195,3 +189,10 @@ endif()
 voxtrav_add_test(runtime_pipeline_robustness_test SOURCES robustness_test.cpp
                  LIBS voxtrav::runtime LABELS "dds;pipeline" TIMEOUT 120
                  RESOURCE_LOCK voxtrav_daemon_runs)
+
+# The daemon fed undecodable clouds and odometry (raw-bytes writers, tests/dds/raw_bytes_type.hpp):
+# survives, /diagnostics names them.
+voxtrav_add_test(runtime_pipeline_daemon_undecodable_test SOURCES daemon_undecodable_test.cpp
+                 LIBS voxtrav::runtime LABELS "dds;pipeline" TIMEOUT 120)
+target_include_directories(runtime_pipeline_daemon_undecodable_test PRIVATE
+                           ${PROJECT_SOURCE_DIR}/tests/dds)

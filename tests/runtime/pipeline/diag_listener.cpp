@@ -12,8 +12,8 @@
 #include <string>
 
 #include "diagnostic_msgs/msg/DiagnosticArrayPubSubTypes.h"
-#include "voxtrav/runtime/dds/participant.hpp"
-#include "voxtrav/runtime/dds/subscriber.hpp"
+#include "voxtrav/dds/participant.hpp"
+#include "voxtrav/dds/subscriber.hpp"
 
 namespace {
 

@@ -28,10 +28,11 @@
 #include "synthetic_sweep.hpp"
 #include "voxtrav/kernels/dispatch.hpp"
 #include "voxtrav/runtime/input/pose_buffer.hpp"
+#include "voxtrav/runtime/output/risk_encoder.hpp"
 #include "voxtrav/runtime/pipeline/config.hpp"
-#include "voxtrav/runtime/pipeline/risk_output.hpp"
 #include "voxtrav/runtime/pipeline/scan_assembly.hpp"
 #include "voxtrav/runtime/pipeline/stages.hpp"
+#include "voxtrav/runtime/postprocess/postprocessor.hpp"
 #include "voxtrav_msgs/msg/RiskMap.h"
 
 namespace {
@@ -75,7 +76,8 @@ TEST(PipelineGolden, ShippedModelGivesTheRecordedDigestsOnEveryVariant) {
   voxtrav::pipeline::MapStage map;
   std::unique_ptr<voxtrav::pipeline::InferenceStage> infer;
   voxtrav::postprocess::RiskFrame frame;
-  voxtrav::pipeline::RiskOutputStage output;
+  voxtrav::postprocess::Postprocessor post;
+  voxtrav::output::RiskEncoder encoder;
   voxtrav_msgs::msg::RiskMap risk_map;
   voxtrav::input::PoseBuffer poses;
   voxtrav::pipeline::Scan scan;
@@ -87,11 +89,15 @@ TEST(PipelineGolden, ShippedModelGivesTheRecordedDigestsOnEveryVariant) {
   ASSERT_TRUE(s.ok()) << s.message();
   ASSERT_EQ(infer->identity().mode, "int8");
   ASSERT_TRUE(infer->PlanFrame(&frame).ok());
-  ASSERT_TRUE(output
-                  .Plan(cfg, infer->channel_names(),
+  ASSERT_TRUE(encoder
+                  .Plan(infer->channel_names(), cfg.odom_frame,
                         voxtrav::pipeline::InferenceStage::kMaxOutputVoxels)
                   .ok());
-  ASSERT_TRUE(output.PlanRiskMap(&risk_map).ok());
+  ASSERT_TRUE(post.Plan(cfg.fusion, cfg.islands,
+                        static_cast<int>(infer->channel_names().size()),
+                        voxtrav::pipeline::InferenceStage::kMaxOutputVoxels)
+                  .ok());
+  ASSERT_TRUE(encoder.PlanRiskMap(&risk_map).ok());
   ASSERT_TRUE(poses.Plan(1024).ok());
   ASSERT_TRUE(scan.Plan(as.max_rays()).ok());
   ASSERT_TRUE(window.Plan().ok());
@@ -145,9 +151,9 @@ TEST(PipelineGolden, ShippedModelGivesTheRecordedDigestsOnEveryVariant) {
       for (int c = 0; c < frame.channels; ++c)
         network.Value(frame.Risk(i, c));
     }
-    output.Postprocess(&frame);
+    post.Apply(&frame);
     ASSERT_TRUE(
-        output.WriteRiskMap(frame, static_cast<std::uint32_t>(k), &risk_map)
+        encoder.WriteRiskMap(frame, static_cast<std::uint32_t>(k), &risk_map)
             .ok());
     voxtrav::test::golden::FoldRiskMap(risk_map, &published);
     voxels += frame.count;

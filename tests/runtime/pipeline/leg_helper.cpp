@@ -32,8 +32,8 @@
 #include "sensor_msgs/msg/JointStatePubSubTypes.h"
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "voxtrav/common/clock.hpp"
-#include "voxtrav/runtime/dds/participant.hpp"
-#include "voxtrav/runtime/dds/publisher.hpp"
+#include "voxtrav/dds/participant.hpp"
+#include "voxtrav/dds/publisher.hpp"
 
 namespace {
 

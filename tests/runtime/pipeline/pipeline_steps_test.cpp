@@ -7,7 +7,7 @@
 
 #include <cstddef>
 
-#include "voxtrav/runtime/sync/slot_ring.hpp"
+#include "voxtrav/dds/slot_ring.hpp"
 
 namespace voxtrav::pipeline {
 namespace {
@@ -27,7 +27,7 @@ TEST(PipelineSteps, AnItemCutAfterAnUnappliedResetAppliesItFirst) {
 // Finding: the assemble thread drained each input ring with `while (Acquire())`, unbounded while a
 // publisher kept up. One pass now takes at most the given number of samples.
 TEST(PipelineSteps, DrainTakesAtMostItsBoundWhileTheProducerKeepsPublishing) {
-  sync::SlotRing<int> ring(4);
+  dds::SlotRing<int> ring(4);
   int next = 0;
   const auto publish = [&] {
     ring.write_slot() = next++;

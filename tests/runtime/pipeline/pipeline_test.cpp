@@ -17,7 +17,8 @@
 #include "voxtrav/runtime/input/pose_buffer.hpp"
 #include "voxtrav/runtime/pipeline/config.hpp"
 #include "voxtrav/runtime/pipeline/latency.hpp"
-#include "voxtrav/runtime/pipeline/risk_output.hpp"
+#include "voxtrav/runtime/output/risk_encoder.hpp"
+#include "voxtrav/runtime/postprocess/postprocessor.hpp"
 #include "voxtrav/runtime/pipeline/scan_assembly.hpp"
 #include "voxtrav/runtime/pipeline/stages.hpp"
 #include "voxtrav/sim/lidar.hpp"
@@ -349,10 +350,13 @@ class StagesTest : public ::testing::Test {
     const voxtrav::Status s = voxtrav::pipeline::InferenceStage::Load(cfg_, &infer_);
     ASSERT_TRUE(s.ok()) << s.message();
     ASSERT_TRUE(infer_->PlanFrame(&frame_).ok());
-    ASSERT_TRUE(output_.Plan(cfg_, infer_->channel_names(),
-                             voxtrav::pipeline::InferenceStage::kMaxOutputVoxels).ok());
-    output_.PlanCloud(&risk_);
-    ASSERT_TRUE(output_.PlanRiskMap(&risk_map_).ok());
+    ASSERT_TRUE(encoder_.Plan(infer_->channel_names(), cfg_.odom_frame,
+                              voxtrav::pipeline::InferenceStage::kMaxOutputVoxels).ok());
+    ASSERT_TRUE(post_.Plan(cfg_.fusion, cfg_.islands,
+                           static_cast<int>(infer_->channel_names().size()),
+                           voxtrav::pipeline::InferenceStage::kMaxOutputVoxels).ok());
+    encoder_.PlanCloud(&risk_);
+    ASSERT_TRUE(encoder_.PlanRiskMap(&risk_map_).ok());
     ASSERT_TRUE(poses_.Plan(1024).ok());
     ASSERT_TRUE(scan_.Plan(as_.max_rays()).ok());
     ASSERT_TRUE(window_.Plan().ok());
@@ -365,7 +369,8 @@ class StagesTest : public ::testing::Test {
   voxtrav::pipeline::MapStage map_;
   std::unique_ptr<voxtrav::pipeline::InferenceStage> infer_;
   voxtrav::postprocess::RiskFrame frame_;
-  voxtrav::pipeline::RiskOutputStage output_;
+  voxtrav::postprocess::Postprocessor post_;
+  voxtrav::output::RiskEncoder encoder_;
   sensor_msgs::msg::PointCloud2 risk_;
   voxtrav_msgs::msg::RiskMap risk_map_;
   PoseBuffer poses_;
@@ -387,8 +392,8 @@ TEST_F(StagesTest, RiskCloudHasXyzAndRiskFieldsInTheOdomFrame) {
   ASSERT_GT(window_.count, 100u);
   const voxtrav::Status s = infer_->Run(window_, &frame_);
   ASSERT_TRUE(s.ok()) << s.message();
-  output_.Postprocess(&frame_);
-  ASSERT_TRUE(output_.WriteCloud(frame_, &risk_).ok());
+  post_.Apply(&frame_);
+  ASSERT_TRUE(encoder_.WriteCloud(frame_, &risk_).ok());
   const std::int32_t voxels = frame_.count;
   ASSERT_EQ(risk_.fields().size(), 4u);
   const char* names[4] = {"x", "y", "z", "risk"};
@@ -451,9 +456,9 @@ TEST_F(StagesTest, SteadyStateOf100SweepsDoesNotAllocate) {
     if (!as_.TryAssemble(now, poses_, &scan_)) return;
     if (!map_.Run(scan_, &window_).ok()) return;
     if (!infer_->Run(window_, &frame_).ok()) return;
-    output_.Postprocess(&frame_);
-    if (!output_.WriteCloud(frame_, &risk_).ok()) return;
-    if (!output_.WriteRiskMap(frame_, static_cast<std::uint32_t>(k), &risk_map_).ok()) return;
+    post_.Apply(&frame_);
+    if (!encoder_.WriteCloud(frame_, &risk_).ok()) return;
+    if (!encoder_.WriteRiskMap(frame_, static_cast<std::uint32_t>(k), &risk_map_).ok()) return;
     voxels_sum += frame_.count;
     ++published;
   };

@@ -41,9 +41,9 @@
 #include "nav_msgs/msg/OdometryPubSubTypes.h"
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "tf2_msgs/msg/TFMessagePubSubTypes.h"
-#include "voxtrav/runtime/dds/participant.hpp"
-#include "voxtrav/runtime/dds/publisher.hpp"
-#include "voxtrav/runtime/dds/subscriber.hpp"
+#include "voxtrav/dds/participant.hpp"
+#include "voxtrav/dds/publisher.hpp"
+#include "voxtrav/dds/subscriber.hpp"
 #include "voxtrav/runtime/input/pose_buffer.hpp"
 #include "voxtrav/runtime/input/pose_decoders.hpp"
 

@@ -7,48 +7,17 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
-#include "sensor_msgs/msg/PointCloud2.h"
-#include "voxtrav/runtime/pipeline/config.hpp"
-#include "voxtrav/runtime/pipeline/risk_output.hpp"
+#include "risk_frame_builder.hpp"
 #include "voxtrav/runtime/postprocess/fusion.hpp"
 #include "voxtrav/runtime/postprocess/islands.hpp"
+#include "voxtrav/runtime/postprocess/postprocessor.hpp"
 #include "voxtrav/runtime/postprocess/risk_frame.hpp"
-#include "voxtrav_msgs/msg/RiskMap.h"
 
 namespace voxtrav::postprocess {
 namespace {
 
-constexpr double kRes = 0.1;
-constexpr std::int64_t kSec = 1000000000;
-
-// A frame around a base at (0, 0, 0.5) m, yaw 0: window cell (i, j, k) samples map voxel
-// (i - 40, j - 40, k - 15), whose centre is ((i - 39.5) * 0.1, (j - 39.5) * 0.1, (k - 14.5) * 0.1).
-class FrameBuilder {
- public:
-  explicit FrameBuilder(int channels = 1, std::size_t capacity = 4096) {
-    EXPECT_TRUE(frame.Plan(capacity, channels).ok());
-    frame.resolution_m = kRes;
-    frame.p_odom_base = Eigen::Vector3d(0.0, 0.0, 0.5);
-  }
-  // Adds cell (i, j, k) with the same risk in every channel.
-  void Add(int i, int j, int k, float risk) {
-    const std::int32_t n = frame.count++;
-    frame.cells[n] = kernels::Coord{i, j, k};
-    frame.keys[n] = VoxelKey{i - 40, j - 40, k - 15};
-    for (int c = 0; c < frame.channels; ++c) frame.Risk(n, c) = risk;
-  }
-  // Index of cell (i, j, k), -1 if absent.
-  std::int32_t Find(int i, int j, int k) const {
-    for (std::int32_t n = 0; n < frame.count; ++n) {
-      if (frame.cells[n] == kernels::Coord{i, j, k}) return n;
-    }
-    return -1;
-  }
-  RiskFrame frame;
-};
-
-pipeline::FusionConfig Fusion(double tau_s = 0.5, double max_weight = 4.0) {
-  pipeline::FusionConfig c;
+postprocess::FusionConfig Fusion(double tau_s = 0.5, double max_weight = 4.0) {
+  postprocess::FusionConfig c;
   c.time_constant_s = tau_s;
   c.max_weight = max_weight;
   c.max_age_s = 5.0;
@@ -163,7 +132,7 @@ TEST(TemporalFusion, OldAndFutureEvidenceIsForgotten) {
 }
 
 TEST(TemporalFusion, AFullTablePassesVoxelsThroughAndCountsThem) {
-  pipeline::FusionConfig cfg = Fusion();
+  postprocess::FusionConfig cfg = Fusion();
   cfg.capacity = 1024;
   TemporalFusion f;
   ASSERT_TRUE(f.Plan(cfg, 1).ok());
@@ -215,8 +184,8 @@ TEST(TemporalFusion, ApplyDoesNotAllocate) {
 
 // --- island removal -----------------------------------------------------------------------------------
 
-pipeline::IslandConfig Islands() {
-  pipeline::IslandConfig c;
+postprocess::IslandConfig Islands() {
+  postprocess::IslandConfig c;
   c.traversable_risk = 0.5;
   c.seed_radius_m = 0.6;
   c.seed_below_m = 1.2;
@@ -308,90 +277,39 @@ TEST(IslandFilter, ApplyDoesNotAllocateAndLeavesNoStateBehind) {
   EXPECT_EQ(isl.last_stats().removed, 36);
 }
 
-// --- risk writers ---------------------------------------------------------------------------------
+// --- the Postprocessor ----------------------------------------------------------------------------
 
-class RiskOutputTest : public ::testing::Test {
- protected:
-  void Plan(std::vector<std::string> names, std::size_t max_voxels = 4096) {
-    pipeline::PipelineConfig cfg = pipeline::PipelineConfig::Defaults();
-    cfg.fusion.enabled = false;
-    cfg.islands.enabled = false;
-    ASSERT_TRUE(out_.Plan(cfg, names, max_voxels).ok());
-    out_.PlanCloud(&cloud_);
-    ASSERT_TRUE(out_.PlanRiskMap(&map_).ok());
-  }
-  pipeline::RiskOutputStage out_;
-  sensor_msgs::msg::PointCloud2 cloud_;
-  voxtrav_msgs::msg::RiskMap map_;
-};
+TEST(Postprocessor, RunsWhatIsEnabledAndRetunesWithoutReplanning) {
+  FusionConfig fusion = Fusion();
+  fusion.enabled = false;
+  Postprocessor post;
+  ASSERT_TRUE(post.Plan(fusion, Islands(), 1, 4096).ok());
+  EXPECT_FALSE(post.fusion_planned());
+  EXPECT_TRUE(post.islands_enabled());
+  FrameBuilder fb = FloorAndTable();
+  post.Apply(&fb.frame);
+  EXPECT_EQ(post.island_stats().removed, 36);
 
-TEST_F(RiskOutputTest, CloudAndNativeMapCarryTheSameVoxels) {
-  Plan({"risk_orientation_0", "risk_orientation_1"});
-  FrameBuilder fb(2);
-  fb.Add(40, 40, 15, 0.0f);
-  fb.Add(0, 79, 39, 1.0f);
-  fb.frame.Risk(1, 1) = 0.5f;
-  fb.frame.pose_ns = 1700000000LL * kSec + 123456789;
-  fb.frame.yaw = 0.25;
+  // Fusion was not planned: switching it on needs a restart, and nothing changes.
+  fusion.enabled = true;
+  IslandConfig islands = Islands();
+  islands.enabled = false;
+  EXPECT_EQ(post.Retune(fusion, islands).code(), StatusCode::kUnsupported);
+  EXPECT_FALSE(post.fusion_enabled());
+  EXPECT_TRUE(post.islands_enabled());
+  fusion.enabled = false;
+  ASSERT_TRUE(post.Retune(fusion, islands).ok());
+  EXPECT_FALSE(post.islands_enabled());
+  FrameBuilder untouched = FloorAndTable();
+  FrameBuilder reference = FloorAndTable();
   {
     test::AllocScope scope;
-    ASSERT_TRUE(out_.WriteCloud(fb.frame, &cloud_).ok());
-    ASSERT_TRUE(out_.WriteRiskMap(fb.frame, 7, &map_).ok());
+    post.Apply(&untouched.frame);
     EXPECT_EQ(scope.allocations(), 0u);
   }
-  ASSERT_EQ(cloud_.fields().size(), 5u);
-  EXPECT_EQ(cloud_.fields()[4].name(), "risk_orientation_1");
-  EXPECT_EQ(cloud_.point_step(), 20u);
-  EXPECT_EQ(cloud_.width(), 2u);
-  EXPECT_EQ(cloud_.header().frame_id(), "odom");
-  EXPECT_EQ(cloud_.header().stamp().sec(), 1700000000);
-  EXPECT_EQ(cloud_.header().stamp().nanosec(), 123456789u);
-  float p[5];
-  std::memcpy(p, cloud_.data().data() + 20, 20);
-  EXPECT_FLOAT_EQ(p[0], -3.95f);  // (0 - 39.5) * 0.1
-  EXPECT_FLOAT_EQ(p[1], 3.95f);
-  EXPECT_FLOAT_EQ(p[2], 2.45f);   // (39 - 14.5) * 0.1
-  EXPECT_FLOAT_EQ(p[3], 1.0f);
-  EXPECT_FLOAT_EQ(p[4], 0.5f);
-
-  EXPECT_EQ(map_.index(), 7u);
-  EXPECT_EQ(std::string(map_.frame_id().c_str()), "odom");
-  EXPECT_EQ(map_.channel_count(), 2);
-  ASSERT_EQ(map_.channel_names().size(), 2u);
-  EXPECT_EQ(std::string(map_.channel_names()[1].c_str()), "risk_orientation_1");
-  EXPECT_EQ(map_.origin_x(), 0);
-  EXPECT_EQ(map_.origin_z(), 5);  // floor(0.5 / 0.1)
-  EXPECT_FLOAT_EQ(map_.base_yaw(), 0.25f);
-  ASSERT_EQ(map_.voxels().size(), 2u);
-  // Voxel 1 is map voxel (-40, 39, 24): relative to the origin (0, 0, 5).
-  EXPECT_EQ(map_.voxels()[1].x(), -40);
-  EXPECT_EQ(map_.voxels()[1].y(), 39);
-  EXPECT_EQ(map_.voxels()[1].z(), 19);
-  ASSERT_EQ(map_.risk().size(), 4u);
-  EXPECT_EQ(map_.risk()[0], 0);
-  EXPECT_EQ(map_.risk()[2], 255);
-  EXPECT_EQ(map_.risk()[3], 128);  // round(0.5 * 255) = 127.5 -> 128 (ties to even: 128)
-  EXPECT_EQ(map_.stamp().sec(), 1700000000);
-}
-
-TEST_F(RiskOutputTest, FramesBeyondTheNativeBoundAreRefusedNotTruncated) {
-  const std::size_t max_voxels = voxtrav_msgs::msg::RiskMap_Constants::MAX_VOXELS + 10;
-  Plan({"risk"}, max_voxels);
-  FrameBuilder fb(1, max_voxels);
-  for (std::size_t n = 0; n < max_voxels; ++n) {
-    fb.Add(static_cast<int>(n % 80), static_cast<int>((n / 80) % 80), static_cast<int>(n / 6400), 0.3f);
+  for (std::int32_t i = 0; i < reference.frame.count; ++i) {
+    EXPECT_EQ(untouched.frame.Risk(i, 0), reference.frame.Risk(i, 0));
   }
-  EXPECT_TRUE(out_.WriteCloud(fb.frame, &cloud_).ok());
-  EXPECT_EQ(cloud_.width(), max_voxels);
-  EXPECT_EQ(out_.WriteRiskMap(fb.frame, 0, &map_).code(), StatusCode::kBudgetExceeded);
-}
-
-TEST(RiskOutputPlan, RefusesModelsTheNativeTypeCannotCarry) {
-  pipeline::RiskOutputStage out;
-  const pipeline::PipelineConfig cfg = pipeline::PipelineConfig::Defaults();
-  EXPECT_FALSE(out.Plan(cfg, std::vector<std::string>(19, "risk"), 100).ok());
-  EXPECT_FALSE(out.Plan(cfg, {std::string(32, 'r')}, 100).ok());
-  EXPECT_TRUE(out.Plan(cfg, {"risk"}, 100).ok());
 }
 
 }  // namespace

@@ -39,24 +39,28 @@
 #include <limits>
 #include <memory>
 #include <string_view>
+#include <type_traits>
+#include <utility>
 
+#include "voxtrav/codecs/pointcloud2.hpp"
 #include "voxtrav/common/status.hpp"
+#include "voxtrav_msgs/msg/RiskMap.h"
 
 namespace sensor_msgs::msg {
 class PointCloud2;
 }  // namespace sensor_msgs::msg
-namespace voxtrav_msgs::msg {
-class RiskMap;
-}  // namespace voxtrav_msgs::msg
 
 namespace voxtrav::client {
 
-inline constexpr std::size_t kMaxChannels = 18;          // voxtrav_msgs RiskMap MAX_CHANNELS
-inline constexpr std::size_t kMaxChannelName = 31;       // bytes, as string<31> in the IDL
-inline constexpr std::size_t kMaxFrameId = 63;           // bytes, as string<63> in the IDL
+inline constexpr std::size_t kMaxChannels = voxtrav_msgs::msg::RiskMap_Constants::MAX_CHANNELS;
+// Bytes of a channel name and of frame_id: the IDL's string<31> and string<63>.
+inline constexpr std::size_t kMaxChannelName = std::decay_t<decltype(
+    std::declval<const voxtrav_msgs::msg::RiskMap&>().channel_names())>::value_type::max_size;
+inline constexpr std::size_t kMaxFrameId =
+    std::decay_t<decltype(std::declval<const voxtrav_msgs::msg::RiskMap&>().frame_id())>::max_size;
 inline constexpr std::size_t kMaxPlanVoxels = 1u << 22;  // largest budget Plan accepts
 inline constexpr std::size_t kMaxCloudFields = 64;       // fields a risk cloud may declare
-inline constexpr std::size_t kNativeMaxVoxels = 65536;   // voxtrav_msgs RiskMap MAX_VOXELS
+inline constexpr std::size_t kNativeMaxVoxels = voxtrav_msgs::msg::RiskMap_Constants::MAX_VOXELS;
 
 // Integer map voxel index: floor(p / resolution_m) of any point p inside the voxel.
 struct VoxelIndex {
@@ -134,30 +138,6 @@ struct RiskCloudOptions {
   float centre_tolerance = 0.1f;
 };
 
-// One field of a cloud, as sensor_msgs/msg/PointField. `name` is borrowed.
-struct RiskFieldView {
-  std::string_view name;
-  std::uint32_t offset = 0;   // bytes from the start of a point
-  std::uint8_t datatype = 0;  // sensor_msgs PointField datatype (7 = FLOAT32)
-  std::uint32_t count = 0;
-};
-
-// A PointCloud2 without the generated type (tests, fuzzing). Borrowed for the decode call only.
-struct RiskCloudView {
-  std::int32_t stamp_sec = 0;
-  std::uint32_t stamp_nanosec = 0;
-  std::string_view frame_id;
-  std::uint32_t height = 0;
-  std::uint32_t width = 0;
-  const RiskFieldView* fields = nullptr;
-  std::size_t field_count = 0;
-  bool is_bigendian = false;
-  std::uint32_t point_step = 0;
-  std::uint32_t row_step = 0;
-  const std::uint8_t* data = nullptr;
-  std::size_t data_size = 0;
-};
-
 class RiskMap {
  public:
   RiskMap() = default;
@@ -220,7 +200,7 @@ class RiskMap {
   double FractionTraversable(float threshold = 0.5f) const noexcept;
 
  private:
-  friend Status DecodeRiskCloud(const RiskCloudView& cloud, const RiskCloudOptions& options,
+  friend Status DecodeRiskCloud(const codecs::CloudView& cloud, const RiskCloudOptions& options,
                                 RiskMap* out, RiskDecodeError* error) noexcept;
   friend Status DecodeRiskMap(const voxtrav_msgs::msg::RiskMap& msg, RiskMap* out,
                               RiskDecodeError* error) noexcept;
@@ -272,7 +252,7 @@ class RiskMap {
 // Organized or not, either endianness (byte-swapped as needed). Every point must be finite, a
 // voxel centre at options.resolution_m, with risks in [0, 1]. Into a planned map; see the top of
 // this file for the contract. `error`, when not null, receives the reason (kNone on success).
-Status DecodeRiskCloud(const RiskCloudView& cloud, const RiskCloudOptions& options, RiskMap* out,
+Status DecodeRiskCloud(const codecs::CloudView& cloud, const RiskCloudOptions& options, RiskMap* out,
                        RiskDecodeError* error = nullptr) noexcept;
 // Forwards to the view overload, borrowing the message's fields and data.
 Status DecodeRiskCloud(const sensor_msgs::msg::PointCloud2& cloud, const RiskCloudOptions& options,

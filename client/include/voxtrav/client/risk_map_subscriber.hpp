@@ -3,7 +3,7 @@
 // map, decoded, to the caller's thread.
 //
 // Theory of operation
-//   A dds::Subscriber (runtime/include/voxtrav/runtime/dds/subscriber.hpp) takes samples on its own
+//   A dds::Subscriber (dds/include/voxtrav/dds/subscriber.hpp) takes samples on its own
 //   WaitSet thread into preallocated slots of a drop-oldest ring; DDS threads never decode and never
 //   wait for the caller. TakeNewest(), on the caller's thread, skips to the newest pending sample,
 //   decodes it into the caller's planned RiskMap and releases the slot. A malformed sample is
@@ -29,8 +29,8 @@
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "voxtrav/client/risk_map.hpp"
 #include "voxtrav/common/status.hpp"
-#include "voxtrav/runtime/dds/participant.hpp"
-#include "voxtrav/runtime/dds/subscriber.hpp"
+#include "voxtrav/dds/participant.hpp"
+#include "voxtrav/dds/subscriber.hpp"
 #include "voxtrav_msgs/msg/RiskMapPubSubTypes.h"
 
 namespace voxtrav::client {

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "voxtrav/common/status.hpp"
+#include "voxtrav/common/window_geometry.hpp"
 
 namespace voxtrav::weights {
 
@@ -59,7 +60,7 @@ struct MetaEntry {
 
 // The network described by the `arch.*` and `quant.mode` keys (SPEC.md section 3).
 struct Architecture {
-  std::array<int, 3> input_dims{80, 80, 40};  // voxels (x, y, z)
+  std::array<int, 3> input_dims{kWindowNx, kWindowNy, kWindowNz};  // voxels (x, y, z)
   double resolution_m = 0.1;
   int input_channels = 1;
   std::vector<int> encoder_channels{8, 16, 32, 64, 128};

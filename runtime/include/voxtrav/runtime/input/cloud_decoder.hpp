@@ -41,6 +41,7 @@
 #include <memory>
 #include <string_view>
 
+#include "voxtrav/codecs/pointcloud2.hpp"
 #include "voxtrav/common/status.hpp"
 #include "voxtrav/runtime/input/point_buffer.hpp"
 
@@ -49,21 +50,6 @@ class PointCloud2;
 }  // namespace sensor_msgs::msg
 
 namespace voxtrav::input {
-
-// sensor_msgs/msg/PointField datatypes.
-enum class PointDatatype : std::uint8_t {
-  kInt8 = 1,
-  kUint8 = 2,
-  kInt16 = 3,
-  kUint16 = 4,
-  kInt32 = 5,
-  kUint32 = 6,
-  kFloat32 = 7,
-  kFloat64 = 8,
-};
-
-// Size in bytes of a PointField datatype; 0 for values that are not a datatype.
-std::uint32_t DatatypeSize(std::uint8_t datatype) noexcept;
 
 enum class TimeFieldMode : std::uint8_t {
   kAuto = 0,          // the first of timestamp, t, time, offset_time present; none -> header stamp
@@ -129,29 +115,10 @@ struct CloudDecoderCounters {
   std::uint64_t TotalRejected() const noexcept;
 };
 
-// One field of a cloud, as in sensor_msgs/msg/PointField. `name` is borrowed.
-struct CloudFieldView {
-  std::string_view name;
-  std::uint32_t offset = 0;   // bytes from the start of a point
-  std::uint8_t datatype = 0;  // PointDatatype value
-  std::uint32_t count = 0;    // elements
-};
-
-// A PointCloud2 without the generated type. Everything is borrowed for the Decode call only.
-struct CloudView {
-  std::int32_t stamp_sec = 0;       // header.stamp.sec
-  std::uint32_t stamp_nanosec = 0;  // header.stamp.nanosec, < 1e9
-  std::string_view frame_id;        // header.frame_id
-  std::uint32_t height = 0;
-  std::uint32_t width = 0;
-  const CloudFieldView* fields = nullptr;
-  std::size_t field_count = 0;
-  bool is_bigendian = false;
-  std::uint32_t point_step = 0;  // bytes per point
-  std::uint32_t row_step = 0;    // bytes per row
-  const std::uint8_t* data = nullptr;
-  std::size_t data_size = 0;     // bytes at `data`
-};
+// The view a cloud is decoded from (codecs/pointcloud2.hpp), with its PointField datatypes.
+using codecs::CloudFieldView;
+using codecs::CloudView;
+using codecs::PointDatatype;
 
 class CloudDecoder {
  public:

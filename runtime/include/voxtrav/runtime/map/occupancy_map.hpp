@@ -111,6 +111,7 @@
 #include "voxtrav/common/status.hpp"
 #include "voxtrav/kernels/dispatch.hpp"
 #include "voxtrav/kernels/ray_walk.hpp"
+#include "voxtrav/runtime/map/voxel_key.hpp"
 
 namespace voxtrav::map {
 
@@ -122,21 +123,6 @@ inline constexpr double kLogOddsScale = 4096.0;
 inline constexpr std::int16_t kUnknownLogOdds = INT16_MIN;
 // |voxel coordinate| must stay below this (about 419 km at 0.1 m); rays outside are skipped.
 inline constexpr std::int32_t kMaxVoxelCoord = 1 << 22;
-
-struct VoxelKey {
-  std::int32_t x = 0;
-  std::int32_t y = 0;
-  std::int32_t z = 0;
-  friend bool operator==(const VoxelKey& a, const VoxelKey& b) noexcept {
-    return a.x == b.x && a.y == b.y && a.z == b.z;
-  }
-  friend bool operator!=(const VoxelKey& a, const VoxelKey& b) noexcept { return !(a == b); }
-  friend bool operator<(const VoxelKey& a, const VoxelKey& b) noexcept {
-    if (a.x != b.x) return a.x < b.x;
-    if (a.y != b.y) return a.y < b.y;
-    return a.z < b.z;
-  }
-};
 
 enum class VoxelState : std::uint8_t { kUnknown = 0, kFree, kOccupied };
 

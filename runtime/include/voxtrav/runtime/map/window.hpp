@@ -30,15 +30,16 @@
 #include <memory>
 
 #include "voxtrav/common/status.hpp"
+#include "voxtrav/common/window_geometry.hpp"
 #include "voxtrav/runtime/map/occupancy_map.hpp"
 
 namespace voxtrav::map {
 
-inline constexpr int kWindowNx = 80;
-inline constexpr int kWindowNy = 80;
-inline constexpr int kWindowNz = 40;
-inline constexpr std::size_t kWindowCells =
-    static_cast<std::size_t>(kWindowNx) * kWindowNy * kWindowNz;
+// The window's size in cells (common/window_geometry.hpp).
+using voxtrav::kWindowCells;
+using voxtrav::kWindowNx;
+using voxtrav::kWindowNy;
+using voxtrav::kWindowNz;
 
 constexpr std::uint32_t PackWindowCoord(std::uint32_t i, std::uint32_t j,
                                         std::uint32_t k) noexcept {

@@ -25,6 +25,8 @@
 #include "voxtrav/runtime/input/pose_buffer.hpp"
 #include "voxtrav/runtime/input/transform_buffer.hpp"
 #include "voxtrav/runtime/map/occupancy_map.hpp"
+#include "voxtrav/runtime/postprocess/fusion.hpp"
+#include "voxtrav/runtime/postprocess/islands.hpp"
 
 namespace voxtrav::pipeline {
 
@@ -83,26 +85,6 @@ struct RobotConfig {
   double joint_max_gap_ms = 100.0;
   // Moving-body poses are computed once per bucket of point time (moving_self_filter.hpp).
   double joint_bucket_ms = 1.0;
-};
-
-// Removal of traversable islands: voxels predicted traversable that no 26-connected path of
-// traversable voxels links to the robot's footprint are reported as not traversable (risk 1).
-struct IslandConfig {
-  bool enabled = true;
-  double traversable_risk = 0.5;  // a voxel is traversable when its lowest channel risk is below
-  double seed_radius_m = 0.6;     // traversable voxels this close (horizontally) to the base seed
-  double seed_below_m = 1.2;      // ... and at most this far below the base (metres)
-};
-
-// Temporal fusion: per-voxel risk filtered over time in the odometry frame (fixed-capacity table).
-//   w <- min(w * exp(-dt / time_constant_s), max_weight - 1);  r <- (w * r + r_new) / (w + 1);
-//   w <- w + 1   (postprocess/fusion.hpp). Entries not refreshed for max_age_s are free for reuse.
-struct FusionConfig {
-  bool enabled = true;
-  double time_constant_s = 0.5;   // how fast old evidence fades
-  double max_weight = 4.0;        // the new frame weighs >= 1 / max_weight (1 = no smoothing)
-  double max_age_s = 5.0;
-  std::size_t capacity = 262144;  // voxels remembered (power of two)
 };
 
 // ROS 2 services of the daemon (std_srvs/Trigger, dds/service.hpp; pipeline/service_host.hpp).
@@ -166,8 +148,8 @@ struct PipelineConfig {
 
   // post-processing of the network output: temporal fusion first, then island removal (so the
   // published traversable set is always connected to the robot)
-  FusionConfig fusion;
-  IslandConfig islands;
+  postprocess::FusionConfig fusion;
+  postprocess::IslandConfig islands;
 
   // outputs
   std::string risk_topic = "/voxtrav/risk";

@@ -7,8 +7,8 @@
 //   assemble          PoseBuffer, TransformBuffer,           SlotRing<Scan>   scans_   (drop oldest)
 //                     SweepAssembler
 //   map               OccupancyMap, WindowExtractor           SlotRing<Window> windows_ (drop oldest)
-//   infer             Network, RiskOutputStage (fusion,      DDS: risk PointCloud2 (reliable, keep
-//                     islands), both risk messages           last 1) + native RiskMap (data sharing)
+//   infer             Network, Postprocessor (fusion,        DDS: risk PointCloud2 (reliable, keep
+//                     islands), RiskEncoder, both messages   last 1) + native RiskMap (data sharing)
 //   diagnostics       DiagnosticArray, Publisher              DDS + one log line, every
 //                                                            diagnostics_period_s
 //
@@ -79,10 +79,9 @@
 #include <vector>
 
 #include "voxtrav/common/status.hpp"
-#include "voxtrav/runtime/dds/participant.hpp"
+#include "voxtrav/dds/participant.hpp"
 #include "voxtrav/runtime/pipeline/config.hpp"
 #include "voxtrav/runtime/pipeline/latency.hpp"
-#include "voxtrav/runtime/pipeline/risk_output.hpp"
 #include "voxtrav/runtime/pipeline/scan_assembly.hpp"
 #include "voxtrav/runtime/pipeline/snapshot.hpp"
 #include "voxtrav/runtime/pipeline/stages.hpp"
@@ -140,8 +139,8 @@ struct PipelineCounters {
 // What a configuration reload may change while the daemon runs (everything else needs a restart,
 // config_reload.hpp). Trivially copyable (handed to stage threads through SlotRings).
 struct RuntimeSettings {
-  FusionConfig fusion;   // enabled and the tunables; capacity is ignored (planned at Create)
-  IslandConfig islands;
+  postprocess::FusionConfig fusion;   // enabled and the tunables; capacity is ignored (planned at Create)
+  postprocess::IslandConfig islands;
   double diagnostics_period_s = 1.0;
 };
 RuntimeSettings RuntimeSettingsOf(const PipelineConfig& config) noexcept;

@@ -29,7 +29,7 @@
 //     its oldest queued cloud (SweepAssembler::Offer with the cloud's message time as receive
 //     time) and TryAssemble(now) runs, until neither makes progress. Every assembled sweep goes at
 //     once through MapStage (integration with map.threads threads, identical to one thread),
-//     InferenceStage and RiskOutputStage (fusion, islands) to the sink.
+//     InferenceStage, the Postprocessor (fusion, islands) and the RiskEncoder to the sink.
 //   - No drops (the daemon drops the oldest on every ring when a stage falls behind; a replay
 //     waits instead): every window is inferred (the daemon's infer thread takes only the newest),
 //     and a cloud arriving while its sensor's queue is full does not push one out: the earliest

@@ -3,15 +3,9 @@
 //   MapStage        Scan -> OccupancyMap::Integrate -> WindowExtractor at the scan's base pose ->
 //                   Window (level-0 window cells as kernels::Coord, sorted)
 //   InferenceStage  Window -> Network::Run -> RiskFrame (postprocess/risk_frame.hpp): window cells,
-//                   their map voxels in the odom frame and the raw risks; risk_output.hpp then
-//                   post-processes it and writes the published messages
-//
-// Risk cloud (sensor_msgs/PointCloud2, frame = odom frame, unorganized, little-endian, dense):
-//   fields x, y, z (FLOAT32, metres, odom): the centre of the map voxel the window cell samples
-//   (the window.hpp convention), then one FLOAT32 per output channel: risk = 1 - traversability in
-//   [0, 1]. Channel names: "risk" for a model with one channel, else "risk_<meaning>_<c>" with
-//   the model's arch.output.meaning (e.g. risk_orientation_0 .. risk_orientation_17).
-//   header.stamp = the window's base pose time (the newest pose when the sweep was assembled).
+//                   their map voxels in the odom frame and the raw risks; then
+//                   postprocess/postprocessor.hpp (fusion, islands) and output/risk_encoder.hpp
+//                   (the published messages)
 //
 // Load / Plan / Run: Plan / Load allocate every buffer for the worst case (a full window); Run
 // never allocates, locks or throws. Thread-safety: each stage object is used by one thread.

@@ -29,10 +29,20 @@
 #include <memory>
 
 #include "voxtrav/common/status.hpp"
-#include "voxtrav/runtime/pipeline/config.hpp"
 #include "voxtrav/runtime/postprocess/risk_frame.hpp"
 
 namespace voxtrav::postprocess {
+
+// Temporal fusion: per-voxel risk filtered over time in the odometry frame (fixed-capacity table).
+//   w <- min(w * exp(-dt / time_constant_s), max_weight - 1);  r <- (w * r + r_new) / (w + 1);
+//   w <- w + 1. Entries not refreshed for max_age_s are free for reuse.
+struct FusionConfig {
+  bool enabled = true;
+  double time_constant_s = 0.5;   // how fast old evidence fades
+  double max_weight = 4.0;        // the new frame weighs >= 1 / max_weight (1 = no smoothing)
+  double max_age_s = 5.0;
+  std::size_t capacity = 262144;  // voxels remembered (power of two)
+};
 
 struct FusionStats {
   std::uint64_t fused = 0;     // voxels combined with earlier evidence
@@ -46,14 +56,14 @@ class TemporalFusion {
   static constexpr int kMaxProbe = 32;
 
   // Allocates the table for `channels` risks per voxel. config.capacity must be a power of two.
-  Status Plan(const pipeline::FusionConfig& config, int channels);
+  Status Plan(const FusionConfig& config, int channels);
   // Filters frame->risk in place (frame->pose_ns is the time). Never allocates.
   void Apply(RiskFrame* frame) noexcept;
   // Forgets everything (a clock jump, a map reset). Never allocates; O(capacity).
   void Reset() noexcept;
   // Takes time_constant_s, max_weight and max_age_s from `config` for the next Apply (a
   // configuration reload); the table (capacity) and its entries stay. Never allocates.
-  void Retune(const pipeline::FusionConfig& config) noexcept;
+  void Retune(const FusionConfig& config) noexcept;
 
   const FusionStats& last_stats() const noexcept { return last_; }
   std::size_t capacity() const noexcept { return mask_ + 1; }
@@ -61,7 +71,7 @@ class TemporalFusion {
  private:
   static constexpr std::uint64_t kEmpty = ~std::uint64_t{0};
 
-  pipeline::FusionConfig config_;
+  FusionConfig config_;
   int channels_ = 0;
   std::size_t mask_ = 0;
   std::unique_ptr<std::uint64_t[]> keys_;   // packed key or kEmpty

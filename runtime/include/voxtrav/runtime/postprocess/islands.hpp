@@ -21,10 +21,18 @@
 #include <memory>
 
 #include "voxtrav/common/status.hpp"
-#include "voxtrav/runtime/pipeline/config.hpp"
 #include "voxtrav/runtime/postprocess/risk_frame.hpp"
 
 namespace voxtrav::postprocess {
+
+// Removal of traversable islands: voxels predicted traversable that no 26-connected path of
+// traversable voxels links to the robot's footprint are reported as not traversable (risk 1).
+struct IslandConfig {
+  bool enabled = true;
+  double traversable_risk = 0.5;  // a voxel is traversable when its lowest channel risk is below
+  double seed_radius_m = 0.6;     // traversable voxels this close (horizontally) to the base seed
+  double seed_below_m = 1.2;      // ... and at most this far below the base (metres)
+};
 
 struct IslandStats {
   std::int32_t seeds = 0;
@@ -36,17 +44,17 @@ struct IslandStats {
 class IslandFilter {
  public:
   // Allocates for frames of up to max_voxels voxels.
-  Status Plan(const pipeline::IslandConfig& config, std::size_t max_voxels);
+  Status Plan(const IslandConfig& config, std::size_t max_voxels);
   // Never allocates. Frame cells must lie inside the window (the network's output does).
   void Apply(RiskFrame* frame) noexcept;
   // Takes traversable_risk, seed_radius_m and seed_below_m from `config` for the next Apply (a
   // configuration reload). Never allocates.
-  void Retune(const pipeline::IslandConfig& config) noexcept { config_ = config; }
+  void Retune(const IslandConfig& config) noexcept { config_ = config; }
 
   const IslandStats& last_stats() const noexcept { return last_; }
 
  private:
-  pipeline::IslandConfig config_;
+  IslandConfig config_;
   std::size_t max_voxels_ = 0;
   std::unique_ptr<std::int32_t[]> index_;   // window cell -> voxel number, -1 = none
   std::unique_ptr<std::int32_t[]> queue_;   // BFS queue of voxel numbers

@@ -3,7 +3,7 @@
 // For every kept voxel i (count of them): its window cell (the network's grid, window.hpp), its map
 // voxel index in the odometry frame (the voxel the cell samples: centre = (key + 0.5) * resolution)
 // and one risk per output channel (risk = 1 - traversability, in [0, 1]). The post-processing steps
-// (fusion.hpp, islands.hpp) rewrite the risks in place; the writers (pipeline/risk_output.hpp) turn
+// (fusion.hpp, islands.hpp) rewrite the risks in place; the encoders (output/risk_encoder.hpp) turn
 // the frame into the PointCloud2 and the native RiskMap.
 //
 // Load / Plan / Run: Plan allocates for `capacity` voxels x `channels`; everything else is plain
@@ -18,16 +18,11 @@
 
 #include "voxtrav/common/status.hpp"
 #include "voxtrav/kernels/coords.hpp"
+#include "voxtrav/runtime/map/voxel_key.hpp"
 
 namespace voxtrav::postprocess {
 
-// A map voxel index in the odometry frame: floor(p_odom / resolution) per axis.
-struct VoxelKey {
-  std::int32_t x = 0, y = 0, z = 0;
-};
-inline bool operator==(const VoxelKey& a, const VoxelKey& b) noexcept {
-  return a.x == b.x && a.y == b.y && a.z == b.z;
-}
+using map::VoxelKey;  // map/voxel_key.hpp
 
 struct RiskFrame {
   std::size_t capacity = 0;  // voxels planned
