@@ -1,6 +1,6 @@
 # weights_format: the model file format (SPEC.md), its C++ reader (mmap, full validation) and
 # writer, a generator of random well-formed models, and the voxtrav-model tool. The Python
-# reader/writer used by training lives in sim_pipeline/python/voxtrav_weights.py.
+# reader/writer used by training is weights_format/python/voxtrav_weights.py (pyproject.toml there).
 find_path(XXHASH_INCLUDE_DIR xxhash.h REQUIRED)
 find_library(XXHASH_LIBRARY NAMES xxhash REQUIRED)
 

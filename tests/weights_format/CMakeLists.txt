@@ -12,6 +12,6 @@ if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav-model)
            COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider
                    ${CMAKE_CURRENT_SOURCE_DIR}/test_voxtrav_weights.py)
   set_tests_properties(weights_format_python_interop PROPERTIES
-    ENVIRONMENT "VOXTRAV_MODEL_TOOL=$<TARGET_FILE:voxtrav-model>;PYTHONPATH=${PROJECT_SOURCE_DIR}/sim_pipeline/python"
+    ENVIRONMENT "VOXTRAV_MODEL_TOOL=$<TARGET_FILE:voxtrav-model>;PYTHONPATH=${PROJECT_SOURCE_DIR}/weights_format/python"
     TIMEOUT 300 LABELS python)
 endif()

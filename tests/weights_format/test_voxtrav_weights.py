@@ -1,4 +1,4 @@
-"""The Python model-file reader/writer (sim_pipeline/python/voxtrav_weights.py) against the C++
+"""The Python model-file reader/writer (weights_format/python/voxtrav_weights.py) against the C++
 one (voxtrav-model, given by $VOXTRAV_MODEL_TOOL), in both directions, plus XXH64 against
 libxxhash. Run by ctest with Debian's /usr/bin/python3."""
 

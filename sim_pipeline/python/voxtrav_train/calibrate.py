@@ -1,7 +1,7 @@
 """Calibration of the kinematic checker's limits against physics labels: fitted on one set of
 physics-labelled patches (training side), scored on another (held out).
 
-    PYTHONPATH=sim_pipeline/python /usr/bin/python3 -m voxtrav_train.calibrate \\
+    PYTHONPATH=sim_pipeline/python:weights_format/python /usr/bin/python3 -m voxtrav_train.calibrate \\
         --sim build/release/sim_pipeline/voxtrav-sim \\
         --fit physics_train/labels/train_*_physics.h5 \\
         --score physics/labels/val_*_physics.h5 physics/labels/val_*_physics_b.h5 \\

@@ -15,19 +15,15 @@ the folded file compute the same function. Coordinates are window cells (crops.p
 from __future__ import annotations
 
 import dataclasses
-import os
-import sys
 from typing import Dict, List, Optional
 
 import numpy as np
 import torch
+import voxtrav_weights as vw
 from torch import nn
 
 from . import sparse
 from .native import native
-
-sys.path.insert(0, os.path.abspath(os.path.join(os.path.dirname(__file__), "..")))
-import voxtrav_weights as vw  # noqa: E402
 
 MEANINGS = {1: "total", 18: "orientation", 4: "motion_direction"}
 SKIPS = {"m1": [1, 1, 1, 1, 0], "m2": [1, 1, 0, 0, 0]}

@@ -5,12 +5,12 @@
     (or --train crops/train_*.npz: a fixed set of pre-cut crops instead of crops drawn on the fly)
     torchrun --standalone --nproc_per_node 2 -m voxtrav_train.train ...   (gloo, CPU)
 
-(run from sim_pipeline/python, or with it on PYTHONPATH). AdamW with a 1cycle schedule to
---lr (1e-3), batch --batch (8) crops per step (per process: batch / world size), the pruning
-masks enforced from the targets, augmentation on every draw. Every --ckpt-every steps and at the
-end it writes <out>/checkpoint.pt (model, optimiser, schedule, step, history; --resume continues
-from it bit-identically in a single process), <out>/history.json and <out>/loss.png; at the end
-<out>/model_fp32.vxw (batch norm folded). Multi-process: each rank draws its own crops from its own
+(with sim_pipeline/python and weights_format/python on PYTHONPATH, or both packages installed).
+AdamW with a 1cycle schedule to --lr (1e-3), batch --batch (8) crops per step (per process:
+batch / world size), the pruning masks enforced from the targets, augmentation on every draw.
+Every --ckpt-every steps and at the end it writes <out>/checkpoint.pt (model, optimiser, schedule,
+step, history; --resume continues from it bit-identically in a single process), <out>/history.json
+and <out>/loss.png; at the end <out>/model_fp32.vxw (batch norm folded). Multi-process: each rank draws its own crops from its own
 seeded stream, DistributedDataParallel all-reduces the gradients; rank 0 writes the files.
 """
 

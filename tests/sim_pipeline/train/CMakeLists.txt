@@ -6,6 +6,6 @@ if(VOXTRAV_BUILD_TOOLS AND TARGET voxtrav-sim AND TARGET _voxtrav_native AND TAR
   add_test(NAME sim_pipeline_train_python
            COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR})
   set_tests_properties(sim_pipeline_train_python PROPERTIES
-    ENVIRONMENT "VOXTRAV_SIM=$<TARGET_FILE:voxtrav-sim>;VOXTRAV_NATIVE_DIR=${CMAKE_BINARY_DIR}/python;VOXTRAV_MODEL_TOOL=$<TARGET_FILE:voxtrav-model>;PYTHONPATH=${PROJECT_SOURCE_DIR}/sim_pipeline/python;OMP_NUM_THREADS=2"
+    ENVIRONMENT "VOXTRAV_SIM=$<TARGET_FILE:voxtrav-sim>;VOXTRAV_NATIVE_DIR=${CMAKE_BINARY_DIR}/python;VOXTRAV_MODEL_TOOL=$<TARGET_FILE:voxtrav-model>;PYTHONPATH=${PROJECT_SOURCE_DIR}/sim_pipeline/python:${PROJECT_SOURCE_DIR}/weights_format/python;OMP_NUM_THREADS=2"
     TIMEOUT 900 LABELS python)
 endif()
