@@ -31,30 +31,17 @@ import sys
 from typing import Dict, List
 
 import numpy as np
+import voxtrav_weights as vw
 
 from . import crops as cr
 from . import metric
 from .model import MEANINGS
-from .native import native
-from .crops import MAX_VOXELS
-from .model import vw
+# The C++ executor's scores live in scoring (shared with export and train); their names stay here.
+from .scoring import THRESHOLDS, rmse, run_model, threshold_sweep  # noqa: F401
 
 PAPER = {("m1", 1): (0.124, 0.131, 0.101), ("m1", 4): (0.232, 0.236, 0.162),
          ("m1", 18): (0.450, 0.465, 0.385), ("m2", 1): (0.119, 0.126, 0.097),
          ("m2", 4): (0.221, 0.226, 0.155), ("m2", 18): (0.438, 0.450, 0.379)}
-
-
-def run_model(path: str, crops: List[cr.Crop]):
-    """[(kept coords, traversability)] of the C++ executor on every crop."""
-    net = native.Network(path, MAX_VOXELS)
-    return [net.run(c.inputs) for c in crops]
-
-
-def rmse(path: str, crops: List[cr.Crop], channels: int) -> metric.Rmse:
-    r = metric.Rmse()
-    for c, (coords, vals) in zip(crops, run_model(path, crops)):
-        r.add(metric.rmse_terms(coords, vals, c, channels))
-    return r
 
 
 def baselines(crops: List[cr.Crop], channels: int, mean: np.ndarray) -> Dict[str, metric.Rmse]:
@@ -80,21 +67,6 @@ def value_only(fp32_path: str, crops: List[cr.Crop], channels: int) -> metric.Rm
             out = net([c.inputs], keep)
             r.add(metric.rmse_terms(out.coords.coords[0], torch.sigmoid(out.logits).numpy(), c, channels))
     return r
-
-
-def threshold_sweep(fp32_path: str, crops: List[cr.Crop], channels: int, grid) -> Dict[float, float]:
-    """{pruning threshold: paper RMSE of the C++ executor} for the fp32 file re-written with each
-    threshold of `grid` (arch.decoder.prune_threshold, one for every level)."""
-    import dataclasses
-    import tempfile
-    m = vw.read(fp32_path)
-    scores = {}
-    with tempfile.TemporaryDirectory() as d:
-        tmp = os.path.join(d, "sweep.vxw")
-        for t in grid:
-            vw.write(tmp, dataclasses.replace(m, arch=dataclasses.replace(m.arch, prune_threshold=float(t))))
-            scores[float(t)] = rmse(tmp, crops, channels).value
-    return scores
 
 
 def top_view(coords: np.ndarray, vals: np.ndarray) -> np.ndarray:
@@ -209,7 +181,6 @@ def main(argv=None) -> int:
                 obj["baselines"][b][name] = r.value
             row["value_only_rmse"] = value_only(fp32, crops, ch).value
             if name == a.sweep_split:
-                from .export import THRESHOLDS
                 row["threshold_sweep"] = {f"{t:g}": v for t, v in threshold_sweep(fp32, crops, ch, THRESHOLDS).items()}
                 obj["threshold_sweep"] = {"split": name, "rmse_fp32": row["threshold_sweep"]}
             obj["rmse"][name] = row.get("rmse_fp32")

@@ -23,11 +23,14 @@ from typing import List
 
 import numpy as np
 import torch
+import voxtrav_weights as vw
 
 from . import crops as cr
+from . import scoring
 from .crops import MAX_VOXELS
 from .model import VoxtravNet
 from .native import REPO, native
+from .scoring import THRESHOLDS
 
 def calibrate(fp32_path: str, calib: List[cr.Crop]) -> List[float]:
     net = native.Network(fp32_path, MAX_VOXELS)
@@ -37,18 +40,13 @@ def calibrate(fp32_path: str, calib: List[cr.Crop]) -> List[float]:
     return list(net.ranges())
 
 
-THRESHOLDS = (-1.0, -0.5, 0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0)
-
-
 def tune_threshold(fp32_path: str, crops: List[cr.Crop], channels: int, out_path: str):
     """Rewrites the fp32 file with the pruning threshold (arch.decoder.prune_threshold, one for
     every level) that minimises the paper's RMSE of the C++ executor on `crops` (training crops:
     the class-balanced BCE calibrates the logits for balanced classes, not for the metric).
     Returns {threshold: rmse}."""
-    from . import evaluate
-    from .model import vw
     m = vw.read(fp32_path)
-    scores = evaluate.threshold_sweep(fp32_path, crops, channels, THRESHOLDS)
+    scores = scoring.threshold_sweep(fp32_path, crops, channels, THRESHOLDS)
     best = min(scores, key=lambda t: scores[t])
     meta = dict(m.metadata)
     meta["provenance.prune_threshold_tuned_on"] = f"{len(crops)} training crops, grid {list(THRESHOLDS)}"
@@ -116,7 +114,6 @@ def main(argv=None) -> int:
     pick = rng.choice(len(crops), size=min(a.crops, len(crops)), replace=False)
     calib = [crops[i] for i in pick]
     if not a.keep_threshold:
-        from .model import vw
         scores = tune_threshold(fp32, calib, vw.read(fp32).arch.output_channels, fp32)
         best = min(scores, key=lambda t: scores[t])
         print("export: pruning threshold " + ", ".join(f"{t:g}: {r:.4f}" for t, r in scores.items()) +

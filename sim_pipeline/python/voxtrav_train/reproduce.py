@@ -23,10 +23,10 @@ import sys
 import tempfile
 
 import numpy as np
+import voxtrav_weights as vw
 
 from . import crops as cr
 from . import evaluate
-from .model import vw
 
 
 def scores(models, crop_files):

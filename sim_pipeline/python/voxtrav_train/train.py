@@ -75,14 +75,13 @@ def load_all(paths: List[str]) -> List[cr.Crop]:
 def validate(net: VoxtravNet, crops: List[cr.Crop], channels: int, tmp_dir: str):
     """(lowest RMSE, its pruning threshold): the paper's RMSE of the C++ executor running the
     current weights (batch norm folded, as export writes them) on `crops`, at every threshold of
-    export.THRESHOLDS."""
-    from . import evaluate
-    from .export import THRESHOLDS
+    scoring.THRESHOLDS."""
+    from . import scoring
     path = os.path.join(tmp_dir, "val_model.vxw")
     net.eval()
     net.to_model_file(path, {})
     net.train()
-    scores = evaluate.threshold_sweep(path, crops, channels, THRESHOLDS)
+    scores = scoring.threshold_sweep(path, crops, channels, scoring.THRESHOLDS)
     os.remove(path)
     best = min(scores, key=lambda t: scores[t])
     return scores[best], best

@@ -291,8 +291,8 @@ def main(argv=None) -> int:
     p.add_argument("--threads", type=int, default=2, help="labelling threads")
     p.add_argument("--cases", nargs="+", choices=[c.name for c in CASES], default=[c.name for c in CASES])
     a = p.parse_args(argv)
-    from .evaluate import run_model
-    from .model import vw
+    import voxtrav_weights as vw
+    from .scoring import run_model
     with tempfile.TemporaryDirectory() as tmp:
         work = a.work or tmp
         for case in (c for c in CASES if c.name in a.cases):
