@@ -20,6 +20,8 @@ from typing import Dict, List, Optional, Tuple, Union
 
 import numpy as np
 
+# The format's numbers, as weights_format/include/voxtrav/weights_format/model_file.hpp defines them
+# (tests/sim_pipeline/python_packages compares each with the compiled C++ value).
 MAGIC = b"VOXTRAVW"
 FORMAT_MAJOR, FORMAT_MINOR = 1, 0
 QUANT_MAJOR, QUANT_MINOR = 1, 0
@@ -29,6 +31,11 @@ MAX_HEADER = 16 << 20
 MAX_ENTRIES = 4096
 MAX_VALUE = 1 << 20
 MAX_ELEMENTS = 1 << 28
+MAX_LEVELS = 8
+# Architecture{}'s input window: the runtime's network window (runtime/.../map/window.hpp,
+# kWindowNx x kWindowNy x kWindowNz) at the map's default voxel edge. voxtrav_train reads both here.
+DEFAULT_INPUT_DIMS = (80, 80, 40)
+DEFAULT_RESOLUTION_M = 0.1
 
 DTYPES = {1: np.dtype("<f4"), 2: np.dtype("i1"), 3: np.dtype("<i4")}
 DTYPE_CODES = {np.dtype("<f4"): 1, np.dtype("i1"): 2, np.dtype("<i4"): 3}
@@ -119,8 +126,8 @@ def xxh64(data: bytes, seed: int = 0) -> int:
 
 @dataclasses.dataclass
 class Architecture:
-    input_dims: Tuple[int, int, int] = (80, 80, 40)
-    resolution_m: float = 0.1
+    input_dims: Tuple[int, int, int] = DEFAULT_INPUT_DIMS
+    resolution_m: float = DEFAULT_RESOLUTION_M
     input_channels: int = 1
     encoder_channels: List[int] = dataclasses.field(default_factory=lambda: [8, 16, 32, 64, 128])
     encoder_kernel: List[int] = dataclasses.field(default_factory=lambda: [4] * 5)
@@ -192,8 +199,8 @@ class Architecture:
 
     def validate(self) -> None:
         n = self.levels
-        if not 1 <= n <= 8:
-            raise FormatError(f"arch.encoder.channels has {n} levels, not 1..8")
+        if not 1 <= n <= MAX_LEVELS:
+            raise FormatError(f"arch.encoder.channels has {n} levels, not 1..{MAX_LEVELS}")
         for key in ("encoder_kernel", "encoder_stride", "decoder_channels", "decoder_kernel",
                     "decoder_skip"):
             if len(getattr(self, key)) != n:

@@ -6,6 +6,7 @@ coordinate rules (which voxels a strided or generative convolution produces, whi
 which output through which weight) come from the C++ kernels through the pybind11 module
 _voxtrav_native, so training computes exactly the graph the runtime executes. Modules:
 
+  constants the numbers shared with the C++ headers (window, label status codes, object types)
   native    finds and imports _voxtrav_native (built into <build>/python)
   sparse    sparse convolution in plain PyTorch on the C++ rulebooks (gather, matmul, scatter)
   model     the network of weights_format/SPEC.md (encoder, generative decoder, pruning, head)

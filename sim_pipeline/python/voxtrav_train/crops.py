@@ -45,10 +45,9 @@ import numpy as np
 from scipy import ndimage
 
 from . import labels as lab
+from .constants import NOMINAL_HEIGHT_M, WINDOW, WINDOW_CELLS
 
-WINDOW = (80, 80, 40)
-MAX_VOXELS = WINDOW[0] * WINDOW[1] * WINDOW[2]  # every cell of the window occupied
-NOMINAL_HEIGHT_M = 0.549   # anymal_c base above the foot plane (docs/sim_pipeline.md)
+MAX_VOXELS = WINDOW_CELLS  # every cell of the window occupied (the executor's capacity)
 TRAVERSABLE = 0.5
 
 
@@ -270,7 +269,7 @@ def augment(c: Crop, rng: np.random.Generator, drop_max: float = 0.1,
     """Augmented input cells: a random fraction (up to drop_max) of the occupied cells that are not
     targets is dropped, and up to spawn_max * n "surface imperfections" are spawned in free cells
     next to occupied ones. Targets are never dropped. Returns sorted unique int32 [n', 3]."""
-    from .sparse import member, pack
+    from .sparse import member, pack, unpack
     inp = c.inputs
     tkeys = np.sort(pack(c.targets))
     protected = member(inp, tkeys)
@@ -283,8 +282,7 @@ def augment(c: Crop, rng: np.random.Generator, drop_max: float = 0.1,
         new = base + step
         ok = np.all((new >= 0) & (new < np.array(WINDOW)), axis=1)
         kept = np.concatenate([kept, new[ok].astype(np.int32)])
-    keys = np.unique(pack(kept))
-    return np.stack([keys >> 42, (keys >> 21) & 0x1FFFFF, keys & 0x1FFFFF], axis=1).astype(np.int32)
+    return unpack(np.unique(pack(kept)))
 
 
 def save(path: str, crops: List[Crop]) -> None:

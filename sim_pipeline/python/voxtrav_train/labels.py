@@ -17,7 +17,8 @@ import dataclasses
 import h5py
 import numpy as np
 
-STATUS_PLACED, STATUS_STAND_FAILED, STATUS_PRESCREENED = 0, 5, 6
+from .constants import NUM_COMMANDS, STATUS_PLACED, STATUS_PRESCREENED, STATUS_STAND_FAILED
+
 CMD_DIR = np.array([0.0, np.pi, 0.5 * np.pi, -0.5 * np.pi])  # forward, backward, left, right
 
 
@@ -85,12 +86,12 @@ def aggregate(L: PatchLabels, shift: int, rows: np.ndarray | None = None):
     tri = valid.astype(np.float64) * L.trials  # per heading per command
     h = (np.arange(H) - shift) % H             # window heading of each world heading
     s1 = succ.sum(axis=(1, 2))
-    t1 = tri.sum(axis=1) * 6
+    t1 = tri.sum(axis=1) * NUM_COMMANDS
     c1 = np.where(t1 > 0, s1 / np.maximum(t1, 1), 0.0)
     bin18 = (h * 36 // H) % 18            # 10-degree heading steps folded front/back
     m18 = np.eye(18)[bin18]               # [H, 18] one-hot: heading -> orientation bin
     s18 = succ.sum(axis=2) @ m18
-    t18 = (tri * 6) @ m18
+    t18 = (tri * NUM_COMMANDS) @ m18
     yaw = 2.0 * np.pi * h / H
     s4 = np.zeros((len(rows), 4))
     t4 = np.zeros((len(rows), 4))

@@ -41,6 +41,7 @@ import numpy as np
 
 from . import crops as cr
 from . import labels as lab
+from .constants import NUM_COMMANDS
 
 STRATA = (0.0, 0.1, 0.4, 0.7, 1.0 + 1e-9)  # kinematic c1 bins [lo, hi)
 
@@ -71,7 +72,7 @@ def physics_c1(P: lab.PatchLabels):
     stood = st == lab.STATUS_PLACED
     failed = st == lab.STATUS_STAND_FAILED
     succ = (P.successes.astype(np.float64) * stood[:, :, None]).sum(axis=(1, 2))
-    trials = stood.sum(axis=1) * 6.0 * P.trials
+    trials = stood.sum(axis=1) * float(NUM_COMMANDS) * P.trials
     c1 = np.where(trials > 0, succ / np.maximum(trials, 1), np.nan)
     c1 = np.where(P.evaluated, c1, np.nan)
     return c1, lab.aggregate(P, 0)[0], stood.sum(axis=1), failed.sum(axis=1), (stood | failed).sum(axis=1)

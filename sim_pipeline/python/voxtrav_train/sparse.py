@@ -110,10 +110,19 @@ def union(a: SparseBatch, b: SparseBatch) -> Tuple[SparseBatch, torch.Tensor, to
             torch.from_numpy(np.concatenate(mb)))
 
 
+_KEY_BITS = 21  # per axis, as kernels/coords.hpp's coordinate keys
+
+
 def pack(coords: np.ndarray) -> np.ndarray:
     """One int64 key per coordinate, ordered like the coordinates (x, then y, then z)."""
     c = coords.astype(np.int64)
-    return (c[:, 0] << 42) | (c[:, 1] << 21) | c[:, 2]
+    return (c[:, 0] << (2 * _KEY_BITS)) | (c[:, 1] << _KEY_BITS) | c[:, 2]
+
+
+def unpack(keys: np.ndarray) -> np.ndarray:
+    """int32 [n, 3] coordinates of pack's keys."""
+    mask = (1 << _KEY_BITS) - 1
+    return np.stack([keys >> (2 * _KEY_BITS), (keys >> _KEY_BITS) & mask, keys & mask], axis=1).astype(np.int32)
 
 
 def member(coords: np.ndarray, sorted_keys: np.ndarray) -> np.ndarray:

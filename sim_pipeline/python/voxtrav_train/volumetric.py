@@ -60,12 +60,11 @@ import numpy as np
 from . import crops as cr
 from . import labels as lab
 from . import metric
+from .constants import SHAPE_BOX, SHAPE_CYLINDER, TYPE_LOW_CEILING, TYPE_TABLE
 
 PATCH_M = 10.0       # patch edge, metres (a window, 8 m, fits wholly on it around the origin)
 GROUND_SPACING = 0.5  # heightfield vertex spacing, metres (the ground is flat: any spacing)
-# ObjectType of sim_pipeline/include/voxtrav/sim/labels/terrain.hpp (diagnostics only).
-TYPE_TABLE, TYPE_LOW_CEILING = 5, 12
-SHAPE_BOX, SHAPE_CYLINDER = 0, 1
+# Objects carry terrain.hpp's ObjectType (diagnostics only) and Shape: TYPE_*, SHAPE_* (constants).
 
 
 @dataclasses.dataclass(frozen=True)
