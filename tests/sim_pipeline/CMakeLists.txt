@@ -13,3 +13,4 @@ voxtrav_add_test(sim_pipeline_lidar_test SOURCES lidar_test.cpp pointcloud2_test
 add_subdirectory(inputs)
 add_subdirectory(labels)
 add_subdirectory(train)
+add_subdirectory(python_packages)
