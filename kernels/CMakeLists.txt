@@ -3,9 +3,9 @@
 voxtrav_library(kernels
   src/cpu_features.cpp
   src/dispatch.cpp
-  src/coords.cpp
-  src/rulebook.cpp
-  src/quant.cpp
+  src/coords/coords.cpp
+  src/rulebook/rulebook.cpp
+  src/quant/quant.cpp
   src/sparse_conv/sparse_conv.cpp
   src/sparse_conv/conv_scalar.cpp
   src/ray_walk/ray_walk.cpp

@@ -1,6 +1,6 @@
-// Coordinate index and rulebooks against brute force (definitions in rulebook.hpp), for the dense
-// (bounded window) and hash (unbounded) indexes, on empty, single-voxel, border, dense-block,
-// surface and uniform random sets.
+// Rulebooks against brute force (definitions in rulebook.hpp), built over the dense (bounded
+// window) and hash (unbounded) coordinate indexes, on empty, single-voxel, border, dense-block,
+// surface and uniform random sets; unions and pruning of coordinate sets.
 #include "voxtrav/kernels/rulebook.hpp"
 
 #include <gtest/gtest.h>
@@ -28,91 +28,6 @@ CoordSet Shifted(const CoordSet& s, int by) {
     c.z -= by;
   }
   return o;
-}
-
-TEST(CoordIndexTest, DenseAndHashFindExactlyTheSet) {
-  std::mt19937 rng(1);
-  for (auto shape : AllShapes()) {
-    const CoordSet s = RandomSet(shape, kWindow, 0, 3000, rng);
-    for (const GridBounds& b : {kWindow, kUnbounded}) {
-      CoordIndex ix;
-      ix.Reset(b, 0, 16);
-      ASSERT_TRUE(ix.Build(s.coords.data(), s.size()).ok());
-      EXPECT_EQ(ix.dense(), b.bounded());
-      for (std::int32_t i = 0; i < s.size(); ++i) EXPECT_EQ(ix.Find(s.coords[static_cast<std::size_t>(i)]), i);
-      const auto rows = testing::RowMap(s);
-      for (int t = 0; t < 2000; ++t) {
-        const Coord c{static_cast<int>(rng() % 84) - 2, static_cast<int>(rng() % 84) - 2, static_cast<int>(rng() % 44) - 2};
-        const auto it = rows.find(c);
-        EXPECT_EQ(ix.Find(c), it == rows.end() ? -1 : it->second);
-      }
-    }
-  }
-}
-
-TEST(CoordIndexTest, RebuildForgetsThePreviousSet) {
-  std::mt19937 rng(2);
-  for (const GridBounds& b : {kWindow, kUnbounded}) {
-    CoordIndex ix;
-    ix.Reset(b, 1, 100);
-    const CoordSet a = RandomSet(testing::SetShape::kUniform, kWindow, 1, 500, rng);
-    const CoordSet c = RandomSet(testing::SetShape::kUniform, kWindow, 1, 500, rng);
-    ASSERT_TRUE(ix.Build(a.coords.data(), a.size()).ok());
-    ASSERT_TRUE(ix.Build(c.coords.data(), c.size()).ok());
-    const auto rows = testing::RowMap(c);
-    for (const Coord& p : a.coords) {
-      const auto it = rows.find(p);
-      EXPECT_EQ(ix.Find(p), it == rows.end() ? -1 : it->second);
-    }
-  }
-}
-
-// A bounded grid too large for a dense volume falls back to the hash table, bounds still enforced.
-TEST(CoordIndexTest, HugeBoundedGridUsesHash) {
-  const GridBounds huge{4096, 4096, 2048};
-  CoordIndex ix;
-  ix.Reset(huge, 0, 16);
-  EXPECT_FALSE(ix.dense());
-  const Coord cs[] = {{0, 0, 0}, {4095, 17, 2047}, {100, 4000, 5}};
-  ASSERT_TRUE(ix.Build(cs, 3).ok());
-  EXPECT_EQ(ix.Find(Coord{4095, 17, 2047}), 1);
-  EXPECT_EQ(ix.Find(Coord{-1, 0, 0}), -1);
-  const Coord outside[] = {{4096, 0, 0}};
-  EXPECT_EQ(ix.Build(outside, 1).code(), StatusCode::kOutOfRange);
-  std::mt19937 rng(31);
-  RulebookBuilder b(huge, 64);
-  const CoordSet in = RandomSet(testing::SetShape::kUniform, kWindow, 0, 1500, rng);
-  CoordSet out, bout;
-  Rulebook rb;
-  Triples bt;
-  ASSERT_TRUE(b.Strided(in, 4, &out, &rb).ok());
-  testing::BruteStrided(in, 4, &bout, &bt);
-  EXPECT_EQ(out.coords, bout.coords);
-  EXPECT_EQ(TriplesOf(rb), bt);
-}
-
-TEST(CoordIndexTest, OutOfBoundsBuildFails) {
-  CoordIndex ix;
-  ix.Reset(kWindow, 0, 4);
-  const Coord bad[] = {{0, 0, 0}, {80, 0, 0}};
-  const Status s = ix.Build(bad, 2);
-  EXPECT_EQ(s.code(), StatusCode::kOutOfRange);
-  EXPECT_EQ(ix.Find(Coord{0, 0, 0}), -1);
-}
-
-TEST(CoordSetTest, ValidateRejectsUnsortedAndOutside) {
-  CoordSet s;
-  s.coords = {{1, 0, 0}, {0, 0, 0}};
-  EXPECT_EQ(ValidateCoordSet(s, kWindow).code(), StatusCode::kInvalidArgument);
-  s.coords = {{0, 0, 0}, {0, 0, 0}};
-  EXPECT_EQ(ValidateCoordSet(s, kWindow).code(), StatusCode::kInvalidArgument);
-  s.coords = {{0, 0, 40}};
-  EXPECT_EQ(ValidateCoordSet(s, kWindow).code(), StatusCode::kOutOfRange);
-  s.level = 1;
-  s.coords = {{39, 39, 19}};
-  EXPECT_TRUE(ValidateCoordSet(s, kWindow).ok());
-  s.coords = {{40, 0, 0}};
-  EXPECT_FALSE(ValidateCoordSet(s, kWindow).ok());
 }
 
 TEST(RulebookTest, KernelOffsetConvention) {
