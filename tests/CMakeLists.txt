@@ -38,13 +38,9 @@ endfunction()
 
 # voxtrav_add_test(<name> SOURCES ... [LIBS ...] [LABELS ...] [TIMEOUT s] [RESOURCE_LOCK lock]):
 # RESOURCE_LOCK keeps every test of the binary from running beside another holder of the lock.
-# Every kernel variant of this architecture: the golden tests run once per variant
-# (VOXTRAV_KERNELS), so every one must give the recorded digests.
-if(CMAKE_SYSTEM_PROCESSOR MATCHES "aarch64|arm64")
-  set(VOXTRAV_GOLDEN_VARIANTS scalar neon neondot)
-else()
-  set(VOXTRAV_GOLDEN_VARIANTS scalar avx2 avx512vnni)
-endif()
+# Every kernel variant of this architecture, from the kernel registry (kernels/CMakeLists.txt): the
+# golden tests run once per variant (VOXTRAV_KERNELS), so every one must give the recorded digests.
+get_target_property(VOXTRAV_GOLDEN_VARIANTS voxtrav_kernels VOXTRAV_KERNEL_VARIANTS)
 # A golden test: the gtest executable `name` (SOURCES, LIBS; the shipped model's path in
 # VOXTRAV_SHIPPED_MODEL, tests/runtime/pipeline on the include path) registered once per variant
 # as <name minus _test>_<variant>, labels golden and LABELS; a variant the CPU cannot run skips.

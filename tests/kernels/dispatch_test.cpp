@@ -63,7 +63,7 @@ TEST(DispatchTest, PreferenceFollowsCpuAndBuild) {
   EXPECT_EQ(ChooseVariant(carmel, "neondot").variant, Variant::kNeon);
   CpuFeatures orin = carmel;
   orin.neon_dotprod = true;
-  EXPECT_EQ(ChooseVariant(orin, nullptr).variant, Variant::kNeonDot);
+  EXPECT_EQ(ChooseVariant(orin, nullptr).variant, Variant::kNeondot);
   EXPECT_EQ(ChooseVariant(orin, "neon").variant, Variant::kNeon);
   EXPECT_FALSE(VariantCompiled(Variant::kAvx2));
 #endif

@@ -186,11 +186,15 @@ inline std::vector<Variant> RunnableVariants() {
   return v;
 }
 
+// The variant whose sparse convolution code runs for `v` (the registry's table).
+inline Variant ConvCodeOf(Variant v) { return FamilyVariant(Family::kSparseConv, v); }
+
 // The variant whose code runs fp32 for `v` (neondot shares neon's, avx512vnni avx2's fp32 code).
 inline Variant F32CodeOf(Variant v) {
-  if (v == Variant::kNeonDot) return Variant::kNeon;
-  if (v == Variant::kAvx512Vnni) return Variant::kAvx2;
-  return v;
+  const Variant c = ConvCodeOf(v);
+  if (c == Variant::kNeondot) return Variant::kNeon;
+  if (c == Variant::kAvx512vnni) return Variant::kAvx2;
+  return c;
 }
 
 }  // namespace voxtrav::kernels::testing

@@ -24,7 +24,7 @@
 #include <cstdint>
 #include <cstring>
 
-#include "walk_variants.hpp"
+#include "ray_walk_ops.hpp"
 
 namespace voxtrav::kernels::detail::avx2 {
 namespace {
@@ -77,10 +77,8 @@ void Park(Half* s, std::int64_t junk_bit, __m256i m) {
   s->left = Put(s->left, kIdleLeft, m);
 }
 
-}  // namespace
-
 void MarkChains(const WalkChain* chains, std::size_t count, const WalkBitmaps& bm) noexcept {
-  if (bm.ran != nullptr) *bm.ran = Variant::kAvx2;
+  if (bm.ran != nullptr) *bm.ran = kSelf;
   std::uint8_t* const miss = bm.miss;
   std::uint8_t* const hit = bm.hit;
   alignas(32) static const std::int64_t kLaneMask[4][4] = {
@@ -164,7 +162,7 @@ void MarkChains(const WalkChain* chains, std::size_t count, const WalkBitmaps& b
 
 std::size_t PrepChains(const ScanRay* rays, std::size_t count, const RayPrepParams& p,
                        WalkChain* out, RayPrepStats* stats) noexcept {
-  if (p.ran != nullptr) *p.ran = Variant::kAvx2;
+  if (p.ran != nullptr) *p.ran = kSelf;
   const __m256d abs_mask = _mm256_castsi256_pd(_mm256_set1_epi64x(INT64_MAX));
   const __m256d dbl_max = _mm256_set1_pd(DBL_MAX);
   const __m256d limit = _mm256_set1_pd(p.grid_limit);
@@ -322,5 +320,11 @@ std::size_t PrepChains(const ScanRay* rays, std::size_t count, const RayPrepPara
   }
   return n;
 }
+
+constexpr RayWalkOps kOps = {MarkChains, PrepChains};
+
+}  // namespace
+
+const RayWalkOps* RayWalk() noexcept { return &kOps; }
 
 }  // namespace voxtrav::kernels::detail::avx2

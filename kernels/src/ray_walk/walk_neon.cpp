@@ -14,7 +14,7 @@
 #include <cstdint>
 #include <cstring>
 
-#include "walk_variants.hpp"
+#include "ray_walk_ops.hpp"
 
 namespace voxtrav::kernels::detail::neon {
 namespace {
@@ -64,10 +64,8 @@ void Park(State* s, int k, std::int64_t junk_bit) {
   Put(s->left, k, kIdleLeft);
 }
 
-}  // namespace
-
 void MarkChains(const WalkChain* chains, std::size_t count, const WalkBitmaps& bm) noexcept {
-  if (bm.ran != nullptr) *bm.ran = Variant::kNeon;
+  if (bm.ran != nullptr) *bm.ran = kSelf;
   std::uint8_t* const miss = bm.miss;
   std::uint8_t* const hit = bm.hit;
   std::size_t next = 0;
@@ -150,8 +148,6 @@ void MarkChains(const WalkChain* chains, std::size_t count, const WalkBitmaps& b
   }
 }
 
-namespace {
-
 // Lane-wise a < b ? a : b and its max, for int64 (NEON has no 64-bit min / max).
 int64x2_t Min64(int64x2_t a, int64x2_t b) { return vbslq_s64(vcltq_s64(a, b), a, b); }
 int64x2_t Max64(int64x2_t a, int64x2_t b) { return vbslq_s64(vcgtq_s64(a, b), a, b); }
@@ -164,11 +160,9 @@ float64x2_t Pair(float a, float b) {
   return vcvt_f64_f32(vld1_f32(v));
 }
 
-}  // namespace
-
 std::size_t PrepChains(const ScanRay* rays, std::size_t count, const RayPrepParams& p,
                        WalkChain* out, RayPrepStats* stats) noexcept {
-  if (p.ran != nullptr) *p.ran = Variant::kNeon;
+  if (p.ran != nullptr) *p.ran = kSelf;
   const float64x2_t dbl_max = vdupq_n_f64(1.7976931348623157e308);
   const float64x2_t limit = vdupq_n_f64(p.grid_limit);
   const float64x2_t inv = vdupq_n_f64(p.inv_res);
@@ -305,5 +299,11 @@ std::size_t PrepChains(const ScanRay* rays, std::size_t count, const RayPrepPara
   }
   return n;
 }
+
+constexpr RayWalkOps kOps = {MarkChains, PrepChains};
+
+}  // namespace
+
+const RayWalkOps* RayWalk() noexcept { return &kOps; }
 
 }  // namespace voxtrav::kernels::detail::neon

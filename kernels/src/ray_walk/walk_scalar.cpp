@@ -4,12 +4,13 @@
 #include <cstdint>
 
 #include "voxtrav/kernels/segment_walker.hpp"
-#include "walk_variants.hpp"
+#include "ray_walk_ops.hpp"
 
 namespace voxtrav::kernels::detail::scalar {
+namespace {
 
 void MarkChains(const WalkChain* chains, std::size_t count, const WalkBitmaps& bm) noexcept {
-  if (bm.ran != nullptr) *bm.ran = Variant::kScalar;
+  if (bm.ran != nullptr) *bm.ran = kSelf;
   std::uint8_t* const miss = bm.miss;
   for (std::size_t c = 0; c < count; ++c) {
     const WalkChain& ch = chains[c];
@@ -37,7 +38,7 @@ void MarkChains(const WalkChain* chains, std::size_t count, const WalkBitmaps& b
 
 std::size_t PrepChains(const ScanRay* rays, std::size_t count, const RayPrepParams& p,
                        WalkChain* out, RayPrepStats* stats) noexcept {
-  if (p.ran != nullptr) *p.ran = Variant::kScalar;
+  if (p.ran != nullptr) *p.ran = kSelf;
   const std::int64_t stride_axis[3] = {1, p.nx, static_cast<std::int64_t>(p.nx) * p.ny};
   SegmentWalker w;
   std::size_t n = 0;
@@ -51,5 +52,11 @@ std::size_t PrepChains(const ScanRay* rays, std::size_t count, const RayPrepPara
   }
   return n;
 }
+
+constexpr RayWalkOps kOps = {MarkChains, PrepChains};
+
+}  // namespace
+
+const RayWalkOps* RayWalk() noexcept { return &kOps; }
 
 }  // namespace voxtrav::kernels::detail::scalar

@@ -19,7 +19,7 @@
 #include <cstdint>
 #include <cstring>
 
-#include "variant_ops.hpp"
+#include "sparse_conv_ops.hpp"
 
 namespace voxtrav::kernels::detail::avx2 {
 namespace {
@@ -193,7 +193,7 @@ void ConvI8(const ConvI8Job& j) {
     }
   }
   RequantizeRows(j);
-  *j.ran = Variant::kAvx2;
+  *j.ran = kSelf;
 }
 
 template <int NB>
@@ -271,15 +271,15 @@ void ConvF32(const ConvF32Job& j) {
     std::memcpy(j.y + static_cast<std::size_t>(o) * j.cout, j.acc + static_cast<std::size_t>(o) * cp,
                 static_cast<std::size_t>(j.cout) * sizeof(float));
   }
-  *j.ran = Variant::kAvx2;
+  *j.ran = kSelf;
 }
 
 namespace {
-constexpr VariantOps kOps = {Variant::kAvx2, CoutPad,    I8WeightBytes,  PackI8,  I8ScratchBytes, ConvI8,
-                             F32CoutPad,     F32WeightBytes, PackF32, F32ScratchBytes, ConvF32};
+constexpr SparseConvOps kOps = {CoutPad, I8WeightBytes, PackI8, I8ScratchBytes, ConvI8,
+                                F32CoutPad, F32WeightBytes, PackF32, F32ScratchBytes, ConvF32};
 
 }  // namespace
 
-const VariantOps* Ops() noexcept { return &kOps; }
+const SparseConvOps* SparseConv() noexcept { return &kOps; }
 
 }  // namespace voxtrav::kernels::detail::avx2

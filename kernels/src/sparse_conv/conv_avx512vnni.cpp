@@ -27,7 +27,7 @@
 #include <cstdint>
 #include <cstring>
 
-#include "variant_ops.hpp"
+#include "sparse_conv_ops.hpp"
 
 namespace voxtrav::kernels::detail::avx512vnni {
 namespace {
@@ -199,15 +199,15 @@ void ConvI8(const ConvI8Job& j) {
     }
   }
   RequantizeRows(j);
-  *j.ran = Variant::kAvx512Vnni;
+  *j.ran = kSelf;
 }
 
-constexpr VariantOps kOps = {Variant::kAvx512Vnni,  CoutPad,        I8WeightBytes,        PackI8,
-                             I8ScratchBytes,        ConvI8,         avx2::F32CoutPad,     avx2::F32WeightBytes,
-                             avx2::PackF32,         avx2::F32ScratchBytes, avx2::ConvF32};
+constexpr SparseConvOps kOps = {CoutPad, I8WeightBytes, PackI8, I8ScratchBytes, ConvI8,
+                                avx2::F32CoutPad, avx2::F32WeightBytes, avx2::PackF32,
+                                avx2::F32ScratchBytes, avx2::ConvF32};
 
 }  // namespace
 
-const VariantOps* Ops() noexcept { return &kOps; }
+const SparseConvOps* SparseConv() noexcept { return &kOps; }
 
 }  // namespace voxtrav::kernels::detail::avx512vnni

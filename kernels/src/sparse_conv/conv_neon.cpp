@@ -19,7 +19,7 @@
 #include <cstdint>
 #include <cstring>
 
-#include "variant_ops.hpp"
+#include "sparse_conv_ops.hpp"
 
 namespace voxtrav::kernels::detail::neon {
 namespace {
@@ -153,7 +153,7 @@ void ConvI8(const ConvI8Job& j) {
     }
   }
   RequantizeRows(j);
-  *j.ran = Variant::kNeon;
+  *j.ran = kSelf;
 }
 
 template <int NB>
@@ -231,14 +231,14 @@ void ConvF32(const ConvF32Job& j) {
     std::memcpy(j.y + static_cast<std::size_t>(o) * j.cout, j.acc + static_cast<std::size_t>(o) * cp,
                 static_cast<std::size_t>(j.cout) * sizeof(float));
   }
-  *j.ran = Variant::kNeon;
+  *j.ran = kSelf;
 }
 
 namespace {
-constexpr VariantOps kOps = {Variant::kNeon, CoutPad,    I8WeightBytes,  PackI8,  I8ScratchBytes, ConvI8,
-                             F32CoutPad,     F32WeightBytes, PackF32, F32ScratchBytes, ConvF32};
+constexpr SparseConvOps kOps = {CoutPad, I8WeightBytes, PackI8, I8ScratchBytes, ConvI8,
+                                F32CoutPad, F32WeightBytes, PackF32, F32ScratchBytes, ConvF32};
 }  // namespace
 
-const VariantOps* Ops() noexcept { return &kOps; }
+const SparseConvOps* SparseConv() noexcept { return &kOps; }
 
 }  // namespace voxtrav::kernels::detail::neon

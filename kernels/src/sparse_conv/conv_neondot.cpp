@@ -14,7 +14,7 @@
 #include <cstdint>
 #include <cstring>
 
-#include "variant_ops.hpp"
+#include "sparse_conv_ops.hpp"
 
 namespace voxtrav::kernels::detail::neondot {
 namespace {
@@ -144,15 +144,15 @@ void ConvI8(const ConvI8Job& j) {
     }
   }
   RequantizeRows(j);
-  *j.ran = Variant::kNeonDot;
+  *j.ran = kSelf;
 }
 
-constexpr VariantOps kOps = {Variant::kNeonDot,    CoutPad,        I8WeightBytes,        PackI8,
-                             I8ScratchBytes,       ConvI8,         neon::F32CoutPad,     neon::F32WeightBytes,
-                             neon::PackF32,        neon::F32ScratchBytes, neon::ConvF32};
+constexpr SparseConvOps kOps = {CoutPad, I8WeightBytes, PackI8, I8ScratchBytes, ConvI8,
+                                neon::F32CoutPad, neon::F32WeightBytes, neon::PackF32,
+                                neon::F32ScratchBytes, neon::ConvF32};
 
 }  // namespace
 
-const VariantOps* Ops() noexcept { return &kOps; }
+const SparseConvOps* SparseConv() noexcept { return &kOps; }
 
 }  // namespace voxtrav::kernels::detail::neondot

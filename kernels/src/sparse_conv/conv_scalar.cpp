@@ -4,7 +4,7 @@
 #include <cstdint>
 #include <cstring>
 
-#include "variant_ops.hpp"
+#include "sparse_conv_ops.hpp"
 
 namespace voxtrav::kernels::detail::scalar {
 namespace {
@@ -61,7 +61,7 @@ void ConvI8(const ConvI8Job& j) {
       y[co] = j.lut != nullptr ? j.lut[q + 128] : q;
     }
   }
-  *j.ran = Variant::kScalar;
+  *j.ran = kSelf;
 }
 
 void ConvF32(const ConvF32Job& j) {
@@ -83,14 +83,14 @@ void ConvF32(const ConvF32Job& j) {
       }
     }
   }
-  *j.ran = Variant::kScalar;
+  *j.ran = kSelf;
 }
 
-constexpr VariantOps kOps = {Variant::kScalar, CoutPad,        I8WeightBytes, PackI8,       ScratchBytes, ConvI8,
-                             CoutPad,         F32WeightBytes, PackF32,       ScratchBytes, ConvF32};
+constexpr SparseConvOps kOps = {CoutPad, I8WeightBytes, PackI8, ScratchBytes, ConvI8,
+                                CoutPad, F32WeightBytes, PackF32, ScratchBytes, ConvF32};
 
 }  // namespace
 
-const VariantOps* Ops() noexcept { return &kOps; }
+const SparseConvOps* SparseConv() noexcept { return &kOps; }
 
 }  // namespace voxtrav::kernels::detail::scalar

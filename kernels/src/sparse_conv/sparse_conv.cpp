@@ -1,38 +1,22 @@
+// Sparse convolution front end: Plan (checks, packing through the variant's table) and Run.
 #include "voxtrav/kernels/sparse_conv.hpp"
 
 #include <cstring>
 
-#include "variant_ops.hpp"
+#include "sparse_conv_ops.hpp"
 
 namespace voxtrav::kernels {
 
 namespace detail {
-const VariantOps* OpsFor(Variant v) noexcept {
-  switch (v) {
-    case Variant::kScalar: return scalar::Ops();
-#if defined(VOXTRAV_KERNELS_HAVE_AVX2)
-    case Variant::kAvx2: return avx2::Ops();
-#endif
-#if defined(VOXTRAV_KERNELS_HAVE_AVX512VNNI)
-    case Variant::kAvx512Vnni: return avx512vnni::Ops();
-#endif
-#if defined(VOXTRAV_KERNELS_HAVE_NEON)
-    case Variant::kNeon: return neon::Ops();
-#endif
-#if defined(VOXTRAV_KERNELS_HAVE_NEONDOT)
-    case Variant::kNeonDot: return neondot::Ops();
-#endif
-    default: return nullptr;
-  }
-}
+VOXTRAV_KERNEL_FAMILY_TABLE(SparseConv)
 }  // namespace detail
 
 namespace {
 
 std::size_t Lines(std::size_t bytes) { return (bytes + sizeof(detail::CacheLine) - 1) / sizeof(detail::CacheLine); }
 
-Status ResolveOps(Variant variant, const detail::VariantOps** ops) {
-  const detail::VariantOps* o = detail::OpsFor(variant);
+Status ResolveOps(Variant variant, const detail::SparseConvOps** ops) {
+  const detail::SparseConvOps* o = detail::SparseConvOpsFor(variant);
   if (o == nullptr || !VariantRunnable(variant, DetectCpuFeatures())) {
     return Status::Error(StatusCode::kUnsupported, "kernel variant {} is not {} ", VariantName(variant),
                          o == nullptr ? "compiled in" : "supported by this CPU");

@@ -48,6 +48,9 @@ Variant Mark(const RayWalkKernel& k, const std::vector<WalkChain>& chains, Bits*
   return ran;
 }
 
+// The variant whose ray-walk code runs for `v` (the registry's table).
+Variant RayWalkCode(Variant v) { return FamilyVariant(Family::kRayWalk, v); }
+
 RayWalkKernel Resolve(Variant v) {
   RayWalkKernel k;
   const Status st = ResolveRayWalk(v, &k);
@@ -162,7 +165,7 @@ TEST(RayWalk, EveryVariantEqualsScalar) {
     const auto variant = static_cast<Variant>(v);
     if (!VariantRunnable(variant, cpu)) continue;
     const RayWalkKernel k = Resolve(variant);
-    EXPECT_EQ(k.variant, RayWalkVariantFor(variant));
+    EXPECT_EQ(k.variant, RayWalkCode(variant));
     for (int n : {0, 1, 2, 3, 4, 5, 7, 9, 300, 3000}) {
       const std::vector<WalkChain> chains = RandomChains(rng, n);
       Bits want, got;
@@ -211,7 +214,7 @@ ScanRay Ray(float ox, float oy, float oz, float ex, float ey, float ez, std::uin
 struct Prepared {
   std::vector<WalkChain> chains;
   RayPrepStats stats;
-  Variant ran = Variant::kNeonDot;
+  Variant ran = Variant::kNeondot;
 };
 
 Prepared Prep(const RayWalkKernel& k, const std::vector<ScanRay>& rays, RayPrepParams p) {
@@ -351,15 +354,15 @@ TEST(RayPrep, EveryVariantEqualsScalar) {
 }
 
 TEST(RayWalk, VariantMapping) {
-  EXPECT_EQ(RayWalkVariantFor(Variant::kScalar), Variant::kScalar);
+  EXPECT_EQ(RayWalkCode(Variant::kScalar), Variant::kScalar);
   const CpuFeatures cpu = DetectCpuFeatures();
   if (VariantCompiled(Variant::kAvx2)) {
-    EXPECT_EQ(RayWalkVariantFor(Variant::kAvx2), Variant::kAvx2);
-    EXPECT_EQ(RayWalkVariantFor(Variant::kAvx512Vnni), Variant::kAvx2);
+    EXPECT_EQ(RayWalkCode(Variant::kAvx2), Variant::kAvx2);
+    EXPECT_EQ(RayWalkCode(Variant::kAvx512vnni), Variant::kAvx2);
   }
   if (VariantCompiled(Variant::kNeon)) {
-    EXPECT_EQ(RayWalkVariantFor(Variant::kNeon), Variant::kNeon);
-    EXPECT_EQ(RayWalkVariantFor(Variant::kNeonDot), Variant::kNeon);
+    EXPECT_EQ(RayWalkCode(Variant::kNeon), Variant::kNeon);
+    EXPECT_EQ(RayWalkCode(Variant::kNeondot), Variant::kNeon);
   }
   // A variant this CPU cannot run is refused with a reason.
   for (int v = 0; v < kVariantCount; ++v) {
@@ -378,16 +381,16 @@ TEST(RayWalk, ActiveVariantRuns) {
   std::mt19937_64 rng(11);
   Bits b;
   const Variant ran = Mark(k, RandomChains(rng, 50), &b);
-  EXPECT_EQ(ran, RayWalkVariantFor(ActiveVariant()));
+  EXPECT_EQ(ran, RayWalkCode(ActiveVariant()));
   const Variant prep_ran = Prep(k, RandomRays(rng, 50), PrepParams(0.0)).ran;
-  EXPECT_EQ(prep_ran, RayPrepVariantFor(ActiveVariant()));
+  EXPECT_EQ(prep_ran, RayWalkCode(ActiveVariant()));
   std::printf("active kernel variant: %s, ray walk ran: %s, ray prep ran: %s\n",
               VariantName(ActiveVariant()), VariantName(ran), VariantName(prep_ran));
   if (const char* expect = std::getenv("VOXTRAV_EXPECT_KERNELS")) {
     Variant e = Variant::kScalar;
     ASSERT_TRUE(ParseVariant(expect, &e)) << expect;
-    EXPECT_EQ(ran, RayWalkVariantFor(e));
-    EXPECT_EQ(prep_ran, RayPrepVariantFor(e));
+    EXPECT_EQ(ran, RayWalkCode(e));
+    EXPECT_EQ(prep_ran, RayWalkCode(e));
   }
 }
 

@@ -103,7 +103,8 @@ std::vector<std::int8_t> RunI8(const QuantizedConv& q, const Layer& l, const std
   std::vector<std::int8_t> y(static_cast<std::size_t>(l.rb.n_out) * l.cout + 1, 77);
   const Status rs = conv.Run(l.rb, x.data(), y.data());
   EXPECT_TRUE(rs.ok()) << rs.message();
-  EXPECT_EQ(conv.last_ran(), v) << "asked for " << VariantName(v) << ", ran " << VariantName(conv.last_ran());
+  EXPECT_EQ(conv.last_ran(), testing::ConvCodeOf(v))
+      << "asked for " << VariantName(v) << ", ran " << VariantName(conv.last_ran());
   EXPECT_EQ(y.back(), 77) << "wrote past the output";
   y.pop_back();
   return y;
@@ -322,7 +323,7 @@ TEST(SparseConvI8Test, RunDoesNotAllocate) {
     test::AllocScope scope;
     ASSERT_TRUE(conv.Run(l.rb, x.data(), y.data()).ok());
     EXPECT_EQ(scope.allocations(), 0u) << VariantName(v);
-    EXPECT_EQ(conv.last_ran(), v);
+    EXPECT_EQ(conv.last_ran(), testing::ConvCodeOf(v));
   }
 }
 
@@ -547,7 +548,7 @@ TEST(SparseConvDispatchTest, ActiveVariantRunsByDefault) {
   const auto x = RandomI8(static_cast<std::size_t>(l.rb.n_in) * l.cin, -128, 127, rng);
   std::vector<std::int8_t> y(static_cast<std::size_t>(l.rb.n_out) * l.cout);
   ASSERT_TRUE(conv.Run(l.rb, x.data(), y.data()).ok());
-  EXPECT_EQ(conv.last_ran(), ActiveVariant());
+  EXPECT_EQ(conv.last_ran(), testing::ConvCodeOf(ActiveVariant()));
   std::printf("active kernel variant: %s, ran: %s\n", VariantName(ActiveVariant()), VariantName(conv.last_ran()));
   if (const char* expect = std::getenv("VOXTRAV_EXPECT_KERNELS")) {
     EXPECT_STREQ(VariantName(conv.last_ran()), expect);

@@ -195,7 +195,7 @@ TEST(MapIntegration, EveryWalkVariantEqualsReference) {
       c.num_threads = threads;
       OccupancyMap m;
       ASSERT_TRUE(m.Plan(c, variant).ok()) << kernels::VariantName(variant);
-      EXPECT_EQ(m.walk_variant(), kernels::RayWalkVariantFor(variant));
+      EXPECT_EQ(m.walk_variant(), kernels::FamilyVariant(kernels::Family::kRayWalk, variant));
       for (const auto& rays : scans) {
         ASSERT_TRUE(m.Integrate(rays.data(), rays.size(), Eigen::Vector3d::Zero()).ok());
       }

@@ -35,15 +35,16 @@
 // indices). The point is the branch: the scalar walk's axis choice is a data-dependent branch
 // that mispredicts on oblique rays; the lanes replace it with blends.
 //
-// Variants: scalar (reference), avx2 (8 lanes as two 256-bit halves; also used by avx512vnni:
-// AVX-512 lanes did not pay), neon (4 lanes as two 128-bit halves; also used by neondot).
-// PrepChains: scalar, avx2 (4 rays per step in 256-bit doubles), neon (2 rays per step).
+// Variants (the registry's ray_walk lines): scalar (reference), avx2 (8 lanes as two 256-bit
+// halves; also used by avx512vnni: AVX-512 lanes did not pay), neon (4 lanes as two 128-bit halves;
+// also used by neondot). PrepChains: scalar, avx2 (4 rays per step in 256-bit doubles), neon (2
+// rays per step).
 //
 // Allocation: none. Thread-safety: MarkChains may run concurrently on distinct bitmaps, PrepChains
 // on distinct outputs.
 //
 // Like dispatch.hpp this header holds plain structs and declarations only: the per-ISA files
-// include it (see src/sparse_conv/variant_ops.hpp for why). Include voxtrav/common/status.hpp to
+// include it (see src/sparse_conv/sparse_conv_ops.hpp for why). Include voxtrav/common/status.hpp to
 // call ResolveRayWalk.
 #pragma once
 
@@ -122,7 +123,9 @@ using PrepChainsFn = std::size_t (*)(const ScanRay* rays, std::size_t count,
                                      RayPrepStats* stats) noexcept;
 
 struct RayWalkKernel {
-  Variant variant = Variant::kScalar;  // the code that runs (avx2 for avx512vnni, neon for neondot)
+  // The code that runs: FamilyVariant(Family::kRayWalk, requested), e.g. avx2 for avx512vnni and
+  // neon for neondot. Both kernels report it through `ran`.
+  Variant variant = Variant::kScalar;
   MarkChainsFn mark = nullptr;
   PrepChainsFn prep = nullptr;
 };
@@ -130,10 +133,5 @@ struct RayWalkKernel {
 // Plan: the ray walk for kernel variant `requested` (kUnsupported if that variant is not compiled
 // in or this CPU cannot run it). Never allocates.
 [[nodiscard]] Status ResolveRayWalk(Variant requested, RayWalkKernel* out) noexcept;
-
-// The ray-walk code a kernel variant maps to (avx512vnni -> avx2, neondot -> neon).
-Variant RayWalkVariantFor(Variant v) noexcept;
-// The PrepChains code a kernel variant maps to: the same as the walk's.
-Variant RayPrepVariantFor(Variant v) noexcept;
 
 }  // namespace voxtrav::kernels

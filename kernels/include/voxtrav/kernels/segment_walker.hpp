@@ -25,7 +25,7 @@
 // INLINE CODE FOR BASELINE UNITS ONLY: this header defines inline functions, so only units built
 // without ISA flags may include it (the runtime, tests, kernels/src/ray_walk/walk_scalar.cpp);
 // a variant built with -mavx2 that included it could have its copy picked by the linker for
-// every caller (see src/sparse_conv/variant_ops.hpp).
+// every caller (see src/sparse_conv/sparse_conv_ops.hpp).
 #pragma once
 
 #include <cmath>

@@ -37,7 +37,7 @@
 namespace voxtrav::kernels {
 
 namespace detail {
-struct VariantOps;
+struct SparseConvOps;
 // 64-byte aligned storage unit for Plan-owned buffers.
 struct alignas(64) CacheLine {
   unsigned char bytes[64];
@@ -61,7 +61,7 @@ class SparseConvI8 {
   int cout() const noexcept { return cout_; }
 
  private:
-  const detail::VariantOps* ops_ = nullptr;
+  const detail::SparseConvOps* ops_ = nullptr;
   Variant variant_ = Variant::kScalar;
   Variant ran_ = Variant::kScalar;
   int kvol_ = 0, cin_ = 0, cout_ = 0, cout_pad_ = 0;
@@ -85,7 +85,7 @@ class SparseConvF32 {
   Variant last_ran() const noexcept { return ran_; }
 
  private:
-  const detail::VariantOps* ops_ = nullptr;
+  const detail::SparseConvOps* ops_ = nullptr;
   Variant variant_ = Variant::kScalar;
   Variant ran_ = Variant::kScalar;
   Activation act_ = Activation::kNone;

@@ -1,9 +1,11 @@
 // Internal interface between the sparse convolution front end (sparse_conv.cpp: Plan, checks) and
-// the per-ISA variants (one source file each, compiled with that ISA's flags only).
+// the per-ISA variants (one source file and one registry line each, compiled with that ISA's flags
+// only; see src/registry.hpp for the shape every family shares).
 //
 // Rules for variant files, which keep ISA code from leaking into other translation units:
 //  - everything lives in namespace voxtrav::kernels::detail::<variant>, helpers in an anonymous
-//    namespace inside it;
+//    namespace inside it; the file defines `const SparseConvOps* SparseConv() noexcept` there and
+//    its conv functions write that namespace's `kSelf` to the job's `ran`;
 //  - include only this header, <cstddef>/<cstdint>/<cstring> and the ISA intrinsics header; no
 //    std:: templates or other inline functions that another unit could also instantiate (the
 //    linker keeps one copy of an inline function, possibly the one compiled for the wider ISA);
@@ -15,7 +17,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "voxtrav/kernels/dispatch.hpp"
+#include "registry.hpp"
 
 namespace voxtrav::kernels::detail {
 
@@ -62,8 +64,7 @@ struct ConvF32Job {
   Variant* ran;
 };
 
-struct VariantOps {
-  Variant id;
+struct SparseConvOps {
   std::int32_t (*cout_pad)(std::int32_t cout);
   // int8. Weights arrive as [kvol][cout][cin] int8 in [-127, 127].
   std::size_t (*i8_weight_bytes)(std::int32_t kvol, std::int32_t cin, std::int32_t cout);
@@ -78,9 +79,8 @@ struct VariantOps {
   void (*conv_f32)(const ConvF32Job& job);
 };
 
-namespace scalar { const VariantOps* Ops() noexcept; }
+// Functions a variant shares with another one (through its table's pointers, never as inline code).
 namespace avx2 {
-const VariantOps* Ops() noexcept;
 // avx2's fp32 code, shared by avx512vnni. Reports Variant::kAvx2.
 std::int32_t F32CoutPad(std::int32_t cout);
 std::size_t F32WeightBytes(std::int32_t kvol, std::int32_t cin, std::int32_t cout);
@@ -88,9 +88,7 @@ void PackF32(const float* w, std::int32_t kvol, std::int32_t cin, std::int32_t c
 std::size_t F32ScratchBytes(std::int32_t cin);
 void ConvF32(const ConvF32Job& job);
 }  // namespace avx2
-namespace avx512vnni { const VariantOps* Ops() noexcept; }
 namespace neon {
-const VariantOps* Ops() noexcept;
 // neon's fp32 code, shared by neondot (dotprod adds nothing for fp32). Reports Variant::kNeon.
 std::int32_t F32CoutPad(std::int32_t cout);
 std::size_t F32WeightBytes(std::int32_t kvol, std::int32_t cin, std::int32_t cout);
@@ -98,9 +96,5 @@ void PackF32(const float* w, std::int32_t kvol, std::int32_t cin, std::int32_t c
 std::size_t F32ScratchBytes(std::int32_t cin);
 void ConvF32(const ConvF32Job& job);
 }  // namespace neon
-namespace neondot { const VariantOps* Ops() noexcept; }
-
-// The table of a compiled variant, nullptr if the variant is not in this build.
-const VariantOps* OpsFor(Variant v) noexcept;
 
 }  // namespace voxtrav::kernels::detail
