@@ -69,6 +69,44 @@ TEST(DispatchTest, PreferenceFollowsCpuAndBuild) {
 #endif
 }
 
+// Every family's table entry for a variant is that variant's own code or an earlier variant's that
+// a CPU running the variant can run too (the registry's fallback rule).
+TEST(DispatchTest, FamilyVariantFallsBackToRunnableCode) {
+  CpuFeatures avx2;
+  avx2.avx2 = avx2.fma = true;
+  CpuFeatures x86 = avx2;
+  x86.avx512_vnni = true;
+  CpuFeatures carmel;
+  carmel.neon = true;
+  CpuFeatures orin = carmel;
+  orin.neon_dotprod = true;
+  const CpuFeatures cpus[] = {CpuFeatures{}, avx2, x86, carmel, orin, DetectCpuFeatures()};
+  for (int fi = 0; fi < kFamilyCount; ++fi) {
+    const auto f = static_cast<Family>(fi);
+    EXPECT_EQ(FamilyVariant(f, Variant::kScalar), Variant::kScalar);
+    for (int i = 0; i < kVariantCount; ++i) {
+      const auto v = static_cast<Variant>(i);
+      const Variant code = FamilyVariant(f, v);
+      EXPECT_LE(code, v) << VariantName(v);
+      EXPECT_TRUE(VariantCompiled(code)) << VariantName(v);
+      for (const CpuFeatures& cpu : cpus) {
+        if (VariantRunnable(v, cpu)) {
+          EXPECT_TRUE(VariantRunnable(code, cpu)) << VariantName(v);
+        }
+      }
+    }
+  }
+#if defined(__x86_64__)
+  EXPECT_EQ(FamilyVariant(Family::kSparseConv, Variant::kAvx512vnni), Variant::kAvx512vnni);
+  EXPECT_EQ(FamilyVariant(Family::kRayWalk, Variant::kAvx512vnni), Variant::kAvx2);
+  EXPECT_EQ(FamilyVariant(Family::kRayWalk, Variant::kNeondot), Variant::kScalar);  // not built
+#elif defined(__aarch64__)
+  EXPECT_EQ(FamilyVariant(Family::kSparseConv, Variant::kNeondot), Variant::kNeondot);
+  EXPECT_EQ(FamilyVariant(Family::kRayWalk, Variant::kNeondot), Variant::kNeon);
+  EXPECT_EQ(FamilyVariant(Family::kRayWalk, Variant::kAvx512vnni), Variant::kScalar);  // not built
+#endif
+}
+
 // The process-wide choice equals the pure choice for this CPU and environment, and under the ARM
 // CI job (VOXTRAV_EXPECT_KERNELS set) it is the variant the emulated CPU must take.
 TEST(DispatchTest, ActiveChoiceMatchesEnvironment) {
