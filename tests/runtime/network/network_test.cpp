@@ -346,7 +346,7 @@ TEST(Network, QuantizedModelAgreesWithFp32OnTheSameWeights) {
 }
 
 // tests/weights_format/corpus/model_file/tiny_*.vxw were written by the Python writer
-// (sim_pipeline/python/voxtrav_weights.py): they load here and run, fp32 equal to the reference.
+// (weights_format/python/voxtrav_weights.py): they load here and run, fp32 equal to the reference.
 TEST(Network, RunsModelFilesWrittenByPython) {
   for (const char* name : {"tiny_fp32.vxw", "tiny_int8.vxw"}) {
     std::unique_ptr<w::ModelFile> file;

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "voxtrav/runtime/map/window.hpp"
+#include "voxtrav/common/window_geometry.hpp"
 #include "voxtrav/sim/labels/labels.hpp"
 #include "voxtrav/sim/labels/start_poses.hpp"
 #include "voxtrav/sim/labels/terrain.hpp"
@@ -32,9 +32,9 @@ int main() {
   namespace l = voxtrav::sim::labels;
   const w::Architecture a;
   std::printf("{\n");
-  std::printf(" \"window\": [%d, %d, %d],\n", voxtrav::map::kWindowNx, voxtrav::map::kWindowNy,
-              voxtrav::map::kWindowNz);
-  std::printf(" \"window_cells\": %zu,\n", voxtrav::map::kWindowCells);
+  std::printf(" \"window\": [%d, %d, %d],\n", voxtrav::kWindowNx, voxtrav::kWindowNy,
+              voxtrav::kWindowNz);
+  std::printf(" \"window_cells\": %zu,\n", voxtrav::kWindowCells);
   std::printf(" \"weights\": {\"magic\": \"%.8s\", \"format\": [%u, %u], \"quant\": [%u, %u], "
               "\"header_bytes\": %zu, \"data_alignment\": %zu, \"max_header_size\": %u, "
               "\"max_entries\": %u, \"max_value_size\": %u, \"max_elements\": %llu, "
