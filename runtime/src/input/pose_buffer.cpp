@@ -129,17 +129,17 @@ Status PoseBuffer::Insert(std::int64_t t_ns, const Eigen::Vector3d& position,
   return Status::Ok();
 }
 
-Status PoseBuffer::Query(std::int64_t t_ns, Eigen::Isometry3d* T_world_base) const noexcept {
+Status PoseBuffer::Query(std::int64_t t_ns, Eigen::Isometry3d* T_odom_base) const noexcept {
   PoseSample sample;
   VOXTRAV_RETURN_IF_ERROR(QuerySample(t_ns, &sample));
-  Assign(sample, T_world_base);
+  Assign(sample, T_odom_base);
   return Status::Ok();
 }
 
-PoseQuery PoseBuffer::TryQuery(std::int64_t t_ns, Eigen::Isometry3d* T_world_base) const noexcept {
+PoseQuery PoseBuffer::TryQuery(std::int64_t t_ns, Eigen::Isometry3d* T_odom_base) const noexcept {
   PoseSample sample;
   const PoseQuery q = TryQuerySample(t_ns, &sample);
-  if (q == PoseQuery::kOk) Assign(sample, T_world_base);
+  if (q == PoseQuery::kOk) Assign(sample, T_odom_base);
   return q;
 }
 

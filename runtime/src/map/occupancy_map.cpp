@@ -409,10 +409,10 @@ std::size_t OccupancyMap::EvictFarthest(std::size_t wanted, std::uint32_t protec
   return k;
 }
 
-std::size_t OccupancyMap::Recenter(const Eigen::Vector3d& center_world,
+std::size_t OccupancyMap::Recenter(const Eigen::Vector3d& center_odom,
                                    std::size_t min_free_bricks) noexcept {
-  if (!impl_ || !center_world.allFinite()) return 0;
-  center_ = center_world;
+  if (!impl_ || !center_odom.allFinite()) return 0;
+  center_ = center_odom;
   const std::size_t want = std::min(min_free_bricks, pool_size_);
   if (free_count_ >= want) return 0;
   return EvictFarthest(want - free_count_, 0);
@@ -592,7 +592,7 @@ void OccupancyMap::Impl::WalkRange(std::size_t begin, std::size_t end, int t) no
   for (int i = 0; i < 3; ++i) prep.lo[i] = lo[i];
   prep.nx = nx;
   prep.ny = ny;
-  // Counts and the box of every chain's first and last voxel (world voxels here; turned into
+  // Counts and the box of every chain's first and last voxel (odom voxels here; turned into
   // scratch voxels, minus lo, once at the end).
   kernels::RayPrepStats ps;
   if (!c.load_shedding) {
@@ -778,9 +778,9 @@ void OccupancyMap::Impl::ApplyJob(void* ctx, int t) noexcept {
 }
 
 Status OccupancyMap::Integrate(const ScanRay* rays, std::size_t count,
-                               const Eigen::Vector3d& center_world, ScanStats* stats) noexcept {
+                               const Eigen::Vector3d& center_odom, ScanStats* stats) noexcept {
   if (!impl_) return Status::Error(StatusCode::kInvalidArgument, "map: Integrate before Plan");
-  if (!center_world.allFinite()) {
+  if (!center_odom.allFinite()) {
     ++counters_.scans_rejected;
     return Status::Error(StatusCode::kInvalidArgument, "map: non-finite centre");
   }
@@ -823,7 +823,7 @@ Status OccupancyMap::Integrate(const ScanRay* rays, std::size_t count,
   }
   ScanStats local;
   local.rays = count;
-  center_ = center_world;
+  center_ = center_odom;
   if (!(mn[0] <= mx[0])) {  // no finite origin
     local.rays_skipped = count;
     counters_.scans += 1;

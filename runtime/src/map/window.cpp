@@ -25,9 +25,9 @@ constexpr int kMaxLevels = (kWindowNz + 2 * kBrickEdge - 2) / kBrickEdge;
 
 }  // namespace
 
-VoxelKey WindowCellVoxel(double resolution, const Eigen::Vector3d& p_world_base, double yaw, int i,
+VoxelKey WindowCellVoxel(double resolution, const Eigen::Vector3d& p_odom_base, double yaw, int i,
                          int j, int k) noexcept {
-  const Eigen::Vector3d b = p_world_base / resolution;
+  const Eigen::Vector3d b = p_odom_base / resolution;
   const double c = std::cos(yaw), s = std::sin(yaw);
   const double u = CellU(i), v = CellV(j);
   return VoxelKey{CellX(b.x(), c, s, u, v), CellY(b.y(), c, s, u, v), CellZ0(b.z()) + k};
@@ -43,15 +43,15 @@ Status WindowExtractor::Plan() {
   return Status::Ok();
 }
 
-Status WindowExtractor::Extract(const OccupancyMap& map, const Eigen::Vector3d& p_world_base,
+Status WindowExtractor::Extract(const OccupancyMap& map, const Eigen::Vector3d& p_odom_base,
                                 double yaw) noexcept {
   size_ = 0;
   if (!coords_) return Status::Error(StatusCode::kInvalidArgument, "window: Extract before Plan");
   if (!map.planned()) return Status::Error(StatusCode::kInvalidArgument, "window: map not planned");
-  if (!p_world_base.allFinite() || !std::isfinite(yaw)) {
+  if (!p_odom_base.allFinite() || !std::isfinite(yaw)) {
     return Status::Error(StatusCode::kInvalidArgument, "window: non-finite pose");
   }
-  const Eigen::Vector3d b = p_world_base / map.resolution();
+  const Eigen::Vector3d b = p_odom_base / map.resolution();
   const double lim = kMaxVoxelCoord - 2.0 * kWindowNx;
   if (!(std::fabs(b.x()) < lim && std::fabs(b.y()) < lim && std::fabs(b.z()) < lim)) {
     return Status::Error(StatusCode::kOutOfRange, "window: base outside the grid");

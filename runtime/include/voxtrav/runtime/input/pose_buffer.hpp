@@ -1,9 +1,9 @@
-// PoseBuffer: a bounded, time-ordered history of the robot pose T_world_base, queried with
+// PoseBuffer: a bounded, time-ordered history of the robot pose T_odom_base, queried with
 // interpolation.
 //
-// Frames: T_world_base maps points expressed in the base frame into the world frame
-// (p_world = T_world_base * p_base); position is the base origin in world coordinates, metres;
-// orientation rotates base axes into world axes. Times are int64 nanoseconds on the clock of the
+// Frames: T_odom_base maps points expressed in the base frame into the odom frame
+// (p_odom = T_odom_base * p_base); position is the base origin in odom coordinates, metres;
+// orientation rotates base axes into odom axes. Times are int64 nanoseconds on the clock of the
 // incoming messages' stamps.
 //
 // Load / Plan / Run: Plan(capacity) allocates the ring once; Insert and Query never allocate,
@@ -46,8 +46,8 @@ enum class PoseQuery : std::uint8_t {
 
 struct PoseSample {
   std::int64_t t_ns = 0;
-  Eigen::Vector3d position = Eigen::Vector3d::Zero();                 // world, metres
-  Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();  // world <- base, unit norm
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();                 // odom, metres
+  Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();  // odom <- base, unit norm
 };
 
 // Counters since construction; relaxed atomics, readable from any thread.
@@ -79,18 +79,18 @@ class PoseBuffer {
   // kUnavailable (never an exception) when the memory is not there. Allocates.
   Status Plan(std::size_t capacity);
 
-  // Appends T_world_base at t_ns. `orientation` need not be normalised (it is normalised here).
+  // Appends T_odom_base at t_ns. `orientation` need not be normalised (it is normalised here).
   // Rejects with kInvalidArgument (and counts): not planned, non-finite values, a quaternion norm
   // below kMinQuaternionNorm, t_ns older than the newest sample. A sample at the newest sample's
   // exact time replaces it. Never allocates.
   Status Insert(std::int64_t t_ns, const Eigen::Vector3d& position,
                 const Eigen::Quaterniond& orientation) noexcept;
 
-  // T_world_base at t_ns: position linearly interpolated and orientation slerped (shortest arc)
+  // T_odom_base at t_ns: position linearly interpolated and orientation slerped (shortest arc)
   // between the samples bracketing t_ns; exact at a sample's time. kOutOfRange (with the query time
   // and the span in the message) when empty or t_ns is outside [oldest_ns(), newest_ns()]; *out is
   // untouched then. Never allocates. Const, but see the thread-safety note above.
-  Status Query(std::int64_t t_ns, Eigen::Isometry3d* T_world_base) const noexcept;
+  Status Query(std::int64_t t_ns, Eigen::Isometry3d* T_odom_base) const noexcept;
   // The same pose as a sample: position and unit orientation exactly as Query computes them
   // (Query is this plus the rotation matrix), out->t_ns = t_ns. Same errors, counters and
   // guarantees as Query; *out is untouched on error. Never allocates.
@@ -99,7 +99,7 @@ class PoseBuffer {
   // kind instead of a formatted Status (nothing is formatted). Never allocates.
   PoseQuery TryQuerySample(std::int64_t t_ns, PoseSample* out) const noexcept;
   // Query without the reason text, as TryQuerySample. Never allocates.
-  PoseQuery TryQuery(std::int64_t t_ns, Eigen::Isometry3d* T_world_base) const noexcept;
+  PoseQuery TryQuery(std::int64_t t_ns, Eigen::Isometry3d* T_odom_base) const noexcept;
 
   // Empties the buffer, keeping the storage. Never allocates.
   void Clear() noexcept;

@@ -1,8 +1,8 @@
-// Decoders from ROS 2 pose messages into a PoseBuffer of T_world_base samples.
+// Decoders from ROS 2 pose messages into a PoseBuffer of T_odom_base samples.
 //
 //   nav_msgs/msg/Odometry         header.stamp, pose.pose            (frames not checked)
 //   geometry_msgs/msg/PoseStamped header.stamp, pose                 (frames not checked)
-// The caller picks a topic that carries T_world_base; the decoder does not compare frame ids.
+// The caller picks a topic that carries T_odom_base; the decoder does not compare frame ids.
 // tf2_msgs/msg/TFMessage (pose.source tf: T_odom_base composed from the TF tree) is decoded by
 // DecodeTf (tf_decoder.hpp).
 //

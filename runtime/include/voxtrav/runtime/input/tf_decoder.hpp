@@ -34,7 +34,7 @@ namespace voxtrav::input {
 
 // Where T_odom_base samples go (pose.source tf). Not owned.
 struct TfPoseFeed {
-  TransformBuffer::FrameId odom = TransformBuffer::kNoFrame;  // the world frame (frames.odom)
+  TransformBuffer::FrameId odom = TransformBuffer::kNoFrame;  // the odometry frame (frames.odom)
   TransformBuffer::FrameId base = TransformBuffer::kNoFrame;  // the robot base (frames.base)
   PoseBuffer* poses = nullptr;
 };

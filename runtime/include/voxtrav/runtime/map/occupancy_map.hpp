@@ -1,9 +1,9 @@
 // OccupancyMap: a fixed-budget, sparse, robot-centric probabilistic occupancy map.
 //
 // Units and frames
-//  - Every position is in the WORLD frame (the odometry frame the poses are given in), metres,
-//    +z up (gravity-aligned). A sensor pose is named T_world_sensor: it maps sensor-frame points
-//    into the world frame; its translation is the sensor origin in the world.
+//  - Every position is in the odom frame (the odometry frame the poses are given in), metres,
+//    +z up (gravity-aligned). A sensor pose is named T_odom_sensor: it maps sensor-frame points
+//    into the odom frame; its translation is the sensor origin in odom.
 //  - Voxels are cubes of edge `resolution_m`. Voxel (x, y, z) (VoxelKey, integers) covers
 //    [x r, (x+1) r) x [y r, (y+1) r) x [z r, (z+1) r): a point p lies in voxel floor(p / r),
 //    exactly as OctoMap's keys (OctoMap key = voxel index + 32768). Voxel centre: (x + 0.5) r.
@@ -126,7 +126,7 @@ inline constexpr std::int32_t kMaxVoxelCoord = 1 << 22;
 
 enum class VoxelState : std::uint8_t { kUnknown = 0, kFree, kOccupied };
 
-// One ray of a scan (world frame, metres): origin ox, oy, oz at the point's firing time, return
+// One ray of a scan (odom frame, metres): origin ox, oy, oz at the point's firing time, return
 // point ex, ey, ez (for a no-return beam any point != origin along the beam), no_return. Defined
 // with the ray-walk kernels, which read it.
 using ScanRay = kernels::ScanRay;
@@ -215,20 +215,20 @@ class OccupancyMap {
   // The ray-walk code Plan chose (avx2 for avx512vnni, neon for neondot); scalar before Plan.
   kernels::Variant walk_variant() const noexcept;
 
-  // Run: integrates one scan (see the header comment for the semantics). `center_world` is the
-  // robot position (metres, world) used to choose bricks to evict. Fails without changing the map
+  // Run: integrates one scan (see the header comment for the semantics). `center_odom` is the
+  // robot position (metres, odom) used to choose bricks to evict. Fails without changing the map
   // with kInvalidArgument if not planned, center is not finite or rays is null with count > 0,
   // kBudgetExceeded if count > max_rays_per_scan or the finite origins spread over more than
   // max_origin_spread_m on an axis, kOutOfRange if an origin lies outside kMaxVoxelCoord.
   // `stats` may be null. Never allocates, locks or throws; bounded by count * sqrt(3) *
   // max_range_m / resolution_m voxel steps. Uses the map's worker threads (the caller is one).
-  Status Integrate(const ScanRay* rays, std::size_t count, const Eigen::Vector3d& center_world,
+  Status Integrate(const ScanRay* rays, std::size_t count, const Eigen::Vector3d& center_odom,
                    ScanStats* stats = nullptr) noexcept;
 
-  // Run: sets the eviction centre (metres, world) and evicts the farthest bricks until at least
+  // Run: sets the eviction centre (metres, odom) and evicts the farthest bricks until at least
   // `min_free_bricks` (capped at the pool size) are free. Returns the number evicted. Bricks near
   // the centre keep their voxels exactly. Never allocates.
-  std::size_t Recenter(const Eigen::Vector3d& center_world, std::size_t min_free_bricks) noexcept;
+  std::size_t Recenter(const Eigen::Vector3d& center_odom, std::size_t min_free_bricks) noexcept;
 
   // Empties the map (every voxel unknown), keeping the storage. Never allocates.
   void Clear() noexcept;
@@ -244,9 +244,9 @@ class OccupancyMap {
   VoxelState State(const VoxelKey& key) const noexcept;
   // Stored fixed-point value (kUnknownLogOdds if never observed).
   std::int16_t RawLogOdds(const VoxelKey& key) const noexcept;
-  // Voxel of a world point (metres): floor(p / resolution).
-  VoxelKey KeyOf(const Eigen::Vector3d& p_world) const noexcept;
-  Eigen::Vector3d CenterOf(const VoxelKey& key) const noexcept;  // metres, world
+  // Voxel of an odom point (metres): floor(p / resolution).
+  VoxelKey KeyOf(const Eigen::Vector3d& p_odom) const noexcept;
+  Eigen::Vector3d CenterOf(const VoxelKey& key) const noexcept;  // metres, odom
 
   // Cached brick lookups for runs of nearby queries. Valid while the map is not modified.
   class Reader {
