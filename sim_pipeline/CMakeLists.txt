@@ -1,6 +1,7 @@
 # sim_pipeline: the offline side. Scenes and ray casting, the LiDAR simulator and its DDS publisher
-# (publish.hpp, on voxtrav::dds), terrain generation, labelling (kinematic and MuJoCo), the
-# sensor-realistic training inputs, and the Python bindings the training (python/) uses.
+# (publish.hpp, on voxtrav::dds), terrain generation (src/terrain), labelling (kinematic and
+# MuJoCo), the sensor-realistic training inputs, and the Python bindings the training (python/)
+# uses.
 file(GLOB _sim_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp
                                          ${CMAKE_CURRENT_SOURCE_DIR}/src/*/*.cpp)
 voxtrav_library(sim_pipeline ${_sim_sources})

@@ -42,7 +42,7 @@
 #include "voxtrav/runtime/network/network.hpp"
 #include "voxtrav/runtime/network/quantize.hpp"
 #include "voxtrav/sim/inputs/lidar_window.hpp"
-#include "voxtrav/sim/labels/terrain.hpp"
+#include "voxtrav/sim/terrain/terrain.hpp"
 #include "voxtrav/weights_format/model_file.hpp"
 
 namespace py = pybind11;

@@ -10,8 +10,8 @@
 #include <vector>
 
 #include "voxtrav/sim/heightfield.hpp"
-#include "voxtrav/sim/labels/terrain.hpp"
 #include "voxtrav/sim/scene.hpp"
+#include "voxtrav/sim/terrain/terrain.hpp"
 #include "voxtrav/sim/terrain_walk.hpp"
 #include "voxtrav/sim/trajectory.hpp"
 

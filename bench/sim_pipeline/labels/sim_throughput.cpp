@@ -30,8 +30,8 @@
 #include "voxtrav/sim/labels/kinematic_backend.hpp"
 #include "voxtrav/sim/labels/mujoco_backend.hpp"
 #include "voxtrav/sim/labels/start_poses.hpp"
-#include "voxtrav/sim/labels/terrain.hpp"
 #include "voxtrav/sim/labels/voxelize.hpp"
+#include "voxtrav/sim/terrain/terrain.hpp"
 
 namespace {
 

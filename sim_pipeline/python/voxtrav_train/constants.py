@@ -24,7 +24,7 @@ STATUS_PRESCREENED = 6
 # yaw left, yaw right, the order of labels.CMD_DIR): the last axis of a label file's successes.
 NUM_COMMANDS = 6
 
-# Scene files (voxtrav-sim terrain): sim_pipeline/include/voxtrav/sim/labels/terrain.hpp ObjectType
+# Scene files (voxtrav-sim terrain): sim_pipeline/include/voxtrav/sim/terrain/terrain.hpp ObjectType
 # (the values volumetric.py writes) and Shape.
 TYPE_TABLE = 5
 TYPE_LOW_CEILING = 12

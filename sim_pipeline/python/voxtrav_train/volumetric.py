@@ -123,7 +123,7 @@ CASES = (_table(), _overhang(), _mezzanine())
 
 
 def scene_text(case: Case) -> str:
-    """The case as a `voxtrav-scene 1` file (sim_pipeline/src/labels/terrain.cpp, FormatScene's
+    """The case as a `voxtrav-scene 1` file (sim_pipeline/src/terrain/terrain.cpp, FormatScene's
     layout; numbers in hexadecimal floating point as that writer uses)."""
     h = float.hex
     n = int(round(PATCH_M / GROUND_SPACING)) + 1

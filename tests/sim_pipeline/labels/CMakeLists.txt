@@ -1,6 +1,7 @@
 # Tests of sim_pipeline's labelling (src/labels): networks against the policy's self-test values,
-# the MuJoCo trial runner on probe scenes, terrain generation, voxelization, start poses, the
-# kinematic backend and label files. Named sim_pipeline_labels_* so `ctest -R labels` selects them.
+# the MuJoCo trial runner on probe scenes, voxelization, start poses, the kinematic backend and
+# label files (terrain generation is tested in ../terrain). Named sim_pipeline_labels_* so
+# `ctest -R labels` selects them.
 voxtrav_add_test(sim_pipeline_labels_nn_test SOURCES nn_test.cpp LIBS voxtrav::sim_pipeline
                  LABELS labels)
 voxtrav_add_test(sim_pipeline_labels_mujoco_test SOURCES mujoco_test.cpp LIBS voxtrav::sim_pipeline
@@ -10,7 +11,7 @@ voxtrav_add_test(sim_pipeline_labels_mujoco_golden_test SOURCES mujoco_golden_te
                  LIBS voxtrav::sim_pipeline LABELS labels TIMEOUT 600)
 target_compile_definitions(sim_pipeline_labels_mujoco_golden_test PRIVATE
   VOXTRAV_MUJOCO_GOLDEN="${CMAKE_CURRENT_SOURCE_DIR}/golden/mujoco_patch_trials.txt")
-voxtrav_add_test(sim_pipeline_labels_terrain_test SOURCES terrain_test.cpp voxelize_test.cpp
+voxtrav_add_test(sim_pipeline_labels_voxelize_test SOURCES voxelize_test.cpp
                  LIBS voxtrav::sim_pipeline LABELS labels)
 voxtrav_add_test(sim_pipeline_labels_start_poses_test SOURCES start_poses_test.cpp
                  LIBS voxtrav::sim_pipeline LABELS labels)
@@ -39,9 +40,7 @@ voxtrav_add_test(sim_pipeline_labels_grid_test SOURCES grid_labels_test.cpp
                  LIBS voxtrav::sim_pipeline ${HDF5_C_LIBRARIES} LABELS labels TIMEOUT 300)
 target_include_directories(sim_pipeline_labels_grid_test SYSTEM PRIVATE ${HDF5_C_INCLUDE_DIRS})
 
-# libFuzzer targets for the two file readers (built with -DVOXTRAV_FUZZ=ON; scripts/test finds
-# every fuzz_* target). Seeds in corpus/.
+# libFuzzer target for the OctoMap .bt reader (built with -DVOXTRAV_FUZZ=ON; scripts/test finds
+# every fuzz_* target; the scene reader's is in ../terrain). Seeds in corpus/.
 voxtrav_add_fuzzer(fuzz_octomap_reader SOURCES fuzz_octomap_reader.cpp LIBS voxtrav::sim_pipeline
                    SECONDS 20 CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/octomap_reader)
-voxtrav_add_fuzzer(fuzz_scene_reader SOURCES fuzz_scene_reader.cpp LIBS voxtrav::sim_pipeline
-                   SECONDS 20 CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/scene_reader)

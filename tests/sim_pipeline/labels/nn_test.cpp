@@ -6,7 +6,7 @@
 
 #include "alloc_counter.hpp"
 #include "voxtrav/sim/labels/nn.hpp"
-#include "voxtrav/sim/labels/terrain.hpp"
+#include "voxtrav/sim/terrain/terrain.hpp"
 
 namespace vl = voxtrav::sim::labels;
 

@@ -8,8 +8,8 @@
 #include "voxtrav/common/window_geometry.hpp"
 #include "voxtrav/sim/labels/labels.hpp"
 #include "voxtrav/sim/labels/start_poses.hpp"
-#include "voxtrav/sim/labels/terrain.hpp"
 #include "voxtrav/sim/labels/trial.hpp"
+#include "voxtrav/sim/terrain/terrain.hpp"
 #include "voxtrav/weights_format/model_file.hpp"
 
 namespace {

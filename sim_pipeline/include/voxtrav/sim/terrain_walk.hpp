@@ -29,8 +29,8 @@
 #include <vector>
 
 #include "voxtrav/common/status.hpp"
-#include "voxtrav/sim/labels/terrain.hpp"
 #include "voxtrav/sim/scene.hpp"
+#include "voxtrav/sim/terrain/terrain.hpp"
 #include "voxtrav/sim/trajectory.hpp"
 
 namespace voxtrav::sim {

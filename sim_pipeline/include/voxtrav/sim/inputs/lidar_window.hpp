@@ -34,8 +34,8 @@
 
 #include "voxtrav/common/status.hpp"
 #include "voxtrav/runtime/map/occupancy_map.hpp"
-#include "voxtrav/sim/labels/terrain.hpp"
 #include "voxtrav/sim/lidar.hpp"
+#include "voxtrav/sim/terrain/terrain.hpp"
 
 namespace voxtrav::sim {
 

@@ -21,7 +21,7 @@
 #include "voxtrav/common/status.hpp"
 #include "voxtrav/sim/labels/kinematic_backend.hpp"
 #include "voxtrav/sim/labels/mujoco_backend.hpp"
-#include "voxtrav/sim/labels/terrain.hpp"
+#include "voxtrav/sim/terrain/terrain.hpp"
 
 namespace voxtrav::sim::labels {
 

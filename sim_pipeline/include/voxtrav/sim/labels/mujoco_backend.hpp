@@ -58,8 +58,8 @@
 
 #include "voxtrav/common/status.hpp"
 #include "voxtrav/sim/labels/nn.hpp"
-#include "voxtrav/sim/labels/terrain.hpp"
 #include "voxtrav/sim/labels/trial.hpp"
+#include "voxtrav/sim/terrain/terrain.hpp"
 
 namespace voxtrav::sim::labels {
 

@@ -26,10 +26,10 @@
 #include <vector>
 
 #include "voxtrav/common/status.hpp"
-#include "voxtrav/sim/labels/terrain.hpp"
 #include "voxtrav/sim/labels/trial.hpp"
 #include "voxtrav/sim/labels/voxelize.hpp"
 #include "voxtrav/sim/scene.hpp"
+#include "voxtrav/sim/terrain/terrain.hpp"
 
 namespace voxtrav::sim::labels {
 

@@ -28,7 +28,7 @@
 #include <vector>
 
 #include "voxtrav/common/status.hpp"
-#include "voxtrav/sim/labels/terrain.hpp"
+#include "voxtrav/sim/terrain/terrain.hpp"
 
 namespace voxtrav::sim::labels {
 

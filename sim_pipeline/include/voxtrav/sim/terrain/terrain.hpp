@@ -10,6 +10,9 @@
 // platform and thread count.
 //
 // Allocation: everything here allocates (offline set-up code); nothing runs on a real-time path.
+//
+// Namespace: voxtrav::sim::labels, shared with the labelling code (labels/), which names these
+// types unqualified.
 #pragma once
 
 #include <Eigen/Core>

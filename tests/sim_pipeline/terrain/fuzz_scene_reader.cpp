@@ -13,7 +13,7 @@
 #include <string>
 #include <string_view>
 
-#include "voxtrav/sim/labels/terrain.hpp"
+#include "voxtrav/sim/terrain/terrain.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   namespace vl = voxtrav::sim::labels;

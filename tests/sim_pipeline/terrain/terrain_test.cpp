@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <set>
 
-#include "voxtrav/sim/labels/terrain.hpp"
+#include "voxtrav/sim/terrain/terrain.hpp"
 #include "temp_path.hpp"
 
 namespace vl = voxtrav::sim::labels;
@@ -29,7 +29,7 @@ bool SameScene(const vl::TerrainScene& a, const vl::TerrainScene& b) {
 }
 }  // namespace
 
-TEST(sim_pipeline_labels_terrain, DeterministicPerSeed) {
+TEST(sim_pipeline_terrain, DeterministicPerSeed) {
   vl::TerrainConfig c;
   c.size_x = c.size_y = 16.0;
   vl::TerrainScene a, b, other;
@@ -40,7 +40,7 @@ TEST(sim_pipeline_labels_terrain, DeterministicPerSeed) {
   EXPECT_FALSE(SameScene(a, other));
 }
 
-TEST(sim_pipeline_labels_terrain, CountsDiametersAndFloatingFollowTheConfig) {
+TEST(sim_pipeline_terrain, CountsDiametersAndFloatingFollowTheConfig) {
   vl::TerrainConfig c;  // 32 x 32 m: 300..1000 objects
   vl::TerrainScene s;
   ASSERT_TRUE(vl::GenerateTerrain(c, 3, &s).ok());
@@ -69,7 +69,7 @@ TEST(sim_pipeline_labels_terrain, CountsDiametersAndFloatingFollowTheConfig) {
   EXPECT_LE(s.objects.size(), 63u);
 }
 
-TEST(sim_pipeline_labels_terrain, SteppedGroundIsQuantised) {
+TEST(sim_pipeline_terrain, SteppedGroundIsQuantised) {
   vl::TerrainConfig c;
   c.size_x = c.size_y = 8.0;
   c.ground_mode = vl::GroundMode::kStepped;
@@ -88,7 +88,7 @@ TEST(sim_pipeline_labels_terrain, SteppedGroundIsQuantised) {
   EXPECT_GE(levels.size(), 2u);
 }
 
-TEST(sim_pipeline_labels_terrain, EveryLibraryObjectBuilds) {
+TEST(sim_pipeline_terrain, EveryLibraryObjectBuilds) {
   for (int t = 0; t < static_cast<int>(vl::ObjectType::kCount); ++t) {
     std::vector<vl::Primitive> prims;
     std::uint64_t rng = 9;
@@ -116,7 +116,7 @@ TEST(sim_pipeline_labels_terrain, EveryLibraryObjectBuilds) {
   }
 }
 
-TEST(sim_pipeline_labels_terrain, SceneFileRoundTripsExactly) {
+TEST(sim_pipeline_terrain, SceneFileRoundTripsExactly) {
   vl::TerrainConfig c;
   c.size_x = c.size_y = 8.0;
   vl::TerrainScene s, back;
@@ -136,7 +136,7 @@ TEST(sim_pipeline_labels_terrain, SceneFileRoundTripsExactly) {
   EXPECT_EQ(vl::LoadScene(path, &back).code(), voxtrav::StatusCode::kCorrupt);
 }
 
-TEST(sim_pipeline_labels_terrain, SceneParserRefusesHostileText) {
+TEST(sim_pipeline_terrain, SceneParserRefusesHostileText) {
   // Inputs that once allocated gigabytes from a few bytes, overflowed, or were accepted wrongly.
   const std::string head = "voxtrav-scene 1\nseed 1\nsize 0x1p+2 0x1p+2\n";
   const char* bad[] = {
@@ -168,7 +168,7 @@ TEST(sim_pipeline_labels_terrain, SceneParserRefusesHostileText) {
   EXPECT_EQ(back.seed, s.seed);
 }
 
-TEST(sim_pipeline_labels_terrain, RejectsBadConfig) {
+TEST(sim_pipeline_terrain, RejectsBadConfig) {
   vl::TerrainConfig c;
   c.max_objects = 10;
   c.min_objects = 20;
@@ -176,7 +176,7 @@ TEST(sim_pipeline_labels_terrain, RejectsBadConfig) {
   EXPECT_EQ(vl::GenerateTerrain(c, 1, &s).code(), voxtrav::StatusCode::kInvalidArgument);
 }
 
-TEST(sim_pipeline_labels_terrain, RaycastSceneMatchesPrimitives) {
+TEST(sim_pipeline_terrain, RaycastSceneMatchesPrimitives) {
   vl::TerrainScene s;
   ASSERT_TRUE(voxtrav::sim::Heightfield::Sample(-4, -4, 4, 4, 0.1, [](double, double) { return 0.0; }, &s.ground).ok());
   std::uint64_t rng = 1;
@@ -195,7 +195,7 @@ TEST(sim_pipeline_labels_terrain, RaycastSceneMatchesPrimitives) {
 // or tunnel (validation sees them), and the two libraries draw every shape parameter from
 // disjoint bands. (kAll keeps the scenes of the code before libraries: the golden pipeline digests
 // of the generated demo terrain pin that.)
-TEST(sim_pipeline_labels_terrain, TrainAndHeldOutLibrariesAreDisjoint) {
+TEST(sim_pipeline_terrain, TrainAndHeldOutLibrariesAreDisjoint) {
   vl::TerrainConfig c;
   c.size_x = c.size_y = 32.0;
   std::set<vl::ObjectType> seen_train, seen_heldout;

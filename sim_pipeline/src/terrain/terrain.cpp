@@ -1,4 +1,4 @@
-#include "voxtrav/sim/labels/terrain.hpp"
+#include "voxtrav/sim/terrain/terrain.hpp"
 
 #include <fmt/format.h>
 
