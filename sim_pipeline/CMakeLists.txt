@@ -1,7 +1,14 @@
-# sim_pipeline: the offline side. Scenes and ray casting, the LiDAR simulator and its DDS publisher
-# (publish.hpp, on voxtrav::dds), terrain generation (src/terrain), labelling (kinematic and
-# MuJoCo), the sensor-realistic training inputs, and the Python bindings the training (python/)
-# uses.
+# sim_pipeline: the offline side. Folders under src/ (headers under include/voxtrav/sim/ alike)
+# follow its flow:
+#   src/          scenes and ray casting (scene, heightfield ground, meshes), shared by all below;
+#   src/terrain   terrain generation (`voxtrav-sim terrain`) and the scene file;
+#   src/lidar     the LiDAR simulator, its trajectory, the demo scene and generated-terrain walk,
+#                 PointCloud2 packing and the DDS publisher (lidar/publish.hpp, on voxtrav::dds):
+#                 the test and demo harness behind voxtrav-lidar-sim;
+#   src/inputs    sensor-realistic training inputs (the simulator into the runtime's map);
+#   src/labels    voxelization, start poses and labelling (kinematic and MuJoCo);
+# then the Python bindings the training (python/) uses. The glob takes src/*.cpp and
+# src/<folder>/*.cpp: sources sit at most one folder deep.
 file(GLOB _sim_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp
                                          ${CMAKE_CURRENT_SOURCE_DIR}/src/*/*.cpp)
 voxtrav_library(sim_pipeline ${_sim_sources})

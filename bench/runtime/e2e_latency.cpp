@@ -42,11 +42,11 @@
 #include "voxtrav/dds/participant.hpp"
 #include "voxtrav/dds/subscriber.hpp"
 #include "voxtrav/runtime/pipeline/pipeline.hpp"
-#include "voxtrav/sim/demo_scene.hpp"
-#include "voxtrav/sim/lidar.hpp"
-#include "voxtrav/sim/publish.hpp"
+#include "voxtrav/sim/lidar/demo_scene.hpp"
+#include "voxtrav/sim/lidar/lidar.hpp"
+#include "voxtrav/sim/lidar/publish.hpp"
 #include "voxtrav/sim/scene.hpp"
-#include "voxtrav/sim/trajectory.hpp"
+#include "voxtrav/sim/lidar/trajectory.hpp"
 #include "voxtrav/weights_format/model_file.hpp"
 
 namespace {
@@ -74,8 +74,8 @@ double ThreadCpuSeconds() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
-// The simulator of voxtrav-lidar-sim (voxtrav/sim/publish.hpp), one ray-casting thread, on its
-// own participant.
+// The simulator of voxtrav-lidar-sim (voxtrav/sim/lidar/publish.hpp), one ray-casting thread, on
+// its own participant.
 struct Simulator {
   Status Init(int domain, double rate) {
     VOXTRAV_RETURN_IF_ERROR(voxtrav::sim::MakeDemoScene(&scene));

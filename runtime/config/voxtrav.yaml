@@ -44,10 +44,10 @@ robot:
   joint_bucket_ms: 1.0     # moving-body poses computed once per this much point time (0.1..20)
 
 # LiDARs merged into one sweep. T_base_sensor: translation (metres, base frame) and rotation as a
-# unit quaternion [x, y, z, w] (base <- sensor). Values of sim_pipeline/src/lidar.cpp. Omit both to
-# take T_base_sensor from the URDF link named frame_id (robot.urdf), else from /tf_static (the
-# static chain base -> ... -> frame_id). frame_id is the sensor's frame (ray origins); clouds may
-# arrive in any frame of the TF tree, odom included (then already deskewed by the driver).
+# unit quaternion [x, y, z, w] (base <- sensor). Values of sim_pipeline/src/lidar/lidar.cpp. Omit
+# both to take T_base_sensor from the URDF link named frame_id (robot.urdf), else from /tf_static
+# (the static chain base -> ... -> frame_id). frame_id is the sensor's frame (ray origins); clouds
+# may arrive in any frame of the TF tree, odom included (then already deskewed by the driver).
 sensors:
   - name: front
     topic: /lidar/front/points

@@ -12,14 +12,14 @@
 //                                            base -> lidar_back
 // The scene's world frame is `odom`.
 //
-// Timing theory (voxtrav/sim/publish.hpp): sweep k covers trajectory time [k / rate, (k + 1) /
-// rate) and is stamped with start_stamp + k / rate (system clock, as ROS 2 drivers stamp, unless
-// --start-stamp fixes start_stamp: then every run publishes the same bytes). Like a
-// real driver, a sweep is published only once it is complete, at wall time start + (k + 1) / rate;
-// odometry and /tf are published at the same moment, stamped with that end time, so a subscriber
-// holds poses bracketing every sweep it has received. If simulating a cycle takes longer than
-// 1 / rate, the cycle is counted as an overrun and the next one starts at once (the stamps stay on
-// the sweep grid).
+// Timing theory (voxtrav/sim/lidar/publish.hpp): sweep k covers trajectory time
+// [k / rate, (k + 1) / rate) and is stamped with start_stamp + k / rate (system clock, as ROS 2
+// drivers stamp, unless --start-stamp fixes start_stamp: then every run publishes the same bytes).
+// Like a real driver, a sweep is published only once it is complete, at wall time
+// start + (k + 1) / rate; odometry and /tf are published at the same moment, stamped with that end
+// time, so a subscriber holds poses bracketing every sweep it has received. If simulating a cycle
+// takes longer than 1 / rate, the cycle is counted as an overrun and the next one starts at once
+// (the stamps stay on the sweep grid).
 //
 // Recording (--record OUT.mcap): every message published is also written, as the same CDR bytes,
 // to an MCAP bag (voxtrav::bag::McapWriter: profile ros2, ros2msg schemas, zstd chunks unless
@@ -30,10 +30,10 @@
 // per sweep on the publishing thread, after the sweep's messages were written.
 //
 // Scenes:
-//   default          the built-in demo scene (voxtrav/sim/demo_scene.hpp) and its loop, 1 m/s
+//   default          the built-in demo scene (voxtrav/sim/lidar/demo_scene.hpp) and its loop, 1 m/s
 //   --terrain SEED   labels::GenerateTerrain's patch for SEED (--terrain-size, --terrain-mode),
 //                    walked on a loop with a cleared corridor at 0.5 m/s, the base 0.5 m above
-//                    the smoothed ground (voxtrav/sim/terrain_walk.hpp)
+//                    the smoothed ground (voxtrav/sim/lidar/terrain_walk.hpp)
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -52,12 +52,12 @@
 #include "voxtrav/bag/dds_record.hpp"
 #include "voxtrav/bag/mcap_writer.hpp"
 #include "voxtrav/dds/participant.hpp"
-#include "voxtrav/sim/demo_scene.hpp"
-#include "voxtrav/sim/lidar.hpp"
-#include "voxtrav/sim/publish.hpp"
+#include "voxtrav/sim/lidar/demo_scene.hpp"
+#include "voxtrav/sim/lidar/lidar.hpp"
+#include "voxtrav/sim/lidar/publish.hpp"
+#include "voxtrav/sim/lidar/terrain_walk.hpp"
+#include "voxtrav/sim/lidar/trajectory.hpp"
 #include "voxtrav/sim/scene.hpp"
-#include "voxtrav/sim/terrain_walk.hpp"
-#include "voxtrav/sim/trajectory.hpp"
 
 namespace {
 

@@ -63,9 +63,9 @@
 #include "voxtrav/kernels/ray_walk.hpp"
 #include "voxtrav/runtime/map/occupancy_map.hpp"
 #include "voxtrav/runtime/map/window.hpp"
-#include "voxtrav/sim/demo_scene.hpp"
-#include "voxtrav/sim/lidar.hpp"
-#include "voxtrav/sim/trajectory.hpp"
+#include "voxtrav/sim/lidar/demo_scene.hpp"
+#include "voxtrav/sim/lidar/lidar.hpp"
+#include "voxtrav/sim/lidar/trajectory.hpp"
 
 namespace {
 

@@ -6,8 +6,8 @@
 #include "voxtrav/runtime/map/window.hpp"
 #include "voxtrav/runtime/pipeline/config.hpp"
 #include "voxtrav/sim/heightfield.hpp"
+#include "voxtrav/sim/lidar/trajectory.hpp"
 #include "voxtrav/sim/scene.hpp"
-#include "voxtrav/sim/trajectory.hpp"
 
 namespace voxtrav::sim {
 

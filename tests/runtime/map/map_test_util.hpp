@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "voxtrav/runtime/map/occupancy_map.hpp"
-#include "voxtrav/sim/lidar.hpp"
+#include "voxtrav/sim/lidar/lidar.hpp"
 
 namespace voxtrav::map::test {
 

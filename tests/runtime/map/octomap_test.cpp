@@ -19,9 +19,9 @@
 #include "voxtrav/interop/octomap_interop.hpp"
 #include "voxtrav/runtime/map/occupancy_map.hpp"
 #include "voxtrav/runtime/map/window.hpp"
-#include "voxtrav/sim/demo_scene.hpp"
-#include "voxtrav/sim/lidar.hpp"
-#include "voxtrav/sim/trajectory.hpp"
+#include "voxtrav/sim/lidar/demo_scene.hpp"
+#include "voxtrav/sim/lidar/lidar.hpp"
+#include "voxtrav/sim/lidar/trajectory.hpp"
 
 #ifndef VOXTRAV_OCTOMAP_DATA_DIR
 #error "VOXTRAV_OCTOMAP_DATA_DIR must be defined"

@@ -15,10 +15,10 @@
 #include "map_test_util.hpp"
 #include "voxtrav/runtime/map/occupancy_map.hpp"
 #include "voxtrav/runtime/map/window.hpp"
-#include "voxtrav/sim/demo_scene.hpp"
 #include "voxtrav/sim/heightfield.hpp"
-#include "voxtrav/sim/lidar.hpp"
-#include "voxtrav/sim/trajectory.hpp"
+#include "voxtrav/sim/lidar/demo_scene.hpp"
+#include "voxtrav/sim/lidar/lidar.hpp"
+#include "voxtrav/sim/lidar/trajectory.hpp"
 #include "walk_util.hpp"
 
 namespace voxtrav::map {

@@ -16,8 +16,8 @@
 #include "voxtrav/runtime/map/occupancy_map.hpp"
 #include "voxtrav/runtime/map/window.hpp"
 #include "voxtrav/sim/heightfield.hpp"
-#include "voxtrav/sim/lidar.hpp"
-#include "voxtrav/sim/trajectory.hpp"
+#include "voxtrav/sim/lidar/lidar.hpp"
+#include "voxtrav/sim/lidar/trajectory.hpp"
 
 namespace voxtrav::map::test {
 

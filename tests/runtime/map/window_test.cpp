@@ -14,9 +14,9 @@
 #include "alloc_counter.hpp"
 #include "map_test_util.hpp"
 #include "voxtrav/runtime/map/occupancy_map.hpp"
-#include "voxtrav/sim/demo_scene.hpp"
-#include "voxtrav/sim/lidar.hpp"
-#include "voxtrav/sim/trajectory.hpp"
+#include "voxtrav/sim/lidar/demo_scene.hpp"
+#include "voxtrav/sim/lidar/lidar.hpp"
+#include "voxtrav/sim/lidar/trajectory.hpp"
 
 namespace voxtrav::map {
 namespace {

@@ -42,11 +42,11 @@
 #include "voxtrav/dds/participant.hpp"
 #include "voxtrav/dds/subscriber.hpp"
 #include "voxtrav/runtime/pipeline/pipeline.hpp"
-#include "voxtrav/sim/demo_scene.hpp"
-#include "voxtrav/sim/lidar.hpp"
-#include "voxtrav/sim/publish.hpp"
+#include "voxtrav/sim/lidar/demo_scene.hpp"
+#include "voxtrav/sim/lidar/lidar.hpp"
+#include "voxtrav/sim/lidar/publish.hpp"
 #include "voxtrav/sim/scene.hpp"
-#include "voxtrav/sim/trajectory.hpp"
+#include "voxtrav/sim/lidar/trajectory.hpp"
 #include "voxtrav/weights_format/model_file.hpp"
 #include "temp_path.hpp"
 
@@ -86,7 +86,7 @@ double HeapInUseBytes() {
 #endif
 }
 
-// voxtrav-lidar-sim's two domes and odometry (voxtrav/sim/publish.hpp), published from one
+// voxtrav-lidar-sim's two domes and odometry (voxtrav/sim/lidar/publish.hpp), published from one
 // thread (as e2e_latency); sweep k uses noise seed k + 1.
 struct Simulator {
   Status Init(int domain, double rate, int beams, int azimuth_steps) {

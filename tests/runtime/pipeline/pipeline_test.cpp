@@ -21,7 +21,7 @@
 #include "voxtrav/runtime/postprocess/postprocessor.hpp"
 #include "voxtrav/runtime/pipeline/scan_assembly.hpp"
 #include "voxtrav/runtime/pipeline/stages.hpp"
-#include "voxtrav/sim/lidar.hpp"
+#include "voxtrav/sim/lidar/lidar.hpp"
 #include "voxtrav/weights_format/model_file.hpp"
 #include "temp_path.hpp"
 

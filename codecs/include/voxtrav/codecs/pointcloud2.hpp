@@ -3,8 +3,8 @@
 //
 // Users: the runtime's input decoder (runtime/input/cloud_decoder.hpp: any LiDAR layout), the risk
 // cloud's encoder (runtime/output/risk_encoder.hpp) and decoder (client/risk_map.hpp), and the
-// simulator's XYZIRT packer (sim/pointcloud2.hpp). Decoders take a CloudView so that tests and
-// fuzzers can feed arbitrary bytes without the generated type; ViewOf makes one from a message.
+// simulator's XYZIRT packer (sim/lidar/pointcloud2.hpp). Decoders take a CloudView so that tests
+// and fuzzers can feed arbitrary bytes without the generated type; ViewOf makes one from a message.
 //
 // Allocation: ViewOf and FieldsMatch never allocate; SetFields allocates only when the message's
 // field table differs from the one asked for (so a message reused for the same layout does not).

@@ -6,7 +6,7 @@
 // a cloud in it is placed through the TF tree (map -> odom) like a cloud in any other frame. Each
 // sensor's extrinsic is T_base_sensor (maps sensor-frame points into the base frame; translation
 // = sensor origin in the base frame, metres). The defaults are the mounts of voxtrav-lidar-sim
-// (sim_pipeline/src/lidar.cpp FrontLidarMount / BackLidarMount).
+// (sim_pipeline/src/lidar/lidar.cpp FrontLidarMount / BackLidarMount).
 //
 // Allocation: a plain value; copying allocates (strings, the sensor vector). Set-up only.
 #pragma once

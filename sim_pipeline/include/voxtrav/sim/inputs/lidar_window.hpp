@@ -6,8 +6,8 @@
 // Theory of operation. For a start pose (base position p_world_base, heading yaw) the robot walks
 // straight along its heading at approach_speed_mps and reaches the pose at the end of the last of
 // `sweeps` 10 Hz sweeps; the base stays level at p_world_base.z. Each sweep, every mount's LiDAR
-// (the simulator of voxtrav-lidar-sim, sim/lidar.hpp: the default two RS-BPearl-like domes, range
-// noise, dropouts, the robot's motion during the sweep) is cast into the patch's scene; the
+// (the simulator of voxtrav-lidar-sim, sim/lidar/lidar.hpp: the default two RS-BPearl-like domes,
+// range noise, dropouts, the robot's motion during the sweep) is cast into the patch's scene; the
 // returns become map rays from the sensor origin at each firing time (exact poses: the daemon
 // deskews with odometry, here the poses are known), no-return beams along their direction, and
 // both sensors' rays of one sweep are integrated as one scan into a runtime OccupancyMap planned
@@ -34,7 +34,7 @@
 
 #include "voxtrav/common/status.hpp"
 #include "voxtrav/runtime/map/occupancy_map.hpp"
-#include "voxtrav/sim/lidar.hpp"
+#include "voxtrav/sim/lidar/lidar.hpp"
 #include "voxtrav/sim/terrain/terrain.hpp"
 
 namespace voxtrav::sim {

@@ -13,7 +13,7 @@ pose:
   wait_ms: 150        # how long a sweep waits for a pose at or after its newest point
 
 # LiDARs merged into one sweep. T_base_sensor: translation (metres, base frame) and rotation as a
-# unit quaternion [x, y, z, w] (base <- sensor). Values of sim_pipeline/src/lidar.cpp.
+# unit quaternion [x, y, z, w] (base <- sensor). Values of sim_pipeline/src/lidar/lidar.cpp.
 sensors:
   - name: front
     topic: /lidar/front/points

@@ -36,8 +36,8 @@
 #include <vector>
 
 #include "voxtrav/common/status.hpp"
+#include "voxtrav/sim/lidar/trajectory.hpp"
 #include "voxtrav/sim/scene.hpp"
-#include "voxtrav/sim/trajectory.hpp"
 
 namespace voxtrav::sim {
 

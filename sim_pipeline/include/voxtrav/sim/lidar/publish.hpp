@@ -50,10 +50,10 @@
 #include "voxtrav/common/status.hpp"
 #include "voxtrav/dds/participant.hpp"
 #include "voxtrav/dds/publisher.hpp"
-#include "voxtrav/sim/lidar.hpp"
-#include "voxtrav/sim/pointcloud2.hpp"
+#include "voxtrav/sim/lidar/lidar.hpp"
+#include "voxtrav/sim/lidar/pointcloud2.hpp"
+#include "voxtrav/sim/lidar/trajectory.hpp"
 #include "voxtrav/sim/scene.hpp"
-#include "voxtrav/sim/trajectory.hpp"
 
 namespace voxtrav::sim {
 

@@ -10,8 +10,8 @@
 
 #include "alloc_counter.hpp"
 #include "voxtrav/runtime/input/cloud_decoder.hpp"
-#include "voxtrav/sim/demo_scene.hpp"
-#include "voxtrav/sim/pointcloud2.hpp"
+#include "voxtrav/sim/lidar/demo_scene.hpp"
+#include "voxtrav/sim/lidar/pointcloud2.hpp"
 
 namespace voxtrav::sim {
 namespace {

@@ -25,10 +25,10 @@
 #include <ctime>
 #include <vector>
 
-#include "voxtrav/sim/demo_scene.hpp"
-#include "voxtrav/sim/lidar.hpp"
+#include "voxtrav/sim/lidar/demo_scene.hpp"
+#include "voxtrav/sim/lidar/lidar.hpp"
+#include "voxtrav/sim/lidar/trajectory.hpp"
 #include "voxtrav/sim/scene.hpp"
-#include "voxtrav/sim/trajectory.hpp"
 
 namespace {
 

@@ -1,4 +1,4 @@
-#include "voxtrav/sim/terrain_walk.hpp"
+#include "voxtrav/sim/lidar/terrain_walk.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "voxtrav/sim/demo_scene.hpp"
+#include "voxtrav/sim/lidar/demo_scene.hpp"
 
 #include <array>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "voxtrav/sim/pointcloud2.hpp"
+#include "voxtrav/sim/lidar/pointcloud2.hpp"
 
 #include <cmath>
 #include <cstring>

@@ -1,4 +1,4 @@
-#include "voxtrav/sim/trajectory.hpp"
+#include "voxtrav/sim/lidar/trajectory.hpp"
 
 #include <algorithm>
 #include <cmath>

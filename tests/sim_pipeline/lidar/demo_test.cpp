@@ -6,10 +6,10 @@
 #include <random>
 #include <vector>
 
-#include "sim_testing.hpp"
-#include "voxtrav/sim/demo_scene.hpp"
+#include "../sim_testing.hpp"
+#include "voxtrav/sim/lidar/demo_scene.hpp"
+#include "voxtrav/sim/lidar/trajectory.hpp"
 #include "voxtrav/sim/scene.hpp"
-#include "voxtrav/sim/trajectory.hpp"
 
 namespace voxtrav::sim {
 namespace {

@@ -20,7 +20,7 @@
 
 #include "sensor_msgs/msg/PointCloud2.h"
 #include "voxtrav/common/status.hpp"
-#include "voxtrav/sim/lidar.hpp"
+#include "voxtrav/sim/lidar/lidar.hpp"
 
 namespace voxtrav::sim {
 

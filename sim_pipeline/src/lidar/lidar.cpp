@@ -1,4 +1,4 @@
-#include "voxtrav/sim/lidar.hpp"
+#include "voxtrav/sim/lidar/lidar.hpp"
 
 #include <algorithm>
 #include <array>

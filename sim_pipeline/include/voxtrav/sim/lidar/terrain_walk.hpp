@@ -29,9 +29,9 @@
 #include <vector>
 
 #include "voxtrav/common/status.hpp"
+#include "voxtrav/sim/lidar/trajectory.hpp"
 #include "voxtrav/sim/scene.hpp"
 #include "voxtrav/sim/terrain/terrain.hpp"
-#include "voxtrav/sim/trajectory.hpp"
 
 namespace voxtrav::sim {
 

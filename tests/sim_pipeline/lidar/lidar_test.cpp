@@ -9,10 +9,10 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
-#include "sim_testing.hpp"
-#include "voxtrav/sim/demo_scene.hpp"
-#include "voxtrav/sim/lidar.hpp"
-#include "voxtrav/sim/trajectory.hpp"
+#include "../sim_testing.hpp"
+#include "voxtrav/sim/lidar/demo_scene.hpp"
+#include "voxtrav/sim/lidar/lidar.hpp"
+#include "voxtrav/sim/lidar/trajectory.hpp"
 
 namespace voxtrav::sim {
 namespace {

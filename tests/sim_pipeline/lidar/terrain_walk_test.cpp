@@ -1,6 +1,6 @@
-// The generated-terrain walk of voxtrav-lidar-sim --terrain (voxtrav/sim/terrain_walk.hpp): built
-// deterministically from the seed, the corridor along the path is clear, and the base walks at
-// 0.5 m/s at the standing height above the ground under it, smoothly, inside the patch; plus the
+// The generated-terrain walk of voxtrav-lidar-sim --terrain (voxtrav/sim/lidar/terrain_walk.hpp):
+// built deterministically from the seed, the corridor along the path is clear, and the base walks
+// at 0.5 m/s at the standing height above the ground under it, smoothly, inside the patch; plus the
 // trajectory's ground smoothing (TrajectoryConfig::ground_smoothing_m) on its own.
 #include <gtest/gtest.h>
 
@@ -10,10 +10,10 @@
 #include <vector>
 
 #include "voxtrav/sim/heightfield.hpp"
+#include "voxtrav/sim/lidar/terrain_walk.hpp"
+#include "voxtrav/sim/lidar/trajectory.hpp"
 #include "voxtrav/sim/scene.hpp"
 #include "voxtrav/sim/terrain/terrain.hpp"
-#include "voxtrav/sim/terrain_walk.hpp"
-#include "voxtrav/sim/trajectory.hpp"
 
 namespace voxtrav::sim {
 namespace {
