@@ -5,10 +5,11 @@
 #   common <- ddsidl (generated ROS 2 types) <- dds (the wire layer), codecs (message layouts)
 #   <- kernels, weights_format
 #   <- runtime (the daemon's stages) <- client, planner (risk-map consumers: common, ddsidl, dds
-#   and codecs only), interop, bag, replay, tools (voxtrav-echo) <- sim_pipeline (offline, on all of them).
+#   and codecs only), interop, model_export, bag, replay, tools (voxtrav-echo) <- sim_pipeline (offline,
+#   on all of them).
 # interop converts other tools' files to and from the runtime's map off the robot, bag reads and
 # writes ROS 2 bags (MCAP, rosbag2 .db3) for recording and replay, replay runs a bag through the
-# runtime's stages on message time.
+# runtime's stages on message time, model_export calibrates and quantizes a trained model.
 cmake_minimum_required(VERSION 3.16)
 project(voxtrav VERSION 0.1.0 DESCRIPTION "Real-time traversability runtime for legged robots"
         LANGUAGES C CXX)
@@ -81,6 +82,7 @@ add_subdirectory(kernels)
 add_subdirectory(weights_format)
 add_subdirectory(runtime)
 add_subdirectory(interop)
+add_subdirectory(model_export)
 add_subdirectory(bag)
 add_subdirectory(replay)
 add_subdirectory(client)

@@ -3,7 +3,7 @@
 #   src/input        wire messages (PointCloud2, poses, TF, joint states) decoded into preallocated
 #                    buffers; the robot URDF (urdfdom, private): extrinsics, the self filter
 #   src/map          the robot-centric occupancy map and the network's window
-#   src/network      the sparse 3D CNN executor (int8 / fp32) and post-training quantization
+#   src/network      the sparse 3D CNN executor (int8 / fp32), one arena carved at Plan
 #   src/postprocess  temporal fusion and island removal on the network's RiskFrame
 #   src/output       the published forms: risk PointCloud2, native RiskMap, diagnostics
 #   src/pipeline     the daemon: configuration (yaml-cpp, private), scan assembly, the stages'

@@ -67,9 +67,18 @@ CoordSet SyntheticFrame() {
   }
   std::sort(v.begin(), v.end());
   v.erase(std::unique(v.begin(), v.end()), v.end());
-  CoordSet s;
-  s.coords = std::move(v);
-  return s;
+  return CoordSet::Copy(0, v.data(), v.size());
+}
+
+std::size_t Cells(int level) {
+  const GridBounds g = kWindow.AtLevel(level);
+  return static_cast<std::size_t>(g.nx) * static_cast<std::size_t>(g.ny) * static_cast<std::size_t>(g.nz);
+}
+
+// An output set and rulebook with room for the worst case of a map (allocates; before timing).
+void Room(const MapCapacity& c, CoordSet* out, Rulebook* rb) {
+  if (out != nullptr) *out = CoordSet::Owning(0, c.out_voxels);
+  *rb = Rulebook::Owning(c.pairs);
 }
 
 struct Timing {
@@ -112,22 +121,29 @@ int main(int argc, char** argv) {
   }
 
   const CoordSet frame = SyntheticFrame();
-  RulebookBuilder builder(kWindow, 20000);
+  RulebookBuilder builder(kWindow, 20000, Cells(0) * 8);
   CoordSet levels[6];
   Rulebook enc[5];
-  levels[0] = frame;
+  levels[0] = CoordSet::Copy(0, frame.coords.data(), frame.coords.size());
   for (int l = 0; l < 5; ++l) {
+    Room(StridedCapacity(levels[l].coords.size(), 4, Cells(l + 1)), &levels[l + 1], &enc[l]);
     if (!builder.Strided(levels[l], 4, &levels[l + 1], &enc[l]).ok()) return 1;
   }
   Rulebook dec2[5], dec4[5], head0, sub3;
-  CoordSet tmp;
+  CoordSet tmp = CoordSet::Owning(0, Cells(0));
   for (int l = 5; l >= 1; --l) {
-    if (!builder.Transposed(levels[l], 2, &tmp, &dec2[l - 1]).ok()) return 1;
-    if (!builder.Transposed(levels[l], 4, &tmp, &dec4[l - 1]).ok()) return 1;
+    for (int k : {2, 4}) {
+      Rulebook* rb = k == 2 ? &dec2[l - 1] : &dec4[l - 1];
+      Room(TransposedCapacity(levels[l].coords.size(), k, Cells(l - 1)), nullptr, rb);
+      if (!builder.Transposed(levels[l], k, &tmp, rb).ok()) return 1;
+    }
   }
+  Room(SubmanifoldCapacity(levels[0].coords.size(), 1), nullptr, &head0);
+  Room(SubmanifoldCapacity(levels[0].coords.size(), 3), nullptr, &sub3);
   if (!builder.Submanifold(levels[0], 1, &head0).ok() || !builder.Submanifold(levels[0], 3, &sub3).ok()) return 1;
   Rulebook heads[4];
   for (int l = 1; l <= 4; ++l) {
+    Room(SubmanifoldCapacity(levels[l].coords.size(), 1), nullptr, &heads[l - 1]);
     if (!builder.Submanifold(levels[l], 1, &heads[l - 1]).ok()) return 1;
   }
 
@@ -138,8 +154,8 @@ int main(int argc, char** argv) {
                kernel, "scalar", shape, ms.p50, ms.min);
   };
   {
-    CoordSet out;
-    Rulebook rb;
+    CoordSet out = CoordSet::Owning(0, Cells(0));
+    Rulebook rb = Rulebook::Owning(Cells(0) * 8);  // a transposed k4 map onto the whole window
     const Timing ms = TimeMs(reps * 3, [&] { (void)builder.Strided(levels[0], 4, &out, &rb); });
     rb_line("rulebook_strided", fmt::format("L0->L1 k4 n_in={} n_out={} pairs={}", levels[0].size(), out.size(), rb.pairs()), ms);
     const Timing ms_all = TimeMs(reps * 3, [&] {
@@ -152,7 +168,7 @@ int main(int argc, char** argv) {
     }
     const Timing ms3 = TimeMs(reps, [&] { (void)builder.Submanifold(levels[0], 3, &rb); });
     rb_line("rulebook_submanifold", fmt::format("L0 k3 n={} pairs={}", levels[0].size(), rb.pairs()), ms3);
-    RulebookBuilder hash(GridBounds{}, 20000);
+    RulebookBuilder hash(GridBounds{}, 20000, Cells(0) * 8);
     const Timing mh = TimeMs(reps, [&] { (void)hash.Strided(levels[0], 4, &out, &rb); });
     rb_line("rulebook_strided_hash", fmt::format("L0->L1 k4 n_in={} (hash index, unbounded grid)", levels[0].size()), mh);
   }

@@ -1,10 +1,10 @@
-#include "voxtrav/runtime/network/quantize.hpp"
+#include "voxtrav/model_export/quantize.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <string>
 
-namespace voxtrav::network {
+namespace voxtrav::model_export {
 
 Status QuantizeModel(const weights::ModelFile& f, const std::vector<float>& ranges,
                      weights::ModelWriter* out) {
@@ -15,8 +15,8 @@ Status QuantizeModel(const weights::ModelFile& f, const std::vector<float>& rang
   const std::vector<std::string> layers = weights::LayerNames(arch);
   if (ranges.size() != layers.size()) {
     return Status::Error(StatusCode::kInvalidArgument,
-                         "{} calibration ranges for {} layers (record them with "
-                         "Network::RecordRanges)",
+                         "{} calibration ranges for {} layers (record them with a "
+                         "RangeRecorder)",
                          ranges.size(), layers.size());
   }
   arch.mode = "int8";
@@ -78,4 +78,4 @@ Status QuantizeModel(const weights::ModelFile& f, const std::vector<float>& rang
   return Status::Ok();
 }
 
-}  // namespace voxtrav::network
+}  // namespace voxtrav::model_export

@@ -7,7 +7,7 @@ if(VOXTRAV_BUILD_PYTHON)
   set(PYBIND11_FINDPYTHON ON)
   find_package(pybind11 CONFIG REQUIRED)
   pybind11_add_module(_voxtrav_native MODULE NO_EXTRAS voxtrav_native.cpp)
-  target_link_libraries(_voxtrav_native PRIVATE voxtrav::kernels voxtrav::runtime voxtrav::weights_format
+  target_link_libraries(_voxtrav_native PRIVATE voxtrav::kernels voxtrav::runtime voxtrav::model_export voxtrav::weights_format
                                               voxtrav::sim_pipeline)
   voxtrav_project_flags(_voxtrav_native)
   set_target_properties(_voxtrav_native PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)

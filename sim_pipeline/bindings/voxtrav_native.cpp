@@ -8,8 +8,8 @@
 //   union_coords(a, b)                 -> (u, map_a, map_b)   (kernels::UnionCoords)
 //   Network(path, max_input_voxels=40000, keep_encoder_sets=False)
 //     .run(coords)                     -> (kept_coords int32 [M, 3], traversability f32 [M, C])
-//     .record_ranges(on), .ranges()    calibration of an fp32 network (Network::RecordRanges)
-//   quantize(fp32_path, ranges, out_path)   network::QuantizeModel, written with ModelWriter
+//     .record_ranges(on), .ranges()    calibration of an fp32 network (model_export::RangeRecorder)
+//   quantize(fp32_path, ranges, out_path)   model_export::QuantizeModel, written with ModelWriter
 //   layer_names(path)                  weights::LayerNames of a model file's architecture
 //   window_cell_voxel(resolution, p_world_base, yaw, i, j, k) -> (x, y, z) map voxel of a window
 //                                      cell (map::WindowCellVoxel: the crops' convention)
@@ -38,9 +38,10 @@
 #include <vector>
 
 #include "voxtrav/kernels/rulebook.hpp"
+#include "voxtrav/model_export/calibration.hpp"
+#include "voxtrav/model_export/quantize.hpp"
 #include "voxtrav/runtime/map/window.hpp"
 #include "voxtrav/runtime/network/network.hpp"
-#include "voxtrav/runtime/network/quantize.hpp"
 #include "voxtrav/sim/inputs/lidar_window.hpp"
 #include "voxtrav/sim/terrain/terrain.hpp"
 #include "voxtrav/weights_format/model_file.hpp"
@@ -58,11 +59,8 @@ void Check(const voxtrav::Status& s) {
 
 k::CoordSet ToCoordSet(const I32Array& a, int level) {
   if (a.ndim() != 2 || a.shape(1) != 3) throw std::invalid_argument("coords must have shape [N, 3]");
-  k::CoordSet set;
-  set.level = level;
-  set.coords.resize(static_cast<std::size_t>(a.shape(0)));
-  if (a.shape(0) > 0) std::memcpy(static_cast<void*>(set.coords.data()), a.data(), set.coords.size() * sizeof(k::Coord));
-  return set;
+  static_assert(sizeof(k::Coord) == 3 * sizeof(std::int32_t), "Coord is three packed int32");
+  return k::CoordSet::Copy(level, reinterpret_cast<const k::Coord*>(a.data()), static_cast<std::size_t>(a.shape(0)));
 }
 
 I32Array CoordsToArray(const k::Coord* c, std::size_t n) {
@@ -71,52 +69,73 @@ I32Array CoordsToArray(const k::Coord* c, std::size_t n) {
   return out;
 }
 
-I32Array VecToArray(const std::vector<std::int32_t>& v) {
-  I32Array out(static_cast<py::ssize_t>(v.size()));
-  if (!v.empty()) std::memcpy(out.mutable_data(), v.data(), v.size() * sizeof(std::int32_t));
+I32Array ToArray(const std::int32_t* v, std::size_t n) {
+  I32Array out(static_cast<py::ssize_t>(n));
+  if (n > 0) std::memcpy(out.mutable_data(), v, n * sizeof(std::int32_t));
   return out;
 }
 
 using RulebookTuple = std::tuple<I32Array, I32Array, I32Array, I32Array>;
 
 RulebookTuple ToTuple(const k::CoordSet& out, const k::Rulebook& rb) {
-  return {CoordsToArray(out.coords.data(), out.coords.size()), VecToArray(rb.offset_begin),
-          VecToArray(rb.in), VecToArray(rb.out)};
+  return {CoordsToArray(out.coords.data(), out.coords.size()),
+          ToArray(rb.offset_begin.data(), static_cast<std::size_t>(rb.kvol) + 1), ToArray(rb.in.data(), rb.in.size()),
+          ToArray(rb.out.data(), rb.out.size())};
 }
 
+// Rulebooks of one grid for Python. Every call sizes its outputs (and, when the input is larger
+// than any before, the builder) for the map's worst case: an offline tool, it allocates per call.
 class PyRulebookBuilder {
  public:
-  explicit PyRulebookBuilder(std::array<std::int32_t, 3> dims)
-      : builder_(k::GridBounds{dims[0], dims[1], dims[2]}) {
+  explicit PyRulebookBuilder(std::array<std::int32_t, 3> dims) : bounds_{dims[0], dims[1], dims[2]} {
     if (dims[0] <= 0 || dims[1] <= 0 || dims[2] <= 0) {
       throw std::invalid_argument("grid dims must be positive");
     }
   }
   RulebookTuple Strided(const I32Array& coords, int level, int kernel) {
     const k::CoordSet in = ToCoordSet(coords, level);
-    k::CoordSet out;
-    k::Rulebook rb;
-    Check(builder_.Strided(in, kernel, &out, &rb));
+    const k::MapCapacity c = k::StridedCapacity(in.coords.size(), kernel, Cells(level + 1));
+    k::CoordSet out = k::CoordSet::Owning(level + 1, c.out_voxels);
+    k::Rulebook rb = k::Rulebook::Owning(c.pairs);
+    Check(Builder(in.coords.size(), c.pairs).Strided(in, kernel, &out, &rb));
     return ToTuple(out, rb);
   }
   RulebookTuple Transposed(const I32Array& coords, int level, int kernel) {
     const k::CoordSet in = ToCoordSet(coords, level);
-    k::CoordSet out;
-    k::Rulebook rb;
-    Check(builder_.Transposed(in, kernel, &out, &rb));
+    const k::MapCapacity c = k::TransposedCapacity(in.coords.size(), kernel, Cells(level - 1));
+    k::CoordSet out = k::CoordSet::Owning(level - 1, c.out_voxels);
+    k::Rulebook rb = k::Rulebook::Owning(c.pairs);
+    Check(Builder(in.coords.size(), c.pairs).Transposed(in, kernel, &out, &rb));
     return ToTuple(out, rb);
   }
 
  private:
-  k::RulebookBuilder builder_;
+  std::size_t Cells(int level) const {
+    const k::GridBounds g = bounds_.AtLevel(std::max(level, 0));
+    return static_cast<std::size_t>(g.nx) * static_cast<std::size_t>(g.ny) * static_cast<std::size_t>(g.nz);
+  }
+  k::RulebookBuilder& Builder(std::size_t voxels, std::size_t pairs) {
+    if (!builder_ || builder_->max_pairs() < pairs || voxels > voxels_) {
+      voxels_ = std::max<std::size_t>(voxels, 16384);
+      builder_ = std::make_unique<k::RulebookBuilder>(bounds_, static_cast<std::int32_t>(voxels_),
+                                                       std::max<std::size_t>(pairs, 1));
+    }
+    return *builder_;
+  }
+
+  k::GridBounds bounds_;
+  std::unique_ptr<k::RulebookBuilder> builder_;
+  std::size_t voxels_ = 0;
 };
 
 std::tuple<I32Array, I32Array, I32Array> UnionCoords(const I32Array& a, const I32Array& b) {
   const k::CoordSet sa = ToCoordSet(a, 0), sb = ToCoordSet(b, 0);
-  k::CoordSet u;
-  std::vector<std::int32_t> map_a, map_b;
+  k::CoordSet u = k::CoordSet::Owning(0, sa.coords.size() + sb.coords.size());
+  auto map_a = voxtrav::FixedBuffer<std::int32_t>::Owning(sa.coords.size());
+  auto map_b = voxtrav::FixedBuffer<std::int32_t>::Owning(sb.coords.size());
   Check(k::UnionCoords(sa, sb, &u, &map_a, &map_b));
-  return {CoordsToArray(u.coords.data(), u.coords.size()), VecToArray(map_a), VecToArray(map_b)};
+  return {CoordsToArray(u.coords.data(), u.coords.size()), ToArray(map_a.data(), map_a.size()),
+          ToArray(map_b.data(), map_b.size())};
 }
 
 class PyNetwork {
@@ -140,20 +159,27 @@ class PyNetwork {
     }
     return {CoordsToArray(out.coords, static_cast<std::size_t>(out.size)), trav};
   }
-  void RecordRanges(bool on) { net_->RecordRanges(on); }
-  std::vector<float> Ranges() const { return net_->ranges(); }
+  // Ranges accumulate over every Run while on, across on/off toggles; none for int8 files.
+  void RecordRanges(bool on) {
+    if (on && !net_->int8() && !recorder_) {
+      recorder_ = std::make_unique<voxtrav::model_export::RangeRecorder>(net_->architecture());
+    }
+    net_->SetObserver(on ? recorder_.get() : nullptr);
+  }
+  std::vector<float> Ranges() const { return recorder_ ? recorder_->ranges() : std::vector<float>{}; }
   bool Int8() const { return net_->int8(); }
 
  private:
   std::unique_ptr<voxtrav::weights::ModelFile> file_;
   std::unique_ptr<voxtrav::network::Network> net_;
+  std::unique_ptr<voxtrav::model_export::RangeRecorder> recorder_;
 };
 
 void Quantize(const std::string& fp32_path, const std::vector<float>& ranges, const std::string& out_path) {
   std::unique_ptr<voxtrav::weights::ModelFile> f;
   Check(voxtrav::weights::ModelFile::Open(fp32_path, &f));
   voxtrav::weights::ModelWriter w;
-  Check(voxtrav::network::QuantizeModel(*f, ranges, &w));
+  Check(voxtrav::model_export::QuantizeModel(*f, ranges, &w));
   Check(w.WriteFile(out_path));
 }
 

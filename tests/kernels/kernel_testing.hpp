@@ -26,11 +26,42 @@ inline std::vector<SetShape> AllShapes() {
           SetShape::kUniform};
 }
 
-inline CoordSet Finish(std::set<Coord> s, int level) {
-  CoordSet out;
-  out.level = level;
-  out.coords.assign(s.begin(), s.end());
-  return out;
+inline CoordSet Finish(const std::set<Coord>& s, int level) {
+  const std::vector<Coord> v(s.begin(), s.end());
+  return CoordSet::Copy(level, v.data(), v.size());
+}
+
+// A set holding exactly `coords` (in the given order).
+inline CoordSet SetOf(int level, const std::vector<Coord>& coords) {
+  return CoordSet::Copy(level, coords.data(), coords.size());
+}
+
+// Outputs with room for anything the tests build: a whole level-0 window of coordinates, a million
+// rulebook pairs, a window's rows of map entries.
+inline CoordSet Room() { return CoordSet::Owning(0, std::size_t{1} << 18); }
+inline Rulebook RoomRb() { return Rulebook::Owning(std::size_t{1} << 20); }
+inline FixedBuffer<std::int32_t> Rows() { return FixedBuffer<std::int32_t>::Owning(std::size_t{1} << 18); }
+
+// A deep copy of a rulebook (Rulebooks are move-only).
+inline Rulebook Clone(const Rulebook& rb) {
+  Rulebook c = Rulebook::Owning(rb.in.size());
+  c.kind = rb.kind;
+  c.kernel = rb.kernel;
+  c.kvol = rb.kvol;
+  c.in_level = rb.in_level;
+  c.out_level = rb.out_level;
+  c.n_in = rb.n_in;
+  c.n_out = rb.n_out;
+  c.offset_begin = rb.offset_begin;
+  const bool fits = c.in.Assign(rb.in.data(), rb.in.size()) && c.out.Assign(rb.out.data(), rb.out.size());
+  (void)fits;  // sized above
+  return c;
+}
+
+// The elements in use, as a vector (for comparisons with references).
+template <typename T>
+std::vector<T> Vec(const FixedBuffer<T>& b) {
+  return std::vector<T>(b.begin(), b.end());
 }
 
 // A random set at `level` of `bounds` (bounded), roughly `n` voxels for the random shapes.

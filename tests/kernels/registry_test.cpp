@@ -69,7 +69,7 @@ TEST(RegistryTest, ConvolutionUnderThrowawayRunsScalar) {
   std::mt19937 rng(19);
   RulebookBuilder b(testing::kWindow);
   const CoordSet in = testing::RandomSet(testing::SetShape::kSurface, testing::kWindow, 0, 500, rng);
-  Rulebook rb;
+  Rulebook rb = testing::RoomRb();
   ASSERT_TRUE(b.Submanifold(in, 3, &rb).ok());
   QuantizedConv q;
   q.kvol = rb.kvol;

@@ -4,7 +4,7 @@ Each top-level folder may use only the folders listed for it in ALLOWED, through
 and through the voxtrav:: targets its CMakeLists.txt links; tests/ and bench/ are not checked (they
 may use anything). The allowed sets form the layers
     common <- ddsidl <- dds, codecs <- kernels, weights_format <- runtime <- client, planner,
-    interop, bag, replay, tools <- sim_pipeline
+    interop, model_export, bag, replay, tools <- sim_pipeline
 with client and planner on common, ddsidl, dds and codecs only (find_package(voxtrav COMPONENTS
 client)).
 Inside runtime/, the stages' folders follow the flow: a folder uses only those before it in
@@ -28,13 +28,14 @@ ALLOWED = {
     "weights_format": {"common"},
     "runtime": {"common", "ddsidl", "dds", "codecs", "kernels", "weights_format"},
     "interop": {"common", "runtime"},
+    "model_export": {"common", "kernels", "weights_format", "runtime"},
     "bag": {"common", "ddsidl", "dds"},
     "client": {"common", "ddsidl", "dds", "codecs", "bag"},  # bag: voxtrav-risk-listener --bag
     "planner": {"common", "ddsidl", "dds", "codecs", "client", "bag"},
     "replay": {"common", "ddsidl", "dds", "codecs", "kernels", "weights_format", "runtime", "bag"},
     "tools": {"common", "ddsidl", "dds", "codecs", "runtime", "client"},
     "sim_pipeline": {"common", "ddsidl", "dds", "codecs", "kernels", "weights_format", "runtime",
-                     "interop", "bag"},
+                     "interop", "model_export", "bag"},
 }
 # Public header roots (include/voxtrav/<dir>/) that are not named after their folder.
 HEADER_DIRS = {"sim": "sim_pipeline"}

@@ -35,50 +35,72 @@ Status ValidateCoordSet(const CoordSet& set, const GridBounds& bounds) noexcept 
   return Status::Ok();
 }
 
+CoordSet CoordSet::Owning(int level, std::size_t capacity) {
+  CoordSet s;
+  s.level = level;
+  s.coords = FixedBuffer<Coord>::Owning(capacity);
+  return s;
+}
+
+CoordSet CoordSet::Copy(int level, const Coord* first, std::size_t n, std::size_t capacity) {
+  CoordSet s = Owning(level, std::max(n, capacity));
+  const bool fits = s.coords.Assign(first, n);
+  (void)fits;  // sized for n above
+  return s;
+}
+
+namespace {
+// A buffer owning `n` elements, all in use and set to `v` (allocates: Reset only).
+template <typename T>
+FixedBuffer<T> Filled(std::size_t n, T v) {
+  FixedBuffer<T> b = FixedBuffer<T>::Owning(n);
+  const bool fits = b.Resize(n);
+  (void)fits;
+  std::fill(b.begin(), b.end(), v);
+  return b;
+}
+}  // namespace
+
 void CoordIndex::Reset(const GridBounds& bounds, int level, std::int32_t expected_voxels) {
   level_ = level;
   ext_ = bounds.AtLevel(level);
   dense_ = ext_.bounded() && CellCount(ext_) <= kMaxDenseCells;
   size_ = 0;
-  cells_.clear();
-  cells_.reserve(static_cast<std::size_t>(expected_voxels));
+  pending_overflow_ = false;
+  volume_ = {};
+  marks_ = {};
+  cells_ = {};
+  keys_ = {};
+  values_ = {};
+  pending_ = {};
   if (dense_) {
-    const std::int64_t cells = CellCount(ext_);
-    volume_.assign(static_cast<std::size_t>(cells), -1);
-    marks_.assign(static_cast<std::size_t>((cells + 63) / 64), 0);
-    keys_.clear();
-    values_.clear();
+    const auto cells = static_cast<std::size_t>(CellCount(ext_));
+    volume_ = Filled<std::int32_t>(cells, -1);
+    marks_ = Filled<std::uint64_t>((cells + 63) / 64, 0);
+    cells_ = FixedBuffer<std::int32_t>::Owning(cells);
   } else {
-    volume_.clear();
-    marks_.clear();
-    keys_.clear();
-    GrowHash(expected_voxels);
-    pending_.reserve(static_cast<std::size_t>(expected_voxels) * 8);
+    std::uint64_t cap = 64;
+    int bits = 6;
+    while (cap < 2 * static_cast<std::uint64_t>(std::max(expected_voxels, 1))) {
+      cap <<= 1;
+      ++bits;
+    }
+    keys_ = Filled<std::uint64_t>(cap, kEmptyKey);
+    values_ = Filled<std::int32_t>(cap, -1);
+    hash_mask_ = cap - 1;
+    hash_shift_ = 64 - bits;
+    pending_ = FixedBuffer<Coord>::Owning(static_cast<std::size_t>(std::max(expected_voxels, 1)) * 8);
   }
 }
 
 void CoordIndex::Clear() noexcept {
   if (dense_) {
     for (std::int32_t cell : cells_) volume_[static_cast<std::size_t>(cell)] = -1;
-    cells_.clear();
+    cells_.Clear();
   } else {
     std::fill(keys_.begin(), keys_.end(), kEmptyKey);
   }
   size_ = 0;
-}
-
-void CoordIndex::GrowHash(std::int32_t n) {
-  std::uint64_t cap = 64;
-  int bits = 6;
-  while (cap < 2 * static_cast<std::uint64_t>(n)) {
-    cap <<= 1;
-    ++bits;
-  }
-  if (keys_.size() >= cap) return;
-  keys_.assign(cap, kEmptyKey);
-  values_.assign(cap, -1);
-  hash_mask_ = cap - 1;
-  hash_shift_ = 64 - bits;
 }
 
 void CoordIndex::HashInsert(std::uint64_t key, std::int32_t value) noexcept {
@@ -88,9 +110,14 @@ void CoordIndex::HashInsert(std::uint64_t key, std::int32_t value) noexcept {
   values_[h] = value;
 }
 
-Status CoordIndex::Build(const Coord* coords, std::int32_t n) {
+Status CoordIndex::Build(const Coord* coords, std::int32_t n) noexcept {
   Clear();
-  if (!dense_) GrowHash(n);
+  // Dense: the cell list holds every cell of the level; hash: at most half the slots are used.
+  const std::size_t room = dense_ ? cells_.capacity() : keys_.size() / 2;
+  if (n < 0 || static_cast<std::size_t>(n) > room) {
+    return Status::Error(StatusCode::kBudgetExceeded, "{} coordinates exceed the index's room for {} at level {}",
+                         n, room, level_);
+  }
   for (std::int32_t i = 0; i < n; ++i) {
     const Coord& c = coords[i];
     if (!ext_.Contains(c)) {
@@ -101,7 +128,8 @@ Status CoordIndex::Build(const Coord* coords, std::int32_t n) {
     if (dense_) {
       const std::int32_t cell = (c.x * ext_.ny + c.y) * ext_.nz + c.z;
       volume_[static_cast<std::size_t>(cell)] = i;
-      cells_.push_back(cell);
+      const bool listed = cells_.PushBack(cell);
+      (void)listed;  // the list has room for every cell
     } else {
       HashInsert(PackKey(c), i);
     }
@@ -110,38 +138,62 @@ Status CoordIndex::Build(const Coord* coords, std::int32_t n) {
   return Status::Ok();
 }
 
-void CoordIndex::BeginUnique() {
+void CoordIndex::BeginUnique() noexcept {
   Clear();
-  pending_.clear();
+  pending_.Clear();
+  pending_overflow_ = false;
 }
 
-void CoordIndex::FinishUnique(std::vector<Coord>* out) {
-  out->clear();
+Status CoordIndex::FinishUnique(FixedBuffer<Coord>* out) noexcept {
+  out->Clear();
   if (dense_) {
     const std::int32_t plane = ext_.ny * ext_.nz;
+    bool full = false;
     for (std::size_t w = 0; w < marks_.size(); ++w) {
       std::uint64_t bits = marks_[w];
       if (bits == 0) continue;
-      marks_[w] = 0;
-      while (bits != 0) {
+      marks_[w] = 0;  // cleared even past an overflow, so the next BeginUnique starts clean
+      while (bits != 0 && !full) {
         const int b = __builtin_ctzll(bits);
         bits &= bits - 1;
         const auto cell = static_cast<std::int32_t>(w * 64 + static_cast<std::size_t>(b));
         const std::int32_t rem = cell % plane;
-        volume_[static_cast<std::size_t>(cell)] = static_cast<std::int32_t>(out->size());
-        cells_.push_back(cell);
-        out->push_back(Coord{cell / plane, rem / ext_.nz, rem % ext_.nz});
+        const auto row = static_cast<std::int32_t>(out->size());
+        if (!out->PushBack(Coord{cell / plane, rem / ext_.nz, rem % ext_.nz})) {
+          full = true;
+          break;
+        }
+        volume_[static_cast<std::size_t>(cell)] = row;
+        const bool listed = cells_.PushBack(cell);
+        (void)listed;  // the list has room for every cell
       }
     }
+    if (full) {
+      Clear();
+      out->Clear();
+      return Status::Error(StatusCode::kBudgetExceeded, "level-{} set exceeds its capacity of {} coordinates",
+                           level_, out->capacity());
+    }
     size_ = static_cast<std::int32_t>(out->size());
-    return;
+    return Status::Ok();
+  }
+  if (pending_overflow_) {
+    pending_.Clear();
+    return Status::Error(StatusCode::kBudgetExceeded, "more than {} candidates at level {}", pending_.capacity(),
+                         level_);
   }
   std::sort(pending_.begin(), pending_.end());
-  pending_.erase(std::unique(pending_.begin(), pending_.end()), pending_.end());
-  out->assign(pending_.begin(), pending_.end());
-  pending_.clear();
-  const Status s = Build(out->data(), static_cast<std::int32_t>(out->size()));
-  (void)s;  // every pending coordinate passed Contains() in Add
+  const std::size_t n = static_cast<std::size_t>(std::unique(pending_.begin(), pending_.end()) - pending_.begin());
+  const bool fits = out->Assign(pending_.data(), n);
+  pending_.Clear();
+  if (!fits) {
+    return Status::Error(StatusCode::kBudgetExceeded, "level-{} set of {} exceeds its capacity of {} coordinates",
+                         level_, n, out->capacity());
+  }
+  // Every pending coordinate passed Contains() in Add; Build fails only past the hash's room.
+  const Status s = Build(out->data(), static_cast<std::int32_t>(n));
+  if (!s.ok()) out->Clear();
+  return s;
 }
 
 }  // namespace voxtrav::kernels

@@ -1,5 +1,7 @@
 #include "voxtrav/kernels/rulebook.hpp"
 
+#include <algorithm>
+
 namespace voxtrav::kernels {
 
 namespace {
@@ -45,12 +47,11 @@ void WithLookup(const CoordIndex& ix, Body&& body) {
   }
 }
 
-// Pass 2: the candidates (offset, in, out), counted per offset in `counts`, scattered into the
-// rulebook's offset groups, keeping emission order within each group.
-void ScatterCandidates(int kvol, std::vector<std::int32_t>* counts, const std::uint8_t* ck, const std::int32_t* ci,
-                       const std::int32_t* co, std::size_t n, Rulebook* rb) {
-  std::int32_t* cnt = counts->data();
-  rb->offset_begin.resize(static_cast<std::size_t>(kvol) + 1);
+// Pass 2: the candidates (offset, in, out), counted per offset in `cnt`, scattered into the
+// rulebook's offset groups, keeping emission order within each group. The caller checked that
+// *rb holds n pairs.
+void ScatterCandidates(int kvol, std::int32_t* cnt, const std::uint8_t* ck, const std::int32_t* ci,
+                       const std::int32_t* co, std::size_t n, Rulebook* rb) noexcept {
   std::int32_t total = 0;
   for (int k = 0; k < kvol; ++k) {
     rb->offset_begin[static_cast<std::size_t>(k)] = total;
@@ -59,8 +60,8 @@ void ScatterCandidates(int kvol, std::vector<std::int32_t>* counts, const std::u
     total += c;
   }
   rb->offset_begin[static_cast<std::size_t>(kvol)] = total;
-  rb->in.resize(static_cast<std::size_t>(total));
-  rb->out.resize(static_cast<std::size_t>(total));
+  const bool fits = rb->in.Resize(n) && rb->out.Resize(n);
+  (void)fits;  // checked by CheckRoom
   std::int32_t* in = rb->in.data();
   std::int32_t* out = rb->out.data();
   for (std::size_t j = 0; j < n; ++j) {
@@ -70,27 +71,74 @@ void ScatterCandidates(int kvol, std::vector<std::int32_t>* counts, const std::u
   }
 }
 
-}  // namespace
+std::size_t Cube(std::size_t v) noexcept { return v * v * v; }
 
-RulebookBuilder::RulebookBuilder(const GridBounds& bounds, std::int32_t expected_voxels)
-    : bounds_(bounds) {
-  for (int l = 0; l <= kMaxLevel; ++l) index_[l].Reset(bounds_, l, expected_voxels);
-  counts_.reserve(64);
-  GrowCandidates(static_cast<std::size_t>(expected_voxels) * 8);
+void Describe(Rulebook* rb, RulebookKind kind, int kernel, int in_level, int out_level, std::int32_t n_in,
+              std::int32_t n_out) noexcept {
+  rb->kind = kind;
+  rb->kernel = kernel;
+  rb->kvol = kernel * kernel * kernel;
+  rb->in_level = in_level;
+  rb->out_level = out_level;
+  rb->n_in = n_in;
+  rb->n_out = n_out;
+  rb->in.Clear();
+  rb->out.Clear();
 }
 
-void RulebookBuilder::GrowCandidates(std::size_t n) {
-  if (cand_k_.size() >= n) return;
-  cand_k_.resize(n);
-  cand_in_.resize(n);
-  cand_out_.resize(n);
+}  // namespace
+
+Rulebook Rulebook::Owning(std::size_t max_pairs) {
+  Rulebook rb;
+  rb.in = FixedBuffer<std::int32_t>::Owning(max_pairs);
+  rb.out = FixedBuffer<std::int32_t>::Owning(max_pairs);
+  return rb;
+}
+
+MapCapacity StridedCapacity(std::size_t in_voxels, int kernel, std::size_t out_level_cells) noexcept {
+  const auto k = static_cast<std::size_t>(kernel);
+  MapCapacity c;
+  c.out_voxels = std::min(in_voxels, out_level_cells);
+  c.pairs = std::min(in_voxels * Cube((k + 1) / 2), c.out_voxels * Cube(k));
+  return c;
+}
+
+MapCapacity TransposedCapacity(std::size_t in_voxels, int kernel, std::size_t out_level_cells) noexcept {
+  const auto k = static_cast<std::size_t>(kernel);
+  MapCapacity c;
+  c.out_voxels = std::min(in_voxels * Cube(k), out_level_cells);
+  c.pairs = std::min(in_voxels * Cube(k), c.out_voxels * Cube(k / 2));
+  return c;
+}
+
+MapCapacity SubmanifoldCapacity(std::size_t voxels, int kernel) noexcept {
+  return MapCapacity{voxels, voxels * Cube(static_cast<std::size_t>(kernel))};
+}
+
+RulebookBuilder::RulebookBuilder(const GridBounds& bounds, std::int32_t expected_voxels, std::size_t max_pairs)
+    : bounds_(bounds) {
+  for (int l = 0; l <= kMaxLevel; ++l) index_[l].Reset(bounds_, l, expected_voxels);
+  const std::size_t n =
+      max_pairs != 0 ? max_pairs : static_cast<std::size_t>(std::max(expected_voxels, 1)) * kMaxKernelVolume;
+  cand_k_ = FixedBuffer<std::uint8_t>::Owning(n);
+  cand_in_ = FixedBuffer<std::int32_t>::Owning(n);
+  cand_out_ = FixedBuffer<std::int32_t>::Owning(n);
+}
+
+Status RulebookBuilder::CheckRoom(std::size_t pairs, const Rulebook& rb) const noexcept {
+  if (pairs > cand_in_.capacity() || pairs > rb.in.capacity() || pairs > rb.out.capacity()) {
+    return Status::Error(StatusCode::kBudgetExceeded,
+                         "a map of up to {} pairs exceeds the room planned (builder {}, rulebook {})", pairs,
+                         cand_in_.capacity(), std::min(rb.in.capacity(), rb.out.capacity()));
+  }
+  return Status::Ok();
 }
 
 Status RulebookBuilder::CheckLevel(const CoordSet& set) const noexcept {
   return ValidateCoordSet(set, bounds_);
 }
 
-Status RulebookBuilder::Strided(const CoordSet& in, int kernel, CoordSet* out, Rulebook* rb) {
+Status RulebookBuilder::Strided(const CoordSet& in, int kernel, CoordSet* out, Rulebook* rb) noexcept {
   if (kernel < 2 || kernel > 4) {
     return Status::Error(StatusCode::kInvalidArgument, "strided kernel {} not in 2..4", kernel);
   }
@@ -102,23 +150,18 @@ Status RulebookBuilder::Strided(const CoordSet& in, int kernel, CoordSet* out, R
   CoordIndex& oix = index_[in.level + 1];
   oix.BeginUnique();
   for (const Coord& c : in.coords) oix.Add(Coord{c.x >> 1, c.y >> 1, c.z >> 1});
-  oix.FinishUnique(&out->coords);
+  VOXTRAV_RETURN_IF_ERROR(oix.FinishUnique(&out->coords));
   out->level = in.level + 1;
+  Describe(rb, RulebookKind::kStrided, kernel, in.level, out->level, in.size(), out->size());
+  VOXTRAV_RETURN_IF_ERROR(CheckRoom(
+      StridedCapacity(in.coords.size(), kernel, out->coords.size()).pairs, *rb));
 
-  rb->kind = RulebookKind::kStrided;
-  rb->kernel = kernel;
-  rb->kvol = kernel * kernel * kernel;
-  rb->in_level = in.level;
-  rb->out_level = out->level;
-  rb->n_in = in.size();
-  rb->n_out = out->size();
   const Coord* coords = in.coords.data();
   const std::int32_t n = in.size();
   int par_d[2][2] = {}, par_n[2] = {};  // offsets per parity of the fine coordinate
   for (int parity = 0; parity < 2; ++parity) par_n[parity] = ParityOffsets(kernel, parity, par_d[parity]);
-  counts_.assign(static_cast<std::size_t>(rb->kvol), 0);
+  counts_.fill(0);
   std::int32_t* cnt = counts_.data();
-  GrowCandidates(static_cast<std::size_t>(n) * 8);  // <= 2 coarse cells per axis
   std::uint8_t* ck = cand_k_.data();
   std::int32_t* ci = cand_in_.data();
   std::int32_t* co = cand_out_.data();
@@ -146,11 +189,11 @@ Status RulebookBuilder::Strided(const CoordSet& in, int kernel, CoordSet* out, R
       }
     }
   });
-  ScatterCandidates(rb->kvol, &counts_, ck, ci, co, nc, rb);
+  ScatterCandidates(rb->kvol, cnt, ck, ci, co, nc, rb);
   return Status::Ok();
 }
 
-Status RulebookBuilder::Transposed(const CoordSet& in, int kernel, CoordSet* out, Rulebook* rb) {
+Status RulebookBuilder::Transposed(const CoordSet& in, int kernel, CoordSet* out, Rulebook* rb) noexcept {
   if (kernel != 2 && kernel != 4) {
     return Status::Error(StatusCode::kInvalidArgument, "transposed kernel {} not 2 or 4", kernel);
   }
@@ -169,21 +212,16 @@ Status RulebookBuilder::Transposed(const CoordSet& in, int kernel, CoordSet* out
       }
     }
   }
-  oix.FinishUnique(&out->coords);
+  VOXTRAV_RETURN_IF_ERROR(oix.FinishUnique(&out->coords));
   out->level = in.level - 1;
+  Describe(rb, RulebookKind::kTransposed, kernel, in.level, out->level, in.size(), out->size());
+  VOXTRAV_RETURN_IF_ERROR(CheckRoom(
+      TransposedCapacity(in.coords.size(), kernel, out->coords.size()).pairs, *rb));
 
-  rb->kind = RulebookKind::kTransposed;
-  rb->kernel = kernel;
-  rb->kvol = kernel * kernel * kernel;
-  rb->in_level = in.level;
-  rb->out_level = out->level;
-  rb->n_in = in.size();
-  rb->n_out = out->size();
   const Coord* coords = in.coords.data();
   const std::int32_t n = in.size();
-  counts_.assign(static_cast<std::size_t>(rb->kvol), 0);
+  counts_.fill(0);
   std::int32_t* cnt = counts_.data();
-  GrowCandidates(static_cast<std::size_t>(n) * static_cast<std::size_t>(rb->kvol));
   std::uint8_t* ck = cand_k_.data();
   std::int32_t* ci = cand_in_.data();
   std::int32_t* co = cand_out_.data();
@@ -206,36 +244,33 @@ Status RulebookBuilder::Transposed(const CoordSet& in, int kernel, CoordSet* out
       }
     }
   });
-  ScatterCandidates(rb->kvol, &counts_, ck, ci, co, nc, rb);
+  ScatterCandidates(rb->kvol, cnt, ck, ci, co, nc, rb);
   return Status::Ok();
 }
 
-Status RulebookBuilder::Submanifold(const CoordSet& in, int kernel, Rulebook* rb) {
+Status RulebookBuilder::Submanifold(const CoordSet& in, int kernel, Rulebook* rb) noexcept {
   if (kernel != 1 && kernel != 3) {
     return Status::Error(StatusCode::kInvalidArgument, "submanifold kernel {} not 1 or 3", kernel);
   }
   VOXTRAV_RETURN_IF_ERROR(CheckLevel(in));
-  rb->kind = RulebookKind::kSubmanifold;
-  rb->kernel = kernel;
-  rb->kvol = kernel * kernel * kernel;
-  rb->in_level = in.level;
-  rb->out_level = in.level;
-  rb->n_in = in.size();
-  rb->n_out = in.size();
+  Describe(rb, RulebookKind::kSubmanifold, kernel, in.level, in.level, in.size(), in.size());
   const std::int32_t n = in.size();
   if (kernel == 1) {
-    rb->offset_begin.assign({0, n});
-    rb->in.resize(static_cast<std::size_t>(n));
-    rb->out.resize(static_cast<std::size_t>(n));
+    if (!rb->in.Resize(in.coords.size()) || !rb->out.Resize(in.coords.size())) {
+      return Status::Error(StatusCode::kBudgetExceeded, "a 1x1x1 map of {} pairs exceeds the rulebook's {}", n,
+                           std::min(rb->in.capacity(), rb->out.capacity()));
+    }
+    rb->offset_begin[0] = 0;
+    rb->offset_begin[1] = n;
     for (std::int32_t i = 0; i < n; ++i) rb->in[static_cast<std::size_t>(i)] = rb->out[static_cast<std::size_t>(i)] = i;
     return Status::Ok();
   }
+  VOXTRAV_RETURN_IF_ERROR(CheckRoom(SubmanifoldCapacity(in.coords.size(), kernel).pairs, *rb));
   CoordIndex& ix = index_[in.level];
   VOXTRAV_RETURN_IF_ERROR(ix.Build(in.coords.data(), n));
   const Coord* coords = in.coords.data();
-  counts_.assign(static_cast<std::size_t>(rb->kvol), 0);
+  counts_.fill(0);
   std::int32_t* cnt = counts_.data();
-  GrowCandidates(static_cast<std::size_t>(n) * 27);
   std::uint8_t* ck = cand_k_.data();
   std::int32_t* ci = cand_in_.data();
   std::int32_t* co = cand_out_.data();
@@ -258,52 +293,64 @@ Status RulebookBuilder::Submanifold(const CoordSet& in, int kernel, Rulebook* rb
       }
     }
   });
-  ScatterCandidates(rb->kvol, &counts_, ck, ci, co, nc, rb);
+  ScatterCandidates(rb->kvol, cnt, ck, ci, co, nc, rb);
   return Status::Ok();
 }
 
-Status UnionCoords(const CoordSet& a, const CoordSet& b, CoordSet* u, std::vector<std::int32_t>* map_a,
-                   std::vector<std::int32_t>* map_b) {
+Status UnionCoords(const CoordSet& a, const CoordSet& b, CoordSet* u, FixedBuffer<std::int32_t>* map_a,
+                   FixedBuffer<std::int32_t>* map_b) noexcept {
   if (a.level != b.level) {
     return Status::Error(StatusCode::kInvalidArgument, "union of levels {} and {}", a.level, b.level);
   }
   u->level = a.level;
-  u->coords.clear();
-  map_a->resize(a.coords.size());
-  map_b->resize(b.coords.size());
+  u->coords.Clear();
+  if (!map_a->Resize(a.coords.size()) || !map_b->Resize(b.coords.size())) {
+    return Status::Error(StatusCode::kBudgetExceeded, "union maps of {} and {} rows exceed their capacity",
+                         a.coords.size(), b.coords.size());
+  }
   std::size_t i = 0, j = 0;
   while (i < a.coords.size() || j < b.coords.size()) {
     const auto row = static_cast<std::int32_t>(u->coords.size());
+    Coord c;
     if (j == b.coords.size() || (i < a.coords.size() && a.coords[i] < b.coords[j])) {
       (*map_a)[i] = row;
-      u->coords.push_back(a.coords[i++]);
+      c = a.coords[i++];
     } else if (i == a.coords.size() || b.coords[j] < a.coords[i]) {
       (*map_b)[j] = row;
-      u->coords.push_back(b.coords[j++]);
+      c = b.coords[j++];
     } else {
       (*map_a)[i] = row;
       (*map_b)[j] = row;
-      u->coords.push_back(a.coords[i]);
+      c = a.coords[i];
       ++i;
       ++j;
+    }
+    if (!u->coords.PushBack(c)) {
+      u->coords.Clear();
+      return Status::Error(StatusCode::kBudgetExceeded, "union exceeds its capacity of {} coordinates",
+                           u->coords.capacity());
     }
   }
   return Status::Ok();
 }
 
 Status PruneCoords(const CoordSet& in, const std::uint8_t* keep, CoordSet* out,
-                   std::vector<std::int32_t>* kept) {
+                   FixedBuffer<std::int32_t>* kept) noexcept {
   if (&in == out) {
     return Status::Error(StatusCode::kInvalidArgument, "prune in place is not supported");
   }
   out->level = in.level;
-  out->coords.clear();
-  kept->clear();
+  out->coords.Clear();
+  kept->Clear();
   const std::int32_t n = in.size();
   for (std::int32_t i = 0; i < n; ++i) {
     if (keep[i] == 0) continue;
-    out->coords.push_back(in.coords[static_cast<std::size_t>(i)]);
-    kept->push_back(i);
+    if (!out->coords.PushBack(in.coords[static_cast<std::size_t>(i)]) || !kept->PushBack(i)) {
+      out->coords.Clear();
+      kept->Clear();
+      return Status::Error(StatusCode::kBudgetExceeded, "pruned set exceeds its capacity of {} coordinates",
+                           std::min(out->coords.capacity(), kept->capacity()));
+    }
   }
   return Status::Ok();
 }

@@ -26,8 +26,12 @@ Status ResolveOps(Variant variant, const detail::SparseConvOps** ops) {
 }
 
 Status CheckRulebook(const Rulebook& rb, int kvol, std::int32_t max_out) noexcept {
-  if (rb.kvol != kvol || rb.offset_begin.size() != static_cast<std::size_t>(kvol) + 1) {
+  if (rb.kvol != kvol || kvol > kMaxKernelVolume) {
     return Status::Error(StatusCode::kInvalidArgument, "rulebook has {} offsets, layer has {}", rb.kvol, kvol);
+  }
+  if (rb.in.size() != rb.out.size() || rb.in.size() != static_cast<std::size_t>(rb.offset_begin[kvol])) {
+    return Status::Error(StatusCode::kInvalidArgument, "rulebook pair arrays ({} in, {} out) disagree with its {} "
+                         "offset groups' {} pairs", rb.in.size(), rb.out.size(), kvol, rb.offset_begin[kvol]);
   }
   if (rb.n_out > max_out) {
     return Status::Error(StatusCode::kBudgetExceeded, "rulebook has {} output rows, Plan sized {}", rb.n_out,

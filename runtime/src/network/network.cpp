@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "voxtrav/common/arena.hpp"
 #include "voxtrav/kernels/quant.hpp"
 #include "voxtrav/kernels/rulebook.hpp"
 #include "voxtrav/kernels/sparse_conv.hpp"
@@ -54,8 +55,18 @@ struct Conv {
 
 template <typename T>
 struct Features {
-  std::vector<T> data;  // rows x channels, capacity fixed at Plan
+  FixedBuffer<T> data;  // rows x channels: an arena span carved at Plan
   T* get() noexcept { return data.data(); }
+};
+
+// Worst-case size of every set (voxels) and rulebook (pairs) of one Run, for the configured
+// max_input_voxels (see MemoryPlan). Decoder j works at level L-1-j; `level` sets are indexed
+// like the Impl's buffers of the same name.
+struct Sizes {
+  std::vector<std::size_t> enc_sets, enc_pairs;             // L + 1 sets, L rulebooks
+  std::vector<std::size_t> dec_sets, dec_pairs, kept_sets;  // L each; kept = the set after the skip
+  std::size_t max_rows = 0;   // largest decoder-level set (keep mask, logits, prune maps)
+  std::size_t max_pairs = 0;  // largest rulebook (the builder's candidate scratch)
 };
 
 }  // namespace
@@ -77,32 +88,34 @@ struct Network::Impl {
   std::vector<k::Rulebook> enc_rb, dec_rb, dec_sub_rb;
   std::vector<k::CoordSet> dec_sets, union_sets, kept_sets;
   k::Rulebook head_rb;
-  std::vector<std::int32_t> map_a, map_b, kept_rows;
-  std::vector<std::uint8_t> keep;
+  FixedBuffer<std::int32_t> map_a, map_b, kept_rows;
+  FixedBuffer<std::uint8_t> keep;
 
   // Per-level features (fp32 or int8, whichever the file needs), sized at Plan.
   std::vector<Features<float>> enc_f, dec_f, union_f, kept_f;
   std::vector<Features<std::int8_t>> enc_q, dec_q, union_q, kept_q;
   Features<float> logits_f, out_f;
   Features<std::int8_t> logits_q, out_q;
-  std::vector<float> traversability;
+  FixedBuffer<float> traversability;
+
+  // The memory plan and the one block every buffer above (sets, rulebooks, maps, features) is a
+  // span of; the per-frame state of Run lives nowhere else but in the builder's fixed scratch.
+  Sizes sizes;
+  Arena arena;
 
   std::vector<LayerTiming> timings;
 
-  // Calibration: max |value| of each layer's output over the recorded runs, in LayerNames order
-  // (enc0..encL-1, then dec j at L + 2j and its pruning logits at L + 2j + 1, head logits at 3L).
-  bool record = false;
-  std::vector<float> ranges;
+  // fp32 only: sees every layer's output (LayerObserver's order and contract).
+  LayerObserver* observer = nullptr;
   void Note(std::size_t layer, const float* v, std::size_t n) noexcept {
-    if (!record) return;
-    float m = ranges[layer];
-    for (std::size_t i = 0; i < n; ++i) m = std::max(m, std::fabs(v[i]));
-    ranges[layer] = m;
+    if (observer != nullptr) observer->OnLayerOutput(layer, v, n);
   }
 
   Status LoadLayer(const weights::ModelFile& file, const std::string& name, Conv* conv);
   Status PlanConv(Conv* conv, k::Activation act, float in_scale, std::int32_t max_out);
   Status Forward(const k::Coord* input, std::int32_t n, bool plan_run) noexcept;
+  Sizes MemoryPlan() const;
+  void Carve(ArenaCarver* a);
   std::int32_t MaxCells(int level) const noexcept {
     const k::GridBounds g = bounds.AtLevel(level);
     return g.nx * g.ny * g.nz;
@@ -116,13 +129,7 @@ const weights::Architecture& Network::architecture() const noexcept { return imp
 bool Network::int8() const noexcept { return impl_->q; }
 const std::vector<LayerTiming>& Network::timings() const noexcept { return impl_->timings; }
 
-void Network::RecordRanges(bool on) {
-  impl_->record = on && !impl_->q;
-  if (impl_->record && impl_->ranges.empty()) {
-    impl_->ranges.assign(3 * static_cast<std::size_t>(impl_->arch.levels()) + 1, 0.0f);
-  }
-}
-const std::vector<float>& Network::ranges() const noexcept { return impl_->ranges; }
+void Network::SetObserver(LayerObserver* observer) noexcept { impl_->observer = impl_->q ? nullptr : observer; }
 
 Status Network::Impl::LoadLayer(const weights::ModelFile& file, const std::string& name,
                                 Conv* conv) {
@@ -223,131 +230,164 @@ Status Network::Plan(const NetworkConfig& config) {
   m.config = config;
   const int n = m.arch.levels();
   const auto L = static_cast<std::size_t>(n);
-  m.builder = std::make_unique<k::RulebookBuilder>(m.bounds, config.max_input_voxels);
-  m.enc_sets.assign(L + 1, {});
-  m.enc_rb.assign(L, {});
-  m.dec_rb.assign(L, {});
-  m.dec_sub_rb.assign(L, {});
-  m.dec_sets.assign(L, {});
-  m.union_sets.assign(L, {});
-  m.kept_sets.assign(L, {});
+  m.sizes = m.MemoryPlan();
+  m.builder = std::make_unique<k::RulebookBuilder>(m.bounds, config.max_input_voxels, m.sizes.max_pairs);
+  m.enc_sets.clear();
+  m.enc_sets.resize(L + 1);
+  for (auto* v : {&m.dec_sets, &m.union_sets, &m.kept_sets}) {
+    v->clear();
+    v->resize(L);
+  }
+  for (auto* v : {&m.enc_rb, &m.dec_rb, &m.dec_sub_rb}) {
+    v->clear();
+    v->resize(L);
+  }
+  for (auto* v : {&m.enc_f, &m.dec_f, &m.union_f, &m.kept_f}) {
+    v->clear();
+    v->resize(v == &m.enc_f ? L + 1 : L);
+  }
+  for (auto* v : {&m.enc_q, &m.dec_q, &m.union_q, &m.kept_q}) {
+    v->clear();
+    v->resize(v == &m.enc_q ? L + 1 : L);
+  }
+  // Measure, allocate once, carve (arena.hpp).
+  ArenaCarver measure;
+  m.Carve(&measure);
+  m.arena.Allocate(measure.bytes());
+  ArenaCarver carve(&m.arena);
+  m.Carve(&carve);
+  if (carve.overflowed()) return Status::Error(C::kInternal, "network arena carved past its measured size");
 
-  // Worst-case rows per level: the whole level of the window.
-  auto rows = [&](int level) { return static_cast<std::size_t>(m.MaxCells(level)); };
-  auto size_f = [&](Features<float>* f, std::size_t r, int c) {
-    f->data.assign(r * static_cast<std::size_t>(c), 0.0f);
-  };
-  auto size_q = [&](Features<std::int8_t>* f, std::size_t r, int c) {
-    f->data.assign(r * static_cast<std::size_t>(c), 0);
-  };
-  m.enc_f.assign(L + 1, {});
-  m.enc_q.assign(L + 1, {});
-  m.dec_f.assign(L, {});
-  m.dec_q.assign(L, {});
-  m.union_f.assign(L, {});
-  m.union_q.assign(L, {});
-  m.kept_f.assign(L, {});
-  m.kept_q.assign(L, {});
-  for (int i = 0; i <= n; ++i) {
-    const int c = i == 0 ? m.arch.input_channels : m.arch.encoder_channels[static_cast<std::size_t>(i - 1)];
-    if (m.q) size_q(&m.enc_q[static_cast<std::size_t>(i)], rows(i), c);
-    else size_f(&m.enc_f[static_cast<std::size_t>(i)], rows(i), c);
-  }
-  for (int j = 0; j < n; ++j) {
-    const auto u = static_cast<std::size_t>(j);
-    const int level = n - 1 - j;
-    const int c = m.arch.decoder_channels[u];
-    if (m.q) {
-      size_q(&m.dec_q[u], rows(level), c);
-      size_q(&m.union_q[u], rows(level), c);
-      size_q(&m.kept_q[u], rows(level), c);
-    } else {
-      size_f(&m.dec_f[u], rows(level), c);
-      size_f(&m.union_f[u], rows(level), c);
-      size_f(&m.kept_f[u], rows(level), c);
-    }
-  }
-  if (m.q) {
-    size_q(&m.logits_q, rows(0), 1);
-    size_q(&m.out_q, rows(0), m.arch.output_channels);
-  } else {
-    size_f(&m.logits_f, rows(0), 1);
-    size_f(&m.out_f, rows(0), m.arch.output_channels);
-  }
-  m.traversability.assign(rows(0) * static_cast<std::size_t>(m.arch.output_channels), 0.0f);
-  m.keep.assign(rows(0), 0);
-  m.map_a.reserve(rows(0));
-  m.map_b.reserve(rows(0));
-  m.kept_rows.reserve(rows(0));
-
-  // Kernels, planned for the worst case of their output level; activation scales chain.
+  // Kernels, planned for the worst case of their output set; activation scales chain.
+  auto i32 = [](std::size_t v) { return static_cast<std::int32_t>(v); };
   float in_scale = m.input_scale;
   for (int i = 0; i < n; ++i) {
-    Conv& c = m.enc[static_cast<std::size_t>(i)];
-    VOXTRAV_RETURN_IF_ERROR(
-        m.PlanConv(&c, k::Activation::kElu, in_scale, static_cast<std::int32_t>(rows(i + 1)))
-            .WithContext("enc" + std::to_string(i)));
+    const auto u = static_cast<std::size_t>(i);
+    Conv& c = m.enc[u];
+    VOXTRAV_RETURN_IF_ERROR(m.PlanConv(&c, k::Activation::kElu, in_scale, i32(m.sizes.enc_sets[u + 1]))
+                                .WithContext("enc" + std::to_string(i)));
     in_scale = c.weights.out_scale;
   }
   for (int j = 0; j < n; ++j) {
     const auto u = static_cast<std::size_t>(j);
-    const auto r = static_cast<std::int32_t>(rows(n - 1 - j));
-    VOXTRAV_RETURN_IF_ERROR(m.PlanConv(&m.dec[u], k::Activation::kElu, in_scale, r)
+    VOXTRAV_RETURN_IF_ERROR(m.PlanConv(&m.dec[u], k::Activation::kElu, in_scale, i32(m.sizes.dec_sets[u]))
                                 .WithContext("dec" + std::to_string(j)));
     in_scale = m.dec[u].weights.out_scale;
-    VOXTRAV_RETURN_IF_ERROR(m.PlanConv(&m.prune[u], k::Activation::kNone, in_scale, r)
+    VOXTRAV_RETURN_IF_ERROR(m.PlanConv(&m.prune[u], k::Activation::kNone, in_scale, i32(m.sizes.kept_sets[u]))
                                 .WithContext("dec" + std::to_string(j) + ".prune"));
   }
   // fp32 applies the sigmoid itself after the head, so calibration can see the logits.
   VOXTRAV_RETURN_IF_ERROR(m.PlanConv(&m.head, m.q ? k::Activation::kSigmoid : k::Activation::kNone, in_scale,
-                                     static_cast<std::int32_t>(rows(0)))
+                                     i32(m.sizes.kept_sets.back()))
                               .WithContext("head"));
 
-  // Grow every set, rulebook and scratch buffer to its maximum: the full window, all kept.
-  std::vector<k::Coord> full;
-  full.reserve(rows(0));
+  // A check of the plan (and the first touch of the arena's pages): the first max_input_voxels
+  // cells of the window, every decoder voxel kept. A failure here is a bug in MemoryPlan.
+  const auto want = static_cast<std::size_t>(config.max_input_voxels);
+  std::vector<k::Coord> block;
+  block.reserve(want);
   for (std::int32_t x = 0; x < m.bounds.nx; ++x) {
     for (std::int32_t y = 0; y < m.bounds.ny; ++y) {
-      for (std::int32_t z = 0; z < m.bounds.nz; ++z) full.push_back({x, y, z});
+      for (std::int32_t z = 0; z < m.bounds.nz && block.size() < want; ++z) block.push_back({x, y, z});
     }
   }
   m.planned = true;
-  const Status s = m.Forward(full.data(), static_cast<std::int32_t>(full.size()), true);
+  const Status s = m.Forward(block.data(), static_cast<std::int32_t>(block.size()), true);
   if (!s.ok()) {
     m.planned = false;
-    return s.WithContext("plan run on the full window");
+    return s.WithContext("plan check run");
   }
   return Status::Ok();
 }
 
+Sizes Network::Impl::MemoryPlan() const {
+  const int n = arch.levels();
+  const auto L = static_cast<std::size_t>(n);
+  auto cells = [&](int level) { return static_cast<std::size_t>(MaxCells(level)); };
+  Sizes z;
+  z.enc_sets.assign(L + 1, 0);
+  z.enc_pairs.assign(L, 0);
+  z.dec_sets.assign(L, 0);
+  z.dec_pairs.assign(L, 0);
+  z.kept_sets.assign(L, 0);
+  z.enc_sets[0] = static_cast<std::size_t>(config.max_input_voxels);
+  for (std::size_t i = 0; i < L; ++i) {
+    const k::MapCapacity c = k::StridedCapacity(z.enc_sets[i], arch.encoder_kernel[i], cells(static_cast<int>(i) + 1));
+    z.enc_sets[i + 1] = c.out_voxels;
+    z.enc_pairs[i] = c.pairs;
+    z.max_pairs = std::max(z.max_pairs, c.pairs);
+  }
+  std::size_t cur = z.enc_sets[L];
+  for (std::size_t j = 0; j < L; ++j) {
+    const int level = n - 1 - static_cast<int>(j);
+    const k::MapCapacity c = k::TransposedCapacity(cur, arch.decoder_kernel[j], cells(level));
+    z.dec_sets[j] = c.out_voxels;
+    z.dec_pairs[j] = c.pairs;
+    // The skip's union adds the partner encoder level's voxels; pruning keeps at most all of them.
+    z.kept_sets[j] = arch.decoder_skip[j] == 1
+                         ? std::min(cells(level), c.out_voxels + z.enc_sets[static_cast<std::size_t>(level)])
+                         : c.out_voxels;
+    cur = z.kept_sets[j];
+    z.max_rows = std::max(z.max_rows, cur);
+    z.max_pairs = std::max({z.max_pairs, c.pairs, cur});
+  }
+  return z;
+}
+
+void Network::Impl::Carve(ArenaCarver* a) {
+  const int n = arch.levels();
+  const auto L = static_cast<std::size_t>(n);
+  auto features = [&](std::size_t rows, int channels, std::size_t at, std::vector<Features<float>>* f,
+                      std::vector<Features<std::int8_t>>* fq) {
+    const std::size_t count = rows * static_cast<std::size_t>(channels);
+    if (q) (*fq)[at].data = a->Take<std::int8_t>(count);
+    else (*f)[at].data = a->Take<float>(count);
+  };
+  auto rulebook = [&](k::Rulebook* rb, std::size_t pairs) {
+    rb->in = a->Take<std::int32_t>(pairs);
+    rb->out = a->Take<std::int32_t>(pairs);
+  };
+  for (std::size_t i = 0; i <= L; ++i) {
+    enc_sets[i].coords = a->Take<k::Coord>(sizes.enc_sets[i]);
+    features(sizes.enc_sets[i], i == 0 ? arch.input_channels : arch.encoder_channels[i - 1], i, &enc_f, &enc_q);
+    if (i < L) rulebook(&enc_rb[i], sizes.enc_pairs[i]);
+  }
+  std::size_t map_b_rows = 0;
+  for (std::size_t j = 0; j < L; ++j) {
+    const int c = arch.decoder_channels[j];
+    dec_sets[j].coords = a->Take<k::Coord>(sizes.dec_sets[j]);
+    features(sizes.dec_sets[j], c, j, &dec_f, &dec_q);
+    rulebook(&dec_rb[j], sizes.dec_pairs[j]);
+    if (arch.decoder_skip[j] == 1) {
+      union_sets[j].coords = a->Take<k::Coord>(sizes.kept_sets[j]);
+      features(sizes.kept_sets[j], c, j, &union_f, &union_q);
+      map_b_rows = std::max(map_b_rows, sizes.enc_sets[L - 1 - j]);
+    }
+    rulebook(&dec_sub_rb[j], sizes.kept_sets[j]);
+    kept_sets[j].coords = a->Take<k::Coord>(sizes.kept_sets[j]);
+    features(sizes.kept_sets[j], c, j, &kept_f, &kept_q);
+  }
+  const std::size_t out_rows = sizes.kept_sets.back();
+  const auto out_values = out_rows * static_cast<std::size_t>(arch.output_channels);
+  rulebook(&head_rb, out_rows);
+  map_a = a->Take<std::int32_t>(*std::max_element(sizes.dec_sets.begin(), sizes.dec_sets.end()));
+  map_b = a->Take<std::int32_t>(map_b_rows);
+  kept_rows = a->Take<std::int32_t>(sizes.max_rows);
+  keep = a->Take<std::uint8_t>(sizes.max_rows);
+  if (q) {
+    logits_q.data = a->Take<std::int8_t>(sizes.max_rows);
+    out_q.data = a->Take<std::int8_t>(out_values);
+  } else {
+    logits_f.data = a->Take<float>(sizes.max_rows);
+    out_f.data = a->Take<float>(out_values);
+  }
+  traversability = a->Take<float>(out_values);
+}
+
 std::size_t Network::planned_bytes() const noexcept {
   const Impl& m = *impl_;
-  std::size_t bytes = 0;
-  auto add_sets = [&](const std::vector<k::CoordSet>& v) {
-    for (const auto& s : v) bytes += s.coords.capacity() * sizeof(k::Coord);
-  };
-  auto add_rb = [&](const k::Rulebook& rb) {
-    bytes += (rb.in.capacity() + rb.out.capacity() + rb.offset_begin.capacity()) * sizeof(std::int32_t);
-  };
-  add_sets(m.enc_sets);
-  add_sets(m.dec_sets);
-  add_sets(m.union_sets);
-  add_sets(m.kept_sets);
-  for (const auto& rb : m.enc_rb) add_rb(rb);
-  for (const auto& rb : m.dec_rb) add_rb(rb);
-  for (const auto& rb : m.dec_sub_rb) add_rb(rb);
-  add_rb(m.head_rb);
-  for (const auto* v : {&m.enc_f, &m.dec_f, &m.union_f, &m.kept_f}) {
-    for (const auto& f : *v) bytes += f.data.capacity() * sizeof(float);
-  }
-  for (const auto* v : {&m.enc_q, &m.dec_q, &m.union_q, &m.kept_q}) {
-    for (const auto& f : *v) bytes += f.data.capacity();
-  }
-  bytes += (m.logits_f.data.capacity() + m.out_f.data.capacity() + m.traversability.capacity()) *
-           sizeof(float);
-  bytes += m.logits_q.data.capacity() + m.out_q.data.capacity() + m.keep.capacity();
-  bytes += (m.map_a.capacity() + m.map_b.capacity() + m.kept_rows.capacity()) * sizeof(std::int32_t);
-  return bytes;
+  // The arena, plus the builder's candidate scratch (one uint8 offset and two int32 rows a pair).
+  return m.arena.bytes() + (m.builder ? m.builder->max_pairs() * (1 + 2 * sizeof(std::int32_t)) : 0);
 }
 
 Status Network::Run(const k::Coord* input, std::int32_t n, NetworkOutput* out) noexcept {
@@ -379,11 +419,12 @@ Status Network::Impl::Forward(const k::Coord* input, std::int32_t n, bool plan_r
     tick = now;
   };
 
-  // Input set and its features. The capacity was reserved by Plan's run over the full window, so
-  // assign never reallocates here.
+  // Input set and its features (Run checked n against the input set's capacity, max_input_voxels).
   k::CoordSet& in_set = enc_sets[0];
   in_set.level = 0;
-  in_set.coords.assign(input, input + n);
+  if (!in_set.coords.Assign(input, static_cast<std::size_t>(n))) {
+    return Status::Error(C::kBudgetExceeded, "{} input voxels exceed the planned {}", n, in_set.coords.capacity());
+  }
   VOXTRAV_RETURN_IF_ERROR(k::ValidateCoordSet(in_set, bounds));
   const auto cin = static_cast<std::size_t>(arch.input_channels);
   if (q) {
@@ -497,7 +538,7 @@ Status Network::Impl::Forward(const k::Coord* input, std::int32_t n, bool plan_r
   } else {
     VOXTRAV_RETURN_IF_ERROR(head.f32.Run(head_rb, cur_f, out_f.get()));
     Note(3 * static_cast<std::size_t>(levels), out_f.get(), values);
-    std::copy(out_f.data.begin(), out_f.data.begin() + static_cast<std::ptrdiff_t>(values), traversability.begin());
+    std::copy(out_f.data.begin(), out_f.data.begin() + values, traversability.begin());
     k::ApplyActivation(k::Activation::kSigmoid, traversability.data(), values);
   }
   lap(cur->size());

@@ -4,9 +4,10 @@ VoxtravNet.to_model_file) -> calibrated int8 model file, both with the C++ code 
     /usr/bin/python3 -m voxtrav_train.export --run runs/m2_c1 --calib crops/train_*.npz [--crops 64]
 
 First the pruning threshold is tuned on the calibration crops (tune_threshold; --keep-threshold
-skips it). Calibration then runs the C++ fp32 executor (Network::RecordRanges) over calibration crops, so the
-activation ranges are those of the runtime's own graph, pruning included; network::QuantizeModel
-then writes per-output-channel weight scales and per-tensor activation scales (SPEC.md 4.1).
+skips it). Calibration then runs the C++ fp32 executor, observed by model_export::RangeRecorder,
+over calibration crops, so the activation ranges are those of the runtime's own graph, pruning
+included; model_export::QuantizeModel then writes per-output-channel weight scales and per-tensor
+activation scales (SPEC.md 4.1).
 Writes <run>/model_int8.vxw and checks both files with `voxtrav-model check` when that tool is
 built ($VOXTRAV_MODEL_TOOL, build/release/weights_format/voxtrav-model or on PATH).
 """

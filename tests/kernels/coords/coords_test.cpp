@@ -25,7 +25,7 @@ TEST(CoordIndexTest, DenseAndHashFindExactlyTheSet) {
     const CoordSet s = RandomSet(shape, kWindow, 0, 3000, rng);
     for (const GridBounds& b : {kWindow, kUnbounded}) {
       CoordIndex ix;
-      ix.Reset(b, 0, 16);
+      ix.Reset(b, 0, 4096);
       ASSERT_TRUE(ix.Build(s.coords.data(), s.size()).ok());
       EXPECT_EQ(ix.dense(), b.bounded());
       for (std::int32_t i = 0; i < s.size(); ++i) EXPECT_EQ(ix.Find(s.coords[static_cast<std::size_t>(i)]), i);
@@ -43,7 +43,7 @@ TEST(CoordIndexTest, RebuildForgetsThePreviousSet) {
   std::mt19937 rng(2);
   for (const GridBounds& b : {kWindow, kUnbounded}) {
     CoordIndex ix;
-    ix.Reset(b, 1, 100);
+    ix.Reset(b, 1, 1024);
     const CoordSet a = RandomSet(testing::SetShape::kUniform, kWindow, 1, 500, rng);
     const CoordSet c = RandomSet(testing::SetShape::kUniform, kWindow, 1, 500, rng);
     ASSERT_TRUE(ix.Build(a.coords.data(), a.size()).ok());
@@ -69,10 +69,10 @@ TEST(CoordIndexTest, HugeBoundedGridUsesHash) {
   const Coord outside[] = {{4096, 0, 0}};
   EXPECT_EQ(ix.Build(outside, 1).code(), StatusCode::kOutOfRange);
   std::mt19937 rng(31);
-  RulebookBuilder b(huge, 64);
+  RulebookBuilder b(huge, 2048);
   const CoordSet in = RandomSet(testing::SetShape::kUniform, kWindow, 0, 1500, rng);
-  CoordSet out, bout;
-  Rulebook rb;
+  CoordSet out = testing::Room(), bout = testing::Room();
+  Rulebook rb = testing::RoomRb();
   Triples bt;
   ASSERT_TRUE(b.Strided(in, 4, &out, &rb).ok());
   testing::BruteStrided(in, 4, &bout, &bt);
@@ -89,18 +89,48 @@ TEST(CoordIndexTest, OutOfBoundsBuildFails) {
   EXPECT_EQ(ix.Find(Coord{0, 0, 0}), -1);
 }
 
+// Capacities are fixed at Reset: past them building fails (kBudgetExceeded) and leaves the index
+// empty and reusable, instead of growing.
+TEST(CoordIndexTest, PastItsCapacityFailsInsteadOfGrowing) {
+  CoordIndex hash;
+  hash.Reset(kUnbounded, 0, 16);  // 64 slots: room for 32 voxels
+  std::vector<Coord> many;
+  for (int i = 0; i < 40; ++i) many.push_back(Coord{i, -i, 2 * i});
+  EXPECT_EQ(hash.Build(many.data(), 40).code(), StatusCode::kBudgetExceeded);
+  EXPECT_EQ(hash.Find(many[0]), -1);
+  ASSERT_TRUE(hash.Build(many.data(), 32).ok());
+  EXPECT_EQ(hash.Find(many[31]), 31);
+
+  CoordIndex dense;
+  dense.Reset(kWindow, 0, 4);
+  FixedBuffer<Coord> small = FixedBuffer<Coord>::Owning(2);
+  dense.BeginUnique();
+  for (int i = 0; i < 3; ++i) dense.Add(Coord{i, 0, 0});
+  EXPECT_EQ(dense.FinishUnique(&small).code(), StatusCode::kBudgetExceeded);
+  EXPECT_EQ(small.size(), 0u);
+  EXPECT_EQ(dense.Find(Coord{0, 0, 0}), -1);
+  // The failed set left no marks behind: the next set is exactly what was added.
+  dense.BeginUnique();
+  dense.Add(Coord{5, 5, 5});
+  ASSERT_TRUE(dense.FinishUnique(&small).ok());
+  ASSERT_EQ(small.size(), 1u);
+  EXPECT_EQ(small[0], (Coord{5, 5, 5}));
+  EXPECT_EQ(dense.Find(Coord{5, 5, 5}), 0);
+  EXPECT_EQ(dense.Find(Coord{1, 0, 0}), -1);
+}
+
 TEST(CoordSetTest, ValidateRejectsUnsortedAndOutside) {
-  CoordSet s;
-  s.coords = {{1, 0, 0}, {0, 0, 0}};
+  CoordSet s = testing::Room();
+  s = testing::SetOf(s.level, {{1, 0, 0}, {0, 0, 0}});
   EXPECT_EQ(ValidateCoordSet(s, kWindow).code(), StatusCode::kInvalidArgument);
-  s.coords = {{0, 0, 0}, {0, 0, 0}};
+  s = testing::SetOf(s.level, {{0, 0, 0}, {0, 0, 0}});
   EXPECT_EQ(ValidateCoordSet(s, kWindow).code(), StatusCode::kInvalidArgument);
-  s.coords = {{0, 0, 40}};
+  s = testing::SetOf(s.level, {{0, 0, 40}});
   EXPECT_EQ(ValidateCoordSet(s, kWindow).code(), StatusCode::kOutOfRange);
   s.level = 1;
-  s.coords = {{39, 39, 19}};
+  s = testing::SetOf(s.level, {{39, 39, 19}});
   EXPECT_TRUE(ValidateCoordSet(s, kWindow).ok());
-  s.coords = {{40, 0, 0}};
+  s = testing::SetOf(s.level, {{40, 0, 0}});
   EXPECT_FALSE(ValidateCoordSet(s, kWindow).ok());
 }
 

@@ -21,7 +21,7 @@ const GridBounds kUnbounded{};
 
 // The same set moved into negative coordinates (exercises floor division in hash mode).
 CoordSet Shifted(const CoordSet& s, int by) {
-  CoordSet o = s;
+  CoordSet o = CoordSet::Copy(s.level, s.coords.data(), s.coords.size());
   for (Coord& c : o.coords) {
     c.x -= by;
     c.y -= by / 2;
@@ -45,10 +45,10 @@ TEST(RulebookTest, KernelOffsetConvention) {
 // d = (0, 1, 0), so the pair uses offset index of (0,1,0).
 TEST(RulebookTest, StridedHandExample) {
   RulebookBuilder b(kWindow, 16);
-  CoordSet in;
-  in.coords = {{2, 3, 4}};
-  CoordSet out;
-  Rulebook rb;
+  CoordSet in = testing::Room();
+  in = testing::SetOf(in.level, {{2, 3, 4}});
+  CoordSet out = testing::Room();
+  Rulebook rb = testing::RoomRb();
   ASSERT_TRUE(b.Strided(in, 4, &out, &rb).ok());
   ASSERT_EQ(out.size(), 1);
   EXPECT_EQ(out.coords[0], (Coord{1, 1, 2}));
@@ -62,14 +62,14 @@ TEST(RulebookTest, StridedHandExample) {
 TEST(RulebookTest, StridedMatchesBruteForce) {
   std::mt19937 rng(3);
   for (const GridBounds& bounds : {kWindow, kUnbounded}) {
-    RulebookBuilder b(bounds, 64);
+    RulebookBuilder b(bounds, 4096);
     for (int kernel : {2, 3, 4}) {
       for (int level : {0, 2}) {
         for (auto shape : AllShapes()) {
           CoordSet in = RandomSet(shape, kWindow, level, 2000, rng);
           if (!bounds.bounded()) in = Shifted(in, 21);
-          CoordSet out, bout;
-          Rulebook rb;
+          CoordSet out = testing::Room(), bout = testing::Room();
+          Rulebook rb = testing::RoomRb();
           Triples bt;
           ASSERT_TRUE(b.Strided(in, kernel, &out, &rb).ok());
           testing::BruteStrided(in, kernel, &bout, &bt);
@@ -88,14 +88,14 @@ TEST(RulebookTest, StridedMatchesBruteForce) {
 TEST(RulebookTest, TransposedMatchesBruteForce) {
   std::mt19937 rng(4);
   for (const GridBounds& bounds : {kWindow, kUnbounded}) {
-    RulebookBuilder b(bounds, 64);
+    RulebookBuilder b(bounds, 1 << 16);  // unbounded: up to 64 children per input voxel
     for (int kernel : {2, 4}) {
       for (int level : {1, 3}) {
         for (auto shape : AllShapes()) {
           CoordSet in = RandomSet(shape, kWindow, level, 600, rng);
           if (!bounds.bounded()) in = Shifted(in, 9);
-          CoordSet out, bout;
-          Rulebook rb;
+          CoordSet out = testing::Room(), bout = testing::Room();
+          Rulebook rb = testing::RoomRb();
           Triples bt;
           ASSERT_TRUE(b.Transposed(in, kernel, &out, &rb).ok());
           testing::BruteTransposed(in, kernel, bounds, &bout, &bt);
@@ -111,12 +111,12 @@ TEST(RulebookTest, TransposedMatchesBruteForce) {
 TEST(RulebookTest, SubmanifoldMatchesBruteForce) {
   std::mt19937 rng(5);
   for (const GridBounds& bounds : {kWindow, kUnbounded}) {
-    RulebookBuilder b(bounds, 64);
+    RulebookBuilder b(bounds, 4096);
     for (int kernel : {1, 3}) {
       for (auto shape : AllShapes()) {
         CoordSet in = RandomSet(shape, kWindow, 0, 3000, rng);
         if (!bounds.bounded()) in = Shifted(in, 30);
-        Rulebook rb;
+        Rulebook rb = testing::RoomRb();
         Triples bt;
         ASSERT_TRUE(b.Submanifold(in, kernel, &rb).ok());
         testing::BruteSubmanifold(in, kernel, &bt);
@@ -133,8 +133,8 @@ TEST(RulebookTest, OffsetGroupsHaveDistinctOutputsAndSortedInputs) {
   std::mt19937 rng(6);
   RulebookBuilder b(kWindow);
   const CoordSet in = RandomSet(testing::SetShape::kSurface, kWindow, 0, 12000, rng);
-  CoordSet mid, up;
-  Rulebook rbs, rbt, rbm;
+  CoordSet mid = testing::Room(), up = testing::Room();
+  Rulebook rbs = testing::RoomRb(), rbt = testing::RoomRb(), rbm = testing::RoomRb();
   ASSERT_TRUE(b.Strided(in, 4, &mid, &rbs).ok());
   ASSERT_TRUE(b.Transposed(mid, 4, &up, &rbt).ok());
   ASSERT_TRUE(b.Submanifold(in, 3, &rbm).ok());
@@ -159,8 +159,8 @@ TEST(RulebookTest, DenseAndHashBuildIdenticalRulebooks) {
   std::mt19937 rng(7);
   RulebookBuilder dense(kWindow), hash(kUnbounded);
   const CoordSet in = RandomSet(testing::SetShape::kSurface, kWindow, 0, 8000, rng);
-  CoordSet od, oh;
-  Rulebook rd, rh;
+  CoordSet od = testing::Room(), oh = testing::Room();
+  Rulebook rd = testing::RoomRb(), rh = testing::RoomRb();
   ASSERT_TRUE(dense.Strided(in, 4, &od, &rd).ok());
   ASSERT_TRUE(hash.Strided(in, 4, &oh, &rh).ok());
   EXPECT_EQ(od.coords, oh.coords);
@@ -171,15 +171,15 @@ TEST(RulebookTest, DenseAndHashBuildIdenticalRulebooks) {
 
 TEST(RulebookTest, RejectsBadArguments) {
   RulebookBuilder b(kWindow, 16);
-  CoordSet in, out;
-  in.coords = {{0, 0, 0}};
-  Rulebook rb;
+  CoordSet in = testing::Room(), out = testing::Room();
+  in = testing::SetOf(in.level, {{0, 0, 0}});
+  Rulebook rb = testing::RoomRb();
   EXPECT_EQ(b.Strided(in, 5, &out, &rb).code(), StatusCode::kInvalidArgument);
   EXPECT_EQ(b.Transposed(in, 4, &out, &rb).code(), StatusCode::kInvalidArgument);  // level 0
   in.level = 1;
   EXPECT_EQ(b.Transposed(in, 3, &out, &rb).code(), StatusCode::kInvalidArgument);
   EXPECT_EQ(b.Submanifold(in, 2, &rb).code(), StatusCode::kInvalidArgument);
-  in.coords = {{50, 0, 0}};  // outside the level-1 window (40 cells)
+  in = testing::SetOf(1, {{50, 0, 0}});  // outside the level-1 window (40 cells)
   EXPECT_EQ(b.Submanifold(in, 3, &rb).code(), StatusCode::kOutOfRange);
 }
 
@@ -187,8 +187,8 @@ TEST(RulebookTest, RebuildingAFrameDoesNotAllocate) {
   std::mt19937 rng(8);
   RulebookBuilder b(kWindow);
   const CoordSet in = RandomSet(testing::SetShape::kSurface, kWindow, 0, 12000, rng);
-  CoordSet l1, l0;
-  Rulebook rs, rt, rm;
+  CoordSet l1 = testing::Room(), l0 = testing::Room();
+  Rulebook rs = testing::RoomRb(), rt = testing::RoomRb(), rm = testing::RoomRb();
   ASSERT_TRUE(b.Strided(in, 4, &l1, &rs).ok());
   ASSERT_TRUE(b.Transposed(l1, 2, &l0, &rt).ok());
   ASSERT_TRUE(b.Submanifold(in, 3, &rm).ok());
@@ -199,25 +199,64 @@ TEST(RulebookTest, RebuildingAFrameDoesNotAllocate) {
   EXPECT_EQ(scope.allocations(), 0u);
 }
 
+// Every output has a fixed capacity; a map that could exceed it fails before writing (the memory
+// plan of the network sizes them with the *Capacity bounds, checked here to be sufficient).
+TEST(RulebookTest, OutputsPastCapacityFailAndTheBoundsSuffice) {
+  std::mt19937 rng(12);
+  const CoordSet in = RandomSet(testing::SetShape::kDenseBlock, kWindow, 0, 3000, rng);
+  const auto n = static_cast<std::size_t>(in.size());
+  const std::size_t l1_cells = 40 * 40 * 20;
+  const MapCapacity sc = StridedCapacity(n, 4, l1_cells);
+  RulebookBuilder b(kWindow, 4096);
+  CoordSet l1 = CoordSet::Owning(0, sc.out_voxels);
+  Rulebook rs = Rulebook::Owning(sc.pairs);
+  ASSERT_TRUE(b.Strided(in, 4, &l1, &rs).ok());
+  EXPECT_LE(static_cast<std::size_t>(rs.pairs()), sc.pairs);
+  const MapCapacity tc = TransposedCapacity(l1.coords.size(), 4, 80 * 80 * 40);
+  CoordSet l0 = CoordSet::Owning(0, tc.out_voxels);
+  Rulebook rt = Rulebook::Owning(tc.pairs);
+  ASSERT_TRUE(b.Transposed(l1, 4, &l0, &rt).ok());
+  EXPECT_LE(static_cast<std::size_t>(rt.pairs()), tc.pairs);
+
+  CoordSet tiny = CoordSet::Owning(0, l1.coords.size() - 1);
+  EXPECT_EQ(b.Strided(in, 4, &tiny, &rs).code(), StatusCode::kBudgetExceeded);
+  Rulebook short_rb = Rulebook::Owning(static_cast<std::size_t>(rt.pairs()) - 1);
+  EXPECT_EQ(b.Transposed(l1, 4, &l0, &short_rb).code(), StatusCode::kBudgetExceeded);
+  Rulebook one_short = Rulebook::Owning(n - 1);
+  EXPECT_EQ(b.Submanifold(in, 1, &one_short).code(), StatusCode::kBudgetExceeded);
+  RulebookBuilder narrow(kWindow, 4096, 10);  // candidate scratch for 10 pairs
+  EXPECT_EQ(narrow.Submanifold(in, 3, &rt).code(), StatusCode::kBudgetExceeded);
+
+  CoordSet u = CoordSet::Owning(0, n - 1);
+  FixedBuffer<std::int32_t> ma = testing::Rows(), mb = testing::Rows(), kept = FixedBuffer<std::int32_t>::Owning(1);
+  const CoordSet empty = CoordSet::Owning(0, 0);
+  EXPECT_EQ(UnionCoords(in, empty, &u, &ma, &mb).code(), StatusCode::kBudgetExceeded);
+  EXPECT_EQ(u.size(), 0);
+  std::vector<std::uint8_t> all(n, 1);
+  CoordSet pruned = testing::Room();
+  EXPECT_EQ(PruneCoords(in, all.data(), &pruned, &kept).code(), StatusCode::kBudgetExceeded);
+  EXPECT_EQ(pruned.size(), 0);
+}
+
 TEST(UnionTest, MatchesSetUnion) {
   std::mt19937 rng(9);
   for (auto sa : AllShapes()) {
     for (auto sb : {testing::SetShape::kEmpty, testing::SetShape::kUniform, testing::SetShape::kDenseBlock}) {
       const CoordSet a = RandomSet(sa, kWindow, 2, 300, rng);
       const CoordSet b = RandomSet(sb, kWindow, 2, 300, rng);
-      CoordSet u;
-      std::vector<std::int32_t> ma, mb;
+      CoordSet u = testing::Room();
+      FixedBuffer<std::int32_t> ma = testing::Rows(), mb = testing::Rows();
       ASSERT_TRUE(UnionCoords(a, b, &u, &ma, &mb).ok());
       std::set<Coord> ref(a.coords.begin(), a.coords.end());
       ref.insert(b.coords.begin(), b.coords.end());
-      EXPECT_EQ(u.coords, std::vector<Coord>(ref.begin(), ref.end()));
+      EXPECT_EQ(testing::Vec(u.coords), std::vector<Coord>(ref.begin(), ref.end()));
       for (std::size_t i = 0; i < a.coords.size(); ++i) EXPECT_EQ(u.coords[static_cast<std::size_t>(ma[i])], a.coords[i]);
       for (std::size_t i = 0; i < b.coords.size(); ++i) EXPECT_EQ(u.coords[static_cast<std::size_t>(mb[i])], b.coords[i]);
     }
   }
-  CoordSet a, b, u;
+  CoordSet a = testing::Room(), b = testing::Room(), u = testing::Room();
   b.level = 1;
-  std::vector<std::int32_t> ma, mb;
+  FixedBuffer<std::int32_t> ma = testing::Rows(), mb = testing::Rows();
   EXPECT_FALSE(UnionCoords(a, b, &u, &ma, &mb).ok());
 }
 
@@ -226,8 +265,8 @@ TEST(PruneTest, KeepsMaskedRowsInOrder) {
   const CoordSet in = RandomSet(testing::SetShape::kUniform, kWindow, 0, 1000, rng);
   std::vector<std::uint8_t> keep(in.coords.size());
   for (auto& k : keep) k = static_cast<std::uint8_t>(rng() % 3 == 0 ? 0 : 1 + rng() % 200);
-  CoordSet out;
-  std::vector<std::int32_t> kept;
+  CoordSet out = testing::Room();
+  FixedBuffer<std::int32_t> kept = testing::Rows();
   ASSERT_TRUE(PruneCoords(in, keep.data(), &out, &kept).ok());
   std::vector<Coord> ref;
   std::vector<std::int32_t> ref_rows;
@@ -237,8 +276,8 @@ TEST(PruneTest, KeepsMaskedRowsInOrder) {
       ref_rows.push_back(static_cast<std::int32_t>(i));
     }
   }
-  EXPECT_EQ(out.coords, ref);
-  EXPECT_EQ(kept, ref_rows);
+  EXPECT_EQ(testing::Vec(out.coords), ref);
+  EXPECT_EQ(testing::Vec(kept), ref_rows);
   EXPECT_TRUE(ValidateCoordSet(out, kWindow).ok());
   std::vector<std::uint8_t> none(in.coords.size(), 0);
   ASSERT_TRUE(PruneCoords(in, none.data(), &out, &kept).ok());

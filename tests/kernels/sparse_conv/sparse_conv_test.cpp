@@ -21,8 +21,8 @@ using testing::RunnableVariants;
 using testing::SetShape;
 
 struct Layer {
-  CoordSet in;
-  Rulebook rb;
+  CoordSet in = testing::Room();
+  Rulebook rb = testing::RoomRb();
   int cin = 1, cout = 1;
 };
 
@@ -37,7 +37,7 @@ Layer RandomLayer(std::mt19937& rng, RulebookBuilder& b, long mac_budget) {
   const int voxels = static_cast<int>(rng() % 4 == 0 ? rng() % 20001 : rng() % 3000);
   const int kind = static_cast<int>(rng() % 5);
   Status s;
-  CoordSet out;
+  CoordSet out = testing::Room();
   if (kind == 0) {
     l.in = testing::RandomSet(shape, kWindow, 0, voxels, rng);
     s = b.Strided(l.in, 2 + static_cast<int>(rng() % 3), &out, &l.rb);
@@ -113,7 +113,7 @@ std::vector<std::int8_t> RunI8(const QuantizedConv& q, const Layer& l, const std
 // Integer brute force from the coordinates (independent of the builder and of the kernels).
 std::vector<std::int8_t> BruteI8(const QuantizedConv& q, const Layer& l, const std::vector<std::int8_t>& x) {
   testing::Triples t;
-  CoordSet out;
+  CoordSet out = testing::Room();
   if (l.rb.kind == RulebookKind::kStrided) testing::BruteStrided(l.in, l.rb.kernel, &out, &t);
   if (l.rb.kind == RulebookKind::kTransposed) testing::BruteTransposed(l.in, l.rb.kernel, kWindow, &out, &t);
   if (l.rb.kind == RulebookKind::kSubmanifold) testing::BruteSubmanifold(l.in, l.rb.kernel, &t);
@@ -205,7 +205,7 @@ TEST(SparseConvI8Test, SaturationEdgeCases) {
   Layer l;
   for (int x = 0; x < 3; ++x)
     for (int y = 0; y < 3; ++y)
-      for (int z = 0; z < 3; ++z) l.in.coords.push_back(Coord{10 + x, 10 + y, 10 + z});
+      for (int z = 0; z < 3; ++z) ASSERT_TRUE(l.in.coords.PushBack(Coord{10 + x, 10 + y, 10 + z}));
   ASSERT_TRUE(b.Submanifold(l.in, 3, &l.rb).ok());
   l.cin = 128;
   l.cout = 12;
@@ -241,7 +241,7 @@ TEST(SparseConvI8Test, SaturationEdgeCases) {
 TEST(SparseConvI8Test, RoundingTiesInEveryVariant) {
   RulebookBuilder b(kWindow);
   Layer l;
-  for (int i = 0; i < 256; ++i) l.in.coords.push_back(Coord{i / 40, i % 40, 0});
+  for (int i = 0; i < 256; ++i) ASSERT_TRUE(l.in.coords.PushBack(Coord{i / 40, i % 40, 0}));
   ASSERT_TRUE(b.Submanifold(l.in, 1, &l.rb).ok());
   l.cin = 1;
   l.cout = 3;
@@ -270,7 +270,7 @@ TEST(SparseConvI8Test, RoundingTiesInEveryVariant) {
 TEST(SparseConvI8Test, RoundingTiesSmallMultipliersInEveryVariant) {
   RulebookBuilder b(kWindow);
   Layer l;
-  for (int i = 0; i < 256; ++i) l.in.coords.push_back(Coord{i / 40, i % 40, 0});
+  for (int i = 0; i < 256; ++i) ASSERT_TRUE(l.in.coords.PushBack(Coord{i / 40, i % 40, 0}));
   ASSERT_TRUE(b.Submanifold(l.in, 1, &l.rb).ok());
   l.cin = 2;
   l.cout = 8;
@@ -309,7 +309,7 @@ TEST(SparseConvI8Test, RunDoesNotAllocate) {
   RulebookBuilder b(kWindow);
   Layer l;
   l.in = testing::RandomSet(SetShape::kSurface, kWindow, 0, 3000, rng);
-  CoordSet out;
+  CoordSet out = testing::Room();
   ASSERT_TRUE(b.Strided(l.in, 4, &out, &l.rb).ok());
   l.cin = 8;
   l.cout = 16;
@@ -330,7 +330,7 @@ TEST(SparseConvI8Test, RunDoesNotAllocate) {
 TEST(SparseConvI8Test, PlanAndRunRejectBadInput) {
   RulebookBuilder b(kWindow);
   Layer l;
-  l.in.coords = {{1, 1, 1}, {1, 1, 2}};
+  l.in = testing::SetOf(l.in.level, {{1, 1, 1}, {1, 1, 2}});
   ASSERT_TRUE(b.Submanifold(l.in, 3, &l.rb).ok());
   QuantizedConv q;
   q.kvol = 27;
@@ -360,7 +360,7 @@ TEST(SparseConvI8Test, PlanAndRunRejectBadInput) {
   ASSERT_TRUE(conv.Plan(q, 1, Variant::kScalar).ok());
   EXPECT_EQ(conv.Run(l.rb, x, y).code(), StatusCode::kBudgetExceeded);  // 2 outputs, sized for 1
   ASSERT_TRUE(conv.Plan(q, 2, Variant::kScalar).ok());
-  Rulebook k1;
+  Rulebook k1 = testing::RoomRb();
   ASSERT_TRUE(b.Submanifold(l.in, 1, &k1).ok());
   EXPECT_EQ(conv.Run(k1, x, y).code(), StatusCode::kInvalidArgument);  // kvol 1 vs 27
   EXPECT_TRUE(conv.Run(l.rb, x, y).ok());
@@ -384,9 +384,9 @@ TEST(SparseConvI8Test, GoldenDigestOnEveryVariant) {
     const std::uint64_t r = SplitMix(&seed);
     cs.insert(Coord{static_cast<int>(r % 80), static_cast<int>((r >> 16) % 80), static_cast<int>((r >> 32) % 40)});
   }
-  CoordSet l0 = testing::Finish(cs, 0), l1, back;
+  CoordSet l0 = testing::Finish(cs, 0), l1 = testing::Room(), back = testing::Room();
   RulebookBuilder b(kWindow);
-  Rulebook strided, sub, up;
+  Rulebook strided = testing::RoomRb(), sub = testing::RoomRb(), up = testing::RoomRb();
   ASSERT_TRUE(b.Strided(l0, 4, &l1, &strided).ok());
   ASSERT_TRUE(b.Submanifold(l1, 3, &sub).ok());
   ASSERT_TRUE(b.Transposed(l1, 2, &back, &up).ok());
@@ -408,13 +408,13 @@ TEST(SparseConvI8Test, GoldenDigestOnEveryVariant) {
   for (auto& v : x) v = static_cast<std::int8_t>(static_cast<int>(SplitMix(&seed) % 256) - 128);
   for (Variant v : RunnableVariants()) {
     Layer a, c, d;
-    a.rb = strided;
+    a.rb = testing::Clone(strided);
     a.cin = 13;
     a.cout = 24;
-    c.rb = sub;
+    c.rb = testing::Clone(sub);
     c.cin = 24;
     c.cout = 9;
-    d.rb = up;
+    d.rb = testing::Clone(up);
     d.cin = 9;
     d.cout = 5;
     const auto y1 = RunI8(q1, a, x, v);
@@ -513,7 +513,7 @@ TEST(SparseConvF32Test, ActivationAndAllocationFreeRun) {
   RulebookBuilder b(kWindow);
   Layer l;
   l.in = testing::RandomSet(SetShape::kSurface, kWindow, 0, 2000, rng);
-  CoordSet out;
+  CoordSet out = testing::Room();
   ASSERT_TRUE(b.Strided(l.in, 4, &out, &l.rb).ok());
   l.cin = 16;
   l.cout = 32;

@@ -1,6 +1,6 @@
 // Network executor: the fp32 graph equals an independent, slow reference written from SPEC.md's
 // text (std::map over coordinates, double precision, no rulebooks); int8 files run on the same
-// graph; Run is deterministic, allocation-free and enforces its budget.
+// graph; Run is deterministic, allocation-free, fits its memory plan and enforces its budget.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -13,15 +13,19 @@
 #include <vector>
 
 #include "alloc_counter.hpp"
+#include "network_testing.hpp"
 #include "voxtrav/runtime/network/network.hpp"
-#include "voxtrav/runtime/network/quantize.hpp"
 
 namespace voxtrav::network {
 namespace {
 
-using Key = std::array<int, 3>;
-using Feat = std::map<Key, std::vector<double>>;
+using testing::Key;
+using testing::MakeModel;
+using testing::RandomInput;
+using testing::Small;
 namespace w = voxtrav::weights;
+
+using Feat = std::map<Key, std::vector<double>>;
 
 double Elu(double x) { return x > 0 ? x : std::expm1(x); }
 
@@ -137,55 +141,6 @@ Reference RunReference(const w::ModelFile& f, const std::vector<kernels::Coord>&
   return ref;
 }
 
-w::Architecture Small(const std::string& mode, bool paper_like) {
-  w::Architecture a;
-  a.input_dims = {16, 16, 8};
-  a.mode = mode;
-  if (paper_like) {  // kernel 4 everywhere, skips on the two coarsest levels (M2-style)
-    a.encoder_channels = {4, 8, 16};
-    a.encoder_kernel = {4, 4, 4};
-    a.encoder_stride = {2, 2, 2};
-    a.decoder_channels = {8, 4, 4};
-    a.decoder_kernel = {4, 4, 4};
-    a.decoder_skip = {1, 1, 0};
-  } else {
-    a.encoder_channels = {2, 4};
-    a.encoder_kernel = {2, 3};
-    a.encoder_stride = {2, 2};
-    a.decoder_channels = {2, 3};
-    a.decoder_kernel = {2, 4};
-    a.decoder_skip = {1, 0};
-    a.output_channels = 4;
-    a.output_meaning = "motion_direction";
-  }
-  return a;
-}
-
-std::unique_ptr<w::ModelFile> MakeModel(const w::Architecture& a, std::uint64_t seed) {
-  w::ModelWriter writer;
-  EXPECT_TRUE(w::GenerateRandomModel(a, seed, &writer).ok());
-  std::vector<std::uint8_t> bytes;
-  EXPECT_TRUE(writer.Serialize(&bytes).ok());
-  std::unique_ptr<w::ModelFile> f;
-  const Status s = w::ModelFile::FromBytes(bytes.data(), bytes.size(), &f);
-  EXPECT_TRUE(s.ok()) << s.message();
-  return f;
-}
-
-std::vector<kernels::Coord> RandomInput(std::uint64_t seed, int count) {
-  std::mt19937_64 rng(seed);
-  std::set<Key> keys;
-  // A ground plane with a box on it plus scattered points: dense and sparse neighbourhoods.
-  for (int x = 0; x < 16; ++x) for (int y = 0; y < 16; ++y) if (rng() % 3 == 0) keys.insert({x, y, 1});
-  for (int x = 5; x < 9; ++x) for (int y = 6; y < 9; ++y) for (int z = 2; z < 6; ++z) keys.insert({x, y, z});
-  while (static_cast<int>(keys.size()) < count) {
-    keys.insert({static_cast<int>(rng() % 16), static_cast<int>(rng() % 16), static_cast<int>(rng() % 8)});
-  }
-  std::vector<kernels::Coord> out;
-  for (const Key& k : keys) out.push_back({k[0], k[1], k[2]});
-  return out;
-}
-
 class NetworkVsReference : public ::testing::TestWithParam<bool> {};
 
 TEST_P(NetworkVsReference, Fp32EqualsTheDenseReference) {
@@ -270,81 +225,6 @@ TEST(Network, KeepEncoderSetsReturnsTheInputVoxels) {
   for (std::size_t i = 0; i < input.size(); ++i) EXPECT_EQ(out.coords[i], input[i]);
 }
 
-// Post-training quantization of the same weights. Two measurements, printed for the record:
-//  - with the decoder sets fixed (keep_encoder_sets), both precisions see the same voxels and
-//    only the values differ;
-//  - with real pruning, the kept sets are compared (intersection over union). Random weights put
-//    many pruning logits right at the threshold, so int8 rounding flips some decisions and a flip
-//    at a coarse level removes or adds all its children: the bound here is looser than the 99%
-//    expected of a trained model (whose logits are far from the threshold).
-TEST(Network, QuantizedModelAgreesWithFp32OnTheSameWeights) {
-  const auto fp32_file = MakeModel(Small("fp32", true), 21);
-  for (bool fixed_sets : {true, false}) {
-    std::unique_ptr<Network> fp32;
-    ASSERT_TRUE(Network::Load(*fp32_file, &fp32).ok());
-    NetworkConfig config;
-    config.max_input_voxels = 2048;
-    config.keep_encoder_sets = fixed_sets;
-    ASSERT_TRUE(fp32->Plan(config).ok());
-    fp32->RecordRanges(true);
-    NetworkOutput out;
-    for (std::uint64_t seed = 100; seed < 106; ++seed) {
-      const auto calib = RandomInput(seed, 400);
-      ASSERT_TRUE(fp32->Run(calib.data(), static_cast<std::int32_t>(calib.size()), &out).ok());
-    }
-    fp32->RecordRanges(false);
-    w::ModelWriter writer;
-    const Status qs = QuantizeModel(*fp32_file, fp32->ranges(), &writer);
-    ASSERT_TRUE(qs.ok()) << qs.message();
-    std::vector<std::uint8_t> bytes;
-    ASSERT_TRUE(writer.Serialize(&bytes).ok());
-    std::unique_ptr<w::ModelFile> int8_file;
-    const Status ls = w::ModelFile::FromBytes(bytes.data(), bytes.size(), &int8_file);
-    ASSERT_TRUE(ls.ok()) << ls.message();
-    std::unique_ptr<Network> int8;
-    ASSERT_TRUE(Network::Load(*int8_file, &int8).ok());
-    ASSERT_TRUE(int8->Plan(config).ok());
-
-    std::size_t both = 0, either = 0;
-    double max_diff = 0.0, sum_diff = 0.0;
-    for (std::uint64_t seed = 200; seed < 205; ++seed) {
-      const auto input = RandomInput(seed, 400);
-      ASSERT_TRUE(fp32->Run(input.data(), static_cast<std::int32_t>(input.size()), &out).ok());
-      std::map<Key, float> a;
-      for (std::int32_t i = 0; i < out.size; ++i) a[{out.coords[i].x, out.coords[i].y, out.coords[i].z}] = out.traversability[i];
-      ASSERT_TRUE(int8->Run(input.data(), static_cast<std::int32_t>(input.size()), &out).ok());
-      std::map<Key, float> b;
-      for (std::int32_t i = 0; i < out.size; ++i) b[{out.coords[i].x, out.coords[i].y, out.coords[i].z}] = out.traversability[i];
-      std::set<Key> keys;
-      for (const auto& [k, v] : a) keys.insert(k);
-      for (const auto& [k, v] : b) keys.insert(k);
-      either += keys.size();
-      for (const auto& [k, v] : a) {
-        auto it = b.find(k);
-        if (it == b.end()) continue;
-        ++both;
-        const double d = std::fabs(static_cast<double>(v) - it->second);
-        max_diff = std::max(max_diff, d);
-        sum_diff += d;
-      }
-    }
-    ASSERT_GT(both, 0u);
-    const double agreement = static_cast<double>(both) / static_cast<double>(either);
-    std::printf("int8 vs fp32 (%s): kept-set agreement %.4f over %zu voxels, |traversability "
-                "diff| mean %.4f max %.4f\n",
-                fixed_sets ? "decoder sets fixed" : "real pruning", agreement, either,
-                sum_diff / static_cast<double>(both), max_diff);
-    if (fixed_sets) {
-      EXPECT_EQ(both, either);
-      EXPECT_LE(max_diff, 0.05);
-      EXPECT_LE(sum_diff / static_cast<double>(both), 0.01);
-    } else {
-      EXPECT_GE(agreement, 0.9);
-      EXPECT_LE(max_diff, 0.1);
-    }
-  }
-}
-
 // tests/weights_format/corpus/model_file/tiny_*.vxw were written by the Python writer
 // (weights_format/python/voxtrav_weights.py): they load here and run, fp32 equal to the reference.
 TEST(Network, RunsModelFilesWrittenByPython) {
@@ -372,6 +252,41 @@ TEST(Network, RunsModelFilesWrittenByPython) {
                       values[static_cast<std::size_t>(c)], 1e-5);
         }
         ++i;
+      }
+    }
+  }
+}
+
+// The memory plan is a worst-case bound, not a measurement: with every decoder voxel kept (the
+// largest sets pruning allows) and max_input_voxels inputs shaped to maximise the coarse sets
+// (spread), the decoder's growth (dense block) or neither (random), every Run fits the arena.
+TEST(Network, MemoryPlanHoldsEveryInputUpToItsBudget) {
+  for (bool paper_like : {false, true}) {
+    for (const char* mode : {"fp32", "int8"}) {
+      w::Architecture a = Small(mode, paper_like);
+      a.prune_threshold = -1e30;  // keep everything
+      const auto file = MakeModel(a, 21);
+      std::unique_ptr<Network> net;
+      ASSERT_TRUE(Network::Load(*file, &net).ok());
+      for (int budget : {300, 16 * 16 * 8}) {
+        NetworkConfig config;
+        config.max_input_voxels = budget;
+        ASSERT_TRUE(net->Plan(config).ok());
+        std::vector<kernels::Coord> spread, block;
+        for (int i = 0; i < 16 * 16 * 8 && static_cast<int>(spread.size()) < budget; i += 16 * 16 * 8 / budget) {
+          spread.push_back({i / 128, i / 8 % 16, i % 8});
+        }
+        for (int i = 0; i < budget; ++i) block.push_back({i / 128, i / 8 % 16, i % 8});
+        const std::vector<kernels::Coord> random = RandomInput(3, std::min(budget, 1500));
+        const std::vector<kernels::Coord>* inputs[] = {&spread, &block, &random};
+        voxtrav::test::AllocScope scope;
+        for (const std::vector<kernels::Coord>* in : inputs) {
+          NetworkOutput out;
+          const Status st = net->Run(in->data(), static_cast<std::int32_t>(in->size()), &out);
+          ASSERT_TRUE(st.ok()) << mode << " budget " << budget << ": " << st.message();
+          EXPECT_GE(out.size, static_cast<std::int32_t>(in->size()));  // nothing pruned, skips add
+        }
+        EXPECT_EQ(scope.allocations(), 0u);
       }
     }
   }

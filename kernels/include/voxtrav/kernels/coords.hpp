@@ -17,8 +17,7 @@
 #pragma once
 
 #include <cstdint>
-#include <vector>
-
+#include "voxtrav/common/arena.hpp"
 #include "voxtrav/common/status.hpp"
 
 namespace voxtrav::kernels {
@@ -67,12 +66,18 @@ struct GridBounds {
   }
 };
 
-// The coordinates of one sparse tensor: sorted ascending, unique, all at `level`.
+// The coordinates of one sparse tensor: sorted ascending, unique, all at `level`. The storage has a
+// fixed capacity (an arena span of a planned executor, or owned memory from Owning / Copy); the
+// builders below fail with kBudgetExceeded rather than write past it. Move-only.
 struct CoordSet {
   int level = 0;
-  std::vector<Coord> coords;
-
+  FixedBuffer<Coord> coords;
   std::int32_t size() const noexcept { return static_cast<std::int32_t>(coords.size()); }
+
+  // An empty set at `level` owning room for `capacity` coordinates (allocates: set-up and tools).
+  static CoordSet Owning(int level, std::size_t capacity);
+  // An owning copy of the n coordinates at `first`, with room for max(n, capacity) (allocates).
+  static CoordSet Copy(int level, const Coord* first, std::size_t n, std::size_t capacity = 0);
 };
 
 // Checks the CoordSet invariants (sorted, unique, inside `bounds` at the set's level).
@@ -81,9 +86,9 @@ Status ValidateCoordSet(const CoordSet& set, const GridBounds& bounds) noexcept;
 // Maps a coordinate at one level to its row. Reused across frames: Reset once, then Build or
 // BeginUnique/Add/FinishUnique every frame.
 //
-// Allocation: Reset allocates (dense: the level's volume and bitmap; hash: a table for
-// `expected_voxels`). Building a set larger than any before grows buffers (allocates); otherwise
-// building and Find never allocate.
+// Allocation: Reset allocates every buffer, for the worst case (dense: the level's volume, bitmap
+// and cell list; hash: a table for `expected_voxels` and room for 8 candidates per expected voxel,
+// i.e. a strided map's). Building and Find never allocate: more fails with kBudgetExceeded.
 // Thread-safety: Find is const and may run concurrently; building needs exclusive access.
 class CoordIndex {
  public:
@@ -92,29 +97,32 @@ class CoordIndex {
   void Reset(const GridBounds& bounds, int level, std::int32_t expected_voxels);
 
   // Indexes `n` unique coordinates: Find(coords[i]) == i afterwards. Fails (kOutOfRange) if a
-  // coordinate is outside the bounds; the index is then empty.
-  Status Build(const Coord* coords, std::int32_t n);
+  // coordinate is outside the bounds, (kBudgetExceeded) for more than a hash index was Reset for;
+  // the index is then empty.
+  Status Build(const Coord* coords, std::int32_t n) noexcept;
 
   // Streaming construction of a sorted unique set: BeginUnique(), Add() any number of candidates
   // (duplicates allowed, candidates outside the bounds are dropped), then FinishUnique() writes the
   // sorted unique set to *out and indexes it. Dense: bitmap marking and an ordered scan, no sort.
-  void BeginUnique();
+  // FinishUnique fails (kBudgetExceeded; *out and the index then empty) if the set exceeds out's
+  // capacity or, hash mode, more candidates were added than Reset made room for.
+  void BeginUnique() noexcept;
   void Add(const Coord& c) {
     if (!ext_.Contains(c)) return;
     if (dense_) {
       const std::int32_t cell = (c.x * ext_.ny + c.y) * ext_.nz + c.z;
       marks_[static_cast<std::size_t>(cell) >> 6] |= std::uint64_t{1} << (cell & 63);
-    } else {
-      pending_.push_back(c);
+    } else if (!pending_.PushBack(c)) {
+      pending_overflow_ = true;
     }
   }
-  void FinishUnique(std::vector<Coord>* out);
+  Status FinishUnique(FixedBuffer<Coord>* out) noexcept;
 
   // Row of `c`, or -1 if it is not in the indexed set (or outside the bounds).
   std::int32_t Find(const Coord& c) const noexcept {
     if (!ext_.Contains(c)) return -1;
     if (dense_) return volume_[static_cast<std::size_t>((c.x * ext_.ny + c.y) * ext_.nz + c.z)];
-    if (keys_.empty()) return -1;
+    if (keys_.size() == 0) return -1;
     const std::uint64_t key = PackKey(c);
     std::uint64_t h = (key * 0x9E3779B97F4A7C15ull) >> hash_shift_;
     while (keys_[h] != kEmptyKey) {
@@ -143,7 +151,6 @@ class CoordIndex {
   }
   void Clear() noexcept;
   void HashInsert(std::uint64_t key, std::int32_t value) noexcept;
-  void GrowHash(std::int32_t n);
 
   bool dense_ = true;
   int level_ = 0;
@@ -151,15 +158,16 @@ class CoordIndex {
   std::int32_t size_ = 0;
   // Dense: volume_[cell] = row or -1; marks_ one bit per cell for BeginUnique; cells_ = the cells
   // currently set (so Clear touches only them).
-  std::vector<std::int32_t> volume_;
-  std::vector<std::uint64_t> marks_;
-  std::vector<std::int32_t> cells_;
-  // Hash: keys_ (kEmptyKey = free) and values_, capacity a power of two >= 2 * size.
-  std::vector<std::uint64_t> keys_;
-  std::vector<std::int32_t> values_;
+  FixedBuffer<std::int32_t> volume_;
+  FixedBuffer<std::uint64_t> marks_;
+  FixedBuffer<std::int32_t> cells_;
+  // Hash: keys_ (kEmptyKey = free) and values_, a power of two >= 2 * expected_voxels slots.
+  FixedBuffer<std::uint64_t> keys_;
+  FixedBuffer<std::int32_t> values_;
   std::uint64_t hash_mask_ = 0;
   int hash_shift_ = 64;
-  std::vector<Coord> pending_;  // hash-mode candidates between BeginUnique and FinishUnique
+  FixedBuffer<Coord> pending_;  // hash-mode candidates between BeginUnique and FinishUnique
+  bool pending_overflow_ = false;
 };
 
 }  // namespace voxtrav::kernels

@@ -37,14 +37,18 @@
 // bitmap and scanning it. One lookup pass appends (offset, in, out) candidates to a scratch list
 // and counts them per offset; a second, lookup-free pass scatters them into the offset groups.
 //
-// Allocation and reuse: a RulebookBuilder, the CoordSets and the Rulebooks are meant to live
-// across frames. Their buffers only grow; rebuilding for a frame no larger than an earlier one does
-// not allocate. Thread-safety: a builder is used by one thread at a time; finished Rulebooks are
-// immutable inputs to any number of concurrent kernel Runs.
+// Capacity: the output sets and rulebooks have fixed capacities (arena spans of a planned executor,
+// or owned memory from the Owning factories); the *Capacity functions below give the worst case of
+// each map for a given input size, which is what a memory plan reserves. A builder allocates its
+// indexes and candidate scratch once, at construction; building never allocates, and an output
+// (or the scratch) too small for the map fails with kBudgetExceeded before anything is written.
+// Thread-safety: a builder is used by one thread at a time; finished Rulebooks are immutable inputs
+// to any number of concurrent kernel Runs.
 #pragma once
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
-#include <vector>
 
 #include "voxtrav/common/status.hpp"
 #include "voxtrav/kernels/coords.hpp"
@@ -61,6 +65,9 @@ constexpr int KernelOffsetIndex(int kernel, int dx, int dy, int dz) noexcept {
          (dz - KernelOffsetMin(kernel));
 }
 
+// Largest kernel volume of any map (kernel 4: 4^3).
+constexpr int kMaxKernelVolume = 64;
+
 struct Rulebook {
   RulebookKind kind = RulebookKind::kSubmanifold;
   int kernel = 1;  // kernel size per axis
@@ -68,51 +75,72 @@ struct Rulebook {
   int in_level = 0, out_level = 0;
   std::int32_t n_in = 0;   // rows of the input tensor
   std::int32_t n_out = 0;  // rows of the output tensor
-  std::vector<std::int32_t> offset_begin;  // kvol + 1 entries
-  std::vector<std::int32_t> in;            // input row of each pair
-  std::vector<std::int32_t> out;           // output row of each pair
+  std::array<std::int32_t, kMaxKernelVolume + 1> offset_begin{};  // the first kvol + 1 are used
+  FixedBuffer<std::int32_t> in;   // input row of each pair
+  FixedBuffer<std::int32_t> out;  // output row of each pair
 
   std::int32_t pairs() const noexcept { return static_cast<std::int32_t>(in.size()); }
+
+  // A rulebook owning room for `max_pairs` pairs (allocates: set-up and tools).
+  static Rulebook Owning(std::size_t max_pairs);
 };
+
+// Worst case of one map: output voxels and pairs, given the input's voxel count and the most
+// voxels the output level can hold (its cell count when bounded).
+struct MapCapacity {
+  std::size_t out_voxels = 0;
+  std::size_t pairs = 0;
+};
+// Strided kernel k: every input feeds one output and at most ceil(k/2)^3 pairs; every output reads
+// at most k^3 inputs.
+MapCapacity StridedCapacity(std::size_t in_voxels, int kernel, std::size_t out_level_cells) noexcept;
+// Transposed kernel k: every input makes at most k^3 outputs and pairs; every output reads at most
+// (k/2)^3 inputs.
+MapCapacity TransposedCapacity(std::size_t in_voxels, int kernel, std::size_t out_level_cells) noexcept;
+// Submanifold kernel k: the input set, at most k^3 pairs per voxel.
+MapCapacity SubmanifoldCapacity(std::size_t voxels, int kernel) noexcept;
 
 // Builds rulebooks (and the output coordinate sets they imply) for one grid. Holds one coordinate
 // index per level, reused across calls. Not thread-safe; one builder per thread.
 class RulebookBuilder {
  public:
-  // Allocates the per-level indexes. `expected_voxels` pre-sizes hash tables and the candidate
-  // scratch of strided maps, so strided frames of up to that many voxels do not allocate even the
-  // first time; other buffers (and the Rulebooks' own arrays) grow on first use and are then reused.
-  explicit RulebookBuilder(const GridBounds& bounds, std::int32_t expected_voxels = 16384);
+  // Allocates the per-level indexes (hash tables sized for `expected_voxels`) and the candidate
+  // scratch for maps of up to `max_pairs` pairs (0: kMaxKernelVolume per expected voxel, enough for
+  // any map of expected_voxels inputs); nothing allocates afterwards.
+  explicit RulebookBuilder(const GridBounds& bounds, std::int32_t expected_voxels = 16384,
+                           std::size_t max_pairs = 0);
 
   const GridBounds& bounds() const noexcept { return bounds_; }
+  std::size_t max_pairs() const noexcept { return cand_in_.capacity(); }
 
   // Strided stride-2 convolution map, kernel 2, 3 or 4; *out receives the level+1 coordinates.
-  Status Strided(const CoordSet& in, int kernel, CoordSet* out, Rulebook* rb);
+  Status Strided(const CoordSet& in, int kernel, CoordSet* out, Rulebook* rb) noexcept;
   // Generative transposed stride-2 map, kernel 2 or 4; in.level >= 1; *out gets level-1 coords.
-  Status Transposed(const CoordSet& in, int kernel, CoordSet* out, Rulebook* rb);
+  Status Transposed(const CoordSet& in, int kernel, CoordSet* out, Rulebook* rb) noexcept;
   // Same-resolution map, kernel 1 or 3 (submanifold: output set = input set).
-  Status Submanifold(const CoordSet& in, int kernel, Rulebook* rb);
+  Status Submanifold(const CoordSet& in, int kernel, Rulebook* rb) noexcept;
 
  private:
   Status CheckLevel(const CoordSet& set) const noexcept;
-  void GrowCandidates(std::size_t n);  // the candidate arrays only grow
+  // kBudgetExceeded unless the scratch and *rb hold `pairs` pairs.
+  Status CheckRoom(std::size_t pairs, const Rulebook& rb) const noexcept;
 
   GridBounds bounds_;
   CoordIndex index_[kMaxLevel + 1];
-  std::vector<std::int32_t> counts_;
-  // Candidate pairs of the lookup pass, in emission order; sized for the worst case of the largest
-  // frame so far (see rulebook.cpp).
-  std::vector<std::uint8_t> cand_k_;
-  std::vector<std::int32_t> cand_in_, cand_out_;
+  std::array<std::int32_t, kMaxKernelVolume> counts_{};
+  // Candidate pairs of the lookup pass, in emission order (see rulebook.cpp).
+  FixedBuffer<std::uint8_t> cand_k_;
+  FixedBuffer<std::int32_t> cand_in_, cand_out_;
 };
 
-// U = A u B (same level), sorted. map_a[i] = row of A's row i in U; likewise map_b.
-Status UnionCoords(const CoordSet& a, const CoordSet& b, CoordSet* u, std::vector<std::int32_t>* map_a,
-                   std::vector<std::int32_t>* map_b);
+// U = A u B (same level), sorted. map_a[i] = row of A's row i in U; likewise map_b. Fails with
+// kBudgetExceeded if U or a map exceeds its capacity.
+Status UnionCoords(const CoordSet& a, const CoordSet& b, CoordSet* u, FixedBuffer<std::int32_t>* map_a,
+                   FixedBuffer<std::int32_t>* map_b) noexcept;
 
 // Keeps the rows of `in` whose keep[i] != 0 (keep has in.size() entries). kept[j] = old row of the
-// j-th kept coordinate. *out stays sorted.
+// j-th kept coordinate. *out stays sorted. Fails with kBudgetExceeded past out's or kept's capacity.
 Status PruneCoords(const CoordSet& in, const std::uint8_t* keep, CoordSet* out,
-                   std::vector<std::int32_t>* kept);
+                   FixedBuffer<std::int32_t>* kept) noexcept;
 
 }  // namespace voxtrav::kernels

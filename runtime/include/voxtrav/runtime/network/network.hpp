@@ -17,12 +17,16 @@
 // Load -> Plan -> Run:
 //   Load  validates the architecture against the kernels' limits and copies / reorders every weight
 //         into the kernels' layout (allocates).
-//   Plan  sizes every buffer for the worst case of the configured window: it runs the whole network
-//         once on the fully occupied window with every decoder voxel kept, which grows every set,
-//         rulebook and feature buffer to its maximum (allocates; reports planned_bytes()).
-//   Run   never allocates, locks or throws; bounded loops; deterministic (same input, same output,
-//         bit for bit). Fails with kBudgetExceeded for more than max_input_voxels inputs and
-//         kInvalidArgument for unsorted, duplicate or out-of-window coordinates.
+//   Plan  computes a memory plan: the worst-case voxels of every set and pairs of every rulebook
+//         for max_input_voxels inputs and every decoder voxel kept (each map's bound from
+//         kernels/rulebook.hpp, clipped to its level's cells), allocates one arena of that size and
+//         carves it into fixed spans for every set, rulebook, map and feature buffer
+//         (common/arena.hpp); then runs once on max_input_voxels cells as a check (allocates;
+//         reports planned_bytes()).
+//   Run   uses those spans only: they cannot grow, so it cannot allocate by construction; no locks,
+//         no throws; bounded loops; deterministic (same input, same output, bit for bit). Fails
+//         with kBudgetExceeded for more than max_input_voxels inputs and kInvalidArgument for
+//         unsorted, duplicate or out-of-window coordinates.
 // Thread-safety: one Network is run by one thread at a time.
 #pragma once
 
@@ -68,6 +72,16 @@ struct LayerTiming {
   std::int32_t out_voxels = 0;
 };
 
+// Sees every fp32 layer output of a Run, on the Run's thread, right after the layer: `layer` in
+// weights::LayerNames order (enc0..encL-1 post-ELU; dec j's features after its skip at L + 2j and
+// its pruning logits at L + 2j + 1; the head's logits at 3L), `count` values. Called inside Run:
+// must not allocate, lock or throw.
+class LayerObserver {
+ public:
+  virtual ~LayerObserver() = default;
+  virtual void OnLayerOutput(std::size_t layer, const float* values, std::size_t count) noexcept = 0;
+};
+
 class Network {
  public:
   static Status Load(const weights::ModelFile& file, std::unique_ptr<Network>* out);
@@ -81,16 +95,13 @@ class Network {
 
   const weights::Architecture& architecture() const noexcept;
   bool int8() const noexcept;
-  // Bytes held by Plan's buffers (features, sets, rulebooks, packed weights).
+  // Bytes held for Run: the arena (sets, rulebooks, maps, features) and the builder's scratch.
   std::size_t planned_bytes() const noexcept;
   const std::vector<LayerTiming>& timings() const noexcept;
 
-  // Calibration of an fp32 network for int8 export: while on, Run records the largest |value| of
-  // every layer's output (post-ELU features, skip sums, pruning and head logits). The first call
-  // allocates the range table (set-up); recording itself does not allocate. No-op on int8 files.
-  void RecordRanges(bool on);
-  // In weights::LayerNames order; empty until RecordRanges(true).
-  const std::vector<float>& ranges() const noexcept;
+  // Observes the layer outputs of an fp32 network's Runs (calibration for int8 export is one,
+  // model_export/calibration.hpp). Borrowed; nullptr stops; ignored by int8 networks.
+  void SetObserver(LayerObserver* observer) noexcept;
 
   struct Impl;
 
