@@ -485,7 +485,7 @@ Status Network::Impl::Forward(const k::Coord* input, std::int32_t n, bool plan_r
       }
       set = &union_sets[u];
     }
-    // Pruning: the 1x1x1 head's logit against the threshold (or, for benchmarks and the plan run,
+    // Pruning: the 1x1x1 head's logit against the threshold (or, for benchmarks and the plan check,
     // a fixed keep rule).
     VOXTRAV_RETURN_IF_ERROR(builder->Submanifold(*set, 1, &dec_sub_rb[u]));
     const std::int32_t rows = set->size();
