@@ -5,8 +5,10 @@
 // meaningless, so each decoder level keeps the encoder's occupied set at its resolution
 // (NetworkConfig::keep_encoder_sets), as a trained network would.
 // One JSON line per mode: bench, input, mode, input_voxels, ms_p50, ms_p99, variant, layers
-// (per-layer p50 ms and output voxels), for decoder kernels 2 and 4. Baseline (REFERENCE.md):
-// MinkowskiEngine's CPU build, same shape, 16.0 ms with transposed kernel 2, 43.3 ms with 4.
+// (per-layer p50 ms and output voxels), for decoder kernels 2 and 4, and the MinkowskiEngine
+// reference compared against: its figure, where and when it was measured (never this run: the
+// bench cannot run MinkowskiEngine), and the ratio. The defaults are ../shared/REFERENCE.md's; on
+// another machine pass that machine's figures (--minkowski-ms-k2/-k4, --minkowski-source).
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
@@ -87,6 +89,15 @@ double Percentile(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
 }
 
+// MinkowskiEngine 0.5's CPU build, one thread, on bench_network's shapes (../shared/REFERENCE.md).
+struct Reference {
+  double ms_k2 = 10.8;  // 12.8k-voxel synthetic terrain, decoder keeping the encoder sets
+  double ms_k4 = 43.3;  // generative transposed kernel 4
+  std::string source =
+      "REFERENCE.md, not this run: k2 10.8 ms on a 2-vCPU AMD EPYC guest (2026-12-23, side by side with "
+      "bench_network); k4 43.3 ms on an earlier, slower-per-core Xeon guest (undated)";
+};
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -97,6 +108,11 @@ int main(int argc, char** argv) {
   app.add_option("--voxels", voxels)->capture_default_str();
   std::string octomap_path = VOXTRAV_DATA_DIR "/octomap/geb079.bt";
   app.add_option("--octomap", octomap_path, "building to cut windows from ('' to skip)")->capture_default_str();
+  Reference ref;
+  app.add_option("--minkowski-ms-k2", ref.ms_k2, "MinkowskiEngine CPU ms, decoder kernel 2, this machine")
+      ->capture_default_str();
+  app.add_option("--minkowski-ms-k4", ref.ms_k4, "the same, decoder kernel 4")->capture_default_str();
+  app.add_option("--minkowski-source", ref.source, "where and when those figures were measured");
   CLI11_PARSE(app, argc, argv);
 
   std::vector<std::pair<std::string, std::vector<Coord>>> inputs;
@@ -152,6 +168,7 @@ int main(int argc, char** argv) {
         total.push_back(ms);
         for (std::size_t l = 0; l < layer_ms.size(); ++l) layer_ms[l].push_back(net->timings()[l].ns * 1e-6);
       }
+      const double baseline = dec_kernel == 2 ? ref.ms_k2 : ref.ms_k4;
       std::string layers;
       for (std::size_t l = 0; l < layer_ms.size(); ++l) {
         layers += fmt::format("{}{{\"layer\":\"{}\",\"ms_p50\":{:.3f},\"out_voxels\":{}}}", l ? "," : "",
@@ -159,10 +176,12 @@ int main(int argc, char** argv) {
       }
       fmt::print("{{\"bench\":\"network\",\"input\":\"{}\",\"mode\":\"{}\",\"decoder_kernel\":{},\"input_voxels\":{},"
                  "\"output_voxels\":{},\"ms_p50\":{:.3f},\"ms_p99\":{:.3f},\"variant\":\"{}\","
-                 "\"planned_mb\":{:.1f},\"baseline_minkowski_cpu_ms\":{},\"layers\":[{}]}}\n",
+                 "\"planned_mb\":{:.1f},\"baseline_minkowski_cpu_ms\":{},\"baseline_same_run\":false,"
+                 "\"baseline_source\":\"{}\",\"speedup_vs_baseline\":{:.2f},\"layers\":[{}]}}\n",
                  name, mode, dec_kernel, input.size(), out.size, Percentile(total, 0.5), Percentile(total, 0.99),
                  voxtrav::kernels::VariantName(voxtrav::kernels::ActiveVariant()),
-                 static_cast<double>(net->planned_bytes()) / 1e6, dec_kernel == 2 ? 16.0 : 43.3, layers);
+                 static_cast<double>(net->planned_bytes()) / 1e6, baseline, ref.source, baseline / Percentile(total, 0.5),
+                 layers);
       std::fflush(stdout);
     }
     }
