@@ -1,13 +1,14 @@
 # runtime: the on-robot daemon's building blocks, on the wire layer (voxtrav::dds, dds/). Folders in
 # the order a scan flows through them (each uses only those before it, tests/layering):
 #   src/input        wire messages (PointCloud2, poses, TF, joint states) decoded into preallocated
-#                    buffers; the robot URDF (urdfdom, private): extrinsics, the self filter
+#                    buffers; the robot URDF (urdfdom, private): extrinsics, the self filter; scan
+#                    assembly: deskew and the merge of the LiDARs into one sweep (SweepConfig)
 #   src/map          the robot-centric occupancy map and the network's window
 #   src/network      the sparse 3D CNN executor (int8 / fp32), one arena carved at Plan
 #   src/postprocess  temporal fusion and island removal on the network's RiskFrame
 #   src/output       the published forms: risk PointCloud2, native RiskMap, diagnostics
-#   src/pipeline     the daemon: configuration (yaml-cpp, private), scan assembly, the stages'
-#                    threads and their wiring, services, snapshots, the replay driver
+#   src/pipeline     the daemon: configuration (yaml-cpp, private), the stages' threads and their
+#                    wiring, services, snapshots, the replay driver
 # No liboctomap: OctoMap interop is voxtrav::octomap_interop (interop/), which the daemon does not
 # link (checked by tests/runtime/tools).
 file(GLOB _runtime_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*/*.cpp)

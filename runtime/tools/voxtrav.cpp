@@ -42,7 +42,7 @@
 #include "voxtrav/runtime/pipeline/config_reload.hpp"
 #include "voxtrav/runtime/pipeline/config_yaml.hpp"
 #include "voxtrav/runtime/pipeline/pipeline.hpp"
-#include "voxtrav/runtime/pipeline/scan_assembly.hpp"
+#include "voxtrav/runtime/input/scan_assembly.hpp"
 #include "voxtrav/runtime/pipeline/stages.hpp"
 
 namespace {
@@ -127,7 +127,7 @@ std::string DefaultConfigPath() {
 }
 
 // `as` is planned from `c`: it holds the resolved extrinsics (config or URDF) and the self filter.
-void PrintConfig(const vp::PipelineConfig& c, const vp::SweepAssembler& as) {
+void PrintConfig(const vp::PipelineConfig& c, const voxtrav::input::SweepAssembler& as) {
   std::string aliases;
   for (const std::string& a : c.EffectiveBaseAliases()) aliases += (aliases.empty() ? "" : ",") + a;
   fmt::print("frames: odom={} base={} base_aliases=[{}]\n", c.odom_frame, c.base_frame, aliases);
@@ -151,8 +151,8 @@ void PrintConfig(const vp::PipelineConfig& c, const vp::SweepAssembler& as) {
              c.robot.self_filter ? "on" : "off", c.robot.self_filter_padding_m);
   for (std::size_t i = 0; i < c.sensors.size(); ++i) {
     const vp::SensorConfig& s = c.sensors[i];
-    const vp::SensorExtrinsic& e = as.extrinsic(i);
-    if (e.source == vp::ExtrinsicSource::kTfStatic) {
+    const voxtrav::input::SensorExtrinsic& e = as.extrinsic(i);
+    if (e.source == voxtrav::input::ExtrinsicSource::kTfStatic) {
       fmt::print("sensor {}: topic={} frame_id={} max_points={} T_base_sensor from tf_static (the "
                  "static chain {} -> {} on {}, composed at run time)\n",
                  s.name, s.topic, s.frame_id, s.max_points, c.base_frame, s.frame_id,
@@ -165,7 +165,7 @@ void PrintConfig(const vp::PipelineConfig& c, const vp::SweepAssembler& as) {
                "{:.6f}, {:.6f}] rotation_xyzw=[{:.6f}, {:.6f}, {:.6f}, {:.6f}] from {}\n",
                s.name, s.topic, s.frame_id, s.max_points, t.x(), t.y(), t.z(), q.x(), q.y(), q.z(),
                q.w(),
-               e.source == vp::ExtrinsicSource::kUrdf ? fmt::format("urdf link '{}'", s.frame_id)
+               e.source == voxtrav::input::ExtrinsicSource::kUrdf ? fmt::format("urdf link '{}'", s.frame_id)
                                                       : std::string("yaml"));
     if (e.DiffersFromUrdf()) {
       fmt::print("  note: sensor {}: the yaml extrinsic differs from urdf link '{}' by {:.1f} mm "

@@ -10,13 +10,6 @@
 
 namespace voxtrav::pipeline {
 
-Eigen::Isometry3d SensorConfig::T_base_sensor() const noexcept {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = rotation.normalized().toRotationMatrix();
-  T.translation() = translation;
-  return T;
-}
-
 std::vector<std::string> PipelineConfig::EffectiveBaseAliases() const {
   std::vector<std::string> out;
   for (const std::string& a : base_aliases) {
@@ -36,6 +29,22 @@ input::TransformBufferConfig PipelineConfig::TransformBufferPlan() const {
   c.frames = {odom_frame, base_frame};
   for (const SensorConfig& s : sensors) c.frames.push_back(s.frame_id);
   for (const std::string& a : EffectiveBaseAliases()) c.aliases.emplace_back(a, base_frame);
+  return c;
+}
+
+input::SweepConfig PipelineConfig::Sweep() const {
+  input::SweepConfig c;
+  c.odom_frame = odom_frame;
+  c.base_frame = base_frame;
+  c.base_aliases = base_aliases;
+  c.tf_enabled = tf.enabled;
+  c.sensors = sensors;
+  c.time_field = time_field;
+  c.merge_tolerance_ms = merge_tolerance_ms;
+  c.sensor_timeout_ms = sensor_timeout_ms;
+  c.pose_wait_ms = pose_wait_ms;
+  c.min_range_m = min_range_m;
+  c.robot = robot;
   return c;
 }
 
@@ -61,12 +70,7 @@ PipelineConfig PipelineConfig::Defaults() {
 
 namespace {
 
-Status CheckTopic(const std::string& what, const std::string& topic) {
-  std::string dds;
-  const Status s = dds::RosTopicToDds(topic, &dds);
-  if (!s.ok()) return s.WithContext(what);
-  return Status::Ok();
-}
+using input::CheckTopic;
 
 Status CheckService(const std::string& what, const std::string& service) {
   std::string rq, rr;
@@ -75,12 +79,7 @@ Status CheckService(const std::string& what, const std::string& service) {
   return Status::Ok();
 }
 
-Status Positive(const char* key, double v) {
-  if (!(std::isfinite(v) && v > 0.0)) {
-    return Status::Error(StatusCode::kInvalidArgument, "{} must be > 0, got {}", key, v);
-  }
-  return Status::Ok();
-}
+Status Positive(const char* key, double v) { return input::CheckPositive(key, v); }
 
 }  // namespace
 
@@ -157,85 +156,17 @@ Status PipelineConfig::Validate() const {
                          "pose.wait_ms, pose.max_gap_ms (<= 3.6e6) and pose.clock_jump_s "
                          "(<= 3.6e6) are out of range");
   }
-  if (sensors.empty() || sensors.size() > kMaxSensors) {
-    return Status::Error(StatusCode::kInvalidArgument, "sensors: need 1..{} sensors, got {}",
-                         kMaxSensors, sensors.size());
-  }
-  std::set<std::string> names;
+  VOXTRAV_RETURN_IF_ERROR(Sweep().Validate());
   std::size_t total_points = 0;
-  for (std::size_t i = 0; i < sensors.size(); ++i) {
-    const SensorConfig& s = sensors[i];
-    if (s.name.empty() || !names.insert(s.name).second) {
-      return Status::Error(StatusCode::kInvalidArgument,
-                           "sensors[{}].name must be non-empty and unique, got '{}'", i, s.name);
-    }
-    VOXTRAV_RETURN_IF_ERROR(CheckTopic("sensors[" + std::to_string(i) + "].topic", s.topic));
-    if (s.frame_id.empty() || s.frame_id.size() > input::PointBuffer::kMaxFrameId) {
-      return Status::Error(StatusCode::kInvalidArgument, "sensors[{}].frame_id must be 1..{} chars",
-                           i, input::PointBuffer::kMaxFrameId);
-    }
-    if (!s.translation.allFinite() || !s.rotation.coeffs().allFinite() ||
-        std::fabs(s.rotation.norm() - 1.0) > 1e-3) {
-      return Status::Error(StatusCode::kInvalidArgument,
-                           "sensors[{}] ('{}'): translation must be finite and rotation_xyzw a unit "
-                           "quaternion (norm {})",
-                           i, s.name, s.rotation.norm());
-    }
-    if (s.max_points < 1 || s.max_points > input::PointBuffer::kMaxCapacity) {
-      return Status::Error(StatusCode::kInvalidArgument, "sensors[{}].max_points must be in 1..{}",
-                           i, input::PointBuffer::kMaxCapacity);
-    }
-    total_points += s.max_points;
-  }
+  for (const SensorConfig& sc : sensors) total_points += sc.max_points;
   if (total_points > map.max_rays_per_scan) {
     return Status::Error(StatusCode::kInvalidArgument,
                          "the sensors' max_points sum to {}, more than map.max_rays_per_scan {}",
                          total_points, map.max_rays_per_scan);
   }
-  VOXTRAV_RETURN_IF_ERROR(Positive("assembly.merge_tolerance_ms", merge_tolerance_ms));
-  VOXTRAV_RETURN_IF_ERROR(Positive("assembly.sensor_timeout_ms", sensor_timeout_ms));
-  if (!(std::isfinite(min_range_m) && min_range_m >= 0.0)) {
-    return Status::Error(StatusCode::kInvalidArgument, "assembly.min_range_m must be >= 0, got {}",
-                         min_range_m);
-  }
   VOXTRAV_RETURN_IF_ERROR(map::OccupancyMap::Validate(map).WithContext("map"));
   if (max_input_voxels < 1) {
     return Status::Error(StatusCode::kInvalidArgument, "model.max_input_voxels must be >= 1");
-  }
-  if (robot.urdf_path.empty() && !tf.enabled) {
-    for (std::size_t i = 0; i < sensors.size(); ++i) {
-      if (!sensors[i].extrinsic_from_config) {
-        return Status::Error(StatusCode::kInvalidArgument,
-                             "sensors[{}] ('{}'): no translation/rotation_xyzw, no robot.urdf and "
-                             "tf.enabled false: nowhere to take T_base_sensor from",
-                             i, sensors[i].name);
-      }
-    }
-  }
-  if (!(std::isfinite(robot.self_filter_padding_m) && robot.self_filter_padding_m >= 0.0 &&
-        robot.self_filter_padding_m <= 1.0)) {
-    return Status::Error(StatusCode::kInvalidArgument,
-                         "robot.self_filter_padding_m must be in [0, 1], got {}",
-                         robot.self_filter_padding_m);
-  }
-  if (robot.joint_buffer_samples < 2 || robot.joint_buffer_samples > input::JointStateBuffer::kMaxSamples) {
-    return Status::Error(StatusCode::kInvalidArgument,
-                         "robot.joint_buffer_samples must be in 2..{}, got {}",
-                         input::JointStateBuffer::kMaxSamples, robot.joint_buffer_samples);
-  }
-  if (!robot.joint_states_topic.empty()) {
-    VOXTRAV_RETURN_IF_ERROR(CheckTopic("robot.joint_states_topic", robot.joint_states_topic));
-  }
-  if (!(std::isfinite(robot.joint_max_gap_ms) && robot.joint_max_gap_ms > 0.0 &&
-        robot.joint_max_gap_ms <= 3.6e6)) {
-    return Status::Error(StatusCode::kInvalidArgument,
-                         "robot.joint_max_gap_ms must be in (0, 3.6e6], got {}",
-                         robot.joint_max_gap_ms);
-  }
-  if (!(std::isfinite(robot.joint_bucket_ms) && robot.joint_bucket_ms >= 0.1 &&
-        robot.joint_bucket_ms <= 20.0)) {
-    return Status::Error(StatusCode::kInvalidArgument,
-                         "robot.joint_bucket_ms must be in [0.1, 20], got {}", robot.joint_bucket_ms);
   }
   if (!(std::isfinite(islands.traversable_risk) && islands.traversable_risk > 0.0 &&
         islands.traversable_risk <= 1.0)) {

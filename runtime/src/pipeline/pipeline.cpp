@@ -85,14 +85,14 @@ struct Pipeline::Impl {
   // Plans every ring slot (allocates); the first failure is left in *status.
   Impl(std::size_t scan_ring, std::size_t window_ring, std::size_t max_rays, Status* status)
       : scans(scan_ring,
-              [&](Scan& slot) {
+              [&](input::Scan& slot) {
                 if (status->ok()) *status = slot.Plan(max_rays);
               }),
         windows(window_ring, [&](Window& slot) {
           if (status->ok()) *status = slot.Plan();
         }) {}
 
-  dds::SlotRing<Scan> scans;
+  dds::SlotRing<input::Scan> scans;
   dds::SlotRing<Window> windows;
   sem_t scans_sem{};
   sem_t windows_sem{};
@@ -162,7 +162,7 @@ Status Pipeline::Create(const PipelineConfig& config, std::unique_ptr<Pipeline>*
   std::unique_ptr<Pipeline> p(new Pipeline());
   p->config_ = config;
   VOXTRAV_RETURN_IF_ERROR(InferenceStage::Load(config, &p->inference_));
-  VOXTRAV_RETURN_IF_ERROR(p->assembler_.Plan(config));
+  VOXTRAV_RETURN_IF_ERROR(p->assembler_.Plan(config.Sweep()));
   if (!p->assembler_.robot_warning().empty()) {
     spdlog::warn("voxtrav: robot model: {}", p->assembler_.robot_warning());
   }
@@ -256,7 +256,7 @@ Status Pipeline::Start() {
   // --- assemble: poses + clouds -> scans ---------------------------------------------------------
   m.assemble_thread = std::thread([self, &m] {
     pthread_setname_np(pthread_self(), "vt-assemble");
-    SweepAssembler& as = self->assembler_;
+    input::SweepAssembler& as = self->assembler_;
     PipelineCounters& ctr = self->counters_;
     const std::size_t ns = as.sensor_count();
     const input::TransformBuffer* tf = self->config_.tf.enabled ? &m.tf : nullptr;
@@ -313,7 +313,7 @@ Status Pipeline::Start() {
       ctr.pose_clock_jumps.store(m.poses.counters().clock_jumps.load(std::memory_order_relaxed),
                                  std::memory_order_relaxed);
       const std::int64_t t0 = MonotonicNs();
-      Scan& slot = m.scans.write_slot();
+      input::Scan& slot = m.scans.write_slot();
       if (as.TryAssemble(MonotonicNs(), m.poses, &slot, tf, m.joint_sub ? &m.joints : nullptr)) {
         slot.reset_epoch = m.reset_requested.load(std::memory_order_acquire);
         m.latency[static_cast<std::size_t>(Stage::kAssemble)].Record(MonotonicNs() - t0);
@@ -367,7 +367,7 @@ Status Pipeline::Start() {
         m.map_snapshot_status = m.map_snapshot.Capture(self->map_stage_.map());
         m.map_snapshot_done.store(g, std::memory_order_release);
       }
-      const Scan* scan = m.scans.Acquire();
+      const input::Scan* scan = m.scans.Acquire();
       if (scan == nullptr) {
         WaitNs(&m.scans_sem, 50000000);
         continue;
@@ -489,7 +489,7 @@ Status Pipeline::Start() {
     pthread_setname_np(pthread_self(), "vt-diag");
     const PipelineConfig& cfg = self->config_;
     const PipelineCounters& ctr = self->counters_;
-    const SweepAssembler& as = self->assembler_;
+    const input::SweepAssembler& as = self->assembler_;
     const ModelIdentity& model = self->inference_->identity();
     const char* variant = kernels::VariantName(kernels::ActiveVariant());
     std::uint64_t last_maps = 0, last_jumps = 0, last_rejected = 0;

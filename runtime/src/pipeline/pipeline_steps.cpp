@@ -9,7 +9,7 @@
 
 namespace voxtrav::pipeline {
 
-Status PlanInputs(const PipelineConfig& config, const SweepAssembler& assembler,
+Status PlanInputs(const PipelineConfig& config, const input::SweepAssembler& assembler,
                   input::PoseBuffer* poses, input::TransformBuffer* tf,
                   input::JointStateBuffer* joints) {
   VOXTRAV_RETURN_IF_ERROR(poses->Plan(config.pose_buffer_samples));
@@ -112,9 +112,9 @@ output::DiagnosticsWriter::Limits DiagnosticsLimits(const PipelineConfig& config
 }
 
 std::uint64_t AddSensorKeys(output::DiagnosticsWriter* diag, const PipelineConfig& config,
-                            const SweepAssembler& assembler, std::size_t s) noexcept {
+                            const input::SweepAssembler& assembler, std::size_t s) noexcept {
   const std::string& n = config.sensors[s].name;
-  const AssemblyCounters& ac = assembler.counters();
+  const input::AssemblyCounters& ac = assembler.counters();
   auto kvu = [diag](std::string_view key, std::uint64_t value) { diag->AddF(key, "{}", value); };
   std::uint64_t rejected = 0;
   const input::CloudDecoderCounters& dc = assembler.decoder(s).counters();
@@ -140,9 +140,9 @@ std::uint64_t AddSensorKeys(output::DiagnosticsWriter* diag, const PipelineConfi
   const std::uint64_t unwaited = ac.no_transform_unwaited[s].load(std::memory_order_relaxed);
   if (unwaited != 0) kvu(diag->KeyF("rejected_{}_no_transform_unwaited", n), unwaited);
   // Where T_base_sensor came from (tf_static: composed from /tf_static once it arrived).
-  const ExtrinsicSource src = assembler.extrinsic(s).source;
+  const input::ExtrinsicSource src = assembler.extrinsic(s).source;
   diag->Add(diag->KeyF("extrinsic_{}", n),
-            src != ExtrinsicSource::kTfStatic ? std::string_view(ExtrinsicSourceName(src))
+            src != input::ExtrinsicSource::kTfStatic ? std::string_view(input::ExtrinsicSourceName(src))
             : ac.extrinsic_known[s].load(std::memory_order_relaxed)
                 ? std::string_view("tf_static")
                 : std::string_view("tf_static (waiting)"));
@@ -150,10 +150,10 @@ std::uint64_t AddSensorKeys(output::DiagnosticsWriter* diag, const PipelineConfi
   return rejected;
 }
 
-void AddMovingSelfFilterKeys(output::DiagnosticsWriter* diag, const SweepAssembler& assembler,
+void AddMovingSelfFilterKeys(output::DiagnosticsWriter* diag, const input::SweepAssembler& assembler,
                              const input::JointStateCounters& jc) noexcept {
   if (!assembler.moving_self_filter_active()) return;
-  const AssemblyCounters& ac = assembler.counters();
+  const input::AssemblyCounters& ac = assembler.counters();
   auto kvu = [diag](std::string_view key, std::uint64_t value) { diag->AddF(key, "{}", value); };
   constexpr auto relaxed = std::memory_order_relaxed;
   kvu("points_dropped_self_filtered_moving", ac.points_self_filtered_moving.load(relaxed));
@@ -207,8 +207,8 @@ void AddUndecodableCloudProblem(output::DiagnosticsWriter* diag, const PipelineC
 }
 
 void AddExtrinsicProblem(output::DiagnosticsWriter* diag, const PipelineConfig& config,
-                         const SweepAssembler& assembler, std::size_t s) noexcept {
-  if (assembler.extrinsic(s).source != ExtrinsicSource::kTfStatic ||
+                         const input::SweepAssembler& assembler, std::size_t s) noexcept {
+  if (assembler.extrinsic(s).source != input::ExtrinsicSource::kTfStatic ||
       assembler.counters().extrinsic_known[s].load(std::memory_order_relaxed)) {
     return;
   }

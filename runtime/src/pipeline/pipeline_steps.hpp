@@ -25,7 +25,7 @@
 #include "voxtrav/runtime/pipeline/config.hpp"
 #include "voxtrav/runtime/output/risk_encoder.hpp"
 #include "voxtrav/runtime/postprocess/postprocessor.hpp"
-#include "voxtrav/runtime/pipeline/scan_assembly.hpp"
+#include "voxtrav/runtime/input/scan_assembly.hpp"
 #include "voxtrav/runtime/pipeline/stages.hpp"
 #include "voxtrav/runtime/postprocess/risk_frame.hpp"
 #include "voxtrav_msgs/msg/RiskMap.h"
@@ -39,7 +39,7 @@ namespace voxtrav::pipeline {
 // has the moving self filter, the joint history (its joints, robot.joint_buffer_samples,
 // robot.joint_max_gap_ms, pose.clock_jump_s). Errors as their Plan's (prefixed "tf", "robot").
 // Allocates.
-Status PlanInputs(const PipelineConfig& config, const SweepAssembler& assembler,
+Status PlanInputs(const PipelineConfig& config, const input::SweepAssembler& assembler,
                   input::PoseBuffer* poses, input::TransformBuffer* tf,
                   input::JointStateBuffer* joints);
 
@@ -104,12 +104,12 @@ output::DiagnosticsWriter::Limits DiagnosticsLimits(const PipelineConfig& config
 // last is part of the one before, not counted twice), extrinsic_<name> (where its
 // T_base_sensor came from) and registered_clouds_<name>. Returns the clouds it rejected.
 std::uint64_t AddSensorKeys(output::DiagnosticsWriter* diag, const PipelineConfig& config,
-                            const SweepAssembler& assembler, std::size_t s) noexcept;
+                            const input::SweepAssembler& assembler, std::size_t s) noexcept;
 // The moving self filter's keys, when the assembler has it (nothing otherwise):
 // points_dropped_self_filtered_moving, points_self_filter_no_joints, self_filter_stale_joint_sweeps,
 // self_filter_moving_bodies, and the joint history's joint_states_received / _rejected /
 // _unknown_names / _remaps / _clock_jumps / joint_samples_rejected.
-void AddMovingSelfFilterKeys(output::DiagnosticsWriter* diag, const SweepAssembler& assembler,
+void AddMovingSelfFilterKeys(output::DiagnosticsWriter* diag, const input::SweepAssembler& assembler,
                              const input::JointStateCounters& jc) noexcept;
 // The TF tree: tf_frames, tf_static_links, tf_dynamic_links, tf_static_transforms, tf_transforms.
 void AddTfTreeKeys(output::DiagnosticsWriter* diag, const input::TransformBufferCounters& tc) noexcept;
@@ -127,7 +127,7 @@ void AddUndecodableCloudProblem(output::DiagnosticsWriter* diag, const PipelineC
                                 std::size_t s, std::uint64_t now, std::uint64_t before) noexcept;
 // "sensor '<name>': no T_base_sensor on <tf.static_topic> yet ..." while sensor s waits for one.
 void AddExtrinsicProblem(output::DiagnosticsWriter* diag, const PipelineConfig& config,
-                         const SweepAssembler& assembler, std::size_t s) noexcept;
+                         const input::SweepAssembler& assembler, std::size_t s) noexcept;
 // Counts whose change since the previous period is a problem.
 struct InputChanges {
   std::uint64_t tf_rejected = 0;       // TF transforms rejected (all reasons)

@@ -73,7 +73,7 @@ struct ReplayDriver::Impl {
   };
 
   PipelineConfig config;
-  SweepAssembler assembler;
+  input::SweepAssembler assembler;
   MapStage map_stage;
   std::unique_ptr<InferenceStage> inference;
   input::PoseBuffer poses;
@@ -81,7 +81,7 @@ struct ReplayDriver::Impl {
   input::TfPoseFeed feed;     // pose.source tf: T_odom_base from the tree
   input::JointStateBuffer joints;  // planned when the assembler has the moving self filter
   RiskOutputs output;
-  Scan scan;
+  input::Scan scan;
   Window window;
   postprocess::RiskFrame frame;
   sensor_msgs::msg::PointCloud2 risk_msg;
@@ -147,7 +147,7 @@ Status ReplayDriver::Impl::Plan(const PipelineConfig& c) {
   }
   config = c;
   VOXTRAV_RETURN_IF_ERROR(InferenceStage::Load(config, &inference));
-  VOXTRAV_RETURN_IF_ERROR(assembler.Plan(config));
+  VOXTRAV_RETURN_IF_ERROR(assembler.Plan(config.Sweep()));
   VOXTRAV_RETURN_IF_ERROR(map_stage.Plan(config));
   VOXTRAV_RETURN_IF_ERROR(scan.Plan(assembler.max_rays()));
   VOXTRAV_RETURN_IF_ERROR(window.Plan());
@@ -281,7 +281,7 @@ Status ReplayDriver::Impl::Process(ReplaySink* sink) noexcept {
 
 Status ReplayDriver::Impl::EmitDiagnostics(std::int64_t stamp_ns, ReplaySink* sink) noexcept {
   const ModelIdentity& model = inference->identity();
-  const AssemblyCounters& ac = assembler.counters();
+  const input::AssemblyCounters& ac = assembler.counters();
   const double dt = static_cast<double>(stamp_ns - last_diag_ns) * 1e-9;
   const std::uint64_t maps = counters.risk_maps;
   const double rate = dt > 0 ? static_cast<double>(maps - last_maps) / dt : 0.0;
@@ -534,7 +534,7 @@ Status ReplayDriver::Finish(ReplaySink* sink) noexcept {
 std::int64_t ReplayDriver::now_ns() const noexcept { return impl_->now_ns; }
 const ReplayCounters& ReplayDriver::counters() const noexcept { return impl_->counters; }
 const PipelineConfig& ReplayDriver::config() const noexcept { return impl_->config; }
-const SweepAssembler& ReplayDriver::assembler() const noexcept { return impl_->assembler; }
+const input::SweepAssembler& ReplayDriver::assembler() const noexcept { return impl_->assembler; }
 const ModelIdentity& ReplayDriver::model() const noexcept { return impl_->inference->identity(); }
 const std::vector<std::string>& ReplayDriver::channel_names() const noexcept {
   return impl_->inference->channel_names();

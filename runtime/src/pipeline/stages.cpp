@@ -22,7 +22,7 @@ Status MapStage::Plan(const PipelineConfig& config) {
   return extractor_.Plan();
 }
 
-Status MapStage::Run(const Scan& scan, Window* out) noexcept {
+Status MapStage::Run(const input::Scan& scan, Window* out) noexcept {
   out->count = 0;
   last_stats_ = map::ScanStats{};
   VOXTRAV_RETURN_IF_ERROR(map_.Integrate(scan.rays.get(), scan.count, scan.p_odom_base, &last_stats_));

@@ -32,3 +32,17 @@ target_compile_definitions(runtime_input_joint_model_test PRIVATE
 # fuzz_joint_state: CDR bytes -> SafePubSubType<JointState> -> JointStateBuffer::Insert and queries.
 voxtrav_add_fuzzer(fuzz_joint_state SOURCES fuzz_joint_state.cpp LIBS voxtrav::runtime SECONDS 20
                    CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/joint_state)
+
+# Scan assembly (input/scan_assembly.hpp) on synthetic sweeps (tests/runtime/pipeline's
+# synthetic_sweep.hpp, shared with the pipeline, golden and replay tests): deskew and
+# merging; with the TF tree: /tf_static extrinsics (bit for bit the YAML ones), clouds in odom, a
+# base alias, a mount, a moving link or map, unknown frames dropped and counted; with the robot
+# URDF: extrinsics from URDF links and the self filter (trunk hits removed and counted, ground
+# kept, no allocation with the filter active).
+voxtrav_add_test(runtime_input_scan_assembly_test SOURCES scan_assembly_test.cpp LIBS voxtrav::runtime)
+voxtrav_add_test(runtime_input_scan_assembly_tf_test SOURCES scan_assembly_tf_test.cpp LIBS voxtrav::runtime)
+voxtrav_add_test(runtime_input_scan_assembly_self_filter_test SOURCES scan_assembly_self_filter_test.cpp
+                 LIBS voxtrav::runtime)
+foreach(_t scan_assembly scan_assembly_tf scan_assembly_self_filter)
+  target_include_directories(runtime_input_${_t}_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/runtime/pipeline)
+endforeach()

@@ -8,17 +8,11 @@ voxtrav_add_test(runtime_pipeline_test SOURCES pipeline_test.cpp
 # of this architecture (a variant the CPU cannot run skips): every variant on x86-64 and aarch64
 # must give the digests recorded in the test.
 voxtrav_add_golden_test(runtime_pipeline_golden_test SOURCES golden_test.cpp LIBS voxtrav::runtime)
-# Scan assembly with the TF tree: /tf_static extrinsics (bit for bit the YAML ones), clouds in
-# odom, a base alias, a mount, a moving link or map; unknown frames dropped and counted.
-voxtrav_add_test(runtime_pipeline_tf_assembly_test SOURCES tf_assembly_test.cpp LIBS voxtrav::runtime)
 # The stage threads' shared steps (runtime/src/pipeline/pipeline_steps.hpp): reset epochs of
 # scans and windows, bounded draining of the input rings.
 voxtrav_add_test(runtime_pipeline_steps_test SOURCES pipeline_steps_test.cpp LIBS voxtrav::runtime)
 target_include_directories(runtime_pipeline_steps_test PRIVATE
                            ${PROJECT_SOURCE_DIR}/runtime/src/pipeline)
-# The robot URDF in scan assembly: extrinsics from URDF links and the self filter (trunk hits
-# removed and counted, ground kept, no allocation with the filter active).
-voxtrav_add_test(runtime_pipeline_self_filter_test SOURCES self_filter_test.cpp LIBS voxtrav::runtime)
 # The YAML configuration parser (pipeline/config_yaml.hpp) and its libFuzzer target, seeded with
 # the shipped voxtrav.yaml and variants (corpus/daemon_config).
 voxtrav_add_test(runtime_pipeline_config_yaml_test SOURCES config_yaml_test.cpp LIBS voxtrav::runtime)

@@ -30,7 +30,7 @@
 #include "voxtrav/runtime/input/pose_buffer.hpp"
 #include "voxtrav/runtime/output/risk_encoder.hpp"
 #include "voxtrav/runtime/pipeline/config.hpp"
-#include "voxtrav/runtime/pipeline/scan_assembly.hpp"
+#include "voxtrav/runtime/input/scan_assembly.hpp"
 #include "voxtrav/runtime/pipeline/stages.hpp"
 #include "voxtrav/runtime/postprocess/postprocessor.hpp"
 #include "voxtrav_msgs/msg/RiskMap.h"
@@ -72,7 +72,7 @@ TEST(PipelineGolden, ShippedModelGivesTheRecordedDigestsOnEveryVariant) {
   cfg.model_path = VOXTRAV_SHIPPED_MODEL;
   for (auto &s : cfg.sensors)
     s.max_points = kPointsPerCloud;
-  voxtrav::pipeline::SweepAssembler as;
+  voxtrav::input::SweepAssembler as;
   voxtrav::pipeline::MapStage map;
   std::unique_ptr<voxtrav::pipeline::InferenceStage> infer;
   voxtrav::postprocess::RiskFrame frame;
@@ -80,9 +80,9 @@ TEST(PipelineGolden, ShippedModelGivesTheRecordedDigestsOnEveryVariant) {
   voxtrav::output::RiskEncoder encoder;
   voxtrav_msgs::msg::RiskMap risk_map;
   voxtrav::input::PoseBuffer poses;
-  voxtrav::pipeline::Scan scan;
+  voxtrav::input::Scan scan;
   voxtrav::pipeline::Window window;
-  ASSERT_TRUE(as.Plan(cfg).ok());
+  ASSERT_TRUE(as.Plan(cfg.Sweep()).ok());
   ASSERT_TRUE(map.Plan(cfg).ok());
   const voxtrav::Status s =
       voxtrav::pipeline::InferenceStage::Load(cfg, &infer);

@@ -1,6 +1,6 @@
-// Synthetic sweeps for the scan-assembly tests (pipeline_test.cpp, self_filter_test.cpp): a known
-// robot motion and PointCloud2s of world points as a sensor on that robot saw them, each point at
-// its own time, so deskewing can be checked exactly.
+// Synthetic sweeps for the scan-assembly tests (tests/runtime/input/scan_assembly*_test.cpp) and the
+// pipeline's: a known robot motion and PointCloud2s of world points as a sensor on that robot saw
+// them, each point at its own time, so deskewing can be checked exactly.
 //   motion   T_odom_base(t): straight along odom +x at 1 m/s from (0, 0, 0.5), turning about +z
 //            at 0.5 rad/s; PoseBuffer's linear + slerp interpolation reproduces it exactly
 //   clouds   x, y, z float32 + "t" uint32 ns after the stamp (the Ouster layout), 16 B per point
@@ -18,6 +18,7 @@
 
 #include "sensor_msgs/msg/PointCloud2.h"
 #include "voxtrav/runtime/input/pose_buffer.hpp"
+#include "voxtrav/runtime/pipeline/config.hpp"
 
 namespace voxtrav::test {
 
@@ -85,6 +86,32 @@ inline sensor_msgs::msg::PointCloud2 MakeCloud(const std::string& frame, std::in
     std::memcpy(d + 12, &dt, 4);
   }
   return msg;
+}
+
+// The daemon's defaults with 4096-point sensors and two map threads.
+inline pipeline::PipelineConfig TestConfig() {
+  pipeline::PipelineConfig c = pipeline::PipelineConfig::Defaults();
+  for (auto& s : c.sensors) s.max_points = 4096;
+  c.map.num_threads = 2;
+  return c;
+}
+
+// A ring of world points around the base's path at one sweep's times: ground at z = 0.02 and a
+// wall at x = 3, sampled every `dt` from t0.
+inline std::vector<WorldPoint> SweepPoints(std::int64_t t0, int n, std::int64_t dt, double phase) {
+  std::vector<WorldPoint> pts;
+  for (int i = 0; i < n; ++i) {
+    const double a = phase + 2.0 * M_PI * i / n;
+    const std::int64_t t = t0 + dt * i;
+    const double bx = TrueOdomBase(t).translation().x();
+    const double r = 1.0 + 2.5 * ((i * 7) % 13) / 13.0;
+    if (i % 3 == 0) {
+      pts.push_back({Eigen::Vector3d(bx + 3.0, r * std::sin(a), 0.2 + 0.1 * (i % 11)), t});
+    } else {
+      pts.push_back({Eigen::Vector3d(bx + r * std::cos(a), r * std::sin(a), 0.02), t});
+    }
+  }
+  return pts;
 }
 
 }  // namespace voxtrav::test

@@ -23,6 +23,7 @@
 #include "voxtrav/common/status.hpp"
 #include "voxtrav/runtime/input/cloud_decoder.hpp"
 #include "voxtrav/runtime/input/pose_buffer.hpp"
+#include "voxtrav/runtime/input/sweep_config.hpp"
 #include "voxtrav/runtime/input/transform_buffer.hpp"
 #include "voxtrav/runtime/map/occupancy_map.hpp"
 #include "voxtrav/runtime/postprocess/fusion.hpp"
@@ -30,23 +31,10 @@
 
 namespace voxtrav::pipeline {
 
-// Most LiDARs merged into one sweep.
-inline constexpr std::size_t kMaxSensors = 8;
-
-struct SensorConfig {
-  std::string name;      // short name for logs and diagnostics, e.g. "front"
-  std::string topic;     // ROS 2 topic of its sensor_msgs/PointCloud2
-  std::string frame_id;  // expected header.frame_id; clouds in another frame are rejected
-  Eigen::Vector3d translation = Eigen::Vector3d::Zero();              // T_base_sensor, metres
-  Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();      // T_base_sensor, base <- sensor
-  std::size_t max_points = 28800;  // largest cloud accepted (width * height)
-  // true: translation/rotation above came from the config; false: they are to be resolved from
-  // the robot URDF (robot.urdf), where frame_id names a link rigidly attached to frames.base, or,
-  // when it has no such link (or there is no URDF), from /tf_static (tf.enabled).
-  bool extrinsic_from_config = true;
-
-  Eigen::Isometry3d T_base_sensor() const noexcept;
-};
+// The sweep assembler's types (input/sweep_config.hpp), named here as the daemon's settings.
+using input::kMaxSensors;
+using input::RobotConfig;
+using input::SensorConfig;
 
 // kOdometry: nav_msgs/Odometry on pose.topic. kTf: T_odom_base composed from the TF tree (tf.*):
 // the chain frames.odom -> ... -> frames.base, sampled at each /tf stamp of a link on it.
@@ -65,26 +53,6 @@ struct TfConfig {
   // A /tf link whose newest sample is this far behind the newest /tf sample (its publisher
   // stopped) gives its history to a new link when they are all taken; seconds.
   double link_horizon_s = 10.0;
-};
-
-// The robot description (urdfdom): sensor extrinsics and the self filter.
-struct RobotConfig {
-  std::string urdf_path;              // empty: no URDF (extrinsics from the config, no self filter)
-  // Drop points inside the collision bodies (box, cylinder, sphere) of the links rigidly attached
-  // to frames.base, and of the links on moving joints posed with the joint states at each point's
-  // time (joint_states_topic), each grown by self_filter_padding_m. Needs urdf_path.
-  bool self_filter = true;
-  double self_filter_padding_m = 0.03;  // metres
-  // sensor_msgs/JointState (best effort reader; matches reliable writers). Subscribed only when the
-  // URDF has collision bodies on moving joints; empty: moving links are not filtered.
-  std::string joint_states_topic = "/joint_states";
-  std::size_t joint_buffer_samples = 256;  // history per joint (oldest evicted); 2..65536
-  // Points whose time falls between two joint samples further apart than this are not tested
-  // against the moving bodies (counted); a sweep waits (at most pose.wait_ms) for joint states
-  // reaching its newest point only while the newest joint sample is at most this old.
-  double joint_max_gap_ms = 100.0;
-  // Moving-body poses are computed once per bucket of point time (moving_self_filter.hpp).
-  double joint_bucket_ms = 1.0;
 };
 
 // ROS 2 services of the daemon (std_srvs/Trigger, dds/service.hpp; pipeline/service_host.hpp).
@@ -111,6 +79,9 @@ struct PipelineConfig {
   // The transform buffer's plan: tf sizes, the pose gap / clock-jump limits for /tf links, the
   // odom, base and sensor frames interned, the base aliases.
   input::TransformBufferConfig TransformBufferPlan() const;
+  // The sweep assembler's settings: frames, tf.enabled, sensors, time field, assembly, pose wait,
+  // robot (allocates: a copy).
+  input::SweepConfig Sweep() const;
 
   // pose input
   PoseSource pose_source = PoseSource::kOdometry;
@@ -179,8 +150,9 @@ struct PipelineConfig {
   // The defaults above plus the two voxtrav-lidar-sim sensors.
   static PipelineConfig Defaults();
 
-  // kInvalidArgument naming the first bad setting (sensor names unique and non-empty, frames,
-  // ranges, map config via OccupancyMap::Validate, transport). Does not check the model file.
+  // kInvalidArgument naming the first bad setting (frames, pose and TF, the sweep's settings via
+  // SweepConfig::Validate, ranges, map config via OccupancyMap::Validate, transport). Does not
+  // check the model file.
   Status Validate() const;
 };
 

@@ -82,7 +82,7 @@
 #include "voxtrav/dds/participant.hpp"
 #include "voxtrav/runtime/pipeline/config.hpp"
 #include "voxtrav/runtime/pipeline/latency.hpp"
-#include "voxtrav/runtime/pipeline/scan_assembly.hpp"
+#include "voxtrav/runtime/input/scan_assembly.hpp"
 #include "voxtrav/runtime/pipeline/snapshot.hpp"
 #include "voxtrav/runtime/pipeline/stages.hpp"
 
@@ -190,7 +190,7 @@ class Pipeline {
   }
   const PipelineCounters& counters() const noexcept { return counters_; }
   // The planned scan assembler: resolved extrinsics T_base_sensor, the self filter. Read-only.
-  const SweepAssembler& assembler() const noexcept { return assembler_; }
+  const input::SweepAssembler& assembler() const noexcept { return assembler_; }
   std::size_t map_brick_capacity() const noexcept { return map_stage_.map().brick_capacity(); }
   std::size_t map_memory_bytes() const noexcept { return map_stage_.map().memory_bytes(); }
   std::size_t network_planned_bytes() const noexcept {
@@ -203,7 +203,7 @@ class Pipeline {
   Pipeline();
 
   PipelineConfig config_;
-  SweepAssembler assembler_;
+  input::SweepAssembler assembler_;
   MapStage map_stage_;
   std::unique_ptr<InferenceStage> inference_;
   PipelineCounters counters_;

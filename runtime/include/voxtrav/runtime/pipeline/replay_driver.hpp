@@ -68,7 +68,7 @@
 
 #include "voxtrav/common/status.hpp"
 #include "voxtrav/runtime/pipeline/config.hpp"
-#include "voxtrav/runtime/pipeline/scan_assembly.hpp"
+#include "voxtrav/runtime/input/scan_assembly.hpp"
 #include "voxtrav/runtime/pipeline/stages.hpp"
 
 namespace sensor_msgs::msg {
@@ -162,7 +162,7 @@ class ReplayDriver {
   std::int64_t now_ns() const noexcept;
   const ReplayCounters& counters() const noexcept;
   const PipelineConfig& config() const noexcept;
-  const SweepAssembler& assembler() const noexcept;
+  const input::SweepAssembler& assembler() const noexcept;
   const ModelIdentity& model() const noexcept;
   const std::vector<std::string>& channel_names() const noexcept;
 

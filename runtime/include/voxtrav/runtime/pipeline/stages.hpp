@@ -25,7 +25,7 @@
 #include "voxtrav/runtime/map/window.hpp"
 #include "voxtrav/runtime/network/network.hpp"
 #include "voxtrav/runtime/pipeline/config.hpp"
-#include "voxtrav/runtime/pipeline/scan_assembly.hpp"
+#include "voxtrav/runtime/input/scan_assembly.hpp"
 #include "voxtrav/runtime/postprocess/risk_frame.hpp"
 #include "voxtrav/weights_format/model_file.hpp"
 
@@ -53,7 +53,7 @@ class MapStage {
   Status Plan(const PipelineConfig& config);
   // Integrates `scan` (centre: its base position), then extracts the window at the scan's base
   // pose into *out. Never allocates.
-  Status Run(const Scan& scan, Window* out) noexcept;
+  Status Run(const input::Scan& scan, Window* out) noexcept;
   // Empties the map (every voxel unknown), keeping its storage. Never allocates; O(pool).
   void ClearMap() noexcept { map_.Clear(); }
 

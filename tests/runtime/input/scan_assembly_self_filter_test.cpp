@@ -18,7 +18,7 @@
 #include "sensor_msgs/msg/PointCloud2.h"
 #include "voxtrav/runtime/input/pose_buffer.hpp"
 #include "voxtrav/runtime/pipeline/config.hpp"
-#include "voxtrav/runtime/pipeline/scan_assembly.hpp"
+#include "voxtrav/runtime/input/scan_assembly.hpp"
 #include "temp_path.hpp"
 
 namespace {
@@ -31,10 +31,10 @@ using voxtrav::test::TrueOdomBase;
 using voxtrav::test::WorldPoint;
 
 using voxtrav::input::PoseBuffer;
-using voxtrav::pipeline::ExtrinsicSource;
+using voxtrav::input::ExtrinsicSource;
 using voxtrav::pipeline::PipelineConfig;
-using voxtrav::pipeline::Scan;
-using voxtrav::pipeline::SweepAssembler;
+using voxtrav::input::Scan;
+using voxtrav::input::SweepAssembler;
 
 
 // A robot whose trunk is a 0.6 x 0.3 x 0.2 m box centred on base, with a LiDAR on a fixed joint
@@ -153,14 +153,14 @@ class SelfFilterAssemblyTest : public ::testing::Test {
 };
 
 TEST_F(SelfFilterAssemblyTest, ExtrinsicsFromTheUrdfEqualTheHandComputedOnes) {
-  SweepAssembler as;
-  const voxtrav::Status s = as.Plan(cfg_);
+  voxtrav::input::SweepAssembler as;
+  const voxtrav::Status s = as.Plan(cfg_.Sweep());
   ASSERT_TRUE(s.ok()) << s.message();
   const Eigen::Isometry3d hand[2] = {HandFront(), HandBack()};
   for (std::size_t i = 0; i < 2; ++i) {
     EXPECT_TRUE(as.T_base_sensor(i).isApprox(hand[i], 1e-12))
         << i << "\n" << as.T_base_sensor(i).matrix() << "\nvs\n" << hand[i].matrix();
-    EXPECT_EQ(as.extrinsic(i).source, ExtrinsicSource::kUrdf);
+    EXPECT_EQ(as.extrinsic(i).source, voxtrav::input::ExtrinsicSource::kUrdf);
     // sensor(i) carries the resolved value too.
     EXPECT_TRUE(as.sensor(i).T_base_sensor().isApprox(hand[i], 1e-9));
   }
@@ -171,14 +171,14 @@ TEST_F(SelfFilterAssemblyTest, ExtrinsicsFromTheUrdfEqualTheHandComputedOnes) {
 // A ROS robot's frames.base is base_link; the URDF's base link is `base`: an alias finds it.
 TEST_F(SelfFilterAssemblyTest, TheUrdfBaseIsFoundUnderAnAlias) {
   cfg_.base_frame = "base_link";  // default aliases: base, base_link -> in effect: base
-  SweepAssembler as;
-  const voxtrav::Status s = as.Plan(cfg_);
+  voxtrav::input::SweepAssembler as;
+  const voxtrav::Status s = as.Plan(cfg_.Sweep());
   ASSERT_TRUE(s.ok()) << s.message();
   EXPECT_TRUE(as.T_base_sensor(0).isApprox(HandFront(), 1e-12));
-  EXPECT_EQ(as.extrinsic(0).source, ExtrinsicSource::kUrdf);
+  EXPECT_EQ(as.extrinsic(0).source, voxtrav::input::ExtrinsicSource::kUrdf);
   EXPECT_TRUE(as.self_filter_active());
   cfg_.base_aliases.clear();
-  const voxtrav::Status refused = as.Plan(cfg_);
+  const voxtrav::Status refused = as.Plan(cfg_.Sweep());
   EXPECT_EQ(refused.code(), voxtrav::StatusCode::kNotFound);
   EXPECT_NE(std::string(refused.message()).find("no link 'base_link'"), std::string::npos)
       << refused.message();
@@ -191,9 +191,9 @@ TEST_F(SelfFilterAssemblyTest, AConfigExtrinsicIsKeptAndComparedWithTheUrdf) {
   cfg_.sensors[1].extrinsic_from_config = true;
   cfg_.sensors[1].translation = HandBack().translation();
   cfg_.sensors[1].rotation = Eigen::Quaterniond(HandBack().linear());
-  SweepAssembler as;
-  ASSERT_TRUE(as.Plan(cfg_).ok());
-  EXPECT_EQ(as.extrinsic(0).source, ExtrinsicSource::kConfig);
+  voxtrav::input::SweepAssembler as;
+  ASSERT_TRUE(as.Plan(cfg_.Sweep()).ok());
+  EXPECT_EQ(as.extrinsic(0).source, voxtrav::input::ExtrinsicSource::kConfig);
   EXPECT_TRUE(as.T_base_sensor(0).isApprox(cfg_.sensors[0].T_base_sensor(), 1e-12));
   EXPECT_TRUE(as.extrinsic(0).urdf_has_link);
   EXPECT_NEAR(as.extrinsic(0).urdf_difference_m, 0.004, 1e-9);
@@ -204,23 +204,23 @@ TEST_F(SelfFilterAssemblyTest, AConfigExtrinsicIsKeptAndComparedWithTheUrdf) {
 
 TEST_F(SelfFilterAssemblyTest, PlanFailsForASensorOnAMovingOrMissingLink) {
   cfg_.sensors[1].frame_id = "leg";
-  SweepAssembler as;
-  voxtrav::Status s = as.Plan(cfg_);
+  voxtrav::input::SweepAssembler as;
+  voxtrav::Status s = as.Plan(cfg_.Sweep());
   EXPECT_FALSE(s.ok());
   EXPECT_NE(std::string(s.message()).find("sensor back"), std::string::npos) << s.message();
   EXPECT_NE(std::string(s.message()).find("joint 'hip'"), std::string::npos) << s.message();
   cfg_.sensors[1].frame_id = "lidar_rear";
   // Not a URDF link: with TF the extrinsic is left to /tf_static ...
-  ASSERT_TRUE(as.Plan(cfg_).ok());
-  EXPECT_EQ(as.extrinsic(1).source, ExtrinsicSource::kTfStatic);
+  ASSERT_TRUE(as.Plan(cfg_.Sweep()).ok());
+  EXPECT_EQ(as.extrinsic(1).source, voxtrav::input::ExtrinsicSource::kTfStatic);
   EXPECT_FALSE(as.extrinsic(1).known);
   // ... without TF it is an error naming the link.
   cfg_.tf.enabled = false;
-  s = as.Plan(cfg_);
+  s = as.Plan(cfg_.Sweep());
   EXPECT_EQ(s.code(), voxtrav::StatusCode::kNotFound) << s.message();
   EXPECT_NE(std::string(s.message()).find("'lidar_rear'"), std::string::npos) << s.message();
   cfg_.robot.urdf_path = voxtrav::test::TempPath("voxtrav_no_such_robot.urdf");
-  s = as.Plan(cfg_);
+  s = as.Plan(cfg_.Sweep());
   EXPECT_NE(std::string(s.message()).find("robot.urdf"), std::string::npos) << s.message();
   EXPECT_NE(std::string(s.message()).find("voxtrav_no_such_robot.urdf"), std::string::npos);
 }
@@ -231,7 +231,7 @@ struct SweepResult {
   std::vector<WorldPoint> kept_points;  // in ray order
 };
 
-SweepResult RunSweep(SweepAssembler* as, PoseBuffer* poses, Scan* scan, int n) {
+SweepResult RunSweep(voxtrav::input::SweepAssembler* as, PoseBuffer* poses, voxtrav::input::Scan* scan, int n) {
   SweepResult r;
   const Eigen::Isometry3d hand[2] = {HandFront(), HandBack()};
   const std::int64_t stamp = kT0 + 100 * kMs;
@@ -255,11 +255,11 @@ SweepResult RunSweep(SweepAssembler* as, PoseBuffer* poses, Scan* scan, int n) {
 }
 
 TEST_F(SelfFilterAssemblyTest, TrunkHitsAreRemovedAndCountedGroundPointsKept) {
-  SweepAssembler as;
-  ASSERT_TRUE(as.Plan(cfg_).ok());
+  voxtrav::input::SweepAssembler as;
+  ASSERT_TRUE(as.Plan(cfg_.Sweep()).ok());
   PoseBuffer poses;
   ASSERT_TRUE(poses.Plan(64).ok());
-  Scan scan;
+  voxtrav::input::Scan scan;
   ASSERT_TRUE(scan.Plan(as.max_rays()).ok());
   const SweepResult r = RunSweep(&as, &poses, &scan, 900);
   ASSERT_EQ(r.trunk, 600u);
@@ -279,12 +279,12 @@ TEST_F(SelfFilterAssemblyTest, TrunkHitsAreRemovedAndCountedGroundPointsKept) {
 
 TEST_F(SelfFilterAssemblyTest, WithTheFilterOffTrunkHitsStay) {
   cfg_.robot.self_filter = false;
-  SweepAssembler as;
-  ASSERT_TRUE(as.Plan(cfg_).ok());
+  voxtrav::input::SweepAssembler as;
+  ASSERT_TRUE(as.Plan(cfg_.Sweep()).ok());
   EXPECT_FALSE(as.self_filter_active());
   PoseBuffer poses;
   ASSERT_TRUE(poses.Plan(64).ok());
-  Scan scan;
+  voxtrav::input::Scan scan;
   ASSERT_TRUE(scan.Plan(as.max_rays()).ok());
   const SweepResult r = RunSweep(&as, &poses, &scan, 900);
   EXPECT_EQ(as.counters().points_self_filtered.load(), 0u);
@@ -292,12 +292,12 @@ TEST_F(SelfFilterAssemblyTest, WithTheFilterOffTrunkHitsStay) {
 }
 
 TEST_F(SelfFilterAssemblyTest, AssemblyWithTheFilterActiveDoesNotAllocate) {
-  SweepAssembler as;
-  ASSERT_TRUE(as.Plan(cfg_).ok());
+  voxtrav::input::SweepAssembler as;
+  ASSERT_TRUE(as.Plan(cfg_.Sweep()).ok());
   ASSERT_TRUE(as.self_filter_active());
   PoseBuffer poses;
   ASSERT_TRUE(poses.Plan(1024).ok());
-  Scan scan;
+  voxtrav::input::Scan scan;
   ASSERT_TRUE(scan.Plan(as.max_rays()).ok());
   constexpr int kWarmup = 3, kSweeps = 50;
   constexpr std::int64_t kPeriod = 100 * kMs;

@@ -1,4 +1,4 @@
-#include "voxtrav/runtime/pipeline/scan_assembly.hpp"
+#include "voxtrav/runtime/input/scan_assembly.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,11 +7,11 @@
 
 #include "sensor_msgs/msg/PointCloud2.h"
 
-namespace voxtrav::pipeline {
+namespace voxtrav::input {
 
 Status Scan::Plan(std::size_t max_rays) {
   try {
-    rays.reset(new map::ScanRay[max_rays]());
+    rays.reset(new kernels::ScanRay[max_rays]());
   } catch (const std::bad_alloc&) {
     return Status::Error(StatusCode::kUnavailable, "scan: out of memory for {} rays", max_rays);
   }
@@ -57,7 +57,7 @@ inline bool SelfFiltered(const Eigen::Vector3f& p_base, std::int64_t t_ns,
 }  // namespace
 
 std::size_t Deskewer::Run(const input::PointBuffer& cloud, const input::PoseBuffer& poses,
-                          const CloudTransforms& ct, double min_range_m, map::ScanRay* out,
+                          const CloudTransforms& ct, double min_range_m, kernels::ScanRay* out,
                           std::size_t capacity, DeskewStats* stats,
                           const input::SelfFilter* self_filter,
                           const MovingFilterInput& moving_in) noexcept {
@@ -138,7 +138,7 @@ std::size_t Deskewer::Run(const input::PointBuffer& cloud, const input::PoseBuff
       end = e.R * p_cloud + e.oF;
     }
     if (n == capacity) break;  // not reached: callers size `out` for the cloud's point budget
-    map::ScanRay& r = out[n++];
+    kernels::ScanRay& r = out[n++];
     r.ox = e.o.x();
     r.oy = e.o.y();
     r.oz = e.o.z();
@@ -160,7 +160,7 @@ const char* ExtrinsicSourceName(ExtrinsicSource s) noexcept {
   return "unknown";
 }
 
-Status SweepAssembler::Plan(const PipelineConfig& config) {
+Status SweepAssembler::Plan(const SweepConfig& config) {
   VOXTRAV_RETURN_IF_ERROR(config.Validate());
   sensors_ = config.sensors;
   extrinsics_.clear();
@@ -177,7 +177,7 @@ Status SweepAssembler::Plan(const PipelineConfig& config) {
   max_rays_ = 0;
   odom_frame_ = config.odom_frame;
   base_frame_ = config.base_frame;
-  tf_enabled_ = config.tf.enabled;
+  tf_enabled_ = config.tf_enabled;
 
   input::RobotModel robot;
   const bool have_urdf = !config.robot.urdf_path.empty();
@@ -203,7 +203,7 @@ Status SweepAssembler::Plan(const PipelineConfig& config) {
             Eigen::AngleAxisd(T_urdf.linear().transpose() * e.T_base_sensor.linear()).angle() *
             180.0 / M_PI;
       }
-    } else if (config.tf.enabled && !(have_urdf && robot.HasLink(sc.frame_id))) {
+    } else if (config.tf_enabled && !(have_urdf && robot.HasLink(sc.frame_id))) {
       // Composed from /tf_static once it arrives (TryAssemble).
       e.source = ExtrinsicSource::kTfStatic;
       e.known = false;
@@ -448,4 +448,4 @@ bool SweepAssembler::TryAssemble(std::int64_t now_ns, const input::PoseBuffer& p
   return true;
 }
 
-}  // namespace voxtrav::pipeline
+}  // namespace voxtrav::input

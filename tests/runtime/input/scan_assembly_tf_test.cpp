@@ -16,17 +16,17 @@
 #include "voxtrav/runtime/input/pose_buffer.hpp"
 #include "voxtrav/runtime/input/transform_buffer.hpp"
 #include "voxtrav/runtime/pipeline/config.hpp"
-#include "voxtrav/runtime/pipeline/scan_assembly.hpp"
+#include "voxtrav/runtime/input/scan_assembly.hpp"
 
 namespace {
 
 using voxtrav::input::LinkKind;
 using voxtrav::input::PoseBuffer;
 using voxtrav::input::TransformBuffer;
-using voxtrav::pipeline::ExtrinsicSource;
+using voxtrav::input::ExtrinsicSource;
 using voxtrav::pipeline::PipelineConfig;
-using voxtrav::pipeline::Scan;
-using voxtrav::pipeline::SweepAssembler;
+using voxtrav::input::Scan;
+using voxtrav::input::SweepAssembler;
 using voxtrav::test::InsertPose;
 using voxtrav::test::kMs;
 using voxtrav::test::kT0;
@@ -76,14 +76,14 @@ class TfAssemblyTest : public ::testing::Test {
   }
 
   // Plans `as` for `cfg` and a scan for it.
-  void Plan(const PipelineConfig& cfg, SweepAssembler* as, Scan* scan) {
-    const voxtrav::Status s = as->Plan(cfg);
+  void Plan(const PipelineConfig& cfg, voxtrav::input::SweepAssembler* as, voxtrav::input::Scan* scan) {
+    const voxtrav::Status s = as->Plan(cfg.Sweep());
     ASSERT_TRUE(s.ok()) << s.message();
     ASSERT_TRUE(scan->Plan(as->max_rays()).ok());
   }
 
   // Ray ends against the world points, origins against the sensor at each point's time.
-  void ExpectRaysOnTheWorldPoints(const Scan& scan, double tol) {
+  void ExpectRaysOnTheWorldPoints(const voxtrav::input::Scan& scan, double tol) {
     ASSERT_EQ(scan.count, pts_.size());
     double worst_end = 0.0, worst_origin = 0.0;
     for (std::size_t i = 0; i < pts_.size(); ++i) {
@@ -111,8 +111,8 @@ class TfAssemblyTest : public ::testing::Test {
 
 TEST_F(TfAssemblyTest, ExtrinsicFromTfStaticGivesTheYamlRaysBitForBit) {
   const auto cloud = MakeCloud("lidar_front", kT0 + 100 * kMs, T_bs_, pts_);
-  SweepAssembler yaml;
-  Scan expected;
+  voxtrav::input::SweepAssembler yaml;
+  voxtrav::input::Scan expected;
   Plan(cfg_, &yaml, &expected);
   ASSERT_TRUE(yaml.Offer(0, cloud, 0).ok());
   ASSERT_TRUE(yaml.TryAssemble(1, poses_, &expected, &tf_));
@@ -122,10 +122,10 @@ TEST_F(TfAssemblyTest, ExtrinsicFromTfStaticGivesTheYamlRaysBitForBit) {
   cfg.sensors[0].extrinsic_from_config = false;
   cfg.sensors[0].translation = Eigen::Vector3d::Zero();
   cfg.sensors[0].rotation = Eigen::Quaterniond::Identity();
-  SweepAssembler as;
-  Scan scan;
+  voxtrav::input::SweepAssembler as;
+  voxtrav::input::Scan scan;
   Plan(cfg, &as, &scan);
-  EXPECT_EQ(as.extrinsic(0).source, ExtrinsicSource::kTfStatic);
+  EXPECT_EQ(as.extrinsic(0).source, voxtrav::input::ExtrinsicSource::kTfStatic);
   EXPECT_FALSE(as.counters().extrinsic_known[0].load());
   // No /tf_static yet: the sweep waits pose_wait_ms, then the cloud is dropped and counted.
   ASSERT_TRUE(as.Offer(0, cloud, 0).ok());
@@ -157,8 +157,8 @@ TEST_F(TfAssemblyTest, ExtrinsicFromTfStaticGivesTheYamlRaysBitForBit) {
 }
 
 TEST_F(TfAssemblyTest, CloudAlreadyInOdomIsNotDeskewed) {
-  SweepAssembler as;
-  Scan scan;
+  voxtrav::input::SweepAssembler as;
+  voxtrav::input::Scan scan;
   Plan(cfg_, &as, &scan);
   // A driver's registered cloud: world points, each with its firing time.
   const auto cloud = MakeCloud("odom", kT0 + 100 * kMs, Eigen::Isometry3d::Identity(), pts_, Identity);
@@ -175,8 +175,8 @@ TEST_F(TfAssemblyTest, CloudAlreadyInOdomIsNotDeskewed) {
 }
 
 TEST_F(TfAssemblyTest, CloudInABaseAliasOrAMountLinkIsDeskewedWithTheTree) {
-  SweepAssembler as;
-  Scan scan;
+  voxtrav::input::SweepAssembler as;
+  voxtrav::input::Scan scan;
   Plan(cfg_, &as, &scan);
   // base_link is an alias of base (frames.base_aliases).
   const auto in_base = MakeCloud("base_link", kT0 + 100 * kMs, Eigen::Isometry3d::Identity(), pts_);
@@ -198,8 +198,8 @@ TEST_F(TfAssemblyTest, CloudInABaseAliasOrAMountLinkIsDeskewedWithTheTree) {
 Eigen::Isometry3d OdomSpinner(std::int64_t t_ns) { return TrueOdomBase(t_ns) * BaseSpinner(t_ns); }
 
 TEST_F(TfAssemblyTest, CloudOnAMovingLinkIsPlacedAtEveryPointTime) {
-  SweepAssembler as;
-  Scan scan;
+  voxtrav::input::SweepAssembler as;
+  voxtrav::input::Scan scan;
   Plan(cfg_, &as, &scan);
   for (int k = 0; k <= 6; ++k) {
     const std::int64_t t = kT0 + k * 50 * kMs;
@@ -215,8 +215,8 @@ TEST_F(TfAssemblyTest, CloudOnAMovingLinkIsPlacedAtEveryPointTime) {
   ASSERT_TRUE(as.TryAssemble(1, poses_, &scan, &tf_));
   ExpectRaysOnTheWorldPoints(scan, 1e-5);
   // Without samples for its times the points are dropped and counted (not as missing poses).
-  SweepAssembler late;
-  Scan late_scan;
+  voxtrav::input::SweepAssembler late;
+  voxtrav::input::Scan late_scan;
   Plan(cfg_, &late, &late_scan);
   TransformBuffer young;
   ASSERT_TRUE(young.Plan(cfg_.TransformBufferPlan()).ok());
@@ -239,8 +239,8 @@ TEST_F(TfAssemblyTest, CloudOnAMovingLinkIsPlacedAtEveryPointTime) {
 // link's samples reached the sweep's points, so the newer half of it was dropped. It waits (up to
 // pose_wait_ms, as for poses) for the link to cover its newest point.
 TEST_F(TfAssemblyTest, CloudOnAMovingLinkWaitsForTheLinkToCoverItsPoints) {
-  SweepAssembler as;
-  Scan scan;
+  voxtrav::input::SweepAssembler as;
+  voxtrav::input::Scan scan;
   Plan(cfg_, &as, &scan);
   const auto spin = [&](int k) {
     const std::int64_t t = kT0 + k * 50 * kMs;
@@ -262,8 +262,8 @@ TEST_F(TfAssemblyTest, CloudOnAMovingLinkWaitsForTheLinkToCoverItsPoints) {
   EXPECT_EQ(as.counters().points_no_transform.load(), 0u);
   // The wait is bounded: without more /tf the cloud goes at pose_wait_ms, its uncovered points
   // dropped and counted.
-  SweepAssembler stalled;
-  Scan stalled_scan;
+  voxtrav::input::SweepAssembler stalled;
+  voxtrav::input::Scan stalled_scan;
   Plan(cfg_, &stalled, &stalled_scan);
   TransformBuffer young;
   ASSERT_TRUE(young.Plan(cfg_.TransformBufferPlan()).ok());
@@ -284,8 +284,8 @@ TEST_F(TfAssemblyTest, CloudOnAMovingLinkWaitsForTheLinkToCoverItsPoints) {
 }
 
 TEST_F(TfAssemblyTest, CloudInAFrameBeyondOdomIsTakenAtItsStamp) {
-  SweepAssembler as;
-  Scan scan;
+  voxtrav::input::SweepAssembler as;
+  voxtrav::input::Scan scan;
   Plan(cfg_, &as, &scan);
   Eigen::Isometry3d T_map_odom = Eigen::Isometry3d::Identity();
   T_map_odom.translation() = Eigen::Vector3d(100.0, -20.0, 1.0);
@@ -306,8 +306,8 @@ TEST_F(TfAssemblyTest, CloudInAFrameBeyondOdomIsTakenAtItsStamp) {
 }
 
 TEST_F(TfAssemblyTest, UnknownFrameWaitsThenIsDroppedAndCounted) {
-  SweepAssembler as;
-  Scan scan;
+  voxtrav::input::SweepAssembler as;
+  voxtrav::input::Scan scan;
   Plan(cfg_, &as, &scan);
   ASSERT_TRUE(as.Offer(0, MakeCloud("somewhere", kT0 + 100 * kMs, T_bs_, pts_), 0).ok());
   EXPECT_FALSE(as.TryAssemble(1, poses_, &scan, &tf_));
@@ -318,8 +318,8 @@ TEST_F(TfAssemblyTest, UnknownFrameWaitsThenIsDroppedAndCounted) {
   // Without TF the same cloud is a frame mismatch at once.
   PipelineConfig off = cfg_;
   off.tf.enabled = false;
-  SweepAssembler no_tf;
-  Scan s2;
+  voxtrav::input::SweepAssembler no_tf;
+  voxtrav::input::Scan s2;
   Plan(off, &no_tf, &s2);
   EXPECT_FALSE(no_tf.Offer(0, MakeCloud("somewhere", kT0 + 100 * kMs, T_bs_, pts_), 0).ok());
   EXPECT_EQ(no_tf.counters().frame_mismatch[0].load(), 1u);
@@ -332,8 +332,8 @@ TEST_F(TfAssemblyTest, AnUnresolvableSensorIsNotWaitedForOnceKnown) {
   PipelineConfig two = cfg_;
   two.sensors = PipelineConfig::Defaults().sensors;  // front and back
   for (auto& sc : two.sensors) sc.max_points = 4096;
-  SweepAssembler as;
-  Scan scan;
+  voxtrav::input::SweepAssembler as;
+  voxtrav::input::Scan scan;
   Plan(two, &as, &scan);
   TransformBuffer tf;
   ASSERT_TRUE(tf.Plan(two.TransformBufferPlan()).ok());
@@ -369,8 +369,8 @@ TEST_F(TfAssemblyTest, AnUnresolvableSensorIsNotWaitedForOnceKnown) {
 TEST_F(TfAssemblyTest, AssemblingWithTfDoesNotAllocate) {
   PipelineConfig cfg = cfg_;
   cfg.sensors[0].extrinsic_from_config = false;
-  SweepAssembler as;
-  Scan scan;
+  voxtrav::input::SweepAssembler as;
+  voxtrav::input::Scan scan;
   Plan(cfg, &as, &scan);
   StaticLink("base", "lidar_mount", cfg_.sensors[0].translation, Eigen::Quaterniond::Identity());
   StaticLink("lidar_mount", "lidar_front", Eigen::Vector3d::Zero(), cfg_.sensors[0].rotation);

@@ -46,7 +46,7 @@
 // between the base and the sensor frame, composed by TransformBuffer::LookupStatic when a sweep is
 // assembled, again whenever the static tree changed, never before it arrived (the sensor's clouds
 // wait, then are dropped as no_transform). T_base_sensor(s) is the single source of it: callers
-// must not use PipelineConfig::sensors[s].T_base_sensor(), which is unset for the other sources.
+// must not use SweepConfig::sensors[s].T_base_sensor(), which is unset for the other sources.
 // Poses of equal time are computed once: a small direct-mapped cache keyed by t_ns holds the
 // per-time transforms, so a cloud whose beams fire together (one time per azimuth step) costs one
 // pose query per distinct time. The cache is exact (it never reuses a pose for another time).
@@ -88,18 +88,18 @@
 #include "voxtrav/runtime/input/pose_buffer.hpp"
 #include "voxtrav/runtime/input/robot_model.hpp"
 #include "voxtrav/runtime/input/transform_buffer.hpp"
-#include "voxtrav/runtime/map/occupancy_map.hpp"
-#include "voxtrav/runtime/pipeline/config.hpp"
+#include "voxtrav/kernels/ray_walk.hpp"
+#include "voxtrav/runtime/input/sweep_config.hpp"
 
 namespace sensor_msgs::msg {
 class PointCloud2;
 }  // namespace sensor_msgs::msg
 
-namespace voxtrav::pipeline {
+namespace voxtrav::input {
 
 // One merged, deskewed sweep. Owns its ray storage (Plan allocates it once).
 struct Scan {
-  std::unique_ptr<map::ScanRay[]> rays;  // odom frame, metres
+  std::unique_ptr<kernels::ScanRay[]> rays;  // odom frame, metres
   std::size_t capacity = 0;
   std::size_t count = 0;
   std::int64_t stamp_ns = 0;         // earliest header stamp of its clouds (sweep start), ns
@@ -159,7 +159,7 @@ class Deskewer {
 
   Status Plan();  // allocates the pose cache
   std::size_t Run(const input::PointBuffer& cloud, const input::PoseBuffer& poses,
-                  const CloudTransforms& transforms, double min_range_m, map::ScanRay* out,
+                  const CloudTransforms& transforms, double min_range_m, kernels::ScanRay* out,
                   std::size_t capacity, DeskewStats* stats,
                   const input::SelfFilter* self_filter = nullptr,
                   const MovingFilterInput& moving = {}) noexcept;
@@ -240,7 +240,7 @@ class SweepAssembler {
   // when robot.joint_states_topic is set and the URDF has any), leaves the others to /tf_static
   // (config.tf.enabled), creates one CloudDecoder per sensor and plans every buffer.
   // Errors name the sensor and the URDF (file, link, joint). Allocates.
-  Status Plan(const PipelineConfig& config);
+  Status Plan(const SweepConfig& config);
 
   std::size_t sensor_count() const noexcept { return sensors_.size(); }
   // Rays a Scan must hold: the sum of the sensors' point budgets.
@@ -332,4 +332,4 @@ class SweepAssembler {
 // Yaw (radians about +z) of a rotation, for the gravity-aligned window.
 double YawOf(const Eigen::Quaterniond& q) noexcept;
 
-}  // namespace voxtrav::pipeline
+}  // namespace voxtrav::input
