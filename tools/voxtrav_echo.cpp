@@ -26,6 +26,7 @@
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "tf2_msgs/msg/TFMessagePubSubTypes.h"
 #include "voxtrav/client/risk_map.hpp"
+#include "voxtrav/codecs/risk_map.hpp"
 #include "voxtrav/common/window_geometry.hpp"
 #include "voxtrav/dds/participant.hpp"
 #include "voxtrav/dds/subscriber.hpp"
@@ -198,8 +199,8 @@ std::string Summary(const diagnostic_msgs::msg::DiagnosticArray& m) {
 
 void Reserve(sensor_msgs::msg::PointCloud2& m) { m.data().reserve(4u << 20); }
 void Reserve(voxtrav_msgs::msg::RiskMap& m) {
-  m.voxels().reserve(voxtrav::client::kNativeMaxVoxels);
-  m.risk().reserve(voxtrav::client::kNativeMaxVoxels * voxtrav::client::kMaxChannels);
+  voxtrav::codecs::ReserveRiskMap(voxtrav::codecs::kRiskMapMaxVoxels,
+                                  voxtrav::codecs::kRiskMapMaxChannels, &m);
 }
 template <typename M>
 void Reserve(M&) {}

@@ -76,43 +76,6 @@ bool ParseChannelName(std::string_view name, std::size_t* ordinal, std::string_v
 
 }  // namespace
 
-const char* RiskDecodeErrorName(RiskDecodeError error) noexcept {
-  switch (error) {
-    case RiskDecodeError::kNone: return "none";
-    case RiskDecodeError::kNotPlanned: return "not_planned";
-    case RiskDecodeError::kInvalidOptions: return "invalid_options";
-    case RiskDecodeError::kInvalidView: return "invalid_view";
-    case RiskDecodeError::kInvalidStamp: return "invalid_stamp";
-    case RiskDecodeError::kFrameIdTooLong: return "frame_id_too_long";
-    case RiskDecodeError::kInvalidResolution: return "invalid_resolution";
-    case RiskDecodeError::kTooManyFields: return "too_many_fields";
-    case RiskDecodeError::kUnexpectedField: return "unexpected_field";
-    case RiskDecodeError::kDuplicateName: return "duplicate_name";
-    case RiskDecodeError::kBadChannelName: return "bad_channel_name";
-    case RiskDecodeError::kMissingXyz: return "missing_xyz";
-    case RiskDecodeError::kNoChannels: return "no_channels";
-    case RiskDecodeError::kTooManyChannels: return "too_many_channels";
-    case RiskDecodeError::kChannelCountMismatch: return "channel_count_mismatch";
-    case RiskDecodeError::kBadDatatype: return "bad_datatype";
-    case RiskDecodeError::kBadCount: return "bad_count";
-    case RiskDecodeError::kFieldOutsidePoint: return "field_outside_point";
-    case RiskDecodeError::kOverlappingFields: return "overlapping_fields";
-    case RiskDecodeError::kZeroPointStep: return "zero_point_step";
-    case RiskDecodeError::kPointCountOverflow: return "point_count_overflow";
-    case RiskDecodeError::kOverBudget: return "over_budget";
-    case RiskDecodeError::kRowStepTooSmall: return "row_step_too_small";
-    case RiskDecodeError::kDataSizeMismatch: return "data_size_mismatch";
-    case RiskDecodeError::kRiskSizeMismatch: return "risk_size_mismatch";
-    case RiskDecodeError::kInvalidBasePose: return "invalid_base_pose";
-    case RiskDecodeError::kNonFinite: return "non_finite";
-    case RiskDecodeError::kRiskOutOfRange: return "risk_out_of_range";
-    case RiskDecodeError::kNotVoxelCentre: return "not_voxel_centre";
-    case RiskDecodeError::kIndexOutOfRange: return "index_out_of_range";
-    case RiskDecodeError::kCount: break;
-  }
-  return "unknown";
-}
-
 // ---- RiskMap ------------------------------------------------------------------------------------
 
 Status RiskMap::Plan(std::size_t max_voxels, std::size_t max_channels) {
@@ -564,89 +527,23 @@ bool IsRiskCloudLayout(const sensor_msgs::msg::PointCloud2& cloud) noexcept {
 
 Status DecodeRiskMap(const voxtrav_msgs::msg::RiskMap& msg, RiskMap* out,
                      RiskDecodeError* error) noexcept {
-  using E = RiskDecodeError;
-  using C = StatusCode;
-  if (error != nullptr) *error = E::kNone;
+  if (error != nullptr) *error = RiskDecodeError::kNone;
   if (out == nullptr || !out->planned()) {
-    return Fail(out, error, E::kNotPlanned, C::kInvalidArgument,
+    return Fail(out, error, RiskDecodeError::kNotPlanned, StatusCode::kInvalidArgument,
                 "risk map: output map is null or not planned");
   }
-  if (msg.stamp().nanosec() >= 1000000000u) {
-    return Fail(out, error, E::kInvalidStamp, C::kInvalidArgument,
-                "risk map: stamp.nanosec {} >= 1e9", msg.stamp().nanosec());
+  RiskDecodeError reason = RiskDecodeError::kNone;
+  const Status valid = codecs::ValidateRiskMap(msg, out->max_voxels(), out->max_channels(), &reason);
+  if (!valid.ok()) {
+    out->Clear();
+    if (error != nullptr) *error = reason;
+    return valid;
   }
   const std::string_view frame_id(msg.frame_id().c_str(), msg.frame_id().size());
-  if (frame_id.size() > kMaxFrameId) {
-    return Fail(out, error, E::kFrameIdTooLong, C::kInvalidArgument,
-                "risk map: frame_id of {} bytes, longer than {}", frame_id.size(), kMaxFrameId);
-  }
-  if (!(msg.resolution_m() > 0.0f) || !std::isfinite(msg.resolution_m())) {
-    return Fail(out, error, E::kInvalidResolution, C::kInvalidArgument,
-                "risk map: resolution_m {} is not finite and > 0", msg.resolution_m());
-  }
   const std::size_t channel_count = msg.channel_count();
-  if (channel_count == 0) {
-    return Fail(out, error, E::kNoChannels, C::kInvalidArgument, "risk map: channel_count is 0");
-  }
-  if (channel_count > kMaxChannels || channel_count > out->max_channels()) {
-    return Fail(out, error, E::kTooManyChannels, C::kBudgetExceeded,
-                "risk map: channel_count {}, the map is planned for {} (at most {})", channel_count,
-                out->max_channels(), kMaxChannels);
-  }
-  if (msg.channel_names().size() != channel_count) {
-    return Fail(out, error, E::kChannelCountMismatch, C::kInvalidArgument,
-                "risk map: channel_count {} but {} channel_names", channel_count,
-                msg.channel_names().size());
-  }
-  for (std::size_t c = 0; c < channel_count; ++c) {
-    const std::string_view name(msg.channel_names()[c].c_str(), msg.channel_names()[c].size());
-    if (name.empty() || name.size() > kMaxChannelName) {
-      return Fail(out, error, E::kBadChannelName, C::kInvalidArgument,
-                  "risk map: channel {} name of {} bytes (must be 1..{})", c, name.size(),
-                  kMaxChannelName);
-    }
-    for (std::size_t d = 0; d < c; ++d) {
-      if (std::string_view(msg.channel_names()[d].c_str()) == name) {
-        return Fail(out, error, E::kDuplicateName, C::kInvalidArgument,
-                    "risk map: channel name '{}' appears twice (channels {} and {})", name, d, c);
-      }
-    }
-  }
   const std::size_t voxels = msg.voxels().size();
-  if (voxels > out->max_voxels()) {
-    return Fail(out, error, E::kOverBudget, C::kBudgetExceeded,
-                "risk map: {} voxels, the map is planned for {}", voxels, out->max_voxels());
-  }
-  if (msg.risk().size() != voxels * channel_count) {
-    return Fail(out, error, E::kRiskSizeMismatch, C::kInvalidArgument,
-                "risk map: risk has {} bytes, voxels {} x channel_count {} = {}", msg.risk().size(),
-                voxels, channel_count, voxels * channel_count);
-  }
   const float base[4] = {msg.base_x(), msg.base_y(), msg.base_z(), msg.base_yaw()};
-  const bool all_nan = std::isnan(base[0]) && std::isnan(base[1]) && std::isnan(base[2]) &&
-                       std::isnan(base[3]);
-  const bool all_finite = std::isfinite(base[0]) && std::isfinite(base[1]) &&
-                          std::isfinite(base[2]) && std::isfinite(base[3]);
-  if (!all_nan && !all_finite) {
-    return Fail(out, error, E::kInvalidBasePose, C::kInvalidArgument,
-                "risk map: base pose ({}, {}, {}, yaw {}) must be all finite or all NaN", base[0],
-                base[1], base[2], base[3]);
-  }
-  const std::int64_t origin[3] = {msg.origin_x(), msg.origin_y(), msg.origin_z()};
-  // The origin plus any int16 offset must stay inside int32.
-  for (int a = 0; a < 3; ++a) {
-    if (origin[a] - 32768 < INT32_MIN || origin[a] + 32767 > INT32_MAX) {
-      for (std::size_t v = 0; v < voxels; ++v) {
-        const auto& vx = msg.voxels()[v];
-        const std::int64_t off = a == 0 ? vx.x() : a == 1 ? vx.y() : vx.z();
-        const std::int64_t i = origin[a] + off;
-        if (i < INT32_MIN || i > INT32_MAX) {
-          return Fail(out, error, E::kIndexOutOfRange, C::kInvalidArgument,
-                      "risk map: voxel {} index {} on axis {} is outside int32", v, i, a);
-        }
-      }
-    }
-  }
+  const bool all_finite = std::isfinite(base[0]);  // validated: all finite or all NaN
 
   out->Begin(RiskSource::kRiskMap);
   out->SetFrameId(frame_id);
@@ -662,15 +559,12 @@ Status DecodeRiskMap(const voxtrav_msgs::msg::RiskMap& msg, RiskMap* out,
   const std::uint8_t* bytes = msg.risk().data();
   float risks[kMaxChannels];
   for (std::size_t v = 0; v < voxels; ++v) {
-    const auto& vx = msg.voxels()[v];
-    const VoxelIndex key{static_cast<std::int32_t>(origin[0] + vx.x()),
-                         static_cast<std::int32_t>(origin[1] + vx.y()),
-                         static_cast<std::int32_t>(origin[2] + vx.z())};
+    const VoxelIndex key = codecs::RiskVoxelIndex(msg, v);
     const Eigen::Vector3f pos(static_cast<float>((key.x + 0.5) * res),
                               static_cast<float>((key.y + 0.5) * res),
                               static_cast<float>((key.z + 0.5) * res));
     for (std::size_t c = 0; c < channel_count; ++c) {
-      risks[c] = static_cast<float>(bytes[v * channel_count + c]) / 255.0f;
+      risks[c] = codecs::DequantizeRisk(bytes[v * channel_count + c]);
     }
     out->AddVoxel(key, pos, risks);
   }

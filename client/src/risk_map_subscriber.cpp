@@ -1,7 +1,7 @@
 // RiskMapSubscriber: see risk_map_subscriber.hpp.
 #include "voxtrav/client/risk_map_subscriber.hpp"
 
-#include <algorithm>
+#include "voxtrav/codecs/risk_map.hpp"
 
 namespace voxtrav::client {
 
@@ -26,10 +26,7 @@ Status RiskMapSubscriber::Create(dds::Participant& participant,
     VOXTRAV_RETURN_IF_ERROR(NativeSub::Create(
         participant, topic, dds::QosKind::kSharedLatest, sub_options,
         [voxels, channels](voxtrav_msgs::msg::RiskMap& m) {
-          const std::size_t v = std::min(voxels, kNativeMaxVoxels);
-          m.voxels().reserve(v);
-          m.risk().reserve(v * channels);
-          m.channel_names().reserve(channels);
+          codecs::ReserveRiskMap(voxels, channels, &m);
         },
         &s->native_));
   } else {

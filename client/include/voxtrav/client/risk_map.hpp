@@ -39,10 +39,10 @@
 #include <limits>
 #include <memory>
 #include <string_view>
-#include <type_traits>
 #include <utility>
 
 #include "voxtrav/codecs/pointcloud2.hpp"
+#include "voxtrav/codecs/risk_map.hpp"
 #include "voxtrav/common/status.hpp"
 #include "voxtrav_msgs/msg/RiskMap.h"
 
@@ -52,26 +52,17 @@ class PointCloud2;
 
 namespace voxtrav::client {
 
-inline constexpr std::size_t kMaxChannels = voxtrav_msgs::msg::RiskMap_Constants::MAX_CHANNELS;
-// Bytes of a channel name and of frame_id: the IDL's string<31> and string<63>.
-inline constexpr std::size_t kMaxChannelName = std::decay_t<decltype(
-    std::declval<const voxtrav_msgs::msg::RiskMap&>().channel_names())>::value_type::max_size;
-inline constexpr std::size_t kMaxFrameId =
-    std::decay_t<decltype(std::declval<const voxtrav_msgs::msg::RiskMap&>().frame_id())>::max_size;
+// The native message's bounds and the map voxel index (codecs/risk_map.hpp).
+inline constexpr std::size_t kMaxChannels = codecs::kRiskMapMaxChannels;
+inline constexpr std::size_t kMaxChannelName = codecs::kRiskMapMaxChannelName;
+inline constexpr std::size_t kMaxFrameId = codecs::kRiskMapMaxFrameId;
+inline constexpr std::size_t kNativeMaxVoxels = codecs::kRiskMapMaxVoxels;
 inline constexpr std::size_t kMaxPlanVoxels = 1u << 22;  // largest budget Plan accepts
 inline constexpr std::size_t kMaxCloudFields = 64;       // fields a risk cloud may declare
-inline constexpr std::size_t kNativeMaxVoxels = voxtrav_msgs::msg::RiskMap_Constants::MAX_VOXELS;
-
-// Integer map voxel index: floor(p / resolution_m) of any point p inside the voxel.
-struct VoxelIndex {
-  std::int32_t x = 0;
-  std::int32_t y = 0;
-  std::int32_t z = 0;
-  friend bool operator==(const VoxelIndex& a, const VoxelIndex& b) noexcept {
-    return a.x == b.x && a.y == b.y && a.z == b.z;
-  }
-  friend bool operator!=(const VoxelIndex& a, const VoxelIndex& b) noexcept { return !(a == b); }
-};
+using codecs::VoxelIndex;
+// Why a message was rejected, shared with the native map's validation (codecs/risk_map.hpp).
+using codecs::RiskDecodeError;
+using codecs::RiskDecodeErrorName;
 
 // T_odom_base at the map's stamp: metres in frame_id, yaw in radians about +z. NaN when unknown.
 struct BasePose {
@@ -90,44 +81,6 @@ enum class RiskSource : std::uint8_t {
   kRiskMap,      // voxtrav_msgs/msg/RiskMap
   kPointCloud2,  // the risk sensor_msgs/msg/PointCloud2
 };
-
-// Why a message was rejected. Names are stable (RiskDecodeErrorName).
-enum class RiskDecodeError : std::uint8_t {
-  kNone = 0,
-  kNotPlanned,            // null output map, or a map that was never planned
-  kInvalidOptions,        // RiskCloudOptions out of range
-  kInvalidView,           // null data / fields pointer with a non-zero size
-  kInvalidStamp,          // stamp nanosec >= 1e9
-  kFrameIdTooLong,        // frame_id longer than kMaxFrameId
-  kInvalidResolution,     // resolution_m not finite and > 0
-  kTooManyFields,         // more than kMaxCloudFields fields
-  kUnexpectedField,       // a field other than x, y, z, risk, risk_*
-  kDuplicateName,         // a field or channel name appears twice
-  kBadChannelName,        // empty, too long, or not "risk" / "risk_<meaning>_<c>"
-  kMissingXyz,            // no x, y or z field
-  kNoChannels,            // no risk channel
-  kTooManyChannels,       // more channels than the map was planned for (or than kMaxChannels)
-  kChannelCountMismatch,  // RiskMap.channel_count != channel_names.size()
-  kBadDatatype,           // a field that is not FLOAT32
-  kBadCount,              // a field whose count is not 1
-  kFieldOutsidePoint,     // offset + 4 > point_step
-  kOverlappingFields,     // two fields share bytes
-  kZeroPointStep,         // point_step == 0
-  kPointCountOverflow,    // width * height does not fit in uint32
-  kOverBudget,            // more voxels than the map was planned for
-  kRowStepTooSmall,       // row_step < point_step * width
-  kDataSizeMismatch,      // data size != row_step * height
-  kRiskSizeMismatch,      // RiskMap.risk.size() != voxels.size() * channel_count
-  kInvalidBasePose,       // base pose partly NaN, or infinite
-  kNonFinite,             // a coordinate or a risk is NaN / Inf
-  kRiskOutOfRange,        // a risk outside [0, 1]
-  kNotVoxelCentre,        // a point that is not a voxel centre at the given resolution
-  kIndexOutOfRange,       // a voxel index that does not fit in int32
-  kCount                  // number of values; not an error
-};
-
-// Stable lowercase name, e.g. "data_size_mismatch". Never null.
-const char* RiskDecodeErrorName(RiskDecodeError error) noexcept;
 
 // What a risk PointCloud2 does not carry and the decoder must be told.
 struct RiskCloudOptions {
@@ -258,10 +211,11 @@ Status DecodeRiskCloud(const codecs::CloudView& cloud, const RiskCloudOptions& o
 Status DecodeRiskCloud(const sensor_msgs::msg::PointCloud2& cloud, const RiskCloudOptions& options,
                        RiskMap* out, RiskDecodeError* error = nullptr) noexcept;
 
-// Decodes a voxtrav_msgs/RiskMap: channel_count in 1 .. planned channels and equal to
-// channel_names.size(), names non-empty and distinct, voxels.size() <= planned voxels,
-// risk.size() == voxels.size() * channel_count, resolution_m finite > 0, base pose all finite or
-// all NaN (unknown), origin + voxel within int32. Risk = byte / 255.
+// Decodes a voxtrav_msgs/RiskMap validated by codecs::ValidateRiskMap for the planned budget
+// (channel_count in 1 .. planned channels and equal to channel_names.size(), names non-empty and
+// distinct, voxels.size() <= planned voxels, risk.size() == voxels.size() * channel_count,
+// resolution_m finite > 0, base pose all finite or all NaN (unknown), origin + voxel within
+// int32). Risk = codecs::DequantizeRisk(byte) = byte / 255.
 Status DecodeRiskMap(const voxtrav_msgs::msg::RiskMap& msg, RiskMap* out,
                      RiskDecodeError* error = nullptr) noexcept;
 

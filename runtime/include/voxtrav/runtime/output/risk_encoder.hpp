@@ -7,9 +7,9 @@
 // the model's arch.output.meaning (risk_orientation_0 .. 17). header.stamp = the window's base
 // pose time (the newest pose when the sweep was assembled).
 // Native risk map (voxtrav_msgs/msg/RiskMap, ddsidl/idl/voxtrav_msgs/msg/RiskMap.idl): the same
-// voxels as int16 offsets from origin = the base's map voxel, and risks quantized to uint8
-// (risk * 255 rounded half to even, clamped to [0, 1] first, NaN as 0); bounded, so Fast DDS may
-// deliver it by data sharing. A frame with more voxels than RiskMap_Constants::MAX_VOXELS is not
+// voxels as int16 offsets from origin = the base's map voxel, and risks quantized to uint8; the
+// layout and quantization are codecs/risk_map.hpp's (shared with the client's decoder); bounded,
+// so Fast DDS may deliver it by data sharing. A frame with more voxels than RiskMap_Constants::MAX_VOXELS is not
 // written (kBudgetExceeded, counted by the caller) while the cloud still is.
 //
 // Load / Plan / Run: Plan, PlanCloud and PlanRiskMap allocate (names, message capacities for the
