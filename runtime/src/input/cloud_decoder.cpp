@@ -6,7 +6,7 @@
 #include <limits>
 
 #include "sensor_msgs/msg/PointCloud2.h"
-#include "voxtrav/runtime/input/ros_time.hpp"
+#include "voxtrav/codecs/stamp.hpp"
 
 namespace voxtrav::input {
 namespace {
@@ -89,7 +89,7 @@ bool PointTime(TimeForm form, double value, std::int64_t stamp_ns, std::int64_t*
       if (!(std::fabs(value) <= kMaxTimeNs / 1e9)) return false;
       const double whole = std::floor(value);
       const double frac_ns = std::round((value - whole) * 1e9);  // 0 .. 1e9
-      *out = static_cast<std::int64_t>(whole) * kNanosPerSecond + static_cast<std::int64_t>(frac_ns);
+      *out = static_cast<std::int64_t>(whole) * codecs::kNanosPerSecond + static_cast<std::int64_t>(frac_ns);
       return true;
     }
     case TimeForm::kRelativeSeconds: {
@@ -239,7 +239,7 @@ Status CloudDecoder::Decode(const CloudView& c, PointBuffer* buffer, RejectReaso
   }
   std::int64_t stamp_ns = 0;
   {
-    const Status s = RosTimeToNs(c.stamp_sec, c.stamp_nanosec, &stamp_ns);
+    const Status s = codecs::StampToNs(c.stamp_sec, c.stamp_nanosec, &stamp_ns);
     if (!s.ok()) return Reject(k, R::kInvalidStamp, buffer, reason, s.WithContext("cloud header"));
   }
   if (c.frame_id.size() > PointBuffer::kMaxFrameId) {

@@ -6,7 +6,7 @@
 #include <set>
 
 #include "sensor_msgs/msg/JointState.h"
-#include "voxtrav/runtime/input/ros_time.hpp"
+#include "voxtrav/codecs/stamp.hpp"
 
 namespace voxtrav::input {
 namespace {
@@ -148,7 +148,7 @@ Status JointStateBuffer::Insert(const sensor_msgs::msg::JointState& msg) noexcep
     return Status::Error(StatusCode::kInvalidArgument, "joint states: not planned");
   }
   std::int64_t t_ns = 0;
-  if (const Status s = RosTimeToNs(msg.header().stamp(), &t_ns); !s.ok()) {
+  if (const Status s = codecs::StampToNs(msg.header().stamp(), &t_ns); !s.ok()) {
     Bump(&counters_.rejected_invalid_stamp);
     return s;
   }

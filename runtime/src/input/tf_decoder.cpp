@@ -1,7 +1,8 @@
 #include "voxtrav/runtime/input/tf_decoder.hpp"
 
 #include "tf2_msgs/msg/TFMessage.h"
-#include "voxtrav/runtime/input/ros_time.hpp"
+#include "voxtrav/codecs/pose.hpp"
+#include "voxtrav/codecs/stamp.hpp"
 
 namespace voxtrav::input {
 
@@ -10,16 +11,13 @@ Status DecodeTf(const tf2_msgs::msg::TFMessage& msg, LinkKind kind, TransformBuf
   *stats = TfDecodeStats{};
   Status first_error;
   for (const auto& tf : msg.transforms()) {
-    std::int64_t t_ns = 0;
-    Status s = RosTimeToNs(tf.header().stamp(), &t_ns);
+    codecs::StampedPose T;
+    Status s = codecs::DecodePose(tf, &T);
     if (!s.ok()) {
       buffer->CountInvalidStamp();
     } else {
-      const auto& t = tf.transform().translation();
-      const auto& q = tf.transform().rotation();
-      s = buffer->Insert(tf.header().frame_id(), tf.child_frame_id(), t_ns,
-                         Eigen::Vector3d(t.x(), t.y(), t.z()),
-                         Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()), kind);
+      s = buffer->Insert(tf.header().frame_id(), tf.child_frame_id(), T.t_ns, T.position,
+                         T.orientation, kind);
     }
     if (s.ok()) {
       ++stats->inserted;
@@ -40,7 +38,7 @@ Status DecodeTf(const tf2_msgs::msg::TFMessage& msg, LinkKind kind, TransformBuf
       continue;  // its link is not on the odom -> base chain
     }
     std::int64_t t_ns = 0;
-    if (!RosTimeToNs(tf.header().stamp(), &t_ns).ok() || (fed && t_ns == last_fed_ns)) continue;
+    if (!codecs::StampToNs(tf.header().stamp(), &t_ns).ok() || (fed && t_ns == last_fed_ns)) continue;
     fed = true;
     last_fed_ns = t_ns;
     RigidTransform T_odom_base;

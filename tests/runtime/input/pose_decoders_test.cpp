@@ -2,13 +2,11 @@
 
 #include <gtest/gtest.h>
 
-#include <limits>
 #include <string>
 
 #include "alloc_counter.hpp"
 #include "geometry_msgs/msg/PoseStamped.h"
 #include "nav_msgs/msg/Odometry.h"
-#include "voxtrav/runtime/input/ros_time.hpp"
 
 namespace voxtrav::input {
 namespace {
@@ -21,21 +19,6 @@ void Plan(PoseBuffer* b, std::size_t capacity) {
 void SetStamp(builtin_interfaces::msg::Time* t, std::int32_t sec, std::uint32_t nanosec) {
   t->sec(sec);
   t->nanosec(nanosec);
-}
-
-TEST(RosTime, ConvertsAndRejectsNanosecOfOneSecond) {
-  std::int64_t ns = 0;
-  ASSERT_TRUE(RosTimeToNs(12, 345, &ns).ok());
-  EXPECT_EQ(ns, 12'000'000'345);
-  ASSERT_TRUE(RosTimeToNs(-1, 999'999'999, &ns).ok());
-  EXPECT_EQ(ns, -1);
-  ASSERT_TRUE(RosTimeToNs(std::numeric_limits<std::int32_t>::max(), 999'999'999, &ns).ok());
-  EXPECT_EQ(ns, 2'147'483'647'999'999'999);
-  ns = 42;
-  const Status s = RosTimeToNs(0, 1'000'000'000u, &ns);
-  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(std::string(s.message()).find("1000000000"), std::string::npos) << s.message();
-  EXPECT_EQ(ns, 42);
 }
 
 TEST(PoseDecoder, DecodesOdometry) {

@@ -1,4 +1,5 @@
-// Decoders from ROS 2 pose messages into a PoseBuffer of T_odom_base samples.
+// Decoders from ROS 2 pose messages into a PoseBuffer of T_odom_base samples: the message is
+// decoded by codecs/pose.hpp (shared with the simulator's encoder), then buffered here.
 //
 //   nav_msgs/msg/Odometry         header.stamp, pose.pose            (frames not checked)
 //   geometry_msgs/msg/PoseStamped header.stamp, pose                 (frames not checked)
@@ -14,15 +15,9 @@
 // the decoder holds no state.
 #pragma once
 
+#include "voxtrav/codecs/pose.hpp"  // declares the message types
 #include "voxtrav/common/status.hpp"
 #include "voxtrav/runtime/input/pose_buffer.hpp"
-
-namespace nav_msgs::msg {
-class Odometry;
-}  // namespace nav_msgs::msg
-namespace geometry_msgs::msg {
-class PoseStamped;
-}  // namespace geometry_msgs::msg
 
 namespace voxtrav::input {
 

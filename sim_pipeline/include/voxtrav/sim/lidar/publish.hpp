@@ -41,12 +41,11 @@
 #include <vector>
 
 #include "builtin_interfaces/msg/Time.h"
-#include "geometry_msgs/msg/Pose.h"
-#include "geometry_msgs/msg/Quaternion.h"
-#include "geometry_msgs/msg/Transform.h"
 #include "nav_msgs/msg/OdometryPubSubTypes.h"
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
 #include "tf2_msgs/msg/TFMessagePubSubTypes.h"
+#include "voxtrav/codecs/pose.hpp"
+#include "voxtrav/codecs/stamp.hpp"
 #include "voxtrav/common/status.hpp"
 #include "voxtrav/dds/participant.hpp"
 #include "voxtrav/dds/publisher.hpp"
@@ -57,39 +56,10 @@
 
 namespace voxtrav::sim {
 
-// ROS time from ns since the Unix epoch (ns >= 0). Does not allocate.
-inline void SetStamp(std::int64_t stamp_ns, builtin_interfaces::msg::Time* out) noexcept {
-  out->sec(static_cast<std::int32_t>(stamp_ns / 1000000000));
-  out->nanosec(static_cast<std::uint32_t>(stamp_ns % 1000000000));
-}
-
+// ns since the Unix epoch of a stamp this publisher wrote (not validated: codecs::StampToNs is
+// the checking decoder).
 inline std::int64_t StampNs(const builtin_interfaces::msg::Time& t) noexcept {
   return static_cast<std::int64_t>(t.sec()) * 1000000000LL + t.nanosec();
-}
-
-// Sets the x, y, z of a message with those three setters (Point, Vector3). Does not allocate.
-template <typename XyzMessage>
-void SetXyz(const Eigen::Vector3d& v, XyzMessage* out) noexcept {
-  out->x(v.x());
-  out->y(v.y());
-  out->z(v.z());
-}
-
-inline void SetQuaternion(const Eigen::Quaterniond& q, geometry_msgs::msg::Quaternion* out) noexcept {
-  SetXyz(q.vec(), out);
-  out->w(q.w());
-}
-
-// pose = T_parent_child (position of the child's origin and its orientation in the parent).
-inline void SetPose(const Eigen::Isometry3d& T_parent_child, geometry_msgs::msg::Pose* out) noexcept {
-  SetXyz(T_parent_child.translation(), &out->position());
-  SetQuaternion(Eigen::Quaterniond(T_parent_child.rotation()), &out->orientation());
-}
-
-inline void SetTransform(const Eigen::Isometry3d& T_parent_child,
-                         geometry_msgs::msg::Transform* out) noexcept {
-  SetXyz(T_parent_child.translation(), &out->translation());
-  SetQuaternion(Eigen::Quaterniond(T_parent_child.rotation()), &out->rotation());
 }
 
 struct SimulatedLidar {
@@ -175,7 +145,7 @@ class SweepPublisher {
         geometry_msgs::msg::TransformStamped& t = p->tf_.transforms()[1 + i];
         t.header().frame_id(config.base_frame);
         t.child_frame_id(p->sensors_[i]->mount.frame_id);
-        SetTransform(p->sensors_[i]->mount.T_base_sensor, &t.transform());
+        codecs::EncodeTransform(p->sensors_[i]->mount.T_base_sensor, &t.transform());
       }
     }
     *out = std::move(p);
@@ -242,14 +212,14 @@ class SweepPublisher {
     const Eigen::Matrix3d R_base_odom = c.T_odom_base.rotation().transpose();
     const Eigen::Vector3d v_base = R_base_odom * trajectory_.LinearVelocityWorld(t_end);
     const Eigen::Vector3d w_base = R_base_odom * trajectory_.AngularVelocityWorld(t_end);
-    SetStamp(c.end_stamp_ns, &odom_.header().stamp());
-    SetPose(c.T_odom_base, &odom_.pose().pose());
-    SetXyz(v_base, &odom_.twist().twist().linear());
-    SetXyz(w_base, &odom_.twist().twist().angular());
+    codecs::StampFromNs(c.end_stamp_ns, &odom_.header().stamp());
+    codecs::EncodePose(c.T_odom_base, &odom_.pose().pose());
+    codecs::EncodeVector3(v_base, &odom_.twist().twist().linear());
+    codecs::EncodeVector3(w_base, &odom_.twist().twist().angular());
     odom_writer_->Write(odom_);
     if (tf_writer_ != nullptr) {
-      SetTransform(c.T_odom_base, &tf_.transforms()[0].transform());
-      for (auto& t : tf_.transforms()) SetStamp(c.end_stamp_ns, &t.header().stamp());
+      codecs::EncodeTransform(c.T_odom_base, &tf_.transforms()[0].transform());
+      for (auto& t : tf_.transforms()) codecs::StampFromNs(c.end_stamp_ns, &t.header().stamp());
       tf_writer_->Write(tf_);
     }
     ++next_;
