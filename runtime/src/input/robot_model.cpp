@@ -36,18 +36,6 @@ class CaptureConsole final : public console_bridge::OutputHandler {
   std::string first_error_;
 };
 
-bool ToIsometry(const urdf::Pose& p, Eigen::Isometry3d* T) {
-  const Eigen::Vector3d t(p.position.x, p.position.y, p.position.z);
-  Eigen::Quaterniond q(p.rotation.w, p.rotation.x, p.rotation.y, p.rotation.z);
-  const double n = q.norm();
-  if (!t.allFinite() || !std::isfinite(n) || n < 1e-9) return false;
-  q.coeffs() /= n;
-  *T = Eigen::Isometry3d::Identity();
-  T->linear() = q.toRotationMatrix();
-  T->translation() = t;
-  return true;
-}
-
 bool FiniteNonNegative(double v) { return std::isfinite(v) && v >= 0.0; }
 
 }  // namespace
@@ -143,41 +131,7 @@ Status RobotModel::LoadFromString(const std::string& urdf_xml, const std::string
       index_.emplace(name, static_cast<int>(links_.size()));
       Link l;
       l.name = name;
-      std::vector<urdf::CollisionSharedPtr> collisions = link->collision_array;
-      if (collisions.empty() && link->collision) collisions.push_back(link->collision);
-      for (const urdf::CollisionSharedPtr& c : collisions) {
-        if (!c || !c->geometry) continue;
-        Geometry g;
-        if (!ToIsometry(c->origin, &g.T_link_collision)) {
-          err = Status::Error(StatusCode::kInvalidArgument,
-                              "urdf {}: link '{}': non-finite collision origin", source, name);
-          break;
-        }
-        switch (c->geometry->type) {
-          case urdf::Geometry::BOX: {
-            const auto* b = static_cast<const urdf::Box*>(c->geometry.get());
-            g.kind = Geometry::Kind::kBox;
-            g.size = Eigen::Vector3d(b->dim.x, b->dim.y, b->dim.z);
-            break;
-          }
-          case urdf::Geometry::CYLINDER: {
-            const auto* b = static_cast<const urdf::Cylinder*>(c->geometry.get());
-            g.kind = Geometry::Kind::kCylinder;
-            g.size = Eigen::Vector3d(b->radius, b->length, 0.0);
-            break;
-          }
-          case urdf::Geometry::SPHERE: {
-            const auto* b = static_cast<const urdf::Sphere*>(c->geometry.get());
-            g.kind = Geometry::Kind::kSphere;
-            g.size = Eigen::Vector3d(b->radius, 0.0, 0.0);
-            break;
-          }
-          case urdf::Geometry::MESH:
-            g.kind = Geometry::Kind::kMesh;
-            break;
-        }
-        l.collisions.push_back(g);
-      }
+      err = ReadUrdfCollisions(*link, source, &l.collisions);
       if (!err.ok()) break;
       links_.push_back(std::move(l));
     }
@@ -209,7 +163,7 @@ Status RobotModel::LoadFromString(const std::string& urdf_xml, const std::string
         default: l.joint_kind = JointKind::kUnknown; break;
       }
       l.axis = Eigen::Vector3d(joint->axis.x, joint->axis.y, joint->axis.z);
-      if (!ToIsometry(joint->parent_to_joint_origin_transform, &l.T_parent_link)) {
+      if (!UrdfPoseToIsometry(joint->parent_to_joint_origin_transform, &l.T_parent_link)) {
         err = Status::Error(StatusCode::kInvalidArgument, "urdf {}: joint '{}': non-finite origin",
                             source, name);
         break;
@@ -333,7 +287,7 @@ std::vector<char> RobotModel::FixedComponent() const {
   return in_component;
 }
 
-Status RobotModel::PaddedBody(const Geometry& g, const std::string& link, double padding_m,
+Status RobotModel::PaddedBody(const UrdfCollision& g, const std::string& link, double padding_m,
                               BodyShape* shape, Eigen::Vector3d* half_size) const {
   if (!g.size.allFinite() || (g.size.array() < 0.0).any()) {
     return Status::Error(StatusCode::kInvalidArgument,
@@ -341,16 +295,16 @@ Status RobotModel::PaddedBody(const Geometry& g, const std::string& link, double
                          link);
   }
   switch (g.kind) {
-    case Geometry::Kind::kBox:
+    case UrdfCollision::Kind::kBox:
       *shape = BodyShape::kBox;
       *half_size = 0.5 * g.size + Eigen::Vector3d::Constant(padding_m);
       break;
-    case Geometry::Kind::kCylinder:
+    case UrdfCollision::Kind::kCylinder:
       *shape = BodyShape::kCylinder;
       *half_size = Eigen::Vector3d(g.size.x() + padding_m, 0.0, 0.5 * g.size.y() + padding_m);
       break;
-    case Geometry::Kind::kSphere:
-    case Geometry::Kind::kMesh:
+    case UrdfCollision::Kind::kSphere:
+    case UrdfCollision::Kind::kMesh:
       *shape = BodyShape::kSphere;
       *half_size = Eigen::Vector3d(g.size.x() + padding_m, 0.0, 0.0);
       break;
@@ -388,8 +342,8 @@ Status RobotModel::SelfFilterBodies(double padding_m, SelfFilterBodySet* out) co
     if (l.collisions.empty()) continue;
     Eigen::Isometry3d T_base_link;
     VOXTRAV_RETURN_IF_ERROR(TBaseLink(l.name, &T_base_link));
-    for (const Geometry& g : l.collisions) {
-      if (g.kind == Geometry::Kind::kMesh) {
+    for (const UrdfCollision& g : l.collisions) {
+      if (g.kind == UrdfCollision::Kind::kMesh) {
         ++out->meshes_skipped;
         NameOnce(l.name, &mesh_links);
         continue;
@@ -444,8 +398,8 @@ Status RobotModel::MovingTree(double padding_m, KinematicTree* out) const {
     if (item.frame >= 0 && !l.collisions.empty()) {
       const int li = static_cast<int>(out->links_.size());
       out->links_.push_back(MovingLink{l.name, item.frame, item.T_frame_link});
-      for (const Geometry& g : l.collisions) {
-        if (g.kind == Geometry::Kind::kMesh) {
+      for (const UrdfCollision& g : l.collisions) {
+        if (g.kind == UrdfCollision::Kind::kMesh) {
           ++out->meshes_skipped_;
           NameOnce(l.name, &mesh_links);
           continue;

@@ -7,15 +7,10 @@
 #include <fstream>
 #include <functional>
 
+#include "voxtrav/runtime/input/urdf_collision.hpp"
+
 namespace voxtrav::sim::labels {
 namespace {
-
-Eigen::Isometry3d ToIso(const urdf::Pose& p) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::Quaterniond(p.rotation.w, p.rotation.x, p.rotation.y, p.rotation.z).normalized().toRotationMatrix();
-  T.translation() = Eigen::Vector3d(p.position.x, p.position.y, p.position.z);
-  return T;
-}
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
@@ -74,41 +69,35 @@ Status LoadRobotBodies(const std::string& urdf_path, const std::vector<std::stri
   }
   RobotBodies r;
   Status err;
+  std::vector<input::UrdfCollision> collisions;
   std::function<void(const urdf::LinkConstSharedPtr&, const Eigen::Isometry3d&)> visit =
       [&](const urdf::LinkConstSharedPtr& link, const Eigen::Isometry3d& T_base_link) {
-        for (const urdf::CollisionSharedPtr& c : link->collision_array) {
-          if (!c || !c->geometry) continue;
-          Primitive p;
-          p.T_world_prim = T_base_link * ToIso(c->origin);
-          switch (c->geometry->type) {
-            case urdf::Geometry::BOX: {
-              const auto* b = static_cast<const urdf::Box*>(c->geometry.get());
-              p.shape = Shape::kBox;
-              p.size = Eigen::Vector3d(b->dim.x, b->dim.y, b->dim.z);
-              break;
-            }
-            case urdf::Geometry::CYLINDER: {
-              const auto* b = static_cast<const urdf::Cylinder*>(c->geometry.get());
-              p.shape = Shape::kCylinder;
-              p.size = Eigen::Vector3d(b->radius, b->length, 0.0);
-              break;
-            }
-            case urdf::Geometry::SPHERE: {
-              const auto* b = static_cast<const urdf::Sphere*>(c->geometry.get());
-              p.shape = Shape::kSphere;
-              p.size = Eigen::Vector3d(b->radius, 0.0, 0.0);
-              break;
-            }
-            case urdf::Geometry::MESH:
+        if (!err.ok()) return;
+        collisions.clear();
+        err = input::ReadUrdfCollisions(*link, urdf_path, &collisions);
+        for (const input::UrdfCollision& c : collisions) {
+          Primitive p;  // sizes in the URDF convention, as Primitive takes them
+          p.T_world_prim = T_base_link * c.T_link_collision;
+          switch (c.kind) {
+            case input::UrdfCollision::Kind::kBox: p.shape = Shape::kBox; break;
+            case input::UrdfCollision::Kind::kCylinder: p.shape = Shape::kCylinder; break;
+            case input::UrdfCollision::Kind::kSphere: p.shape = Shape::kSphere; break;
+            case input::UrdfCollision::Kind::kMesh:
               err = Status::Error(StatusCode::kUnsupported, "{}: link {} has a mesh collision body", urdf_path, link->name);
               continue;
           }
+          p.size = c.size;
           r.bodies.push_back(p);
           r.links.push_back(link->name);
           r.is_foot.push_back(EndsWith(link->name, foot_suffix) ? 1 : 0);
         }
         for (const urdf::JointSharedPtr& j : link->child_joints) {
-          Eigen::Isometry3d T = T_base_link * ToIso(j->parent_to_joint_origin_transform);
+          Eigen::Isometry3d T_parent_joint;
+          if (!input::UrdfPoseToIsometry(j->parent_to_joint_origin_transform, &T_parent_joint)) {
+            err = Status::Error(StatusCode::kInvalidArgument, "{}: joint '{}': non-finite origin", urdf_path, j->name);
+            return;
+          }
+          Eigen::Isometry3d T = T_base_link * T_parent_joint;
           const auto it = std::find(joints.begin(), joints.end(), j->name);
           const double q = it == joints.end() ? 0.0 : angles[static_cast<std::size_t>(it - joints.begin())];
           const Eigen::Vector3d axis(j->axis.x, j->axis.y, j->axis.z);

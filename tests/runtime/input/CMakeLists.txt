@@ -14,6 +14,11 @@ voxtrav_add_fuzzer(fuzz_tf_decoder SOURCES fuzz_tf_decoder.cpp LIBS voxtrav::run
 voxtrav_add_fuzzer(fuzz_cloud_decoder SOURCES fuzz_cloud_decoder.cpp LIBS voxtrav::runtime SECONDS 20
                    CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/corpus/cloud_decoder)
 
+# input/urdf_collision.hpp: the URDF <collision> reader and its size convention (urdfdom parses the
+# test's URDF text).
+voxtrav_add_test(runtime_input_urdf_collision_test SOURCES urdf_collision_test.cpp
+                 LIBS voxtrav::runtime urdfdom::urdfdom_model)
+
 # input/robot_model.hpp: RobotModel on the fixture data/test_robot.urdf and the ANYmal C URDF, and
 # the SelfFilter geometry, allocation and cost.
 voxtrav_add_test(runtime_input_robot_model_test SOURCES robot_model_test.cpp LIBS voxtrav::runtime)

@@ -43,6 +43,7 @@
 #include <vector>
 
 #include "voxtrav/common/status.hpp"
+#include "voxtrav/runtime/input/urdf_collision.hpp"
 
 namespace voxtrav::input {
 
@@ -181,11 +182,6 @@ class RobotModel {
  private:
   enum class JointKind : std::uint8_t { kFixed = 0, kRevolute, kContinuous, kPrismatic, kFloating,
                                         kPlanar, kUnknown };
-  struct Geometry {
-    enum class Kind : std::uint8_t { kBox, kCylinder, kSphere, kMesh } kind = Kind::kSphere;
-    Eigen::Isometry3d T_link_collision = Eigen::Isometry3d::Identity();
-    Eigen::Vector3d size = Eigen::Vector3d::Zero();  // box: full x y z; cylinder: r, length; sphere: r
-  };
   struct Link {
     std::string name;
     int parent = -1;             // index into links_; -1 for the root
@@ -193,7 +189,7 @@ class RobotModel {
     JointKind joint_kind = JointKind::kFixed;
     Eigen::Isometry3d T_parent_link = Eigen::Isometry3d::Identity();  // joint origin
     Eigen::Vector3d axis = Eigen::Vector3d::UnitX();                   // joint <axis>, raw
-    std::vector<Geometry> collisions;
+    std::vector<UrdfCollision> collisions;  // URDF sizes (urdf_collision.hpp)
   };
   static const char* JointKindName(JointKind k) noexcept;
   // Chain of link indices from `index` up to the root (index first); bounded by links_.size().
@@ -202,8 +198,8 @@ class RobotModel {
   std::vector<char> FixedComponent() const;
   // A box/cylinder/sphere body of `g` grown by padding_m in its link frame (*T_link_collision,
   // *shape, *half_size); kInvalidArgument for a bad size naming `link`. Precondition: not a mesh.
-  Status PaddedBody(const Geometry& g, const std::string& link, double padding_m, BodyShape* shape,
-                    Eigen::Vector3d* half_size) const;
+  Status PaddedBody(const UrdfCollision& g, const std::string& link, double padding_m,
+                    BodyShape* shape, Eigen::Vector3d* half_size) const;
 
   std::string source_;
   std::string base_frame_;

@@ -48,7 +48,10 @@ struct RobotBodies {
 double GroundMaxGradient(const Heightfield& ground) noexcept;
 
 // Reads the URDF with urdfdom and runs forward kinematics from `base_link` with the given joint
-// angles (joints not listed stay at 0). Foot bodies: links whose name ends in `foot_suffix`.
+// angles (joints not listed stay at 0). Collision elements are read by the runtime's
+// input::ReadUrdfCollisions (runtime/input/urdf_collision.hpp, which defines the size convention;
+// Primitive sizes are URDF sizes as they are); a mesh body is kUnsupported, a non-finite origin
+// kInvalidArgument. Foot bodies: links whose name ends in `foot_suffix`.
 Status LoadRobotBodies(const std::string& urdf_path, const std::vector<std::string>& joints,
                        const std::vector<double>& angles, RobotBodies* out,
                        const std::string& base_link = "base", const std::string& foot_suffix = "_FOOT");
