@@ -11,13 +11,13 @@ Status DecodeTf(const tf2_msgs::msg::TFMessage& msg, LinkKind kind, TransformBuf
   *stats = TfDecodeStats{};
   Status first_error;
   for (const auto& tf : msg.transforms()) {
-    codecs::StampedPose T;
-    Status s = codecs::DecodePose(tf, &T);
+    codecs::StampedPose T_parent_child;
+    Status s = codecs::DecodePose(tf, &T_parent_child);
     if (!s.ok()) {
       buffer->CountInvalidStamp();
     } else {
-      s = buffer->Insert(tf.header().frame_id(), tf.child_frame_id(), T.t_ns, T.position,
-                         T.orientation, kind);
+      s = buffer->Insert(tf.header().frame_id(), tf.child_frame_id(), T_parent_child.t_ns,
+                         T_parent_child.position, T_parent_child.orientation, kind);
     }
     if (s.ok()) {
       ++stats->inserted;
@@ -38,7 +38,9 @@ Status DecodeTf(const tf2_msgs::msg::TFMessage& msg, LinkKind kind, TransformBuf
       continue;  // its link is not on the odom -> base chain
     }
     std::int64_t t_ns = 0;
-    if (!codecs::StampToNs(tf.header().stamp(), &t_ns).ok() || (fed && t_ns == last_fed_ns)) continue;
+    if (!codecs::StampToNs(tf.header().stamp(), &t_ns).ok() || (fed && t_ns == last_fed_ns)) {
+      continue;
+    }
     fed = true;
     last_fed_ns = t_ns;
     RigidTransform T_odom_base;
