@@ -1,12 +1,14 @@
-# Tests of runtime/src/map: voxel traversal, the integration phases' work distribution, scan
-# integration (against a reference, OctoMap and simulated scenarios), window extraction and, in
-# octomap_test.cpp, OctoMap interop (voxtrav::octomap_interop, interop/; its validation and fuzzer
+# Tests of runtime/src/map: voxel traversal, the brick store on its own, the integration phases'
+# work distribution, scan integration (against a reference, OctoMap and simulated scenarios),
+# window extraction and, in octomap_test.cpp, OctoMap interop (voxtrav::octomap_interop, interop/; its validation and fuzzer
 # are in tests/interop). Every gtest suite name starts with "Map". The tests have the label "map",
 # except the long memory test, labelled "soak" (excluded from scripts/test; run it with ctest -L
 # soak).
 set(_octomap_data ${PROJECT_SOURCE_DIR}/data/octomap)
 
 voxtrav_add_test(runtime_map_traversal_test SOURCES traversal_test.cpp
+                 LIBS voxtrav::runtime LABELS map)
+voxtrav_add_test(runtime_map_brick_store_test SOURCES brick_store_test.cpp
                  LIBS voxtrav::runtime LABELS map)
 voxtrav_add_test(runtime_map_work_parts_test SOURCES work_parts_test.cpp LIBS Threads::Threads
                  LABELS map)
