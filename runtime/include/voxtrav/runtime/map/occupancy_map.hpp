@@ -64,7 +64,6 @@
 
 #include "voxtrav/common/status.hpp"
 #include "voxtrav/kernels/dispatch.hpp"
-#include "voxtrav/kernels/ray_walk.hpp"
 #include "voxtrav/runtime/map/brick_store.hpp"
 #include "voxtrav/runtime/map/scan_integrator.hpp"
 #include "voxtrav/runtime/map/voxel_key.hpp"
