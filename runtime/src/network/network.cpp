@@ -227,6 +227,7 @@ Status Network::Plan(const NetworkConfig& config) {
     return Status::Error(C::kInvalidArgument, "max_input_voxels {} is outside 1..{} (the window)",
                          config.max_input_voxels, m.MaxCells(0));
   }
+  m.planned = false;  // until this plan completes: after a failed re-plan Run refuses
   m.config = config;
   const int n = m.arch.levels();
   const auto L = static_cast<std::size_t>(n);
