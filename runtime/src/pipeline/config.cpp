@@ -79,7 +79,7 @@ Status CheckService(const std::string& what, const std::string& service) {
   return Status::Ok();
 }
 
-Status Positive(const char* key, double v) { return input::CheckPositive(key, v); }
+using input::CheckPositive;
 
 }  // namespace
 
@@ -137,7 +137,7 @@ Status PipelineConfig::Validate() const {
       return Status::Error(StatusCode::kInvalidArgument, "tf.buffer_samples must be in 2..65536, got {}",
                            tf.buffer_samples);
     }
-    VOXTRAV_RETURN_IF_ERROR(Positive("tf.link_horizon_s", tf.link_horizon_s));
+    VOXTRAV_RETURN_IF_ERROR(CheckPositive("tf.link_horizon_s", tf.link_horizon_s));
     if (tf.link_horizon_s > 3.6e6) {
       return Status::Error(StatusCode::kInvalidArgument, "tf.link_horizon_s must be <= 3.6e6, got {}",
                            tf.link_horizon_s);
@@ -147,9 +147,9 @@ Status PipelineConfig::Validate() const {
     return Status::Error(StatusCode::kInvalidArgument, "pose.buffer_samples must be in 2..{}, got {}",
                          input::PoseBuffer::kMaxCapacity, pose_buffer_samples);
   }
-  VOXTRAV_RETURN_IF_ERROR(Positive("pose.wait_ms", pose_wait_ms));
-  VOXTRAV_RETURN_IF_ERROR(Positive("pose.max_gap_ms", pose_max_gap_ms));
-  VOXTRAV_RETURN_IF_ERROR(Positive("pose.clock_jump_s", pose_clock_jump_s));
+  VOXTRAV_RETURN_IF_ERROR(CheckPositive("pose.wait_ms", pose_wait_ms));
+  VOXTRAV_RETURN_IF_ERROR(CheckPositive("pose.max_gap_ms", pose_max_gap_ms));
+  VOXTRAV_RETURN_IF_ERROR(CheckPositive("pose.clock_jump_s", pose_clock_jump_s));
   // Upper bounds keep the nanosecond conversions far inside int64.
   if (pose_max_gap_ms > 3.6e6 || pose_clock_jump_s > 3.6e6 || pose_wait_ms > 3.6e6) {
     return Status::Error(StatusCode::kInvalidArgument,
@@ -174,10 +174,10 @@ Status PipelineConfig::Validate() const {
                          "postprocess.islands.traversable_risk must be in (0, 1], got {}",
                          islands.traversable_risk);
   }
-  VOXTRAV_RETURN_IF_ERROR(Positive("postprocess.islands.seed_radius_m", islands.seed_radius_m));
-  VOXTRAV_RETURN_IF_ERROR(Positive("postprocess.islands.seed_below_m", islands.seed_below_m));
-  VOXTRAV_RETURN_IF_ERROR(Positive("postprocess.fusion.time_constant_s", fusion.time_constant_s));
-  VOXTRAV_RETURN_IF_ERROR(Positive("postprocess.fusion.max_age_s", fusion.max_age_s));
+  VOXTRAV_RETURN_IF_ERROR(CheckPositive("postprocess.islands.seed_radius_m", islands.seed_radius_m));
+  VOXTRAV_RETURN_IF_ERROR(CheckPositive("postprocess.islands.seed_below_m", islands.seed_below_m));
+  VOXTRAV_RETURN_IF_ERROR(CheckPositive("postprocess.fusion.time_constant_s", fusion.time_constant_s));
+  VOXTRAV_RETURN_IF_ERROR(CheckPositive("postprocess.fusion.max_age_s", fusion.max_age_s));
   if (fusion.max_age_s > 3.6e6 || fusion.time_constant_s > 3.6e6) {
     return Status::Error(StatusCode::kInvalidArgument,
                          "postprocess.fusion.max_age_s and time_constant_s must be <= 3.6e6 s");
@@ -198,7 +198,7 @@ Status PipelineConfig::Validate() const {
     VOXTRAV_RETURN_IF_ERROR(CheckTopic("outputs.native_risk_topic", native_risk_topic));
   }
   VOXTRAV_RETURN_IF_ERROR(CheckTopic("outputs.diagnostics_topic", diagnostics_topic));
-  VOXTRAV_RETURN_IF_ERROR(Positive("outputs.diagnostics_period_s", diagnostics_period_s));
+  VOXTRAV_RETURN_IF_ERROR(CheckPositive("outputs.diagnostics_period_s", diagnostics_period_s));
   if (services.enabled) {
     VOXTRAV_RETURN_IF_ERROR(CheckService("services.reset", services.reset));
     VOXTRAV_RETURN_IF_ERROR(CheckService("services.save_map", services.save_map));
