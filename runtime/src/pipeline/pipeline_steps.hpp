@@ -1,8 +1,8 @@
 // Steps shared by the two runners of the stages: the daemon's stage threads (pipeline.cpp) and the
 // replay on message time (replay_driver.cpp). One definition each, so the replay does exactly the
 // daemon's per-message work: planning the input and output buffers and the intake messages, the
-// window step after the network (post-processing and the published forms), the diagnostics'
-// sizes and the keys and problems both report, and (daemon) reset epochs and bounded draining.
+// window step after the network (post-processing and the published forms), and (daemon) reset
+// epochs and bounded draining. Their diagnostics report is diagnostics_report.hpp.
 // Internal to runtime/src/pipeline (not installed).
 //
 // Load -> Plan -> Run: the Plan* and Reserve* functions allocate (set-up); everything else never
@@ -13,7 +13,6 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "voxtrav/runtime/output/diagnostics_writer.hpp"
 #include "nav_msgs/msg/Odometry.h"
 #include "sensor_msgs/msg/JointState.h"
 #include "sensor_msgs/msg/PointCloud2.h"
@@ -88,57 +87,6 @@ FrameWrite FinishFrame(bool clock_jumped, bool want_native, std::uint32_t index,
                        RiskOutputs* output, postprocess::RiskFrame* frame,
                        sensor_msgs::msg::PointCloud2* cloud,
                        voxtrav_msgs::msg::RiskMap* native) noexcept;
-
-// --- Diagnostics -------------------------------------------------------------------------------
-
-// The diagnostics' capacities for `config` and `model`: `values` pairs plus one per TF rejection
-// reason plus `per_sensor` + one per cloud rejection reason for each sensor; keys for the sensors'
-// names and the longest reason; values for the model's identity, the native topic and the kernel
-// variant; the message for every problem of every sensor and the input topics.
-output::DiagnosticsWriter::Limits DiagnosticsLimits(const PipelineConfig& config,
-                                            const ModelIdentity& model, std::size_t values,
-                                            std::size_t per_sensor);
-
-// Sensor s's keys after its intake counts: rejected_<name>_<reason> (each reason seen),
-// rejected_<name>_frame_mismatch, _no_transform and _no_transform_unwaited (when non-zero; the
-// last is part of the one before, not counted twice), extrinsic_<name> (where its
-// T_base_sensor came from) and registered_clouds_<name>. Returns the clouds it rejected.
-std::uint64_t AddSensorKeys(output::DiagnosticsWriter* diag, const PipelineConfig& config,
-                            const input::SweepAssembler& assembler, std::size_t s) noexcept;
-// The moving self filter's keys, when the assembler has it (nothing otherwise):
-// points_dropped_self_filtered_moving, points_self_filter_no_joints, self_filter_stale_joint_sweeps,
-// self_filter_moving_bodies, and the joint history's joint_states_received / _rejected /
-// _unknown_names / _remaps / _clock_jumps / joint_samples_rejected.
-void AddMovingSelfFilterKeys(output::DiagnosticsWriter* diag, const input::SweepAssembler& assembler,
-                             const input::JointStateCounters& jc) noexcept;
-// The TF tree: tf_frames, tf_static_links, tf_dynamic_links, tf_static_transforms, tf_transforms.
-void AddTfTreeKeys(output::DiagnosticsWriter* diag, const input::TransformBufferCounters& tc) noexcept;
-// tf_rejected_<reason> for each reason seen.
-void AddTfRejectionKeys(output::DiagnosticsWriter* diag,
-                        const input::TransformBufferCounters& tc) noexcept;
-
-// "poses silent ..." and "sensor '<name>' silent ..." for inputs silent longer than
-// silent_after_s (seconds, on the runner's clock; sensor_silent_s[s] per sensor).
-void AddSilenceProblems(output::DiagnosticsWriter* diag, const PipelineConfig& config,
-                        double silent_after_s, double pose_silent_s,
-                        const double* sensor_silent_s) noexcept;
-// "<n> undecodable samples from sensor ..." when sensor s's count moved from `before` to `now`.
-void AddUndecodableCloudProblem(output::DiagnosticsWriter* diag, const PipelineConfig& config,
-                                std::size_t s, std::uint64_t now, std::uint64_t before) noexcept;
-// "sensor '<name>': no T_base_sensor on <tf.static_topic> yet ..." while sensor s waits for one.
-void AddExtrinsicProblem(output::DiagnosticsWriter* diag, const PipelineConfig& config,
-                         const input::SweepAssembler& assembler, std::size_t s) noexcept;
-// Counts whose change since the previous period is a problem.
-struct InputChanges {
-  std::uint64_t tf_rejected = 0;       // TF transforms rejected (all reasons)
-  std::uint64_t tf_undecodable = 0;    // undecodable /tf and /tf_static samples
-  std::uint64_t pose_undecodable = 0;  // undecodable pose samples (odometry, or /tf)
-  std::uint64_t joint_undecodable = 0;   // undecodable joint-state samples
-  std::uint64_t joint_stale_sweeps = 0;  // sweeps filtered by the fixed bodies only
-};
-// The TF, pose and joint-state problems, in this order, each when its count changed from `before` to `now`.
-void AddInputProblems(output::DiagnosticsWriter* diag, const PipelineConfig& config,
-                      const InputChanges& now, const InputChanges& before) noexcept;
 
 // --- Run: the daemon's control and intake --------------------------------------------------------
 

@@ -7,8 +7,9 @@
 #include <limits>
 
 #include "diagnostic_msgs/msg/DiagnosticArrayPubSubTypes.h"
-#include "voxtrav/runtime/output/diagnostics_writer.hpp"
+#include "diagnostics_report.hpp"
 #include "pipeline_steps.hpp"
+#include "voxtrav/runtime/output/diagnostics_writer.hpp"
 #include "nav_msgs/msg/OdometryPubSubTypes.h"
 #include "sensor_msgs/msg/JointStatePubSubTypes.h"
 #include "sensor_msgs/msg/PointCloud2PubSubTypes.h"
@@ -30,9 +31,6 @@ constexpr const char* kCloudType = "sensor_msgs/msg/PointCloud2";
 constexpr const char* kOdometryType = "nav_msgs/msg/Odometry";
 constexpr const char* kTfType = "tf2_msgs/msg/TFMessage";
 constexpr const char* kJointStateType = "sensor_msgs/msg/JointState";
-// An input with nothing for this long (message time) is reported silent, as in the daemon.
-constexpr double kSilentAfterS = 1.0;
-
 // Deserializes `size` bytes of CDR into *msg with `type` (never throws: SafePubSubType). The
 // payload only borrows the bytes: it must not free them, so its pointer is cleared before it is
 // destroyed. False when the bytes do not decode (then *msg must not be used).
@@ -109,10 +107,7 @@ struct ReplayDriver::Impl {
 
   ReplayCounters counters;
   output::DiagnosticsWriter diag;
-  // Previous diagnostics' values, for the problems that name what changed.
-  std::uint64_t last_maps = 0, last_jumps = 0, last_rejected = 0, last_forced = 0;
-  InputChanges last_inputs;
-  std::array<std::uint64_t, kMaxSensors> last_undecodable{};
+  DiagnosticsSample last_sample;  // the previous diagnostics', for the problems that are changes
 
   const input::TransformBuffer* tf_or_null() const noexcept {
     return config.tf.enabled ? &tf : nullptr;
@@ -173,7 +168,7 @@ Status ReplayDriver::Impl::Plan(const PipelineConfig& c) {
 }
 
 void ReplayDriver::Impl::PlanDiagnostics() {
-  diag.Plan(DiagnosticsLimits(config, inference->identity(), 96, 8), "voxtrav: replay", "voxtrav");
+  diag.Plan(DiagnosticsLimits(config, inference->identity()), "voxtrav: replay", "voxtrav");
 }
 
 // Moves message time to time_ns (never back), before the message at time_ns is taken: what falls
@@ -280,121 +275,60 @@ Status ReplayDriver::Impl::Process(ReplaySink* sink) noexcept {
 }
 
 Status ReplayDriver::Impl::EmitDiagnostics(std::int64_t stamp_ns, ReplaySink* sink) noexcept {
-  const ModelIdentity& model = inference->identity();
   const input::AssemblyCounters& ac = assembler.counters();
-  const double dt = static_cast<double>(stamp_ns - last_diag_ns) * 1e-9;
-  const std::uint64_t maps = counters.risk_maps;
-  const double rate = dt > 0 ? static_cast<double>(maps - last_maps) / dt : 0.0;
-  diag.Begin();
-  auto kv = [this](std::string_view key, std::string_view value) { diag.Add(key, value); };
-  auto kvu = [this](std::string_view key, std::uint64_t value) { diag.AddF(key, "{}", value); };
   auto silent_for = [&](std::int64_t last_ns) {
     return static_cast<double>(stamp_ns - (last_ns != 0 ? last_ns : first_ns)) * 1e-9;
   };
-  diag.AddF("risk_rate_hz", "{:.2f}", rate);
-  kvu("risk_maps", maps);
-  kvu("messages", counters.messages);
-  std::uint64_t rejected = 0;
-  std::array<double, kMaxSensors> sensor_silent{};
+  DiagnosticsSample now;
+  now.runner = DiagnosticsRunner::kReplay;
+  now.period_s = static_cast<double>(stamp_ns - last_diag_ns) * 1e-9;
+  now.risk_maps = counters.risk_maps;
+  now.messages = counters.messages;
   for (std::size_t s = 0; s < config.sensors.size(); ++s) {
-    const std::string& n = config.sensors[s].name;
-    kvu(diag.KeyF("clouds_{}", n), ac.clouds[s].load(std::memory_order_relaxed));
-    kvu(diag.KeyF("undecodable_{}", n), counters.undecodable_clouds[s]);
-    rejected += AddSensorKeys(&diag, config, assembler, s);
-    sensor_silent[s] = silent_for(last_cloud_ns[s]);
-    diag.AddF(diag.KeyF("silent_s_{}", n), "{:.2f}", sensor_silent[s]);
+    now.cloud_undecodable[s] = counters.undecodable_clouds[s];
+    now.sensor_silent_s[s] = silent_for(last_cloud_ns[s]);
+    now.clouds_rejected += CloudsRejected(assembler, s);
   }
-  kvu("undecodable_poses", counters.undecodable_poses);
-  kvu("poses_received", counters.poses_received);
-  kvu("rejected_poses", counters.poses_rejected);
-  const double pose_silent = silent_for(last_pose_ns);
-  diag.AddF("pose_silent_s", "{:.2f}", pose_silent);
-  kvu("sweeps", ac.sweeps.load(std::memory_order_relaxed));
-  kvu("incomplete_sweeps", ac.incomplete_sweeps.load(std::memory_order_relaxed));
-  kvu("empty_sweeps", ac.empty_sweeps.load(std::memory_order_relaxed));
-  kvu("forced_sweeps", counters.forced_sweeps);
-  kvu("points_kept", ac.points_kept.load(std::memory_order_relaxed));
-  kvu("points_dropped_no_pose", ac.points_no_pose.load(std::memory_order_relaxed));
-  kvu("points_dropped_too_close", ac.points_too_close.load(std::memory_order_relaxed));
-  kvu("points_dropped_self_filtered", ac.points_self_filtered.load(std::memory_order_relaxed));
-  kvu("points_dropped_no_transform", ac.points_no_transform.load(std::memory_order_relaxed));
-  kvu("points_dropped_pose_gap_queries",
-      poses.counters().query_in_gap.load(std::memory_order_relaxed));
-  const std::uint64_t jumps = poses.counters().clock_jumps.load(std::memory_order_relaxed);
-  kvu("pose_clock_jumps", jumps);
-  InputChanges inputs;
-  inputs.tf_undecodable = counters.undecodable_tf;
-  inputs.pose_undecodable = counters.undecodable_poses;
-  AddMovingSelfFilterKeys(&diag, assembler, joints.counters());
+  now.pose_undecodable = counters.undecodable_poses;
+  now.poses_received = counters.poses_received;
+  now.poses_rejected = counters.poses_rejected;
+  now.pose_silent_s = silent_for(last_pose_ns);
+  now.pose_gap_queries = poses.counters().query_in_gap.load(std::memory_order_relaxed);
+  now.pose_clock_jumps = poses.counters().clock_jumps.load(std::memory_order_relaxed);
+  now.forced_sweeps = counters.forced_sweeps;
   if (assembler.moving_self_filter_active()) {
-    inputs.joint_undecodable = counters.undecodable_joint_states;
-    inputs.joint_stale_sweeps = ac.joint_stale_sweeps.load(std::memory_order_relaxed);
-    kvu("undecodable_joint_states", counters.undecodable_joint_states);
+    now.joint_undecodable = counters.undecodable_joint_states;
+    now.joint_stale_sweeps = ac.joint_stale_sweeps.load(std::memory_order_relaxed);
   }
   if (config.tf.enabled) {
-    const input::TransformBufferCounters& tc = tf.counters();
-    inputs.tf_rejected = tc.TotalRejected();
-    AddTfTreeKeys(&diag, tc);
-    kvu("tf_undecodable", counters.undecodable_tf);
-    kvu("tf_rejected", inputs.tf_rejected);
-    AddTfRejectionKeys(&diag, tc);
+    now.tf_undecodable = counters.undecodable_tf;
+    now.tf_rejected = tf.counters().TotalRejected();
   }
-  kvu("map_errors", counters.map_errors);
-  kvu("inference_errors", counters.inference_errors);
-  const std::size_t used = map_stage.map().bricks_used();
-  const std::size_t cap = map_stage.map().brick_capacity();
-  kvu("map_bricks_used", used);
-  kvu("map_bricks_capacity", cap);
-  diag.AddF("map_fill_percent", "{:.1f}", cap ? 100.0 * static_cast<double>(used) / cap : 0.0);
-  kvu("window_voxels", window.count);
-  kvu("output_voxels", static_cast<std::uint64_t>(std::max(frame.count, 0)));
-  kv("fusion", output.post.fusion_enabled() ? "on" : "off");
-  kvu("fusion_overflow_voxels", counters.fusion_overflow);
-  kv("islands", output.post.islands_enabled() ? "on" : "off");
-  kvu("islands_removed_total", counters.islands_removed);
-  kvu("islands_no_seed_frames", counters.islands_no_seed);
-  kv("native_risk_map", config.native_risk_topic.empty()
-                            ? std::string_view("off")
-                            : std::string_view(config.native_risk_topic));
-  kvu("native_risk_map_skipped", counters.native_skipped);
-  kv("kernel_variant", kernels::VariantName(kernels::ActiveVariant()));
-  kv("model_path", model.path);
-  kv("model_mode", model.mode);
-  diag.AddF("model_output", "{} x{}", model.output_meaning, model.output_channels);
-  kvu("model_file_bytes", model.file_size);
-  kv("model_provenance", model.provenance);
+  now.map_errors = counters.map_errors;
+  now.inference_errors = counters.inference_errors;
+  now.map_bricks_used = map_stage.map().bricks_used();
+  now.map_bricks_capacity = map_stage.map().brick_capacity();
+  now.window_voxels = window.count;
+  now.output_voxels = static_cast<std::uint64_t>(std::max(frame.count, 0));
+  now.fusion_on = output.post.fusion_enabled();
+  now.islands_on = output.post.islands_enabled();
+  now.fusion_overflow = counters.fusion_overflow;
+  now.islands_removed_total = counters.islands_removed;
+  now.islands_no_seed = counters.islands_no_seed;
+  now.native_skipped = counters.native_skipped;
 
-  // Problems, worst first, as the daemon's (silence measured in message time).
-  if (maps == last_maps) diag.AddProblem("no risk map in the last period");
-  AddSilenceProblems(&diag, config, kSilentAfterS, pose_silent, sensor_silent.data());
-  if (jumps != last_jumps) diag.AddProblem("pose clock jumped back: history cleared");
-  if (rejected != last_rejected) diag.AddProblemF("{} clouds rejected", rejected - last_rejected);
-  for (std::size_t s = 0; s < config.sensors.size(); ++s) {
-    AddUndecodableCloudProblem(&diag, config, s, counters.undecodable_clouds[s],
-                               last_undecodable[s]);
-    last_undecodable[s] = counters.undecodable_clouds[s];
-    AddExtrinsicProblem(&diag, config, assembler, s);
-  }
-  if (counters.forced_sweeps != last_forced) {
-    diag.AddProblemF(
-        "{} sweeps assembled early: more than rings.cloud = {} clouds of one sensor "
-        "waited (forced_sweeps)",
-        counters.forced_sweeps - last_forced, config.cloud_ring);
-  }
-  AddInputProblems(&diag, config, inputs, last_inputs);
-  const bool ok = diag.problems() == 0;
-  if (ok) diag.SetMessageF("{:.1f} Hz (message time)", rate);
-  last_maps = maps;
-  last_jumps = jumps;
-  last_rejected = rejected;
-  last_forced = counters.forced_sweeps;
-  last_inputs = inputs;
+  DiagnosticsSources src;
+  src.config = &config;
+  src.model = &inference->identity();
+  src.assembler = &assembler;
+  src.joints = &joints.counters();
+  src.tf = config.tf.enabled ? &tf.counters() : nullptr;
+  src.kernel_variant = kernels::VariantName(kernels::ActiveVariant());
+  const DiagnosticsVerdict v = WriteDiagnostics(src, now, last_sample, &diag);
+  last_sample = now;
   last_diag_ns = stamp_ns;
   ++counters.diagnostics;
-  return sink->OnDiagnostics(
-      stamp_ns, diag.Finish(ok ? diagnostic_msgs::msg::DiagnosticStatus_Constants::OK
-                               : diagnostic_msgs::msg::DiagnosticStatus_Constants::WARN,
-                            stamp_ns));
+  return sink->OnDiagnostics(stamp_ns, diag.Finish(v.level(), stamp_ns));
 }
 
 ReplayDriver::ReplayDriver(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}

@@ -13,6 +13,12 @@ voxtrav_add_golden_test(runtime_pipeline_golden_test SOURCES golden_test.cpp LIB
 voxtrav_add_test(runtime_pipeline_steps_test SOURCES pipeline_steps_test.cpp LIBS voxtrav::runtime)
 target_include_directories(runtime_pipeline_steps_test PRIVATE
                            ${PROJECT_SOURCE_DIR}/runtime/src/pipeline)
+# The diagnostics report both runners publish (runtime/src/pipeline/diagnostics_report.hpp): keys
+# per runner, problems as changes between samples, the writer's limits.
+voxtrav_add_test(runtime_pipeline_diagnostics_report_test SOURCES diagnostics_report_test.cpp
+                 LIBS voxtrav::runtime)
+target_include_directories(runtime_pipeline_diagnostics_report_test PRIVATE
+                           ${PROJECT_SOURCE_DIR}/runtime/src/pipeline)
 # The YAML configuration parser (pipeline/config_yaml.hpp) and its libFuzzer target, seeded with
 # the shipped voxtrav.yaml and variants (corpus/daemon_config).
 voxtrav_add_test(runtime_pipeline_config_yaml_test SOURCES config_yaml_test.cpp LIBS voxtrav::runtime)

@@ -24,13 +24,17 @@
 //   - infer always takes the NEWEST window (AcquireNewest; older ones are skipped and counted),
 //     runs the network into a RiskFrame, post-processes it (temporal fusion, island removal) and
 //     publishes the risk cloud and the native risk map.
-//   - Every ring is a wait-free SPSC SlotRing (sync/slot_ring.hpp) of slots allocated and sized at
-//     Start (Plan); when a consumer falls behind, the producer drops the oldest pending item and
+//   - Every ring is a wait-free SPSC SlotRing (dds/slot_ring.hpp) of slots allocated and sized at
+//     Create (Plan); when a consumer falls behind, the producer drops the oldest pending item and
 //     counts it. Consumers sleep on a POSIX semaphore posted after each Publish (bounded waits so
 //     Stop() is noticed), so no stage thread ever takes a lock shared with another.
-//   - The assemble, map and infer loops never allocate (tests/runtime/pipeline proves the stage
-//     code with the counting allocator); the diagnostics thread formats strings and allocates,
-//     once per period, on its own thread.
+//   - diagnostics reads every counter into a DiagnosticsSample and writes the report with one pure
+//     function shared with the replay (src/pipeline/diagnostics_report.hpp).
+//   - No thread of the process allocates after its set-up (tests/runtime/pipeline/
+//     daemon_no_alloc_test.sh, over the whole daemon); the diagnostics thread formats into
+//     buffers it planned once.
+//   Code: this class wires (src/pipeline/pipeline.cpp); the loops of the threads above are
+//   src/pipeline/stage_threads.cpp, their shared state src/pipeline/pipeline_impl.hpp.
 //
 // Control while running: reset, snapshot, reload (the daemon's services and SIGHUP)
 //   Requests come from non-real-time threads (the vt-service thread of the ROS 2 services,
