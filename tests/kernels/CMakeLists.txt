@@ -2,7 +2,7 @@
 # vs brute force, the int8 scheme, every compiled kernel variant against the scalar reference (int8
 # bit-exact, fp32 within 1e-5), dispatch.
 # The same file is used by the aarch64 cross build (kernels/cross, scripts/test-arm-kernels).
-foreach(_t coords rulebook quant sparse_conv ray_walk)
+foreach(_t coords rulebook quant sparse_conv ray_walk activation)
   voxtrav_add_test(kernels_${_t}_test SOURCES ${_t}/${_t}_test.cpp LIBS voxtrav::kernels LABELS kernels)
   target_include_directories(kernels_${_t}_test PRIVATE ${CMAKE_CURRENT_LIST_DIR})
 endforeach()

@@ -3,6 +3,9 @@
 #include <cmath>
 #include <cstdlib>
 
+#include "voxtrav/kernels/activation.hpp"
+#include "voxtrav/kernels/dispatch.hpp"
+
 namespace voxtrav::kernels {
 
 namespace {
@@ -31,18 +34,32 @@ std::int8_t Requantize(std::int32_t acc, QuantMultiplier m) noexcept {
   return Clamp8(p >> t);
 }
 
+namespace {
+// The activation kernels of `v`. Scalar and ActiveVariant() are always compiled in and runnable,
+// so resolving them cannot fail.
+ActivationKernel Kernel(Variant v) noexcept {
+  ActivationKernel k;
+  const Status st = ResolveActivation(v, &k);
+  (void)st;
+  return k;
+}
+
+ActivationFn Fn(const ActivationKernel& k, Activation act) noexcept {
+  return act == Activation::kElu ? k.elu : k.sigmoid;
+}
+}  // namespace
+
 float ApplyActivation(Activation act, float x) noexcept {
-  switch (act) {
-    case Activation::kNone: return x;
-    case Activation::kElu: return x > 0.0f ? x : std::expm1(x);
-    case Activation::kSigmoid: return 1.0f / (1.0f + std::exp(-x));
-  }
+  if (act == Activation::kNone) return x;
+  static const ActivationKernel scalar = Kernel(Variant::kScalar);
+  Fn(scalar, act)(&x, 1, nullptr);
   return x;
 }
 
 void ApplyActivation(Activation act, float* x, std::size_t n) noexcept {
   if (act == Activation::kNone) return;
-  for (std::size_t i = 0; i < n; ++i) x[i] = ApplyActivation(act, x[i]);
+  static const ActivationKernel active = Kernel(ActiveVariant());
+  Fn(active, act)(x, n, nullptr);
 }
 
 std::array<std::int8_t, 256> BuildActivationLut(Activation act, float in_scale, float out_scale) {

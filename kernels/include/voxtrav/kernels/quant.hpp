@@ -51,9 +51,14 @@ std::int8_t Requantize(std::int32_t acc, QuantMultiplier m) noexcept;
 
 enum class Activation : std::uint8_t { kNone, kElu, kSigmoid };
 
-// f(x) in float: identity, ELU (alpha 1: x > 0 ? x : exp(x) - 1), sigmoid 1 / (1 + exp(-x)).
+// f(x) in float: identity, ELU (alpha 1: x > 0 ? x : exp(x) - 1), sigmoid 1 / (1 + exp(-x)), as
+// the activation kernels compute them (activation.hpp: a reproducible expm1, within 2 ulp of the
+// exact one; every variant gives the same bits).
+// One value: the scalar variant's code.
 float ApplyActivation(Activation act, float x) noexcept;
-// In place over n values.
+// In place over n values: the code of the process-wide variant (ActiveVariant(), resolved once on
+// the first call with act != kNone: call ActiveVariant() or SparseConvF32::Plan first, and a Run
+// path's first call takes only the one-time guard of a function-local static). Never allocates.
 void ApplyActivation(Activation act, float* x, std::size_t n) noexcept;
 
 // lut[q + 128] = clamp(round(f(q * in_scale) / out_scale), -128, 127); round = half away from zero.
