@@ -14,6 +14,12 @@
 // for rulebook lines. int8 runs include requantization and the ELU table; fp32 runs are the
 // convolution alone (no activation: a scalar expm1 per output would dominate the small layers and
 // flatter int8). Summary lines ("kernel":"summary_*") give per-variant totals.
+// The fp32 activations (activation.hpp) on 12,800 x 8 floats, in place, against the loop they
+// replaced (std::expm1 / std::exp per value, "variant":"std"), in the same run:
+//   {"bench":"kernels","kernel":"activation_elu","variant":"avx2","ran":"avx2","shape":"12800x8 floats",
+//    "ms_p50":..,"ms_min":..,"ns_per_float":..,"speedup_vs_std":..}
+// Every timed call first restores the input (a 400 KB copy, "kernel":"activation_restore", included
+// in every line's time).
 //   bench_kernels [--reps N] [--variant NAME]
 #include <fmt/format.h>
 
@@ -27,6 +33,8 @@
 #include <string>
 #include <vector>
 
+#include "voxtrav/common/status.hpp"
+#include "voxtrav/kernels/activation.hpp"
 #include "voxtrav/kernels/rulebook.hpp"
 #include "voxtrav/kernels/sparse_conv.hpp"
 
@@ -105,6 +113,49 @@ struct LayerSpec {
   const Rulebook* rb;
   int cin, cout;
 };
+
+// The activation lines (see the top): ELU and sigmoid on 12,800 x 8 pre-activations (normal,
+// sigma 2: half negative, like a conv output before ELU), the std:: loops first, then every
+// runnable variant (`only`: just that one).
+void BenchActivation(int reps, const std::string& only) {
+  constexpr std::size_t kN = 12800 * 8;
+  std::vector<float> src(kN), buf(kN);
+  std::mt19937 rng(7);
+  std::normal_distribution<float> pre(0.0f, 2.0f);
+  for (float& v : src) v = pre(rng);
+  const std::string shape = "12800x8 floats";
+  auto timed = [&](auto&& f) {
+    return TimeMs(reps * 5, [&] {
+      std::memcpy(buf.data(), src.data(), kN * sizeof(float));
+      f(buf.data());
+    });
+  };
+  auto line = [&](const char* kernel, const char* variant, const char* ran, Timing t, double std_ms) {
+    fmt::print("{{\"bench\":\"kernels\",\"kernel\":\"{}\",\"variant\":\"{}\",\"ran\":\"{}\",\"shape\":\"{}\","
+               "\"ms_p50\":{:.4f},\"ms_min\":{:.4f},\"ns_per_float\":{:.3f},\"speedup_vs_std\":{:.2f}}}\n",
+               kernel, variant, ran, shape, t.p50, t.min, t.p50 * 1e6 / kN, std_ms / t.p50);
+  };
+  const Timing restore = timed([](float*) {});
+  line("activation_restore", "std", "std", restore, restore.p50);
+  const Timing std_elu = timed([](float* x) {
+    for (std::size_t i = 0; i < kN; ++i) x[i] = x[i] > 0.0f ? x[i] : std::expm1(x[i]);
+  });
+  line("activation_elu", "std", "std", std_elu, std_elu.p50);
+  const Timing std_sig = timed([](float* x) {
+    for (std::size_t i = 0; i < kN; ++i) x[i] = 1.0f / (1.0f + std::exp(-x[i]));
+  });
+  line("activation_sigmoid", "std", "std", std_sig, std_sig.p50);
+  for (int i = 0; i < kVariantCount; ++i) {
+    const auto v = static_cast<Variant>(i);
+    ActivationKernel k;
+    if ((!only.empty() && only != VariantName(v)) || !ResolveActivation(v, &k).ok()) continue;
+    Variant ran = Variant::kScalar;
+    const Timing elu = timed([&](float* x) { k.elu(x, kN, &ran); });
+    line("activation_elu", VariantName(v), VariantName(ran), elu, std_elu.p50);
+    const Timing sig = timed([&](float* x) { k.sigmoid(x, kN, &ran); });
+    line("activation_sigmoid", VariantName(v), VariantName(ran), sig, std_sig.p50);
+  }
+}
 
 }  // namespace
 
@@ -242,5 +293,6 @@ int main(int argc, char** argv) {
                "({} voxels)\",\"ms_p50\":{:.4f},\"gops\":null,\"ms_p50_f32\":{:.4f},\"int8_speedup_vs_fp32\":{:.2f}}}\n",
                v, frame.size(), ms, tot_f32[v], tot_f32[v] / ms);
   }
+  BenchActivation(reps, only);
   return 0;
 }
