@@ -219,6 +219,28 @@ TEST(ActivationScalar, SpecialValues) {
   EXPECT_TRUE(std::isnan(one(k.sigmoid, nan)));
 }
 
+// The results are the same bits on every machine: an FNV-1a digest of expm1, ELU and sigmoid of
+// the active variant on the stride-1021 sweep (~4.7 M floats), recorded on x86-64 and checked on
+// aarch64 by the ARM job (and on every variant, as the variants are bit-exact with scalar).
+TEST(ActivationScalar, SweepDigestIsTheSameOnEveryMachine) {
+  constexpr std::uint64_t kRecorded = 0xca41c1787e6a9dddULL;
+  const ActivationKernel k = Resolve(ActiveVariant());
+  std::uint64_t h = 1469598103934665603ULL;
+  std::vector<float> y;
+  for (ActivationFn f : {k.expm1, k.elu, k.sigmoid}) {
+    ForEachChunk(1021u, [&](const float* x, std::size_t n) {
+      y.assign(x, x + n);
+      f(y.data(), n, nullptr);
+      for (float v : y) {
+        const std::uint32_t b = Bits(v);
+        for (int byte = 0; byte < 4; ++byte) h = (h ^ ((b >> (8 * byte)) & 0xffu)) * 1099511628211ULL;
+      }
+    });
+  }
+  std::printf("activation digest (%s): %016llx\n", VariantName(k.variant), static_cast<unsigned long long>(h));
+  EXPECT_EQ(h, kRecorded);
+}
+
 // Every variant gives the scalar variant's bits on the whole sweep, NaNs included, and reports
 // the code that ran.
 TEST(ActivationVariants, EveryRunnableVariantMatchesScalarBitForBit) {

@@ -27,7 +27,8 @@
 //   sigmoid: at most 3 ulp where sigmoid(x) >= 1e-37 (x > -85), otherwise at most 1e-38
 //          absolute (results below 2^-126 are subnormal); +inf and x >= 20 -> 1 (-inf -> 0);
 //          NaN -> the same NaN.
-// std::expm1 itself is not reproducible across libms; these are, across variants and machines.
+// std::expm1 itself is not reproducible across libms; these are, across variants and machines (a
+// digest of the sweep is recorded in the test and checked on x86-64 and aarch64).
 //
 // Variants (the registry's activation lines): scalar, avx2 (8 lanes; also under avx512vnni: the
 // activation is a small share of a convolution and did not get an AVX-512 variant), neon (4 lanes;
