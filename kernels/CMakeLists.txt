@@ -16,6 +16,7 @@ set(VOXTRAV_KERNEL_REGISTRY
   "ray_walk    avx2       x86_64  avx2                 src/ray_walk/walk_avx2.cpp          -mavx2"
   "activation  avx2       x86_64  avx2                 src/activation/act_avx2.cpp         -mavx2"
   "sparse_conv avx512vnni x86_64  avx2,fma,avx512_vnni src/sparse_conv/conv_avx512vnni.cpp -mavx512f,-mavx512bw,-mavx512vl,-mavx512vnni"
+  "activation  avx512vnni x86_64  avx512_vnni          src/activation/act_avx512vnni.cpp   -mavx512f"
   "sparse_conv neon       aarch64 neon                 src/sparse_conv/conv_neon.cpp       -"
   "ray_walk    neon       aarch64 neon                 src/ray_walk/walk_neon.cpp          -"
   "activation  neon       aarch64 neon                 src/activation/act_neon.cpp         -"

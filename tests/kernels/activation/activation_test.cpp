@@ -310,7 +310,7 @@ TEST(ActivationVariants, VariantMapping) {
   EXPECT_EQ(ActivationCode(Variant::kScalar), Variant::kScalar);
   if (VariantCompiled(Variant::kAvx2)) {
     EXPECT_EQ(ActivationCode(Variant::kAvx2), Variant::kAvx2);
-    EXPECT_EQ(ActivationCode(Variant::kAvx512vnni), Variant::kAvx2);
+    EXPECT_EQ(ActivationCode(Variant::kAvx512vnni), Variant::kAvx512vnni);
   }
   if (VariantCompiled(Variant::kNeon)) {
     EXPECT_EQ(ActivationCode(Variant::kNeon), Variant::kNeon);

@@ -30,9 +30,9 @@
 // std::expm1 itself is not reproducible across libms; these are, across variants and machines (a
 // digest of the sweep is recorded in the test and checked on x86-64 and aarch64).
 //
-// Variants (the registry's activation lines): scalar, avx2 (8 lanes; also under avx512vnni: the
-// activation is a small share of a convolution and did not get an AVX-512 variant), neon (4 lanes;
-// also under neondot). Tails shorter than a vector run through the same vector code on a copy.
+// Variants (the registry's activation lines): scalar, avx2 (8 lanes), avx512vnni (16 lanes,
+// AVX-512 F only), neon (4 lanes; also under neondot). Tails shorter than a vector run through the
+// same vector code on zero-padded lanes.
 //
 // Allocation: none. Thread-safety: the kernels may run concurrently on distinct arrays.
 //
@@ -55,8 +55,8 @@ namespace voxtrav::kernels {
 using ActivationFn = void (*)(float* x, std::size_t n, Variant* ran) noexcept;
 
 struct ActivationKernel {
-  // The code that runs: FamilyVariant(Family::kActivation, requested), e.g. avx2 for avx512vnni
-  // and neon for neondot. Every function reports it through `ran`.
+  // The code that runs: FamilyVariant(Family::kActivation, requested), e.g. neon for neondot.
+  // Every function reports it through `ran`.
   Variant variant = Variant::kScalar;
   ActivationFn expm1 = nullptr;
   ActivationFn elu = nullptr;
