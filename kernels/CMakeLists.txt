@@ -1,5 +1,5 @@
-# kernels: sparse convolution, rulebooks, ray-walk and fp32 activation kernels; one family per folder under src/,
-# one source file per ISA variant, all variants listed in one registry (below).
+# kernels: sparse convolution, rulebooks, ray-walk and fp32 activation kernels; one family per
+# folder under src/, one source file per ISA variant, all variants listed in one registry (below).
 # See kernels/README.md (naming, the int8 scheme, the registry and how to add a variant).
 include(${CMAKE_CURRENT_LIST_DIR}/registry.cmake)
 

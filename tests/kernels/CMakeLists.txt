@@ -1,6 +1,7 @@
 # Tests of kernels/, one folder per source family as in kernels/src: coordinate index and rulebooks
 # vs brute force, the int8 scheme, every compiled kernel variant against the scalar reference (int8
-# bit-exact, fp32 within 1e-5), dispatch.
+# bit-exact, fp32 within 1e-5; fp32 activations bit-exact, and the scalar one within its stated
+# ulp bounds), dispatch.
 # The same file is used by the aarch64 cross build (kernels/cross, scripts/test-arm-kernels).
 foreach(_t coords rulebook quant sparse_conv ray_walk activation)
   voxtrav_add_test(kernels_${_t}_test SOURCES ${_t}/${_t}_test.cpp LIBS voxtrav::kernels LABELS kernels)

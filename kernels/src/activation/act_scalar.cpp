@@ -50,7 +50,7 @@ void Expm1Array(float* x, std::size_t n, Variant* ran) noexcept {
   if (ran != nullptr) *ran = kSelf;
 }
 
-void Elu(float* x, std::size_t n, Variant* ran) noexcept {
+void EluArray(float* x, std::size_t n, Variant* ran) noexcept {
   for (std::size_t i = 0; i < n; ++i) x[i] = x[i] > 0.0f ? x[i] : Expm1(x[i]);
   if (ran != nullptr) *ran = kSelf;
 }
@@ -60,7 +60,7 @@ void SigmoidArray(float* x, std::size_t n, Variant* ran) noexcept {
   if (ran != nullptr) *ran = kSelf;
 }
 
-constexpr ActivationOps kOps = {Expm1Array, Elu, SigmoidArray};
+constexpr ActivationOps kOps = {Expm1Array, EluArray, SigmoidArray};
 
 }  // namespace
 

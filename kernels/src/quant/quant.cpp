@@ -1,5 +1,6 @@
 #include "voxtrav/kernels/quant.hpp"
 
+#include <cassert>
 #include <cmath>
 #include <cstdlib>
 
@@ -40,7 +41,8 @@ namespace {
 ActivationKernel Kernel(Variant v) noexcept {
   ActivationKernel k;
   const Status st = ResolveActivation(v, &k);
-  (void)st;
+  assert(st.ok());
+  (void)st;  // builds without asserts
   return k;
 }
 
