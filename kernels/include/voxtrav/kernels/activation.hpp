@@ -17,16 +17,17 @@
 // project builds with -ffp-contract=off and the SIMD variants use separate multiplies and adds).
 // Constants: src/activation/activation_ops.hpp.
 //
-// Accuracy (tests/kernels/activation: every float whose bit pattern is a multiple of 61, ~70 M
-// values, plus every 30th float in [-20, -2^-25], against std::expm1 and 1 / (1 + std::exp(-x))
-// in double; ulp: of the correctly rounded float result):
-//   expm1: at most 2 ulp for every x (measured: 1.39 ulp, at x = 0.35; 0.84 ulp for x <= 0);
-//          -inf and x <= -20 -> exactly -1; +inf and x > log(FLT_MAX) -> +inf; NaN -> the same
-//          NaN; -0 -> -0; |x| < 2^-25 -> x;
+// Accuracy against std::expm1 and 1 / (1 + std::exp(-x)) in double, in ulp of the correctly
+// rounded float result. Checked by tests/kernels/activation on every float whose bit pattern is a
+// multiple of 61 (~70 M values) plus every 30th float in [-20, -2^-25]; measured once on all 2^32
+// floats (x86-64, 2026-12-24; the avx2 and avx512vnni variants were bit-exact with scalar on all):
+//   expm1: at most 2 ulp for every x (measured on all floats: 1.45 ulp, at x = 0.348; 0.85 ulp
+//          for x <= 0); -inf and x <= -20 -> exactly -1; +inf and x > log(FLT_MAX) -> +inf;
+//          NaN -> the same NaN; -0 -> -0; |x| < 2^-25 -> x;
 //   elu:   the same as expm1 for x <= 0, exactly x for x > 0;
-//   sigmoid: at most 3 ulp where sigmoid(x) >= 1e-37 (x > -85), otherwise at most 1e-38
-//          absolute (results below 2^-126 are subnormal); +inf and x >= 20 -> 1 (-inf -> 0);
-//          NaN -> the same NaN.
+//   sigmoid: at most 3 ulp where sigmoid(x) >= 1e-37 (x > -85; measured on all floats: 2.48 ulp,
+//          at x = -16.6), otherwise at most 1e-38 absolute (results below 2^-126 are
+//          subnormal); +inf and x >= 20 -> 1; -inf -> 0; NaN -> the same NaN.
 // std::expm1 itself is not reproducible across libms; these are, across variants and machines (a
 // digest of the sweep is recorded in the test and checked on x86-64 and aarch64).
 //
