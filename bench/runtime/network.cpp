@@ -113,6 +113,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--minkowski-ms-k4", ref.ms_k4, "the same, decoder kernel 4")->capture_default_str();
   app.add_option("--minkowski-source", ref.source, "where and when those figures were measured");
+  std::vector<std::string> modes{"fp32", "int8"};
+  std::vector<int> decoder_kernels{2, 4};
+  app.add_option("--modes", modes, "precisions to run (fp32, int8)")->capture_default_str();
+  app.add_option("--decoder-kernels", decoder_kernels, "decoder kernels to run (2, 4)")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   std::vector<std::pair<std::string, std::vector<Coord>>> inputs;
@@ -133,8 +137,8 @@ int main(int argc, char** argv) {
     }
   }
   for (const auto& [name, input] : inputs) {
-    for (const int dec_kernel : {2, 4}) {
-    for (const char* mode : {"fp32", "int8"}) {
+    for (const int dec_kernel : decoder_kernels) {
+    for (const std::string& mode : modes) {
       voxtrav::weights::Architecture arch;
       arch.mode = mode;
       arch.decoder_kernel.assign(arch.decoder_kernel.size(), dec_kernel);
