@@ -138,7 +138,37 @@ Status RulebookBuilder::CheckLevel(const CoordSet& set) const noexcept {
   return ValidateCoordSet(set, bounds_);
 }
 
-Status RulebookBuilder::Strided(const CoordSet& in, int kernel, CoordSet* out, Rulebook* rb) noexcept {
+namespace {
+
+// Calls emit(k, i, o) for every pair of the strided map from `in` (level s) to the level s+1 set
+// indexed by `find`, input by input, offsets of one input in ascending order.
+template <typename Find, typename Emit>
+void ForEachStridedPair(const CoordSet& in, int kernel, Find find, Emit&& emit) noexcept {
+  int par_d[2][2] = {}, par_n[2] = {};  // offsets per parity of the fine coordinate
+  for (int parity = 0; parity < 2; ++parity) par_n[parity] = ParityOffsets(kernel, parity, par_d[parity]);
+  const Coord* coords = in.coords.data();
+  const std::int32_t n = in.size();
+  for (std::int32_t i = 0; i < n; ++i) {
+    const Coord f = coords[i];
+    const int* dx = par_d[f.x & 1];
+    const int* dy = par_d[f.y & 1];
+    const int* dz = par_d[f.z & 1];
+    const int nx = par_n[f.x & 1], ny = par_n[f.y & 1], nz = par_n[f.z & 1];
+    for (int a = 0; a < nx; ++a) {
+      for (int b = 0; b < ny; ++b) {
+        for (int c = 0; c < nz; ++c) {
+          // (f - d) is even, so >> 1 is the exact division for negative values too.
+          const std::int32_t o = find(Coord{(f.x - dx[a]) >> 1, (f.y - dy[b]) >> 1, (f.z - dz[c]) >> 1});
+          if (o >= 0) emit(KernelOffsetIndex(kernel, dx[a], dy[b], dz[c]), i, o);
+        }
+      }
+    }
+  }
+}
+
+}  // namespace
+
+Status RulebookBuilder::StridedOutputs(const CoordSet& in, int kernel, CoordSet* out) noexcept {
   if (kernel < 2 || kernel > 4) {
     return Status::Error(StatusCode::kInvalidArgument, "strided kernel {} not in 2..4", kernel);
   }
@@ -152,44 +182,45 @@ Status RulebookBuilder::Strided(const CoordSet& in, int kernel, CoordSet* out, R
   for (const Coord& c : in.coords) oix.Add(Coord{c.x >> 1, c.y >> 1, c.z >> 1});
   VOXTRAV_RETURN_IF_ERROR(oix.FinishUnique(&out->coords));
   out->level = in.level + 1;
+  return Status::Ok();
+}
+
+Status RulebookBuilder::Strided(const CoordSet& in, int kernel, CoordSet* out, Rulebook* rb) noexcept {
+  VOXTRAV_RETURN_IF_ERROR(StridedOutputs(in, kernel, out));
   Describe(rb, RulebookKind::kStrided, kernel, in.level, out->level, in.size(), out->size());
   VOXTRAV_RETURN_IF_ERROR(CheckRoom(
       StridedCapacity(in.coords.size(), kernel, out->coords.size()).pairs, *rb));
-
-  const Coord* coords = in.coords.data();
-  const std::int32_t n = in.size();
-  int par_d[2][2] = {}, par_n[2] = {};  // offsets per parity of the fine coordinate
-  for (int parity = 0; parity < 2; ++parity) par_n[parity] = ParityOffsets(kernel, parity, par_d[parity]);
   counts_.fill(0);
   std::int32_t* cnt = counts_.data();
   std::uint8_t* ck = cand_k_.data();
   std::int32_t* ci = cand_in_.data();
   std::int32_t* co = cand_out_.data();
   std::size_t nc = 0;
-  WithLookup(oix, [&](auto find) {
-    for (std::int32_t i = 0; i < n; ++i) {
-      const Coord f = coords[i];
-      const int* dx = par_d[f.x & 1];
-      const int* dy = par_d[f.y & 1];
-      const int* dz = par_d[f.z & 1];
-      const int nx = par_n[f.x & 1], ny = par_n[f.y & 1], nz = par_n[f.z & 1];
-      for (int a = 0; a < nx; ++a) {
-        for (int b = 0; b < ny; ++b) {
-          for (int c = 0; c < nz; ++c) {
-            // (f - d) is even, so >> 1 is the exact division for negative values too.
-            const std::int32_t o = find(Coord{(f.x - dx[a]) >> 1, (f.y - dy[b]) >> 1, (f.z - dz[c]) >> 1});
-            if (o < 0) continue;
-            const int k = KernelOffsetIndex(kernel, dx[a], dy[b], dz[c]);
-            ++cnt[k];
-            ck[nc] = static_cast<std::uint8_t>(k);
-            ci[nc] = i;
-            co[nc++] = o;
-          }
-        }
-      }
-    }
+  WithLookup(index_[out->level], [&](auto find) {
+    ForEachStridedPair(in, kernel, find, [&](int k, std::int32_t i, std::int32_t o) {
+      ++cnt[k];
+      ck[nc] = static_cast<std::uint8_t>(k);
+      ci[nc] = i;
+      co[nc++] = o;
+    });
   });
   ScatterCandidates(rb->kvol, cnt, ck, ci, co, nc, rb);
+  return Status::Ok();
+}
+
+Status RulebookBuilder::StridedOffsetMasks(const CoordSet& in, int kernel, CoordSet* out,
+                                           FixedBuffer<std::uint64_t>* masks) noexcept {
+  VOXTRAV_RETURN_IF_ERROR(StridedOutputs(in, kernel, out));
+  if (!masks->Resize(out->coords.size())) {
+    masks->Clear();
+    return Status::Error(StatusCode::kBudgetExceeded, "{} offset masks exceed their capacity of {}",
+                         out->coords.size(), masks->capacity());
+  }
+  std::uint64_t* m = masks->data();
+  std::fill(m, m + out->coords.size(), std::uint64_t{0});
+  WithLookup(index_[out->level], [&](auto find) {
+    ForEachStridedPair(in, kernel, find, [&](int k, std::int32_t, std::int32_t o) { m[o] |= std::uint64_t{1} << k; });
+  });
   return Status::Ok();
 }
 

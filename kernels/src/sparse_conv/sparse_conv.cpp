@@ -1,6 +1,7 @@
 // Sparse convolution front end: Plan (checks, packing through the variant's table) and Run.
 #include "voxtrav/kernels/sparse_conv.hpp"
 
+#include <algorithm>
 #include <cstring>
 
 #include "sparse_conv_ops.hpp"
@@ -96,6 +97,53 @@ Status SparseConvI8::Plan(const QuantizedConv& q, std::int32_t max_out_voxels, V
   }
   has_lut_ = q.has_lut;
   std::memcpy(lut_, q.lut.data(), sizeof(lut_));
+  nibble_sums_.clear();
+  row_sums_.clear();
+  if (cin_ == 1) {
+    row_sums_.assign(static_cast<std::size_t>(cout_), 0);
+    const int nibbles = (kvol_ + 3) / 4;
+    nibble_sums_.assign(static_cast<std::size_t>(nibbles) * 16 * static_cast<std::size_t>(cout_), 0);
+    for (int n = 0; n < nibbles; ++n) {
+      for (int v = 0; v < 16; ++v) {
+        std::int32_t* sums = nibble_sums_.data() + (static_cast<std::size_t>(n) * 16 + static_cast<std::size_t>(v)) *
+                                                       static_cast<std::size_t>(cout_);
+        for (int b = 0; b < 4; ++b) {
+          const int k = 4 * n + b;
+          if ((v >> b & 1) == 0 || k >= kvol_) continue;
+          for (int c = 0; c < cout_; ++c) sums[c] += q.weights[static_cast<std::size_t>(k) * cout_ + c];
+        }
+      }
+    }
+  }
+  return Status::Ok();
+}
+
+Status SparseConvI8::RunConstantInput(const std::uint64_t* masks, std::int32_t n_out, std::int8_t x,
+                                      std::int8_t* y) noexcept {
+  if (ops_ == nullptr) return Status::Error(StatusCode::kInvalidArgument, "Run before a successful Plan");
+  if (cin_ != 1) {
+    return Status::Error(StatusCode::kInvalidArgument, "a constant-input run needs 1 input channel, the layer has {}",
+                         cin_);
+  }
+  if (n_out < 0 || n_out > max_out_) {
+    return Status::Error(StatusCode::kBudgetExceeded, "{} output rows, Plan sized {}", n_out, max_out_);
+  }
+  const int nibbles = (kvol_ + 3) / 4;
+  const auto cout = static_cast<std::size_t>(cout_);
+  std::int32_t* sum = row_sums_.data();
+  for (std::int32_t o = 0; o < n_out; ++o) {
+    const std::uint64_t m = masks[o];
+    std::fill(sum, sum + cout, 0);
+    for (int n = 0; n < nibbles; ++n) {
+      const std::int32_t* t = nibble_sums_.data() + (static_cast<std::size_t>(n) * 16 + ((m >> (4 * n)) & 15)) * cout;
+      for (std::size_t c = 0; c < cout; ++c) sum[c] += t[c];
+    }
+    std::int8_t* yo = y + static_cast<std::size_t>(o) * cout;
+    for (std::size_t c = 0; c < cout; ++c) {
+      const std::int8_t r = Requantize(bias_[c] + x * sum[c], QuantMultiplier{mult_[c], shift_[c]});
+      yo[c] = has_lut_ ? lut_[r + 128] : r;
+    }
+  }
   return Status::Ok();
 }
 

@@ -90,6 +90,10 @@ struct Network::Impl {
   k::Rulebook head_rb;
   FixedBuffer<std::int32_t> map_a, map_b, kept_rows;
   FixedBuffer<std::uint8_t> keep;
+  // int8 with one input channel: enc0 runs on its offset masks (its input rows are all the
+  // quantized 1.0), one per level-1 voxel, and has no rulebook (SparseConvI8::RunConstantInput).
+  bool constant_input = false;
+  FixedBuffer<std::uint64_t> enc0_masks;
 
   // Per-level features (fp32 or int8, whichever the file needs), sized at Plan.
   std::vector<Features<float>> enc_f, dec_f, union_f, kept_f;
@@ -166,6 +170,7 @@ Status Network::Load(const weights::ModelFile& file, std::unique_ptr<Network>* o
                          k::kMaxLevel);
   }
   m.q = m.arch.int8();
+  m.constant_input = m.q && m.arch.input_channels == 1;
   if (m.q) {
     const weights::MetaValue* s = file.FindMeta("quant.input_scale");
     if (s == nullptr) return Status::Error(C::kInvalidArgument, "quant.input_scale missing");
@@ -316,6 +321,7 @@ Sizes Network::Impl::MemoryPlan() const {
     const k::MapCapacity c = k::StridedCapacity(z.enc_sets[i], arch.encoder_kernel[i], cells(static_cast<int>(i) + 1));
     z.enc_sets[i + 1] = c.out_voxels;
     z.enc_pairs[i] = c.pairs;
+    if (i == 0 && constant_input) continue;  // no rulebook: offset masks
     z.max_pairs = std::max(z.max_pairs, c.pairs);
   }
   std::size_t cur = z.enc_sets[L];
@@ -351,7 +357,11 @@ void Network::Impl::Carve(ArenaCarver* a) {
   for (std::size_t i = 0; i <= L; ++i) {
     enc_sets[i].coords = a->Take<k::Coord>(sizes.enc_sets[i]);
     features(sizes.enc_sets[i], i == 0 ? arch.input_channels : arch.encoder_channels[i - 1], i, &enc_f, &enc_q);
-    if (i < L) rulebook(&enc_rb[i], sizes.enc_pairs[i]);
+    if (i == 0 && constant_input) {
+      enc0_masks = a->Take<std::uint64_t>(sizes.enc_sets[1]);
+    } else if (i < L) {
+      rulebook(&enc_rb[i], sizes.enc_pairs[i]);
+    }
   }
   std::size_t map_b_rows = 0;
   for (std::size_t j = 0; j < L; ++j) {
@@ -437,6 +447,13 @@ Status Network::Impl::Forward(const k::Coord* input, std::int32_t n, bool plan_r
 
   for (int i = 0; i < levels; ++i) {
     const auto u = static_cast<std::size_t>(i);
+    if (i == 0 && constant_input) {
+      VOXTRAV_RETURN_IF_ERROR(builder->StridedOffsetMasks(enc_sets[0], arch.encoder_kernel[0], &enc_sets[1], &enc0_masks));
+      VOXTRAV_RETURN_IF_ERROR(enc[0].i8.RunConstantInput(enc0_masks.data(), enc_sets[1].size(),
+                                                         k::QuantizeValue(1.0f, input_scale), enc_q[1].get()));
+      lap(enc_sets[1].size());
+      continue;
+    }
     VOXTRAV_RETURN_IF_ERROR(builder->Strided(enc_sets[u], arch.encoder_kernel[u], &enc_sets[u + 1], &enc_rb[u]));
     if (q) {
       VOXTRAV_RETURN_IF_ERROR(enc[u].i8.Run(enc_rb[u], enc_q[u].get(), enc_q[u + 1].get()));

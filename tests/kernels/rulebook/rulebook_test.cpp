@@ -5,6 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <vector>
+
 #include "alloc_counter.hpp"
 #include "kernel_testing.hpp"
 
@@ -83,6 +86,41 @@ TEST(RulebookTest, StridedMatchesBruteForce) {
       }
     }
   }
+}
+
+// The offset masks are the brute-force strided pairs' offsets, output by output, on both indexes;
+// the output set is Strided's. Too small a mask buffer fails with kBudgetExceeded.
+TEST(RulebookTest, StridedOffsetMasksMatchBruteForce) {
+  std::mt19937 rng(31);
+  for (const GridBounds& bounds : {kWindow, kUnbounded}) {
+    RulebookBuilder b(bounds, 4096);
+    for (int kernel : {2, 3, 4}) {
+      for (int level : {0, 2}) {
+        for (auto shape : AllShapes()) {
+          CoordSet in = RandomSet(shape, kWindow, level, 2000, rng);
+          if (!bounds.bounded()) in = Shifted(in, 21);
+          CoordSet out = testing::Room(), bout = testing::Room();
+          auto masks = FixedBuffer<std::uint64_t>::Owning(std::size_t{1} << 18);
+          Triples bt;
+          ASSERT_TRUE(b.StridedOffsetMasks(in, kernel, &out, &masks).ok());
+          testing::BruteStrided(in, kernel, &bout, &bt);
+          EXPECT_EQ(out.coords, bout.coords) << "kernel " << kernel << " shape " << static_cast<int>(shape);
+          EXPECT_EQ(out.level, level + 1);
+          std::vector<std::uint64_t> want(bout.coords.size(), 0);
+          for (const auto& [k, i, o] : bt) want[static_cast<std::size_t>(o)] |= std::uint64_t{1} << k;
+          ASSERT_EQ(masks.size(), want.size());
+          EXPECT_TRUE(std::equal(want.begin(), want.end(), masks.begin()))
+              << "kernel " << kernel << " shape " << static_cast<int>(shape);
+        }
+      }
+    }
+  }
+  CoordSet in = RandomSet(testing::SetShape::kSurface, kWindow, 0, 500, rng);
+  CoordSet out = testing::Room();
+  auto few = FixedBuffer<std::uint64_t>::Owning(3);
+  RulebookBuilder b(kWindow, 4096);
+  EXPECT_EQ(b.StridedOffsetMasks(in, 4, &out, &few).code(), StatusCode::kBudgetExceeded);
+  EXPECT_EQ(b.StridedOffsetMasks(in, 5, &out, &few).code(), StatusCode::kInvalidArgument);
 }
 
 TEST(RulebookTest, TransposedMatchesBruteForce) {

@@ -327,6 +327,61 @@ TEST(SparseConvI8Test, RunDoesNotAllocate) {
   }
 }
 
+// RunConstantInput on a strided map's offset masks equals Run on its rulebook with every input row
+// the same value, against every variant's Run (which asserts the variant that ran), bit for bit;
+// it does not allocate; it rejects a layer of more than one input channel and too many rows.
+TEST(SparseConvI8Test, ConstantInputEqualsRunInEveryVariant) {
+  std::mt19937 rng(23);
+  RulebookBuilder b(kWindow);
+  const std::int8_t values[] = {-128, -1, 0, 1, 57, 127};
+  for (int t = 0; t < 24; ++t) {
+    Layer l;
+    const auto shapes = testing::AllShapes();
+    l.in = testing::RandomSet(shapes[rng() % shapes.size()], kWindow, 0, 1 + static_cast<int>(rng() % 15000), rng);
+    const int kernel = 2 + static_cast<int>(rng() % 3);
+    CoordSet out = testing::Room(), mout = testing::Room();
+    ASSERT_TRUE(b.Strided(l.in, kernel, &out, &l.rb).ok());
+    auto masks = FixedBuffer<std::uint64_t>::Owning(std::size_t{1} << 18);
+    ASSERT_TRUE(b.StridedOffsetMasks(l.in, kernel, &mout, &masks).ok());
+    ASSERT_EQ(masks.size(), static_cast<std::size_t>(l.rb.n_out));
+    l.cin = 1;
+    l.cout = kChannels[rng() % (sizeof(kChannels) / sizeof(kChannels[0]))];
+    const QuantizedConv q = RandomQuantized(l, rng);
+    const std::int8_t value = values[t % 6];
+    const std::vector<std::int8_t> x(static_cast<std::size_t>(l.rb.n_in), value);
+    for (Variant v : RunnableVariants()) {
+      const auto ref = RunI8(q, l, x, v);
+      SparseConvI8 conv;
+      ASSERT_TRUE(conv.Plan(q, l.rb.n_out, v).ok());
+      std::vector<std::int8_t> y(ref.size() + 1, 77);
+      {
+        test::AllocScope scope;
+        ASSERT_TRUE(conv.RunConstantInput(masks.data(), l.rb.n_out, value, y.data()).ok());
+        EXPECT_EQ(scope.allocations(), 0u);
+      }
+      EXPECT_EQ(y.back(), 77) << "wrote past the output";
+      y.pop_back();
+      ASSERT_EQ(y, ref) << VariantName(v) << " case " << t << " k " << kernel << " cout " << l.cout << " x "
+                        << static_cast<int>(value) << " lut " << q.has_lut;
+      EXPECT_EQ(conv.RunConstantInput(masks.data(), l.rb.n_out + 1, value, y.data()).code(),
+                StatusCode::kBudgetExceeded);
+    }
+  }
+  Layer l;
+  l.in = testing::RandomSet(SetShape::kSurface, kWindow, 0, 100, rng);
+  CoordSet out = testing::Room();
+  ASSERT_TRUE(b.Strided(l.in, 4, &out, &l.rb).ok());
+  l.cin = 2;
+  l.cout = 8;
+  SparseConvI8 conv;
+  ASSERT_TRUE(conv.Plan(RandomQuantized(l, rng), l.rb.n_out).ok());
+  std::vector<std::uint64_t> masks(static_cast<std::size_t>(l.rb.n_out), 1);
+  std::vector<std::int8_t> y(static_cast<std::size_t>(l.rb.n_out) * 8);
+  EXPECT_EQ(conv.RunConstantInput(masks.data(), l.rb.n_out, 1, y.data()).code(), StatusCode::kInvalidArgument);
+  SparseConvI8 unplanned;
+  EXPECT_EQ(unplanned.RunConstantInput(masks.data(), 0, 1, y.data()).code(), StatusCode::kInvalidArgument);
+}
+
 TEST(SparseConvI8Test, PlanAndRunRejectBadInput) {
   RulebookBuilder b(kWindow);
   Layer l;

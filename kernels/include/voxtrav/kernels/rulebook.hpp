@@ -115,6 +115,13 @@ class RulebookBuilder {
 
   // Strided stride-2 convolution map, kernel 2, 3 or 4; *out receives the level+1 coordinates.
   Status Strided(const CoordSet& in, int kernel, CoordSet* out, Rulebook* rb) noexcept;
+  // Strided(in, kernel, out, rb)'s output set, and in place of its pairs one offset mask per
+  // output row: bit k of (*masks)[o] is set iff that rulebook has a pair (k, i, o) for some input
+  // i (kernel^3 <= 64 bits). When every input row holds the same features (the network's constant
+  // 1-channel input), a convolution needs only these (SparseConvI8::RunConstantInput), and
+  // building them skips the pair lists. *masks is resized to out's size; kBudgetExceeded past
+  // out's or masks' capacity.
+  Status StridedOffsetMasks(const CoordSet& in, int kernel, CoordSet* out, FixedBuffer<std::uint64_t>* masks) noexcept;
   // Generative transposed stride-2 map, kernel 2 or 4; in.level >= 1; *out gets level-1 coords.
   Status Transposed(const CoordSet& in, int kernel, CoordSet* out, Rulebook* rb) noexcept;
   // Same-resolution map, kernel 1 or 3 (submanifold: output set = input set).
@@ -122,6 +129,8 @@ class RulebookBuilder {
 
  private:
   Status CheckLevel(const CoordSet& set) const noexcept;
+  // Strided's checks and output set: *out = the level+1 cells with a child, indexed at index_.
+  Status StridedOutputs(const CoordSet& in, int kernel, CoordSet* out) noexcept;
   // kBudgetExceeded unless the scratch and *rb hold `pairs` pairs.
   Status CheckRoom(std::size_t pairs, const Rulebook& rb) const noexcept;
 

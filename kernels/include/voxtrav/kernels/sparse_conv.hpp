@@ -54,6 +54,16 @@ class SparseConvI8 {
   // x: rb.n_in x cin int8; y: rb.n_out x cout int8. Never allocates, locks or throws.
   Status Run(const Rulebook& rb, const std::int8_t* x, std::int8_t* y) noexcept;
 
+  // The layer on a constant input: cin == 1 and every input row holds `x` (the network's quantized
+  // 1.0 occupancy). masks[o] (n_out entries) has bit k set iff output o reads an input through
+  // offset k (RulebookBuilder::StridedOffsetMasks). Equals Run on the matching rulebook and such
+  // rows bit for bit, whatever the variant: the accumulator bias + x * (sum of W[k] over the mask)
+  // is the same exact integer, requantized by Requantize (quant.hpp). Portable front-end code,
+  // shared by every variant: it does not change last_ran(). kInvalidArgument unless Plan saw
+  // cin == 1, kBudgetExceeded past Plan's max_out_voxels. y: n_out x cout. Never allocates, locks
+  // or throws.
+  Status RunConstantInput(const std::uint64_t* masks, std::int32_t n_out, std::int8_t x, std::int8_t* y) noexcept;
+
   Variant variant() const noexcept { return variant_; }
   // The variant whose code executed the last successful Run (reported by that code itself).
   Variant last_ran() const noexcept { return ran_; }
@@ -70,6 +80,10 @@ class SparseConvI8 {
   std::vector<std::int32_t> bias_, mult_, shift_;
   bool has_lut_ = false;
   std::int8_t lut_[256] = {};
+  // cin == 1 only, for RunConstantInput: [kvol / 4 rounded up][16][cout], entry (n, v, c) = the
+  // sum of W[4n + b][c] over the bits b of v (offsets past kvol count 0).
+  std::vector<std::int32_t> nibble_sums_;
+  std::vector<std::int32_t> row_sums_;  // cout entries: one output row's weight sums
 };
 
 class SparseConvF32 {
