@@ -1,6 +1,7 @@
 #include "voxtrav/kernels/rulebook.hpp"
 
 #include <algorithm>
+#include <type_traits>
 
 namespace voxtrav::kernels {
 
@@ -141,11 +142,13 @@ Status RulebookBuilder::CheckLevel(const CoordSet& set) const noexcept {
 namespace {
 
 // Calls emit(k, i, o) for every pair of the strided map from `in` (level s) to the level s+1 set
-// indexed by `find`, input by input, offsets of one input in ascending order.
+// indexed by `find`, input by input, offsets of one input in ascending order. Dense: the coarse
+// candidates are bounds-checked per axis and looked up by summed per-axis cell offsets.
 template <typename Find, typename Emit>
 void ForEachStridedPair(const CoordSet& in, int kernel, Find find, Emit&& emit) noexcept {
   int par_d[2][2] = {}, par_n[2] = {};  // offsets per parity of the fine coordinate
   for (int parity = 0; parity < 2; ++parity) par_n[parity] = ParityOffsets(kernel, parity, par_d[parity]);
+  const int lo = KernelOffsetMin(kernel);
   const Coord* coords = in.coords.data();
   const std::int32_t n = in.size();
   for (std::int32_t i = 0; i < n; ++i) {
@@ -154,12 +157,45 @@ void ForEachStridedPair(const CoordSet& in, int kernel, Find find, Emit&& emit) 
     const int* dy = par_d[f.y & 1];
     const int* dz = par_d[f.z & 1];
     const int nx = par_n[f.x & 1], ny = par_n[f.y & 1], nz = par_n[f.z & 1];
-    for (int a = 0; a < nx; ++a) {
+    if constexpr (std::is_same_v<Find, DenseLookup>) {
+      // Per axis, the in-range coarse candidates: cell offset and kernel index part.
+      std::int32_t ox[2], oy[2], oz[2];
+      int kx[2], ky[2], kz[2];
+      int mx = 0, my = 0, mz = 0;
+      for (int a = 0; a < nx; ++a) {
+        // (f - d) is even, so >> 1 is the exact division for negative values too.
+        const std::int32_t v = (f.x - dx[a]) >> 1;
+        if (static_cast<std::uint32_t>(v) >= static_cast<std::uint32_t>(find.nx)) continue;
+        ox[mx] = v * find.ny * find.nz;
+        kx[mx++] = (dx[a] - lo) * kernel * kernel;
+      }
       for (int b = 0; b < ny; ++b) {
-        for (int c = 0; c < nz; ++c) {
-          // (f - d) is even, so >> 1 is the exact division for negative values too.
-          const std::int32_t o = find(Coord{(f.x - dx[a]) >> 1, (f.y - dy[b]) >> 1, (f.z - dz[c]) >> 1});
-          if (o >= 0) emit(KernelOffsetIndex(kernel, dx[a], dy[b], dz[c]), i, o);
+        const std::int32_t v = (f.y - dy[b]) >> 1;
+        if (static_cast<std::uint32_t>(v) >= static_cast<std::uint32_t>(find.ny)) continue;
+        oy[my] = v * find.nz;
+        ky[my++] = (dy[b] - lo) * kernel;
+      }
+      for (int c = 0; c < nz; ++c) {
+        const std::int32_t v = (f.z - dz[c]) >> 1;
+        if (static_cast<std::uint32_t>(v) >= static_cast<std::uint32_t>(find.nz)) continue;
+        oz[mz] = v;
+        kz[mz++] = dz[c] - lo;
+      }
+      for (int a = 0; a < mx; ++a) {
+        for (int b = 0; b < my; ++b) {
+          for (int c = 0; c < mz; ++c) {
+            const std::int32_t o = find.vol[ox[a] + oy[b] + oz[c]];
+            if (o >= 0) emit(kx[a] + ky[b] + kz[c], i, o);
+          }
+        }
+      }
+    } else {
+      for (int a = 0; a < nx; ++a) {
+        for (int b = 0; b < ny; ++b) {
+          for (int c = 0; c < nz; ++c) {
+            const std::int32_t o = find(Coord{(f.x - dx[a]) >> 1, (f.y - dy[b]) >> 1, (f.z - dz[c]) >> 1});
+            if (o >= 0) emit(KernelOffsetIndex(kernel, dx[a], dy[b], dz[c]), i, o);
+          }
         }
       }
     }
@@ -232,6 +268,7 @@ Status RulebookBuilder::Transposed(const CoordSet& in, int kernel, CoordSet* out
     return Status::Error(StatusCode::kInvalidArgument, "transposed map needs level >= 1, got {}", in.level);
   }
   VOXTRAV_RETURN_IF_ERROR(CheckLevel(in));
+  if (kernel == 2) return TransposedK2(in, out, rb);
   const int lo = KernelOffsetMin(kernel);
   const int hi = lo + kernel;
   CoordIndex& oix = index_[in.level - 1];
@@ -276,6 +313,73 @@ Status RulebookBuilder::Transposed(const CoordSet& in, int kernel, CoordSet* out
     }
   });
   ScatterCandidates(rb->kvol, cnt, ck, ci, co, nc, rb);
+  return Status::Ok();
+}
+
+Status RulebookBuilder::TransposedK2(const CoordSet& in, CoordSet* out, Rulebook* rb) noexcept {
+  const GridBounds ext = bounds_.AtLevel(in.level - 1);
+  const Coord* c = in.coords.data();
+  const std::int32_t n = in.size();
+  // Pass 1: the children inside the extent, per offset (dx, dy, dz) in {0, 1}^3.
+  counts_.fill(0);
+  std::int32_t* cnt = counts_.data();
+  for (std::int32_t i = 0; i < n; ++i) {
+    for (int k = 0; k < 8; ++k) {
+      cnt[k] += ext.Contains(Coord{2 * c[i].x + (k >> 2), 2 * c[i].y + ((k >> 1) & 1), 2 * c[i].z + (k & 1)}) ? 1 : 0;
+    }
+  }
+  std::int32_t total = 0;
+  for (int k = 0; k < 8; ++k) total += cnt[k];
+  const auto size = static_cast<std::size_t>(total);
+  if (!out->coords.Resize(size)) {
+    out->coords.Clear();
+    return Status::Error(StatusCode::kBudgetExceeded, "level-{} set exceeds its capacity of {} coordinates",
+                         in.level - 1, out->coords.capacity());
+  }
+  out->level = in.level - 1;
+  Describe(rb, RulebookKind::kTransposed, 2, in.level, out->level, n, total);
+  VOXTRAV_RETURN_IF_ERROR(CheckRoom(size, *rb));
+  std::int32_t begin = 0;
+  for (int k = 0; k < 8; ++k) {
+    rb->offset_begin[static_cast<std::size_t>(k)] = begin;
+    const std::int32_t count = cnt[k];
+    cnt[k] = begin;  // becomes the fill cursor
+    begin += count;
+  }
+  rb->offset_begin[8] = total;
+  const bool fits = rb->in.Resize(size) && rb->out.Resize(size);
+  (void)fits;  // checked by CheckRoom
+  // Pass 2, in output order: for each run of inputs sharing x, for dx, for each run sharing (x, y),
+  // for dy, each input's children in z. x, then y, then z ascend, so the rows come out sorted and
+  // unique, and every offset's pairs ascend in input and output row.
+  Coord* oc = out->coords.data();
+  std::int32_t* rin = rb->in.data();
+  std::int32_t* rout = rb->out.data();
+  std::int32_t row = 0;
+  for (std::int32_t x0 = 0; x0 < n;) {
+    std::int32_t x1 = x0 + 1;
+    while (x1 < n && c[x1].x == c[x0].x) ++x1;
+    for (int dx = 0; dx < 2; ++dx) {
+      for (std::int32_t y0 = x0; y0 < x1;) {
+        std::int32_t y1 = y0 + 1;
+        while (y1 < x1 && c[y1].y == c[y0].y) ++y1;
+        for (int dy = 0; dy < 2; ++dy) {
+          for (std::int32_t i = y0; i < y1; ++i) {
+            for (int dz = 0; dz < 2; ++dz) {
+              const Coord child{2 * c[i].x + dx, 2 * c[i].y + dy, 2 * c[i].z + dz};
+              if (!ext.Contains(child)) continue;
+              const std::int32_t p = cnt[(dx * 2 + dy) * 2 + dz]++;
+              oc[row] = child;
+              rin[p] = i;
+              rout[p] = row++;
+            }
+          }
+        }
+        y0 = y1;
+      }
+    }
+    x0 = x1;
+  }
   return Status::Ok();
 }
 

@@ -31,7 +31,9 @@
 //    contributes zeros).
 //  - Prune: keep the rows whose keep mask is non-zero; the map gives each kept row's old index.
 //
-// Construction cost: strided maps are built from the input side (each fine voxel reaches 1-2
+// Construction cost: transposed k2 maps need no index: every output has exactly one parent, and
+// one walk over the sorted input in (x run, dx, y run, dy, z, dz) order yields the output set
+// sorted and the pairs in order. Strided maps are built from the input side (each fine voxel reaches 1-2
 // coarse cells per axis, so at most 8 lookups for k = 4 instead of 64 per output) into a dense
 // index volume with the lookup inlined; the output set is produced in sorted order by marking a
 // bitmap and scanning it. One lookup pass appends (offset, in, out) candidates to a scratch list
@@ -129,6 +131,9 @@ class RulebookBuilder {
 
  private:
   Status CheckLevel(const CoordSet& set) const noexcept;
+  // Transposed, kernel 2 (in checked): every output has one pair, its parent, so the sorted set and
+  // the pairs come from one ordered walk over the sorted input, without an index.
+  Status TransposedK2(const CoordSet& in, CoordSet* out, Rulebook* rb) noexcept;
   // Strided's checks and output set: *out = the level+1 cells with a child, indexed at index_.
   Status StridedOutputs(const CoordSet& in, int kernel, CoordSet* out) noexcept;
   // kBudgetExceeded unless the scratch and *rb hold `pairs` pairs.
