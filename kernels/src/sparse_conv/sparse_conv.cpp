@@ -41,6 +41,10 @@ Status CheckRulebook(const Rulebook& rb, int kvol, std::int32_t max_out) noexcep
   return Status::Ok();
 }
 
+// RunConstantInput's weight sums: rows of cout rounded up to whole chunks (zeros past cout).
+constexpr std::size_t kSumChunk = 8;
+std::size_t SumWidth(int cout) { return (static_cast<std::size_t>(cout) + kSumChunk - 1) / kSumChunk * kSumChunk; }
+
 detail::RulebookView View(const Rulebook& rb) noexcept {
   return detail::RulebookView{rb.offset_begin.data(), rb.in.data(), rb.out.data(), rb.kvol};
 }
@@ -98,15 +102,13 @@ Status SparseConvI8::Plan(const QuantizedConv& q, std::int32_t max_out_voxels, V
   has_lut_ = q.has_lut;
   std::memcpy(lut_, q.lut.data(), sizeof(lut_));
   nibble_sums_.clear();
-  row_sums_.clear();
   if (cin_ == 1) {
-    row_sums_.assign(static_cast<std::size_t>(cout_), 0);
     const int nibbles = (kvol_ + 3) / 4;
-    nibble_sums_.assign(static_cast<std::size_t>(nibbles) * 16 * static_cast<std::size_t>(cout_), 0);
+    const std::size_t width = SumWidth(cout_);
+    nibble_sums_.assign(static_cast<std::size_t>(nibbles) * 16 * width, 0);
     for (int n = 0; n < nibbles; ++n) {
       for (int v = 0; v < 16; ++v) {
-        std::int32_t* sums = nibble_sums_.data() + (static_cast<std::size_t>(n) * 16 + static_cast<std::size_t>(v)) *
-                                                       static_cast<std::size_t>(cout_);
+        std::int32_t* sums = nibble_sums_.data() + (static_cast<std::size_t>(n) * 16 + static_cast<std::size_t>(v)) * width;
         for (int b = 0; b < 4; ++b) {
           const int k = 4 * n + b;
           if ((v >> b & 1) == 0 || k >= kvol_) continue;
@@ -129,19 +131,22 @@ Status SparseConvI8::RunConstantInput(const std::uint64_t* masks, std::int32_t n
     return Status::Error(StatusCode::kBudgetExceeded, "{} output rows, Plan sized {}", n_out, max_out_);
   }
   const int nibbles = (kvol_ + 3) / 4;
+  const std::size_t width = SumWidth(cout_);
   const auto cout = static_cast<std::size_t>(cout_);
-  std::int32_t* sum = row_sums_.data();
   for (std::int32_t o = 0; o < n_out; ++o) {
     const std::uint64_t m = masks[o];
-    std::fill(sum, sum + cout, 0);
-    for (int n = 0; n < nibbles; ++n) {
-      const std::int32_t* t = nibble_sums_.data() + (static_cast<std::size_t>(n) * 16 + ((m >> (4 * n)) & 15)) * cout;
-      for (std::size_t c = 0; c < cout; ++c) sum[c] += t[c];
-    }
     std::int8_t* yo = y + static_cast<std::size_t>(o) * cout;
-    for (std::size_t c = 0; c < cout; ++c) {
-      const std::int8_t r = Requantize(bias_[c] + x * sum[c], QuantMultiplier{mult_[c], shift_[c]});
-      yo[c] = has_lut_ ? lut_[r + 128] : r;
+    for (std::size_t c0 = 0; c0 < cout; c0 += kSumChunk) {
+      std::int32_t sum[kSumChunk] = {};  // a fixed-width chunk: stays in vector registers
+      for (int n = 0; n < nibbles; ++n) {
+        const std::int32_t* t = nibble_sums_.data() + (static_cast<std::size_t>(n) * 16 + ((m >> (4 * n)) & 15)) * width + c0;
+        for (std::size_t c = 0; c < kSumChunk; ++c) sum[c] += t[c];
+      }
+      const std::size_t end = std::min(cout - c0, kSumChunk);
+      for (std::size_t c = 0; c < end; ++c) {
+        const std::int8_t r = Requantize(bias_[c0 + c] + x * sum[c], QuantMultiplier{mult_[c0 + c], shift_[c0 + c]});
+        yo[c0 + c] = has_lut_ ? lut_[r + 128] : r;
+      }
     }
   }
   return Status::Ok();

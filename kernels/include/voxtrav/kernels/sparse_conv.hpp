@@ -80,10 +80,10 @@ class SparseConvI8 {
   std::vector<std::int32_t> bias_, mult_, shift_;
   bool has_lut_ = false;
   std::int8_t lut_[256] = {};
-  // cin == 1 only, for RunConstantInput: [kvol / 4 rounded up][16][cout], entry (n, v, c) = the
-  // sum of W[4n + b][c] over the bits b of v (offsets past kvol count 0).
+  // cin == 1 only, for RunConstantInput: [kvol / 4 rounded up][16][cout rounded up to 8], entry
+  // (n, v, c) = the sum of W[4n + b][c] over the bits b of v (offsets past kvol, channels past
+  // cout count 0).
   std::vector<std::int32_t> nibble_sums_;
-  std::vector<std::int32_t> row_sums_;  // cout entries: one output row's weight sums
 };
 
 class SparseConvF32 {
