@@ -436,7 +436,7 @@ Status Network::Impl::Forward(const k::Coord* input, std::int32_t n, bool plan_r
   if (!in_set.coords.Assign(input, static_cast<std::size_t>(n))) {
     return Status::Error(C::kBudgetExceeded, "{} input voxels exceed the planned {}", n, in_set.coords.capacity());
   }
-  VOXTRAV_RETURN_IF_ERROR(k::ValidateCoordSet(in_set, bounds));
+  // The first map's builder call validates the input set (sorted, unique, inside the window).
   const auto cin = static_cast<std::size_t>(arch.input_channels);
   if (q) {
     const std::int8_t one = k::QuantizeValue(1.0f, input_scale);
