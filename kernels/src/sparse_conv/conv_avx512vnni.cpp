@@ -174,7 +174,59 @@ void RequantizeRows(const ConvI8Job& j) {
   }
 }
 
+// Pointwise layer with one output channel and cin a multiple of 4 (the 1x1 heads): 16 rows at a
+// time, one row per int32 lane. Quad q of the 16 rows is one gather; VPDPBUSD with the broadcast
+// weight quad (w + 128) and with 0x01 bytes gives sum (w + 128) x and sum x per row, so
+// acc = bias + sum w x exactly as in the tiled path; requantization as in RequantizeRows.
+void PointwiseOneChannel(const ConvI8Job& j) {
+  const std::int32_t nq = Quads(j.cin);
+  const auto* w = static_cast<const std::uint8_t*>(j.weights);  // [1][nq][8][4]: channel 0 at quad * 32
+  const __m512i idx = _mm512_mullo_epi32(_mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15),
+                                         _mm512_set1_epi32(j.cin));
+  const __m512i ones = _mm512_set1_epi8(1);
+  const __m512i bias = _mm512_set1_epi32(j.bias[0]);
+  const __m512i m = _mm512_set1_epi32(j.multiplier[0]);
+  const std::int64_t t = 31 - j.shift[0];
+  const __m512i tv = _mm512_set1_epi64(t);
+  const __m512i round = _mm512_set1_epi64(std::int64_t{1} << (t - 1));
+  const __m512i hi = _mm512_set1_epi64(127);
+  const __m512i lo = _mm512_set1_epi64(-128);
+  alignas(64) std::int8_t tmp[16];
+  for (std::int32_t o = 0; o < j.n_out; o += 16) {
+    const std::int32_t n = j.n_out - o < 16 ? j.n_out - o : 16;
+    const __mmask16 rows = static_cast<__mmask16>(n == 16 ? 0xFFFF : ((1u << n) - 1u));
+    const std::int8_t* x = j.x + static_cast<std::size_t>(o) * j.cin;
+    __m512i acc = _mm512_setzero_si512(), sum = _mm512_setzero_si512();
+    for (std::int32_t q = 0; q < nq; ++q) {
+      const __m512i v = _mm512_mask_i32gather_epi32(_mm512_setzero_si512(), rows, idx, x + 4 * q, 1);
+      std::int32_t wq;
+      std::memcpy(&wq, w + static_cast<std::size_t>(q) * 32, sizeof(wq));
+      acc = _mm512_dpbusd_epi32(acc, _mm512_set1_epi32(wq), v);
+      sum = _mm512_dpbusd_epi32(sum, ones, v);
+    }
+    const __m512i a = _mm512_add_epi32(bias, _mm512_sub_epi32(acc, _mm512_slli_epi32(sum, 7)));
+    __m512i pe = _mm512_mul_epi32(a, m);
+    __m512i po = _mm512_mul_epi32(_mm512_srli_epi64(a, 32), m);
+    pe = _mm512_srav_epi64(_mm512_add_epi64(pe, round), tv);
+    po = _mm512_srav_epi64(_mm512_add_epi64(po, round), tv);
+    pe = _mm512_max_epi64(_mm512_min_epi64(pe, hi), lo);
+    po = _mm512_max_epi64(_mm512_min_epi64(po, hi), lo);
+    const __m128i r = _mm512_cvtepi32_epi8(_mm512_mask_blend_epi32(0xAAAA, pe, _mm512_slli_epi64(po, 32)));
+    if (j.lut != nullptr) {
+      _mm_store_si128(reinterpret_cast<__m128i*>(tmp), r);
+      for (std::int32_t c = 0; c < n; ++c) j.y[o + c] = j.lut[tmp[c] + 128];
+    } else {
+      _mm_mask_storeu_epi8(j.y + o, rows, r);
+    }
+  }
+}
+
 void ConvI8(const ConvI8Job& j) {
+  if (j.pointwise && j.cout == 1 && j.cin % 4 == 0) {
+    PointwiseOneChannel(j);
+    *j.ran = kSelf;
+    return;
+  }
   const std::int32_t cp = j.cout_pad, nq = Quads(j.cin);
   for (std::int32_t o = 0; o < j.n_out; ++o) {
     std::memcpy(j.acc + static_cast<std::size_t>(o) * cp, j.bias, static_cast<std::size_t>(cp) * 4);

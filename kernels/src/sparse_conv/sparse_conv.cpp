@@ -41,6 +41,14 @@ Status CheckRulebook(const Rulebook& rb, int kvol, std::int32_t max_out) noexcep
   return Status::Ok();
 }
 
+// ConvI8Job::pointwise: one offset whose pairs are (p, p) for every output row p.
+bool Pointwise(const Rulebook& rb) noexcept {
+  if (rb.kvol != 1 || rb.pairs() != rb.n_out || rb.n_in < rb.n_out) return false;
+  bool identity = true;
+  for (std::int32_t p = 0; p < rb.n_out; ++p) identity &= (rb.in[static_cast<std::size_t>(p)] == p) & (rb.out[static_cast<std::size_t>(p)] == p);
+  return identity;
+}
+
 // RunConstantInput's weight sums: rows of cout rounded up to whole chunks (zeros past cout).
 constexpr std::size_t kSumChunk = 8;
 std::size_t SumWidth(int cout) { return (static_cast<std::size_t>(cout) + kSumChunk - 1) / kSumChunk * kSumChunk; }
@@ -170,6 +178,7 @@ Status SparseConvI8::Run(const Rulebook& rb, const std::int8_t* x, std::int8_t* 
   job.scratch = scratch_.data();
   job.y = y;
   job.n_out = rb.n_out;
+  job.pointwise = Pointwise(rb);
   job.ran = &ran_;
   ops_->conv_i8(job);
   return Status::Ok();

@@ -45,6 +45,9 @@ struct ConvI8Job {
   void* scratch;               // i8_scratch_bytes(cin) bytes, 64-byte aligned
   std::int8_t* y;              // n_out x cout output rows
   std::int32_t n_out;
+  // kvol == 1 and pair p is (p, p) for every p < n_out (the 1x1 heads): output row o reads input
+  // row o only, so a variant may stream the rows without the pair lists. Set by the front end.
+  bool pointwise;
   Variant* ran;                // the variant's code writes its own id here
 };
 

@@ -382,6 +382,50 @@ TEST(SparseConvI8Test, ConstantInputEqualsRunInEveryVariant) {
   EXPECT_EQ(unplanned.RunConstantInput(masks.data(), 0, 1, y.data()).code(), StatusCode::kInvalidArgument);
 }
 
+// 1x1 layers (the prune heads and the output head, which variants may stream without the pair
+// lists) in every variant against the scalar reference, at row counts around the 16-row blocks;
+// and kvol-1 rulebooks that are not the identity (shifted input rows, a subset of the outputs).
+TEST(SparseConvI8Test, PointwiseLayersBitExactInEveryVariant) {
+  std::mt19937 rng(29);
+  RulebookBuilder b(kWindow);
+  const int rows[] = {0, 1, 15, 16, 17, 33, 21600};
+  int t = 0;
+  for (int n : rows) {
+    for (int cin : {4, 8, 5, 12, 64}) {
+      for (int cout : {1, 2}) {
+        Layer l;
+        l.in = testing::RandomSet(SetShape::kUniform, kWindow, 0, n, rng);
+        ASSERT_TRUE(b.Submanifold(l.in, 1, &l.rb).ok());
+        if (t % 3 == 1 && l.rb.n_out > 0) {  // input row p + 1 feeds output row p
+          for (std::int32_t p = 0; p < l.rb.pairs(); ++p) l.rb.in[static_cast<std::size_t>(p)] = p + 1;
+          --l.rb.n_out;
+          ASSERT_TRUE(l.rb.in.Resize(static_cast<std::size_t>(l.rb.n_out)) && l.rb.out.Resize(static_cast<std::size_t>(l.rb.n_out)));
+          l.rb.offset_begin[1] = l.rb.n_out;
+        } else if (t % 3 == 2 && l.rb.n_out > 1) {  // every second output row has no input
+          std::int32_t k = 0;
+          for (std::int32_t p = 0; p < l.rb.n_out; p += 2, ++k) {
+            l.rb.in[static_cast<std::size_t>(k)] = l.rb.out[static_cast<std::size_t>(k)] = p;
+          }
+          ASSERT_TRUE(l.rb.in.Resize(static_cast<std::size_t>(k)) && l.rb.out.Resize(static_cast<std::size_t>(k)));
+          l.rb.offset_begin[1] = k;
+        }
+        l.cin = cin;
+        l.cout = cout;
+        QuantizedConv q = RandomQuantized(l, rng);
+        q.has_lut = t % 2 == 0;
+        q.lut = BuildActivationLut(Activation::kSigmoid, 0.05f, 1.0f / 127.0f);
+        const auto x = RandomI8(static_cast<std::size_t>(l.rb.n_in) * l.cin, -128, 127, rng);
+        const auto ref = RunI8(q, l, x, Variant::kScalar);
+        for (Variant v : RunnableVariants()) {
+          ASSERT_EQ(RunI8(q, l, x, v), ref) << VariantName(v) << " rows " << n << " cin " << cin << " cout " << cout
+                                            << " case " << t;
+        }
+        ++t;
+      }
+    }
+  }
+}
+
 TEST(SparseConvI8Test, PlanAndRunRejectBadInput) {
   RulebookBuilder b(kWindow);
   Layer l;
