@@ -124,6 +124,14 @@ RulebookBuilder::RulebookBuilder(const GridBounds& bounds, std::int32_t expected
   cand_k_ = FixedBuffer<std::uint8_t>::Owning(n);
   cand_in_ = FixedBuffer<std::int32_t>::Owning(n);
   cand_out_ = FixedBuffer<std::int32_t>::Owning(n);
+  const GridBounds& e = bounds_;
+  if (e.bounded() && static_cast<std::int64_t>(e.nx) * e.ny * e.nz <= kMaxDenseCells) {
+    const auto words = (static_cast<std::size_t>(e.nx) * static_cast<std::size_t>(e.ny) * static_cast<std::size_t>(e.nz) + 63) / 64;
+    occupancy_ = FixedBuffer<std::uint64_t>::Owning(words + 2);
+    const bool fits = occupancy_.Resize(words + 2);
+    (void)fits;  // sized above
+    std::fill(occupancy_.begin(), occupancy_.end(), std::uint64_t{0});
+  }
 }
 
 Status RulebookBuilder::CheckRoom(std::size_t pairs, const Rulebook& rb) const noexcept {
@@ -253,10 +261,48 @@ Status RulebookBuilder::StridedOffsetMasks(const CoordSet& in, int kernel, Coord
                          out->coords.size(), masks->capacity());
   }
   std::uint64_t* m = masks->data();
-  std::fill(m, m + out->coords.size(), std::uint64_t{0});
-  WithLookup(index_[out->level], [&](auto find) {
-    ForEachStridedPair(in, kernel, find, [&](int k, std::int32_t, std::int32_t o) { m[o] |= std::uint64_t{1} << k; });
-  });
+  if (occupancy_.size() == 0) {  // unbounded: from the input side, through the hash index
+    std::fill(m, m + out->coords.size(), std::uint64_t{0});
+    WithLookup(index_[out->level], [&](auto find) {
+      ForEachStridedPair(in, kernel, find, [&](int k, std::int32_t, std::int32_t o) { m[o] |= std::uint64_t{1} << k; });
+    });
+    return Status::Ok();
+  }
+  // Bounded: from the output side. The input set is marked in the occupancy bitmap (cells in linear
+  // order, z fastest), so output o's kernel window 2o + D_k^3 is, for each (dx, dy), `kernel`
+  // consecutive bits in z, which land at bits ((dx - m) * k + (dy - m)) * k of its mask.
+  const GridBounds fe = bounds_.AtLevel(in.level);
+  std::uint64_t* bits = occupancy_.data() + 1;  // words -1 and `words` are zero padding
+  auto cell_of = [&](const Coord& c) {
+    return (static_cast<std::int64_t>(c.x) * fe.ny + c.y) * fe.nz + c.z;
+  };
+  for (const Coord& f : in.coords) {
+    const std::int64_t cell = cell_of(f);
+    bits[cell >> 6] |= std::uint64_t{1} << (cell & 63);
+  }
+  const int lo = KernelOffsetMin(kernel);
+  for (std::int32_t o = 0; o < out->size(); ++o) {
+    const Coord c = out->coords[static_cast<std::size_t>(o)];
+    const std::int32_t z0 = 2 * c.z + lo;  // the window's lowest fine z (>= -1)
+    const int j_lo = std::max(0, -z0), j_hi = std::min(kernel, fe.nz - z0);
+    const std::uint64_t zvalid = ((std::uint64_t{1} << j_hi) - 1) & ~((std::uint64_t{1} << j_lo) - 1);
+    std::uint64_t mask = 0;
+    for (int a = 0; a < kernel; ++a) {
+      const std::int32_t fx = 2 * c.x + lo + a;
+      if (static_cast<std::uint32_t>(fx) >= static_cast<std::uint32_t>(fe.nx)) continue;
+      for (int b = 0; b < kernel; ++b) {
+        const std::int32_t fy = 2 * c.y + lo + b;
+        if (static_cast<std::uint32_t>(fy) >= static_cast<std::uint32_t>(fe.ny)) continue;
+        const std::int64_t base = cell_of(Coord{fx, fy, z0});  // >= -1
+        const std::int64_t w = base >> 6;
+        const int off = static_cast<int>(base & 63);
+        const std::uint64_t v = off == 0 ? bits[w] : (bits[w] >> off) | (bits[w + 1] << (64 - off));
+        mask |= (v & zvalid) << ((a * kernel + b) * kernel);
+      }
+    }
+    m[o] = mask;
+  }
+  for (const Coord& f : in.coords) bits[cell_of(f) >> 6] = 0;
   return Status::Ok();
 }
 

@@ -108,7 +108,8 @@ class RulebookBuilder {
  public:
   // Allocates the per-level indexes (hash tables sized for `expected_voxels`) and the candidate
   // scratch for maps of up to `max_pairs` pairs (0: kMaxKernelVolume per expected voxel, enough for
-  // any map of expected_voxels inputs); nothing allocates afterwards.
+  // any map of expected_voxels inputs) and, for a bounded grid, a level-0 occupancy bitmap (one
+  // bit per cell, StridedOffsetMasks'); nothing allocates afterwards.
   explicit RulebookBuilder(const GridBounds& bounds, std::int32_t expected_voxels = 16384,
                            std::size_t max_pairs = 0);
 
@@ -145,6 +146,9 @@ class RulebookBuilder {
   // Candidate pairs of the lookup pass, in emission order (see rulebook.cpp).
   FixedBuffer<std::uint8_t> cand_k_;
   FixedBuffer<std::int32_t> cand_in_, cand_out_;
+  // Bounded grids: one bit per level-0 cell in linear order, between two zero words; all zero
+  // between calls (StridedOffsetMasks marks its input there and clears it).
+  FixedBuffer<std::uint64_t> occupancy_;
 };
 
 // U = A u B (same level), sorted. map_a[i] = row of A's row i in U; likewise map_b. Fails with
