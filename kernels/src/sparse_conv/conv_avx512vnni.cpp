@@ -137,47 +137,85 @@ void BlockI8Narrow(const std::int8_t* tile, std::int32_t nq, const std::int32_t*
   }
 }
 
-void RequantizeRows(const ConvI8Job& j) {
-  const std::int32_t cp = j.cout_pad, cout = j.cout;
-  const __m512i c31 = _mm512_set1_epi32(31);
+// Requantize() on 16 int32 lanes with per-lane multipliers m and shifts sh, to 16 int8.
+__m128i Requantize16(__m512i a, __m512i m, __m512i sh) {
   const __m512i low32 = _mm512_set1_epi64(0xffffffffLL);
   const __m512i one = _mm512_set1_epi64(1);
   const __m512i hi = _mm512_set1_epi64(127);
   const __m512i lo = _mm512_set1_epi64(-128);
-  alignas(64) std::int8_t tmp[16];
-  for (std::int32_t o = 0; o < j.n_out; ++o) {
+  const __m512i t = _mm512_sub_epi32(_mm512_set1_epi32(31), sh);
+  const __m512i te = _mm512_and_si512(t, low32);
+  const __m512i to = _mm512_srli_epi64(t, 32);
+  __m512i pe = _mm512_mul_epi32(a, m);
+  __m512i po = _mm512_mul_epi32(_mm512_srli_epi64(a, 32), _mm512_srli_epi64(m, 32));
+  pe = _mm512_srav_epi64(_mm512_add_epi64(pe, _mm512_sllv_epi64(one, _mm512_sub_epi64(te, one))), te);
+  po = _mm512_srav_epi64(_mm512_add_epi64(po, _mm512_sllv_epi64(one, _mm512_sub_epi64(to, one))), to);
+  pe = _mm512_max_epi64(_mm512_min_epi64(pe, hi), lo);
+  po = _mm512_max_epi64(_mm512_min_epi64(po, hi), lo);
+  return _mm512_cvtepi32_epi8(_mm512_mask_blend_epi32(0xAAAA, pe, _mm512_slli_epi64(po, 32)));
+}
+
+// Writes n (<= 16) requantized values r to y, through the LUT if there is one.
+void StoreOut(const ConvI8Job& j, __m128i r, std::int8_t* y, std::int32_t n) {
+  if (j.lut != nullptr) {
+    alignas(16) std::int8_t tmp[16];
+    _mm_store_si128(reinterpret_cast<__m128i*>(tmp), r);
+    for (std::int32_t c = 0; c < n; ++c) y[c] = j.lut[tmp[c] + 128];
+  } else {
+    _mm_mask_storeu_epi8(y, static_cast<__mmask16>(n == 16 ? 0xFFFF : ((1u << n) - 1u)), r);
+  }
+}
+
+void RequantizeRows(const ConvI8Job& j) {
+  const std::int32_t cp = j.cout_pad, cout = j.cout;
+  std::int32_t o = 0;
+  if (cp == 8) {  // two rows a vector
+    const __m512i m = _mm512_broadcast_i64x4(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(j.multiplier)));
+    const __m512i sh = _mm512_broadcast_i64x4(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(j.shift)));
+    for (; o + 2 <= j.n_out; o += 2) {
+      const __m128i r = Requantize16(_mm512_loadu_si512(j.acc + static_cast<std::size_t>(o) * 8), m, sh);
+      std::int8_t* y = j.y + static_cast<std::size_t>(o) * cout;
+      if (cout == 8) {
+        StoreOut(j, r, y, 16);  // the two rows are adjacent in y
+      } else {
+        StoreOut(j, r, y, cout);
+        StoreOut(j, _mm_srli_si128(r, 8), y + cout, cout);
+      }
+    }
+  }
+  for (; o < j.n_out; ++o) {
     const std::int32_t* acc = j.acc + static_cast<std::size_t>(o) * cp;
     std::int8_t* y = j.y + static_cast<std::size_t>(o) * cout;
     for (std::int32_t cb = 0; cb < cp; cb += 16) {
       const __mmask16 lanes = static_cast<__mmask16>(cp - cb >= 16 ? 0xFFFF : 0x00FF);  // cp is 8 or 16k
-      const __m512i a = _mm512_maskz_loadu_epi32(lanes, acc + cb);
-      const __m512i m = _mm512_maskz_loadu_epi32(lanes, j.multiplier + cb);
-      const __m512i t = _mm512_sub_epi32(c31, _mm512_maskz_loadu_epi32(lanes, j.shift + cb));
-      const __m512i te = _mm512_and_si512(t, low32);
-      const __m512i to = _mm512_srli_epi64(t, 32);
-      __m512i pe = _mm512_mul_epi32(a, m);
-      __m512i po = _mm512_mul_epi32(_mm512_srli_epi64(a, 32), _mm512_srli_epi64(m, 32));
-      pe = _mm512_srav_epi64(_mm512_add_epi64(pe, _mm512_sllv_epi64(one, _mm512_sub_epi64(te, one))), te);
-      po = _mm512_srav_epi64(_mm512_add_epi64(po, _mm512_sllv_epi64(one, _mm512_sub_epi64(to, one))), to);
-      pe = _mm512_max_epi64(_mm512_min_epi64(pe, hi), lo);
-      po = _mm512_max_epi64(_mm512_min_epi64(po, hi), lo);
-      const __m512i r = _mm512_mask_blend_epi32(0xAAAA, pe, _mm512_slli_epi64(po, 32));
-      const std::int32_t n = cout - cb < 16 ? cout - cb : 16;
-      if (j.lut != nullptr) {
-        _mm_store_si128(reinterpret_cast<__m128i*>(tmp), _mm512_cvtepi32_epi8(r));
-        for (std::int32_t c = 0; c < n; ++c) y[cb + c] = j.lut[tmp[c] + 128];
-      } else {
-        const __mmask16 mask = static_cast<__mmask16>(n == 16 ? 0xFFFF : ((1u << n) - 1u));
-        _mm_mask_storeu_epi8(y + cb, mask, _mm512_cvtepi32_epi8(r));
-      }
+      const __m128i r = Requantize16(_mm512_maskz_loadu_epi32(lanes, acc + cb),
+                                     _mm512_maskz_loadu_epi32(lanes, j.multiplier + cb),
+                                     _mm512_maskz_loadu_epi32(lanes, j.shift + cb));
+      StoreOut(j, r, y + cb, cout - cb < 16 ? cout - cb : 16);
     }
+  }
+}
+
+// Sets every accumulator row to the bias (cout_pad entries, 8 or a multiple of 16).
+void InitAccumulators(const ConvI8Job& j) {
+  const std::int32_t cp = j.cout_pad;
+  if (cp == 8) {
+    const __m256i b = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(j.bias));
+    for (std::int32_t o = 0; o < j.n_out; ++o) {
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(j.acc + static_cast<std::size_t>(o) * 8), b);
+    }
+    return;
+  }
+  for (std::int32_t o = 0; o < j.n_out; ++o) {
+    std::int32_t* acc = j.acc + static_cast<std::size_t>(o) * cp;
+    for (std::int32_t cb = 0; cb < cp; cb += 16) _mm512_storeu_si512(acc + cb, _mm512_loadu_si512(j.bias + cb));
   }
 }
 
 // Pointwise layer with one output channel and cin a multiple of 4 (the 1x1 heads): 16 rows at a
 // time, one row per int32 lane. Quad q of the 16 rows is one gather; VPDPBUSD with the broadcast
 // weight quad (w + 128) and with 0x01 bytes gives sum (w + 128) x and sum x per row, so
-// acc = bias + sum w x exactly as in the tiled path; requantization as in RequantizeRows.
+// acc = bias + sum w x exactly as in the tiled path.
 void PointwiseOneChannel(const ConvI8Job& j) {
   const std::int32_t nq = Quads(j.cin);
   const auto* w = static_cast<const std::uint8_t*>(j.weights);  // [1][nq][8][4]: channel 0 at quad * 32
@@ -186,12 +224,7 @@ void PointwiseOneChannel(const ConvI8Job& j) {
   const __m512i ones = _mm512_set1_epi8(1);
   const __m512i bias = _mm512_set1_epi32(j.bias[0]);
   const __m512i m = _mm512_set1_epi32(j.multiplier[0]);
-  const std::int64_t t = 31 - j.shift[0];
-  const __m512i tv = _mm512_set1_epi64(t);
-  const __m512i round = _mm512_set1_epi64(std::int64_t{1} << (t - 1));
-  const __m512i hi = _mm512_set1_epi64(127);
-  const __m512i lo = _mm512_set1_epi64(-128);
-  alignas(64) std::int8_t tmp[16];
+  const __m512i sh = _mm512_set1_epi32(j.shift[0]);
   for (std::int32_t o = 0; o < j.n_out; o += 16) {
     const std::int32_t n = j.n_out - o < 16 ? j.n_out - o : 16;
     const __mmask16 rows = static_cast<__mmask16>(n == 16 ? 0xFFFF : ((1u << n) - 1u));
@@ -205,19 +238,7 @@ void PointwiseOneChannel(const ConvI8Job& j) {
       sum = _mm512_dpbusd_epi32(sum, ones, v);
     }
     const __m512i a = _mm512_add_epi32(bias, _mm512_sub_epi32(acc, _mm512_slli_epi32(sum, 7)));
-    __m512i pe = _mm512_mul_epi32(a, m);
-    __m512i po = _mm512_mul_epi32(_mm512_srli_epi64(a, 32), m);
-    pe = _mm512_srav_epi64(_mm512_add_epi64(pe, round), tv);
-    po = _mm512_srav_epi64(_mm512_add_epi64(po, round), tv);
-    pe = _mm512_max_epi64(_mm512_min_epi64(pe, hi), lo);
-    po = _mm512_max_epi64(_mm512_min_epi64(po, hi), lo);
-    const __m128i r = _mm512_cvtepi32_epi8(_mm512_mask_blend_epi32(0xAAAA, pe, _mm512_slli_epi64(po, 32)));
-    if (j.lut != nullptr) {
-      _mm_store_si128(reinterpret_cast<__m128i*>(tmp), r);
-      for (std::int32_t c = 0; c < n; ++c) j.y[o + c] = j.lut[tmp[c] + 128];
-    } else {
-      _mm_mask_storeu_epi8(j.y + o, rows, r);
-    }
+    StoreOut(j, Requantize16(a, m, sh), j.y + o, n);
   }
 }
 
@@ -228,9 +249,7 @@ void ConvI8(const ConvI8Job& j) {
     return;
   }
   const std::int32_t cp = j.cout_pad, nq = Quads(j.cin);
-  for (std::int32_t o = 0; o < j.n_out; ++o) {
-    std::memcpy(j.acc + static_cast<std::size_t>(o) * cp, j.bias, static_cast<std::size_t>(cp) * 4);
-  }
+  InitAccumulators(j);
   auto* tile = static_cast<std::int8_t*>(j.scratch);
   std::int32_t rowsum[kRows];
   const auto* w = static_cast<const std::uint8_t*>(j.weights);
