@@ -152,7 +152,12 @@ Status SparseConvI8::RunConstantInput(const std::uint64_t* masks, std::int32_t n
       }
       const std::size_t end = std::min(cout - c0, kSumChunk);
       for (std::size_t c = 0; c < end; ++c) {
-        const std::int8_t r = Requantize(bias_[c0 + c] + x * sum[c], QuantMultiplier{mult_[c0 + c], shift_[c0 + c]});
+        // Requantize (quant.hpp) restated inline: the out-of-line call per value cost this path
+        // about a tenth of its time. The tests hold it equal to every variant's Run.
+        const int rs = 31 - shift_[c0 + c];
+        const std::int64_t p = static_cast<std::int64_t>(bias_[c0 + c] + x * sum[c]) * mult_[c0 + c] + (std::int64_t{1} << (rs - 1));
+        const std::int64_t v = p >> rs;
+        const auto r = static_cast<std::int8_t>(v < -128 ? -128 : (v > 127 ? 127 : v));
         yo[c0 + c] = has_lut_ ? lut_[r + 128] : r;
       }
     }
