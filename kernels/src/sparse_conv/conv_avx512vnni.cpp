@@ -12,9 +12,12 @@
 //   as padding.
 //   Tile: 4 gathered rows as int8 [4][4 * nq] (zero padded; a zero activation meets the padding).
 //   Micro-kernel: 4 rows x up to 64 channels (16 ZMM accumulators), one broadcast quad per row;
-//   layers of <= 8 channels use one YMM per row (VPDPBUSD on 256 bits, AVX512VL).
+//   layers of <= 8 channels use one YMM per row (VPDPBUSD on 256 bits, AVX512VL), and with at
+//   most 16 input channels take each pair's row straight into a register (no tile).
+//   Pointwise jobs with one output channel and cin % 4 == 0 (the 1x1 heads) stream 16 rows a
+//   ZMM, one row per lane, without the pair lists.
 //   Requantization: VPMULDQ on even / odd lanes, VPSRAVQ rounding shift, 64-bit clamp, VPMOVDB;
-//   identical to Requantize().
+//   identical to Requantize(); layers of <= 8 channels requantize two rows a ZMM.
 // fp32: avx2's code (reported as kAvx2).
 // GCC 12 reports a false -Wmaybe-uninitialized inside its own AVX-512 headers (the
 // _mm512_undefined_* placeholders of the masked builtins) when they are inlined here.
@@ -166,6 +169,35 @@ void StoreOut(const ConvI8Job& j, __m128i r, std::int8_t* y, std::int32_t n) {
   }
 }
 
+// cout_pad == 8 and cin <= 16 (NQ = ceil(cin / 4) quads): pair by pair, straight from the input
+// row in a register (no tile). Each row's accumulator contribution starts at -128 * rowsum, as in
+// GatherI8 + BlockI8Narrow, so the sums are the same exact integers.
+template <int NQ>
+void NarrowSmallCin(const ConvI8Job& j) {
+  const __m128i bias = _mm_set1_epi8(static_cast<char>(0x80));
+  const auto rowmask = static_cast<__mmask16>((1u << j.cin) - 1u);
+  const auto* w = static_cast<const std::uint8_t*>(j.weights);
+  for (std::int32_t k = 0; k < j.rb.kvol; ++k) {
+    __m256i wq[NQ];
+    for (int q = 0; q < NQ; ++q) {
+      wq[q] = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w + (static_cast<std::size_t>(k) * NQ + q) * 32));
+    }
+    const std::int32_t end = j.rb.offset_begin[k + 1];
+    for (std::int32_t p = j.rb.offset_begin[k]; p < end; ++p) {
+      const __m128i v = _mm_maskz_loadu_epi8(rowmask, j.x + static_cast<std::size_t>(j.rb.in[p]) * j.cin);
+      const __m128i sad = _mm_sad_epu8(_mm_xor_si128(v, bias), _mm_setzero_si128());
+      const std::int32_t sum = _mm_cvtsi128_si32(sad) + _mm_extract_epi16(sad, 4) - 128 * 16;
+      __m256i a = _mm256_set1_epi32(-128 * sum);
+      const __m256i wide = _mm256_castsi128_si256(v);
+      for (int q = 0; q < NQ; ++q) {
+        a = _mm256_dpbusd_epi32(a, wq[q], _mm256_permutexvar_epi32(_mm256_set1_epi32(q), wide));
+      }
+      __m256i* d = reinterpret_cast<__m256i*>(j.acc + static_cast<std::size_t>(j.rb.out[p]) * 8);
+      _mm256_storeu_si256(d, _mm256_add_epi32(_mm256_loadu_si256(d), a));
+    }
+  }
+}
+
 void RequantizeRows(const ConvI8Job& j) {
   const std::int32_t cp = j.cout_pad, cout = j.cout;
   std::int32_t o = 0;
@@ -250,6 +282,17 @@ void ConvI8(const ConvI8Job& j) {
   }
   const std::int32_t cp = j.cout_pad, nq = Quads(j.cin);
   InitAccumulators(j);
+  if (cp == 8 && nq <= 4) {
+    switch (nq) {
+      case 1: NarrowSmallCin<1>(j); break;
+      case 2: NarrowSmallCin<2>(j); break;
+      case 3: NarrowSmallCin<3>(j); break;
+      default: NarrowSmallCin<4>(j); break;
+    }
+    RequantizeRows(j);
+    *j.ran = kSelf;
+    return;
+  }
   auto* tile = static_cast<std::int8_t*>(j.scratch);
   std::int32_t rowsum[kRows];
   const auto* w = static_cast<const std::uint8_t*>(j.weights);
