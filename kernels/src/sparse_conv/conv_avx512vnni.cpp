@@ -17,7 +17,8 @@
 //   Pointwise jobs with one output channel and cin % 4 == 0 (the 1x1 heads) stream 16 rows a
 //   ZMM, one row per lane, without the pair lists.
 //   Requantization: VPMULDQ on even / odd lanes, VPSRAVQ rounding shift, 64-bit clamp, VPMOVDB;
-//   identical to Requantize(); layers of <= 8 channels requantize two rows a ZMM.
+//   identical to Requantize(); layers of <= 8 channels requantize two rows a ZMM. Activation
+//   tables: VPERMT2W lookups, 16 values at a time.
 // fp32: avx2's code (reported as kAvx2).
 // GCC 12 reports a false -Wmaybe-uninitialized inside its own AVX-512 headers (the
 // _mm512_undefined_* placeholders of the masked builtins) when they are inlined here.
@@ -158,15 +159,23 @@ __m128i Requantize16(__m512i a, __m512i m, __m512i sh) {
   return _mm512_cvtepi32_epi8(_mm512_mask_blend_epi32(0xAAAA, pe, _mm512_slli_epi64(po, 32)));
 }
 
+// lut[r + 128] for 16 int8 values: the 256-byte table as 128 words in four ZMMs; two VPERMT2W
+// look up word (r + 128) / 2 in each half, bit 6 of the word index picks the half, the low bit of
+// r + 128 the byte within the word.
+__m128i ApplyLut(const std::int8_t* lut, __m128i r) {
+  const __m512i u = _mm512_add_epi16(_mm512_cvtepi8_epi16(_mm256_zextsi128_si256(r)), _mm512_set1_epi16(128));
+  const __m512i word = _mm512_srli_epi16(u, 1);
+  const __m512i lo = _mm512_permutex2var_epi16(_mm512_loadu_si512(lut), word, _mm512_loadu_si512(lut + 64));
+  const __m512i hi = _mm512_permutex2var_epi16(_mm512_loadu_si512(lut + 128), word, _mm512_loadu_si512(lut + 192));
+  __m512i w = _mm512_mask_blend_epi16(_mm512_test_epi16_mask(word, _mm512_set1_epi16(64)), lo, hi);
+  w = _mm512_mask_srli_epi16(w, _mm512_test_epi16_mask(u, _mm512_set1_epi16(1)), w, 8);
+  return _mm256_castsi256_si128(_mm512_cvtepi16_epi8(w));
+}
+
 // Writes n (<= 16) requantized values r to y, through the LUT if there is one.
 void StoreOut(const ConvI8Job& j, __m128i r, std::int8_t* y, std::int32_t n) {
-  if (j.lut != nullptr) {
-    alignas(16) std::int8_t tmp[16];
-    _mm_store_si128(reinterpret_cast<__m128i*>(tmp), r);
-    for (std::int32_t c = 0; c < n; ++c) y[c] = j.lut[tmp[c] + 128];
-  } else {
-    _mm_mask_storeu_epi8(y, static_cast<__mmask16>(n == 16 ? 0xFFFF : ((1u << n) - 1u)), r);
-  }
+  if (j.lut != nullptr) r = ApplyLut(j.lut, r);
+  _mm_mask_storeu_epi8(y, static_cast<__mmask16>(n == 16 ? 0xFFFF : ((1u << n) - 1u)), r);
 }
 
 // cout_pad == 8 and cin <= 16 (NQ = ceil(cin / 4) quads): pair by pair, straight from the input

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <random>
+#include <set>
 #include <string>
 
 #include "alloc_counter.hpp"
@@ -423,6 +424,31 @@ TEST(SparseConvI8Test, PointwiseLayersBitExactInEveryVariant) {
         ++t;
       }
     }
+  }
+}
+
+// An arbitrary (non-monotone) activation table, every entry of it reached: each variant's table
+// lookup equals the scalar one, on narrow, wide and 1x1 one-channel layers.
+TEST(SparseConvI8Test, EveryTableEntryInEveryVariant) {
+  std::mt19937 rng(37);
+  RulebookBuilder b(kWindow);
+  for (int cout : {8, 24, 1}) {
+    Layer l;
+    l.in = testing::RandomSet(SetShape::kUniform, kWindow, 0, 20000, rng);
+    ASSERT_TRUE(b.Submanifold(l.in, 1, &l.rb).ok());
+    l.cin = 4;
+    l.cout = cout;
+    QuantizedConv q = RandomQuantized(l, rng);
+    for (auto& m : q.requant) m = QuantizeMultiplier(1.0 / 128.0);  // |acc| up to 65k spans int8
+    for (auto& bias : q.bias) bias = 0;
+    const auto x = RandomI8(static_cast<std::size_t>(l.rb.n_in) * l.cin, -128, 127, rng);
+    const auto raw = RunI8(q, l, x, Variant::kScalar);
+    std::set<int> reached(raw.begin(), raw.end());
+    ASSERT_EQ(reached.size(), 256u) << "cout " << cout;
+    q.has_lut = true;
+    for (auto& e : q.lut) e = static_cast<std::int8_t>(static_cast<int>(rng() % 256) - 128);
+    const auto ref = RunI8(q, l, x, Variant::kScalar);
+    for (Variant v : RunnableVariants()) ASSERT_EQ(RunI8(q, l, x, v), ref) << VariantName(v) << " cout " << cout;
   }
 }
 
