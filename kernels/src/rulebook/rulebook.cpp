@@ -126,7 +126,9 @@ RulebookBuilder::RulebookBuilder(const GridBounds& bounds, std::int32_t expected
   cand_out_ = FixedBuffer<std::int32_t>::Owning(n);
   const GridBounds& e = bounds_;
   if (e.bounded() && static_cast<std::int64_t>(e.nx) * e.ny * e.nz <= kMaxDenseCells) {
-    const auto words = (static_cast<std::size_t>(e.nx) * static_cast<std::size_t>(e.ny) * static_cast<std::size_t>(e.nz) + 63) / 64;
+    const std::size_t cells = static_cast<std::size_t>(e.nx) * static_cast<std::size_t>(e.ny) *
+                              static_cast<std::size_t>(e.nz);
+    const std::size_t words = (cells + 63) / 64;
     occupancy_ = FixedBuffer<std::uint64_t>::Owning(words + 2);
     const bool fits = occupancy_.Resize(words + 2);
     (void)fits;  // sized above

@@ -163,7 +163,9 @@ __m128i Requantize16(__m512i a, __m512i m, __m512i sh) {
 // look up word (r + 128) / 2 in each half, bit 6 of the word index picks the half, the low bit of
 // r + 128 the byte within the word.
 __m128i ApplyLut(const std::int8_t* lut, __m128i r) {
-  const __m512i u = _mm512_add_epi16(_mm512_cvtepi8_epi16(_mm256_zextsi128_si256(r)), _mm512_set1_epi16(128));
+  // The upper 16 lanes are whatever the cast leaves (GCC 9 has no zero-extending cast): looked up
+  // like the others and dropped.
+  const __m512i u = _mm512_add_epi16(_mm512_cvtepi8_epi16(_mm256_castsi128_si256(r)), _mm512_set1_epi16(128));
   const __m512i word = _mm512_srli_epi16(u, 1);
   const __m512i lo = _mm512_permutex2var_epi16(_mm512_loadu_si512(lut), word, _mm512_loadu_si512(lut + 64));
   const __m512i hi = _mm512_permutex2var_epi16(_mm512_loadu_si512(lut + 128), word, _mm512_loadu_si512(lut + 192));

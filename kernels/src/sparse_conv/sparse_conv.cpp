@@ -45,7 +45,10 @@ Status CheckRulebook(const Rulebook& rb, int kvol, std::int32_t max_out) noexcep
 bool Pointwise(const Rulebook& rb) noexcept {
   if (rb.kvol != 1 || rb.pairs() != rb.n_out || rb.n_in < rb.n_out) return false;
   bool identity = true;
-  for (std::int32_t p = 0; p < rb.n_out; ++p) identity &= (rb.in[static_cast<std::size_t>(p)] == p) & (rb.out[static_cast<std::size_t>(p)] == p);
+  for (std::int32_t p = 0; p < rb.n_out; ++p) {
+    const auto u = static_cast<std::size_t>(p);
+    identity &= (rb.in[u] == p) & (rb.out[u] == p);
+  }
   return identity;
 }
 
@@ -116,7 +119,9 @@ Status SparseConvI8::Plan(const QuantizedConv& q, std::int32_t max_out_voxels, V
     nibble_sums_.assign(static_cast<std::size_t>(nibbles) * 16 * width, 0);
     for (int n = 0; n < nibbles; ++n) {
       for (int v = 0; v < 16; ++v) {
-        std::int32_t* sums = nibble_sums_.data() + (static_cast<std::size_t>(n) * 16 + static_cast<std::size_t>(v)) * width;
+        std::int32_t* sums =
+            nibble_sums_.data() +
+            (static_cast<std::size_t>(n) * 16 + static_cast<std::size_t>(v)) * width;
         for (int b = 0; b < 4; ++b) {
           const int k = 4 * n + b;
           if ((v >> b & 1) == 0 || k >= kvol_) continue;
@@ -147,7 +152,9 @@ Status SparseConvI8::RunConstantInput(const std::uint64_t* masks, std::int32_t n
     for (std::size_t c0 = 0; c0 < cout; c0 += kSumChunk) {
       std::int32_t sum[kSumChunk] = {};  // a fixed-width chunk: stays in vector registers
       for (int n = 0; n < nibbles; ++n) {
-        const std::int32_t* t = nibble_sums_.data() + (static_cast<std::size_t>(n) * 16 + ((m >> (4 * n)) & 15)) * width + c0;
+        const std::int32_t* t = nibble_sums_.data() +
+                                (static_cast<std::size_t>(n) * 16 + ((m >> (4 * n)) & 15)) * width +
+                                c0;
         for (std::size_t c = 0; c < kSumChunk; ++c) sum[c] += t[c];
       }
       const std::size_t end = std::min(cout - c0, kSumChunk);
@@ -155,7 +162,9 @@ Status SparseConvI8::RunConstantInput(const std::uint64_t* masks, std::int32_t n
         // Requantize (quant.hpp) restated inline: the out-of-line call per value cost this path
         // about a tenth of its time. The tests hold it equal to every variant's Run.
         const int rs = 31 - shift_[c0 + c];
-        const std::int64_t p = static_cast<std::int64_t>(bias_[c0 + c] + x * sum[c]) * mult_[c0 + c] + (std::int64_t{1} << (rs - 1));
+        const std::int64_t p =
+            static_cast<std::int64_t>(bias_[c0 + c] + x * sum[c]) * mult_[c0 + c] +
+            (std::int64_t{1} << (rs - 1));
         const std::int64_t v = p >> rs;
         const auto r = static_cast<std::int8_t>(v < -128 ? -128 : (v > 127 ? 127 : v));
         yo[c0 + c] = has_lut_ ? lut_[r + 128] : r;

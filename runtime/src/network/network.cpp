@@ -448,7 +448,8 @@ Status Network::Impl::Forward(const k::Coord* input, std::int32_t n, bool plan_r
   for (int i = 0; i < levels; ++i) {
     const auto u = static_cast<std::size_t>(i);
     if (i == 0 && constant_input) {
-      VOXTRAV_RETURN_IF_ERROR(builder->StridedOffsetMasks(enc_sets[0], arch.encoder_kernel[0], &enc_sets[1], &enc0_masks));
+      VOXTRAV_RETURN_IF_ERROR(builder->StridedOffsetMasks(enc_sets[0], arch.encoder_kernel[0],
+                                                          &enc_sets[1], &enc0_masks));
       VOXTRAV_RETURN_IF_ERROR(enc[0].i8.RunConstantInput(enc0_masks.data(), enc_sets[1].size(),
                                                          k::QuantizeValue(1.0f, input_scale), enc_q[1].get()));
       lap(enc_sets[1].size());

@@ -400,7 +400,8 @@ TEST(SparseConvI8Test, PointwiseLayersBitExactInEveryVariant) {
         if (t % 3 == 1 && l.rb.n_out > 0) {  // input row p + 1 feeds output row p
           for (std::int32_t p = 0; p < l.rb.pairs(); ++p) l.rb.in[static_cast<std::size_t>(p)] = p + 1;
           --l.rb.n_out;
-          ASSERT_TRUE(l.rb.in.Resize(static_cast<std::size_t>(l.rb.n_out)) && l.rb.out.Resize(static_cast<std::size_t>(l.rb.n_out)));
+          ASSERT_TRUE(l.rb.in.Resize(static_cast<std::size_t>(l.rb.n_out)) &&
+                      l.rb.out.Resize(static_cast<std::size_t>(l.rb.n_out)));
           l.rb.offset_begin[1] = l.rb.n_out;
         } else if (t % 3 == 2 && l.rb.n_out > 1) {  // every second output row has no input
           std::int32_t k = 0;

@@ -31,13 +31,15 @@
 //    contributes zeros).
 //  - Prune: keep the rows whose keep mask is non-zero; the map gives each kept row's old index.
 //
-// Construction cost: transposed k2 maps need no index: every output has exactly one parent, and
-// one walk over the sorted input in (x run, dx, y run, dy, z, dz) order yields the output set
-// sorted and the pairs in order. Strided maps are built from the input side (each fine voxel reaches 1-2
+// Construction cost: strided maps are built from the input side (each fine voxel reaches 1-2
 // coarse cells per axis, so at most 8 lookups for k = 4 instead of 64 per output) into a dense
 // index volume with the lookup inlined; the output set is produced in sorted order by marking a
 // bitmap and scanning it. One lookup pass appends (offset, in, out) candidates to a scratch list
 // and counts them per offset; a second, lookup-free pass scatters them into the offset groups.
+// Strided offset masks on a bounded grid are read output by output from a level-0 occupancy
+// bitmap (k consecutive z bits per (dx, dy)). Transposed k2 maps need no index: every output has
+// exactly one parent, and one walk over the sorted input in (x run, dx, y run, dy, z, dz) order
+// yields the output set sorted and the pairs in order.
 //
 // Capacity: the output sets and rulebooks have fixed capacities (arena spans of a planned executor,
 // or owned memory from the Owning factories); the *Capacity functions below give the worst case of

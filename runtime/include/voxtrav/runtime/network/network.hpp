@@ -13,6 +13,8 @@
 //
 // Precision follows the file: an fp32 file runs the fp32 kernels, an int8 file the int8 kernels
 // (symmetric int8 activations at the file's quant.*.output_scale, requantized once per layer).
+// An int8 file with one input channel runs enc0 from its offset masks instead of a rulebook (every
+// input row is the quantized 1.0; SparseConvI8::RunConstantInput, bit for bit the same result).
 //
 // Load -> Plan -> Run:
 //   Load  validates the architecture against the kernels' limits and copies / reorders every weight
