@@ -205,9 +205,14 @@ Status SparseConvF32::Plan(const float* w, const float* bias, int kvol, int cin,
     return Status::Error(StatusCode::kInvalidArgument, "conv shape kvol {} cin {} cout {} max_out {}", kvol,
                          cin, cout, max_out_voxels);
   }
+  act_fn_ = nullptr;
+  if (act != Activation::kNone) {
+    ActivationKernel k;
+    VOXTRAV_RETURN_IF_ERROR(ResolveActivation(variant, &k));
+    act_fn_ = act == Activation::kElu ? k.elu : k.sigmoid;
+  }
   variant_ = variant;
   ran_ = variant;
-  act_ = act;
   kvol_ = kvol;
   cin_ = cin;
   cout_ = cout;
@@ -239,7 +244,7 @@ Status SparseConvF32::Run(const Rulebook& rb, const float* x, float* y) noexcept
   job.n_out = rb.n_out;
   job.ran = &ran_;
   ops_->conv_f32(job);
-  ApplyActivation(act_, y, static_cast<std::size_t>(rb.n_out) * static_cast<std::size_t>(cout_));
+  if (act_fn_ != nullptr) act_fn_(y, static_cast<std::size_t>(rb.n_out) * static_cast<std::size_t>(cout_), nullptr);
   return Status::Ok();
 }
 

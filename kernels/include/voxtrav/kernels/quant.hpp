@@ -57,8 +57,9 @@ enum class Activation : std::uint8_t { kNone, kElu, kSigmoid };
 // One value: the scalar variant's code.
 float ApplyActivation(Activation act, float x) noexcept;
 // In place over n values: the code of the process-wide variant (ActiveVariant(), resolved once on
-// the first call with act != kNone: call ActiveVariant() or SparseConvF32::Plan first, and a Run
-// path's first call takes only the one-time guard of a function-local static). Never allocates.
+// the first call with act != kNone, through a function-local static: make that first call during
+// set-up, as Network::Plan's check frame does for the head's sigmoid). Never allocates.
+// SparseConvF32 does not use it: it resolves its variant's activation at Plan.
 void ApplyActivation(Activation act, float* x, std::size_t n) noexcept;
 
 // lut[q + 128] = clamp(round(f(q * in_scale) / out_scale), -128, 127); round = half away from zero.

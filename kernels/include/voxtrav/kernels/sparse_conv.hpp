@@ -12,7 +12,7 @@
 // 4 output rows of an int32 (fp32) accumulator matrix that starts at the bias. Within one offset
 // an output row occurs at most once, so blocks never conflict. After all offsets, int8 requantizes
 // each accumulator (quant.hpp) and applies the activation LUT; fp32 copies and applies the
-// activation.
+// activation with the same variant's activation kernel (activation.hpp, resolved at Plan).
 // (Tiling the outputs so that a tile's accumulators stay in L1 was tried on the narrow decoder
 // layers and gave no measurable gain: they are bound by per-block overhead, not by accumulator
 // traffic.) Integer accumulation is exact, so every int8 variant equals the scalar reference bit
@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "voxtrav/common/status.hpp"
+#include "voxtrav/kernels/activation.hpp"
 #include "voxtrav/kernels/dispatch.hpp"
 #include "voxtrav/kernels/quant.hpp"
 #include "voxtrav/kernels/rulebook.hpp"
@@ -102,7 +103,7 @@ class SparseConvF32 {
   const detail::SparseConvOps* ops_ = nullptr;
   Variant variant_ = Variant::kScalar;
   Variant ran_ = Variant::kScalar;
-  Activation act_ = Activation::kNone;
+  ActivationFn act_fn_ = nullptr;  // `variant`'s activation code (activation.hpp), none for kNone
   int kvol_ = 0, cin_ = 0, cout_ = 0, cout_pad_ = 0;
   std::int32_t max_out_ = 0;
   std::vector<detail::CacheLine> weights_, acc_, scratch_;
