@@ -20,10 +20,12 @@
 //   identical to Requantize(); layers of <= 8 channels requantize two rows a ZMM. Activation
 //   tables: VPERMT2W lookups, 16 values at a time.
 // fp32: avx2's code (reported as kAvx2).
-// GCC 12 reports a false -Wmaybe-uninitialized inside its own AVX-512 headers (the
-// _mm512_undefined_* placeholders of the masked builtins) when they are inlined here.
+// GCC 12 reports a false -Wmaybe-uninitialized (-O2 and up) or -Wuninitialized (-O1, the TSan
+// build) inside its own AVX-512 headers (the _mm512_undefined_* placeholders of the masked
+// builtins) when they are inlined here.
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
 #endif
 #include <immintrin.h>
 
