@@ -44,12 +44,13 @@ Status CheckRulebook(const Rulebook& rb, int kvol, std::int32_t max_out) noexcep
 // ConvI8Job::pointwise: one offset whose pairs are (p, p) for every output row p.
 bool Pointwise(const Rulebook& rb) noexcept {
   if (rb.kvol != 1 || rb.pairs() != rb.n_out || rb.n_in < rb.n_out) return false;
-  bool identity = true;
+  // Branch-free over every pair (int, not bool: clang's -Wbitwise-instead-of-logical).
+  int identity = 1;
   for (std::int32_t p = 0; p < rb.n_out; ++p) {
     const auto u = static_cast<std::size_t>(p);
-    identity &= (rb.in[u] == p) & (rb.out[u] == p);
+    identity &= static_cast<int>(rb.in[u] == p) & static_cast<int>(rb.out[u] == p);
   }
-  return identity;
+  return identity != 0;
 }
 
 // RunConstantInput's weight sums: rows of cout rounded up to whole chunks (zeros past cout).
