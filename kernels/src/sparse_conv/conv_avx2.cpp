@@ -8,6 +8,9 @@
 //   Tile: 4 gathered input rows as int16 [4][2 * np] (zero padded), read as int32 pairs.
 //   Micro-kernel: 4 rows x 16 (or 8) output channels in 8 (4) YMM int32 accumulators; per channel
 //   pair one broadcast per row, one weight load per 8 channels, VPMADDWD + VPADDD.
+//   Layers of <= 8 output channels and <= 16 input channels take each pair's input row straight
+//   into a register (no tile). Pointwise jobs with one output channel (the 1x1 heads) go row by
+//   row without the pair lists, 8 rows requantized a vector.
 //   Requantization: 64-bit products by VPMULDQ on even / odd lanes; if every shift count t >= 33
 //   the rounding shift needs only the products' high halves (32-bit VPSRAVD), otherwise a 64-bit
 //   variable shift with VPSRLVQ and a sign trick, 64-bit clamp; identical to Requantize().
@@ -174,10 +177,120 @@ void RequantizeRows(const ConvI8Job& j) {
   }
 }
 
+// Pointwise layers with one output channel and cin <= kPointwiseMaxCin (the 1x1 heads): row by
+// row, 16 input channels a VPMADDWD against the channel's int16 weights (unpacked once per call),
+// no pair lists; 8 rows' partial sums reduced into one vector by VPHADDD, plus the bias, and
+// requantized together.
+constexpr std::int32_t kPointwiseMaxCin = 256;
+
+// 8 int32 partial sums of row xr (16 channels per step; a short tail goes through a zeroed copy).
+__m256i RowDot(const std::int8_t* xr, std::int32_t cin, const std::int16_t* w16) {
+  __m256i s = _mm256_setzero_si256();
+  std::int32_t c = 0;
+  for (; c + 16 <= cin; c += 16) {
+    const __m256i xv = _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(xr + c)));
+    s = _mm256_add_epi32(s, _mm256_madd_epi16(xv, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w16 + c))));
+  }
+  if (c < cin) {
+    alignas(16) std::int8_t t[16] = {};
+    std::memcpy(t, xr + c, static_cast<std::size_t>(cin - c));
+    const __m256i xv = _mm256_cvtepi8_epi16(_mm_load_si128(reinterpret_cast<const __m128i*>(t)));
+    s = _mm256_add_epi32(s, _mm256_madd_epi16(xv, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w16 + c))));
+  }
+  return s;
+}
+
+void PointwiseOneChannel(const ConvI8Job& j) {
+  const std::int32_t cin = j.cin, np = Pairs(cin);
+  const auto* w = static_cast<const std::int16_t*>(j.weights);  // [1][np][8][2]: channel 0 at pair * 16
+  alignas(32) std::int16_t w16[kPointwiseMaxCin + 16] = {};
+  for (std::int32_t p = 0; p < np; ++p) {
+    w16[2 * p] = w[static_cast<std::size_t>(p) * 16];
+    w16[2 * p + 1] = w[static_cast<std::size_t>(p) * 16 + 1];
+  }
+  const __m256i bias = _mm256_set1_epi32(j.bias[0]);
+  const __m256i m = _mm256_set1_epi32(j.multiplier[0]);
+  const __m256i sh = _mm256_set1_epi32(j.shift[0]);
+  for (std::int32_t o = 0; o < j.n_out; o += 8) {
+    const std::int32_t n = j.n_out - o < 8 ? j.n_out - o : 8;
+    __m256i s[8];
+    for (int r = 0; r < 8; ++r) {
+      s[r] = r < n ? RowDot(j.x + static_cast<std::size_t>(o + r) * cin, cin, w16) : _mm256_setzero_si256();
+    }
+    // hadd twice: lane l of the low (high) half holds row l's (row 4 + l's) sum of elements 0..3
+    // and, in the other half, of elements 4..7.
+    const __m256i h0 = _mm256_hadd_epi32(_mm256_hadd_epi32(s[0], s[1]), _mm256_hadd_epi32(s[2], s[3]));
+    const __m256i h1 = _mm256_hadd_epi32(_mm256_hadd_epi32(s[4], s[5]), _mm256_hadd_epi32(s[6], s[7]));
+    const __m256i sum = _mm256_add_epi32(_mm256_permute2x128_si256(h0, h1, 0x20), _mm256_permute2x128_si256(h0, h1, 0x31));
+    StoreBytes(Requantize8(_mm256_add_epi32(bias, sum), m, sh), n, j.lut, j.y + o);
+  }
+}
+
+// cout_pad == 8 and cin <= 16 (NP = ceil(cin / 2) pairs): pair by pair, the input row sign-extended
+// straight into a register (no tile), each channel pair broadcast by VPERMD, added into the output
+// row's accumulators.
+template <int NP>
+void NarrowSmallCin(const ConvI8Job& j) {
+  const std::int32_t cin = j.cin;
+  const auto* w = static_cast<const std::int16_t*>(j.weights);
+  const __m128i dwords = _mm_cmpgt_epi32(_mm_set1_epi32(cin / 4), _mm_setr_epi32(0, 1, 2, 3));
+  for (std::int32_t k = 0; k < j.rb.kvol; ++k) {
+    __m256i wp[NP];
+    for (int p = 0; p < NP; ++p) {
+      wp[p] = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w + (static_cast<std::size_t>(k) * NP + p) * 16));
+    }
+    const std::int32_t end = j.rb.offset_begin[k + 1];
+    for (std::int32_t p = j.rb.offset_begin[k]; p < end; ++p) {
+      const std::int8_t* xr = j.x + static_cast<std::size_t>(j.rb.in[p]) * cin;
+      __m128i b;
+      if (cin == 16) {
+        b = _mm_loadu_si128(reinterpret_cast<const __m128i*>(xr));
+      } else if (cin % 4 == 0) {  // masked-off dwords are not read
+        b = _mm_maskload_epi32(reinterpret_cast<const int*>(xr), dwords);
+      } else {
+        alignas(16) std::int8_t t[16] = {};
+        std::memcpy(t, xr, static_cast<std::size_t>(cin));
+        b = _mm_load_si128(reinterpret_cast<const __m128i*>(t));
+      }
+      const __m256i xv = _mm256_cvtepi8_epi16(b);
+      __m256i a = _mm256_madd_epi16(_mm256_permutevar8x32_epi32(xv, _mm256_setzero_si256()), wp[0]);
+      for (int q = 1; q < NP; ++q) {
+        a = _mm256_add_epi32(a, _mm256_madd_epi16(_mm256_permutevar8x32_epi32(xv, _mm256_set1_epi32(q)), wp[q]));
+      }
+      __m256i* d = reinterpret_cast<__m256i*>(j.acc + static_cast<std::size_t>(j.rb.out[p]) * 8);
+      _mm256_storeu_si256(d, _mm256_add_epi32(_mm256_loadu_si256(d), a));
+    }
+  }
+}
+
 void ConvI8(const ConvI8Job& j) {
+  if (j.pointwise && j.cout == 1 && j.cin <= kPointwiseMaxCin) {
+    PointwiseOneChannel(j);
+    *j.ran = kSelf;
+    return;
+  }
   const std::int32_t cp = j.cout_pad, np = Pairs(j.cin);
-  for (std::int32_t o = 0; o < j.n_out; ++o) {
-    std::memcpy(j.acc + static_cast<std::size_t>(o) * cp, j.bias, static_cast<std::size_t>(cp) * 4);
+  for (std::int32_t o = 0; o < j.n_out; ++o) {  // accumulators start at the bias (cp is a multiple of 8)
+    std::int32_t* acc = j.acc + static_cast<std::size_t>(o) * cp;
+    for (std::int32_t cb = 0; cb < cp; cb += 8) {
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(acc + cb),
+                          _mm256_loadu_si256(reinterpret_cast<const __m256i*>(j.bias + cb)));
+    }
+  }
+  if (cp == 8 && np <= 8) {
+    switch (np) {
+      case 1: NarrowSmallCin<1>(j); break;
+      case 2: NarrowSmallCin<2>(j); break;
+      case 3: NarrowSmallCin<3>(j); break;
+      case 4: NarrowSmallCin<4>(j); break;
+      case 5: NarrowSmallCin<5>(j); break;
+      case 6: NarrowSmallCin<6>(j); break;
+      case 7: NarrowSmallCin<7>(j); break;
+      default: NarrowSmallCin<8>(j); break;
+    }
+    RequantizeRows(j);
+    *j.ran = kSelf;
+    return;
   }
   auto* tile = static_cast<std::int16_t*>(j.scratch);
   const auto* w = static_cast<const std::int16_t*>(j.weights);
