@@ -10,6 +10,9 @@
 //   Tile: 4 gathered rows as int8 [4][2 * npp] (zero padded); each pair (x[2p], x[2p+1]) is
 //   broadcast as a 16-bit lane, so byte lane 2c + j meets weight W[co_c][2p + j]. Two pairs are
 //   combined by SMULL + SMLAL before SADALP: lane c of the int32 accumulator gains 4 products.
+//   Layers of <= 8 output channels and <= 16 input channels take each pair's input row straight
+//   into a register (no tile). Pointwise jobs with one output channel (the 1x1 heads) go row by
+//   row without the pair lists, 4 rows requantized a vector.
 //   Requantization: SMULL (32 x 32 -> 64), SRSHL by -(31 - shift) (rounding shift right, exact
 //   round-half-up), SQXTN, clamp; identical to Requantize().
 // fp32: packed float [kvol][cin][cout_pad]; 4 rows x 16 channels of FMLA.
@@ -104,40 +107,150 @@ void BlockI8(const std::int8_t* tile, std::int32_t np, const std::int8_t* wk, st
   }
 }
 
+// Requantize() on 4 int32 lanes (nt = shift - 31, per lane), clamped to [-128, 127].
+int32x4_t Requantize4(int32x4_t a, int32x4_t m, int32x4_t nt) {
+  int64x2_t pl = vmull_s32(vget_low_s32(a), vget_low_s32(m));
+  int64x2_t ph = vmull_high_s32(a, m);
+  pl = vrshlq_s64(pl, vmovl_s32(vget_low_s32(nt)));
+  ph = vrshlq_s64(ph, vmovl_high_s32(nt));
+  const int32x4_t r = vcombine_s32(vqmovn_s64(pl), vqmovn_s64(ph));
+  return vmaxq_s32(vminq_s32(r, vdupq_n_s32(127)), vdupq_n_s32(-128));
+}
+
+// Writes n (<= 4) requantized values to y, through the LUT if there is one.
+void Store4(int32x4_t r, std::int32_t n, const std::int8_t* lut, std::int8_t* y) {
+  std::int32_t tmp[4];
+  vst1q_s32(tmp, r);
+  if (lut != nullptr) {
+    for (std::int32_t c = 0; c < n; ++c) y[c] = lut[tmp[c] + 128];
+  } else {
+    for (std::int32_t c = 0; c < n; ++c) y[c] = static_cast<std::int8_t>(tmp[c]);
+  }
+}
+
 void RequantizeRows(const ConvI8Job& j) {
   const std::int32_t cp = j.cout_pad, cout = j.cout;
   const int32x4_t c31 = vdupq_n_s32(31);
-  const int32x4_t hi = vdupq_n_s32(127);
-  const int32x4_t lo = vdupq_n_s32(-128);
-  std::int32_t tmp[4];
   for (std::int32_t o = 0; o < j.n_out; ++o) {
     const std::int32_t* acc = j.acc + static_cast<std::size_t>(o) * cp;
     std::int8_t* y = j.y + static_cast<std::size_t>(o) * cout;
     for (std::int32_t cb = 0; cb < cp; cb += 4) {
-      const int32x4_t a = vld1q_s32(acc + cb);
-      const int32x4_t m = vld1q_s32(j.multiplier + cb);
-      const int32x4_t nt = vsubq_s32(vld1q_s32(j.shift + cb), c31);  // -(31 - shift)
-      int64x2_t pl = vmull_s32(vget_low_s32(a), vget_low_s32(m));
-      int64x2_t ph = vmull_high_s32(a, m);
-      pl = vrshlq_s64(pl, vmovl_s32(vget_low_s32(nt)));
-      ph = vrshlq_s64(ph, vmovl_high_s32(nt));
-      int32x4_t r = vcombine_s32(vqmovn_s64(pl), vqmovn_s64(ph));
-      r = vmaxq_s32(vminq_s32(r, hi), lo);
-      vst1q_s32(tmp, r);
-      const std::int32_t n = cout - cb < 4 ? cout - cb : 4;
-      if (j.lut != nullptr) {
-        for (std::int32_t c = 0; c < n; ++c) y[cb + c] = j.lut[tmp[c] + 128];
-      } else {
-        for (std::int32_t c = 0; c < n; ++c) y[cb + c] = static_cast<std::int8_t>(tmp[c]);
-      }
+      const int32x4_t r = Requantize4(vld1q_s32(acc + cb), vld1q_s32(j.multiplier + cb),
+                                      vsubq_s32(vld1q_s32(j.shift + cb), c31));  // -(31 - shift)
+      Store4(r, cout - cb < 4 ? cout - cb : 4, j.lut, y + cb);
+    }
+  }
+}
+
+// Loads up to 16 bytes of a row (n = cin <= 16), zero beyond n, never reading past the row.
+int8x16_t LoadRow16(const std::int8_t* xr, std::int32_t n) {
+  if (n == 16) return vld1q_s8(xr);
+  if (n == 8) return vcombine_s8(vld1_s8(xr), vdup_n_s8(0));
+  std::int8_t t[16] = {};
+  std::memcpy(t, xr, static_cast<std::size_t>(n));
+  return vld1q_s8(t);
+}
+
+// Pointwise layers with one output channel and cin <= kPointwiseMaxCin (the 1x1 heads): row by
+// row, 16 input channels a step (SMULL + SMLAL2 into int16, SADALP into int32) against the
+// channel's weights (unpacked once per call), no pair lists; 4 rows reduced into one vector by
+// ADDP, plus the bias, requantized together.
+constexpr std::int32_t kPointwiseMaxCin = 256;
+
+int32x4_t RowDot(const std::int8_t* xr, std::int32_t cin, const std::int8_t* wl) {
+  int32x4_t a = vdupq_n_s32(0);
+  std::int32_t c = 0;
+  for (; c < cin; c += 16) {
+    const int8x16_t x = cin - c >= 16 ? vld1q_s8(xr + c) : LoadRow16(xr + c, cin - c);
+    const int8x16_t w = vld1q_s8(wl + c);
+    int16x8_t p = vmull_s8(vget_low_s8(x), vget_low_s8(w));
+    p = vmlal_high_s8(p, x, w);
+    a = vpadalq_s16(a, p);
+  }
+  return a;
+}
+
+void PointwiseOneChannel(const ConvI8Job& j) {
+  const std::int32_t cin = j.cin, np = PairsPadded(cin);
+  const auto* w = static_cast<const std::int8_t*>(j.weights);  // [1][np][8][2]: channel 0 at pair * 16
+  std::int8_t wl[kPointwiseMaxCin + 16] = {};
+  for (std::int32_t p = 0; p < np && 2 * p < cin; ++p) {
+    wl[2 * p] = w[static_cast<std::size_t>(p) * 16];
+    wl[2 * p + 1] = w[static_cast<std::size_t>(p) * 16 + 1];
+  }
+  const int32x4_t bias = vdupq_n_s32(j.bias[0]);
+  const int32x4_t m = vdupq_n_s32(j.multiplier[0]);
+  const int32x4_t nt = vdupq_n_s32(j.shift[0] - 31);
+  for (std::int32_t o = 0; o < j.n_out; o += 4) {
+    const std::int32_t n = j.n_out - o < 4 ? j.n_out - o : 4;
+    int32x4_t s[4];
+    for (int r = 0; r < 4; ++r) {
+      s[r] = r < n ? RowDot(j.x + static_cast<std::size_t>(o + r) * cin, cin, wl) : vdupq_n_s32(0);
+    }
+    const int32x4_t sum = vpaddq_s32(vpaddq_s32(s[0], s[1]), vpaddq_s32(s[2], s[3]));
+    Store4(Requantize4(vaddq_s32(bias, sum), m, nt), n, j.lut, j.y + o);
+  }
+}
+
+// Channel pairs P and P + 1 of a row held in a register against their weight vectors.
+template <int P>
+void PairStep(int8x16_t row, const int8x16_t* w, int32x4_t& a0, int32x4_t& a1) {
+  const int8x16_t x0 = vreinterpretq_s8_s16(vdupq_laneq_s16(vreinterpretq_s16_s8(row), P));
+  const int8x16_t x1 = vreinterpretq_s8_s16(vdupq_laneq_s16(vreinterpretq_s16_s8(row), P + 1));
+  int16x8_t lo = vmull_s8(vget_low_s8(x0), vget_low_s8(w[P]));
+  lo = vmlal_s8(lo, vget_low_s8(x1), vget_low_s8(w[P + 1]));
+  int16x8_t hi = vmull_high_s8(x0, w[P]);
+  hi = vmlal_high_s8(hi, x1, w[P + 1]);
+  a0 = vpadalq_s16(a0, lo);
+  a1 = vpadalq_s16(a1, hi);
+}
+
+// cout_pad == 8 and cin <= 16 (NP = PairsPadded(cin) in {2, 4, 6, 8}): pair by pair, the input row
+// straight into a register (no tile), each channel pair broadcast from it by DUP (element).
+template <int NP>
+void NarrowSmallCin(const ConvI8Job& j) {
+  const auto* w = static_cast<const std::int8_t*>(j.weights);
+  for (std::int32_t k = 0; k < j.rb.kvol; ++k) {
+    int8x16_t wp[8];
+    for (int p = 0; p < 8; ++p) {
+      wp[p] = p < NP ? vld1q_s8(w + (static_cast<std::size_t>(k) * NP + p) * 16) : vdupq_n_s8(0);
+    }
+    const std::int32_t end = j.rb.offset_begin[k + 1];
+    for (std::int32_t p = j.rb.offset_begin[k]; p < end; ++p) {
+      const int8x16_t row = LoadRow16(j.x + static_cast<std::size_t>(j.rb.in[p]) * j.cin, j.cin);
+      int32x4_t a0 = vdupq_n_s32(0), a1 = vdupq_n_s32(0);
+      PairStep<0>(row, wp, a0, a1);
+      if (NP > 2) PairStep<2>(row, wp, a0, a1);
+      if (NP > 4) PairStep<4>(row, wp, a0, a1);
+      if (NP > 6) PairStep<6>(row, wp, a0, a1);
+      std::int32_t* d = j.acc + static_cast<std::size_t>(j.rb.out[p]) * 8;
+      vst1q_s32(d, vaddq_s32(vld1q_s32(d), a0));
+      vst1q_s32(d + 4, vaddq_s32(vld1q_s32(d + 4), a1));
     }
   }
 }
 
 void ConvI8(const ConvI8Job& j) {
+  if (j.pointwise && j.cout == 1 && j.cin <= kPointwiseMaxCin) {
+    PointwiseOneChannel(j);
+    *j.ran = kSelf;
+    return;
+  }
   const std::int32_t cp = j.cout_pad, np = PairsPadded(j.cin);
-  for (std::int32_t o = 0; o < j.n_out; ++o) {
-    std::memcpy(j.acc + static_cast<std::size_t>(o) * cp, j.bias, static_cast<std::size_t>(cp) * 4);
+  for (std::int32_t o = 0; o < j.n_out; ++o) {  // accumulators start at the bias (cp is a multiple of 8)
+    std::int32_t* acc = j.acc + static_cast<std::size_t>(o) * cp;
+    for (std::int32_t cb = 0; cb < cp; cb += 4) vst1q_s32(acc + cb, vld1q_s32(j.bias + cb));
+  }
+  if (cp == 8 && j.cin <= 16) {
+    switch (np) {
+      case 2: NarrowSmallCin<2>(j); break;
+      case 4: NarrowSmallCin<4>(j); break;
+      case 6: NarrowSmallCin<6>(j); break;
+      default: NarrowSmallCin<8>(j); break;
+    }
+    RequantizeRows(j);
+    *j.ran = kSelf;
+    return;
   }
   auto* tile = static_cast<std::int8_t*>(j.scratch);
   const auto* w = static_cast<const std::int8_t*>(j.weights);

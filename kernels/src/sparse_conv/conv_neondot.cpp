@@ -7,6 +7,9 @@
 //   holds 4 output channels x one input-channel quad.
 //   Tile: 4 gathered rows as int8 [4][4 * nq] (zero padded). One 16-byte load covers 4 quads;
 //   SDOT by lane L pairs quad L of the row with the weight vector of quad q + L.
+//   Layers of <= 8 output channels and <= 16 input channels take each pair's input row straight
+//   into a register (no tile). Pointwise jobs with one output channel (the 1x1 heads) go row by
+//   row without the pair lists (one SDOT per 16 channels), 4 rows requantized a vector.
 //   Requantization and fp32: as the neon variant (fp32 is neon's code, reported as kNeon).
 #include <arm_neon.h>
 
@@ -95,40 +98,133 @@ void BlockI8(const std::int8_t* tile, std::int32_t nq, const std::int8_t* wk, st
   }
 }
 
+// Requantize() on 4 int32 lanes (nt = shift - 31, per lane), clamped to [-128, 127].
+int32x4_t Requantize4(int32x4_t a, int32x4_t m, int32x4_t nt) {
+  int64x2_t pl = vmull_s32(vget_low_s32(a), vget_low_s32(m));
+  int64x2_t ph = vmull_high_s32(a, m);
+  pl = vrshlq_s64(pl, vmovl_s32(vget_low_s32(nt)));
+  ph = vrshlq_s64(ph, vmovl_high_s32(nt));
+  const int32x4_t r = vcombine_s32(vqmovn_s64(pl), vqmovn_s64(ph));
+  return vmaxq_s32(vminq_s32(r, vdupq_n_s32(127)), vdupq_n_s32(-128));
+}
+
+// Writes n (<= 4) requantized values to y, through the LUT if there is one.
+void Store4(int32x4_t r, std::int32_t n, const std::int8_t* lut, std::int8_t* y) {
+  std::int32_t tmp[4];
+  vst1q_s32(tmp, r);
+  if (lut != nullptr) {
+    for (std::int32_t c = 0; c < n; ++c) y[c] = lut[tmp[c] + 128];
+  } else {
+    for (std::int32_t c = 0; c < n; ++c) y[c] = static_cast<std::int8_t>(tmp[c]);
+  }
+}
+
 void RequantizeRows(const ConvI8Job& j) {
   const std::int32_t cp = j.cout_pad, cout = j.cout;
   const int32x4_t c31 = vdupq_n_s32(31);
-  const int32x4_t hi = vdupq_n_s32(127);
-  const int32x4_t lo = vdupq_n_s32(-128);
-  std::int32_t tmp[4];
   for (std::int32_t o = 0; o < j.n_out; ++o) {
     const std::int32_t* acc = j.acc + static_cast<std::size_t>(o) * cp;
     std::int8_t* y = j.y + static_cast<std::size_t>(o) * cout;
     for (std::int32_t cb = 0; cb < cp; cb += 4) {
-      const int32x4_t a = vld1q_s32(acc + cb);
-      const int32x4_t m = vld1q_s32(j.multiplier + cb);
-      const int32x4_t nt = vsubq_s32(vld1q_s32(j.shift + cb), c31);
-      int64x2_t pl = vmull_s32(vget_low_s32(a), vget_low_s32(m));
-      int64x2_t ph = vmull_high_s32(a, m);
-      pl = vrshlq_s64(pl, vmovl_s32(vget_low_s32(nt)));
-      ph = vrshlq_s64(ph, vmovl_high_s32(nt));
-      int32x4_t r = vcombine_s32(vqmovn_s64(pl), vqmovn_s64(ph));
-      r = vmaxq_s32(vminq_s32(r, hi), lo);
-      vst1q_s32(tmp, r);
-      const std::int32_t n = cout - cb < 4 ? cout - cb : 4;
-      if (j.lut != nullptr) {
-        for (std::int32_t c = 0; c < n; ++c) y[cb + c] = j.lut[tmp[c] + 128];
-      } else {
-        for (std::int32_t c = 0; c < n; ++c) y[cb + c] = static_cast<std::int8_t>(tmp[c]);
-      }
+      const int32x4_t r = Requantize4(vld1q_s32(acc + cb), vld1q_s32(j.multiplier + cb),
+                                      vsubq_s32(vld1q_s32(j.shift + cb), c31));  // -(31 - shift)
+      Store4(r, cout - cb < 4 ? cout - cb : 4, j.lut, y + cb);
+    }
+  }
+}
+
+// Loads up to 16 bytes of a row (n = cin <= 16), zero beyond n, never reading past the row.
+int8x16_t LoadRow16(const std::int8_t* xr, std::int32_t n) {
+  if (n == 16) return vld1q_s8(xr);
+  if (n == 8) return vcombine_s8(vld1_s8(xr), vdup_n_s8(0));
+  std::int8_t t[16] = {};
+  std::memcpy(t, xr, static_cast<std::size_t>(n));
+  return vld1q_s8(t);
+}
+
+// Pointwise layers with one output channel and cin <= kPointwiseMaxCin (the 1x1 heads): row by
+// row, 16 input channels an SDOT against the channel's weights (unpacked once per call), no pair
+// lists; 4 rows reduced into one vector by ADDP, plus the bias, requantized together.
+constexpr std::int32_t kPointwiseMaxCin = 256;
+
+int32x4_t RowDot(const std::int8_t* xr, std::int32_t cin, const std::int8_t* wl) {
+  int32x4_t a = vdupq_n_s32(0);
+  for (std::int32_t c = 0; c < cin; c += 16) {
+    const int8x16_t x = cin - c >= 16 ? vld1q_s8(xr + c) : LoadRow16(xr + c, cin - c);
+    a = vdotq_s32(a, x, vld1q_s8(wl + c));
+  }
+  return a;
+}
+
+void PointwiseOneChannel(const ConvI8Job& j) {
+  const std::int32_t cin = j.cin, nq = (cin + 3) / 4;
+  const auto* w = static_cast<const std::int8_t*>(j.weights);  // [1][nq][8][4]: channel 0 at quad * 32
+  std::int8_t wl[kPointwiseMaxCin + 16] = {};
+  for (std::int32_t q = 0; q < nq; ++q) std::memcpy(wl + 4 * q, w + static_cast<std::size_t>(q) * 32, 4);
+  const int32x4_t bias = vdupq_n_s32(j.bias[0]);
+  const int32x4_t m = vdupq_n_s32(j.multiplier[0]);
+  const int32x4_t nt = vdupq_n_s32(j.shift[0] - 31);
+  for (std::int32_t o = 0; o < j.n_out; o += 4) {
+    const std::int32_t n = j.n_out - o < 4 ? j.n_out - o : 4;
+    int32x4_t s[4];
+    for (int r = 0; r < 4; ++r) {
+      s[r] = r < n ? RowDot(j.x + static_cast<std::size_t>(o + r) * cin, cin, wl) : vdupq_n_s32(0);
+    }
+    const int32x4_t sum = vpaddq_s32(vpaddq_s32(s[0], s[1]), vpaddq_s32(s[2], s[3]));
+    Store4(Requantize4(vaddq_s32(bias, sum), m, nt), n, j.lut, j.y + o);
+  }
+}
+
+// Input-channel quad L of a row held in a register against its two weight vectors (8 channels).
+template <int L>
+void QuadStep(int8x16_t row, const std::int8_t* wk, int32x4_t& a0, int32x4_t& a1) {
+  a0 = vdotq_laneq_s32(a0, vld1q_s8(wk + 32 * L), row, L);
+  a1 = vdotq_laneq_s32(a1, vld1q_s8(wk + 32 * L + 16), row, L);
+}
+
+// cout_pad == 8 and cin <= 16 (NQ = ceil(cin / 4) quads in use, QuadsPadded(cin) = 4 packed):
+// pair by pair, the input row straight into a register (no tile), SDOT by lane.
+template <int NQ>
+void NarrowSmallCin(const ConvI8Job& j) {
+  const auto* w = static_cast<const std::int8_t*>(j.weights);
+  for (std::int32_t k = 0; k < j.rb.kvol; ++k) {
+    const std::int8_t* wk = w + static_cast<std::size_t>(k) * 4 * 32;
+    const std::int32_t end = j.rb.offset_begin[k + 1];
+    for (std::int32_t p = j.rb.offset_begin[k]; p < end; ++p) {
+      const int8x16_t row = LoadRow16(j.x + static_cast<std::size_t>(j.rb.in[p]) * j.cin, j.cin);
+      int32x4_t a0 = vdupq_n_s32(0), a1 = vdupq_n_s32(0);
+      QuadStep<0>(row, wk, a0, a1);
+      if (NQ > 1) QuadStep<1>(row, wk, a0, a1);
+      if (NQ > 2) QuadStep<2>(row, wk, a0, a1);
+      if (NQ > 3) QuadStep<3>(row, wk, a0, a1);
+      std::int32_t* d = j.acc + static_cast<std::size_t>(j.rb.out[p]) * 8;
+      vst1q_s32(d, vaddq_s32(vld1q_s32(d), a0));
+      vst1q_s32(d + 4, vaddq_s32(vld1q_s32(d + 4), a1));
     }
   }
 }
 
 void ConvI8(const ConvI8Job& j) {
+  if (j.pointwise && j.cout == 1 && j.cin <= kPointwiseMaxCin) {
+    PointwiseOneChannel(j);
+    *j.ran = kSelf;
+    return;
+  }
   const std::int32_t cp = j.cout_pad, nq = QuadsPadded(j.cin);
-  for (std::int32_t o = 0; o < j.n_out; ++o) {
-    std::memcpy(j.acc + static_cast<std::size_t>(o) * cp, j.bias, static_cast<std::size_t>(cp) * 4);
+  for (std::int32_t o = 0; o < j.n_out; ++o) {  // accumulators start at the bias (cp is a multiple of 8)
+    std::int32_t* acc = j.acc + static_cast<std::size_t>(o) * cp;
+    for (std::int32_t cb = 0; cb < cp; cb += 4) vst1q_s32(acc + cb, vld1q_s32(j.bias + cb));
+  }
+  if (cp == 8 && j.cin <= 16) {
+    switch ((j.cin + 3) / 4) {
+      case 1: NarrowSmallCin<1>(j); break;
+      case 2: NarrowSmallCin<2>(j); break;
+      case 3: NarrowSmallCin<3>(j); break;
+      default: NarrowSmallCin<4>(j); break;
+    }
+    RequantizeRows(j);
+    *j.ran = kSelf;
+    return;
   }
   auto* tile = static_cast<std::int8_t*>(j.scratch);
   const auto* w = static_cast<const std::int8_t*>(j.weights);
