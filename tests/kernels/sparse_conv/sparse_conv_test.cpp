@@ -392,7 +392,7 @@ TEST(SparseConvI8Test, PointwiseLayersBitExactInEveryVariant) {
   const int rows[] = {0, 1, 15, 16, 17, 33, 21600};
   int t = 0;
   for (int n : rows) {
-    for (int cin : {4, 8, 5, 12, 64}) {
+    for (int cin : {4, 8, 5, 12, 64, 31, 260}) {  // 260: past the row-by-row paths' cin limits
       for (int cout : {1, 2}) {
         Layer l;
         l.in = testing::RandomSet(SetShape::kUniform, kWindow, 0, n, rng);
@@ -424,6 +424,34 @@ TEST(SparseConvI8Test, PointwiseLayersBitExactInEveryVariant) {
         }
         ++t;
       }
+    }
+  }
+}
+
+// Narrow layers (every cin <= 16 against cout <= 8, the shapes variants may read straight from the
+// input row into a register, and just past them) in every variant against the scalar reference:
+// 3x3x3 submanifold and strided rulebooks, with and without an activation table.
+TEST(SparseConvI8Test, NarrowLayersBitExactInEveryVariant) {
+  std::mt19937 rng(41);
+  RulebookBuilder b(kWindow);
+  int t = 0;
+  for (int cin = 1; cin <= 17; ++cin) {
+    for (int cout : {1, 3, 8, 9}) {
+      Layer l;
+      l.in = testing::RandomSet(SetShape::kUniform, kWindow, 0, 1500, rng);
+      CoordSet out = testing::Room();
+      ASSERT_TRUE((t % 4 == 3 ? b.Strided(l.in, 2, &out, &l.rb) : b.Submanifold(l.in, 3, &l.rb)).ok());
+      l.cin = cin;
+      l.cout = cout;
+      QuantizedConv q = RandomQuantized(l, rng);
+      q.has_lut = t % 2 == 0;
+      q.lut = BuildActivationLut(Activation::kElu, 0.05f, 0.04f);
+      const auto x = RandomI8(static_cast<std::size_t>(l.rb.n_in) * l.cin, -128, 127, rng);
+      const auto ref = RunI8(q, l, x, Variant::kScalar);
+      for (Variant v : RunnableVariants()) {
+        ASSERT_EQ(RunI8(q, l, x, v), ref) << VariantName(v) << " cin " << cin << " cout " << cout << " case " << t;
+      }
+      ++t;
     }
   }
 }
