@@ -191,7 +191,10 @@ __m256i RowDot(const std::int8_t* xr, std::int32_t cin, const std::int16_t* w16)
     const __m256i xv = _mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(xr + c)));
     s = _mm256_add_epi32(s, _mm256_madd_epi16(xv, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w16 + c))));
   }
-  if (c < cin) {
+  if (cin - c == 8) {
+    const __m256i xv = _mm256_cvtepi8_epi16(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(xr + c)));
+    s = _mm256_add_epi32(s, _mm256_madd_epi16(xv, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w16 + c))));
+  } else if (c < cin) {
     alignas(16) std::int8_t t[16] = {};
     std::memcpy(t, xr + c, static_cast<std::size_t>(cin - c));
     const __m256i xv = _mm256_cvtepi8_epi16(_mm_load_si128(reinterpret_cast<const __m128i*>(t)));
@@ -213,6 +216,19 @@ void PointwiseOneChannel(const ConvI8Job& j) {
   const __m256i sh = _mm256_set1_epi32(j.shift[0]);
   for (std::int32_t o = 0; o < j.n_out; o += 8) {
     const std::int32_t n = j.n_out - o < 8 ? j.n_out - o : 8;
+    if (cin == 8 && n == 8) {  // 8 contiguous rows of 8 bytes: two rows a VPMADDWD
+      const __m256i w2 = _mm256_broadcastsi128_si256(_mm_load_si128(reinterpret_cast<const __m128i*>(w16)));
+      const std::int8_t* xb = j.x + static_cast<std::size_t>(o) * 8;
+      __m256i s[4];  // s[r]: row 2r's four pair sums in the low half, row 2r + 1's in the high half
+      for (int r = 0; r < 4; ++r) {
+        s[r] = _mm256_madd_epi16(_mm256_cvtepi8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(xb + 16 * r))), w2);
+      }
+      // rows 0 2 4 6 | 1 3 5 7, back in order
+      const __m256i h = _mm256_hadd_epi32(_mm256_hadd_epi32(s[0], s[1]), _mm256_hadd_epi32(s[2], s[3]));
+      const __m256i sum = _mm256_permutevar8x32_epi32(h, _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7));
+      StoreBytes(Requantize8(_mm256_add_epi32(bias, sum), m, sh), 8, j.lut, j.y + o);
+      continue;
+    }
     __m256i s[8];
     for (int r = 0; r < 8; ++r) {
       s[r] = r < n ? RowDot(j.x + static_cast<std::size_t>(o + r) * cin, cin, w16) : _mm256_setzero_si256();
