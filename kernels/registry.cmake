@@ -56,12 +56,14 @@ function(voxtrav_add_kernels target)
   target_sources(${target} PRIVATE
     ${dir}/src/cpu_features.cpp
     ${dir}/src/dispatch.cpp
+    ${dir}/src/worker_pool.cpp
     ${dir}/src/coords/coords.cpp
     ${dir}/src/rulebook/rulebook.cpp
     ${dir}/src/quant/quant.cpp
     ${dir}/src/sparse_conv/sparse_conv.cpp
     ${dir}/src/ray_walk/ray_walk.cpp
     ${dir}/src/activation/activation.cpp)
+  target_link_libraries(${target} PUBLIC Threads::Threads)
   if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
     # _xgetbv needs XSAVE enabled for this one file; it runs only after CPUID reported OSXSAVE.
     set_source_files_properties(${dir}/src/cpu_features.cpp PROPERTIES COMPILE_OPTIONS -mxsave)

@@ -6,9 +6,9 @@
 #include <cstring>
 #include <new>
 
+#include "voxtrav/kernels/worker_pool.hpp"
 #include "voxtrav/runtime/map/voxel_traversal.hpp"
 #include "work_parts.hpp"
-#include "worker_pool.hpp"
 
 namespace voxtrav::map {
 
@@ -93,7 +93,7 @@ struct ScanIntegrator::Scratch {
   std::unique_ptr<std::uint32_t[]> order;
   std::size_t touched_count = 0;
 
-  detail::WorkerPool pool;
+  kernels::WorkerPool pool;
 
   // The scan being integrated.
   BrickStore* store = nullptr;

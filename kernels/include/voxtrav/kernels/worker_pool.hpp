@@ -1,8 +1,11 @@
-// WorkerPool: a fixed set of threads that run one job at a time, fork-join, without mutexes.
+// WorkerPool: a fixed set of threads that run one job at a time, fork-join, without mutexes. The
+// map's scan integration (runtime/src/map) and the network's layers (SparseConv*::Run with a pool,
+// runtime/src/network) each own one.
 //
 // Contract:
-//  - Start(n) creates n - 1 worker threads (allocates; kUnavailable if the OS refuses). The
-//    calling thread is participant 0 of every job.
+//  - Start(n, name) creates n - 1 worker threads named "<name><t>" (at most 15 characters;
+//    "vt-map-w1", "vt-inf-w1"; allocates; kUnavailable if the OS refuses). The calling thread is
+//    participant 0 of every job.
 //  - Run(fn, ctx) calls fn(ctx, 0) on the calling thread and fn(ctx, t) on every worker t that
 //    wakes up while the job is still open; the job closes when the calling thread's fn returns,
 //    and Run returns when every worker that joined has returned. So fn must split its work into
@@ -17,7 +20,11 @@
 //    park again. Call it just before a job comes, so that the workers' wake-up latency (50-200 us
 //    on a cloud guest) overlaps the caller's own work instead of delaying the job. One syscall if
 //    a worker is parked, else nothing; never allocates, locks or throws.
-//  - Only the owner thread calls Start, Run and Stop. Stop (and the destructor) joins the workers.
+//  - ForEachChunk(chunks, fn) is Run over `chunks` independent pieces of work, claimed one at a
+//    time through an atomic counter: fn(c, t) is called once for every c in [0, chunks), on
+//    participant t, in no fixed order and spread over whoever is running. Same guarantees as Run.
+//  - Only the owner thread calls Start, Run, ForEachChunk and Stop. Stop (and the destructor)
+//    joins the workers.
 #pragma once
 
 #include <atomic>
@@ -27,7 +34,7 @@
 
 #include "voxtrav/common/status.hpp"
 
-namespace voxtrav::map::detail {
+namespace voxtrav::kernels {
 
 class WorkerPool {
  public:
@@ -38,14 +45,40 @@ class WorkerPool {
   WorkerPool(const WorkerPool&) = delete;
   WorkerPool& operator=(const WorkerPool&) = delete;
 
-  Status Start(int threads);
+  Status Start(int threads, const char* name = "vt-map-w");
   void Stop() noexcept;
   int size() const noexcept { return threads_; }
   void Run(Job job, void* ctx) noexcept;
   void Wake() noexcept;  // owner thread only
 
+  // fn: callable as fn(std::int32_t chunk, int thread_index) noexcept. Never allocates.
+  template <typename Fn>
+  void ForEachChunk(std::int32_t chunks, Fn& fn) noexcept {
+    if (chunks <= 0) return;
+    if (threads_ == 1 || chunks == 1) {
+      for (std::int32_t c = 0; c < chunks; ++c) fn(c, 0);
+      return;
+    }
+    struct Ctx {
+      Fn* fn;
+      std::int32_t chunks;
+      std::atomic<std::int32_t> next{0};
+    } ctx{&fn, chunks};
+    Run(
+        [](void* p, int t) noexcept {
+          auto* c = static_cast<Ctx*>(p);
+          for (std::int32_t i = c->next.fetch_add(1, std::memory_order_relaxed); i < c->chunks;
+               i = c->next.fetch_add(1, std::memory_order_relaxed)) {
+            (*c->fn)(i, t);
+          }
+        },
+        &ctx);
+  }
+
  private:
   void WorkerLoop(int index, std::uint32_t seen) noexcept;
+
+  char name_[12] = "vt-map-w";
 
   int threads_ = 1;
   std::vector<std::thread> workers_;
@@ -63,4 +96,4 @@ class WorkerPool {
   std::atomic<bool> stop_{false};
 };
 
-}  // namespace voxtrav::map::detail
+}  // namespace voxtrav::kernels

@@ -1,4 +1,4 @@
-#include "worker_pool.hpp"
+#include "voxtrav/kernels/worker_pool.hpp"
 
 #include <linux/futex.h>
 #include <pthread.h>
@@ -8,13 +8,14 @@
 #include <chrono>
 #include <climits>
 #include <cstdio>
+#include <cstring>
 #include <exception>
 
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
 #endif
 
-namespace voxtrav::map::detail {
+namespace voxtrav::kernels {
 
 namespace {
 
@@ -47,11 +48,16 @@ constexpr unsigned kSpinCheck = 64;
 
 }  // namespace
 
-Status WorkerPool::Start(int threads) {
+Status WorkerPool::Start(int threads, const char* name) {
   Stop();
   if (threads < 1) {
     return Status::Error(StatusCode::kInvalidArgument, "worker pool: {} threads", threads);
   }
+  if (std::strlen(name) >= sizeof(name_)) {
+    return Status::Error(StatusCode::kInvalidArgument, "worker pool: thread name '{}' is longer than {}", name,
+                         sizeof(name_) - 1);
+  }
+  std::memcpy(name_, name, std::strlen(name) + 1);
   stop_.store(false);
   threads_ = threads;
   workers_.reserve(static_cast<std::size_t>(threads - 1));
@@ -112,7 +118,7 @@ void WorkerPool::WorkerLoop(int index, std::uint32_t seen) noexcept {
   // Named like the pipeline's threads (vt-*), so tools and the whole-process allocation test
   // (tests/runtime/pipeline/daemon_no_alloc_test.sh) tell it from Fast DDS's threads.
   char name[16];
-  std::snprintf(name, sizeof(name), "vt-map-w%d", index);
+  std::snprintf(name, sizeof(name), "%s%d", name_, index);
   pthread_setname_np(pthread_self(), name);
   std::uint32_t last_joined = seen;
   for (;;) {
@@ -145,4 +151,4 @@ void WorkerPool::WorkerLoop(int index, std::uint32_t seen) noexcept {
   }
 }
 
-}  // namespace voxtrav::map::detail
+}  // namespace voxtrav::kernels
