@@ -165,7 +165,7 @@ __m256i Requantize8(__m256i a, __m256i m, __m256i s) {
 
 void RequantizeRows(const ConvI8Job& j) {
   const std::int32_t cp = j.cout_pad, cout = j.cout;
-  for (std::int32_t o = 0; o < j.n_out; ++o) {
+  for (std::int32_t o = j.row_begin; o < j.row_end; ++o) {
     const std::int32_t* acc = j.acc + static_cast<std::size_t>(o) * cp;
     std::int8_t* y = j.y + static_cast<std::size_t>(o) * cout;
     for (std::int32_t cb = 0; cb < cp; cb += 8) {
@@ -214,8 +214,8 @@ void PointwiseOneChannel(const ConvI8Job& j) {
   const __m256i bias = _mm256_set1_epi32(j.bias[0]);
   const __m256i m = _mm256_set1_epi32(j.multiplier[0]);
   const __m256i sh = _mm256_set1_epi32(j.shift[0]);
-  for (std::int32_t o = 0; o < j.n_out; o += 8) {
-    const std::int32_t n = j.n_out - o < 8 ? j.n_out - o : 8;
+  for (std::int32_t o = j.row_begin; o < j.row_end; o += 8) {
+    const std::int32_t n = j.row_end - o < 8 ? j.row_end - o : 8;
     if (cin == 8 && n == 8) {  // 8 contiguous rows of 8 bytes: two rows a VPMADDWD
       const __m256i w2 = _mm256_broadcastsi128_si256(_mm_load_si128(reinterpret_cast<const __m128i*>(w16)));
       const std::int8_t* xb = j.x + static_cast<std::size_t>(o) * 8;
@@ -255,8 +255,8 @@ void NarrowSmallCin(const ConvI8Job& j) {
     for (int p = 0; p < NP; ++p) {
       wp[p] = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w + (static_cast<std::size_t>(k) * NP + p) * 16));
     }
-    const std::int32_t end = j.rb.offset_begin[k + 1];
-    for (std::int32_t p = j.rb.offset_begin[k]; p < end; ++p) {
+    const std::int32_t end = j.rb.end[k];
+    for (std::int32_t p = j.rb.begin[k]; p < end; ++p) {
       const std::int8_t* xr = j.x + static_cast<std::size_t>(j.rb.in[p]) * cin;
       __m128i b;
       if (cin == 16) {
@@ -286,7 +286,7 @@ void ConvI8(const ConvI8Job& j) {
     return;
   }
   const std::int32_t cp = j.cout_pad, np = Pairs(j.cin);
-  for (std::int32_t o = 0; o < j.n_out; ++o) {  // accumulators start at the bias (cp is a multiple of 8)
+  for (std::int32_t o = j.row_begin; o < j.row_end; ++o) {  // accumulators start at the bias (cp is a multiple of 8)
     std::int32_t* acc = j.acc + static_cast<std::size_t>(o) * cp;
     for (std::int32_t cb = 0; cb < cp; cb += 8) {
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(acc + cb),
@@ -312,8 +312,8 @@ void ConvI8(const ConvI8Job& j) {
   const auto* w = static_cast<const std::int16_t*>(j.weights);
   for (std::int32_t k = 0; k < j.rb.kvol; ++k) {
     const std::int16_t* wk = w + static_cast<std::size_t>(k) * np * cp * 2;
-    const std::int32_t end = j.rb.offset_begin[k + 1];
-    for (std::int32_t p = j.rb.offset_begin[k]; p < end; p += kRows) {
+    const std::int32_t end = j.rb.end[k];
+    for (std::int32_t p = j.rb.begin[k]; p < end; p += kRows) {
       const std::int32_t nrows = end - p < kRows ? end - p : kRows;
       GatherI8(j.x, j.cin, j.rb.in + p, nrows, tile);
       std::int32_t cb = 0;
@@ -373,15 +373,15 @@ std::size_t F32ScratchBytes(std::int32_t cin) { return static_cast<std::size_t>(
 
 void ConvF32(const ConvF32Job& j) {
   const std::int32_t cp = j.cout_pad, cin = j.cin;
-  for (std::int32_t o = 0; o < j.n_out; ++o) {
+  for (std::int32_t o = j.row_begin; o < j.row_end; ++o) {
     std::memcpy(j.acc + static_cast<std::size_t>(o) * cp, j.bias, static_cast<std::size_t>(cp) * sizeof(float));
   }
   auto* tile = static_cast<float*>(j.scratch);
   const auto* w = static_cast<const float*>(j.weights);
   for (std::int32_t k = 0; k < j.rb.kvol; ++k) {
     const float* wk = w + static_cast<std::size_t>(k) * cin * cp;
-    const std::int32_t end = j.rb.offset_begin[k + 1];
-    for (std::int32_t p = j.rb.offset_begin[k]; p < end; p += kRows) {
+    const std::int32_t end = j.rb.end[k];
+    for (std::int32_t p = j.rb.begin[k]; p < end; p += kRows) {
       const std::int32_t nrows = end - p < kRows ? end - p : kRows;
       for (int r = 0; r < kRows; ++r) {
         float* t = tile + static_cast<std::size_t>(r) * cin;
@@ -396,7 +396,7 @@ void ConvF32(const ConvF32Job& j) {
       if (cb < cp) BlockF32<1>(tile, cin, wk, cp, cb, j.rb.out + p, nrows, j.acc);
     }
   }
-  for (std::int32_t o = 0; o < j.n_out; ++o) {
+  for (std::int32_t o = j.row_begin; o < j.row_end; ++o) {
     std::memcpy(j.y + static_cast<std::size_t>(o) * j.cout, j.acc + static_cast<std::size_t>(o) * cp,
                 static_cast<std::size_t>(j.cout) * sizeof(float));
   }

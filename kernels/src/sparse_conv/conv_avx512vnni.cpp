@@ -195,8 +195,8 @@ void NarrowSmallCin(const ConvI8Job& j) {
     for (int q = 0; q < NQ; ++q) {
       wq[q] = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(w + (static_cast<std::size_t>(k) * NQ + q) * 32));
     }
-    const std::int32_t end = j.rb.offset_begin[k + 1];
-    for (std::int32_t p = j.rb.offset_begin[k]; p < end; ++p) {
+    const std::int32_t end = j.rb.end[k];
+    for (std::int32_t p = j.rb.begin[k]; p < end; ++p) {
       const __m128i v = _mm_maskz_loadu_epi8(rowmask, j.x + static_cast<std::size_t>(j.rb.in[p]) * j.cin);
       const __m128i sad = _mm_sad_epu8(_mm_xor_si128(v, bias), _mm_setzero_si128());
       const std::int32_t sum = _mm_cvtsi128_si32(sad) + _mm_extract_epi16(sad, 4) - 128 * 16;
@@ -213,11 +213,11 @@ void NarrowSmallCin(const ConvI8Job& j) {
 
 void RequantizeRows(const ConvI8Job& j) {
   const std::int32_t cp = j.cout_pad, cout = j.cout;
-  std::int32_t o = 0;
+  std::int32_t o = j.row_begin;
   if (cp == 8) {  // two rows a vector
     const __m512i m = _mm512_broadcast_i64x4(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(j.multiplier)));
     const __m512i sh = _mm512_broadcast_i64x4(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(j.shift)));
-    for (; o + 2 <= j.n_out; o += 2) {
+    for (; o + 2 <= j.row_end; o += 2) {
       const __m128i r = Requantize16(_mm512_loadu_si512(j.acc + static_cast<std::size_t>(o) * 8), m, sh);
       std::int8_t* y = j.y + static_cast<std::size_t>(o) * cout;
       if (cout == 8) {
@@ -228,7 +228,7 @@ void RequantizeRows(const ConvI8Job& j) {
       }
     }
   }
-  for (; o < j.n_out; ++o) {
+  for (; o < j.row_end; ++o) {
     const std::int32_t* acc = j.acc + static_cast<std::size_t>(o) * cp;
     std::int8_t* y = j.y + static_cast<std::size_t>(o) * cout;
     for (std::int32_t cb = 0; cb < cp; cb += 16) {
@@ -246,12 +246,12 @@ void InitAccumulators(const ConvI8Job& j) {
   const std::int32_t cp = j.cout_pad;
   if (cp == 8) {
     const __m256i b = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(j.bias));
-    for (std::int32_t o = 0; o < j.n_out; ++o) {
+    for (std::int32_t o = j.row_begin; o < j.row_end; ++o) {
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(j.acc + static_cast<std::size_t>(o) * 8), b);
     }
     return;
   }
-  for (std::int32_t o = 0; o < j.n_out; ++o) {
+  for (std::int32_t o = j.row_begin; o < j.row_end; ++o) {
     std::int32_t* acc = j.acc + static_cast<std::size_t>(o) * cp;
     for (std::int32_t cb = 0; cb < cp; cb += 16) _mm512_storeu_si512(acc + cb, _mm512_loadu_si512(j.bias + cb));
   }
@@ -270,8 +270,8 @@ void PointwiseOneChannel(const ConvI8Job& j) {
   const __m512i bias = _mm512_set1_epi32(j.bias[0]);
   const __m512i m = _mm512_set1_epi32(j.multiplier[0]);
   const __m512i sh = _mm512_set1_epi32(j.shift[0]);
-  for (std::int32_t o = 0; o < j.n_out; o += 16) {
-    const std::int32_t n = j.n_out - o < 16 ? j.n_out - o : 16;
+  for (std::int32_t o = j.row_begin; o < j.row_end; o += 16) {
+    const std::int32_t n = j.row_end - o < 16 ? j.row_end - o : 16;
     const __mmask16 rows = static_cast<__mmask16>(n == 16 ? 0xFFFF : ((1u << n) - 1u));
     const std::int8_t* x = j.x + static_cast<std::size_t>(o) * j.cin;
     __m512i acc = _mm512_setzero_si512(), sum = _mm512_setzero_si512();
@@ -311,8 +311,8 @@ void ConvI8(const ConvI8Job& j) {
   const auto* w = static_cast<const std::uint8_t*>(j.weights);
   for (std::int32_t k = 0; k < j.rb.kvol; ++k) {
     const std::uint8_t* wk = w + static_cast<std::size_t>(k) * nq * cp * 4;
-    const std::int32_t end = j.rb.offset_begin[k + 1];
-    for (std::int32_t p = j.rb.offset_begin[k]; p < end; p += kRows) {
+    const std::int32_t end = j.rb.end[k];
+    for (std::int32_t p = j.rb.begin[k]; p < end; p += kRows) {
       const std::int32_t nrows = end - p < kRows ? end - p : kRows;
       GatherI8(j.x, j.cin, j.rb.in + p, nrows, 4 * nq, tile, rowsum);
       if (cp == 8) {

@@ -140,8 +140,8 @@ void PointwiseOneChannel(const ConvI8Job& j) {
   const int32x4_t bias = vdupq_n_s32(j.bias[0]);
   const int32x4_t m = vdupq_n_s32(j.multiplier[0]);
   const int32x4_t nt = vdupq_n_s32(j.shift[0] - 31);
-  for (std::int32_t o = 0; o < j.n_out; o += 4) {
-    const std::int32_t n = j.n_out - o < 4 ? j.n_out - o : 4;
+  for (std::int32_t o = j.row_begin; o < j.row_end; o += 4) {
+    const std::int32_t n = j.row_end - o < 4 ? j.row_end - o : 4;
     int32x4_t s[4];
     for (int r = 0; r < 4; ++r) {
       s[r] = r < n ? RowDot(j.x + static_cast<std::size_t>(o + r) * cin, cin, wl) : vdupq_n_s32(0);
@@ -174,8 +174,8 @@ void NarrowSmallCin(const ConvI8Job& j) {
     for (int p = 0; p < 8; ++p) {
       wp[p] = p < NP ? vld1q_s8(w + (static_cast<std::size_t>(k) * NP + p) * 16) : vdupq_n_s8(0);
     }
-    const std::int32_t end = j.rb.offset_begin[k + 1];
-    for (std::int32_t p = j.rb.offset_begin[k]; p < end; ++p) {
+    const std::int32_t end = j.rb.end[k];
+    for (std::int32_t p = j.rb.begin[k]; p < end; ++p) {
       const int8x16_t row = LoadRow16(j.x + static_cast<std::size_t>(j.rb.in[p]) * j.cin, j.cin);
       int32x4_t a0 = vdupq_n_s32(0), a1 = vdupq_n_s32(0);
       PairStep<0>(row, wp, a0, a1);
@@ -196,7 +196,7 @@ void ConvI8(const ConvI8Job& j) {
     return;
   }
   const std::int32_t cp = j.cout_pad, np = PairsPadded(j.cin);
-  for (std::int32_t o = 0; o < j.n_out; ++o) {  // accumulators start at the bias (cp is a multiple of 8)
+  for (std::int32_t o = j.row_begin; o < j.row_end; ++o) {  // accumulators start at the bias (cp is a multiple of 8)
     std::int32_t* acc = j.acc + static_cast<std::size_t>(o) * cp;
     for (std::int32_t cb = 0; cb < cp; cb += 4) vst1q_s32(acc + cb, vld1q_s32(j.bias + cb));
   }
@@ -215,8 +215,8 @@ void ConvI8(const ConvI8Job& j) {
   const auto* w = static_cast<const std::int8_t*>(j.weights);
   for (std::int32_t k = 0; k < j.rb.kvol; ++k) {
     const std::int8_t* wk = w + static_cast<std::size_t>(k) * np * cp * 2;
-    const std::int32_t end = j.rb.offset_begin[k + 1];
-    for (std::int32_t p = j.rb.offset_begin[k]; p < end; p += kRows) {
+    const std::int32_t end = j.rb.end[k];
+    for (std::int32_t p = j.rb.begin[k]; p < end; p += kRows) {
       const std::int32_t nrows = end - p < kRows ? end - p : kRows;
       GatherBytes(j.x, j.cin, j.rb.in + p, nrows, 2 * np, tile);
       std::int32_t cb = 0;
@@ -276,15 +276,15 @@ std::size_t F32ScratchBytes(std::int32_t cin) { return static_cast<std::size_t>(
 
 void ConvF32(const ConvF32Job& j) {
   const std::int32_t cp = j.cout_pad, cin = j.cin;
-  for (std::int32_t o = 0; o < j.n_out; ++o) {
+  for (std::int32_t o = j.row_begin; o < j.row_end; ++o) {
     std::memcpy(j.acc + static_cast<std::size_t>(o) * cp, j.bias, static_cast<std::size_t>(cp) * sizeof(float));
   }
   auto* tile = static_cast<float*>(j.scratch);
   const auto* w = static_cast<const float*>(j.weights);
   for (std::int32_t k = 0; k < j.rb.kvol; ++k) {
     const float* wk = w + static_cast<std::size_t>(k) * cin * cp;
-    const std::int32_t end = j.rb.offset_begin[k + 1];
-    for (std::int32_t p = j.rb.offset_begin[k]; p < end; p += kRows) {
+    const std::int32_t end = j.rb.end[k];
+    for (std::int32_t p = j.rb.begin[k]; p < end; p += kRows) {
       const std::int32_t nrows = end - p < kRows ? end - p : kRows;
       for (int r = 0; r < kRows; ++r) {
         float* t = tile + static_cast<std::size_t>(r) * cin;
@@ -299,7 +299,7 @@ void ConvF32(const ConvF32Job& j) {
       if (cb < cp) BlockF32<1>(tile, cin, wk, cp, cb, j.rb.out + p, nrows, j.acc);
     }
   }
-  for (std::int32_t o = 0; o < j.n_out; ++o) {
+  for (std::int32_t o = j.row_begin; o < j.row_end; ++o) {
     std::memcpy(j.y + static_cast<std::size_t>(o) * j.cout, j.acc + static_cast<std::size_t>(o) * cp,
                 static_cast<std::size_t>(j.cout) * sizeof(float));
   }

@@ -123,8 +123,8 @@ void PointwiseOneChannel(const ConvI8Job& j) {
   const int32x4_t bias = vdupq_n_s32(j.bias[0]);
   const int32x4_t m = vdupq_n_s32(j.multiplier[0]);
   const int32x4_t nt = vdupq_n_s32(j.shift[0] - 31);
-  for (std::int32_t o = 0; o < j.n_out; o += 4) {
-    const std::int32_t n = j.n_out - o < 4 ? j.n_out - o : 4;
+  for (std::int32_t o = j.row_begin; o < j.row_end; o += 4) {
+    const std::int32_t n = j.row_end - o < 4 ? j.row_end - o : 4;
     int32x4_t s[4];
     for (int r = 0; r < 4; ++r) {
       s[r] = r < n ? RowDot(j.x + static_cast<std::size_t>(o + r) * cin, cin, wl) : vdupq_n_s32(0);
@@ -148,8 +148,8 @@ void NarrowSmallCin(const ConvI8Job& j) {
   const auto* w = static_cast<const std::int8_t*>(j.weights);
   for (std::int32_t k = 0; k < j.rb.kvol; ++k) {
     const std::int8_t* wk = w + static_cast<std::size_t>(k) * 4 * 32;
-    const std::int32_t end = j.rb.offset_begin[k + 1];
-    for (std::int32_t p = j.rb.offset_begin[k]; p < end; ++p) {
+    const std::int32_t end = j.rb.end[k];
+    for (std::int32_t p = j.rb.begin[k]; p < end; ++p) {
       const int8x16_t row = LoadRow16(j.x + static_cast<std::size_t>(j.rb.in[p]) * j.cin, j.cin);
       int32x4_t a0 = vdupq_n_s32(0), a1 = vdupq_n_s32(0);
       QuadStep<0>(row, wk, a0, a1);
@@ -170,7 +170,7 @@ void ConvI8(const ConvI8Job& j) {
     return;
   }
   const std::int32_t cp = j.cout_pad, nq = QuadsPadded(j.cin);
-  for (std::int32_t o = 0; o < j.n_out; ++o) {  // accumulators start at the bias (cp is a multiple of 8)
+  for (std::int32_t o = j.row_begin; o < j.row_end; ++o) {  // accumulators start at the bias (cp is a multiple of 8)
     std::int32_t* acc = j.acc + static_cast<std::size_t>(o) * cp;
     for (std::int32_t cb = 0; cb < cp; cb += 4) vst1q_s32(acc + cb, vld1q_s32(j.bias + cb));
   }
@@ -189,8 +189,8 @@ void ConvI8(const ConvI8Job& j) {
   const auto* w = static_cast<const std::int8_t*>(j.weights);
   for (std::int32_t k = 0; k < j.rb.kvol; ++k) {
     const std::int8_t* wk = w + static_cast<std::size_t>(k) * nq * cp * 4;
-    const std::int32_t end = j.rb.offset_begin[k + 1];
-    for (std::int32_t p = j.rb.offset_begin[k]; p < end; p += kRows) {
+    const std::int32_t end = j.rb.end[k];
+    for (std::int32_t p = j.rb.begin[k]; p < end; p += kRows) {
       const std::int32_t nrows = end - p < kRows ? end - p : kRows;
       GatherBytes(j.x, j.cin, j.rb.in + p, nrows, 4 * nq, tile);
       std::int32_t cb = 0;

@@ -37,12 +37,12 @@ std::int8_t RequantizeOne(std::int32_t acc, std::int32_t multiplier, std::int32_
 void ConvI8(const ConvI8Job& j) {
   const std::int32_t cin = j.cin, cout = j.cout;
   const auto* w = static_cast<const std::int8_t*>(j.weights);
-  for (std::int32_t o = 0; o < j.n_out; ++o) {
+  for (std::int32_t o = j.row_begin; o < j.row_end; ++o) {
     std::memcpy(j.acc + static_cast<std::size_t>(o) * cout, j.bias, static_cast<std::size_t>(cout) * 4);
   }
   for (std::int32_t k = 0; k < j.rb.kvol; ++k) {
     const std::int8_t* wk = w + static_cast<std::size_t>(k) * cout * cin;
-    for (std::int32_t p = j.rb.offset_begin[k]; p < j.rb.offset_begin[k + 1]; ++p) {
+    for (std::int32_t p = j.rb.begin[k]; p < j.rb.end[k]; ++p) {
       const std::int8_t* xi = j.x + static_cast<std::size_t>(j.rb.in[p]) * cin;
       std::int32_t* acc = j.acc + static_cast<std::size_t>(j.rb.out[p]) * cout;
       for (std::int32_t co = 0; co < cout; ++co) {
@@ -53,7 +53,7 @@ void ConvI8(const ConvI8Job& j) {
       }
     }
   }
-  for (std::int32_t o = 0; o < j.n_out; ++o) {
+  for (std::int32_t o = j.row_begin; o < j.row_end; ++o) {
     const std::int32_t* acc = j.acc + static_cast<std::size_t>(o) * cout;
     std::int8_t* y = j.y + static_cast<std::size_t>(o) * cout;
     for (std::int32_t co = 0; co < cout; ++co) {
@@ -67,12 +67,12 @@ void ConvI8(const ConvI8Job& j) {
 void ConvF32(const ConvF32Job& j) {
   const std::int32_t cin = j.cin, cout = j.cout;
   const auto* w = static_cast<const float*>(j.weights);
-  for (std::int32_t o = 0; o < j.n_out; ++o) {
+  for (std::int32_t o = j.row_begin; o < j.row_end; ++o) {
     std::memcpy(j.y + static_cast<std::size_t>(o) * cout, j.bias, static_cast<std::size_t>(cout) * sizeof(float));
   }
   for (std::int32_t k = 0; k < j.rb.kvol; ++k) {
     const float* wk = w + static_cast<std::size_t>(k) * cout * cin;
-    for (std::int32_t p = j.rb.offset_begin[k]; p < j.rb.offset_begin[k + 1]; ++p) {
+    for (std::int32_t p = j.rb.begin[k]; p < j.rb.end[k]; ++p) {
       const float* xi = j.x + static_cast<std::size_t>(j.rb.in[p]) * cin;
       float* y = j.y + static_cast<std::size_t>(j.rb.out[p]) * cout;
       for (std::int32_t co = 0; co < cout; ++co) {

@@ -78,15 +78,15 @@ int8x16_t Requantize16(const std::int32_t* a, const std::int32_t* m0, const std:
 void RequantizeRows(const ConvI8Job& j) {
   const std::int32_t cp = j.cout_pad, cout = j.cout;
   const int32x4_t c31 = vdupq_n_s32(31);
-  std::int32_t o = 0;
+  std::int32_t o = j.row_begin;
   if (cp == 8 && cout == 8) {
-    for (; o + 2 <= j.n_out; o += 2) {
+    for (; o + 2 <= j.row_end; o += 2) {
       int8x16_t r = Requantize16(j.acc + static_cast<std::size_t>(o) * 8, j.multiplier, j.multiplier, j.shift, j.shift);
       if (j.lut != nullptr) r = ApplyLut16(j.lut, r);
       vst1q_s8(j.y + static_cast<std::size_t>(o) * 8, r);
     }
   }
-  for (; o < j.n_out; ++o) {
+  for (; o < j.row_end; ++o) {
     const std::int32_t* acc = j.acc + static_cast<std::size_t>(o) * cp;
     std::int8_t* y = j.y + static_cast<std::size_t>(o) * cout;
     std::int32_t cb = 0;

@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "sparse_conv_ops.hpp"
+#include "voxtrav/kernels/worker_pool.hpp"
 
 namespace voxtrav::kernels {
 
@@ -58,14 +59,64 @@ constexpr std::size_t kSumChunk = 8;
 std::size_t SumWidth(int cout) { return (static_cast<std::size_t>(cout) + kSumChunk - 1) / kSumChunk * kSumChunk; }
 
 detail::RulebookView View(const Rulebook& rb) noexcept {
-  return detail::RulebookView{rb.offset_begin.data(), rb.in.data(), rb.out.data(), rb.kvol};
+  return detail::RulebookView{rb.offset_begin.data(), rb.offset_begin.data() + 1, rb.in.data(), rb.out.data(),
+                              rb.kvol};
+}
+
+// Theory of operation (Run with a pool): the output rows are cut into chunks of kChunkRows rows
+// (the last one shorter), claimed by whichever participant is free. Within an offset, pairs are in
+// strictly ascending output row order (rulebook.hpp), so the pairs feeding chunk [r0, r1) are one
+// contiguous run per offset, found by binary search: [lower_bound(r0), lower_bound(r1)). A chunk
+// initializes, accumulates (offset by offset, in rulebook order), requantizes and writes its own
+// rows only, so every row sees exactly the same operations in the same order as in a one-thread
+// Run: the result is bit-identical for any pool size and any chunk size, int8 and fp32 alike.
+constexpr std::int32_t kChunkRows = 512;
+
+std::int32_t Chunks(std::int32_t rows) noexcept { return (rows + kChunkRows - 1) / kChunkRows; }
+
+// The view of rb restricted to output rows [r0, r1), its offset ranges written to begin / end.
+detail::RulebookView ChunkView(const Rulebook& rb, bool pointwise, std::int32_t r0, std::int32_t r1,
+                               std::int32_t* begin, std::int32_t* end) noexcept {
+  if (pointwise) {  // pair p is (p, p)
+    begin[0] = r0;
+    end[0] = r1;
+  } else {
+    const std::int32_t* out = rb.out.data();
+    for (int k = 0; k < rb.kvol; ++k) {
+      const std::int32_t* lo = out + rb.offset_begin[static_cast<std::size_t>(k)];
+      const std::int32_t* hi = out + rb.offset_begin[static_cast<std::size_t>(k) + 1];
+      const std::int32_t* b = std::lower_bound(lo, hi, r0);
+      begin[k] = static_cast<std::int32_t>(b - out);
+      end[k] = static_cast<std::int32_t>(std::lower_bound(b, hi, r1) - out);
+    }
+  }
+  return detail::RulebookView{begin, end, rb.in.data(), rb.out.data(), rb.kvol};
+}
+
+Status CheckPool(const WorkerPool* pool, int planned) noexcept {
+  if (pool != nullptr && pool->size() > planned) {
+    return Status::Error(StatusCode::kInvalidArgument, "a pool of {} threads, Plan sized scratch for {}",
+                         pool->size(), planned);
+  }
+  return Status::Ok();
+}
+
+// A ran slot no chunk wrote (not a variant).
+constexpr Variant kNotRun = static_cast<Variant>(kVariantCount);
+
+// The variant that ran: every participant that ran a chunk wrote its slot (all the same code).
+Variant Ran(const std::vector<Variant>& slots, Variant fallback) noexcept {
+  for (Variant v : slots) {
+    if (v != kNotRun) return v;
+  }
+  return fallback;
 }
 
 }  // namespace
 
-Status SparseConvI8::Plan(const QuantizedConv& q, std::int32_t max_out_voxels, Variant variant) {
+Status SparseConvI8::Plan(const QuantizedConv& q, std::int32_t max_out_voxels, Variant variant, int threads) {
   VOXTRAV_RETURN_IF_ERROR(ResolveOps(variant, &ops_));
-  if (q.kvol < 1 || q.cin < 1 || q.cout < 1 || max_out_voxels < 0) {
+  if (q.kvol < 1 || q.cin < 1 || q.cout < 1 || max_out_voxels < 0 || threads < 1) {
     return Status::Error(StatusCode::kInvalidArgument, "conv shape kvol {} cin {} cout {} max_out {}", q.kvol,
                          q.cin, q.cout, max_out_voxels);
   }
@@ -100,7 +151,10 @@ Status SparseConvI8::Plan(const QuantizedConv& q, std::int32_t max_out_voxels, V
   weights_.assign(Lines(ops_->i8_weight_bytes(kvol_, cin_, cout_)), detail::CacheLine{});
   ops_->pack_i8(q.weights.data(), kvol_, cin_, cout_, weights_.data());
   acc_.assign(Lines(static_cast<std::size_t>(max_out_) * cout_pad_ * sizeof(std::int32_t)) + 1, detail::CacheLine{});
-  scratch_.assign(Lines(ops_->i8_scratch_bytes(cin_)) + 1, detail::CacheLine{});
+  threads_ = threads;
+  scratch_lines_ = Lines(ops_->i8_scratch_bytes(cin_)) + 1;
+  scratch_.assign(scratch_lines_ * static_cast<std::size_t>(threads), detail::CacheLine{});
+  ran_slots_.assign(static_cast<std::size_t>(threads), kNotRun);
   bias_.assign(static_cast<std::size_t>(cout_pad_), 0);
   // Padding channels: multiplier 0 (output 0) with the smallest shift, so that they never keep a
   // variant off a fast path that requires small multipliers.
@@ -135,7 +189,7 @@ Status SparseConvI8::Plan(const QuantizedConv& q, std::int32_t max_out_voxels, V
 }
 
 Status SparseConvI8::RunConstantInput(const std::uint64_t* masks, std::int32_t n_out, std::int8_t x,
-                                      std::int8_t* y) noexcept {
+                                      std::int8_t* y, WorkerPool* pool) noexcept {
   if (ops_ == nullptr) return Status::Error(StatusCode::kInvalidArgument, "Run before a successful Plan");
   if (cin_ != 1) {
     return Status::Error(StatusCode::kInvalidArgument, "a constant-input run needs 1 input channel, the layer has {}",
@@ -144,10 +198,23 @@ Status SparseConvI8::RunConstantInput(const std::uint64_t* masks, std::int32_t n
   if (n_out < 0 || n_out > max_out_) {
     return Status::Error(StatusCode::kBudgetExceeded, "{} output rows, Plan sized {}", n_out, max_out_);
   }
+  auto rows = [&](std::int32_t c, int) noexcept {
+    ConstantInputRows(masks, c * kChunkRows, std::min(n_out, (c + 1) * kChunkRows), x, y);
+  };
+  if (pool != nullptr) {
+    pool->ForEachChunk(Chunks(n_out), rows);
+  } else {
+    ConstantInputRows(masks, 0, n_out, x, y);
+  }
+  return Status::Ok();
+}
+
+void SparseConvI8::ConstantInputRows(const std::uint64_t* masks, std::int32_t r0, std::int32_t r1, std::int8_t x,
+                                     std::int8_t* y) const noexcept {
   const int nibbles = (kvol_ + 3) / 4;
   const std::size_t width = SumWidth(cout_);
   const auto cout = static_cast<std::size_t>(cout_);
-  for (std::int32_t o = 0; o < n_out; ++o) {
+  for (std::int32_t o = r0; o < r1; ++o) {
     const std::uint64_t m = masks[o];
     std::int8_t* yo = y + static_cast<std::size_t>(o) * cout;
     for (std::size_t c0 = 0; c0 < cout; c0 += kSumChunk) {
@@ -172,12 +239,12 @@ Status SparseConvI8::RunConstantInput(const std::uint64_t* masks, std::int32_t n
       }
     }
   }
-  return Status::Ok();
 }
 
-Status SparseConvI8::Run(const Rulebook& rb, const std::int8_t* x, std::int8_t* y) noexcept {
+Status SparseConvI8::Run(const Rulebook& rb, const std::int8_t* x, std::int8_t* y, WorkerPool* pool) noexcept {
   if (ops_ == nullptr) return Status::Error(StatusCode::kInvalidArgument, "Run before a successful Plan");
   VOXTRAV_RETURN_IF_ERROR(CheckRulebook(rb, kvol_, max_out_));
+  VOXTRAV_RETURN_IF_ERROR(CheckPool(pool, threads_));
   detail::ConvI8Job job{};
   job.x = x;
   job.cin = cin_;
@@ -192,17 +259,35 @@ Status SparseConvI8::Run(const Rulebook& rb, const std::int8_t* x, std::int8_t* 
   job.acc = reinterpret_cast<std::int32_t*>(acc_.data());
   job.scratch = scratch_.data();
   job.y = y;
-  job.n_out = rb.n_out;
+  job.row_begin = 0;
+  job.row_end = rb.n_out;
   job.pointwise = Pointwise(rb);
   job.ran = &ran_;
-  ops_->conv_i8(job);
+  const std::int32_t chunks = Chunks(rb.n_out);
+  if (pool == nullptr || pool->size() == 1 || chunks <= 1) {
+    ops_->conv_i8(job);
+    return Status::Ok();
+  }
+  std::fill(ran_slots_.begin(), ran_slots_.end(), kNotRun);
+  auto chunk = [&](std::int32_t c, int t) noexcept {
+    std::int32_t begin[kMaxKernelVolume], end[kMaxKernelVolume];
+    detail::ConvI8Job part = job;
+    part.row_begin = c * kChunkRows;
+    part.row_end = std::min(rb.n_out, part.row_begin + kChunkRows);
+    part.rb = ChunkView(rb, job.pointwise, part.row_begin, part.row_end, begin, end);
+    part.scratch = scratch_.data() + static_cast<std::size_t>(t) * scratch_lines_;
+    part.ran = &ran_slots_[static_cast<std::size_t>(t)];
+    ops_->conv_i8(part);
+  };
+  pool->ForEachChunk(chunks, chunk);
+  ran_ = Ran(ran_slots_, ran_);
   return Status::Ok();
 }
 
 Status SparseConvF32::Plan(const float* w, const float* bias, int kvol, int cin, int cout, Activation act,
-                           std::int32_t max_out_voxels, Variant variant) {
+                           std::int32_t max_out_voxels, Variant variant, int threads) {
   VOXTRAV_RETURN_IF_ERROR(ResolveOps(variant, &ops_));
-  if (kvol < 1 || cin < 1 || cout < 1 || max_out_voxels < 0) {
+  if (kvol < 1 || cin < 1 || cout < 1 || max_out_voxels < 0 || threads < 1) {
     return Status::Error(StatusCode::kInvalidArgument, "conv shape kvol {} cin {} cout {} max_out {}", kvol,
                          cin, cout, max_out_voxels);
   }
@@ -222,15 +307,19 @@ Status SparseConvF32::Plan(const float* w, const float* bias, int kvol, int cin,
   weights_.assign(Lines(ops_->f32_weight_bytes(kvol, cin, cout)), detail::CacheLine{});
   ops_->pack_f32(w, kvol, cin, cout, weights_.data());
   acc_.assign(Lines(static_cast<std::size_t>(max_out_) * cout_pad_ * sizeof(float)) + 1, detail::CacheLine{});
-  scratch_.assign(Lines(ops_->f32_scratch_bytes(cin)) + 1, detail::CacheLine{});
+  threads_ = threads;
+  scratch_lines_ = Lines(ops_->f32_scratch_bytes(cin)) + 1;
+  scratch_.assign(scratch_lines_ * static_cast<std::size_t>(threads), detail::CacheLine{});
+  ran_slots_.assign(static_cast<std::size_t>(threads), kNotRun);
   bias_.assign(static_cast<std::size_t>(cout_pad_), 0.0f);
   for (int c = 0; c < cout; ++c) bias_[static_cast<std::size_t>(c)] = bias != nullptr ? bias[c] : 0.0f;
   return Status::Ok();
 }
 
-Status SparseConvF32::Run(const Rulebook& rb, const float* x, float* y) noexcept {
+Status SparseConvF32::Run(const Rulebook& rb, const float* x, float* y, WorkerPool* pool) noexcept {
   if (ops_ == nullptr) return Status::Error(StatusCode::kInvalidArgument, "Run before a successful Plan");
   VOXTRAV_RETURN_IF_ERROR(CheckRulebook(rb, kvol_, max_out_));
+  VOXTRAV_RETURN_IF_ERROR(CheckPool(pool, threads_));
   detail::ConvF32Job job{};
   job.x = x;
   job.cin = cin_;
@@ -242,10 +331,35 @@ Status SparseConvF32::Run(const Rulebook& rb, const float* x, float* y) noexcept
   job.acc = reinterpret_cast<float*>(acc_.data());
   job.scratch = scratch_.data();
   job.y = y;
-  job.n_out = rb.n_out;
+  job.row_begin = 0;
+  job.row_end = rb.n_out;
   job.ran = &ran_;
-  ops_->conv_f32(job);
-  if (act_fn_ != nullptr) act_fn_(y, static_cast<std::size_t>(rb.n_out) * static_cast<std::size_t>(cout_), nullptr);
+  const auto cout = static_cast<std::size_t>(cout_);
+  const std::int32_t chunks = Chunks(rb.n_out);
+  if (pool == nullptr || pool->size() == 1 || chunks <= 1) {
+    ops_->conv_f32(job);
+    if (act_fn_ != nullptr) act_fn_(y, static_cast<std::size_t>(rb.n_out) * cout, nullptr);
+    return Status::Ok();
+  }
+  std::fill(ran_slots_.begin(), ran_slots_.end(), kNotRun);
+  auto chunk = [&](std::int32_t c, int t) noexcept {
+    std::int32_t begin[kMaxKernelVolume], end[kMaxKernelVolume];
+    detail::ConvF32Job part = job;
+    part.row_begin = c * kChunkRows;
+    part.row_end = std::min(rb.n_out, part.row_begin + kChunkRows);
+    part.rb = ChunkView(rb, false, part.row_begin, part.row_end, begin, end);
+    part.scratch = scratch_.data() + static_cast<std::size_t>(t) * scratch_lines_;
+    part.ran = &ran_slots_[static_cast<std::size_t>(t)];
+    ops_->conv_f32(part);
+    // The activation is elementwise and position-independent (activation.hpp): per chunk it gives
+    // the same bits as over the whole output.
+    if (act_fn_ != nullptr) {
+      act_fn_(y + static_cast<std::size_t>(part.row_begin) * cout,
+              static_cast<std::size_t>(part.row_end - part.row_begin) * cout, nullptr);
+    }
+  };
+  pool->ForEachChunk(chunks, chunk);
+  ran_ = Ran(ran_slots_, ran_);
   return Status::Ok();
 }
 

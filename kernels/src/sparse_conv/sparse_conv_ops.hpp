@@ -21,15 +21,22 @@
 
 namespace voxtrav::kernels::detail {
 
-// A rulebook as raw arrays: offset k's pairs are [offset_begin[k], offset_begin[k+1]).
+// A rulebook, or the part of it that feeds one range of output rows, as raw arrays: the pairs of
+// offset k to use are [begin[k], end[k]) (the whole rulebook: begin = offset_begin, end =
+// offset_begin + 1).
 struct RulebookView {
-  const std::int32_t* offset_begin;
+  const std::int32_t* begin;  // kvol entries
+  const std::int32_t* end;    // kvol entries
   const std::int32_t* in;
   const std::int32_t* out;
   std::int32_t kvol;
 };
 
-// One int8 convolution Run. All buffers were sized by Plan; the variant only reads and writes them.
+// One int8 convolution Run over the output rows [row_begin, row_end) (the whole layer, or one chunk
+// of it on one thread: SparseConvI8::Run with a pool). rb holds exactly those rows' pairs. The
+// variant initializes, accumulates, requantizes and writes only those rows of acc and y (so jobs on
+// disjoint row ranges may run concurrently, each with its own scratch). Row indices are absolute.
+// All buffers were sized by Plan; the variant only reads and writes them.
 struct ConvI8Job {
   const std::int8_t* x;        // n_in x cin input rows
   std::int32_t cin;
@@ -42,16 +49,17 @@ struct ConvI8Job {
   const std::int32_t* shift;       // cout_pad entries: QuantMultiplier::shift (-31 in padding)
   const std::int8_t* lut;      // 256 entries indexed by q + 128, or nullptr
   std::int32_t* acc;           // n_out x cout_pad scratch accumulators
-  void* scratch;               // i8_scratch_bytes(cin) bytes, 64-byte aligned
+  void* scratch;               // i8_scratch_bytes(cin) bytes, 64-byte aligned, this job's own
   std::int8_t* y;              // n_out x cout output rows
-  std::int32_t n_out;
+  std::int32_t row_begin, row_end;
   // kvol == 1 and pair p is (p, p) for every p < n_out (the 1x1 heads): output row o reads input
   // row o only, so a variant may stream the rows without the pair lists. Set by the front end.
   bool pointwise;
   Variant* ran;                // the variant's code writes its own id here
 };
 
-// One fp32 convolution Run: y = bias + sum W x (no activation; the front end applies it).
+// One fp32 convolution Run over the output rows [row_begin, row_end): y = bias + sum W x (no
+// activation; the front end applies it). Same row-range contract as ConvI8Job.
 struct ConvF32Job {
   const float* x;
   std::int32_t cin;
@@ -61,9 +69,9 @@ struct ConvF32Job {
   std::int32_t cout_pad;
   const float* bias;    // cout_pad entries
   float* acc;           // n_out x cout_pad scratch
-  void* scratch;        // f32_scratch_bytes(cin) bytes, 64-byte aligned
+  void* scratch;        // f32_scratch_bytes(cin) bytes, 64-byte aligned, this job's own
   float* y;             // n_out x cout
-  std::int32_t n_out;
+  std::int32_t row_begin, row_end;
   Variant* ran;
 };
 

@@ -1,18 +1,22 @@
 // Sparse convolution: the scalar reference against brute force, and every variant this CPU can run
 // against the scalar reference: int8 bit for bit, fp32 within 1e-5 relative. Each comparison
-// asserts which variant's code actually ran (reported by the variant itself).
+// asserts which variant's code actually ran (reported by the variant itself). Every run through
+// RunI8 / RunF32 / ConstantInput is repeated on worker pools of 2 and 3 threads, which must give
+// the same bytes as the one-thread run (int8 and fp32), and report the same variant.
 #include "voxtrav/kernels/sparse_conv.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <random>
 #include <set>
 #include <string>
 
 #include "alloc_counter.hpp"
 #include "kernel_testing.hpp"
+#include "voxtrav/kernels/worker_pool.hpp"
 
 namespace voxtrav::kernels {
 namespace {
@@ -63,6 +67,20 @@ Layer RandomLayer(std::mt19937& rng, RulebookBuilder& b, long mac_budget) {
   return l;
 }
 
+// Pools of 2 and 3 threads shared by the whole test (3 > this machine's cores is on purpose: a
+// descheduled worker must cost nothing but time). Plans ask for kPlanThreads participants.
+constexpr int kPoolSizes[] = {2, 3};
+constexpr int kPlanThreads = 3;
+WorkerPool& TestPool(int threads) {
+  static WorkerPool pools[2];
+  WorkerPool& p = pools[threads == 2 ? 0 : 1];
+  if (p.size() != threads) {
+    const Status s = p.Start(threads, "vt-test-w");
+    EXPECT_TRUE(s.ok()) << s.message();
+  }
+  return p;
+}
+
 std::vector<std::int8_t> RandomI8(std::size_t n, int lo, int hi, std::mt19937& rng) {
   std::vector<std::int8_t> v(n);
   std::uniform_int_distribution<int> d(lo, hi);
@@ -99,7 +117,7 @@ QuantizedConv RandomQuantized(const Layer& l, std::mt19937& rng) {
 std::vector<std::int8_t> RunI8(const QuantizedConv& q, const Layer& l, const std::vector<std::int8_t>& x,
                                Variant v) {
   SparseConvI8 conv;
-  const Status ps = conv.Plan(q, l.rb.n_out, v);
+  const Status ps = conv.Plan(q, l.rb.n_out, v, kPlanThreads);
   EXPECT_TRUE(ps.ok()) << ps.message();
   std::vector<std::int8_t> y(static_cast<std::size_t>(l.rb.n_out) * l.cout + 1, 77);
   const Status rs = conv.Run(l.rb, x.data(), y.data());
@@ -107,6 +125,13 @@ std::vector<std::int8_t> RunI8(const QuantizedConv& q, const Layer& l, const std
   EXPECT_EQ(conv.last_ran(), testing::ConvCodeOf(v))
       << "asked for " << VariantName(v) << ", ran " << VariantName(conv.last_ran());
   EXPECT_EQ(y.back(), 77) << "wrote past the output";
+  for (int threads : kPoolSizes) {
+    std::vector<std::int8_t> yt(y.size(), 77);
+    const Status ts = conv.Run(l.rb, x.data(), yt.data(), &TestPool(threads));
+    EXPECT_TRUE(ts.ok()) << ts.message();
+    EXPECT_EQ(yt, y) << VariantName(v) << " on " << threads << " threads, " << l.rb.n_out << " rows";
+    EXPECT_EQ(conv.last_ran(), testing::ConvCodeOf(v)) << VariantName(v) << " on " << threads << " threads";
+  }
   y.pop_back();
   return y;
 }
@@ -364,6 +389,14 @@ TEST(SparseConvI8Test, ConstantInputEqualsRunInEveryVariant) {
       y.pop_back();
       ASSERT_EQ(y, ref) << VariantName(v) << " case " << t << " k " << kernel << " cout " << l.cout << " x "
                         << static_cast<int>(value) << " lut " << q.has_lut;
+      for (int threads : kPoolSizes) {
+        std::vector<std::int8_t> yt(ref.size(), 77);
+        WorkerPool& pool = TestPool(threads);
+        test::AllocScope scope;
+        ASSERT_TRUE(conv.RunConstantInput(masks.data(), l.rb.n_out, value, yt.data(), &pool).ok());
+        EXPECT_EQ(scope.allocations(), 0u);
+        ASSERT_EQ(yt, ref) << VariantName(v) << " on " << threads << " threads, case " << t;
+      }
       EXPECT_EQ(conv.RunConstantInput(masks.data(), l.rb.n_out + 1, value, y.data()).code(),
                 StatusCode::kBudgetExceeded);
     }
@@ -634,11 +667,18 @@ void ExactF32(const Layer& l, const F32Layer& f, std::vector<double>* sum, std::
 
 std::vector<float> RunF32(const Layer& l, const F32Layer& f, Variant v, Activation act = Activation::kNone) {
   SparseConvF32 conv;
-  const Status ps = conv.Plan(f.w.data(), f.bias.data(), l.rb.kvol, l.cin, l.cout, act, l.rb.n_out, v);
+  const Status ps = conv.Plan(f.w.data(), f.bias.data(), l.rb.kvol, l.cin, l.cout, act, l.rb.n_out, v, kPlanThreads);
   EXPECT_TRUE(ps.ok()) << ps.message();
   std::vector<float> y(static_cast<std::size_t>(l.rb.n_out) * l.cout);
   EXPECT_TRUE(conv.Run(l.rb, f.x.data(), y.data()).ok());
   EXPECT_EQ(conv.last_ran(), testing::F32CodeOf(v)) << VariantName(v);
+  for (int threads : kPoolSizes) {  // the same bits, not just close: each row's sum order is fixed
+    std::vector<float> yt(y.size(), -7.0f);
+    EXPECT_TRUE(conv.Run(l.rb, f.x.data(), yt.data(), &TestPool(threads)).ok());
+    EXPECT_EQ(std::memcmp(yt.data(), y.data(), y.size() * sizeof(float)), 0)
+        << VariantName(v) << " on " << threads << " threads, " << l.rb.n_out << " rows";
+    EXPECT_EQ(conv.last_ran(), testing::F32CodeOf(v)) << VariantName(v) << " on " << threads << " threads";
+  }
   return y;
 }
 
@@ -682,6 +722,10 @@ TEST(SparseConvF32Test, ActivationAndAllocationFreeRun) {
     test::AllocScope scope;
     ASSERT_TRUE(conv.Run(l.rb, f.x.data(), y.data()).ok());
     EXPECT_EQ(scope.allocations(), 0u) << VariantName(v);
+    // A pool larger than Plan's `threads` (1 here) has no scratch: refused, nothing written.
+    std::vector<float> untouched(y.size(), -7.0f);
+    EXPECT_EQ(conv.Run(l.rb, f.x.data(), untouched.data(), &TestPool(2)).code(), StatusCode::kInvalidArgument);
+    EXPECT_EQ(untouched, std::vector<float>(y.size(), -7.0f));
   }
 }
 

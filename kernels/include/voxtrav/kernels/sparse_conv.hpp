@@ -18,12 +18,21 @@
 // traffic.) Integer accumulation is exact, so every int8 variant equals the scalar reference bit
 // for bit; fp32 variants differ from it only by summation order (FMA, blocking).
 //
-// Lifecycle: Plan (allocates: packed weights, accumulators for up to max_out_voxels rows, scratch)
-// once per layer; then Run per frame. Run never allocates, locks or throws: it returns
-// kBudgetExceeded if the rulebook has more output rows than Plan sized for, and
-// kInvalidArgument if the rulebook does not match the layer.
-// Thread-safety: one layer object is used by one thread at a time (Run writes its accumulators);
-// distinct objects may run concurrently and may share a Rulebook.
+// Threads: Run with a WorkerPool (worker_pool.hpp) splits the output rows into fixed chunks of 512
+// claimed by the pool's participants; each chunk computes its own rows from its own pairs (a
+// binary search per offset: within an offset, pairs ascend in output row) with its own scratch, in
+// the same order as a one-thread Run, so results are bit-identical for any pool size, int8 and
+// fp32 alike (theory of operation in sparse_conv.cpp). Without a pool, or with one output chunk,
+// Run stays on the calling thread.
+//
+// Lifecycle: Plan (allocates: packed weights, accumulators for up to max_out_voxels rows, scratch
+// for `threads` participants) once per layer; then Run per frame. Run never allocates, locks or
+// throws: it returns kBudgetExceeded if the rulebook has more output rows than Plan sized for,
+// and kInvalidArgument if the rulebook does not match the layer or the pool has more threads than
+// Plan's `threads`.
+// Thread-safety: one layer object is used by one owner thread at a time (Run writes its
+// accumulators; the pool's workers only run inside that Run); distinct objects may run
+// concurrently and may share a Rulebook.
 #pragma once
 
 #include <cstdint>
@@ -36,6 +45,8 @@
 #include "voxtrav/kernels/rulebook.hpp"
 
 namespace voxtrav::kernels {
+
+class WorkerPool;
 
 namespace detail {
 struct SparseConvOps;
@@ -50,10 +61,13 @@ class SparseConvI8 {
   // Packs `q` for `variant` (default: the process-wide ActiveVariant()). Fails with kUnsupported if
   // the variant is not compiled or the CPU cannot run it, kInvalidArgument for a malformed layer
   // (weights outside [-127, 127], shift outside [-31, 30], accumulator overflow possible).
-  Status Plan(const QuantizedConv& q, std::int32_t max_out_voxels, Variant variant = ActiveVariant());
+  // `threads`: the largest pool Run will be given.
+  Status Plan(const QuantizedConv& q, std::int32_t max_out_voxels, Variant variant = ActiveVariant(),
+              int threads = 1);
 
-  // x: rb.n_in x cin int8; y: rb.n_out x cout int8. Never allocates, locks or throws.
-  Status Run(const Rulebook& rb, const std::int8_t* x, std::int8_t* y) noexcept;
+  // x: rb.n_in x cin int8; y: rb.n_out x cout int8. pool: nullptr (this thread) or at most Plan's
+  // `threads`. Never allocates, locks or throws.
+  Status Run(const Rulebook& rb, const std::int8_t* x, std::int8_t* y, WorkerPool* pool = nullptr) noexcept;
 
   // The layer on a constant input: cin == 1 and every input row holds `x` (the network's quantized
   // 1.0 occupancy). masks[o] (n_out entries) has bit k set iff output o reads an input through
@@ -62,8 +76,9 @@ class SparseConvI8 {
   // is the same exact integer, requantized by Requantize (quant.hpp). Portable front-end code,
   // shared by every variant: it does not change last_ran(). kInvalidArgument unless Plan saw
   // cin == 1, kBudgetExceeded past Plan's max_out_voxels. y: n_out x cout. Never allocates, locks
-  // or throws.
-  Status RunConstantInput(const std::uint64_t* masks, std::int32_t n_out, std::int8_t x, std::int8_t* y) noexcept;
+  // or throws; with a pool, rows are split in the same chunks as Run.
+  Status RunConstantInput(const std::uint64_t* masks, std::int32_t n_out, std::int8_t x, std::int8_t* y,
+                          WorkerPool* pool = nullptr) noexcept;
 
   Variant variant() const noexcept { return variant_; }
   // The variant whose code executed the last successful Run (reported by that code itself).
@@ -72,12 +87,18 @@ class SparseConvI8 {
   int cout() const noexcept { return cout_; }
 
  private:
+  void ConstantInputRows(const std::uint64_t* masks, std::int32_t r0, std::int32_t r1, std::int8_t x,
+                         std::int8_t* y) const noexcept;
+
   const detail::SparseConvOps* ops_ = nullptr;
   Variant variant_ = Variant::kScalar;
   Variant ran_ = Variant::kScalar;
   int kvol_ = 0, cin_ = 0, cout_ = 0, cout_pad_ = 0;
   std::int32_t max_out_ = 0;
+  int threads_ = 1;
+  std::size_t scratch_lines_ = 0;  // per participant
   std::vector<detail::CacheLine> weights_, acc_, scratch_;
+  std::vector<Variant> ran_slots_;  // per participant: the variant its chunks reported
   std::vector<std::int32_t> bias_, mult_, shift_;
   bool has_lut_ = false;
   std::int8_t lut_[256] = {};
@@ -91,10 +112,11 @@ class SparseConvF32 {
  public:
   // w: [kvol][cout][cin], bias: [cout] or nullptr (zeros). Same failure modes as SparseConvI8.
   Status Plan(const float* w, const float* bias, int kvol, int cin, int cout, Activation act,
-              std::int32_t max_out_voxels, Variant variant = ActiveVariant());
+              std::int32_t max_out_voxels, Variant variant = ActiveVariant(), int threads = 1);
 
-  // x: rb.n_in x cin; y: rb.n_out x cout. Never allocates, locks or throws.
-  Status Run(const Rulebook& rb, const float* x, float* y) noexcept;
+  // x: rb.n_in x cin; y: rb.n_out x cout; pool as for SparseConvI8::Run. Never allocates, locks or
+  // throws.
+  Status Run(const Rulebook& rb, const float* x, float* y, WorkerPool* pool = nullptr) noexcept;
 
   Variant variant() const noexcept { return variant_; }
   Variant last_ran() const noexcept { return ran_; }
@@ -106,7 +128,10 @@ class SparseConvF32 {
   ActivationFn act_fn_ = nullptr;  // `variant`'s activation code (activation.hpp), none for kNone
   int kvol_ = 0, cin_ = 0, cout_ = 0, cout_pad_ = 0;
   std::int32_t max_out_ = 0;
+  int threads_ = 1;
+  std::size_t scratch_lines_ = 0;
   std::vector<detail::CacheLine> weights_, acc_, scratch_;
+  std::vector<Variant> ran_slots_;
   std::vector<float> bias_;
 };
 
