@@ -1,7 +1,10 @@
 #include "voxtrav/kernels/rulebook.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <type_traits>
+
+#include "voxtrav/kernels/worker_pool.hpp"
 
 namespace voxtrav::kernels {
 
@@ -145,23 +148,61 @@ Status RulebookBuilder::CheckRoom(std::size_t pairs, const Rulebook& rb) const n
   return Status::Ok();
 }
 
+// Theory of operation (a builder with a pool, SetPool): the passes whose rows are independent
+// run as chunks on the pool, and everything order-dependent stays a serial prefix over chunk
+// counts, so every output is the same as without a pool:
+//  - validation: each chunk checks its rows and the order against the row before it; on any
+//    failure the serial check reruns for the exact (first) error;
+//  - strided maps: chunks of inputs count their pairs per offset, a serial prefix gives each chunk
+//    its cursor in every offset group, and a second lookup pass writes the pairs in place;
+//  - strided offset masks: the bitmap is marked serially, each output's mask is read alone;
+//  - transposed k2: chunks are runs of whole x columns; pass 1 counts each chunk's children per
+//    offset, a serial prefix over (offset, chunk) gives every chunk its first output row and its
+//    cursor in each offset group, and pass 2 walks every chunk from there.
+// (Chunking changes only who computes which rows, never a result.)
+namespace {
+constexpr std::int32_t kParallelMinRows = 4096;  // below this, one thread is faster
+std::int32_t ChunksFor(std::int32_t n) noexcept {
+  if (n < kParallelMinRows) return 1;
+  return std::min<std::int32_t>(RulebookBuilder::kMaxChunks, (n + 2047) / 2048);
+}
+}  // namespace
+
 Status RulebookBuilder::CheckLevel(const CoordSet& set) const noexcept {
-  return ValidateCoordSet(set, bounds_);
+  const std::int32_t n = set.size();
+  const std::int32_t chunks = ChunksFor(n);
+  if (pool_ == nullptr || pool_->size() == 1 || chunks == 1 || set.level < 0 || set.level > kMaxLevel) {
+    return ValidateCoordSet(set, bounds_);
+  }
+  const GridBounds ext = bounds_.AtLevel(set.level);
+  std::atomic<int> bad{0};
+  auto check = [&](std::int32_t c, int) noexcept {
+    const std::int32_t i0 = static_cast<std::int32_t>(static_cast<std::int64_t>(n) * c / chunks);
+    const std::int32_t i1 = static_cast<std::int32_t>(static_cast<std::int64_t>(n) * (c + 1) / chunks);
+    const Coord* p = set.coords.data();
+    int ok = 1;
+    for (std::int32_t i = i0; i < i1; ++i) {
+      ok &= static_cast<int>(ext.Contains(p[i])) & static_cast<int>(i == 0 || p[i - 1] < p[i]);
+    }
+    if (ok == 0) bad.store(1, std::memory_order_relaxed);
+  };
+  pool_->ForEachChunk(chunks, check);
+  return bad.load(std::memory_order_relaxed) != 0 ? ValidateCoordSet(set, bounds_) : Status::Ok();
 }
 
 namespace {
 
 // Calls emit(k, i, o) for every pair of the strided map from `in` (level s) to the level s+1 set
-// indexed by `find`, input by input, offsets of one input in ascending order. Dense: the coarse
+// indexed by `find`, input by input (inputs [i0, i1)), offsets of one input in ascending order. Dense: the coarse
 // candidates are bounds-checked per axis and looked up by summed per-axis cell offsets.
 template <typename Find, typename Emit>
-void ForEachStridedPair(const CoordSet& in, int kernel, Find find, Emit&& emit) noexcept {
+void ForEachStridedPair(const CoordSet& in, std::int32_t i0, std::int32_t i1, int kernel, Find find,
+                        Emit&& emit) noexcept {
   int par_d[2][2] = {}, par_n[2] = {};  // offsets per parity of the fine coordinate
   for (int parity = 0; parity < 2; ++parity) par_n[parity] = ParityOffsets(kernel, parity, par_d[parity]);
   const int lo = KernelOffsetMin(kernel);
   const Coord* coords = in.coords.data();
-  const std::int32_t n = in.size();
-  for (std::int32_t i = 0; i < n; ++i) {
+  for (std::int32_t i = i0; i < i1; ++i) {
     const Coord f = coords[i];
     const int* dx = par_d[f.x & 1];
     const int* dy = par_d[f.y & 1];
@@ -236,21 +277,68 @@ Status RulebookBuilder::Strided(const CoordSet& in, int kernel, CoordSet* out, R
   Describe(rb, RulebookKind::kStrided, kernel, in.level, out->level, in.size(), out->size());
   VOXTRAV_RETURN_IF_ERROR(CheckRoom(
       StridedCapacity(in.coords.size(), kernel, out->coords.size()).pairs, *rb));
-  counts_.fill(0);
-  std::int32_t* cnt = counts_.data();
-  std::uint8_t* ck = cand_k_.data();
-  std::int32_t* ci = cand_in_.data();
-  std::int32_t* co = cand_out_.data();
-  std::size_t nc = 0;
-  WithLookup(index_[out->level], [&](auto find) {
-    ForEachStridedPair(in, kernel, find, [&](int k, std::int32_t i, std::int32_t o) {
-      ++cnt[k];
-      ck[nc] = static_cast<std::uint8_t>(k);
-      ci[nc] = i;
-      co[nc++] = o;
+  const std::int32_t n = in.size();
+  const std::int32_t chunks = pool_ != nullptr && pool_->size() > 1 ? ChunksFor(n) : 1;
+  if (chunks == 1) {
+    // One lookup pass into the candidate scratch, then a lookup-free scatter into the groups.
+    counts_.fill(0);
+    std::int32_t* cnt = counts_.data();
+    std::uint8_t* ck = cand_k_.data();
+    std::int32_t* ci = cand_in_.data();
+    std::int32_t* co = cand_out_.data();
+    std::size_t nc = 0;
+    WithLookup(index_[out->level], [&](auto find) {
+      ForEachStridedPair(in, 0, n, kernel, find, [&](int k, std::int32_t i, std::int32_t o) {
+        ++cnt[k];
+        ck[nc] = static_cast<std::uint8_t>(k);
+        ci[nc] = i;
+        co[nc++] = o;
+      });
     });
-  });
-  ScatterCandidates(rb->kvol, cnt, ck, ci, co, nc, rb);
+    ScatterCandidates(rb->kvol, cnt, ck, ci, co, nc, rb);
+    return Status::Ok();
+  }
+  // On the pool: chunks of inputs count their pairs per offset, a serial prefix over (offset,
+  // chunk) gives each chunk its cursor in every group, and a second lookup pass writes the pairs
+  // there: within a group, chunk after chunk, input after input, as the one-pass order.
+  const int kvol = rb->kvol;
+  auto first = [&](std::int32_t j) {
+    return static_cast<std::int32_t>(static_cast<std::int64_t>(n) * j / chunks);
+  };
+  auto count = [&](std::int32_t j, int) noexcept {
+    std::int32_t* cnt = strided_counts_.data() + static_cast<std::size_t>(j) * kMaxKernelVolume;
+    std::fill(cnt, cnt + kvol, 0);
+    WithLookup(index_[out->level], [&](auto find) {
+      ForEachStridedPair(in, first(j), first(j + 1), kernel, find, [&](int k, std::int32_t, std::int32_t) { ++cnt[k]; });
+    });
+  };
+  pool_->ForEachChunk(chunks, count);
+  std::int32_t total = 0;
+  for (int k = 0; k < kvol; ++k) {
+    rb->offset_begin[static_cast<std::size_t>(k)] = total;
+    for (std::int32_t j = 0; j < chunks; ++j) {
+      std::int32_t& c = strided_counts_[static_cast<std::size_t>(j) * kMaxKernelVolume + static_cast<std::size_t>(k)];
+      const std::int32_t count_jk = c;
+      c = total;  // becomes the chunk's fill cursor
+      total += count_jk;
+    }
+  }
+  rb->offset_begin[static_cast<std::size_t>(kvol)] = total;
+  const bool fits = rb->in.Resize(static_cast<std::size_t>(total)) && rb->out.Resize(static_cast<std::size_t>(total));
+  (void)fits;  // checked by CheckRoom
+  std::int32_t* rin = rb->in.data();
+  std::int32_t* rout = rb->out.data();
+  auto fill = [&](std::int32_t j, int) noexcept {
+    std::int32_t* cur = strided_counts_.data() + static_cast<std::size_t>(j) * kMaxKernelVolume;
+    WithLookup(index_[out->level], [&](auto find) {
+      ForEachStridedPair(in, first(j), first(j + 1), kernel, find, [&](int k, std::int32_t i, std::int32_t o) {
+        const std::int32_t p = cur[k]++;
+        rin[p] = i;
+        rout[p] = o;
+      });
+    });
+  };
+  pool_->ForEachChunk(chunks, fill);
   return Status::Ok();
 }
 
@@ -266,7 +354,8 @@ Status RulebookBuilder::StridedOffsetMasks(const CoordSet& in, int kernel, Coord
   if (occupancy_.size() == 0) {  // unbounded: from the input side, through the hash index
     std::fill(m, m + out->coords.size(), std::uint64_t{0});
     WithLookup(index_[out->level], [&](auto find) {
-      ForEachStridedPair(in, kernel, find, [&](int k, std::int32_t, std::int32_t o) { m[o] |= std::uint64_t{1} << k; });
+      ForEachStridedPair(in, 0, in.size(), kernel, find,
+                         [&](int k, std::int32_t, std::int32_t o) { m[o] |= std::uint64_t{1} << k; });
     });
     return Status::Ok();
   }
@@ -283,26 +372,40 @@ Status RulebookBuilder::StridedOffsetMasks(const CoordSet& in, int kernel, Coord
     bits[cell >> 6] |= std::uint64_t{1} << (cell & 63);
   }
   const int lo = KernelOffsetMin(kernel);
-  for (std::int32_t o = 0; o < out->size(); ++o) {
-    const Coord c = out->coords[static_cast<std::size_t>(o)];
-    const std::int32_t z0 = 2 * c.z + lo;  // the window's lowest fine z (>= -1)
-    const int j_lo = std::max(0, -z0), j_hi = std::min(kernel, fe.nz - z0);
-    const std::uint64_t zvalid = ((std::uint64_t{1} << j_hi) - 1) & ~((std::uint64_t{1} << j_lo) - 1);
-    std::uint64_t mask = 0;
-    for (int a = 0; a < kernel; ++a) {
-      const std::int32_t fx = 2 * c.x + lo + a;
-      if (static_cast<std::uint32_t>(fx) >= static_cast<std::uint32_t>(fe.nx)) continue;
-      for (int b = 0; b < kernel; ++b) {
-        const std::int32_t fy = 2 * c.y + lo + b;
-        if (static_cast<std::uint32_t>(fy) >= static_cast<std::uint32_t>(fe.ny)) continue;
-        const std::int64_t base = cell_of(Coord{fx, fy, z0});  // >= -1
-        const std::int64_t w = base >> 6;
-        const int off = static_cast<int>(base & 63);
-        const std::uint64_t v = off == 0 ? bits[w] : (bits[w] >> off) | (bits[w + 1] << (64 - off));
-        mask |= (v & zvalid) << ((a * kernel + b) * kernel);
+  const Coord* oc = out->coords.data();
+  auto rows = [&](std::int32_t o0, std::int32_t o1) noexcept {
+    for (std::int32_t o = o0; o < o1; ++o) {
+      const Coord c = oc[o];
+      const std::int32_t z0 = 2 * c.z + lo;  // the window's lowest fine z (>= -1)
+      const int j_lo = std::max(0, -z0), j_hi = std::min(kernel, fe.nz - z0);
+      const std::uint64_t zvalid = ((std::uint64_t{1} << j_hi) - 1) & ~((std::uint64_t{1} << j_lo) - 1);
+      std::uint64_t mask = 0;
+      for (int a = 0; a < kernel; ++a) {
+        const std::int32_t fx = 2 * c.x + lo + a;
+        if (static_cast<std::uint32_t>(fx) >= static_cast<std::uint32_t>(fe.nx)) continue;
+        for (int b = 0; b < kernel; ++b) {
+          const std::int32_t fy = 2 * c.y + lo + b;
+          if (static_cast<std::uint32_t>(fy) >= static_cast<std::uint32_t>(fe.ny)) continue;
+          const std::int64_t base = cell_of(Coord{fx, fy, z0});  // >= -1
+          const std::int64_t w = base >> 6;
+          const int off = static_cast<int>(base & 63);
+          const std::uint64_t v = off == 0 ? bits[w] : (bits[w] >> off) | (bits[w + 1] << (64 - off));
+          mask |= (v & zvalid) << ((a * kernel + b) * kernel);
+        }
       }
+      m[o] = mask;
     }
-    m[o] = mask;
+  };
+  const std::int32_t n_out = out->size();
+  const std::int32_t chunks = ChunksFor(n_out);
+  if (pool_ == nullptr || chunks == 1) {
+    rows(0, n_out);
+  } else {
+    auto chunk = [&](std::int32_t c, int) noexcept {
+      rows(static_cast<std::int32_t>(static_cast<std::int64_t>(n_out) * c / chunks),
+           static_cast<std::int32_t>(static_cast<std::int64_t>(n_out) * (c + 1) / chunks));
+    };
+    pool_->ForEachChunk(chunks, chunk);
   }
   for (const Coord& f : in.coords) bits[cell_of(f) >> 6] = 0;
   return Status::Ok();
@@ -368,16 +471,38 @@ Status RulebookBuilder::TransposedK2(const CoordSet& in, CoordSet* out, Rulebook
   const GridBounds ext = bounds_.AtLevel(in.level - 1);
   const Coord* c = in.coords.data();
   const std::int32_t n = in.size();
-  // Pass 1: the children inside the extent, per offset (dx, dy, dz) in {0, 1}^3.
-  counts_.fill(0);
-  std::int32_t* cnt = counts_.data();
-  for (std::int32_t i = 0; i < n; ++i) {
-    for (int k = 0; k < 8; ++k) {
-      cnt[k] += ext.Contains(Coord{2 * c[i].x + (k >> 2), 2 * c[i].y + ((k >> 1) & 1), 2 * c[i].z + (k & 1)}) ? 1 : 0;
+  // Chunks of whole x columns, cut at the first column boundary at or after n * j / want.
+  const std::int32_t want = pool_ != nullptr && pool_->size() > 1 ? ChunksFor(n) : 1;
+  std::int32_t* start = chunk_start_.data();
+  std::int32_t chunks = 0;
+  start[0] = 0;
+  for (std::int32_t j = 1; j < want; ++j) {
+    std::int32_t cut = static_cast<std::int32_t>(static_cast<std::int64_t>(n) * j / want);
+    if (cut <= start[chunks]) continue;
+    while (cut < n && c[cut].x == c[cut - 1].x) ++cut;
+    if (cut >= n) break;
+    start[++chunks] = cut;
+  }
+  start[++chunks] = n;
+  // Pass 1: each chunk's children inside the extent, per offset (dx, dy, dz) in {0, 1}^3.
+  auto count = [&](std::int32_t j, int) noexcept {
+    std::int32_t* cnt = chunk_counts_.data() + 8 * j;
+    for (int k = 0; k < 8; ++k) cnt[k] = 0;
+    for (std::int32_t i = start[j]; i < start[j + 1]; ++i) {
+      for (int k = 0; k < 8; ++k) {
+        cnt[k] += ext.Contains(Coord{2 * c[i].x + (k >> 2), 2 * c[i].y + ((k >> 1) & 1), 2 * c[i].z + (k & 1)}) ? 1 : 0;
+      }
     }
+  };
+  if (chunks == 1) {
+    count(0, 0);
+  } else {
+    pool_->ForEachChunk(chunks, count);
   }
   std::int32_t total = 0;
-  for (int k = 0; k < 8; ++k) total += cnt[k];
+  for (std::int32_t j = 0; j < chunks; ++j) {
+    for (int k = 0; k < 8; ++k) total += chunk_counts_[static_cast<std::size_t>(8 * j + k)];
+  }
   const auto size = static_cast<std::size_t>(total);
   if (!out->coords.Resize(size)) {
     out->coords.Clear();
@@ -387,12 +512,23 @@ Status RulebookBuilder::TransposedK2(const CoordSet& in, CoordSet* out, Rulebook
   out->level = in.level - 1;
   Describe(rb, RulebookKind::kTransposed, 2, in.level, out->level, n, total);
   VOXTRAV_RETURN_IF_ERROR(CheckRoom(size, *rb));
+  // Serial prefix: each chunk's first output row follows the rows of the chunks before it; offset
+  // groups in order, chunks in order within a group, each chunk's counts becoming its cursors.
+  chunk_rows_[0] = 0;
+  for (std::int32_t j = 0; j < chunks; ++j) {
+    std::int32_t rows = 0;
+    for (int k = 0; k < 8; ++k) rows += chunk_counts_[static_cast<std::size_t>(8 * j + k)];
+    chunk_rows_[static_cast<std::size_t>(j) + 1] = chunk_rows_[static_cast<std::size_t>(j)] + rows;
+  }
   std::int32_t begin = 0;
   for (int k = 0; k < 8; ++k) {
     rb->offset_begin[static_cast<std::size_t>(k)] = begin;
-    const std::int32_t count = cnt[k];
-    cnt[k] = begin;  // becomes the fill cursor
-    begin += count;
+    for (std::int32_t j = 0; j < chunks; ++j) {
+      std::int32_t& cnt = chunk_counts_[static_cast<std::size_t>(8 * j + k)];
+      const std::int32_t count_jk = cnt;
+      cnt = begin;
+      begin += count_jk;
+    }
   }
   rb->offset_begin[8] = total;
   const bool fits = rb->in.Resize(size) && rb->out.Resize(size);
@@ -403,30 +539,38 @@ Status RulebookBuilder::TransposedK2(const CoordSet& in, CoordSet* out, Rulebook
   Coord* oc = out->coords.data();
   std::int32_t* rin = rb->in.data();
   std::int32_t* rout = rb->out.data();
-  std::int32_t row = 0;
-  for (std::int32_t x0 = 0; x0 < n;) {
-    std::int32_t x1 = x0 + 1;
-    while (x1 < n && c[x1].x == c[x0].x) ++x1;
-    for (int dx = 0; dx < 2; ++dx) {
-      for (std::int32_t y0 = x0; y0 < x1;) {
-        std::int32_t y1 = y0 + 1;
-        while (y1 < x1 && c[y1].y == c[y0].y) ++y1;
-        for (int dy = 0; dy < 2; ++dy) {
-          for (std::int32_t i = y0; i < y1; ++i) {
-            for (int dz = 0; dz < 2; ++dz) {
-              const Coord child{2 * c[i].x + dx, 2 * c[i].y + dy, 2 * c[i].z + dz};
-              if (!ext.Contains(child)) continue;
-              const std::int32_t p = cnt[(dx * 2 + dy) * 2 + dz]++;
-              oc[row] = child;
-              rin[p] = i;
-              rout[p] = row++;
+  auto walk = [&](std::int32_t j, int) noexcept {
+    std::int32_t* cnt = chunk_counts_.data() + 8 * j;
+    std::int32_t row = chunk_rows_[static_cast<std::size_t>(j)];
+    for (std::int32_t x0 = start[j]; x0 < start[j + 1];) {
+      std::int32_t x1 = x0 + 1;
+      while (x1 < n && c[x1].x == c[x0].x) ++x1;
+      for (int dx = 0; dx < 2; ++dx) {
+        for (std::int32_t y0 = x0; y0 < x1;) {
+          std::int32_t y1 = y0 + 1;
+          while (y1 < x1 && c[y1].y == c[y0].y) ++y1;
+          for (int dy = 0; dy < 2; ++dy) {
+            for (std::int32_t i = y0; i < y1; ++i) {
+              for (int dz = 0; dz < 2; ++dz) {
+                const Coord child{2 * c[i].x + dx, 2 * c[i].y + dy, 2 * c[i].z + dz};
+                if (!ext.Contains(child)) continue;
+                const std::int32_t p = cnt[(dx * 2 + dy) * 2 + dz]++;
+                oc[row] = child;
+                rin[p] = i;
+                rout[p] = row++;
+              }
             }
           }
+          y0 = y1;
         }
-        y0 = y1;
       }
+      x0 = x1;
     }
-    x0 = x1;
+  };
+  if (chunks == 1) {
+    walk(0, 0);
+  } else {
+    pool_->ForEachChunk(chunks, walk);
   }
   return Status::Ok();
 }

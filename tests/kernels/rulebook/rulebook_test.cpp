@@ -1,15 +1,19 @@
 // Rulebooks against brute force (definitions in rulebook.hpp), built over the dense (bounded
 // window) and hash (unbounded) coordinate indexes, on empty, single-voxel, border, dense-block,
-// surface and uniform random sets; unions and pruning of coordinate sets.
+// surface and uniform random sets; unions and pruning of coordinate sets; builders with a worker
+// pool build the same maps and report the same errors.
 #include "voxtrav/kernels/rulebook.hpp"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "alloc_counter.hpp"
 #include "kernel_testing.hpp"
+#include "voxtrav/kernels/worker_pool.hpp"
 
 namespace voxtrav::kernels {
 namespace {
@@ -205,6 +209,67 @@ TEST(RulebookTest, DenseAndHashBuildIdenticalRulebooks) {
   EXPECT_EQ(rd.offset_begin, rh.offset_begin);
   EXPECT_EQ(rd.in, rh.in);
   EXPECT_EQ(rd.out, rh.out);
+}
+
+// SetPool: every map, set, offset mask and validation error equals the pool-less builder's, on sets
+// large enough for the parallel passes (>= 4096 rows, up to 64 chunks), on pools of 2 and 3.
+TEST(RulebookTest, APooledBuilderBuildsTheSameMaps) {
+  std::mt19937 rng(47);
+  WorkerPool pools[2];
+  ASSERT_TRUE(pools[0].Start(2, "vt-test-w").ok());
+  ASSERT_TRUE(pools[1].Start(3, "vt-test-w").ok());
+  RulebookBuilder plain(kWindow, 1 << 17);
+  for (WorkerPool& pool : pools) {
+    RulebookBuilder pooled(kWindow, 1 << 17);
+    pooled.SetPool(&pool);
+    for (auto shape : AllShapes()) {
+      for (int level : {0, 1}) {
+        const int voxels = 4096 + static_cast<int>(rng() % 20000);
+        const CoordSet in = RandomSet(shape, kWindow, level, voxels, rng);
+        for (int kernel : {2, 3, 4}) {
+          CoordSet a = testing::Room(), b = testing::Room();
+          Rulebook ra = testing::RoomRb(), rb = testing::RoomRb();
+          ASSERT_TRUE(plain.Strided(in, kernel, &a, &ra).ok());
+          ASSERT_TRUE(pooled.Strided(in, kernel, &b, &rb).ok());
+          EXPECT_EQ(a.coords, b.coords);
+          EXPECT_EQ(ra.offset_begin, rb.offset_begin) << "strided k" << kernel;
+          EXPECT_EQ(ra.in, rb.in) << "strided k" << kernel;  // the same order, not just the same pairs
+          EXPECT_EQ(ra.out, rb.out) << "strided k" << kernel;
+          auto ma = FixedBuffer<std::uint64_t>::Owning(std::size_t{1} << 18);
+          auto mb = FixedBuffer<std::uint64_t>::Owning(std::size_t{1} << 18);
+          ASSERT_TRUE(plain.StridedOffsetMasks(in, kernel, &a, &ma).ok());
+          ASSERT_TRUE(pooled.StridedOffsetMasks(in, kernel, &b, &mb).ok());
+          EXPECT_EQ(ma, mb) << "masks, kernel " << kernel << " shape " << static_cast<int>(shape);
+          if (level == 0 || kernel == 3) continue;
+          ASSERT_TRUE(plain.Transposed(in, kernel, &a, &ra).ok());
+          {
+            test::AllocScope scope;
+            ASSERT_TRUE(pooled.Transposed(in, kernel, &b, &rb).ok());
+            EXPECT_EQ(scope.allocations(), 0u);
+          }
+          EXPECT_EQ(a.coords, b.coords) << "transposed k" << kernel << " shape " << static_cast<int>(shape);
+          EXPECT_EQ(ra.offset_begin, rb.offset_begin);
+          EXPECT_EQ(ra.in, rb.in);
+          EXPECT_EQ(ra.out, rb.out);
+          EXPECT_EQ(a.level, b.level);
+        }
+      }
+    }
+    // The same first error, wherever in the set it is.
+    CoordSet in = RandomSet(testing::SetShape::kUniform, kWindow, 0, 12000, rng);
+    for (std::size_t at : {std::size_t{1}, std::size_t{5000}, in.coords.size() - 1}) {
+      CoordSet bad = CoordSet::Copy(0, in.coords.data(), in.coords.size());
+      std::swap(bad.coords[at], bad.coords[at - 1]);
+      bad.coords[in.coords.size() / 2].x = 1000;  // and out of bounds further on
+      Rulebook ra = testing::RoomRb(), rb = testing::RoomRb();
+      CoordSet a = testing::Room(), b = testing::Room();
+      const Status sa = plain.Submanifold(bad, 3, &ra);
+      const Status sb = pooled.Submanifold(bad, 3, &rb);
+      EXPECT_FALSE(sb.ok());
+      EXPECT_EQ(sa.code(), sb.code());
+      EXPECT_EQ(std::string(sa.message()), std::string(sb.message()));
+    }
+  }
 }
 
 TEST(RulebookTest, RejectsBadArguments) {

@@ -46,6 +46,9 @@
 // each map for a given input size, which is what a memory plan reserves. A builder allocates its
 // indexes and candidate scratch once, at construction; building never allocates, and an output
 // (or the scratch) too small for the map fails with kBudgetExceeded before anything is written.
+// Threads: a builder given a WorkerPool (SetPool) runs its data-parallel passes on it (input
+// validation, strided maps and offset masks, the transposed kernel-2 map; see rulebook.cpp), with the same
+// results as without one; the other maps stay on the calling thread.
 // Thread-safety: a builder is used by one thread at a time; finished Rulebooks are immutable inputs
 // to any number of concurrent kernel Runs.
 #pragma once
@@ -58,6 +61,8 @@
 #include "voxtrav/kernels/coords.hpp"
 
 namespace voxtrav::kernels {
+
+class WorkerPool;
 
 enum class RulebookKind : std::uint8_t { kStrided, kTransposed, kSubmanifold };
 
@@ -117,6 +122,10 @@ class RulebookBuilder {
 
   const GridBounds& bounds() const noexcept { return bounds_; }
   std::size_t max_pairs() const noexcept { return cand_in_.capacity(); }
+  // The pool the data-parallel passes run on (borrowed; nullptr: none). Owner thread only; the
+  // pool's owner must be the thread that calls the builder.
+  void SetPool(WorkerPool* pool) noexcept { pool_ = pool; }
+  static constexpr std::int32_t kMaxChunks = 64;  // chunks of one parallel pass
 
   // Strided stride-2 convolution map, kernel 2, 3 or 4; *out receives the level+1 coordinates.
   Status Strided(const CoordSet& in, int kernel, CoordSet* out, Rulebook* rb) noexcept;
@@ -151,6 +160,13 @@ class RulebookBuilder {
   // Bounded grids: one bit per level-0 cell in linear order, between two zero words; all zero
   // between calls (StridedOffsetMasks marks its input there and clears it).
   FixedBuffer<std::uint64_t> occupancy_;
+  WorkerPool* pool_ = nullptr;
+  // Parallel transposed k2: each chunk's first input row, per-offset counts (then cursors) and
+  // first output row.
+  std::array<std::int32_t, kMaxChunks + 1> chunk_start_{}, chunk_rows_{};
+  std::array<std::int32_t, kMaxChunks * 8> chunk_counts_{};
+  // Parallel strided maps: per chunk, its pair count (then cursor) in every offset group.
+  std::array<std::int32_t, kMaxChunks * kMaxKernelVolume> strided_counts_{};
 };
 
 // U = A u B (same level), sorted. map_a[i] = row of A's row i in U; likewise map_b. Fails with
