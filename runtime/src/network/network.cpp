@@ -8,6 +8,7 @@
 #include "voxtrav/kernels/quant.hpp"
 #include "voxtrav/kernels/rulebook.hpp"
 #include "voxtrav/kernels/sparse_conv.hpp"
+#include "voxtrav/kernels/worker_pool.hpp"
 
 namespace voxtrav::network {
 namespace {
@@ -69,6 +70,20 @@ struct Sizes {
   std::size_t max_pairs = 0;  // largest rulebook (the builder's candidate scratch)
 };
 
+// fn(r0, r1) over [0, rows) in chunks of kRowChunk rows, on the pool's participants (or this
+// thread): the row loops of Forward, whose rows are independent.
+constexpr std::int32_t kRowChunk = 2048;
+template <typename Fn>
+void ForRows(k::WorkerPool* pool, std::int32_t rows, Fn&& fn) noexcept {
+  const std::int32_t chunks = (rows + kRowChunk - 1) / kRowChunk;
+  if (pool == nullptr || chunks <= 1) {
+    fn(std::int32_t{0}, rows);
+    return;
+  }
+  auto chunk = [&](std::int32_t c, int) noexcept { fn(c * kRowChunk, std::min(rows, (c + 1) * kRowChunk)); };
+  pool->ForEachChunk(chunks, chunk);
+}
+
 }  // namespace
 
 struct Network::Impl {
@@ -79,6 +94,8 @@ struct Network::Impl {
   bool planned = false;
   k::GridBounds bounds;
   std::unique_ptr<k::RulebookBuilder> builder;
+  // The convolutions' workers (config.threads participants); nullptr with one thread.
+  std::unique_ptr<k::WorkerPool> pool;
 
   std::vector<Conv> enc, dec, prune;
   Conv head;
@@ -200,7 +217,8 @@ Status Network::Load(const weights::ModelFile& file, std::unique_ptr<Network>* o
 Status Network::Impl::PlanConv(Conv* conv, k::Activation act, float in_scale, std::int32_t max_out) {
   const LayerWeights& lw = conv->weights;
   if (!q) {
-    return conv->f32.Plan(lw.w.data(), lw.b.data(), lw.kvol, lw.cin, lw.cout, act, max_out);
+    return conv->f32.Plan(lw.w.data(), lw.b.data(), lw.kvol, lw.cin, lw.cout, act, max_out, k::ActiveVariant(),
+                          config.threads);
   }
   k::QuantizedConv qc;
   qc.kvol = lw.kvol;
@@ -223,7 +241,7 @@ Status Network::Impl::PlanConv(Conv* conv, k::Activation act, float in_scale, st
     qc.has_lut = true;
     qc.lut = k::BuildActivationLut(act, lw.out_scale, kSigmoidScale);
   }
-  return conv->i8.Plan(qc, max_out);
+  return conv->i8.Plan(qc, max_out, k::ActiveVariant(), config.threads);
 }
 
 Status Network::Plan(const NetworkConfig& config) {
@@ -232,12 +250,22 @@ Status Network::Plan(const NetworkConfig& config) {
     return Status::Error(C::kInvalidArgument, "max_input_voxels {} is outside 1..{} (the window)",
                          config.max_input_voxels, m.MaxCells(0));
   }
+  if (config.threads < 1 || config.threads > NetworkConfig::kMaxThreads) {
+    return Status::Error(C::kInvalidArgument, "inference threads {} is outside 1..{}", config.threads,
+                         NetworkConfig::kMaxThreads);
+  }
   m.planned = false;  // until this plan completes: after a failed re-plan Run refuses
   m.config = config;
+  m.pool.reset();
+  if (config.threads > 1) {
+    m.pool = std::make_unique<k::WorkerPool>();
+    VOXTRAV_RETURN_IF_ERROR(m.pool->Start(config.threads, "vt-inf-w").WithContext("network plan"));
+  }
   const int n = m.arch.levels();
   const auto L = static_cast<std::size_t>(n);
   m.sizes = m.MemoryPlan();
   m.builder = std::make_unique<k::RulebookBuilder>(m.bounds, config.max_input_voxels, m.sizes.max_pairs);
+  m.builder->SetPool(m.pool.get());
   m.enc_sets.clear();
   m.enc_sets.resize(L + 1);
   for (auto* v : {&m.dec_sets, &m.union_sets, &m.kept_sets}) {
@@ -408,6 +436,7 @@ Status Network::Run(const k::Coord* input, std::int32_t n, NetworkOutput* out) n
     return Status::Error(C::kBudgetExceeded, "{} input voxels exceed the budget of {}", n,
                          m.config.max_input_voxels);
   }
+  if (m.pool) m.pool->Wake();  // the workers' wake-up overlaps the input copy and first build
   VOXTRAV_RETURN_IF_ERROR(m.Forward(input, n, false));
   const auto& final_set = m.kept_sets.back();
   out->size = final_set.size();
@@ -451,15 +480,16 @@ Status Network::Impl::Forward(const k::Coord* input, std::int32_t n, bool plan_r
       VOXTRAV_RETURN_IF_ERROR(builder->StridedOffsetMasks(enc_sets[0], arch.encoder_kernel[0],
                                                           &enc_sets[1], &enc0_masks));
       VOXTRAV_RETURN_IF_ERROR(enc[0].i8.RunConstantInput(enc0_masks.data(), enc_sets[1].size(),
-                                                         k::QuantizeValue(1.0f, input_scale), enc_q[1].get()));
+                                                         k::QuantizeValue(1.0f, input_scale), enc_q[1].get(),
+                                                         pool.get()));
       lap(enc_sets[1].size());
       continue;
     }
     VOXTRAV_RETURN_IF_ERROR(builder->Strided(enc_sets[u], arch.encoder_kernel[u], &enc_sets[u + 1], &enc_rb[u]));
     if (q) {
-      VOXTRAV_RETURN_IF_ERROR(enc[u].i8.Run(enc_rb[u], enc_q[u].get(), enc_q[u + 1].get()));
+      VOXTRAV_RETURN_IF_ERROR(enc[u].i8.Run(enc_rb[u], enc_q[u].get(), enc_q[u + 1].get(), pool.get()));
     } else {
-      VOXTRAV_RETURN_IF_ERROR(enc[u].f32.Run(enc_rb[u], enc_f[u].get(), enc_f[u + 1].get()));
+      VOXTRAV_RETURN_IF_ERROR(enc[u].f32.Run(enc_rb[u], enc_f[u].get(), enc_f[u + 1].get(), pool.get()));
       Note(u, enc_f[u + 1].get(),
            static_cast<std::size_t>(enc_sets[u + 1].size()) * static_cast<std::size_t>(enc[u].weights.cout));
     }
@@ -475,9 +505,9 @@ Status Network::Impl::Forward(const k::Coord* input, std::int32_t n, bool plan_r
     const int c = arch.decoder_channels[u];
     VOXTRAV_RETURN_IF_ERROR(builder->Transposed(*cur, arch.decoder_kernel[u], &dec_sets[u], &dec_rb[u]));
     if (q) {
-      VOXTRAV_RETURN_IF_ERROR(dec[u].i8.Run(dec_rb[u], cur_q, dec_q[u].get()));
+      VOXTRAV_RETURN_IF_ERROR(dec[u].i8.Run(dec_rb[u], cur_q, dec_q[u].get(), pool.get()));
     } else {
-      VOXTRAV_RETURN_IF_ERROR(dec[u].f32.Run(dec_rb[u], cur_f, dec_f[u].get()));
+      VOXTRAV_RETURN_IF_ERROR(dec[u].f32.Run(dec_rb[u], cur_f, dec_f[u].get(), pool.get()));
       Note(static_cast<std::size_t>(levels) + 2 * u, dec_f[u].get(),
            static_cast<std::size_t>(dec_sets[u].size()) * static_cast<std::size_t>(c));
     }
@@ -511,36 +541,52 @@ Status Network::Impl::Forward(const k::Coord* input, std::int32_t n, bool plan_r
     if (plan_run) {
       std::fill(keep.begin(), keep.begin() + rows, std::uint8_t{1});
     } else if (config.keep_encoder_sets) {
-      // Both sets are sorted: a merge walk marks the rows whose coordinate the partner has.
-      std::int32_t p = 0;
-      for (std::int32_t r = 0; r < rows; ++r) {
-        const k::Coord& cr = set->coords[static_cast<std::size_t>(r)];
-        while (p < partner.size() && partner.coords[static_cast<std::size_t>(p)] < cr) ++p;
-        keep[static_cast<std::size_t>(r)] =
-            p < partner.size() && partner.coords[static_cast<std::size_t>(p)] == cr ? 1 : 0;
-      }
+      // Both sets are sorted: a merge walk marks the rows whose coordinate the partner has (each
+      // chunk starts its walk at its first row's place in the partner).
+      const k::Coord* pc = partner.coords.data();
+      const std::int32_t pn = partner.size();
+      ForRows(pool.get(), rows, [&](std::int32_t r0, std::int32_t r1) noexcept {
+        std::int32_t p = r0 < r1 ? static_cast<std::int32_t>(
+                                       std::lower_bound(pc, pc + pn, set->coords[static_cast<std::size_t>(r0)]) - pc)
+                                 : pn;
+        for (std::int32_t r = r0; r < r1; ++r) {
+          const k::Coord& cr = set->coords[static_cast<std::size_t>(r)];
+          while (p < pn && pc[p] < cr) ++p;
+          keep[static_cast<std::size_t>(r)] = p < pn && pc[p] == cr ? 1 : 0;
+        }
+      });
     }
     if (q) {
-      VOXTRAV_RETURN_IF_ERROR(prune[u].i8.Run(dec_sub_rb[u], fq, logits_q.get()));
+      VOXTRAV_RETURN_IF_ERROR(prune[u].i8.Run(dec_sub_rb[u], fq, logits_q.get(), pool.get()));
     } else {
-      VOXTRAV_RETURN_IF_ERROR(prune[u].f32.Run(dec_sub_rb[u], f, logits_f.get()));
+      VOXTRAV_RETURN_IF_ERROR(prune[u].f32.Run(dec_sub_rb[u], f, logits_f.get(), pool.get()));
       Note(static_cast<std::size_t>(levels) + 2 * u + 1, logits_f.get(), static_cast<std::size_t>(rows));
     }
     if (!plan_run && !config.keep_encoder_sets) {
       const float prune_scale = prune[u].weights.out_scale;
       const auto threshold = static_cast<float>(arch.prune_threshold);
-      for (std::int32_t r = 0; r < rows; ++r) {
-        const float logit = q ? static_cast<float>(logits_q.data[static_cast<std::size_t>(r)]) * prune_scale
-                              : logits_f.data[static_cast<std::size_t>(r)];
-        keep[static_cast<std::size_t>(r)] = logit > threshold ? 1 : 0;
-      }
+      ForRows(pool.get(), rows, [&](std::int32_t r0, std::int32_t r1) noexcept {
+        for (std::int32_t r = r0; r < r1; ++r) {
+          const float logit = q ? static_cast<float>(logits_q.data[static_cast<std::size_t>(r)]) * prune_scale
+                                : logits_f.data[static_cast<std::size_t>(r)];
+          keep[static_cast<std::size_t>(r)] = logit > threshold ? 1 : 0;
+        }
+      });
     }
     VOXTRAV_RETURN_IF_ERROR(k::PruneCoords(*set, keep.data(), &kept_sets[u], &kept_rows));
+    const auto cs = static_cast<std::size_t>(c);
+    ForRows(pool.get(), kept_sets[u].size(), [&](std::int32_t r0, std::int32_t r1) noexcept {
+      const std::int32_t* rows_from = kept_rows.data() + r0;
+      const auto at = static_cast<std::size_t>(r0) * cs;
+      if (q) {
+        k::GatherRows(fq, c, rows_from, r1 - r0, kept_q[u].get() + at);
+      } else {
+        k::GatherRows(f, c, rows_from, r1 - r0, kept_f[u].get() + at);
+      }
+    });
     if (q) {
-      k::GatherRows(fq, c, kept_rows.data(), kept_sets[u].size(), kept_q[u].get());
       cur_q = kept_q[u].get();
     } else {
-      k::GatherRows(f, c, kept_rows.data(), kept_sets[u].size(), kept_f[u].get());
       cur_f = kept_f[u].get();
     }
     cur = &kept_sets[u];
@@ -550,12 +596,15 @@ Status Network::Impl::Forward(const k::Coord* input, std::int32_t n, bool plan_r
   VOXTRAV_RETURN_IF_ERROR(builder->Submanifold(*cur, 1, &head_rb));
   const std::size_t values = static_cast<std::size_t>(cur->size()) * static_cast<std::size_t>(arch.output_channels);
   if (q) {
-    VOXTRAV_RETURN_IF_ERROR(head.i8.Run(head_rb, cur_q, out_q.get()));
-    for (std::size_t i = 0; i < values; ++i) {
-      traversability[i] = std::max(0.0f, static_cast<float>(out_q.data[i]) * kSigmoidScale);
-    }
+    VOXTRAV_RETURN_IF_ERROR(head.i8.Run(head_rb, cur_q, out_q.get(), pool.get()));
+    const auto ch = static_cast<std::size_t>(arch.output_channels);
+    ForRows(pool.get(), cur->size(), [&](std::int32_t r0, std::int32_t r1) noexcept {
+      for (std::size_t i = static_cast<std::size_t>(r0) * ch; i < static_cast<std::size_t>(r1) * ch; ++i) {
+        traversability[i] = std::max(0.0f, static_cast<float>(out_q.data[i]) * kSigmoidScale);
+      }
+    });
   } else {
-    VOXTRAV_RETURN_IF_ERROR(head.f32.Run(head_rb, cur_f, out_f.get()));
+    VOXTRAV_RETURN_IF_ERROR(head.f32.Run(head_rb, cur_f, out_f.get(), pool.get()));
     Note(3 * static_cast<std::size_t>(levels), out_f.get(), values);
     std::copy(out_f.data.begin(), out_f.data.begin() + values, traversability.begin());
     k::ApplyActivation(k::Activation::kSigmoid, traversability.data(), values);

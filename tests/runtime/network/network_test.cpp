@@ -1,12 +1,14 @@
 // Network executor: the fp32 graph equals an independent, slow reference written from SPEC.md's
 // text (std::map over coordinates, double precision, no rulebooks); int8 files run on the same
-// graph; Run is deterministic, allocation-free, fits its memory plan and enforces its budget.
+// graph; Run is deterministic, allocation-free, fits its memory plan and enforces its budget, and
+// gives the same bits on any number of threads.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cstdio>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <map>
 #include <random>
 #include <set>
@@ -207,6 +209,80 @@ TEST(Network, RunIsDeterministicAndAllocationFreeInBothPrecisions) {
       ASSERT_GE(first[i], 0.0f);
       ASSERT_LE(first[i], 1.0f);
     }
+  }
+}
+
+// NetworkConfig::threads: 2 and 3 threads give the same coordinates and values as 1, bit for bit, in
+// both precisions and with pruning on and off, on a window large enough that every level-0 and
+// level-1 layer spans several of the kernels' 512-row chunks; Run stays allocation-free on the
+// calling thread (the workers run kernel code only); Plan refuses counts outside 1..kMaxThreads.
+TEST(Network, ThreadCountsGiveIdenticalResults) {
+  std::mt19937_64 rng(31);
+  std::set<Key> keys;
+  for (int x = 0; x < 48; ++x) {
+    for (int y = 0; y < 48; ++y) {
+      const int h = 3 + static_cast<int>((x / 6 + y / 9) % 4);
+      for (int z = h - 1; z <= h; ++z) keys.insert({x, y, z});
+    }
+  }
+  while (keys.size() < 6000) {
+    keys.insert({static_cast<int>(rng() % 48), static_cast<int>(rng() % 48), static_cast<int>(rng() % 16)});
+  }
+  std::vector<kernels::Coord> input;
+  for (const Key& k : keys) input.push_back({k[0], k[1], k[2]});
+  for (const char* mode : {"fp32", "int8"}) {
+    for (bool paper_like : {true, false}) {
+      for (bool keep_encoder_sets : {false, true}) {
+        w::Architecture a = Small(mode, paper_like);
+        a.input_dims = {48, 48, 16};
+        a.prune_threshold = -0.5;
+        const auto file = MakeModel(a, 17);
+        std::vector<float> ref_values;
+        std::vector<kernels::Coord> ref_coords;
+        for (int threads : {1, 2, 3}) {
+          std::unique_ptr<Network> net;
+          ASSERT_TRUE(Network::Load(*file, &net).ok());
+          NetworkConfig config;
+          config.max_input_voxels = 8000;
+          config.keep_encoder_sets = keep_encoder_sets;
+          config.threads = threads;
+          const Status planned = net->Plan(config);
+          ASSERT_TRUE(planned.ok()) << planned.message();
+          NetworkOutput out;
+          ASSERT_TRUE(net->Run(input.data(), static_cast<std::int32_t>(input.size()), &out).ok());
+          {
+            voxtrav::test::AllocScope scope;
+            ASSERT_TRUE(net->Run(input.data(), static_cast<std::int32_t>(input.size()), &out).ok());
+            EXPECT_EQ(scope.allocations(), 0u) << mode << " on " << threads << " threads";
+          }
+          const std::vector<float> values(out.traversability, out.traversability + out.size * out.channels);
+          const std::vector<kernels::Coord> coords(out.coords, out.coords + out.size);
+          if (threads == 1) {
+            // With pruning, random weights keep what they keep; the kept sets must still match.
+            if (keep_encoder_sets) {
+              ASSERT_EQ(static_cast<std::size_t>(out.size), input.size());
+            }
+            ref_values = values;
+            ref_coords = coords;
+            continue;
+          }
+          EXPECT_EQ(coords, ref_coords) << mode << " paper_like " << paper_like << " on " << threads << " threads";
+          ASSERT_EQ(values.size(), ref_values.size());
+          EXPECT_EQ(std::memcmp(values.data(), ref_values.data(), values.size() * sizeof(float)), 0)
+              << mode << " paper_like " << paper_like << " keep " << keep_encoder_sets << " on " << threads
+              << " threads";
+        }
+      }
+    }
+  }
+  const auto file = MakeModel(Small("int8", true), 3);
+  std::unique_ptr<Network> net;
+  ASSERT_TRUE(Network::Load(*file, &net).ok());
+  NetworkConfig config;
+  config.max_input_voxels = 100;
+  for (int bad : {0, -1, NetworkConfig::kMaxThreads + 1}) {
+    config.threads = bad;
+    EXPECT_EQ(net->Plan(config).code(), StatusCode::kInvalidArgument) << bad;
   }
 }
 

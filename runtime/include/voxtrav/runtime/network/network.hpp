@@ -26,10 +26,13 @@
 //         (common/arena.hpp); then runs once on max_input_voxels cells as a check (allocates;
 //         reports planned_bytes()).
 //   Run   uses those spans only: they cannot grow, so it cannot allocate by construction; no locks,
-//         no throws; bounded loops; deterministic (same input, same output, bit for bit). Fails
+//         no throws; bounded loops; deterministic (same input, same output, bit for bit, for any
+//         NetworkConfig::threads: the convolutions split their output rows over the Plan-started
+//         worker pool, and the rulebook builds and set operations stay on the calling thread). Fails
 //         with kBudgetExceeded for more than max_input_voxels inputs and kInvalidArgument for
 //         unsorted, duplicate or out-of-window coordinates.
-// Thread-safety: one Network is run by one thread at a time.
+// Thread-safety: one Network is run by one thread at a time (its pool's workers only run inside
+// that thread's Run).
 #pragma once
 
 #include <chrono>
@@ -51,6 +54,11 @@ struct NetworkConfig {
   // exactly the encoder's (or, at level 0, the input's) occupied set at its resolution, as a
   // trained network would, instead of applying its pruning head.
   bool keep_encoder_sets = false;
+  // Threads every layer's convolution runs on: the calling thread plus threads - 1 workers
+  // ("vt-inf-w<i>", started by Plan, parked when idle; kernels/worker_pool.hpp). Results are
+  // bit-identical for any count (kernels/sparse_conv.hpp). 1..kMaxThreads.
+  int threads = 1;
+  static constexpr int kMaxThreads = 64;
 };
 
 // The result of the last Run; valid until the next Run. Borrowed from the Network.
