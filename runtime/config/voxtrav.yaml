@@ -84,6 +84,10 @@ model:
   max_input_voxels: 40000
   keep_encoder_sets: false # only for random-weight models (tests, benchmarks): skip pruning
 
+inference:
+  threads: 2               # the network's threads, the inference thread included; the risk is
+                           # the same for any count (Xavier / Orin: see docs/deploy-jetson.md)
+
 postprocess:              # applied in this order: fusion, then island removal
   fusion:                  # per-voxel risk filtered over time in the odom frame
     enabled: true

@@ -7,6 +7,7 @@
 #include "voxtrav/dds/participant.hpp"
 #include "voxtrav/dds/topic_names.hpp"
 #include "voxtrav/runtime/input/joint_state_buffer.hpp"
+#include "voxtrav/runtime/network/network.hpp"
 
 namespace voxtrav::pipeline {
 
@@ -167,6 +168,10 @@ Status PipelineConfig::Validate() const {
   VOXTRAV_RETURN_IF_ERROR(map::OccupancyMap::Validate(map).WithContext("map"));
   if (max_input_voxels < 1) {
     return Status::Error(StatusCode::kInvalidArgument, "model.max_input_voxels must be >= 1");
+  }
+  if (inference_threads < 1 || inference_threads > network::NetworkConfig::kMaxThreads) {
+    return Status::Error(StatusCode::kInvalidArgument, "inference.threads must be in 1..{}, got {}",
+                         network::NetworkConfig::kMaxThreads, inference_threads);
   }
   if (!(std::isfinite(islands.traversable_risk) && islands.traversable_risk > 0.0 &&
         islands.traversable_risk <= 1.0)) {

@@ -123,6 +123,7 @@ void DiffRestartKeys(const PipelineConfig& a, const PipelineConfig& b,
   Diff(r, "model.path", a.model_path, b.model_path);
   Diff(r, "model.max_input_voxels", a.max_input_voxels, b.max_input_voxels);
   Diff(r, "model.keep_encoder_sets", a.keep_encoder_sets, b.keep_encoder_sets);
+  Diff(r, "inference.threads", a.inference_threads, b.inference_threads);
   Diff(r, "postprocess.fusion.capacity", a.fusion.capacity, b.fusion.capacity);
   Diff(r, "outputs.risk_topic", a.risk_topic, b.risk_topic);
   Diff(r, "outputs.native_risk_topic", a.native_risk_topic, b.native_risk_topic);

@@ -174,7 +174,7 @@ void ParseMap(const YAML::Node& n, map::MapConfig* m) {
 void Parse(const YAML::Node& root, PipelineConfig* c) {
   if (root.IsNull()) return;
   CheckKeys(root, "(top level)",
-            {"frames", "pose", "tf", "robot", "sensors", "assembly", "map", "window", "model",
+            {"frames", "pose", "tf", "robot", "sensors", "assembly", "map", "window", "model", "inference",
              "postprocess", "outputs", "services", "log", "rings", "dds"});
   if (const YAML::Node n = root["frames"]) {
     CheckKeys(n, "frames", {"odom", "base", "base_aliases"});
@@ -248,6 +248,10 @@ void Parse(const YAML::Node& root, PipelineConfig* c) {
     Get(n, "model", "path", &c->model_path);
     Get(n, "model", "max_input_voxels", &c->max_input_voxels);
     Get(n, "model", "keep_encoder_sets", &c->keep_encoder_sets);
+  }
+  if (const YAML::Node n = root["inference"]) {
+    CheckKeys(n, "inference", {"threads"});
+    Get(n, "inference", "threads", &c->inference_threads);
   }
   if (const YAML::Node n = root["postprocess"]) {
     CheckKeys(n, "postprocess", {"islands", "fusion"});

@@ -89,6 +89,7 @@ TEST(ConfigReload, RestartKeysAreNamedAndLeftOut) {
   const PipelineConfig running = Parsed("");
   const PipelineConfig next = Parsed(
       "map: {memory_budget_mb: 80, threads: 1}\n"
+      "inference: {threads: 4}\n"
       "outputs: {risk_topic: /other, diagnostics_period_s: 2.0}\n"
       "postprocess: {fusion: {capacity: 1024}}\n"
       "services: {save_directory: /tmp/elsewhere}\n"
@@ -103,11 +104,12 @@ TEST(ConfigReload, RestartKeysAreNamedAndLeftOut) {
   EXPECT_NE(std::find(plan.restart.begin(), plan.restart.end(), "map.memory_budget_mb (40 -> 80)"),
             plan.restart.end());
   EXPECT_TRUE(Names(plan.restart, "map.threads"));
+  EXPECT_TRUE(Names(plan.restart, "inference.threads"));
   EXPECT_TRUE(Names(plan.restart, "outputs.risk_topic"));
   EXPECT_TRUE(Names(plan.restart, "postprocess.fusion.capacity"));
   EXPECT_TRUE(Names(plan.restart, "services.save_directory"));
   EXPECT_TRUE(Names(plan.restart, "sensors[0].translation"));
-  EXPECT_EQ(plan.restart.size(), 6u);
+  EXPECT_EQ(plan.restart.size(), 7u);
   // The safe key in the same file still applies.
   ASSERT_EQ(plan.applied.size(), 1u);
   EXPECT_TRUE(Names(plan.applied, "outputs.diagnostics_period_s"));

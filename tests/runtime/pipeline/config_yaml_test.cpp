@@ -66,6 +66,7 @@ void ExpectSameConfig(const PipelineConfig& a, const PipelineConfig& b) {
   EXPECT_EQ(a.model_path, b.model_path);
   EXPECT_EQ(a.max_input_voxels, b.max_input_voxels);
   EXPECT_EQ(a.keep_encoder_sets, b.keep_encoder_sets);
+  EXPECT_EQ(a.inference_threads, b.inference_threads);
   EXPECT_EQ(a.robot.urdf_path, b.robot.urdf_path);
   EXPECT_EQ(a.robot.self_filter, b.robot.self_filter);
   EXPECT_DOUBLE_EQ(a.robot.self_filter_padding_m, b.robot.self_filter_padding_m);
@@ -160,6 +161,7 @@ map:
   occupancy_threshold: 0.6
 window: {cells: [80, 80, 40]}
 model: {path: /m.vxw, max_input_voxels: 5000, keep_encoder_sets: true}
+inference: {threads: 6}
 robot: {urdf: /robot.urdf, self_filter: false, self_filter_padding_m: 0.07,
         joint_states_topic: /legs/joint_states, joint_buffer_samples: 64, joint_max_gap_ms: 40,
         joint_bucket_ms: 2}
@@ -216,6 +218,7 @@ log: {level: debug}
   EXPECT_EQ(c.model_path, "/m.vxw");
   EXPECT_EQ(c.max_input_voxels, 5000);
   EXPECT_TRUE(c.keep_encoder_sets);
+  EXPECT_EQ(c.inference_threads, 6);
   EXPECT_EQ(c.robot.urdf_path, "/robot.urdf");
   EXPECT_FALSE(c.robot.self_filter);
   EXPECT_DOUBLE_EQ(c.robot.self_filter_padding_m, 0.07);
@@ -265,6 +268,9 @@ TEST(ConfigYamlTest, ServicesAndLogLevelAreValidated) {
   invalid("services: {reset: 'rq/x'}\n", "services.reset");
   invalid("services: {save_map: /voxtrav/reset}\n", "services.reset and services.save_map must differ");
   invalid("services: {save_directory: ''}\n", "services.save_directory must name a directory");
+  invalid("inference: {threads: 0}\n", "inference.threads must be in 1..64, got 0");
+  invalid("inference: {threads: 65}\n", "inference.threads must be in 1..64, got 65");
+  EXPECT_PARSE_ERROR("inference: {cores: 2}\n", "unknown key inference.cores (line 1) (known: threads)");
   PipelineConfig off;
   ASSERT_TRUE(ParseConfig("services: {enabled: false, reset: 'bad name'}\n", &off).ok());
   EXPECT_TRUE(off.Validate().ok()) << "names of disabled services are not checked";

@@ -113,6 +113,10 @@ struct PipelineConfig {
   std::string model_path;             // required (config or --model)
   std::int32_t max_input_voxels = 40000;
   bool keep_encoder_sets = false;     // random-weight models only (benchmarks, tests)
+  // inference: threads of the network's layers, the inference thread included (NetworkConfig::
+  // threads; the output is the same for any count). 2 here; docs/deploy-jetson.md gives the
+  // Xavier and Orin settings.
+  int inference_threads = 2;
 
   // robot description (URDF)
   RobotConfig robot;
