@@ -16,9 +16,11 @@
 // time (100 = one core). One JSON line per rate:
 //   {"bench":"e2e_latency","rate_hz":10,"sweeps":..,"risk_maps":..,"p50_ms":..,"p99_ms":..,
 //    "max_ms":..,"drops":..,"cpu_percent":..,"window_voxels":..,"output_voxels":..,"model":..,
-//    "variant":..}   (model: "random", or the trained file's mode, fp32 | int8)
+//    "variant":..,"map_threads":..,"inference_threads":..}   (model: "random", or the trained
+//    file's mode, fp32 | int8)
 // Options: --rates, --seconds, --warmup, --domain, --model FILE (a trained model instead of the
-// random one), --map-threads N (override map.threads).
+// random one), --map-threads N (override map.threads), --inference-threads N (override
+// inference.threads).
 // Goal (issue 8) on the 2-core machine: p99 <= 25 ms with zero drops at 10 Hz.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -115,12 +117,13 @@ struct Simulator {
 };
 
 int RunRate(double rate, double seconds, double warmup, int domain, const std::string& model,
-            bool random_model, int map_threads) {
+            bool random_model, int map_threads, int inference_threads) {
   voxtrav::pipeline::PipelineConfig cfg = voxtrav::pipeline::PipelineConfig::Defaults();
   cfg.model_path = model;
   cfg.keep_encoder_sets = random_model;
   cfg.dds_domain = domain;
   if (map_threads > 0) cfg.map.num_threads = map_threads;
+  if (inference_threads > 0) cfg.inference_threads = inference_threads;
   std::unique_ptr<voxtrav::pipeline::Pipeline> pipeline;
   Status s = voxtrav::pipeline::Pipeline::Create(cfg, &pipeline);
   if (s.ok()) s = pipeline->Start();
@@ -180,13 +183,14 @@ int RunRate(double rate, double seconds, double warmup, int domain, const std::s
       fmt::print("{{\"bench\":\"e2e_latency\",\"rate_hz\":{:.0f},\"points_per_sweep\":57600,"
                  "\"sweeps\":{},\"risk_maps\":{},\"p50_ms\":{:.3f},\"p99_ms\":{:.3f},\"max_ms\":{:.3f},"
                  "\"drops\":{},\"cpu_percent\":{:.1f},\"window_voxels\":{},\"output_voxels\":{},"
-                 "\"model\":\"{}\",\"variant\":\"{}\"}}\n",
+                 "\"model\":\"{}\",\"variant\":\"{}\",\"map_threads\":{},\"inference_threads\":{}}}\n",
                  rate, sim->sent.size(), received.size(), Percentile(latency_ms, 0.5),
                  Percentile(latency_ms, 0.99), max_ms, drops, 100.0 * cpu / wall,
                  pipeline->counters().last_window_voxels.load(),
                  pipeline->counters().last_output_voxels.load(),
                  random_model ? "random" : pipeline->model().mode,
-                 voxtrav::kernels::VariantName(voxtrav::kernels::ActiveVariant()));
+                 voxtrav::kernels::VariantName(voxtrav::kernels::ActiveVariant()), cfg.map.num_threads,
+                 cfg.inference_threads);
       std::fflush(stdout);
     }
   }
@@ -213,6 +217,8 @@ int main(int argc, char** argv) {
   app.add_option("--domain", domain, "DDS domain")->capture_default_str();
   int map_threads = 0;
   app.add_option("--map-threads", map_threads, "map integration threads (0: the configuration's)");
+  int inference_threads = 0;
+  app.add_option("--inference-threads", inference_threads, "network threads (0: the configuration's)");
   std::string trained;
   app.add_option("--model", trained,
                  "a trained model file (e.g. models/voxtrav.vxw); default: a random model whose "
@@ -242,7 +248,7 @@ int main(int argc, char** argv) {
       rc = 2;
       break;
     }
-    rc = RunRate(r, seconds, warmup, domain, model, random_model, map_threads);
+    rc = RunRate(r, seconds, warmup, domain, model, random_model, map_threads, inference_threads);
     if (rc != 0) break;
   }
   if (random_model) std::remove(model.c_str());

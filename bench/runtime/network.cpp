@@ -1,11 +1,15 @@
-// bench_network: the full traversability network, fp32 and int8, one thread, random well-formed
+// bench_network: the full traversability network, fp32 and int8, on 1..N threads, random well-formed
 // weights of the paper's architecture, on (a) a 12k-voxel synthetic terrain window (ground with
 // slopes and a step, box-like columns in the 80 x 80 x 40 window) and (b) 8 x 8 x 4 m windows cut
 // from the real building in data/octomap/geb079.bt (occupied leaves resampled to 0.1 m). With random weights pruning is
 // meaningless, so each decoder level keeps the encoder's occupied set at its resolution
 // (NetworkConfig::keep_encoder_sets), as a trained network would.
-// One JSON line per mode: bench, input, mode, input_voxels, ms_p50, ms_p99, variant, layers
-// (per-layer p50 ms and output voxels), for decoder kernels 2 and 4, and the MinkowskiEngine
+// One JSON line per mode and thread count (--threads, NetworkConfig::threads): bench, input, mode,
+// threads, input_voxels, ms_p50, ms_p99, variant, layers (per-layer p50 ms and output voxels), for
+// decoder kernels 2 and 4; the thread counts of one case run in the same loop, one frame each in
+// turn, so that they see the same machine state; lines past the first count carry
+// speedup_vs_threads_<first> (its p50 over theirs) and whether their output equals the first's bit
+// for bit (identical_to_threads_<first>). And the MinkowskiEngine
 // reference compared against: its figure, where and when it was measured (never this run: the
 // bench cannot run MinkowskiEngine), and the ratio. The defaults are ../shared/REFERENCE.md's; on
 // another machine pass that machine's figures (--minkowski-ms-k2/-k4, --minkowski-source).
@@ -15,6 +19,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <set>
 #include <string>
@@ -101,7 +106,7 @@ struct Reference {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"bench_network: the traversability network, fp32 and int8, one thread"};
+  CLI::App app{"bench_network: the traversability network, fp32 and int8, on 1..N threads"};
   int iterations = 50;
   std::size_t voxels = 12000;
   app.add_option("--iterations", iterations)->capture_default_str();
@@ -117,7 +122,14 @@ int main(int argc, char** argv) {
   std::vector<int> decoder_kernels{2, 4};
   app.add_option("--modes", modes, "precisions to run (fp32, int8)")->capture_default_str();
   app.add_option("--decoder-kernels", decoder_kernels, "decoder kernels to run (2, 4)")->capture_default_str();
+  std::vector<int> thread_counts{1, 2};
+  app.add_option("--threads", thread_counts, "inference thread counts to run side by side (the first is the baseline)")
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+  if (thread_counts.empty()) {
+    fmt::print(stderr, "bench_network: --threads needs at least one count\n");
+    return 2;
+  }
 
   std::vector<std::pair<std::string, std::vector<Coord>>> inputs;
   inputs.emplace_back("synthetic_terrain", SyntheticTerrain(voxels, 1));
@@ -145,47 +157,70 @@ int main(int argc, char** argv) {
       voxtrav::weights::ModelWriter writer;
       std::vector<std::uint8_t> bytes;
       std::unique_ptr<voxtrav::weights::ModelFile> file;
-      std::unique_ptr<voxtrav::network::Network> net;
-      voxtrav::network::NetworkConfig config;
-      config.keep_encoder_sets = true;
       voxtrav::Status s = voxtrav::weights::GenerateRandomModel(arch, 7, &writer);
       if (s.ok()) s = writer.Serialize(&bytes);
       if (s.ok()) s = voxtrav::weights::ModelFile::FromBytes(bytes.data(), bytes.size(), &file);
-      if (s.ok()) s = voxtrav::network::Network::Load(*file, &net);
-      if (s.ok()) s = net->Plan(config);
+      // One network per thread count, all on the same file.
+      const std::size_t nt = thread_counts.size();
+      std::vector<std::unique_ptr<voxtrav::network::Network>> nets(nt);
+      for (std::size_t t = 0; t < nt && s.ok(); ++t) {
+        voxtrav::network::NetworkConfig config;
+        config.keep_encoder_sets = true;
+        config.threads = thread_counts[t];
+        s = voxtrav::network::Network::Load(*file, &nets[t]);
+        if (s.ok()) s = nets[t]->Plan(config);
+      }
       if (!s.ok()) {
         fmt::print(stderr, "bench_network: {}\n", s.message());
         return 1;
       }
-      std::vector<double> total;
-      std::vector<std::vector<double>> layer_ms(net->timings().size());
-      voxtrav::network::NetworkOutput out;
+      std::vector<std::vector<double>> total(nt);
+      std::vector<std::vector<std::vector<double>>> layer_ms(nt);
+      for (std::size_t t = 0; t < nt; ++t) layer_ms[t].resize(nets[t]->timings().size());
+      std::vector<voxtrav::network::NetworkOutput> out(nt);
       for (int it = 0; it < iterations + 3; ++it) {
-        const auto t0 = std::chrono::steady_clock::now();
-        s = net->Run(input.data(), static_cast<std::int32_t>(input.size()), &out);
-        const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-        if (!s.ok()) {
-          fmt::print(stderr, "bench_network: {}\n", s.message());
-          return 1;
+        for (std::size_t t = 0; t < nt; ++t) {
+          const auto t0 = std::chrono::steady_clock::now();
+          s = nets[t]->Run(input.data(), static_cast<std::int32_t>(input.size()), &out[t]);
+          const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+          if (!s.ok()) {
+            fmt::print(stderr, "bench_network: {}\n", s.message());
+            return 1;
+          }
+          if (it < 3) continue;  // warm-up
+          total[t].push_back(ms);
+          for (std::size_t l = 0; l < layer_ms[t].size(); ++l) layer_ms[t][l].push_back(nets[t]->timings()[l].ns * 1e-6);
         }
-        if (it < 3) continue;  // warm-up
-        total.push_back(ms);
-        for (std::size_t l = 0; l < layer_ms.size(); ++l) layer_ms[l].push_back(net->timings()[l].ns * 1e-6);
       }
       const double baseline = dec_kernel == 2 ? ref.ms_k2 : ref.ms_k4;
-      std::string layers;
-      for (std::size_t l = 0; l < layer_ms.size(); ++l) {
-        layers += fmt::format("{}{{\"layer\":\"{}\",\"ms_p50\":{:.3f},\"out_voxels\":{}}}", l ? "," : "",
-                              net->timings()[l].name, Percentile(layer_ms[l], 0.5), net->timings()[l].out_voxels);
+      const double p50_first = Percentile(total[0], 0.5);
+      for (std::size_t t = 0; t < nt; ++t) {
+        const voxtrav::network::Network& net = *nets[t];
+        std::string layers;
+        for (std::size_t l = 0; l < layer_ms[t].size(); ++l) {
+          layers += fmt::format("{}{{\"layer\":\"{}\",\"ms_p50\":{:.3f},\"out_voxels\":{}}}", l ? "," : "",
+                                net.timings()[l].name, Percentile(layer_ms[t][l], 0.5), net.timings()[l].out_voxels);
+        }
+        std::string vs_first;
+        if (t > 0) {
+          const auto values = static_cast<std::size_t>(out[0].size) * static_cast<std::size_t>(out[0].channels);
+          const bool same = out[t].size == out[0].size && out[t].channels == out[0].channels &&
+                            std::memcmp(out[t].coords, out[0].coords, static_cast<std::size_t>(out[0].size) *
+                                                                          sizeof(Coord)) == 0 &&
+                            std::memcmp(out[t].traversability, out[0].traversability, values * sizeof(float)) == 0;
+          vs_first = fmt::format(",\"speedup_vs_threads_{0}\":{1:.2f},\"identical_to_threads_{0}\":{2}",
+                                 thread_counts[0], p50_first / Percentile(total[t], 0.5), same ? "true" : "false");
+        }
+        const double p50 = Percentile(total[t], 0.5);
+        fmt::print("{{\"bench\":\"network\",\"input\":\"{}\",\"mode\":\"{}\",\"decoder_kernel\":{},\"threads\":{},"
+                   "\"input_voxels\":{},\"output_voxels\":{},\"ms_p50\":{:.3f},\"ms_p99\":{:.3f}{},\"variant\":\"{}\","
+                   "\"planned_mb\":{:.1f},\"baseline_minkowski_cpu_ms\":{},\"baseline_same_run\":false,"
+                   "\"baseline_source\":\"{}\",\"speedup_vs_baseline\":{:.2f},\"layers\":[{}]}}\n",
+                   name, mode, dec_kernel, thread_counts[t], input.size(), out[t].size, p50,
+                   Percentile(total[t], 0.99), vs_first,
+                   voxtrav::kernels::VariantName(voxtrav::kernels::ActiveVariant()),
+                   static_cast<double>(net.planned_bytes()) / 1e6, baseline, ref.source, baseline / p50, layers);
       }
-      fmt::print("{{\"bench\":\"network\",\"input\":\"{}\",\"mode\":\"{}\",\"decoder_kernel\":{},\"input_voxels\":{},"
-                 "\"output_voxels\":{},\"ms_p50\":{:.3f},\"ms_p99\":{:.3f},\"variant\":\"{}\","
-                 "\"planned_mb\":{:.1f},\"baseline_minkowski_cpu_ms\":{},\"baseline_same_run\":false,"
-                 "\"baseline_source\":\"{}\",\"speedup_vs_baseline\":{:.2f},\"layers\":[{}]}}\n",
-                 name, mode, dec_kernel, input.size(), out.size, Percentile(total, 0.5), Percentile(total, 0.99),
-                 voxtrav::kernels::VariantName(voxtrav::kernels::ActiveVariant()),
-                 static_cast<double>(net->planned_bytes()) / 1e6, baseline, ref.source, baseline / Percentile(total, 0.5),
-                 layers);
       std::fflush(stdout);
     }
     }
