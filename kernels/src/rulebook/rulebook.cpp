@@ -161,16 +161,19 @@ Status RulebookBuilder::CheckRoom(std::size_t pairs, const Rulebook& rb) const n
 //    cursor in each offset group, and pass 2 walks every chunk from there.
 // (Chunking changes only who computes which rows, never a result.)
 namespace {
-constexpr std::int32_t kParallelMinRows = 4096;  // below this, one thread is faster
-std::int32_t ChunksFor(std::int32_t n) noexcept {
-  if (n < kParallelMinRows) return 1;
-  return std::min<std::int32_t>(RulebookBuilder::kMaxChunks, (n + 2047) / 2048);
+// Chunks for `rows` rows of `cost` lookups each: about 4096 lookups a chunk (a few microseconds),
+// none below two chunks' worth (one thread is faster), at most kMaxChunks.
+constexpr std::int64_t kChunkWork = 4096;
+std::int32_t ChunksFor(std::int32_t rows, std::int64_t cost) noexcept {
+  const std::int64_t work = static_cast<std::int64_t>(rows) * cost;
+  if (work < 2 * kChunkWork) return 1;
+  return static_cast<std::int32_t>(std::min<std::int64_t>(RulebookBuilder::kMaxChunks, work / kChunkWork));
 }
 }  // namespace
 
 Status RulebookBuilder::CheckLevel(const CoordSet& set) const noexcept {
   const std::int32_t n = set.size();
-  const std::int32_t chunks = ChunksFor(n);
+  const std::int32_t chunks = ChunksFor(n, 1);
   if (pool_ == nullptr || pool_->size() == 1 || chunks == 1 || set.level < 0 || set.level > kMaxLevel) {
     return ValidateCoordSet(set, bounds_);
   }
@@ -278,7 +281,9 @@ Status RulebookBuilder::Strided(const CoordSet& in, int kernel, CoordSet* out, R
   VOXTRAV_RETURN_IF_ERROR(CheckRoom(
       StridedCapacity(in.coords.size(), kernel, out->coords.size()).pairs, *rb));
   const std::int32_t n = in.size();
-  const std::int32_t chunks = pool_ != nullptr && pool_->size() > 1 ? ChunksFor(n) : 1;
+  // Lookups per input: ceil(k / 2)^3 coarse candidates.
+  const std::int64_t per_input = static_cast<std::int64_t>(Cube(static_cast<std::size_t>((kernel + 1) / 2)));
+  const std::int32_t chunks = pool_ != nullptr && pool_->size() > 1 ? ChunksFor(n, per_input) : 1;
   if (chunks == 1) {
     // One lookup pass into the candidate scratch, then a lookup-free scatter into the groups.
     counts_.fill(0);
@@ -397,7 +402,7 @@ Status RulebookBuilder::StridedOffsetMasks(const CoordSet& in, int kernel, Coord
     }
   };
   const std::int32_t n_out = out->size();
-  const std::int32_t chunks = ChunksFor(n_out);
+  const std::int32_t chunks = ChunksFor(n_out, static_cast<std::int64_t>(kernel) * kernel);  // words read
   if (pool_ == nullptr || chunks == 1) {
     rows(0, n_out);
   } else {
@@ -472,7 +477,7 @@ Status RulebookBuilder::TransposedK2(const CoordSet& in, CoordSet* out, Rulebook
   const Coord* c = in.coords.data();
   const std::int32_t n = in.size();
   // Chunks of whole x columns, cut at the first column boundary at or after n * j / want.
-  const std::int32_t want = pool_ != nullptr && pool_->size() > 1 ? ChunksFor(n) : 1;
+  const std::int32_t want = pool_ != nullptr && pool_->size() > 1 ? ChunksFor(n, 8) : 1;  // 8 children
   std::int32_t* start = chunk_start_.data();
   std::int32_t chunks = 0;
   start[0] = 0;
