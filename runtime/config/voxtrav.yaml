@@ -85,8 +85,9 @@ model:
   keep_encoder_sets: false # only for random-weight models (tests, benchmarks): skip pruning
 
 inference:
-  threads: 2               # the network's threads, the inference thread included; the risk is
-                           # the same for any count (Xavier / Orin: see docs/deploy-jetson.md)
+  threads: 0               # the network's threads, the inference thread included; the risk is the
+                           # same for any count. 0: automatic, 1 on up to 4 CPUs, else half of
+                           # them, at most 4 (docs/deploy-jetson.md: Xavier, Orin)
 
 postprocess:              # applied in this order: fusion, then island removal
   fusion:                  # per-voxel risk filtered over time in the odom frame

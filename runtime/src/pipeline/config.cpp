@@ -1,8 +1,12 @@
 #include "voxtrav/runtime/pipeline/config.hpp"
 
+#include <sched.h>
+
+#include <algorithm>
 #include <cmath>
 #include <iterator>
 #include <set>
+#include <thread>
 
 #include "voxtrav/dds/participant.hpp"
 #include "voxtrav/dds/topic_names.hpp"
@@ -169,8 +173,8 @@ Status PipelineConfig::Validate() const {
   if (max_input_voxels < 1) {
     return Status::Error(StatusCode::kInvalidArgument, "model.max_input_voxels must be >= 1");
   }
-  if (inference_threads < 1 || inference_threads > network::NetworkConfig::kMaxThreads) {
-    return Status::Error(StatusCode::kInvalidArgument, "inference.threads must be in 1..{}, got {}",
+  if (inference_threads < 0 || inference_threads > network::NetworkConfig::kMaxThreads) {
+    return Status::Error(StatusCode::kInvalidArgument, "inference.threads must be in 0..{} (0: automatic), got {}",
                          network::NetworkConfig::kMaxThreads, inference_threads);
   }
   if (!(std::isfinite(islands.traversable_risk) && islands.traversable_risk > 0.0 &&
@@ -230,6 +234,18 @@ Status PipelineConfig::Validate() const {
   dds::Transport transport;
   VOXTRAV_RETURN_IF_ERROR(dds::ParseTransport(dds_transport, &transport).WithContext("dds.transport"));
   return Status::Ok();
+}
+
+int AutoInferenceThreads(int cpus) noexcept {
+  if (cpus <= 4) return 1;
+  return std::min(4, cpus / 2);
+}
+
+int AvailableCpus() noexcept {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof(set), &set) == 0) return std::max(1, CPU_COUNT(&set));
+  return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
 }
 
 }  // namespace voxtrav::pipeline

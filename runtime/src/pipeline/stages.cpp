@@ -70,7 +70,7 @@ Status InferenceStage::Load(const PipelineConfig& config, std::unique_ptr<Infere
   network::NetworkConfig nc;
   nc.max_input_voxels = config.max_input_voxels;
   nc.keep_encoder_sets = config.keep_encoder_sets;
-  nc.threads = config.inference_threads;
+  nc.threads = config.inference_threads > 0 ? config.inference_threads : AutoInferenceThreads(AvailableCpus());
   VOXTRAV_RETURN_IF_ERROR(st->network_->Plan(nc).WithContext(context));
 
   const int c = arch.output_channels;

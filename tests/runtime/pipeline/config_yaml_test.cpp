@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <fstream>
 #include <string>
+#include <utility>
 
 #include "voxtrav/runtime/pipeline/config.hpp"
 #include "voxtrav/runtime/pipeline/config_yaml.hpp"
@@ -254,6 +255,14 @@ log: {level: debug}
   EXPECT_TRUE(c.Validate().ok()) << c.Validate().message();
 }
 
+// inference.threads 0 (the default): one thread up to 4 CPUs, then half of them, at most 4.
+TEST(ConfigYamlTest, AutomaticInferenceThreadsFollowTheCpus) {
+  EXPECT_EQ(PipelineConfig::Defaults().inference_threads, 0);
+  const std::pair<int, int> cases[] = {{-3, 1}, {0, 1}, {1, 1}, {2, 1}, {4, 1}, {6, 3}, {8, 4}, {12, 4}, {64, 4}};
+  for (const auto& [cpus, threads] : cases) EXPECT_EQ(voxtrav::pipeline::AutoInferenceThreads(cpus), threads) << cpus;
+  EXPECT_GE(voxtrav::pipeline::AvailableCpus(), 1);
+}
+
 TEST(ConfigYamlTest, ServicesAndLogLevelAreValidated) {
   EXPECT_PARSE_ERROR("services: {save_dir: /x}\n", "unknown key services.save_dir (line 1)");
   EXPECT_PARSE_ERROR("log: {verbosity: 3}\n", "unknown key log.verbosity (line 1) (known: level)");
@@ -268,8 +277,8 @@ TEST(ConfigYamlTest, ServicesAndLogLevelAreValidated) {
   invalid("services: {reset: 'rq/x'}\n", "services.reset");
   invalid("services: {save_map: /voxtrav/reset}\n", "services.reset and services.save_map must differ");
   invalid("services: {save_directory: ''}\n", "services.save_directory must name a directory");
-  invalid("inference: {threads: 0}\n", "inference.threads must be in 1..64, got 0");
-  invalid("inference: {threads: 65}\n", "inference.threads must be in 1..64, got 65");
+  invalid("inference: {threads: -1}\n", "inference.threads must be in 0..64 (0: automatic), got -1");
+  invalid("inference: {threads: 65}\n", "inference.threads must be in 0..64 (0: automatic), got 65");
   EXPECT_PARSE_ERROR("inference: {cores: 2}\n", "unknown key inference.cores (line 1) (known: threads)");
   PipelineConfig off;
   ASSERT_TRUE(ParseConfig("services: {enabled: false, reset: 'bad name'}\n", &off).ok());

@@ -114,9 +114,9 @@ struct PipelineConfig {
   std::int32_t max_input_voxels = 40000;
   bool keep_encoder_sets = false;     // random-weight models only (benchmarks, tests)
   // inference: threads of the network's layers, the inference thread included (NetworkConfig::
-  // threads; the output is the same for any count). 2 here; docs/deploy-jetson.md gives the
-  // Xavier and Orin settings.
-  int inference_threads = 2;
+  // threads; the output is the same for any count). 0 = automatic: AutoInferenceThreads of the
+  // CPUs this process may run on (its affinity mask, so systemd's CPUAffinity= counts).
+  int inference_threads = 0;
 
   // robot description (URDF)
   RobotConfig robot;
@@ -164,5 +164,13 @@ struct PipelineConfig {
 // *level = spdlog::level::level_enum's value (0 .. 6). kInvalidArgument naming the accepted names
 // otherwise. Never allocates.
 Status ParseLogLevel(std::string_view name, int* level) noexcept;
+
+// inference.threads 0: one thread on machines of up to 4 CPUs (there the stages, the map's
+// threads and the DDS intake already share the cores: on the 2-vCPU development machine a second
+// inference thread made the end-to-end p99 worse, bench/RESULTS.md), else half the CPUs, at most
+// 4 (Xavier AGX 8 -> 4, Xavier NX 6 -> 3, Orin AGX 12 -> 4). `cpus` < 1 counts as 1.
+int AutoInferenceThreads(int cpus) noexcept;
+// The CPUs this process may run on (sched_getaffinity; hardware_concurrency if that fails).
+int AvailableCpus() noexcept;
 
 }  // namespace voxtrav::pipeline
