@@ -666,8 +666,8 @@ Status UnionCoords(const CoordSet& a, const CoordSet& b, CoordSet* u, FixedBuffe
   return Status::Ok();
 }
 
-Status PruneCoords(const CoordSet& in, const std::uint8_t* keep, CoordSet* out,
-                   FixedBuffer<std::int32_t>* kept) noexcept {
+Status PruneCoords(const CoordSet& in, const std::uint8_t* keep, CoordSet* out, FixedBuffer<std::int32_t>* kept,
+                   WorkerPool* pool) noexcept {
   if (&in == out) {
     return Status::Error(StatusCode::kInvalidArgument, "prune in place is not supported");
   }
@@ -675,15 +675,45 @@ Status PruneCoords(const CoordSet& in, const std::uint8_t* keep, CoordSet* out,
   out->coords.Clear();
   kept->Clear();
   const std::int32_t n = in.size();
-  for (std::int32_t i = 0; i < n; ++i) {
-    if (keep[i] == 0) continue;
-    if (!out->coords.PushBack(in.coords[static_cast<std::size_t>(i)]) || !kept->PushBack(i)) {
-      out->coords.Clear();
-      kept->Clear();
-      return Status::Error(StatusCode::kBudgetExceeded, "pruned set exceeds its capacity of {} coordinates",
-                           std::min(out->coords.capacity(), kept->capacity()));
+  auto overflow = [&]() {
+    out->coords.Clear();
+    kept->Clear();
+    return Status::Error(StatusCode::kBudgetExceeded, "pruned set exceeds its capacity of {} coordinates",
+                         std::min(out->coords.capacity(), kept->capacity()));
+  };
+  const std::int32_t chunks = pool != nullptr && pool->size() > 1 ? ChunksFor(n, 1) : 1;
+  if (chunks == 1) {
+    for (std::int32_t i = 0; i < n; ++i) {
+      if (keep[i] == 0) continue;
+      if (!out->coords.PushBack(in.coords[static_cast<std::size_t>(i)]) || !kept->PushBack(i)) return overflow();
     }
+    return Status::Ok();
   }
+  // On the pool: each chunk counts its kept rows, a prefix gives its first output row, and each
+  // chunk writes its rows there (the same rows in the same order as the loop above).
+  std::int32_t first[RulebookBuilder::kMaxChunks + 1];
+  auto row0 = [&](std::int32_t j) { return static_cast<std::int32_t>(static_cast<std::int64_t>(n) * j / chunks); };
+  auto count = [&](std::int32_t j, int) noexcept {
+    std::int32_t c = 0;
+    for (std::int32_t i = row0(j); i < row0(j + 1); ++i) c += keep[i] != 0 ? 1 : 0;
+    first[j + 1] = c;
+  };
+  pool->ForEachChunk(chunks, count);
+  first[0] = 0;
+  for (std::int32_t j = 0; j < chunks; ++j) first[j + 1] += first[j];
+  const auto total = static_cast<std::size_t>(first[chunks]);
+  if (!out->coords.Resize(total) || !kept->Resize(total)) return overflow();
+  Coord* oc = out->coords.data();
+  std::int32_t* rows = kept->data();
+  auto write = [&](std::int32_t j, int) noexcept {
+    std::int32_t at = first[j];
+    for (std::int32_t i = row0(j); i < row0(j + 1); ++i) {
+      if (keep[i] == 0) continue;
+      oc[at] = in.coords[static_cast<std::size_t>(i)];
+      rows[at++] = i;
+    }
+  };
+  pool->ForEachChunk(chunks, write);
   return Status::Ok();
 }
 

@@ -573,7 +573,7 @@ Status Network::Impl::Forward(const k::Coord* input, std::int32_t n, bool plan_r
         }
       });
     }
-    VOXTRAV_RETURN_IF_ERROR(k::PruneCoords(*set, keep.data(), &kept_sets[u], &kept_rows));
+    VOXTRAV_RETURN_IF_ERROR(k::PruneCoords(*set, keep.data(), &kept_sets[u], &kept_rows, pool.get()));
     const auto cs = static_cast<std::size_t>(c);
     ForRows(pool.get(), kept_sets[u].size(), [&](std::int32_t r0, std::int32_t r1) noexcept {
       const std::int32_t* rows_from = kept_rows.data() + r0;

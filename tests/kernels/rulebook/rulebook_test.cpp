@@ -387,5 +387,35 @@ TEST(PruneTest, KeepsMaskedRowsInOrder) {
   EXPECT_EQ(out.size(), 0);
 }
 
+// On a pool, large sets are pruned in chunks: the same coordinates and rows; and the same failure
+// when the result does not fit.
+TEST(PruneTest, APooledPruneKeepsTheSameRows) {
+  std::mt19937 rng(12);
+  WorkerPool pool;
+  ASSERT_TRUE(pool.Start(2, "vt-test-w").ok());
+  for (int voxels : {9000, 24000}) {
+    const CoordSet in = RandomSet(testing::SetShape::kUniform, kWindow, 0, voxels, rng);
+    std::vector<std::uint8_t> keep(in.coords.size());
+    for (auto& k : keep) k = static_cast<std::uint8_t>(rng() % 3 == 0 ? 0 : 1);
+    CoordSet a = testing::Room(), b = testing::Room();
+    FixedBuffer<std::int32_t> ra = testing::Rows(), rb = testing::Rows();
+    ASSERT_TRUE(PruneCoords(in, keep.data(), &a, &ra).ok());
+    {
+      test::AllocScope scope;
+      ASSERT_TRUE(PruneCoords(in, keep.data(), &b, &rb, &pool).ok());
+      EXPECT_EQ(scope.allocations(), 0u);
+    }
+    EXPECT_EQ(a.coords, b.coords);
+    EXPECT_EQ(ra, rb);
+    CoordSet small = CoordSet::Owning(0, 100);
+    auto few = FixedBuffer<std::int32_t>::Owning(100);
+    const Status sa = PruneCoords(in, keep.data(), &small, &few);
+    const Status sb = PruneCoords(in, keep.data(), &small, &few, &pool);
+    EXPECT_EQ(sb.code(), StatusCode::kBudgetExceeded);
+    EXPECT_EQ(std::string(sa.message()), std::string(sb.message()));
+    EXPECT_EQ(small.size(), 0);
+  }
+}
+
 }  // namespace
 }  // namespace voxtrav::kernels

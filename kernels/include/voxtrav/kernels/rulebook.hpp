@@ -176,7 +176,8 @@ Status UnionCoords(const CoordSet& a, const CoordSet& b, CoordSet* u, FixedBuffe
 
 // Keeps the rows of `in` whose keep[i] != 0 (keep has in.size() entries). kept[j] = old row of the
 // j-th kept coordinate. *out stays sorted. Fails with kBudgetExceeded past out's or kept's capacity.
+// With a pool (owner thread only), large sets are counted and written in chunks: the same result.
 Status PruneCoords(const CoordSet& in, const std::uint8_t* keep, CoordSet* out,
-                   FixedBuffer<std::int32_t>* kept) noexcept;
+                   FixedBuffer<std::int32_t>* kept, WorkerPool* pool = nullptr) noexcept;
 
 }  // namespace voxtrav::kernels
