@@ -27,8 +27,10 @@
 //         reports planned_bytes()).
 //   Run   uses those spans only: they cannot grow, so it cannot allocate by construction; no locks,
 //         no throws; bounded loops; deterministic (same input, same output, bit for bit, for any
-//         NetworkConfig::threads: the convolutions split their output rows over the Plan-started
-//         worker pool, and the rulebook builds and set operations stay on the calling thread). Fails
+//         NetworkConfig::threads: the convolutions' output rows, the builder's data-parallel passes,
+//         the pruning compaction and the row loops between layers are split over the
+//         Plan-started worker pool, each piece computing its own rows; unions, output-set
+//         construction and small layers stay on the calling thread). Fails
 //         with kBudgetExceeded for more than max_input_voxels inputs and kInvalidArgument for
 //         unsorted, duplicate or out-of-window coordinates.
 // Thread-safety: one Network is run by one thread at a time (its pool's workers only run inside
@@ -54,9 +56,9 @@ struct NetworkConfig {
   // exactly the encoder's (or, at level 0, the input's) occupied set at its resolution, as a
   // trained network would, instead of applying its pruning head.
   bool keep_encoder_sets = false;
-  // Threads every layer's convolution runs on: the calling thread plus threads - 1 workers
-  // ("vt-inf-w<i>", started by Plan, parked when idle; kernels/worker_pool.hpp). Results are
-  // bit-identical for any count (kernels/sparse_conv.hpp). 1..kMaxThreads.
+  // Threads a Run uses (see Run above): the calling thread plus threads - 1 workers ("vt-inf-w<i>",
+  // started by Plan, parked when idle; kernels/worker_pool.hpp). Results are bit-identical for
+  // any count (kernels/sparse_conv.hpp, rulebook.hpp). 1..kMaxThreads.
   int threads = 1;
   static constexpr int kMaxThreads = 64;
 };
