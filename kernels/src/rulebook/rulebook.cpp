@@ -169,6 +169,10 @@ std::int32_t ChunksFor(std::int32_t rows, std::int64_t cost) noexcept {
   if (work < 2 * kChunkWork) return 1;
   return static_cast<std::int32_t>(std::min<std::int64_t>(RulebookBuilder::kMaxChunks, work / kChunkWork));
 }
+// First row of chunk j of `chunks` equal parts of [0, n).
+std::int32_t ChunkStart(std::int32_t n, std::int32_t j, std::int32_t chunks) noexcept {
+  return static_cast<std::int32_t>(static_cast<std::int64_t>(n) * j / chunks);
+}
 }  // namespace
 
 Status RulebookBuilder::CheckLevel(const CoordSet& set) const noexcept {
@@ -180,8 +184,7 @@ Status RulebookBuilder::CheckLevel(const CoordSet& set) const noexcept {
   const GridBounds ext = bounds_.AtLevel(set.level);
   std::atomic<int> bad{0};
   auto check = [&](std::int32_t c, int) noexcept {
-    const std::int32_t i0 = static_cast<std::int32_t>(static_cast<std::int64_t>(n) * c / chunks);
-    const std::int32_t i1 = static_cast<std::int32_t>(static_cast<std::int64_t>(n) * (c + 1) / chunks);
+    const std::int32_t i0 = ChunkStart(n, c, chunks), i1 = ChunkStart(n, c + 1, chunks);
     const Coord* p = set.coords.data();
     int ok = 1;
     for (std::int32_t i = i0; i < i1; ++i) {
@@ -307,9 +310,7 @@ Status RulebookBuilder::Strided(const CoordSet& in, int kernel, CoordSet* out, R
   // chunk) gives each chunk its cursor in every group, and a second lookup pass writes the pairs
   // there: within a group, chunk after chunk, input after input, as the one-pass order.
   const int kvol = rb->kvol;
-  auto first = [&](std::int32_t j) {
-    return static_cast<std::int32_t>(static_cast<std::int64_t>(n) * j / chunks);
-  };
+  auto first = [&](std::int32_t j) { return ChunkStart(n, j, chunks); };
   auto count = [&](std::int32_t j, int) noexcept {
     std::int32_t* cnt = strided_counts_.data() + static_cast<std::size_t>(j) * kMaxKernelVolume;
     std::fill(cnt, cnt + kvol, 0);
@@ -407,8 +408,7 @@ Status RulebookBuilder::StridedOffsetMasks(const CoordSet& in, int kernel, Coord
     rows(0, n_out);
   } else {
     auto chunk = [&](std::int32_t c, int) noexcept {
-      rows(static_cast<std::int32_t>(static_cast<std::int64_t>(n_out) * c / chunks),
-           static_cast<std::int32_t>(static_cast<std::int64_t>(n_out) * (c + 1) / chunks));
+      rows(ChunkStart(n_out, c, chunks), ChunkStart(n_out, c + 1, chunks));
     };
     pool_->ForEachChunk(chunks, chunk);
   }
@@ -482,7 +482,7 @@ Status RulebookBuilder::TransposedK2(const CoordSet& in, CoordSet* out, Rulebook
   std::int32_t chunks = 0;
   start[0] = 0;
   for (std::int32_t j = 1; j < want; ++j) {
-    std::int32_t cut = static_cast<std::int32_t>(static_cast<std::int64_t>(n) * j / want);
+    std::int32_t cut = ChunkStart(n, j, want);
     if (cut <= start[chunks]) continue;
     while (cut < n && c[cut].x == c[cut - 1].x) ++cut;
     if (cut >= n) break;
@@ -692,7 +692,7 @@ Status PruneCoords(const CoordSet& in, const std::uint8_t* keep, CoordSet* out, 
   // On the pool: each chunk counts its kept rows, a prefix gives its first output row, and each
   // chunk writes its rows there (the same rows in the same order as the loop above).
   std::int32_t first[RulebookBuilder::kMaxChunks + 1];
-  auto row0 = [&](std::int32_t j) { return static_cast<std::int32_t>(static_cast<std::int64_t>(n) * j / chunks); };
+  auto row0 = [&](std::int32_t j) { return ChunkStart(n, j, chunks); };
   auto count = [&](std::int32_t j, int) noexcept {
     std::int32_t c = 0;
     for (std::int32_t i = row0(j); i < row0(j + 1); ++i) c += keep[i] != 0 ? 1 : 0;

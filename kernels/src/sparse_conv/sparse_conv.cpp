@@ -112,6 +112,29 @@ Variant Ran(const std::vector<Variant>& slots, Variant fallback) noexcept {
   return fallback;
 }
 
+// Runs `conv` (a variant's conv_i8 / conv_f32) over every chunk of job's rows on the pool, each
+// chunk with its own pair ranges, participant scratch and ran slot, then after(part) on the same
+// participant; returns the variant that ran.
+template <typename Job, typename After>
+Variant RunChunks(WorkerPool* pool, const Rulebook& rb, bool pointwise, const Job& job, void (*conv)(const Job&),
+                  detail::CacheLine* scratch, std::size_t scratch_lines, std::vector<Variant>* ran_slots,
+                  Variant ran, After&& after) noexcept {
+  std::fill(ran_slots->begin(), ran_slots->end(), kNotRun);
+  auto chunk = [&](std::int32_t c, int t) noexcept {
+    std::int32_t begin[kMaxKernelVolume], end[kMaxKernelVolume];
+    Job part = job;
+    part.row_begin = c * kChunkRows;
+    part.row_end = std::min(rb.n_out, part.row_begin + kChunkRows);
+    part.rb = ChunkView(rb, pointwise, part.row_begin, part.row_end, begin, end);
+    part.scratch = scratch + static_cast<std::size_t>(t) * scratch_lines;
+    part.ran = &(*ran_slots)[static_cast<std::size_t>(t)];
+    conv(part);
+    after(part);
+  };
+  pool->ForEachChunk(Chunks(rb.n_out), chunk);
+  return Ran(*ran_slots, ran);
+}
+
 }  // namespace
 
 Status SparseConvI8::Plan(const QuantizedConv& q, std::int32_t max_out_voxels, Variant variant, int threads) {
@@ -263,24 +286,12 @@ Status SparseConvI8::Run(const Rulebook& rb, const std::int8_t* x, std::int8_t* 
   job.row_end = rb.n_out;
   job.pointwise = Pointwise(rb);
   job.ran = &ran_;
-  const std::int32_t chunks = Chunks(rb.n_out);
-  if (pool == nullptr || pool->size() == 1 || chunks <= 1) {
+  if (pool == nullptr || pool->size() == 1 || Chunks(rb.n_out) <= 1) {
     ops_->conv_i8(job);
     return Status::Ok();
   }
-  std::fill(ran_slots_.begin(), ran_slots_.end(), kNotRun);
-  auto chunk = [&](std::int32_t c, int t) noexcept {
-    std::int32_t begin[kMaxKernelVolume], end[kMaxKernelVolume];
-    detail::ConvI8Job part = job;
-    part.row_begin = c * kChunkRows;
-    part.row_end = std::min(rb.n_out, part.row_begin + kChunkRows);
-    part.rb = ChunkView(rb, job.pointwise, part.row_begin, part.row_end, begin, end);
-    part.scratch = scratch_.data() + static_cast<std::size_t>(t) * scratch_lines_;
-    part.ran = &ran_slots_[static_cast<std::size_t>(t)];
-    ops_->conv_i8(part);
-  };
-  pool->ForEachChunk(chunks, chunk);
-  ran_ = Ran(ran_slots_, ran_);
+  ran_ = RunChunks(pool, rb, job.pointwise, job, ops_->conv_i8, scratch_.data(), scratch_lines_, &ran_slots_, ran_,
+                   [](const detail::ConvI8Job&) noexcept {});
   return Status::Ok();
 }
 
@@ -335,31 +346,19 @@ Status SparseConvF32::Run(const Rulebook& rb, const float* x, float* y, WorkerPo
   job.row_end = rb.n_out;
   job.ran = &ran_;
   const auto cout = static_cast<std::size_t>(cout_);
-  const std::int32_t chunks = Chunks(rb.n_out);
-  if (pool == nullptr || pool->size() == 1 || chunks <= 1) {
+  if (pool == nullptr || pool->size() == 1 || Chunks(rb.n_out) <= 1) {
     ops_->conv_f32(job);
     if (act_fn_ != nullptr) act_fn_(y, static_cast<std::size_t>(rb.n_out) * cout, nullptr);
     return Status::Ok();
   }
-  std::fill(ran_slots_.begin(), ran_slots_.end(), kNotRun);
-  auto chunk = [&](std::int32_t c, int t) noexcept {
-    std::int32_t begin[kMaxKernelVolume], end[kMaxKernelVolume];
-    detail::ConvF32Job part = job;
-    part.row_begin = c * kChunkRows;
-    part.row_end = std::min(rb.n_out, part.row_begin + kChunkRows);
-    part.rb = ChunkView(rb, false, part.row_begin, part.row_end, begin, end);
-    part.scratch = scratch_.data() + static_cast<std::size_t>(t) * scratch_lines_;
-    part.ran = &ran_slots_[static_cast<std::size_t>(t)];
-    ops_->conv_f32(part);
-    // The activation is elementwise and position-independent (activation.hpp): per chunk it gives
-    // the same bits as over the whole output.
-    if (act_fn_ != nullptr) {
-      act_fn_(y + static_cast<std::size_t>(part.row_begin) * cout,
-              static_cast<std::size_t>(part.row_end - part.row_begin) * cout, nullptr);
-    }
-  };
-  pool->ForEachChunk(chunks, chunk);
-  ran_ = Ran(ran_slots_, ran_);
+  // The activation is elementwise and position-independent (activation.hpp): per chunk it gives
+  // the same bits as over the whole output.
+  ran_ = RunChunks(pool, rb, false, job, ops_->conv_f32, scratch_.data(), scratch_lines_, &ran_slots_, ran_,
+                   [&](const detail::ConvF32Job& part) noexcept {
+                     if (act_fn_ == nullptr) return;
+                     act_fn_(y + static_cast<std::size_t>(part.row_begin) * cout,
+                             static_cast<std::size_t>(part.row_end - part.row_begin) * cout, nullptr);
+                   });
   return Status::Ok();
 }
 
