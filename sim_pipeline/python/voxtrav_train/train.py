@@ -4,6 +4,7 @@
         --skips m2 --channels 1 --steps 30000 --out runs/m2_c1
     (or --train crops/train_*.npz: a fixed set of pre-cut crops instead of crops drawn on the fly)
     torchrun --standalone --nproc_per_node 2 -m voxtrav_train.train ...   (gloo, CPU)
+    ... --out runs/m2_c1 --resume --snapshot snap/   (an unfinished run's best weights as a model file)
 
 (with sim_pipeline/python and weights_format/python on PYTHONPATH, or both packages installed).
 AdamW with a 1cycle schedule to --lr (1e-3), batch --batch (8) crops per step (per process:
@@ -61,6 +62,10 @@ def parse(argv=None):
     p.add_argument("--resume", action="store_true")
     p.add_argument("--stop-at", type=int, default=0,
                    help="stop (with a checkpoint) at this step without finishing the schedule")
+    p.add_argument("--snapshot", metavar="DIR",
+                   help="with --resume: train nothing, write DIR/model_fp32.vxw from the run's checkpoint "
+                   "(its best by validation with --final-from best) as the end of the run would, and exit; "
+                   "the run itself is left as it is and continues later")
     p.add_argument("--no-progress", action="store_true")
     return p.parse_args(argv)
 
@@ -130,6 +135,34 @@ def git_commit() -> str:
         return "unknown"
 
 
+def write_model(net: VoxtravNet, a, step: int, best_ckpt: str, history, path: str, world: int,
+                crops: int) -> None:
+    """Write `path` (fp32 model file, batch norm folded) from net's weights at `step`, or from the
+    best checkpoint's weights with --final-from best, with the provenance metadata. Loads the
+    best checkpoint into net."""
+    final_step = step
+    if a.final_from == "best" and os.path.exists(best_ckpt):
+        st = torch.load(best_ckpt)
+        net.load_state_dict(st["model"])
+        final_step = st["step"]
+    net.eval()
+    data = a.patches or a.train
+    meta = {"provenance.trainer": "sim_pipeline/python/voxtrav_train", "provenance.commit": git_commit(),
+            "provenance.date": time.strftime("%Y-%m-%d"), "provenance.steps": int(final_step),
+            "provenance.steps_trained": int(step), "provenance.steps_scheduled": int(a.steps),
+            "provenance.seed": int(a.seed),
+            "provenance.batch": int(a.batch), "provenance.world_size": int(world),
+            "provenance.lr": float(a.lr), "provenance.input_mode": a.input_mode if a.patches else "crops",
+            "provenance.dataset": ",".join(sorted({os.path.basename(p) for p in data})),
+            "provenance.dataset_sha256": ",".join(digests.digest(p) for p in sorted(data)),
+            "provenance.crops": int(crops)}
+    if history["val"]:
+        pick = [h for h in history["val"] if h["step"] == final_step] or history["val"][-1:]
+        meta["provenance.metric.val_rmse"] = float(pick[0]["rmse"])
+    net.to_model_file(path, meta)
+    print(f"train: wrote {path} (weights of step {final_step} of {step} trained, {a.steps} scheduled)")
+
+
 def main(argv=None) -> int:
     a = parse(argv)
     world = int(os.environ.get("WORLD_SIZE", "1"))
@@ -167,13 +200,21 @@ def main(argv=None) -> int:
         torch.set_rng_state(st["torch_rng"])
         if rank == 0:
             print(f"train: resumed from {ckpt} at step {step}")
+    best_ckpt = os.path.join(a.out, "best.pt")
+    if a.snapshot:
+        if step == 0:
+            print(f"train: --snapshot needs a checkpoint in {a.out} (and --resume)", file=sys.stderr)
+            return 2
+        os.makedirs(a.snapshot, exist_ok=True)
+        write_model(net, a, step, best_ckpt, history, os.path.join(a.snapshot, "model_fp32.vxw"), world,
+                    len(train) if train else -1)
+        return 0
     val_subset = val[:a.val_crops]
     if val_subset and "val_baselines" not in history:
         from . import evaluate
         mean = metric.label_mean(train[:256] if train else [stream.next(np.random.default_rng(0)) for _ in range(64)],
                                  a.channels)
         history["val_baselines"] = {k: r.value for k, r in evaluate.baselines(val_subset, a.channels, mean).items()}
-    best_ckpt = os.path.join(a.out, "best.pt")
     bar = None
     if rank == 0 and not a.no_progress:
         from tqdm import tqdm
@@ -248,27 +289,9 @@ def main(argv=None) -> int:
     if bar is not None:
         bar.close()
     if rank == 0:
-        final_step = step
-        if a.final_from == "best" and os.path.exists(best_ckpt):
-            st = torch.load(best_ckpt)
-            net.load_state_dict(st["model"])
-            final_step = st["step"]
-        net.eval()
-        data = a.patches or a.train
-        meta = {"provenance.trainer": "sim_pipeline/python/voxtrav_train", "provenance.commit": git_commit(),
-                "provenance.date": time.strftime("%Y-%m-%d"), "provenance.steps": int(final_step),
-                "provenance.steps_trained": int(step), "provenance.seed": int(a.seed),
-                "provenance.batch": int(a.batch), "provenance.world_size": int(world),
-                "provenance.lr": float(a.lr), "provenance.input_mode": a.input_mode if a.patches else "crops",
-                "provenance.dataset": ",".join(sorted({os.path.basename(p) for p in data})),
-                "provenance.dataset_sha256": ",".join(digests.digest(p) for p in sorted(data)),
-                "provenance.crops": int(len(train)) if train else -1}
-        if history["val"]:
-            pick = [h for h in history["val"] if h["step"] == final_step] or history["val"][-1:]
-            meta["provenance.metric.val_rmse"] = float(pick[0]["rmse"])
-        net.to_model_file(os.path.join(a.out, "model_fp32.vxw"), meta)
-        print(f"train: {step} steps in {time.time() - t0:.0f} s; wrote {a.out}/model_fp32.vxw "
-              f"(weights of step {final_step})")
+        write_model(net, a, step, best_ckpt, history, os.path.join(a.out, "model_fp32.vxw"), world,
+                    len(train) if train else -1)
+        print(f"train: {step} steps in {time.time() - t0:.0f} s; wrote {a.out}/model_fp32.vxw")
     if world > 1:
         # DDP keeps the replicas identical; prove it before declaring success.
         flat = torch.cat([p.detach().reshape(-1) for p in net.parameters()]).double()

@@ -105,6 +105,18 @@ def test_training_on_the_fly_from_patches_resumes_bit_identically(patch, crops, 
     a, b = str(tmp_path / "a"), str(tmp_path / "b")
     assert train.main(args + ["--out", a]) == 0
     assert train.main(args + ["--out", b, "--stop-at", "3"]) == 0
+    # A snapshot of the interrupted run: its best weights (step 3) in a model file elsewhere, the
+    # run untouched (no model file, same checkpoint), so the resume below still matches `a`.
+    snap = str(tmp_path / "snap")
+    ck = os.path.getmtime(os.path.join(b, "checkpoint.pt"))
+    assert train.main(args + ["--out", b, "--resume", "--snapshot", snap]) == 0
+    from voxtrav_train.model import vw
+    sm = vw.read(os.path.join(snap, "model_fp32.vxw")).metadata
+    assert sm["provenance.steps"] == 3 and sm["provenance.steps_trained"] == 3
+    assert sm["provenance.steps_scheduled"] == 6
+    assert not os.path.exists(os.path.join(b, "model_fp32.vxw"))
+    assert os.path.getmtime(os.path.join(b, "checkpoint.pt")) == ck
+    assert train.main(args + ["--out", str(tmp_path / "none"), "--resume", "--snapshot", snap]) == 2
     assert train.main(args + ["--out", b, "--resume"]) == 0
     wa = torch.load(os.path.join(a, "checkpoint.pt"))["model"]
     wb = torch.load(os.path.join(b, "checkpoint.pt"))["model"]
@@ -112,7 +124,6 @@ def test_training_on_the_fly_from_patches_resumes_bit_identically(patch, crops, 
     hist = train.json.load(open(os.path.join(a, "history.json")))
     best = min(hist["val"], key=lambda h: h["rmse"])
     assert torch.load(os.path.join(a, "best.pt"))["step"] == best["step"]
-    from voxtrav_train.model import vw
     meta = vw.read(os.path.join(a, "model_fp32.vxw")).metadata
     assert meta["provenance.steps"] == best["step"] and meta["provenance.steps_trained"] == 6
     assert meta["provenance.input_mode"] == "surface" and meta["provenance.seed"] == 5
