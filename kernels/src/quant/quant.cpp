@@ -1,3 +1,4 @@
+#include <algorithm>
 #include "voxtrav/kernels/quant.hpp"
 
 #include <cassert>
@@ -147,11 +148,18 @@ Status QuantizeConv(const float* w, const float* bias, int kvol, int cin, int co
   return Status::Ok();
 }
 
+namespace {
+// First row of a strictly increasing map whose target is >= u.
+std::int32_t FirstAtOrAfter(const std::int32_t* map, std::int32_t n, std::int32_t u) noexcept {
+  return u == 0 ? 0 : static_cast<std::int32_t>(std::lower_bound(map, map + n, u) - map);
+}
+}  // namespace
+
 void UnionAddF32(const float* a, const std::int32_t* map_a, std::int32_t n_a, const float* b,
-                 const std::int32_t* map_b, std::int32_t n_b, std::int32_t c, float* out,
-                 std::int32_t n_out) noexcept {
-  std::int32_t i = 0, j = 0;
-  for (std::int32_t u = 0; u < n_out; ++u) {
+                 const std::int32_t* map_b, std::int32_t n_b, std::int32_t c, float* out, std::int32_t u_begin,
+                 std::int32_t u_end) noexcept {
+  std::int32_t i = FirstAtOrAfter(map_a, n_a, u_begin), j = FirstAtOrAfter(map_b, n_b, u_begin);
+  for (std::int32_t u = u_begin; u < u_end; ++u) {
     float* o = out + static_cast<std::size_t>(u) * c;
     const float* ra = (i < n_a && map_a[i] == u) ? a + static_cast<std::size_t>(i++) * c : nullptr;
     const float* rb = (j < n_b && map_b[j] == u) ? b + static_cast<std::size_t>(j++) * c : nullptr;
@@ -177,10 +185,10 @@ AddRequant MakeAddRequant(float s_a, float s_b, float s_out) noexcept {
 
 void UnionAddI8(const std::int8_t* a, const std::int32_t* map_a, std::int32_t n_a, const std::int8_t* b,
                 const std::int32_t* map_b, std::int32_t n_b, std::int32_t c, const AddRequant& rq,
-                std::int8_t* out, std::int32_t n_out) noexcept {
+                std::int8_t* out, std::int32_t u_begin, std::int32_t u_end) noexcept {
   const std::int64_t round = std::int64_t{1} << (rq.t - 1);
-  std::int32_t i = 0, j = 0;
-  for (std::int32_t u = 0; u < n_out; ++u) {
+  std::int32_t i = FirstAtOrAfter(map_a, n_a, u_begin), j = FirstAtOrAfter(map_b, n_b, u_begin);
+  for (std::int32_t u = u_begin; u < u_end; ++u) {
     std::int8_t* o = out + static_cast<std::size_t>(u) * c;
     const std::int8_t* ra = (i < n_a && map_a[i] == u) ? a + static_cast<std::size_t>(i++) * c : nullptr;
     const std::int8_t* rb = (j < n_b && map_b[j] == u) ? b + static_cast<std::size_t>(j++) * c : nullptr;

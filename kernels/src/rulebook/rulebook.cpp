@@ -594,7 +594,17 @@ Status RulebookBuilder::Submanifold(const CoordSet& in, int kernel, Rulebook* rb
     }
     rb->offset_begin[0] = 0;
     rb->offset_begin[1] = n;
-    for (std::int32_t i = 0; i < n; ++i) rb->in[static_cast<std::size_t>(i)] = rb->out[static_cast<std::size_t>(i)] = i;
+    std::int32_t* pin = rb->in.data();
+    std::int32_t* pout = rb->out.data();
+    const std::int32_t chunks = pool_ != nullptr && pool_->size() > 1 ? ChunksFor(n, 1) : 1;
+    auto fill = [&](std::int32_t c, int) noexcept {
+      for (std::int32_t i = ChunkStart(n, c, chunks); i < ChunkStart(n, c + 1, chunks); ++i) pin[i] = pout[i] = i;
+    };
+    if (chunks == 1) {
+      fill(0, 0);
+    } else {
+      pool_->ForEachChunk(chunks, fill);
+    }
     return Status::Ok();
   }
   VOXTRAV_RETURN_IF_ERROR(CheckRoom(SubmanifoldCapacity(in.coords.size(), kernel).pairs, *rb));
@@ -629,8 +639,31 @@ Status RulebookBuilder::Submanifold(const CoordSet& in, int kernel, Rulebook* rb
   return Status::Ok();
 }
 
+namespace {
+// Merge walk of a[i0, i1) and b[j0, j1) (both sorted), writing union rows from `row` on into out
+// and the maps (out == nullptr: count only). Returns the number of union rows.
+std::int32_t MergeWalk(const Coord* a, std::int32_t i, std::int32_t i1, const Coord* b, std::int32_t j,
+                       std::int32_t j1, std::int32_t row, Coord* out, std::int32_t* map_a,
+                       std::int32_t* map_b) noexcept {
+  const std::int32_t row0 = row;
+  while (i < i1 || j < j1) {
+    const bool take_a = j == j1 || (i < i1 && !(b[j] < a[i]));
+    const bool take_b = i == i1 || (j < j1 && !(a[i] < b[j]));
+    if (out != nullptr) {
+      out[row] = take_a ? a[i] : b[j];
+      if (take_a) map_a[i] = row;
+      if (take_b) map_b[j] = row;
+    }
+    i += take_a ? 1 : 0;
+    j += take_b ? 1 : 0;
+    ++row;
+  }
+  return row - row0;
+}
+}  // namespace
+
 Status UnionCoords(const CoordSet& a, const CoordSet& b, CoordSet* u, FixedBuffer<std::int32_t>* map_a,
-                   FixedBuffer<std::int32_t>* map_b) noexcept {
+                   FixedBuffer<std::int32_t>* map_b, WorkerPool* pool) noexcept {
   if (a.level != b.level) {
     return Status::Error(StatusCode::kInvalidArgument, "union of levels {} and {}", a.level, b.level);
   }
@@ -640,29 +673,64 @@ Status UnionCoords(const CoordSet& a, const CoordSet& b, CoordSet* u, FixedBuffe
     return Status::Error(StatusCode::kBudgetExceeded, "union maps of {} and {} rows exceed their capacity",
                          a.coords.size(), b.coords.size());
   }
-  std::size_t i = 0, j = 0;
-  while (i < a.coords.size() || j < b.coords.size()) {
-    const auto row = static_cast<std::int32_t>(u->coords.size());
-    Coord c;
-    if (j == b.coords.size() || (i < a.coords.size() && a.coords[i] < b.coords[j])) {
-      (*map_a)[i] = row;
-      c = a.coords[i++];
-    } else if (i == a.coords.size() || b.coords[j] < a.coords[i]) {
-      (*map_b)[j] = row;
-      c = b.coords[j++];
-    } else {
-      (*map_a)[i] = row;
-      (*map_b)[j] = row;
-      c = a.coords[i];
-      ++i;
-      ++j;
+  const std::int32_t na = a.size(), nb = b.size();
+  const Coord* pa = a.coords.data();
+  const Coord* pb = b.coords.data();
+  auto too_big = [&](std::size_t rows) {
+    return Status::Error(StatusCode::kBudgetExceeded, "a union of {} coordinates exceeds its capacity of {}", rows,
+                         u->coords.capacity());
+  };
+  const std::int32_t chunks = pool != nullptr && pool->size() > 1 ? ChunksFor(na + nb, 1) : 1;
+  if (chunks == 1) {
+    const auto bound = static_cast<std::size_t>(na) + static_cast<std::size_t>(nb);
+    if (bound > u->coords.capacity()) {  // the union may still fit: count it first
+      const std::int32_t rows = MergeWalk(pa, 0, na, pb, 0, nb, 0, nullptr, nullptr, nullptr);
+      if (static_cast<std::size_t>(rows) > u->coords.capacity()) return too_big(static_cast<std::size_t>(rows));
     }
-    if (!u->coords.PushBack(c)) {
-      u->coords.Clear();
-      return Status::Error(StatusCode::kBudgetExceeded, "union exceeds its capacity of {} coordinates",
-                           u->coords.capacity());
-    }
+    const std::int32_t rows = MergeWalk(pa, 0, na, pb, 0, nb, 0, u->coords.data(), map_a->data(), map_b->data());
+    return u->coords.Resize(static_cast<std::size_t>(rows)) ? Status::Ok() : too_big(static_cast<std::size_t>(rows));
   }
+  // On the pool: the larger set is cut into equal row ranges and the other one at the same
+  // coordinates (its rows below the range's first coordinate go to earlier chunks, so equal
+  // coordinates meet in one chunk); each chunk counts its union rows, a prefix gives its first
+  // row, and each chunk writes its rows there: the same set and maps as the one-chunk walk.
+  const bool split_a = na >= nb;
+  const Coord* ps = split_a ? pa : pb;
+  const Coord* pt = split_a ? pb : pa;
+  const std::int32_t ns = split_a ? na : nb, nt = split_a ? nb : na;
+  std::int32_t s_at[RulebookBuilder::kMaxChunks + 1], t_at[RulebookBuilder::kMaxChunks + 1];
+  std::int32_t first[RulebookBuilder::kMaxChunks + 1];
+  for (std::int32_t j = 0; j <= chunks; ++j) {
+    s_at[j] = ChunkStart(ns, j, chunks);
+    t_at[j] = j == 0 ? 0
+                     : (j == chunks ? nt
+                                    : static_cast<std::int32_t>(std::lower_bound(pt, pt + nt, ps[s_at[j]]) - pt));
+  }
+  auto range = [&](std::int32_t j, std::int32_t* i0, std::int32_t* i1, std::int32_t* j0, std::int32_t* j1) {
+    *i0 = split_a ? s_at[j] : t_at[j];
+    *i1 = split_a ? s_at[j + 1] : t_at[j + 1];
+    *j0 = split_a ? t_at[j] : s_at[j];
+    *j1 = split_a ? t_at[j + 1] : s_at[j + 1];
+  };
+  auto count = [&](std::int32_t j, int) noexcept {
+    std::int32_t i0, i1, j0, j1;
+    range(j, &i0, &i1, &j0, &j1);
+    first[j + 1] = MergeWalk(pa, i0, i1, pb, j0, j1, 0, nullptr, nullptr, nullptr);
+  };
+  pool->ForEachChunk(chunks, count);
+  first[0] = 0;
+  for (std::int32_t j = 0; j < chunks; ++j) first[j + 1] += first[j];
+  const auto total = static_cast<std::size_t>(first[chunks]);
+  if (!u->coords.Resize(total)) return too_big(total);
+  Coord* out = u->coords.data();
+  std::int32_t* ma = map_a->data();
+  std::int32_t* mb = map_b->data();
+  auto write = [&](std::int32_t j, int) noexcept {
+    std::int32_t i0, i1, j0, j1;
+    range(j, &i0, &i1, &j0, &j1);
+    MergeWalk(pa, i0, i1, pb, j0, j1, first[j], out, ma, mb);
+  };
+  pool->ForEachChunk(chunks, write);
   return Status::Ok();
 }
 

@@ -518,16 +518,21 @@ Status Network::Impl::Forward(const k::Coord* input, std::int32_t n, bool plan_r
     std::int8_t* fq = q ? dec_q[u].get() : nullptr;
     const k::CoordSet& partner = enc_sets[static_cast<std::size_t>(level)];
     if (arch.decoder_skip[u] == 1) {
-      VOXTRAV_RETURN_IF_ERROR(k::UnionCoords(dec_sets[u], partner, &union_sets[u], &map_a, &map_b));
+      VOXTRAV_RETURN_IF_ERROR(k::UnionCoords(dec_sets[u], partner, &union_sets[u], &map_a, &map_b, pool.get()));
+      const std::size_t e = static_cast<std::size_t>(level);
       if (q) {
         const float enc_scale = enc[static_cast<std::size_t>(level - 1)].weights.out_scale;
         const k::AddRequant rq = k::MakeAddRequant(dec_scale, enc_scale, dec_scale);
-        k::UnionAddI8(dec_q[u].get(), map_a.data(), dec_sets[u].size(), enc_q[static_cast<std::size_t>(level)].get(),
-                      map_b.data(), partner.size(), c, rq, union_q[u].get(), union_sets[u].size());
+        ForRows(pool.get(), union_sets[u].size(), [&](std::int32_t r0, std::int32_t r1) noexcept {
+          k::UnionAddI8(dec_q[u].get(), map_a.data(), dec_sets[u].size(), enc_q[e].get(), map_b.data(),
+                        partner.size(), c, rq, union_q[u].get(), r0, r1);
+        });
         fq = union_q[u].get();
       } else {
-        k::UnionAddF32(dec_f[u].get(), map_a.data(), dec_sets[u].size(), enc_f[static_cast<std::size_t>(level)].get(),
-                       map_b.data(), partner.size(), c, union_f[u].get(), union_sets[u].size());
+        ForRows(pool.get(), union_sets[u].size(), [&](std::int32_t r0, std::int32_t r1) noexcept {
+          k::UnionAddF32(dec_f[u].get(), map_a.data(), dec_sets[u].size(), enc_f[e].get(), map_b.data(),
+                         partner.size(), c, union_f[u].get(), r0, r1);
+        });
         f = union_f[u].get();
         Note(static_cast<std::size_t>(levels) + 2 * u, f,
              static_cast<std::size_t>(union_sets[u].size()) * static_cast<std::size_t>(c));

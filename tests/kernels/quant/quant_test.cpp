@@ -123,7 +123,7 @@ TEST(UnionAddTest, Float32AndInt8) {
   const std::int32_t ma[] = {0, 2}, mb[] = {1, 2, 3};
   const float a[] = {1, 2, 3, 4}, b[] = {10, 20, 30, 40, 50, 60};
   float out[8];
-  UnionAddF32(a, ma, 2, b, mb, 3, 2, out, 4);
+  UnionAddF32(a, ma, 2, b, mb, 3, 2, out, 0, 4);
   const float ref[] = {1, 2, 10, 20, 33, 44, 50, 60};
   for (int i = 0; i < 8; ++i) EXPECT_FLOAT_EQ(out[i], ref[i]);
 
@@ -131,11 +131,31 @@ TEST(UnionAddTest, Float32AndInt8) {
   const AddRequant rq = MakeAddRequant(0.1f, 0.2f, 0.4f);
   const std::int8_t qa[] = {2, -2, 127, -128}, qb[] = {1, -1, 127, 127, -128, -128};
   std::int8_t qo[8];
-  UnionAddI8(qa, ma, 2, qb, mb, 3, 2, rq, qo, 4);
+  UnionAddI8(qa, ma, 2, qb, mb, 3, 2, rq, qo, 0, 4);
   // row0: 2/4 = 0.5 -> 1; -2/4 = -0.5 -> 0. row1: 1/2 -> 1; -1/2 -> 0.
   // row2: 127/4 + 127/2 = 95.25 -> 95; -128/4 + 127/2 = 31.5 -> 32. row3: -64, -64.
   const std::int8_t qref[] = {1, 0, 1, 0, 95, 32, -64, -64};
   for (int i = 0; i < 8; ++i) EXPECT_EQ(qo[i], qref[i]) << i;
+
+  // Row ranges (as the network's chunks run them): each writes its rows only, and together they
+  // give the whole result.
+  const std::int32_t cuts[] = {0, 1, 3, 4};
+  float part[8] = {-1, -1, -1, -1, -1, -1, -1, -1};
+  std::int8_t qpart[8] = {-7, -7, -7, -7, -7, -7, -7, -7};
+  UnionAddF32(a, ma, 2, b, mb, 3, 2, part, 1, 3);
+  UnionAddI8(qa, ma, 2, qb, mb, 3, 2, rq, qpart, 1, 3);
+  EXPECT_EQ(part[0], -1.0f);
+  EXPECT_EQ(part[6], -1.0f);
+  EXPECT_EQ(qpart[1], -7);
+  EXPECT_EQ(qpart[7], -7);
+  for (int r = 0; r < 3; ++r) {
+    UnionAddF32(a, ma, 2, b, mb, 3, 2, part, cuts[r], cuts[r + 1]);
+    UnionAddI8(qa, ma, 2, qb, mb, 3, 2, rq, qpart, cuts[r], cuts[r + 1]);
+  }
+  for (int i = 0; i < 8; ++i) {
+    EXPECT_FLOAT_EQ(part[i], ref[i]) << i;
+    EXPECT_EQ(qpart[i], qref[i]) << i;
+  }
 }
 
 TEST(GatherRowsTest, CompactsRows) {

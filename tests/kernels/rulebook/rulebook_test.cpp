@@ -240,6 +240,13 @@ TEST(RulebookTest, APooledBuilderBuildsTheSameMaps) {
           ASSERT_TRUE(plain.StridedOffsetMasks(in, kernel, &a, &ma).ok());
           ASSERT_TRUE(pooled.StridedOffsetMasks(in, kernel, &b, &mb).ok());
           EXPECT_EQ(ma, mb) << "masks, kernel " << kernel << " shape " << static_cast<int>(shape);
+          if (kernel == 3) {
+            ASSERT_TRUE(plain.Submanifold(in, 1, &ra).ok());
+            ASSERT_TRUE(pooled.Submanifold(in, 1, &rb).ok());
+            EXPECT_EQ(ra.offset_begin, rb.offset_begin);
+            EXPECT_EQ(ra.in, rb.in) << "submanifold k1";
+            EXPECT_EQ(ra.out, rb.out) << "submanifold k1";
+          }
           if (level == 0 || kernel == 3) continue;
           ASSERT_TRUE(plain.Transposed(in, kernel, &a, &ra).ok());
           {
@@ -361,6 +368,47 @@ TEST(UnionTest, MatchesSetUnion) {
   b.level = 1;
   FixedBuffer<std::int32_t> ma = testing::Rows(), mb = testing::Rows();
   EXPECT_FALSE(UnionCoords(a, b, &u, &ma, &mb).ok());
+}
+
+// The pooled union cuts the larger set into row ranges and the other at the same coordinates:
+// the same set and maps as one walk, whichever side is larger, with equal coordinates on a cut,
+// and with no allocation.
+TEST(UnionTest, APooledUnionMatches) {
+  std::mt19937 rng(13);
+  WorkerPool pools[2];
+  ASSERT_TRUE(pools[0].Start(2, "vt-test-w").ok());
+  ASSERT_TRUE(pools[1].Start(3, "vt-test-w").ok());
+  for (WorkerPool& pool : pools) {
+    for (auto [na, nb] : {std::pair{20000, 9000}, std::pair{3000, 24000}, std::pair{16000, 0}, std::pair{0, 16000}}) {
+      const CoordSet a = RandomSet(testing::SetShape::kUniform, kWindow, 0, na, rng);
+      // b: half of a's coordinates (so cuts land on shared ones) and nb new ones.
+      std::vector<std::uint8_t> half(a.coords.size());
+      for (auto& k : half) k = static_cast<std::uint8_t>(rng() % 2);
+      CoordSet shared = testing::Room(), b = testing::Room();
+      FixedBuffer<std::int32_t> rows = testing::Rows(), ma = testing::Rows(), mb = testing::Rows();
+      ASSERT_TRUE(PruneCoords(a, half.data(), &shared, &rows).ok());
+      const CoordSet extra = RandomSet(testing::SetShape::kDenseBlock, kWindow, 0, nb, rng);
+      ASSERT_TRUE(UnionCoords(shared, extra, &b, &ma, &mb).ok());
+      CoordSet u1 = testing::Room(), u2 = testing::Room();
+      FixedBuffer<std::int32_t> a1 = testing::Rows(), b1 = testing::Rows(), a2 = testing::Rows(), b2 = testing::Rows();
+      ASSERT_TRUE(UnionCoords(a, b, &u1, &a1, &b1).ok());
+      {
+        test::AllocScope scope;
+        ASSERT_TRUE(UnionCoords(a, b, &u2, &a2, &b2, &pool).ok());
+        EXPECT_EQ(scope.allocations(), 0u);
+      }
+      EXPECT_EQ(u1.coords, u2.coords) << na << " + " << nb;
+      EXPECT_EQ(a1, a2);
+      EXPECT_EQ(b1, b2);
+      // Over capacity: the same error, nothing left in the output.
+      CoordSet small = CoordSet::Owning(0, u1.coords.size() - 1);
+      const Status s1 = UnionCoords(a, b, &small, &a1, &b1);
+      const Status s2 = UnionCoords(a, b, &small, &a2, &b2, &pool);
+      EXPECT_EQ(s2.code(), StatusCode::kBudgetExceeded);
+      EXPECT_EQ(std::string(s1.message()), std::string(s2.message()));
+      EXPECT_EQ(small.size(), 0);
+    }
+  }
 }
 
 TEST(PruneTest, KeepsMaskedRowsInOrder) {

@@ -96,12 +96,14 @@ Status QuantizeConv(const float* w, const float* bias, int kvol, int cin, int co
 
 // Element-wise addition of two sparse tensors on the union of their coordinates (skip
 // connections); see UnionCoords. A row missing on one side contributes zero.
-//   out[u] = a[i] + b[j] where map_a[i] == u, map_b[j] == u (a missing term is 0); out has n_out
-//   rows of c values and every row is written. The maps must be strictly increasing, as
-//   UnionCoords produces them.
+//   out[u] = a[i] + b[j] where map_a[i] == u, map_b[j] == u (a missing term is 0), for the union
+//   rows u in [u_begin, u_end) (rows of c values; every one of them is written, no other). The
+//   maps must be strictly increasing, as UnionCoords produces them; a range not starting at 0
+//   finds its first a and b rows by binary search, so disjoint ranges may run on different
+//   threads. Never allocates.
 void UnionAddF32(const float* a, const std::int32_t* map_a, std::int32_t n_a, const float* b,
-                 const std::int32_t* map_b, std::int32_t n_b, std::int32_t c, float* out,
-                 std::int32_t n_out) noexcept;
+                 const std::int32_t* map_b, std::int32_t n_b, std::int32_t c, float* out, std::int32_t u_begin,
+                 std::int32_t u_end) noexcept;
 
 // int8 union addition with one rounding: y = clamp((qa * ma + qb * mb + 2^(t-1)) >> t), where
 // ma / 2^t ~= s_a / s_out and mb / 2^t ~= s_b / s_out.
@@ -112,7 +114,7 @@ struct AddRequant {
 AddRequant MakeAddRequant(float s_a, float s_b, float s_out) noexcept;
 void UnionAddI8(const std::int8_t* a, const std::int32_t* map_a, std::int32_t n_a, const std::int8_t* b,
                 const std::int32_t* map_b, std::int32_t n_b, std::int32_t c, const AddRequant& rq,
-                std::int8_t* out, std::int32_t n_out) noexcept;
+                std::int8_t* out, std::int32_t u_begin, std::int32_t u_end) noexcept;
 
 // Row gather (pruning compaction): dst[j] = src[rows[j]], rows of c elements.
 void GatherRows(const float* src, std::int32_t c, const std::int32_t* rows, std::int32_t n, float* dst) noexcept;

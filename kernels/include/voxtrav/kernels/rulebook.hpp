@@ -170,9 +170,10 @@ class RulebookBuilder {
 };
 
 // U = A u B (same level), sorted. map_a[i] = row of A's row i in U; likewise map_b. Fails with
-// kBudgetExceeded if U or a map exceeds its capacity.
+// kBudgetExceeded if U or a map exceeds its capacity. With a pool (owner thread only), large sets
+// are merged in chunks cut at common coordinates: the same result.
 Status UnionCoords(const CoordSet& a, const CoordSet& b, CoordSet* u, FixedBuffer<std::int32_t>* map_a,
-                   FixedBuffer<std::int32_t>* map_b) noexcept;
+                   FixedBuffer<std::int32_t>* map_b, WorkerPool* pool = nullptr) noexcept;
 
 // Keeps the rows of `in` whose keep[i] != 0 (keep has in.size() entries). kept[j] = old row of the
 // j-th kept coordinate. *out stays sorted. Fails with kBudgetExceeded past out's or kept's capacity.
