@@ -12,6 +12,10 @@ kinematic labels and against the model.
         --models runs/m2_c1/model_fp32.vxw runs/m2_c1/model_int8.vxw [--json out.json]
     #    (a voxel in several --physics files of one patch counts once, with the last file's values:
     #    relabel a subset, e.g. after a labeller fix, and give its file after the original ones)
+    # 4. keep the outcomes: `score ... --save-outcomes outcomes.json` writes what scoring needs of
+    #    the physics files (per voxel: physics c1, folded c1, stood / failed / tried poses), a few
+    #    tens of kB instead of a full label file per patch; `score --outcomes outcomes.json` (instead
+    #    of, or before, --physics) scores any model against them later without relabelling.
 
 Selection: support voxels that are evaluated, at least half a window from the patch edge (so a
 window around them stays on the patch), split into STRATA by kinematic c1 and drawn uniformly
@@ -157,33 +161,82 @@ def generator_args(source: str) -> List[str]:
     return out
 
 
+OUTCOMES_FORMAT = "voxtrav-physics-outcomes/1"
+OUTCOME_FIELDS = ("c1", "folded", "stood", "failed", "tried")
+
+
+def save_outcomes(path: str, per_patch: Dict[str, Dict[tuple, tuple]]) -> None:
+    """Writes per_patch (patch -> voxel -> (c1, folded c1, stood, failed, tried)) as JSON; a voxel
+    without a standing pose has c1 null."""
+    patches = {}
+    for name in sorted(per_patch):
+        rows = per_patch[name]
+        vox = list(rows)  # the scoring order, so scores from the file sum in the same order
+        patches[name] = {"voxels": [[int(x) for x in v] for v in vox]}
+        for k, field in enumerate(OUTCOME_FIELDS):
+            col = [rows[v][k] for v in vox]
+            patches[name][field] = ([None if np.isnan(x) else float(x) for x in col] if k < 2
+                                    else [int(x) for x in col])
+    with open(path, "w") as f:
+        json.dump({"format": OUTCOMES_FORMAT, "patches": patches}, f, separators=(",", ":"))
+        f.write("\n")
+
+
+def load_outcomes(path: str) -> Dict[str, Dict[tuple, tuple]]:
+    with open(path) as f:
+        d = json.load(f)
+    if d.get("format") != OUTCOMES_FORMAT:
+        raise ValueError(f"{path}: not a {OUTCOMES_FORMAT} file")
+    out: Dict[str, Dict[tuple, tuple]] = {}
+    for name, p in d["patches"].items():
+        n = len(p["voxels"])
+        if any(len(p[k]) != n for k in OUTCOME_FIELDS):
+            raise ValueError(f"{path}: patch {name}: columns of different lengths")
+        out[name] = {tuple(v): (np.nan if p["c1"][i] is None else p["c1"][i],
+                                np.nan if p["folded"][i] is None else p["folded"][i],
+                                p["stood"][i], p["failed"][i], p["tried"][i])
+                     for i, v in enumerate(p["voxels"])}
+    return out
+
+
 def cmd_score(a) -> int:
     kin = {os.path.splitext(os.path.basename(p))[0]: p for p in a.kinematic}
     cols: Dict[str, List[np.ndarray]] = {"physics": [], "folded": [], "kinematic": [], "stratum": []}
     preds: Dict[str, List[np.ndarray]] = {m: [] for m in a.models}
     stood = failed = tried = unplaced = 0
-    # Per patch: voxel -> (physics c1, folded c1, stood, failed, tried, kinematic row). A voxel in
-    # several physics files of one patch takes the values of the file given last (a relabelled
-    # subset given after the set it corrects).
+    # Per patch: voxel -> (physics c1, folded c1, stood, failed, tried). A voxel in several physics
+    # files of one patch takes the values of the file given last (a relabelled subset given after
+    # the set it corrects); --outcomes files come before every --physics file.
     per_patch: Dict[str, Dict[tuple, tuple]] = {}
+    for opath in a.outcomes:
+        for name, rows in load_outcomes(opath).items():
+            per_patch.setdefault(name, {}).update(rows)
     for ppath in a.physics:
         name = os.path.splitext(os.path.basename(ppath))[0].split("_physics")[0]
-        if name not in kin:
-            print(f"physics: no kinematic file for {ppath}", file=sys.stderr)
-            return 2
-        if name not in per_patch:
-            per_patch[name] = {}
-        K = lab.read(kin[name])
         P = lab.read(ppath)
         c1p, folded, n_stood, n_failed, n_tried = physics_c1(P)
-        kindex = {tuple(v): i for i, v in enumerate(K.support)}
+        rows = per_patch.setdefault(name, {})
         for i in np.flatnonzero(P.evaluated):
-            v = tuple(P.support[i])
-            per_patch[name][v] = (c1p[i], folded[i], int(n_stood[i]), int(n_failed[i]), int(n_tried[i]), kindex[v])
+            rows[tuple(P.support[i])] = (c1p[i], folded[i], int(n_stood[i]), int(n_failed[i]), int(n_tried[i]))
+    if not per_patch:
+        print("physics: nothing to score (no --physics or --outcomes)", file=sys.stderr)
+        return 2
+    for name in per_patch:
+        if name not in kin:
+            print(f"physics: no kinematic file for patch {name}", file=sys.stderr)
+            return 2
+    if a.save_outcomes:
+        save_outcomes(a.save_outcomes, per_patch)
     for name, rows in per_patch.items():
         K = lab.read(kin[name])
+        kindex = {tuple(v): i for i, v in enumerate(K.support)}
+        missing = [v for v in rows if v not in kindex]
+        if missing:
+            print(f"physics: patch {name}: {len(missing)} voxels are not support voxels of {kin[name]}, "
+                  f"e.g. {missing[0]}", file=sys.stderr)
+            return 2
         vals = list(rows.values())
-        krows = np.array([r[5] for r in vals], dtype=np.int64)
+        krows = np.array([kindex[v] for v in rows], dtype=np.int64)
         c1p = np.array([r[0] for r in vals], dtype=np.float64)
         c1k = lab.aggregate(K, 0)[0][krows]
         cols["physics"].append(c1p)
@@ -238,7 +291,9 @@ def main(argv=None) -> int:
                                  "writes <patch>.<tag>.voxels.txt and plan.<tag>.json (patches <patch>_physics_<tag>)")
     r = sub.add_parser("score")
     r.add_argument("--kinematic", nargs="+", required=True)
-    r.add_argument("--physics", nargs="+", required=True)
+    r.add_argument("--physics", nargs="*", default=[], help="physics label files (<patch>_physics*.h5)")
+    r.add_argument("--outcomes", nargs="*", default=[], help="outcome files written by --save-outcomes")
+    r.add_argument("--save-outcomes", help="write the merged outcomes (every voxel scored) to this JSON file")
     r.add_argument("--models", nargs="*", default=[])
     r.add_argument("--input-mode", choices=cr.INPUT_MODES, default="surface")
     r.add_argument("--json")

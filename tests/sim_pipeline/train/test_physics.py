@@ -75,6 +75,21 @@ def test_physics_labels_and_score(kinematic, crops, tmp_path):
     m = r["models"][model]["model_vs_physics_rmse"]
     assert 0.0 <= k <= 1.0 and 0.0 <= m <= 1.0
 
+    # The outcomes file keeps what scoring needs: scoring from it alone gives the same result, bit
+    # for bit, without the physics label file.
+    outcomes = tmp_path / "outcomes.json"
+    assert physics.main(["score", "--kinematic", kinematic, "--physics", pfile, "--models", model,
+                         "--save-outcomes", str(outcomes), "--json", str(tmp_path / "s1.json")]) == 0
+    assert os.path.getsize(outcomes) < os.path.getsize(pfile) / 20
+    assert physics.main(["score", "--kinematic", kinematic, "--outcomes", str(outcomes), "--models", model,
+                         "--json", str(tmp_path / "s2.json")]) == 0
+    assert open(tmp_path / "s2.json").read() == open(res_path).read()
+    assert physics.main(["score", "--kinematic", kinematic, "--models", model]) == 2, "nothing to score"
+    other = tmp_path / "val_22.h5"
+    shutil.copy(kinematic, other)
+    assert physics.main(["score", "--kinematic", str(other), "--outcomes", str(outcomes)]) == 2, \
+        "outcomes of a patch without its kinematic file"
+
     # A relabelled subset (two voxels, other trial seeds) given after the full file replaces those
     # voxels' values instead of adding them; given first, the full file's values win.
     sub = out / "val_21.fix.voxels.txt"
