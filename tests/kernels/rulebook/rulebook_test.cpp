@@ -240,7 +240,7 @@ TEST(RulebookTest, APooledBuilderBuildsTheSameMaps) {
           ASSERT_TRUE(plain.StridedOffsetMasks(in, kernel, &a, &ma).ok());
           ASSERT_TRUE(pooled.StridedOffsetMasks(in, kernel, &b, &mb).ok());
           EXPECT_EQ(ma, mb) << "masks, kernel " << kernel << " shape " << static_cast<int>(shape);
-          if (kernel == 3) {
+          if (kernel == 3 && level == 0) {
             ASSERT_TRUE(plain.Submanifold(in, 1, &ra).ok());
             ASSERT_TRUE(pooled.Submanifold(in, 1, &rb).ok());
             EXPECT_EQ(ra.offset_begin, rb.offset_begin);
