@@ -27,10 +27,11 @@
 //         reports planned_bytes()).
 //   Run   uses those spans only: they cannot grow, so it cannot allocate by construction; no locks,
 //         no throws; bounded loops; deterministic (same input, same output, bit for bit, for any
-//         NetworkConfig::threads: the convolutions' output rows, the builder's data-parallel passes,
-//         the pruning compaction and the row loops between layers are split over the
-//         Plan-started worker pool, each piece computing its own rows; unions, output-set
-//         construction and small layers stay on the calling thread). Fails
+//         NetworkConfig::threads: the convolutions' output rows, the builder's data-parallel passes
+//         (1x1x1 maps included), the skip unions and their additions, the pruning compaction and
+//         the row loops between layers are split over the Plan-started worker pool, each piece
+//         computing its own rows; the strided maps' output sets and small layers stay on the
+//         calling thread). Fails
 //         with kBudgetExceeded for more than max_input_voxels inputs and kInvalidArgument for
 //         unsorted, duplicate or out-of-window coordinates.
 // Thread-safety: one Network is run by one thread at a time (its pool's workers only run inside
