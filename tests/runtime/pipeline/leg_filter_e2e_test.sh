@@ -7,10 +7,10 @@
 #   joints     leg_helper --joints also publishes /joint_states: the daemon's
 #              points_dropped_self_filtered_moving must rise and the last risk map must have no
 #              voxel in the box the leg swings through (odom x -0.45..0.65, y 0.05..0.35,
-#              z 0.25..0.95; the ground is at z 0) and all 40 ground voxels under it (10 x 4 cells);
+#              z 0.25..0.95; the ground is at z 0.05) and all 40 ground voxels under it (10 x 4 cells);
 #   no_joints  the same without /joint_states (negative control): the leg is mapped (more
-#              occupied window voxels, window_voxels) and the risk map's ground under it is
-#              incomplete (the network keeps surface voxels: a mapped leg changes the surface),
+#              occupied window voxels, window_voxels) and the risk map's ground under it changes:
+#              incomplete, or its mean risk at least 0.1 above the filtered run's,
 #              zero moving drops, and the sweeps counted as filtered without joint states.
 # Usage: leg_filter_e2e_test.sh VOXTRAV LISTENER LEG_HELPER DIAG_LISTENER MODEL URDF DOMAIN
 set -euo pipefail
@@ -82,12 +82,15 @@ for name in ("joints", "no_joints"):
     vox = [(float(r[0]), float(r[1]), float(r[2])) for r in rows]
     # The ground under the swing (the network's surface voxels there).
     under = [v for v in vox if -0.35 <= v[0] <= 0.55 and 0.05 <= v[1] <= 0.35 and v[2] < 0.2]
+    risk_under = [float(r[3]) for r, v in zip(rows, vox)
+                  if -0.35 <= v[0] <= 0.55 and 0.05 <= v[1] <= 0.35 and v[2] < 0.2]
+    mean_risk = sum(risk_under) / len(risk_under) if risk_under else None
     leg = [v for v in vox if -0.45 <= v[0] <= 0.65 and 0.05 <= v[1] <= 0.35 and 0.25 <= v[2] <= 0.95]
     diag = [json.loads(l) for l in open(f"{out}/{name}.diag.jsonl") if l.startswith("{")]
     v = diag[-1]["values"] if diag else {}
-    result[name] = (len(vox), len(leg), v, len(under))
+    result[name] = (len(vox), len(leg), v, len(under), mean_risk)
     print(f"{name}: {len(vox)} voxels, {len(leg)} in the leg's box, {len(under)} on the ground "
-          f"under it; window_voxels={v.get('window_voxels')} "
+          f"under it (mean risk {mean_risk}); window_voxels={v.get('window_voxels')} "
           f"points_dropped_self_filtered_moving={v.get('points_dropped_self_filtered_moving')} "
           f"points_dropped_self_filtered={v.get('points_dropped_self_filtered')} "
           f"self_filter_stale_joint_sweeps={v.get('self_filter_stale_joint_sweeps')} "
@@ -96,20 +99,22 @@ for name in ("joints", "no_joints"):
           f"risk_maps={v.get('risk_maps')}")
     check(len(vox) >= 500, f"{name}: only {len(vox)} voxels in the last risk map")
 if "joints" in result:
-    n, leg, v, under = result["joints"]
+    n, leg, v, under, _ = result["joints"]
     check(leg == 0, f"joints: {leg} voxels where the leg swings")
     check(under == 40, f"joints: {under} of the 40 ground voxels under the leg (the leg's shadow)")
     check(int(v.get("points_dropped_self_filtered_moving", 0)) > 1000,
           f"joints: points_dropped_self_filtered_moving {v.get('points_dropped_self_filtered_moving')}")
     check(int(v.get("joint_states_received", 0)) > 100, "joints: joint states not received")
 if "no_joints" in result and "joints" in result:
-    n, leg, v, under = result["no_joints"]
-    # The network keeps surface voxels only: the mapped leg shows as occupied window voxels above
-    # the ground and as a changed (incomplete) ground under it in the risk map.
+    n, leg, v, under, mean_risk = result["no_joints"]
+    # The mapped leg shows as occupied window voxels above the ground and, in the risk map, as a
+    # changed ground under it: incomplete, or clearly riskier (an obstacle 0.25-0.95 m over it).
     check(int(v.get("window_voxels", 0)) > int(result["joints"][2].get("window_voxels", 0)),
           "no_joints: no more occupied window voxels than with the leg filtered")
-    check(under < 40, "no_joints: the risk map under the leg is unchanged (the negative control "
-          "cannot fail the test)")
+    filtered_risk = result["joints"][4] or 0.0
+    check(under < 40 or (mean_risk is not None and mean_risk > filtered_risk + 0.1),
+          f"no_joints: the risk map under the leg is unchanged ({under} of 40 voxels, mean risk "
+          f"{mean_risk} against {filtered_risk} filtered; the negative control cannot fail the test)")
     check(v.get("points_dropped_self_filtered_moving") == "0",
           f"no_joints: moving drops {v.get('points_dropped_self_filtered_moving')}")
     check(int(v.get("self_filter_stale_joint_sweeps", 0)) > 0, "no_joints: stale sweeps not counted")

@@ -2,14 +2,15 @@
 // through its LiDAR's view, as separate-process ROS 2 publishers would show it to voxtrav.
 //
 //   leg_helper DOMAIN SECONDS [--joints]
-//       Robot: data/test_leg.urdf (tests/runtime/input), base 0.9 m above flat ground at the odom
-//       origin; the hip swings q(t) = 0.9 + 0.6 sin(2 pi t / 1 s) rad (t: wall-clock seconds),
+//       Robot: data/test_leg.urdf (tests/runtime/input), base 0.9 m above the odom origin, over flat
+//       ground at z 0.05; the hip swings q(t) = 0.9 + 0.6 sin(2 pi t / 1 s) rad (t: wall-clock seconds),
 //       the knee stays at 0. Publishes, on wall-clock stamps:
 //         /odom          nav_msgs/Odometry at 100 Hz (odom -> base, constant);
 //         /lidar/points  sensor_msgs/PointCloud2 at 10 Hz in frame `lidar` (the URDF's lidar link:
 //                        base + (0.6, 0, 0.3), axes of base): x, y, z float32 and `timestamp`
 //                        float64 absolute seconds, each cloud spanning the 100 ms before its
-//                        publication: a 0.1 m grid of the ground (x, y in [-3, 3]) and 300 points
+//                        publication: the ground, one point at the centre of every 0.1 m cell
+//                        of x, y in [-3, 3] at z 0.05 (cell centres: no aliasing), and 300 points
 //                        inside the leg's thigh and foot at each point's own time;
 //         /joint_states  sensor_msgs/JointState at 200 Hz, names {knee, hip} (not the URDF's
 //                        order), only with --joints.
@@ -44,7 +45,8 @@ volatile std::sig_atomic_t g_stop = 0;
 void OnSignal(int) { g_stop = 1; }
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr double kBaseZ = 0.9;                // base above the ground, metres
+constexpr double kBaseZ = 0.9;                // base above the odom origin, metres
+constexpr double kGroundZ = 0.05;             // the ground's points: the centre of the cells 0..0.1 m
 const Eigen::Vector3d kLidar(0.6, 0.0, 0.3);  // T_base_lidar translation (identity rotation)
 const Eigen::Vector3d kHip(0.3, 0.2, 0.0);    // hip joint in base
 
@@ -83,11 +85,13 @@ void BuildCloud(std::int64_t end_ns, std::uint64_t seq, CloudWriter* w) {
   w->msg.data().clear();
   w->n = 0;
   std::size_t k = 0;
-  const std::size_t ground = 61 * 61;
-  for (int i = 0; i <= 60; ++i) {
-    for (int j = 0; j <= 60; ++j, ++k) {
+  // One point at the centre of every 0.1 m ground cell (points on the cell edges would land on
+  // either side by rounding and leave an aliased, holey ground).
+  const std::size_t ground = 60 * 60;
+  for (int i = 0; i < 60; ++i) {
+    for (int j = 0; j < 60; ++j, ++k) {
       const std::int64_t t = start_ns + static_cast<std::int64_t>(k * 100000000 / ground);
-      w->Add(Eigen::Vector3d(-3.0 + 0.1 * i, -3.0 + 0.1 * j, -kBaseZ), t);
+      w->Add(Eigen::Vector3d(-2.95 + 0.1 * i, -2.95 + 0.1 * j, kGroundZ - kBaseZ), t);
     }
   }
   for (int i = 0; i < 300; ++i) {

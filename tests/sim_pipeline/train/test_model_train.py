@@ -155,9 +155,7 @@ def test_two_process_training_under_torchrun(crops, tmp_path):
 
 def test_shipped_model_parity_and_int8_rmse(crops):
     """The committed default model: the C++ fp32 executor equals torch on held-out crops, and the
-    int8 file's RMSE is within 0.02 of the fp32 file's on the fixture's six crops (windows running
-    off a 7 m patch, where a few pruning flips at the int8 logit step move it by up to 0.019; on
-    the real splits the two differ by at most 0.005, docs/training/table.md)."""
+    int8 file's RMSE is within 0.01 of the fp32 file's."""
     fp32 = os.path.join(SHIPPED, "voxtrav_fp32.vxw")
     int8 = os.path.join(SHIPPED, "voxtrav.vxw")
     assert os.path.exists(fp32) and os.path.exists(int8), "models/ must hold the shipped model"
@@ -166,7 +164,7 @@ def test_shipped_model_parity_and_int8_rmse(crops):
     assert same and worst <= 1e-4
     r32 = evaluate.rmse(fp32, cs, 1).value
     r8 = evaluate.rmse(int8, cs, 1).value
-    assert abs(r8 - r32) <= 0.02, (r32, r8)
+    assert abs(r8 - r32) <= 0.01, (r32, r8)
     # Pruning decisions: int8 and fp32 keep or drop the same voxel (over every input voxel and
     # every kept one) at least 99 % of the time; the value difference is reported.
     disagree = population = 0
