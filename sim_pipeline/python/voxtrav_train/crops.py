@@ -265,15 +265,21 @@ def scene_path(scenes: Optional[str], label_path: str) -> Optional[str]:
 
 
 def augment(c: Crop, rng: np.random.Generator, drop_max: float = 0.1,
-            spawn_max: float = 0.02) -> np.ndarray:
+            spawn_max: float = 0.02, target_drop_max: float = 0.0) -> np.ndarray:
     """Augmented input cells: a random fraction (up to drop_max) of the occupied cells that are not
     targets is dropped, and up to spawn_max * n "surface imperfections" are spawned in free cells
-    next to occupied ones. Targets are never dropped. Returns sorted unique int32 [n', 3]."""
+    next to occupied ones. Target cells stay in the input unless target_drop_max > 0: then a
+    random fraction (up to target_drop_max) of them is dropped from the input too (they stay
+    targets: the network learns to generate floor it does not see, as on a LiDAR's sparse ground).
+    With target_drop_max == 0 the random draws are exactly those of the plain augmentation, so
+    runs without it resume bit for bit. Returns sorted unique int32 [n', 3]."""
     from .sparse import member, pack, unpack
     inp = c.inputs
     tkeys = np.sort(pack(c.targets))
     protected = member(inp, tkeys)
     drop = (rng.random(len(inp)) < rng.uniform(0, drop_max)) & ~protected
+    if target_drop_max > 0:
+        drop |= (rng.random(len(inp)) < rng.uniform(0, target_drop_max)) & protected
     kept = inp[~drop]
     n_spawn = int(rng.uniform(0, spawn_max) * len(inp))
     if n_spawn:

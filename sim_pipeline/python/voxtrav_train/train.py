@@ -5,6 +5,7 @@
     (or --train crops/train_*.npz: a fixed set of pre-cut crops instead of crops drawn on the fly)
     torchrun --standalone --nproc_per_node 2 -m voxtrav_train.train ...   (gloo, CPU)
     ... --out runs/m2_c1 --resume --snapshot snap/   (an unfinished run's best weights as a model file)
+    ... --init-from runs/m2_c1/best.pt --target-dropout 0.5 --out runs/m2_c1_sparse   (fine-tune)
 
 (with sim_pipeline/python and weights_format/python on PYTHONPATH, or both packages installed).
 AdamW with a 1cycle schedule to --lr (1e-3), batch --batch (8) crops per step (per process:
@@ -62,6 +63,12 @@ def parse(argv=None):
     p.add_argument("--resume", action="store_true")
     p.add_argument("--stop-at", type=int, default=0,
                    help="stop (with a checkpoint) at this step without finishing the schedule")
+    p.add_argument("--target-dropout", type=float, default=0.0,
+                   help="drop up to this fraction of a crop's target cells from its input (they stay "
+                   "targets; crops.augment): robustness to sparse ground")
+    p.add_argument("--init-from", metavar="CKPT",
+                   help="start a new run from the model weights of a checkpoint (checkpoint.pt or best.pt "
+                   "of another run; fresh optimiser and schedule); ignored when --resume finds this run's own")
     p.add_argument("--snapshot", metavar="DIR",
                    help="with --resume: train nothing, write DIR/model_fp32.vxw from the run's checkpoint "
                    "(its best by validation with --final-from best) as the end of the run would, and exit; "
@@ -150,7 +157,8 @@ def write_model(net: VoxtravNet, a, step: int, best_ckpt: str, history, path: st
     meta = {"provenance.trainer": "sim_pipeline/python/voxtrav_train", "provenance.commit": git_commit(),
             "provenance.date": time.strftime("%Y-%m-%d"), "provenance.steps": int(final_step),
             "provenance.steps_trained": int(step), "provenance.steps_scheduled": int(a.steps),
-            "provenance.seed": int(a.seed),
+            "provenance.seed": int(a.seed), "provenance.target_dropout": float(a.target_dropout),
+            "provenance.init_from": a.init_from or "",
             "provenance.batch": int(a.batch), "provenance.world_size": int(world),
             "provenance.lr": float(a.lr), "provenance.input_mode": a.input_mode if a.patches else "crops",
             "provenance.dataset": ",".join(sorted({os.path.basename(p) for p in data})),
@@ -190,6 +198,10 @@ def main(argv=None) -> int:
     history = {"train": [], "val": []}
     step = 0
     ckpt = os.path.join(a.out, "checkpoint.pt")
+    if a.init_from and not (a.resume and os.path.exists(ckpt)):
+        net.load_state_dict(torch.load(a.init_from)["model"])
+        if rank == 0:
+            print(f"train: initialised from the weights of {a.init_from}")
     if a.resume and os.path.exists(ckpt):
         st = torch.load(ckpt)
         net.load_state_dict(st["model"])
@@ -245,7 +257,7 @@ def main(argv=None) -> int:
             idx = rng.integers(len(train), size=per_rank)
             batch = [train[i] for i in idx]
             key = tuple(int(i) for i in idx)
-        inputs = [cr.augment(c, rng) for c in batch]
+        inputs = [cr.augment(c, rng, target_drop_max=a.target_dropout) for c in batch]
         if key is None or key not in keep_cache:
             keep_cache.clear()
             keep_cache[key] = metric.level_targets(batch, arch.levels)

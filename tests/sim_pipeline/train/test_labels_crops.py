@@ -81,6 +81,24 @@ def test_augment_keeps_targets_and_order(crops):
         assert not np.array_equal(a, c.inputs), "augmentation changes the input"
 
 
+def test_augment_target_dropout(crops):
+    """target_drop_max > 0 drops target cells from the input (they stay the crop's targets); at 0
+    the draws and the result are those of the plain augmentation."""
+    dropped = 0
+    for k, c in enumerate(cr.load(crops)):
+        r1, r2 = np.random.default_rng(k), np.random.default_rng(k)
+        assert np.array_equal(cr.augment(c, r1), cr.augment(c, r2, target_drop_max=0.0))
+        assert r1.random() == r2.random(), "the same draws"
+        a = cr.augment(c, np.random.default_rng(100 + k), drop_max=0.0, spawn_max=0.0, target_drop_max=0.9)
+        keys = sparse.pack(a)
+        assert np.all(np.diff(keys) > 0)
+        assert sparse.member(a, np.sort(sparse.pack(c.inputs))).all(), "only drops, no new cells"
+        dropped += int((~sparse.member(c.targets, keys)).sum())
+        others = c.inputs[~sparse.member(c.inputs, np.sort(sparse.pack(c.targets)))]
+        assert sparse.member(others, keys).all(), "with drop_max 0 only target cells go"
+    assert dropped > 0, "some target cells were dropped from the inputs"
+
+
 def synthetic_patch(nx=140, ny=130):
     """A flat patch without labelling: ground at z = 2 plus a solid 1 m cube; every ground voxel a
     traversable support voxel."""

@@ -83,6 +83,29 @@ def test_training_learns_resumes_and_exports(crops, tmp_path):
     export.check(os.path.join(a, "model_int8.vxw"))
 
 
+def test_training_initialised_from_another_run(crops, tmp_path):
+    """--init-from starts a new run from another run's weights (fresh optimiser), with target
+    dropout recorded in the provenance; a learning rate of ~0 keeps those weights."""
+    a, b = str(tmp_path / "a"), str(tmp_path / "b")
+    args = ["--train", crops, "--val", crops, "--batch", "2", "--ckpt-every", "1", "--val-every", "100",
+            "--no-progress", "--final-from", "last"]
+    assert train.main(args + ["--steps", "2", "--seed", "3", "--out", a]) == 0
+    init = os.path.join(a, "checkpoint.pt")
+    assert train.main(args + ["--steps", "1", "--seed", "8", "--lr", "1e-12", "--target-dropout", "0.5",
+                              "--init-from", init, "--out", b]) == 0
+    wa, wb = torch.load(init)["model"], torch.load(os.path.join(b, "checkpoint.pt"))["model"]
+    weights = [k for k in wa if wa[k].is_floating_point() and "running" not in k]  # not batch-norm statistics
+    assert weights and all(torch.allclose(wa[k], wb[k], atol=1e-6) for k in weights)
+    # Negative control: the same run without --init-from ends far from a's weights.
+    c = str(tmp_path / "c")
+    assert train.main(args + ["--steps", "1", "--seed", "8", "--lr", "1e-12", "--out", c]) == 0
+    wc = torch.load(os.path.join(c, "checkpoint.pt"))["model"]
+    assert not all(torch.allclose(wa[k], wc[k], atol=1e-3) for k in weights)
+    from voxtrav_train.model import vw
+    meta = vw.read(os.path.join(b, "model_fp32.vxw")).metadata
+    assert meta["provenance.init_from"] == init and meta["provenance.target_dropout"] == 0.5
+
+
 def test_training_lowers_the_loss(crops, tmp_path):
     """60 steps on two fixed crops: the running loss at the end is well under the first one, and the
     validation point beats the untrained network's."""
