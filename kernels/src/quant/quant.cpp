@@ -1,6 +1,6 @@
-#include <algorithm>
 #include "voxtrav/kernels/quant.hpp"
 
+#include <algorithm>
 #include <cassert>
 #include <cmath>
 #include <cstdlib>
