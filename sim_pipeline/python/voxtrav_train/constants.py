@@ -13,6 +13,8 @@ import voxtrav_weights as vw
 # arch.input.dims (weights_format model_file.hpp Architecture), which voxtrav_weights holds.
 WINDOW = tuple(vw.DEFAULT_INPUT_DIMS)
 WINDOW_CELLS = WINDOW[0] * WINDOW[1] * WINDOW[2]  # every cell of the window occupied
+# The window's cell edge, metres (the map's default voxel edge, the model file's default).
+WINDOW_RESOLUTION_M = vw.DEFAULT_RESOLUTION_M
 
 # Label files' pose_status per (support voxel, heading): sim_pipeline/include/voxtrav/sim/labels/
 # start_poses.hpp PoseReject::kNone (placed; 1..4 are the other PoseReject values) and labels.hpp

@@ -45,10 +45,17 @@ import numpy as np
 from scipy import ndimage
 
 from . import labels as lab
-from .constants import NOMINAL_HEIGHT_M, WINDOW, WINDOW_CELLS
+from .constants import NOMINAL_HEIGHT_M, WINDOW, WINDOW_CELLS, WINDOW_RESOLUTION_M
 
 MAX_VOXELS = WINDOW_CELLS  # every cell of the window occupied (the executor's capacity)
 TRAVERSABLE = 0.5
+# augment's blind spot: the smallest half-width drawn (metres), the largest shift of its centre
+# along the heading (metres) and the largest fraction of the hidden cells that stays in the input.
+# Measured with the default domes on flat ground (LidarWindow, 5 sweeps): standing, the ground at
+# -0.2 m < u < 0.5 m is never seen; walking in at 0.5 m/s, -0.2 m < u < 0.2 m.
+BLIND_MIN_M = 0.2
+BLIND_SHIFT_M = 0.2
+BLIND_KEEP_MAX = 0.3
 
 
 @dataclasses.dataclass
@@ -265,14 +272,23 @@ def scene_path(scenes: Optional[str], label_path: str) -> Optional[str]:
 
 
 def augment(c: Crop, rng: np.random.Generator, drop_max: float = 0.1,
-            spawn_max: float = 0.02, target_drop_max: float = 0.0) -> np.ndarray:
+            spawn_max: float = 0.02, target_drop_max: float = 0.0,
+            blind_max_m: float = 0.0) -> np.ndarray:
     """Augmented input cells: a random fraction (up to drop_max) of the occupied cells that are not
     targets is dropped, and up to spawn_max * n "surface imperfections" are spawned in free cells
     next to occupied ones. Target cells stay in the input unless target_drop_max > 0: then a
     random fraction (up to target_drop_max) of them is dropped from the input too (they stay
     targets: the network learns to generate floor it does not see, as on a LiDAR's sparse ground).
-    With target_drop_max == 0 the random draws are exactly those of the plain augmentation, so
-    runs without it resume bit for bit. Returns sorted unique int32 [n', 3]."""
+    With blind_max_m > 0, half the crops get the robot's blind spot: the ground a standing robot's
+    body hides from its own LiDARs. Of the cells below the base (k < nz / 2), those in a band
+    across the window (|u - u0| < r, every v: between the default front and back domes, whose
+    hemispheres end at planes across the heading near the base) or, in a quarter of the crops,
+    in a disc (u - u0)^2 + v^2 < r^2 (a single mast LiDAR's ring) leave the input, targets
+    included (they stay targets), except a random fraction up to BLIND_KEEP_MAX of them (the
+    scattered returns that get through); r ~ U(BLIND_MIN_M, blind_max_m), u0 ~ U(-BLIND_SHIFT_M,
+    BLIND_SHIFT_M) (how far the robot walked in before it stopped). With target_drop_max == 0 and
+    blind_max_m == 0 the random draws are exactly those of the plain augmentation, so runs without
+    them resume bit for bit. Returns sorted unique int32 [n', 3]."""
     from .sparse import member, pack, unpack
     inp = c.inputs
     tkeys = np.sort(pack(c.targets))
@@ -288,7 +304,41 @@ def augment(c: Crop, rng: np.random.Generator, drop_max: float = 0.1,
         new = base + step
         ok = np.all((new >= 0) & (new < np.array(WINDOW)), axis=1)
         kept = np.concatenate([kept, new[ok].astype(np.int32)])
+    if blind_max_m > 0 and rng.random() < 0.5:
+        r = rng.uniform(BLIND_MIN_M, blind_max_m) / WINDOW_RESOLUTION_M  # cells
+        u0 = rng.uniform(-BLIND_SHIFT_M, BLIND_SHIFT_M) / WINDOW_RESOLUTION_M
+        disc = rng.random() < 0.25
+        nx, ny, nz = WINDOW
+        du = kept[:, 0] + 0.5 - nx / 2 - u0
+        dv = kept[:, 1] + 0.5 - ny / 2
+        near = (du * du + dv * dv < r * r) if disc else (np.abs(du) < r)
+        hidden = near & (kept[:, 2] < nz // 2)
+        hidden &= rng.random(len(kept)) >= rng.uniform(0, BLIND_KEEP_MAX)
+        kept = kept[~hidden]
     return unpack(np.unique(pack(kept)))
+
+
+def lift(cells: np.ndarray, dk: int) -> np.ndarray:
+    """Window cells (int32 [n, 3], sorted) moved by dk cells along k; cells that leave the window
+    are gone (the order stays sorted)."""
+    out = cells + np.array([0, 0, dk], np.int32)
+    return out[(out[:, 2] >= 0) & (out[:, 2] < WINDOW[2])]
+
+
+def lift_crop(c: Crop, dk: int) -> Crop:
+    """The crop as a robot whose base stands dk cells lower above its ground sees it (everything
+    moved up by dk cells in the window; what leaves the window is gone, with its labels). The
+    labels stand at the nominal base height (NOMINAL_HEIGHT_M) and the window is cut at it, so
+    without this the ground under the robot is always in the same window layer; a robot's base
+    height varies with its gait and stance (the demo walks at 0.5 m), and the network must not
+    depend on it."""
+    if dk == 0:
+        return c
+    tk = c.targets[:, 2] + dk
+    keep = (tk >= 0) & (tk < WINDOW[2])
+    return dataclasses.replace(c, inputs=lift(c.inputs, dk), targets=lift(c.targets, dk),
+                               c1=c.c1[keep], c18=c.c18[keep], c4=c.c4[keep],
+                               ignore=lift(c.ignore, dk))
 
 
 def save(path: str, crops: List[Crop]) -> None:

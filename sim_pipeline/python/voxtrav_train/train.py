@@ -5,7 +5,8 @@
     (or --train crops/train_*.npz: a fixed set of pre-cut crops instead of crops drawn on the fly)
     torchrun --standalone --nproc_per_node 2 -m voxtrav_train.train ...   (gloo, CPU)
     ... --out runs/m2_c1 --resume --snapshot snap/   (an unfinished run's best weights as a model file)
-    ... --init-from runs/m2_c1/best.pt --target-dropout 0.5 --out runs/m2_c1_sparse   (fine-tune)
+    ... --init-from runs/m2_c1/best.pt --target-dropout 0.5 --blind-spot 1.0 --out runs/m2_c1_blind
+        (fine-tune: sparse ground and the ground a standing robot cannot see)
 
 (with sim_pipeline/python and weights_format/python on PYTHONPATH, or both packages installed).
 AdamW with a 1cycle schedule to --lr (1e-3), batch --batch (8) crops per step (per process:
@@ -66,6 +67,12 @@ def parse(argv=None):
     p.add_argument("--target-dropout", type=float, default=0.0,
                    help="drop up to this fraction of a crop's target cells from its input (they stay "
                    "targets; crops.augment): robustness to sparse ground")
+    p.add_argument("--blind-spot", type=float, default=0.0, metavar="M",
+                   help="in half the crops, hide the ground within a radius drawn up to M metres of the "
+                   "base from the input (it stays target; crops.augment): the robot's own blind spot")
+    p.add_argument("--lift", type=int, default=0, metavar="K",
+                   help="move each crop up or down by a random whole number of cells in [-K, K] "
+                   "(crops.lift_crop): a base height that varies")
     p.add_argument("--init-from", metavar="CKPT",
                    help="start a new run from the model weights of a checkpoint (checkpoint.pt or best.pt "
                    "of another run; fresh optimiser and schedule); ignored when --resume finds this run's own")
@@ -158,6 +165,7 @@ def write_model(net: VoxtravNet, a, step: int, best_ckpt: str, history, path: st
             "provenance.date": time.strftime("%Y-%m-%d"), "provenance.steps": int(final_step),
             "provenance.steps_trained": int(step), "provenance.steps_scheduled": int(a.steps),
             "provenance.seed": int(a.seed), "provenance.target_dropout": float(a.target_dropout),
+            "provenance.blind_spot_m": float(a.blind_spot), "provenance.lift": int(a.lift),
             "provenance.init_from": a.init_from or "",
             "provenance.batch": int(a.batch), "provenance.world_size": int(world),
             "provenance.lr": float(a.lr), "provenance.input_mode": a.input_mode if a.patches else "crops",
@@ -257,7 +265,12 @@ def main(argv=None) -> int:
             idx = rng.integers(len(train), size=per_rank)
             batch = [train[i] for i in idx]
             key = tuple(int(i) for i in idx)
-        inputs = [cr.augment(c, rng, target_drop_max=a.target_dropout) for c in batch]
+        inputs = [cr.augment(c, rng, target_drop_max=a.target_dropout, blind_max_m=a.blind_spot) for c in batch]
+        if a.lift:
+            lifts = rng.integers(-a.lift, a.lift + 1, size=len(batch))
+            batch = [cr.lift_crop(c, int(dk)) for c, dk in zip(batch, lifts)]
+            inputs = [cr.lift(x, int(dk)) for x, dk in zip(inputs, lifts)]
+            key = None  # the keep masks follow the moved targets
         if key is None or key not in keep_cache:
             keep_cache.clear()
             keep_cache[key] = metric.level_targets(batch, arch.levels)

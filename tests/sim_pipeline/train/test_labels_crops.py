@@ -99,6 +99,65 @@ def test_augment_target_dropout(crops):
     assert dropped > 0, "some target cells were dropped from the inputs"
 
 
+def test_augment_blind_spot(crops):
+    """blind_max_m > 0 hides, in about half the crops, a solid band or disc of the cells below the
+    base around it (targets too, which stay targets) and nothing else; at 0 the draws are those
+    of the plain augmentation."""
+    nx, ny, nz = cr.WINDOW
+    res = cr.WINDOW_RESOLUTION_M
+    blinded = draws = under = under_gone = inside = inside_gone = 0
+    for k, c in enumerate(cr.load(crops)):
+        r1, r2 = np.random.default_rng(k), np.random.default_rng(k)
+        assert np.array_equal(cr.augment(c, r1), cr.augment(c, r2, blind_max_m=0.0))
+        assert r1.random() == r2.random(), "the same draws"
+        u = c.inputs[:, 0] + 0.5 - nx / 2
+        v = c.inputs[:, 1] + 0.5 - ny / 2
+        below = c.inputs[:, 2] < nz // 2
+        base = below & (np.abs(u) < 1) & (np.abs(v) < 1)  # the cells right under the base
+        for t in range(6):
+            draws += 1
+            a = cr.augment(c, np.random.default_rng(1000 * k + t), drop_max=0.0, spawn_max=0.0,
+                           blind_max_m=0.6)
+            keys = np.sort(sparse.pack(a))
+            assert sparse.member(a, np.sort(sparse.pack(c.inputs))).all(), "only drops, no new cells"
+            gone = ~sparse.member(c.inputs, keys)
+            if not gone.any():
+                continue
+            blinded += 1
+            assert below[gone].all(), "nothing at or above the base goes"
+            assert np.abs(u[gone]).max() < (0.6 + cr.BLIND_SHIFT_M) / res, "only near the base"
+            assert (~sparse.member(c.targets, keys)).any(), "targets the input lacks"
+            # a solid hole, not scattered drops: most cells within the hidden cells' extent go
+            box = (below & (u > u[gone].min() + 1) & (u < u[gone].max() - 1)
+                   & (np.abs(v) < np.abs(v[gone]).max() - 1))
+            inside += int(box.sum())
+            inside_gone += int((box & gone).sum())
+            under += int(base.sum())
+            under_gone += int((base & gone).sum())
+    assert 0.3 * draws < blinded < 0.7 * draws, f"about half the crops get one ({blinded} of {draws})"
+    assert inside > 0 and inside_gone >= 0.75 * inside, f"a solid hole ({inside_gone} of {inside})"
+    assert under > 0 and under_gone >= 0.6 * under, f"the ground under the base goes ({under_gone} of {under})"
+
+
+def test_lift_crop_moves_everything_together(crops):
+    """lift_crop moves inputs, targets (with their labels) and ignored cells by the same k, drops
+    what leaves the window, keeps every array sorted; lift 0 is the crop itself."""
+    nz = cr.WINDOW[2]
+    c = cr.load(crops)[0]
+    assert cr.lift_crop(c, 0) is c
+    for dk in (-2, 1, 3):
+        m = cr.lift_crop(c, dk)
+        for name in ("inputs", "targets", "ignore"):
+            a, b = getattr(c, name), getattr(m, name)
+            want = a[(a[:, 2] + dk >= 0) & (a[:, 2] + dk < nz)] + np.array([0, 0, dk])
+            assert np.array_equal(b, want), name
+            assert np.all(np.diff(sparse.pack(b)) > 0) if len(b) > 1 else True
+        keep = (c.targets[:, 2] + dk >= 0) & (c.targets[:, 2] + dk < nz)
+        assert np.array_equal(m.c1, c.c1[keep]) and len(m.c18) == len(m.targets) == len(m.c4)
+    top = c.inputs[:, 2].max()
+    assert len(cr.lift_crop(c, nz - top).inputs) < len(c.inputs), "cells leave at the top"
+
+
 def synthetic_patch(nx=140, ny=130):
     """A flat patch without labelling: ground at z = 2 plus a solid 1 m cube; every ground voxel a
     traversable support voxel."""

@@ -85,14 +85,15 @@ def test_training_learns_resumes_and_exports(crops, tmp_path):
 
 def test_training_initialised_from_another_run(crops, tmp_path):
     """--init-from starts a new run from another run's weights (fresh optimiser), with target
-    dropout recorded in the provenance; a learning rate of ~0 keeps those weights."""
+    dropout, the blind spot and the lift (all three on, so their code runs) recorded in the
+    provenance; a learning rate of ~0 keeps those weights."""
     a, b = str(tmp_path / "a"), str(tmp_path / "b")
     args = ["--train", crops, "--val", crops, "--batch", "2", "--ckpt-every", "1", "--val-every", "100",
             "--no-progress", "--final-from", "last"]
     assert train.main(args + ["--steps", "2", "--seed", "3", "--out", a]) == 0
     init = os.path.join(a, "checkpoint.pt")
     assert train.main(args + ["--steps", "1", "--seed", "8", "--lr", "1e-12", "--target-dropout", "0.5",
-                              "--init-from", init, "--out", b]) == 0
+                              "--blind-spot", "0.6", "--lift", "2", "--init-from", init, "--out", b]) == 0
     wa, wb = torch.load(init)["model"], torch.load(os.path.join(b, "checkpoint.pt"))["model"]
     weights = [k for k in wa if wa[k].is_floating_point() and "running" not in k]  # not batch-norm statistics
     assert weights and all(torch.allclose(wa[k], wb[k], atol=1e-6) for k in weights)
@@ -104,6 +105,7 @@ def test_training_initialised_from_another_run(crops, tmp_path):
     from voxtrav_train.model import vw
     meta = vw.read(os.path.join(b, "model_fp32.vxw")).metadata
     assert meta["provenance.init_from"] == init and meta["provenance.target_dropout"] == 0.5
+    assert meta["provenance.blind_spot_m"] == 0.6 and meta["provenance.lift"] == 2
 
 
 def test_training_lowers_the_loss(crops, tmp_path):
