@@ -237,11 +237,13 @@ function decodeAll(failures, reader, file, label) {
     failures.push(`${label}: does not decode with the .msg definitions: ${e.message}`);
     return undefined;
   }
-  // Fast DDS pads each serialized payload with zeros to a multiple of 4 bytes (without announcing
-  // it in the encapsulation options): anything beyond that padding was not decoded.
+  // Fast DDS pads a serialized payload with zeros to a multiple of 4 bytes (without announcing it
+  // in the encapsulation options), though not every one: payloads over 64 kB, sent in fragments,
+  // came unpadded (risk clouds of 67-70 kB, 2026-12-25). Either way, anything beyond that padding
+  // was not decoded.
   const used = reader.lastReadByteLength();
   const padded = Math.ceil(used / 4) * 4;
-  if (bytes.length !== padded || bytes.subarray(used).some((b) => b !== 0)) {
+  if ((bytes.length !== used && bytes.length !== padded) || bytes.subarray(used).some((b) => b !== 0)) {
     failures.push(`${label}: ${bytes.length - used} of ${bytes.length} bytes left after decoding`);
   }
   return msg;
