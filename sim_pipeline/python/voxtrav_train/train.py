@@ -5,7 +5,7 @@
     (or --train crops/train_*.npz: a fixed set of pre-cut crops instead of crops drawn on the fly)
     torchrun --standalone --nproc_per_node 2 -m voxtrav_train.train ...   (gloo, CPU)
     ... --out runs/m2_c1 --resume --snapshot snap/   (an unfinished run's best weights as a model file)
-    ... --init-from runs/m2_c1/best.pt --target-dropout 0.5 --blind-spot 1.0 --out runs/m2_c1_blind
+    ... --init-from runs/m2_c1/best.pt --target-dropout 0.5 --blind-spot 0.6 --out runs/m2_c1_blind
         (fine-tune: sparse ground and the ground a standing robot cannot see)
 
 (with sim_pipeline/python and weights_format/python on PYTHONPATH, or both packages installed).
@@ -68,8 +68,9 @@ def parse(argv=None):
                    help="drop up to this fraction of a crop's target cells from its input (they stay "
                    "targets; crops.augment): robustness to sparse ground")
     p.add_argument("--blind-spot", type=float, default=0.0, metavar="M",
-                   help="in half the crops, hide the ground within a radius drawn up to M metres of the "
-                   "base from the input (it stays target; crops.augment): the robot's own blind spot")
+                   help="in half the crops, hide the ground under the base from the input in a band across "
+                   "the heading of half-width up to M metres, or a disc (it stays target; crops.augment): "
+                   "the robot's own blind spot")
     p.add_argument("--lift", type=int, default=0, metavar="K",
                    help="move each crop up or down by a random whole number of cells in [-K, K] "
                    "(crops.lift_crop): a base height that varies")
