@@ -334,9 +334,9 @@ def lift_crop(c: Crop, dk: int) -> Crop:
     depend on it."""
     if dk == 0:
         return c
-    tk = c.targets[:, 2] + dk
-    keep = (tk >= 0) & (tk < WINDOW[2])
-    return dataclasses.replace(c, inputs=lift(c.inputs, dk), targets=lift(c.targets, dk),
+    t = c.targets + np.array([0, 0, dk], np.int32)
+    keep = (t[:, 2] >= 0) & (t[:, 2] < WINDOW[2])
+    return dataclasses.replace(c, inputs=lift(c.inputs, dk), targets=t[keep],
                                c1=c.c1[keep], c18=c.c18[keep], c4=c.c4[keep],
                                ignore=lift(c.ignore, dk))
 

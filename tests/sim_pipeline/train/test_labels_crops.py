@@ -151,7 +151,7 @@ def test_lift_crop_moves_everything_together(crops):
             a, b = getattr(c, name), getattr(m, name)
             want = a[(a[:, 2] + dk >= 0) & (a[:, 2] + dk < nz)] + np.array([0, 0, dk])
             assert np.array_equal(b, want), name
-            assert np.all(np.diff(sparse.pack(b)) > 0) if len(b) > 1 else True
+            assert len(b) < 2 or np.all(np.diff(sparse.pack(b)) > 0), f"{name} sorted"
         keep = (c.targets[:, 2] + dk >= 0) & (c.targets[:, 2] + dk < nz)
         assert np.array_equal(m.c1, c.c1[keep]) and len(m.c18) == len(m.targets) == len(m.c4)
     top = c.inputs[:, 2].max()
