@@ -13,7 +13,9 @@
   sysctl for the 4 MiB to take effect.
 
   QoS: sensor inputs are best effort, volatile, keep last 5 (ROS 2 sensor-data QoS); outputs are
-  reliable, volatile, keep last 1 (RViz and reliable ROS 2 subscribers match them).
+  reliable, volatile, keep last 1 (RViz and reliable ROS 2 subscribers match them), their writers
+  heartbeating every 50 ms instead of Fast DDS's 3 s, so a lost message or fragment is NACKed and
+  resent before the next sample replaces it (kHeartbeatPeriodNs in dds/include/voxtrav/dds/qos.hpp).
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -115,6 +117,12 @@
           <kind>VOLATILE</kind>
         </durability>
       </qos>
+      <times>
+        <heartbeatPeriod>
+          <sec>0</sec>
+          <nanosec>50000000</nanosec>
+        </heartbeatPeriod>
+      </times>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_writer>
     <!-- Native risk map (voxtrav_msgs/RiskMap, a bounded type): reliable keep-last-1 with data
@@ -181,6 +189,12 @@
           <kind>AUTOMATIC</kind>
         </data_sharing>
       </qos>
+      <times>
+        <heartbeatPeriod>
+          <sec>0</sec>
+          <nanosec>50000000</nanosec>
+        </heartbeatPeriod>
+      </times>
       <historyMemoryPolicy>PREALLOCATED</historyMemoryPolicy>
     </data_writer>
   </profiles>

@@ -72,6 +72,9 @@ fdds::DataWriterQos DefaultWriterQos(QosKind kind) {
   fdds::DataWriterQos qos = fdds::DATAWRITER_QOS_DEFAULT;
   SetCommon(kind, &qos);
   if (kind == QosKind::kStaticTransforms) qos.history().depth = kStaticWriterDepth;
+  if (kind != QosKind::kSensorData) {
+    qos.reliable_writer_qos().times.heartbeatPeriod = eprosima::fastrtps::Duration_t(0, kHeartbeatPeriodNs);
+  }
   if (kind == QosKind::kSharedLatest) {
     qos.data_sharing().automatic();
     qos.resource_limits().max_samples = kReliableDepth;

@@ -83,3 +83,9 @@ endif()
 voxtrav_add_test(dds_service_test SOURCES service_test.cpp LIBS voxtrav::dds
                  LABELS dds TIMEOUT 60)
 target_include_directories(dds_service_test PRIVATE ${PROJECT_SOURCE_DIR}/tests/ddsidl)
+
+# Reliable outputs bigger than one RTPS message on a link that loses DATA_FRAGs (Fast DDS's test
+# UDPv4 transport, DDS domain 91): voxtrav's writer QoS keeps the rate; Fast DDS's default
+# heartbeat period, the negative control, stalls.
+voxtrav_add_test(dds_fragment_loss_test SOURCES fragment_loss_test.cpp LIBS voxtrav::dds
+                 LABELS dds TIMEOUT 60)

@@ -128,6 +128,13 @@ TEST(Qos, DefaultsFollowTheTable) {
     EXPECT_EQ(wq.endpoint().history_memory_policy, r.memory);
     EXPECT_EQ(rq.data_sharing().kind(), r.reader_sharing);
     EXPECT_EQ(wq.data_sharing().kind(), r.writer_sharing);
+    // Reliable writers heartbeat well inside the LiDAR period (fragment_loss_test.cpp).
+    const frtps::Duration_t hb = wq.reliable_writer_qos().times.heartbeatPeriod;
+    if (r.reliability == fdds::RELIABLE_RELIABILITY_QOS) {
+      EXPECT_EQ(hb, frtps::Duration_t(0, kHeartbeatPeriodNs));
+    } else {
+      EXPECT_EQ(hb, frtps::rtps::WriterTimes().heartbeatPeriod);
+    }
   }
   // The risk map's bounded history: the reader holds depth + 1, the writer depth + 2 spare
   // payloads, and a write never blocks.

@@ -64,6 +64,13 @@ inline constexpr int kReliableDepth = 1;
 inline constexpr int kServiceDepth = 10;
 inline constexpr int kStaticReaderDepth = 100;
 inline constexpr int kStaticWriterDepth = 1;
+// Heartbeat period of every reliable writer, in ns (Fast DDS's default is 3 s). A reader NACKs what
+// it lacks only when a heartbeat says what the writer holds, and the writers keep last 1: a sample
+// that lost a message or a DATA_FRAG (a risk cloud beyond ~64 kB) on the way is resent only if a
+// heartbeat comes before the next write replaces it, so the period is well under the 100 ms
+// LiDAR period. Heartbeats stop while every reader has acknowledged everything: an idle writer
+// sends none. Test: tests/dds/fragment_loss_test.cpp.
+inline constexpr std::uint32_t kHeartbeatPeriodNs = 50'000'000;
 
 // XML profile names: participant "voxtrav_participant"; per kind "voxtrav_sensor_reader",
 // "voxtrav_reliable_reader", "voxtrav_shared_reader", "voxtrav_service_reader",
