@@ -88,7 +88,7 @@
       <topic>
         <historyQos>
           <kind>KEEP_LAST</kind>
-          <depth>1</depth>
+          <depth>10</depth>
         </historyQos>
       </topic>
       <qos>
@@ -137,12 +137,12 @@
       <topic>
         <historyQos>
           <kind>KEEP_LAST</kind>
-          <depth>1</depth>
+          <depth>10</depth>
         </historyQos>
         <resourceLimitsQos>
-          <max_samples>2</max_samples>
+          <max_samples>11</max_samples>
           <max_instances>1</max_instances>
-          <max_samples_per_instance>2</max_samples_per_instance>
+          <max_samples_per_instance>11</max_samples_per_instance>
           <allocated_samples>2</allocated_samples>
         </resourceLimitsQos>
       </topic>

@@ -57,13 +57,15 @@ fdds::DataReaderQos DefaultReaderQos(QosKind kind) {
   fdds::DataReaderQos qos = fdds::DATAREADER_QOS_DEFAULT;
   SetCommon(kind, &qos);
   if (kind == QosKind::kStaticTransforms) qos.history().depth = kStaticReaderDepth;
+  if (kind == QosKind::kReliable || kind == QosKind::kSharedLatest)
+    qos.history().depth = kReliableReaderDepth;
   if (kind == QosKind::kSharedLatest) {
     // Readers do not use data sharing (the writer offers it): see kSharedLatest in qos.hpp.
     qos.data_sharing().off();
-    qos.resource_limits().max_samples = kReliableDepth + 1;
+    qos.resource_limits().max_samples = kReliableReaderDepth + 1;
     qos.resource_limits().max_instances = 1;
-    qos.resource_limits().max_samples_per_instance = kReliableDepth + 1;
-    qos.resource_limits().allocated_samples = kReliableDepth + 1;
+    qos.resource_limits().max_samples_per_instance = kReliableReaderDepth + 1;
+    qos.resource_limits().allocated_samples = 2;
   }
   return qos;
 }

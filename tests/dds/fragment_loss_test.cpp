@@ -1,15 +1,22 @@
 // A reliable output larger than one RTPS message (the risk PointCloud2 beyond ~64 kB goes out as
-// DATA_FRAGs) on a link that loses fragments: with voxtrav's reliable writer QoS the reader keeps
-// the writer's rate. The reader NACKs a missing fragment only when a heartbeat tells it what the
-// writer has; with Fast DDS's default 3 s heartbeat period (and voxtrav's 4 MiB send buffers, which
-// make piggybacked heartbeats rare) the next write replaces the sample first (keep last 1), so
-// every sample that loses a fragment is lost. The negative control runs the same link with the
-// default period and must lose samples: it proves the link drops fragments and the assertion can
-// fail.
+// DATA_FRAGs) on a link that loses fragments: with voxtrav's reliable QoS the reader keeps the
+// writer's rate, also while a second writer floods the topic. Two mechanisms lose such a sample,
+// each with a negative control that runs the same link without the fix and must lose samples (it
+// proves the link drops fragments and the assertion can fail):
+//   - Repair: the reader NACKs a missing fragment only when a heartbeat tells it what the writer
+//     has; with Fast DDS's default 3 s heartbeat period (and voxtrav's 4 MiB send buffers, which
+//     make piggybacked heartbeats rare) the next write replaces the sample first (writer keep last
+//     1), so every sample that loses a fragment is lost. Fix: kHeartbeatPeriodNs.
+//   - Eviction: a reader keeps a sample that is still being reassembled in its history, where it
+//     counts against the keep-last depth of its instance (a keyless topic has one). With depth 1,
+//     any complete sample that arrives meanwhile from another writer on the topic (a 50 Hz garbage
+//     publisher, a replay, a second daemon) evicts it, and the reader acknowledges it as received:
+//     it is lost for good, and the longer a repair or a loaded CPU makes reassembly, the more are.
+//     Fix: kReliableReaderDepth.
 //
-// Two in-process participants on DDS domain 91 (intraprocess delivery off): the writer's transport
-// is Fast DDS's test UDPv4 transport dropping a share of its DATA_FRAG messages, the reader's plain
-// UDPv4.
+// In-process participants on DDS domain 91 (intraprocess delivery off): the writer's transport is
+// Fast DDS's test UDPv4 transport dropping a share of its DATA_FRAG messages, the reader's and the
+// second writer's plain UDPv4.
 #include <gtest/gtest.h>
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
@@ -51,10 +58,17 @@ constexpr int kSeconds = 4;
 // Share of the writer's DATA_FRAG messages the test transport drops (it drops by a counter, not at
 // random: at 40 % every other sample loses a fragment).
 constexpr std::uint8_t kDropPercent = 40;
+// The second writer's rate in the flood cases: garbage_e2e_test.sh's garbage publisher.
+constexpr int kFloodHz = 50;
 constexpr const char* kTypeName = "voxtrav_test::FragmentedBlob";
-constexpr const char* kTopicName = "rt/voxtrav_test/fragment_loss";
+// ctest runs the cases in parallel processes on the same domain: each uses its own topic.
+std::string TopicName() {
+  return std::string("rt/voxtrav_test/fragment_loss_") +
+         ::testing::UnitTest::GetInstance()->current_test_info()->name();
+}
 
-// Counts samples by arrival second (since `start`); runs on Fast DDS's receive thread.
+// Counts the big samples (kSampleBytes; the second writer's are smaller) by arrival second (since
+// `start`); runs on Fast DDS's receive thread.
 class CountingListener : public fdds::DataReaderListener {
  public:
   explicit CountingListener(Clock::time_point start) : start_(start) {}
@@ -62,7 +76,7 @@ class CountingListener : public fdds::DataReaderListener {
     test::RawBytes sample;
     fdds::SampleInfo info;
     while (reader->take_next_sample(&sample, &info) == frtps::types::ReturnCode_t::RETCODE_OK) {
-      if (!info.valid_data) continue;
+      if (!info.valid_data || sample.bytes.size() != kSampleBytes) continue;
       const auto s = std::chrono::duration_cast<std::chrono::seconds>(Clock::now() - start_).count();
       if (s >= 0 && s < static_cast<long>(std::size(per_second_))) per_second_[s].fetch_add(1);
     }
@@ -72,13 +86,6 @@ class CountingListener : public fdds::DataReaderListener {
  private:
   Clock::time_point start_;
   std::atomic<int> per_second_[16] = {};
-};
-
-struct Link {
-  fdds::DomainParticipant* writer_participant = nullptr;
-  fdds::DomainParticipant* reader_participant = nullptr;
-  fdds::DataWriter* writer = nullptr;
-  fdds::DataReader* reader = nullptr;
 };
 
 fdds::DomainParticipant* MakeParticipant(const char* name,
@@ -97,66 +104,111 @@ fdds::DomainParticipant* MakeParticipant(const char* name,
   return p;
 }
 
-// Per-second receive counts over kSeconds of 10 Hz writes through a link dropping `drop_percent`
-// of the writer's DATA_FRAGs, the writer with `writer_qos`, the reader with voxtrav's reliable
-// reader QoS. Empty if set-up failed.
-std::vector<int> RunLink(fdds::DataWriterQos writer_qos, std::uint8_t drop_percent) {
-  // Both participants live in this process: without this Fast DDS would hand samples over in
+// A participant with one writer (or reader) on the test topic.
+struct Endpoint {
+  fdds::DomainParticipant* participant = nullptr;
+  fdds::Publisher* publisher = nullptr;
+  fdds::Subscriber* subscriber = nullptr;
+  fdds::DataWriter* writer = nullptr;
+  fdds::DataReader* reader = nullptr;
+  ~Endpoint() {
+    if (participant == nullptr) return;
+    participant->delete_contained_entities();
+    fdds::DomainParticipantFactory::get_instance()->delete_participant(participant);
+  }
+};
+
+bool AddWriter(Endpoint* e, fdds::DataWriterQos qos) {
+  if (e->participant == nullptr) return false;
+  fdds::Topic* t = e->participant->create_topic(TopicName(), kTypeName, fdds::TOPIC_QOS_DEFAULT);
+  e->publisher = e->participant->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+  qos.data_sharing().off();
+  e->writer = e->publisher->create_datawriter(t, qos);
+  return e->writer != nullptr;
+}
+
+// Waits up to 10 s until `w` matches `n` readers.
+bool Matched(fdds::DataWriter* w, int n) {
+  const auto deadline = Clock::now() + 10s;
+  fdds::PublicationMatchedStatus st;
+  while (Clock::now() < deadline) {
+    w->get_publication_matched_status(st);
+    if (st.current_count >= n) return true;
+    std::this_thread::sleep_for(5ms);
+  }
+  return false;
+}
+
+test::RawBytes Blob(std::size_t n) {
+  test::RawBytes b{std::vector<std::uint8_t>(n, 0x5a)};
+  b.bytes[0] = 0;
+  b.bytes[1] = 1;
+  b.bytes[2] = 0;
+  b.bytes[3] = 0;  // CDR_LE header
+  return b;
+}
+
+struct Case {
+  fdds::DataWriterQos writer_qos = DefaultWriterQos(QosKind::kReliable);
+  fdds::DataReaderQos reader_qos = DefaultReaderQos(QosKind::kReliable);
+  int flood_hz = 0;  // a second writer's 100-byte samples on the same topic (0: none)
+};
+
+// Per-second receive counts of the big samples over kSeconds of 10 Hz writes through a link
+// dropping kDropPercent of the writer's DATA_FRAGs. Empty if set-up failed.
+std::vector<int> RunLink(Case c) {
+  // All participants live in this process: without this Fast DDS would hand samples over in
   // memory (intraprocess delivery) and never touch the transports.
   frtps::LibrarySettingsAttributes library;
   library.intraprocess_delivery = frtps::INTRAPROCESS_OFF;
   frtps::xmlparser::XMLProfileManager::library_settings(library);
   auto lossy = std::make_shared<transport::test_UDPv4TransportDescriptor>();
-  lossy->dropDataFragMessagesPercentage = drop_percent;
+  lossy->dropDataFragMessagesPercentage = kDropPercent;
   // Socket buffers as voxtrav's participants have them (qos.hpp): a reliable writer piggybacks a
   // heartbeat on its data only once per send-buffer's worth of bytes (4 MiB: ~60 clouds), so
   // repairs wait for the periodic heartbeat.
   lossy->sendBufferSize = kUdpSocketBufferBytes;
   lossy->receiveBufferSize = kUdpSocketBufferBytes;
-  auto udp = std::make_shared<transport::UDPv4TransportDescriptor>();
-  Link l;
-  l.writer_participant = MakeParticipant("fragment_loss_writer", lossy);
-  l.reader_participant = MakeParticipant("fragment_loss_reader", udp);
+  // Writes start at `go` (discovery takes well under 2 s); the listener counts from there. It
+  // outlives the endpoints (they are destroyed first).
+  const Clock::time_point go = Clock::now() + 2s;
+  CountingListener counting(go);
+  Endpoint w, r, flood;
+  w.participant = MakeParticipant("fragment_loss_writer", lossy);
+  r.participant = MakeParticipant("fragment_loss_reader",
+                                  std::make_shared<transport::UDPv4TransportDescriptor>());
+  if (c.flood_hz > 0) {
+    flood.participant = MakeParticipant("fragment_loss_flood",
+                                        std::make_shared<transport::UDPv4TransportDescriptor>());
+    if (!AddWriter(&flood, DefaultWriterQos(QosKind::kReliable))) return {};
+  }
+  if (!AddWriter(&w, c.writer_qos) || r.participant == nullptr) return {};
+  fdds::Topic* rt = r.participant->create_topic(TopicName(), kTypeName, fdds::TOPIC_QOS_DEFAULT);
+  r.subscriber = r.participant->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+  c.reader_qos.data_sharing().off();
+  r.reader = r.subscriber->create_datareader(rt, c.reader_qos, &counting);
+  if (r.reader == nullptr || !Matched(w.writer, 1) ||
+      (c.flood_hz > 0 && !Matched(flood.writer, 1))) {
+    return {};
+  }
+  std::atomic<bool> done{false};
+  std::thread flooder([&] {
+    const test::RawBytes small = Blob(100);
+    for (int i = 0; c.flood_hz > 0 && !done.load(); ++i) {
+      std::this_thread::sleep_until(go + i * std::chrono::microseconds(1'000'000 / c.flood_hz));
+      flood.writer->write(const_cast<test::RawBytes*>(&small));
+    }
+  });
+  test::RawBytes blob = Blob(kSampleBytes);
+  for (int i = 0; i < kRateHz * kSeconds; ++i) {
+    std::this_thread::sleep_until(go + i * std::chrono::milliseconds(1000 / kRateHz));
+    w.writer->write(&blob);
+  }
+  std::this_thread::sleep_until(go + std::chrono::seconds(kSeconds) + 200ms);
+  done = true;
+  flooder.join();
   std::vector<int> counts;
-  if (l.writer_participant != nullptr && l.reader_participant != nullptr) {
-    fdds::Topic* wt = l.writer_participant->create_topic(kTopicName, kTypeName, fdds::TOPIC_QOS_DEFAULT);
-    fdds::Topic* rt = l.reader_participant->create_topic(kTopicName, kTypeName, fdds::TOPIC_QOS_DEFAULT);
-    fdds::Publisher* pub = l.writer_participant->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
-    fdds::Subscriber* sub = l.reader_participant->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
-    writer_qos.data_sharing().off();
-    fdds::DataReaderQos rq = DefaultReaderQos(QosKind::kReliable);
-    rq.data_sharing().off();
-    // Writes start at `go` (discovery takes well under 2 s); the listener counts from there.
-    l.writer = pub->create_datawriter(wt, writer_qos);
-    fdds::PublicationMatchedStatus st;
-    const Clock::time_point go = Clock::now() + 2s;
-    auto counting = std::make_unique<CountingListener>(go);
-    l.reader = sub->create_datareader(rt, rq, counting.get());
-    const auto deadline = Clock::now() + 10s;
-    while (l.writer != nullptr && Clock::now() < deadline) {
-      l.writer->get_publication_matched_status(st);
-      if (st.current_count >= 1) break;
-      std::this_thread::sleep_for(5ms);
-    }
-    if (l.writer != nullptr && l.reader != nullptr && st.current_count >= 1) {
-      std::this_thread::sleep_until(go);
-      test::RawBytes blob{std::vector<std::uint8_t>(kSampleBytes, 0x5a)};
-      blob.bytes[0] = 0; blob.bytes[1] = 1; blob.bytes[2] = 0; blob.bytes[3] = 0;  // CDR_LE header
-      for (int i = 0; i < kRateHz * kSeconds; ++i) {
-        std::this_thread::sleep_until(go + i * std::chrono::milliseconds(1000 / kRateHz));
-        l.writer->write(&blob);
-      }
-      std::this_thread::sleep_until(go + std::chrono::seconds(kSeconds) + 200ms);
-      for (int s = 0; s < kSeconds; ++s) counts.push_back(counting->in_second(s));
-    }
-    if (l.reader != nullptr) sub->delete_datareader(l.reader);
-    if (l.writer != nullptr) pub->delete_datawriter(l.writer);
-  }
-  for (auto* p : {l.writer_participant, l.reader_participant}) {
-    if (p == nullptr) continue;
-    p->delete_contained_entities();
-    fdds::DomainParticipantFactory::get_instance()->delete_participant(p);
-  }
+  for (int s = 0; s < kSeconds; ++s) counts.push_back(counting.in_second(s));
   return counts;
 }
 
@@ -166,20 +218,50 @@ std::string Show(const std::vector<int>& v) {
   return s;
 }
 
+int Min(const std::vector<int>& v) { return *std::min_element(v.begin(), v.end()); }
+
 TEST(FragmentLoss, ReliableOutputKeepsItsRateWhenFragmentsAreLost) {
-  const std::vector<int> counts = RunLink(DefaultWriterQos(QosKind::kReliable), kDropPercent);
+  const std::vector<int> counts = RunLink(Case{});
   ASSERT_EQ(counts.size(), static_cast<std::size_t>(kSeconds)) << "set-up failed";
   // A lost fragment is NACKed and resent within one heartbeat period, before the next write
   // replaces the sample (keep last 1).
-  EXPECT_GE(*std::min_element(counts.begin(), counts.end()), 8) << "samples per second: " << Show(counts);
+  EXPECT_GE(Min(counts), 8) << "samples per second: " << Show(counts);
 }
 
 TEST(FragmentLoss, NegativeControlDefaultHeartbeatLosesSamples) {
-  fdds::DataWriterQos qos = DefaultWriterQos(QosKind::kReliable);
-  qos.reliable_writer_qos().times = frtps::rtps::WriterTimes();  // Fast DDS's 3 s heartbeat
-  const std::vector<int> counts = RunLink(qos, kDropPercent);
+  Case c;
+  c.writer_qos.reliable_writer_qos().times =
+      frtps::rtps::WriterTimes();  // Fast DDS's 3 s heartbeat
+  const std::vector<int> counts = RunLink(c);
   ASSERT_EQ(counts.size(), static_cast<std::size_t>(kSeconds)) << "set-up failed";
-  EXPECT_LT(*std::min_element(counts.begin(), counts.end()), 8) << "samples per second: " << Show(counts);
+  EXPECT_LT(Min(counts), 8) << "samples per second: " << Show(counts);
+}
+
+TEST(FragmentLoss, ReliableOutputKeepsItsRateUnderASecondWritersFlood) {
+  Case c;
+  c.flood_hz = kFloodHz;
+  const std::vector<int> counts = RunLink(c);
+  ASSERT_EQ(counts.size(), static_cast<std::size_t>(kSeconds)) << "set-up failed";
+  // The sample under repair stays in the reader's history while the flood's samples pass it.
+  EXPECT_GE(Min(counts), 8) << "samples per second: " << Show(counts);
+}
+
+TEST(FragmentLoss, SharedLatestReaderKeepsItsRateUnderASecondWritersFlood) {
+  Case c;
+  c.flood_hz = kFloodHz;
+  c.reader_qos = DefaultReaderQos(QosKind::kSharedLatest);
+  const std::vector<int> counts = RunLink(c);
+  ASSERT_EQ(counts.size(), static_cast<std::size_t>(kSeconds)) << "set-up failed";
+  EXPECT_GE(Min(counts), 8) << "samples per second: " << Show(counts);
+}
+
+TEST(FragmentLoss, NegativeControlReaderDepthOneLosesSamplesUnderAFlood) {
+  Case c;
+  c.flood_hz = kFloodHz;
+  c.reader_qos.history().depth = 1;
+  const std::vector<int> counts = RunLink(c);
+  ASSERT_EQ(counts.size(), static_cast<std::size_t>(kSeconds)) << "set-up failed";
+  EXPECT_LT(Min(counts), 8) << "samples per second: " << Show(counts);
 }
 
 }  // namespace

@@ -33,14 +33,17 @@ struct Row {
 };
 
 // ROS 2's sensor-data and services-default profiles, tf2_ros's static listener / broadcaster,
-// and the risk map's data-sharing writer (qos.hpp, kSharedLatest).
+// the risk map's data-sharing writer (qos.hpp, kSharedLatest); reliable readers keep last 10 as
+// ROS 2's default subscription profile, reliable writers only the latest output.
 const Row kTable[] = {
-    {QosKind::kSensorData, "sensor", fdds::BEST_EFFORT_RELIABILITY_QOS, fdds::VOLATILE_DURABILITY_QOS,
-     5, 5, frtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE, fdds::AUTO, fdds::AUTO},
+    {QosKind::kSensorData, "sensor", fdds::BEST_EFFORT_RELIABILITY_QOS,
+     fdds::VOLATILE_DURABILITY_QOS, 5, 5, frtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE,
+     fdds::AUTO, fdds::AUTO},
     {QosKind::kReliable, "reliable", fdds::RELIABLE_RELIABILITY_QOS, fdds::VOLATILE_DURABILITY_QOS,
-     1, 1, frtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE, fdds::AUTO, fdds::AUTO},
-    {QosKind::kSharedLatest, "shared", fdds::RELIABLE_RELIABILITY_QOS, fdds::VOLATILE_DURABILITY_QOS,
-     1, 1, frtps::rtps::PREALLOCATED_MEMORY_MODE, fdds::OFF, fdds::AUTO},
+     10, 1, frtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE, fdds::AUTO, fdds::AUTO},
+    {QosKind::kSharedLatest, "shared", fdds::RELIABLE_RELIABILITY_QOS,
+     fdds::VOLATILE_DURABILITY_QOS, 10, 1, frtps::rtps::PREALLOCATED_MEMORY_MODE, fdds::OFF,
+     fdds::AUTO},
     {QosKind::kService, "service", fdds::RELIABLE_RELIABILITY_QOS, fdds::VOLATILE_DURABILITY_QOS,
      10, 10, frtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE, fdds::OFF, fdds::OFF},
     {QosKind::kStaticTransforms, "tf_static", fdds::RELIABLE_RELIABILITY_QOS,
@@ -136,12 +139,12 @@ TEST(Qos, DefaultsFollowTheTable) {
       EXPECT_EQ(hb, frtps::rtps::WriterTimes().heartbeatPeriod);
     }
   }
-  // The risk map's bounded history: the reader holds depth + 1, the writer depth + 2 spare
-  // payloads, and a write never blocks.
+  // The risk map's bounded history: the reader preallocates 2 and holds at most depth + 1, the
+  // writer depth + 2 spare payloads, and a write never blocks.
   const fdds::DataReaderQos rq = DefaultReaderQos(QosKind::kSharedLatest);
-  EXPECT_EQ(rq.resource_limits().max_samples, 2);
+  EXPECT_EQ(rq.resource_limits().max_samples, 11);
   EXPECT_EQ(rq.resource_limits().max_instances, 1);
-  EXPECT_EQ(rq.resource_limits().max_samples_per_instance, 2);
+  EXPECT_EQ(rq.resource_limits().max_samples_per_instance, 11);
   EXPECT_EQ(rq.resource_limits().allocated_samples, 2);
   const fdds::DataWriterQos wq = DefaultWriterQos(QosKind::kSharedLatest);
   EXPECT_EQ(wq.resource_limits().max_samples, 1);

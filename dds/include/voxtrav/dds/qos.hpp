@@ -28,18 +28,21 @@ enum class Transport {
 // QoS families of voxtrav's endpoints.
 enum class QosKind {
   kSensorData,  // best effort, volatile, keep last 5 (ROS 2 sensor-data QoS): inputs, lidar-sim
-  kReliable,    // reliable, volatile, keep last 1: outputs (risk map, diagnostics, paths)
+  kReliable,    // reliable, volatile: outputs (risk map, diagnostics, paths); writers keep last 1,
+                // readers kReliableReaderDepth
   // kReliable plus data sharing for bounded types (voxtrav_msgs/RiskMap): the writer's history
   // lives in a shared-memory pool that same-host data-sharing readers deserialize from (no
   // transport copies). Writers preallocate depth + 2 samples and never block (max_blocking_time 0:
   // if a Fast DDS version ever made a write wait for readers, it fails and is counted instead).
-  // Readers preallocate depth + 1 and have data sharing OFF (they get the samples over the
-  // shared-memory or UDP transport): in Fast DDS 2.9 a data-sharing reader that also receives
-  // from a second, non-data-sharing writer on its topic (any participant: a replay, a bridge, a
-  // broken node) can stop delivering for good (its DataSharingListener spins at 100 % CPU and the
-  // process hangs on exit): with voxtrav-risk-listener and a 50 Hz second writer for 10 s, valid
-  // or garbage samples alike, 1 of 4 to 4 of 4 runs stalled, none with data sharing off. Tests:
-  // tests/dds/shared_reader_test.cpp, garbage_e2e_test.sh.
+  // Readers keep last kReliableReaderDepth and preallocate 2 samples (one being reassembled, one
+  // being taken); Fast DDS allocates more, up to depth + 1, only while other writers flood the
+  // topic faster than the subscriber's thread takes. Readers have data sharing OFF (they get the
+  // samples over the shared-memory or UDP transport): in Fast DDS 2.9 a data-sharing reader that
+  // also receives from a second, non-data-sharing writer on its topic (any participant: a replay, a
+  // bridge, a broken node) can stop delivering for good (its DataSharingListener spins at 100 % CPU
+  // and the process hangs on exit): with voxtrav-risk-listener and a 50 Hz second writer for 10 s,
+  // valid or garbage samples alike, 1 of 4 to 4 of 4 runs stalled, none with data sharing off.
+  // Tests: tests/dds/shared_reader_test.cpp, garbage_e2e_test.sh.
   kSharedLatest,
   // ROS 2 services (request and reply topics, dds/service.hpp): rmw_qos_profile_services_default,
   // i.e. reliable, volatile, keep last 10. Data sharing off on both sides: std_srvs/Trigger's
@@ -60,7 +63,16 @@ inline constexpr QosKind kAllQosKinds[] = {QosKind::kSensorData, QosKind::kRelia
 inline constexpr std::uint32_t kShmSegmentBytes = 16u << 20;
 inline constexpr std::uint32_t kUdpSocketBufferBytes = 4u << 20;
 inline constexpr int kSensorDepth = 5;
-inline constexpr int kReliableDepth = 1;
+inline constexpr int kReliableDepth = 1;  // reliable writers: the latest output only
+// Reliable readers (kReliable, kSharedLatest) keep last 10, as ROS 2's default subscription QoS
+// (rmw_qos_profile_default). Not 1: a sample still being reassembled from DATA_FRAGs (a risk
+// cloud beyond ~64 kB) sits in the reader's history and counts against the depth, so with depth 1
+// every complete sample another writer on the topic delivers meanwhile (a garbage publisher, a
+// replay) evicts it and the reader acknowledges it as received: lost for good. voxtrav's
+// subscribers take everything each time their WaitSet thread wakes, so the history holds more than
+// the sample under reassembly only while that thread is late, and the depth adds no latency. Test:
+// tests/dds/fragment_loss_test.cpp.
+inline constexpr int kReliableReaderDepth = 10;
 inline constexpr int kServiceDepth = 10;
 inline constexpr int kStaticReaderDepth = 100;
 inline constexpr int kStaticWriterDepth = 1;
