@@ -14,7 +14,8 @@
 //                zero-filled). Same participant configuration (voxtrav::dds::Participant: the
 //                shipped profile's transports, 16 MiB SHM segment, 4 MiB socket buffers) and the
 //                same DataReaderQos / DataWriterQos (the profile's: keep last 5 best effort or
-//                keep last 1 reliable, volatile, PREALLOCATED_WITH_REALLOC history memory).
+//                reliable with readers keeping last 10 and writers last 1, volatile,
+//                PREALLOCATED_WITH_REALLOC history memory).
 //   fastdds_waitset  diagnostic, only with --impl fastdds_waitset or all3: the same bare reader
 //                taken on its own WaitSet thread (voxtrav's structure without voxtrav's code), which
 //                separates the cost of that hand-off from the cost of voxtrav's own code.

@@ -22,7 +22,7 @@ Status RiskMapSubscriber::Create(dds::Participant& participant,
   const std::size_t channels = options.max_channels;
   if (options.type == RiskTopicType::kNative) {
     const std::string topic = options.topic.empty() ? kRiskMapTopic : options.topic;
-    // kSharedLatest: reliable keep-last-1, preallocated; the daemon's writer side.
+    // kSharedLatest: reliable, preallocated samples, as the daemon's writer.
     VOXTRAV_RETURN_IF_ERROR(NativeSub::Create(
         participant, topic, dds::QosKind::kSharedLatest, sub_options,
         [voxels, channels](voxtrav_msgs::msg::RiskMap& m) {

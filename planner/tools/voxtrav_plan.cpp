@@ -1,7 +1,7 @@
 // voxtrav-plan: plans paths over voxtrav's risk maps and publishes them as nav_msgs/Path.
 //
 //   in:  the risk map, voxtrav_msgs/RiskMap on /voxtrav/risk_map (default) or the risk PointCloud2
-//        on /voxtrav/risk (--cloud); reliable, keep last 1, volatile readers.
+//        on /voxtrav/risk (--cloud); reliable, keep last 10, volatile readers.
 //        goals: geometry_msgs/PoseStamped on --goal-topic (default /goal_pose, reliable reader, as
 //        RViz's goal tool publishes) and/or a fixed --goal X Y Z (metres, map frame).
 //   out: nav_msgs/Path on --path-topic (default /voxtrav/path; reliable, keep last 1): frame and

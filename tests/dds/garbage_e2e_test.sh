@@ -33,9 +33,11 @@ sim_pid=$!; pids+=("$sim_pid")
 l1=$!; pids+=("$l1")
 "$listener" --cloud --domain "$domain" --duration 70 --period 1 >"$out/listener_cloud.log" 2>&1 &
 l2=$!; pids+=("$l2")
-# The robot stands at (-5, 0): the goal is 2 m behind it on open floor (the ground under the robot
-# is never seen, so a goal ahead is not connected to the start found behind it).
-"$plan" --domain "$domain" --goal -7 0 0 --duration 70 >"$out/plan.log" 2>&1 &
+# The robot stands at (-5, 0): the goal is 2 m ahead of it on open floor, across the band under
+# the robot that its LiDARs never see (about -0.2 to 0.5 m along its heading). Only a model that
+# fills that band with the floor it hides gives a path there (models before the 2026-12-25 one
+# did not: docs/training.md, "The robot's blind spot").
+"$plan" --domain "$domain" --goal -3 0 0 --duration 70 >"$out/plan.log" 2>&1 &
 pl=$!; pids+=("$pl")
 "$garbage" --domain "$domain" --corpus "$corpus" --rate 50 --after-maps 30 --wait-matched 35 \
   --duration 10 --tail 2.5 --diagnostics /diagnostics \

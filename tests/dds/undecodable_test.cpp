@@ -435,7 +435,7 @@ TEST(FastDdsTake, FalseFromDeserializeConsumesTheChangeAndMovesOn) {
 }
 
 // A voxtrav Subscriber fed every bad payload, one at a time (reliable, lock-step: each is
-// deserialized, none is replaced in the keep-last-1 history untaken), then a valid sample.
+// deserialized, none is replaced in the keep-last history untaken), then a valid sample.
 template <class PS>
 void ExpectSubscriberSurvives(const char* topic_base, const char* type_name, const std::vector<BadCase>& cases,
                               const Bytes& valid, const std::function<void(const typename PS::type&)>& check) {

@@ -42,7 +42,7 @@ using voxtrav::test::kT0;
 namespace golden = voxtrav::test::golden;
 
 // The CDR bytes of the replay's risk messages (PointCloud2 and RiskMap, in file order).
-constexpr std::uint64_t kRecordedRiskCdr = 0x1ad3aa50cd6f7224ULL;
+constexpr std::uint64_t kRecordedRiskCdr = 0x63cc7162d56cb158ULL;
 
 // The golden input as a bag at `path`: in log-time order, odometry at its stamp, each sweep's two
 // clouds at the end of the sweep (after the odometry of that instant), as a driver publishes them.

@@ -28,7 +28,7 @@ inline constexpr int kPointsPerCloud = 20000;
 // this input with the shipped model, on every kernel variant and architecture, folded by
 // FoldRiskMap (below) map after map. golden_test.cpp's last stage;
 // tests/replay/replay_golden_test.cpp requires the same from the input replayed as a bag.
-inline constexpr std::uint64_t kPublishedDigest = 0x4f4b59c197f87dafULL;
+inline constexpr std::uint64_t kPublishedDigest = 0xf6d781aca0e3f52bULL;
 
 // FNV-1a, 64 bit.
 class Digest {

@@ -341,7 +341,7 @@ void RunSoak(const SoakParams& p) {
   EXPECT_LE(poses + Value(diag, "dropped_poses"), published);
   EXPECT_GE(poses + Value(diag, "dropped_poses") + 2, published);
   // The subscriber saw what the pipeline published (reliable and matched before the first, but
-  // keep last 1: allow a few replaced while our reader lagged).
+  // the writer keeps last 1: allow a few replaced while our reader lagged).
   EXPECT_LE(risk_samples, risk_maps);
   EXPECT_GE(risk_samples + risk_maps / 100 + 2, risk_maps);
 

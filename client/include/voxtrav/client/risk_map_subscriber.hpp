@@ -9,7 +9,8 @@
 //   decodes it into the caller's planned RiskMap and releases the slot. A malformed sample is
 //   counted (decode_errors()) and its Status returned; the caller's map is then empty.
 //
-// QoS: the daemon's: reliable, volatile, keep last 1 (kReliable for the PointCloud2; kSharedLatest,
+// QoS: reliable, volatile, keep last 10 (kReliableReaderDepth, dds/qos.hpp: a fragmented sample
+// under reassembly survives other writers' samples; kReliable for the PointCloud2; kSharedLatest,
 // the same with preallocated samples, for the native RiskMap: the daemon's writer offers data
 // sharing, this reader does not take it, see kSharedLatest in participant.hpp). A reliable reader
 // does not match a best-effort writer.
