@@ -29,8 +29,10 @@ where no pose could be placed or stand has no physics c1 and is left out of the 
 
 Model prediction at a voxel: the window of a robot standing on that voxel at heading 0 (the
 runtime's window convention, crops.PatchCropper.window), run through the C++ executor; the
-prediction is channel 0 at the voxel's own window cell, 0 when the network does not keep it (the
-paper's "non-instantiated voxels count as traversability 0").
+prediction is the model's value at the voxel's own window cell, 0 when the network does not keep it
+(the paper's "non-instantiated voxels count as traversability 0"). A c=4 or c=18 model (one value
+per motion direction or heading bin) is scored by the mean over its channels: the physics c1 pools
+every heading and command, so that mean is the c1 the model implies.
 """
 
 from __future__ import annotations
@@ -83,7 +85,7 @@ def physics_c1(P: lab.PatchLabels):
 
 
 def predict(models: List[str], K: lab.PatchLabels, rows: np.ndarray, input_mode: str) -> Dict[str, np.ndarray]:
-    """{model path: [len(rows)] channel-0 traversability at each voxel} (module docstring)."""
+    """{model path: [len(rows)] traversability at each voxel, mean over channels} (module docstring)."""
     from .native import native
     cropper = cr.PatchCropper(K, input_mode, inside=True)
     nets = {m: native.Network(m, cr.MAX_VOXELS) for m in models}
@@ -101,7 +103,7 @@ def predict(models: List[str], K: lab.PatchLabels, rows: np.ndarray, input_mode:
         for m, net in nets.items():
             coords, vals = net.run(inputs)
             hit = np.flatnonzero((coords == cell).all(axis=1))
-            out[m][n] = float(vals[hit[0], 0]) if len(hit) else 0.0
+            out[m][n] = float(np.mean(vals[hit[0]])) if len(hit) else 0.0
     return out
 
 
