@@ -126,7 +126,8 @@ def main(argv=None) -> int:
     p.add_argument("--mean-from", default="train",
                    help="split whose targets give the mean_value baseline's traversability")
     p.add_argument("--sweep-split", default="val", help="split of the pruning-threshold sweep")
-    p.add_argument("--shipped", default="m2_c1", help="run directory name of the shipped model")
+    p.add_argument("--shipped", nargs="+", default=["m2_c1", "m2_c4", "m2_c18"],
+                   help="run directory names of the shipped models (models/)")
     p.add_argument("--input-mode", default="geometry", help="input mode the crops were cut in")
     p.add_argument("--physics", help="`physics score --json` output whose models are these runs' files "
                                      "(fills rmse.physics and kinematic_vs_physics_rmse; null without it)")
@@ -152,7 +153,7 @@ def main(argv=None) -> int:
         mean = metric.label_mean(mean_src, ch)
         steps = fp32_model.metadata.get("provenance.steps", "?")
         obj = {"model": skips.upper(), "c": ch, "steps": steps,
-               "shipped": os.path.basename(os.path.normpath(run)) == a.shipped, "input": a.input_mode,
+               "shipped": os.path.basename(os.path.normpath(run)) in a.shipped, "input": a.input_mode,
                "prune_threshold": arch.prune_threshold, "rmse": {}, "rmse_int8": {}, "value_only_rmse": {},
                "baselines": {"keep_nothing": {}, "mean_value": {}}, "counts": {},
                "mean_traversability": [float(v) for v in mean],
@@ -228,8 +229,8 @@ def main(argv=None) -> int:
         if phys:
             lines += ["", f"Physics: RMSE against the MuJoCo success rate of the real policy on "
                           f"{phys['voxels'] - phys['voxels_without_a_standing_pose']} validation voxels "
-                          f"(`voxtrav_train.physics`); the kinematic labels themselves: "
-                          f"{_f(phys['kinematic_vs_physics_rmse'])}."]
+                          f"(`voxtrav_train.physics`; a c=4 or c=18 model by the mean over its channels); "
+                          f"the kinematic labels themselves: {_f(phys['kinematic_vs_physics_rmse'])}."]
         lines += ["", "Baselines and diagnostics (RMSE, paper metric; evaluate.py's docstring defines them):", ""]
         lines += diag
         sweeps = [r for r in results.values() if "threshold_sweep" in r]
