@@ -19,16 +19,16 @@
 // second writer's plain UDPv4.
 #include <gtest/gtest.h>
 
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/test_UDPv4TransportDescriptor.h>
+#include <fastrtps/xmlparser/XMLProfileManager.h>
+#include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
-#include <fastdds/dds/core/status/SubscriptionMatchedStatus.hpp>
-#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
-#include <fastdds/rtps/transport/test_UDPv4TransportDescriptor.h>
-#include <fastrtps/xmlparser/XMLProfileManager.h>
 
 #include <algorithm>
 #include <atomic>
@@ -77,7 +77,8 @@ class CountingListener : public fdds::DataReaderListener {
     fdds::SampleInfo info;
     while (reader->take_next_sample(&sample, &info) == frtps::types::ReturnCode_t::RETCODE_OK) {
       if (!info.valid_data || sample.bytes.size() != kSampleBytes) continue;
-      const auto s = std::chrono::duration_cast<std::chrono::seconds>(Clock::now() - start_).count();
+      const auto s =
+          std::chrono::duration_cast<std::chrono::seconds>(Clock::now() - start_).count();
       if (s >= 0 && s < static_cast<long>(std::size(per_second_))) per_second_[s].fetch_add(1);
     }
   }
@@ -88,8 +89,8 @@ class CountingListener : public fdds::DataReaderListener {
   std::atomic<int> per_second_[16] = {};
 };
 
-fdds::DomainParticipant* MakeParticipant(const char* name,
-                                         std::shared_ptr<transport::TransportDescriptorInterface> t) {
+fdds::DomainParticipant* MakeParticipant(
+    const char* name, std::shared_ptr<transport::TransportDescriptorInterface> t) {
   fdds::DomainParticipantQos qos = fdds::PARTICIPANT_QOS_DEFAULT;
   qos.name(name);
   qos.transport().use_builtin_transports = false;
@@ -212,56 +213,46 @@ std::vector<int> RunLink(Case c) {
   return counts;
 }
 
-std::string Show(const std::vector<int>& v) {
-  std::string s;
-  for (int n : v) s += std::to_string(n) + " ";
-  return s;
-}
-
-int Min(const std::vector<int>& v) { return *std::min_element(v.begin(), v.end()); }
-
-TEST(FragmentLoss, ReliableOutputKeepsItsRateWhenFragmentsAreLost) {
-  const std::vector<int> counts = RunLink(Case{});
+// Runs `c` and checks its slowest second: at least 8 of the 10 samples when the fix is in place
+// (`keeps_rate`), fewer in a negative control.
+void ExpectRate(const Case& c, bool keeps_rate) {
+  const std::vector<int> counts = RunLink(c);
   ASSERT_EQ(counts.size(), static_cast<std::size_t>(kSeconds)) << "set-up failed";
-  // A lost fragment is NACKed and resent within one heartbeat period, before the next write
-  // replaces the sample (keep last 1).
-  EXPECT_GE(Min(counts), 8) << "samples per second: " << Show(counts);
+  std::string shown;
+  for (int n : counts) shown += std::to_string(n) + " ";
+  const int slowest = *std::min_element(counts.begin(), counts.end());
+  EXPECT_EQ(slowest >= 8, keeps_rate) << "samples per second: " << shown;
 }
+
+// A lost fragment is NACKed and resent within one heartbeat period, before the next write
+// replaces the sample (writer keep last 1).
+TEST(FragmentLoss, ReliableOutputKeepsItsRateWhenFragmentsAreLost) { ExpectRate(Case{}, true); }
 
 TEST(FragmentLoss, NegativeControlDefaultHeartbeatLosesSamples) {
   Case c;
-  c.writer_qos.reliable_writer_qos().times =
-      frtps::rtps::WriterTimes();  // Fast DDS's 3 s heartbeat
-  const std::vector<int> counts = RunLink(c);
-  ASSERT_EQ(counts.size(), static_cast<std::size_t>(kSeconds)) << "set-up failed";
-  EXPECT_LT(Min(counts), 8) << "samples per second: " << Show(counts);
+  c.writer_qos.reliable_writer_qos().times = frtps::rtps::WriterTimes();  // Fast DDS's 3 s
+  ExpectRate(c, false);
 }
 
+// The sample under repair stays in the reader's history while the flood's samples pass it.
 TEST(FragmentLoss, ReliableOutputKeepsItsRateUnderASecondWritersFlood) {
   Case c;
   c.flood_hz = kFloodHz;
-  const std::vector<int> counts = RunLink(c);
-  ASSERT_EQ(counts.size(), static_cast<std::size_t>(kSeconds)) << "set-up failed";
-  // The sample under repair stays in the reader's history while the flood's samples pass it.
-  EXPECT_GE(Min(counts), 8) << "samples per second: " << Show(counts);
+  ExpectRate(c, true);
 }
 
 TEST(FragmentLoss, SharedLatestReaderKeepsItsRateUnderASecondWritersFlood) {
   Case c;
   c.flood_hz = kFloodHz;
   c.reader_qos = DefaultReaderQos(QosKind::kSharedLatest);
-  const std::vector<int> counts = RunLink(c);
-  ASSERT_EQ(counts.size(), static_cast<std::size_t>(kSeconds)) << "set-up failed";
-  EXPECT_GE(Min(counts), 8) << "samples per second: " << Show(counts);
+  ExpectRate(c, true);
 }
 
 TEST(FragmentLoss, NegativeControlReaderDepthOneLosesSamplesUnderAFlood) {
   Case c;
   c.flood_hz = kFloodHz;
   c.reader_qos.history().depth = 1;
-  const std::vector<int> counts = RunLink(c);
-  ASSERT_EQ(counts.size(), static_cast<std::size_t>(kSeconds)) << "set-up failed";
-  EXPECT_LT(Min(counts), 8) << "samples per second: " << Show(counts);
+  ExpectRate(c, false);
 }
 
 }  // namespace
