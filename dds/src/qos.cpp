@@ -65,7 +65,7 @@ fdds::DataReaderQos DefaultReaderQos(QosKind kind) {
     qos.resource_limits().max_samples = kReliableReaderDepth + 1;
     qos.resource_limits().max_instances = 1;
     qos.resource_limits().max_samples_per_instance = kReliableReaderDepth + 1;
-    qos.resource_limits().allocated_samples = 2;
+    qos.resource_limits().allocated_samples = 2;  // one under reassembly, one being taken
   }
   return qos;
 }
