@@ -50,8 +50,9 @@ constexpr unsigned kSpinCheck = 64;
 
 Status WorkerPool::Start(int threads, const char* name) {
   Stop();
-  if (threads < 1) {
-    return Status::Error(StatusCode::kInvalidArgument, "worker pool: {} threads", threads);
+  if (threads < 1 || threads > kMaxThreads) {
+    return Status::Error(StatusCode::kInvalidArgument, "worker pool: {} threads (1..{})", threads,
+                         kMaxThreads);
   }
   if (std::strlen(name) >= sizeof(name_)) {
     return Status::Error(StatusCode::kInvalidArgument, "worker pool: thread name '{}' is longer than {}", name,

@@ -9,6 +9,7 @@ foreach(_t coords rulebook quant sparse_conv ray_walk activation)
 endforeach()
 voxtrav_add_test(kernels_dispatch_test SOURCES dispatch_test.cpp LIBS voxtrav::kernels LABELS kernels)
 voxtrav_add_test(kernels_worker_pool_test SOURCES worker_pool_test.cpp LIBS voxtrav::kernels LABELS kernels)
+voxtrav_add_test(kernels_work_parts_test SOURCES work_parts_test.cpp LIBS voxtrav::kernels LABELS kernels)
 # The ray-walk test builds its chains with the map's header-only SegmentWalker.
 target_include_directories(kernels_ray_walk_test PRIVATE ${CMAKE_CURRENT_LIST_DIR}/../../runtime/include)
 

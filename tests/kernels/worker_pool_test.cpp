@@ -15,7 +15,7 @@ namespace voxtrav::kernels {
 namespace {
 
 TEST(WorkerPoolTest, ForEachChunkRunsEveryChunkOnceOnAValidParticipant) {
-  for (int threads : {1, 2, 3, 5}) {
+  for (int threads : {1, 2, 3, 5, WorkerPool::kMaxThreads}) {
     WorkerPool pool;
     ASSERT_TRUE(pool.Start(threads, "vt-test-w").ok());
     ASSERT_EQ(pool.size(), threads);
@@ -46,6 +46,7 @@ TEST(WorkerPoolTest, ForEachChunkRunsEveryChunkOnceOnAValidParticipant) {
 TEST(WorkerPoolTest, StartRefusesBadArguments) {
   WorkerPool pool;
   EXPECT_EQ(pool.Start(0).code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(pool.Start(WorkerPool::kMaxThreads + 1).code(), StatusCode::kInvalidArgument);  // WorkParts' parts
   EXPECT_EQ(pool.Start(2, "vt-name-too-long").code(), StatusCode::kInvalidArgument);
   EXPECT_EQ(pool.size(), 1);
   // A refused Start leaves a working one-thread pool.

@@ -490,14 +490,16 @@ Status RulebookBuilder::TransposedK2(const CoordSet& in, CoordSet* out, Rulebook
   }
   start[++chunks] = n;
   // Pass 1: each chunk's children inside the extent, per offset (dx, dy, dz) in {0, 1}^3.
+  // Both passes count and advance in locals: two chunks' 8 counters share a cache line, and
+  // updating them in place from two threads would bounce that line on every child.
   auto count = [&](std::int32_t j, int) noexcept {
-    std::int32_t* cnt = chunk_counts_.data() + 8 * j;
-    for (int k = 0; k < 8; ++k) cnt[k] = 0;
+    std::int32_t cnt[8] = {};
     for (std::int32_t i = start[j]; i < start[j + 1]; ++i) {
       for (int k = 0; k < 8; ++k) {
         cnt[k] += ext.Contains(Coord{2 * c[i].x + (k >> 2), 2 * c[i].y + ((k >> 1) & 1), 2 * c[i].z + (k & 1)}) ? 1 : 0;
       }
     }
+    std::copy(cnt, cnt + 8, chunk_counts_.data() + 8 * j);
   };
   if (chunks == 1) {
     count(0, 0);
@@ -545,7 +547,8 @@ Status RulebookBuilder::TransposedK2(const CoordSet& in, CoordSet* out, Rulebook
   std::int32_t* rin = rb->in.data();
   std::int32_t* rout = rb->out.data();
   auto walk = [&](std::int32_t j, int) noexcept {
-    std::int32_t* cnt = chunk_counts_.data() + 8 * j;
+    std::int32_t cnt[8];
+    std::copy(chunk_counts_.data() + 8 * j, chunk_counts_.data() + 8 * j + 8, cnt);
     std::int32_t row = chunk_rows_[static_cast<std::size_t>(j)];
     for (std::int32_t x0 = start[j]; x0 < start[j + 1];) {
       std::int32_t x1 = x0 + 1;

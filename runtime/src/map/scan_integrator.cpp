@@ -8,7 +8,6 @@
 
 #include "voxtrav/kernels/worker_pool.hpp"
 #include "voxtrav/runtime/map/voxel_traversal.hpp"
-#include "work_parts.hpp"
 
 namespace voxtrav::map {
 
@@ -48,7 +47,7 @@ struct alignas(64) ThreadStats {
   std::int32_t box_hi[3] = {INT32_MIN, INT32_MIN, INT32_MIN};
 };
 
-static_assert(detail::WorkParts::kMaxParts >= MapConfig::kMaxThreads,
+static_assert(kernels::WorkParts::kMaxParts >= MapConfig::kMaxThreads,
               "one work part per integration thread");
 
 }  // namespace
@@ -83,7 +82,7 @@ struct ScanIntegrator::Scratch {
   // Chunk counter of phase 2 (see WorkerPool::Run).
   alignas(64) std::atomic<std::size_t> next_chunk{0};
   // Work of phases 1 and 4: rays, then touched bricks (see "threaded integration").
-  detail::WorkParts parts;
+  kernels::WorkParts parts;
   std::unique_ptr<ThreadStats[]> stats;
   // Touched bricks, scratch order: scratch brick index, the threads that marked it (slab_mask),
   // pool index (-1: dropped). order lists them in apply order (see phase 3).

@@ -1,5 +1,5 @@
 # Tests of runtime/src/map: voxel traversal, the brick store on its own, the integration phases'
-# work distribution, scan integration (against a reference, OctoMap and simulated scenarios),
+# scan integration (against a reference, OctoMap and simulated scenarios),
 # window extraction and, in octomap_test.cpp, OctoMap interop (voxtrav::octomap_interop, interop/; its validation and fuzzer
 # are in tests/interop). Every gtest suite name starts with "Map". The tests have the label "map",
 # except the long memory test, labelled "soak" (excluded from scripts/test; run it with ctest -L
@@ -10,10 +10,6 @@ voxtrav_add_test(runtime_map_traversal_test SOURCES traversal_test.cpp
                  LIBS voxtrav::runtime LABELS map)
 voxtrav_add_test(runtime_map_brick_store_test SOURCES brick_store_test.cpp
                  LIBS voxtrav::runtime LABELS map)
-voxtrav_add_test(runtime_map_work_parts_test SOURCES work_parts_test.cpp LIBS Threads::Threads
-                 LABELS map)
-target_include_directories(runtime_map_work_parts_test PRIVATE
-                           ${PROJECT_SOURCE_DIR}/runtime/src/map)
 voxtrav_add_test(runtime_map_integration_test SOURCES integration_test.cpp
                  LIBS voxtrav::runtime voxtrav::sim_pipeline LABELS map)
 voxtrav_add_test(runtime_map_octomap_test SOURCES octomap_test.cpp

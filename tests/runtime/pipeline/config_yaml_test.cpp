@@ -277,8 +277,8 @@ TEST(ConfigYamlTest, ServicesAndLogLevelAreValidated) {
   invalid("services: {reset: 'rq/x'}\n", "services.reset");
   invalid("services: {save_map: /voxtrav/reset}\n", "services.reset and services.save_map must differ");
   invalid("services: {save_directory: ''}\n", "services.save_directory must name a directory");
-  invalid("inference: {threads: -1}\n", "inference.threads must be in 0..64 (0: automatic), got -1");
-  invalid("inference: {threads: 65}\n", "inference.threads must be in 0..64 (0: automatic), got 65");
+  invalid("inference: {threads: -1}\n", "inference.threads must be in 0..16 (0: automatic), got -1");
+  invalid("inference: {threads: 17}\n", "inference.threads must be in 0..16 (0: automatic), got 17");
   EXPECT_PARSE_ERROR("inference: {cores: 2}\n", "unknown key inference.cores (line 1) (known: threads)");
   PipelineConfig off;
   ASSERT_TRUE(ParseConfig("services: {enabled: false, reset: 'bad name'}\n", &off).ok());

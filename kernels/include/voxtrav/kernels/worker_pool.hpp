@@ -3,9 +3,9 @@
 // runtime/src/network) each own one.
 //
 // Contract:
-//  - Start(n, name) creates n - 1 worker threads named "<name><t>" (at most 15 characters;
-//    "vt-map-w1", "vt-inf-w1"; allocates; kUnavailable if the OS refuses). The calling thread is
-//    participant 0 of every job.
+//  - Start(n, name) (n in 1..kMaxThreads) creates n - 1 worker threads named "<name><t>" (at
+//    most 15 characters; "vt-map-w1", "vt-inf-w1"; allocates; kUnavailable if the OS refuses).
+//    The calling thread is participant 0 of every job.
 //  - Run(fn, ctx) calls fn(ctx, 0) on the calling thread and fn(ctx, t) on every worker t that
 //    wakes up while the job is still open; the job closes when the calling thread's fn returns,
 //    and Run returns when every worker that joined has returned. So fn must split its work into
@@ -20,9 +20,14 @@
 //    park again. Call it just before a job comes, so that the workers' wake-up latency (50-200 us
 //    on a cloud guest) overlaps the caller's own work instead of delaying the job. One syscall if
 //    a worker is parked, else nothing; never allocates, locks or throws.
-//  - ForEachChunk(chunks, fn) is Run over `chunks` independent pieces of work, claimed one at a
-//    time through an atomic counter: fn(c, t) is called once for every c in [0, chunks), on
-//    participant t, in no fixed order and spread over whoever is running. Same guarantees as Run.
+//  - ForEachChunk(chunks, fn) is Run over `chunks` independent pieces of work: fn(c, t) is called
+//    once for every c in [0, chunks), on participant t, in no fixed order. The chunks are claimed
+//    through WorkParts (work_parts.hpp): participant t works through the t-th contiguous share
+//    first and then takes what is left of the others' from their back. So, in consecutive calls
+//    over row ranges of similar sets (one layer after another), each thread mostly reads the rows
+//    it wrote itself and keeps them in its own cache; with one shared counter, the two threads of
+//    the 2-vCPU guest got alternate chunks and each layer read half its input from the other
+//    core's cache (2 threads were slower than 1). Same guarantees as Run.
 //  - Only the owner thread calls Start, Run, ForEachChunk and Stop. Stop (and the destructor)
 //    joins the workers.
 #pragma once
@@ -33,6 +38,7 @@
 #include <vector>
 
 #include "voxtrav/common/status.hpp"
+#include "voxtrav/kernels/work_parts.hpp"
 
 namespace voxtrav::kernels {
 
@@ -61,21 +67,26 @@ class WorkerPool {
     }
     struct Ctx {
       Fn* fn;
-      std::int32_t chunks;
-      std::atomic<std::int32_t> next{0};
-    } ctx{&fn, chunks};
+      WorkParts parts;
+    } ctx{&fn, {}};
+    ctx.parts.ResetEven(static_cast<std::uint32_t>(chunks), threads_);
     Run(
         [](void* p, int t) noexcept {
           auto* c = static_cast<Ctx*>(p);
-          for (std::int32_t i = c->next.fetch_add(1, std::memory_order_relaxed); i < c->chunks;
-               i = c->next.fetch_add(1, std::memory_order_relaxed)) {
-            (*c->fn)(i, t);
+          std::uint32_t begin = 0, end = 0;
+          while (c->parts.Claim(t, kChunkClaimMax, 1, &begin, &end)) {
+            for (std::uint32_t i = begin; i < end; ++i) (*c->fn)(static_cast<std::int32_t>(i), t);
           }
         },
         &ctx);
   }
 
+  static constexpr int kMaxThreads = WorkParts::kMaxParts;
+
  private:
+  // ForEachChunk's largest claim: claims halve from here as a part empties (WorkParts).
+  static constexpr std::uint32_t kChunkClaimMax = 4;
+
   void WorkerLoop(int index, std::uint32_t seen) noexcept;
 
   char name_[12] = "vt-map-w";

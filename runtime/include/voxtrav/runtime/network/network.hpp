@@ -46,6 +46,7 @@
 
 #include "voxtrav/common/status.hpp"
 #include "voxtrav/kernels/coords.hpp"
+#include "voxtrav/kernels/worker_pool.hpp"
 #include "voxtrav/weights_format/model_file.hpp"
 
 namespace voxtrav::network {
@@ -61,7 +62,7 @@ struct NetworkConfig {
   // started by Plan, parked when idle; kernels/worker_pool.hpp). Results are bit-identical for
   // any count (kernels/sparse_conv.hpp, rulebook.hpp). 1..kMaxThreads.
   int threads = 1;
-  static constexpr int kMaxThreads = 64;
+  static constexpr int kMaxThreads = kernels::WorkerPool::kMaxThreads;  // 16
 };
 
 // The result of the last Run; valid until the next Run. Borrowed from the Network.

@@ -1,7 +1,7 @@
-// WorkParts (runtime/src/map/work_parts.hpp): owners start at the front of their own part, thieves
-// take from the back of the others, claim sizes halve within [min_grain, grain], and under
-// concurrency (including a thread that never runs) every item is claimed exactly once.
-#include "work_parts.hpp"
+// WorkParts (kernels/include/voxtrav/kernels/work_parts.hpp): owners start at the front of their
+// own part, thieves take from the back of the others, claim sizes halve within [min_grain, grain],
+// and under concurrency (including a thread that never runs) every item is claimed exactly once.
+#include "voxtrav/kernels/work_parts.hpp"
 
 #include <gtest/gtest.h>
 
@@ -11,7 +11,7 @@
 #include <utility>
 #include <vector>
 
-namespace voxtrav::map::detail {
+namespace voxtrav::kernels {
 namespace {
 
 using Range = std::pair<std::uint32_t, std::uint32_t>;
@@ -23,7 +23,7 @@ std::vector<Range> Drain(WorkParts& w, int t, std::uint32_t grain, std::uint32_t
   return out;
 }
 
-TEST(MapWorkParts, OwnerTakesHalvingClaimsFromTheFront) {
+TEST(KernelsWorkParts, OwnerTakesHalvingClaimsFromTheFront) {
   WorkParts w;
   w.ResetEven(200, 2);  // parts [0, 100) and [100, 200)
   // Left 100: half is 50, clamped to 32; left 68: 34 -> 32; left 36: 18; left 18: 9; left 9:
@@ -44,7 +44,7 @@ TEST(MapWorkParts, OwnerTakesHalvingClaimsFromTheFront) {
   EXPECT_EQ(Range(b, e), Range(100, 132));
 }
 
-TEST(MapWorkParts, ThievesVisitTheOtherPartsInTurn) {
+TEST(KernelsWorkParts, ThievesVisitTheOtherPartsInTurn) {
   WorkParts w;
   const std::uint32_t bounds[] = {0, 3, 3, 7, 9};  // part 1 is empty
   w.Reset(bounds, 4);
@@ -56,7 +56,7 @@ TEST(MapWorkParts, ThievesVisitTheOtherPartsInTurn) {
   EXPECT_TRUE(Drain(w, 0, 1, 1).empty());
 }
 
-TEST(MapWorkParts, EmptyAndUneven) {
+TEST(KernelsWorkParts, EmptyAndUneven) {
   WorkParts w;
   w.ResetEven(0, 3);
   EXPECT_TRUE(Drain(w, 1, 64, 8).empty());
@@ -71,7 +71,7 @@ TEST(MapWorkParts, EmptyAndUneven) {
 
 // kThreads threads claim concurrently from kThreads + 1 parts: the last part has no thread, so the
 // others must take all of it. Every item exactly once, in every round.
-TEST(MapWorkParts, EveryItemExactlyOnceUnderConcurrency) {
+TEST(KernelsWorkParts, EveryItemExactlyOnceUnderConcurrency) {
   constexpr int kThreads = 4;
   constexpr int kParts = kThreads + 1;
   constexpr std::uint32_t kItems = 200003;
@@ -106,4 +106,4 @@ TEST(MapWorkParts, EveryItemExactlyOnceUnderConcurrency) {
 }
 
 }  // namespace
-}  // namespace voxtrav::map::detail
+}  // namespace voxtrav::kernels

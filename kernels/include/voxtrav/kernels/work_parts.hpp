@@ -8,7 +8,7 @@
 // other. Both ends of a part move only by CAS on the same word, and a claim succeeds only while
 // lo < hi, so every item is claimed exactly once. Why parts rather than one shared counter: an
 // owner's claims touch only its own line, and a thread's items are contiguous, so what it writes
-// (the ray walk: its own scratch bitmap) stays in its own cache and the next phase can give it
+// (the map's ray walk: its own scratch bitmap; the network's layers: the rows of its share) stays in its own cache and the next phase can give it
 // back the same data; a thread the OS has not scheduled yet costs nothing, because the others
 // take its part from the back. Claim sizes halve as a part empties (down to min_grain), so the
 // phase ends with small claims and threads finish close together.
@@ -23,7 +23,7 @@
 #include <atomic>
 #include <cstdint>
 
-namespace voxtrav::map::detail {
+namespace voxtrav::kernels {
 
 class WorkParts {
  public:
@@ -86,4 +86,4 @@ class WorkParts {
   int count_ = 1;
 };
 
-}  // namespace voxtrav::map::detail
+}  // namespace voxtrav::kernels
