@@ -6,10 +6,13 @@
 // (NetworkConfig::keep_encoder_sets), as a trained network would.
 // One JSON line per mode and thread count (--threads, NetworkConfig::threads): bench, input, mode,
 // threads, input_voxels, ms_p50, ms_p99, variant, layers (per-layer p50 ms and output voxels), for
-// decoder kernels 2 and 4; the thread counts of one case run in the same loop, one frame each in
-// turn, so that they see the same machine state; lines past the first count carry
-// speedup_vs_threads_<first> (its p50 over theirs) and whether their output equals the first's bit
-// for bit (identical_to_threads_<first>). And the MinkowskiEngine
+// decoder kernels 2 and 4; the thread counts of one case run in the same loop, in turns of --block
+// frames each, so that they see the same machine state. ms_p50 / ms_p99 / layers are over the warm
+// frames (back to back, as at a high frame rate), cold_ms_p50 over the first frame of each turn
+// (the workers parked and the caches full of the other network's data, as at 10 Hz in the
+// daemon). Lines past the first count carry speedup_vs_threads_<first> (its warm p50 over theirs),
+// cold_speedup_vs_threads_<first> and whether their output equals the first's bit for bit
+// (identical_to_threads_<first>). And the MinkowskiEngine
 // reference compared against: its figure, where and when it was measured (never this run: the
 // bench cannot run MinkowskiEngine), and the ratio. The defaults are ../shared/REFERENCE.md's; on
 // another machine pass that machine's figures (--minkowski-ms-k2/-k4, --minkowski-source).
@@ -125,6 +128,12 @@ int main(int argc, char** argv) {
   std::vector<int> thread_counts{1, 2};
   app.add_option("--threads", thread_counts, "inference thread counts to run side by side (the first is the baseline)")
       ->capture_default_str();
+  int block = 5;
+  app.add_option("--block", block,
+                 "frames each network runs back to back before the next count's turn; the first of a block is "
+                 "'cold' (the workers parked, the other network's data in the caches), the rest 'warm'")
+      ->check(CLI::Range(2, 1000))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   if (thread_counts.empty()) {
     fmt::print(stderr, "bench_network: --threads needs at least one count\n");
@@ -174,26 +183,37 @@ int main(int argc, char** argv) {
         fmt::print(stderr, "bench_network: {}\n", s.message());
         return 1;
       }
-      std::vector<std::vector<double>> total(nt);
+      // Rounds of `block` frames per network in turn (the same machine state for every count):
+      // the first frame of a block is cold, the others warm (back to back, as at a high frame
+      // rate). One warm-up round is dropped. `iterations` counts warm frames per network.
+      std::vector<std::vector<double>> total(nt), cold(nt);
       std::vector<std::vector<std::vector<double>>> layer_ms(nt);
       for (std::size_t t = 0; t < nt; ++t) layer_ms[t].resize(nets[t]->timings().size());
       std::vector<voxtrav::network::NetworkOutput> out(nt);
-      for (int it = 0; it < iterations + 3; ++it) {
+      const int rounds = 1 + (iterations + block - 2) / (block - 1);
+      for (int round = 0; round < rounds; ++round) {
         for (std::size_t t = 0; t < nt; ++t) {
-          const auto t0 = std::chrono::steady_clock::now();
-          s = nets[t]->Run(input.data(), static_cast<std::int32_t>(input.size()), &out[t]);
-          const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-          if (!s.ok()) {
-            fmt::print(stderr, "bench_network: {}\n", s.message());
-            return 1;
+          for (int f = 0; f < block; ++f) {
+            const auto t0 = std::chrono::steady_clock::now();
+            s = nets[t]->Run(input.data(), static_cast<std::int32_t>(input.size()), &out[t]);
+            const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+            if (!s.ok()) {
+              fmt::print(stderr, "bench_network: {}\n", s.message());
+              return 1;
+            }
+            if (round == 0) continue;  // warm-up
+            if (f == 0) {
+              cold[t].push_back(ms);
+              continue;
+            }
+            total[t].push_back(ms);
+            for (std::size_t l = 0; l < layer_ms[t].size(); ++l) layer_ms[t][l].push_back(nets[t]->timings()[l].ns * 1e-6);
           }
-          if (it < 3) continue;  // warm-up
-          total[t].push_back(ms);
-          for (std::size_t l = 0; l < layer_ms[t].size(); ++l) layer_ms[t][l].push_back(nets[t]->timings()[l].ns * 1e-6);
         }
       }
       const double baseline = dec_kernel == 2 ? ref.ms_k2 : ref.ms_k4;
       const double p50_first = Percentile(total[0], 0.5);
+      const double cold_first = Percentile(cold[0], 0.5);
       for (std::size_t t = 0; t < nt; ++t) {
         const voxtrav::network::Network& net = *nets[t];
         std::string layers;
@@ -208,16 +228,18 @@ int main(int argc, char** argv) {
                             std::memcmp(out[t].coords, out[0].coords, static_cast<std::size_t>(out[0].size) *
                                                                           sizeof(Coord)) == 0 &&
                             std::memcmp(out[t].traversability, out[0].traversability, values * sizeof(float)) == 0;
-          vs_first = fmt::format(",\"speedup_vs_threads_{0}\":{1:.2f},\"identical_to_threads_{0}\":{2}",
-                                 thread_counts[0], p50_first / Percentile(total[t], 0.5), same ? "true" : "false");
+          vs_first = fmt::format(
+              ",\"speedup_vs_threads_{0}\":{1:.2f},\"cold_speedup_vs_threads_{0}\":{2:.2f},\"identical_to_threads_{0}\":{3}",
+              thread_counts[0], p50_first / Percentile(total[t], 0.5), cold_first / Percentile(cold[t], 0.5),
+              same ? "true" : "false");
         }
         const double p50 = Percentile(total[t], 0.5);
         fmt::print("{{\"bench\":\"network\",\"input\":\"{}\",\"mode\":\"{}\",\"decoder_kernel\":{},\"threads\":{},"
-                   "\"input_voxels\":{},\"output_voxels\":{},\"ms_p50\":{:.3f},\"ms_p99\":{:.3f}{},\"variant\":\"{}\","
+                   "\"input_voxels\":{},\"output_voxels\":{},\"ms_p50\":{:.3f},\"ms_p99\":{:.3f},\"cold_ms_p50\":{:.3f}{},\"variant\":\"{}\","
                    "\"planned_mb\":{:.1f},\"baseline_minkowski_cpu_ms\":{},\"baseline_same_run\":false,"
                    "\"baseline_source\":\"{}\",\"speedup_vs_baseline\":{:.2f},\"layers\":[{}]}}\n",
                    name, mode, dec_kernel, thread_counts[t], input.size(), out[t].size, p50,
-                   Percentile(total[t], 0.99), vs_first,
+                   Percentile(total[t], 0.99), Percentile(cold[t], 0.5), vs_first,
                    voxtrav::kernels::VariantName(voxtrav::kernels::ActiveVariant()),
                    static_cast<double>(net.planned_bytes()) / 1e6, baseline, ref.source, baseline / p50, layers);
       }

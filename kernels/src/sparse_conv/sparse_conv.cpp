@@ -63,8 +63,8 @@ detail::RulebookView View(const Rulebook& rb) noexcept {
                               rb.kvol};
 }
 
-// Theory of operation (Run with a pool): the output rows are cut into chunks of kChunkRows rows
-// (the last one shorter), claimed by whichever participant is free. Within an offset, pairs are in
+// Theory of operation (Run with a pool): the output rows are cut into chunks of ChunkRows(rb) rows
+// (the last one shorter), claimed through the pool's per-thread shares (worker_pool.hpp). Within an offset, pairs are in
 // strictly ascending output row order (rulebook.hpp), so the pairs feeding chunk [r0, r1) are one
 // contiguous run per offset, found by binary search: [lower_bound(r0), lower_bound(r1)). A chunk
 // initializes, accumulates (offset by offset, in rulebook order), requantizes and writes its own
@@ -72,7 +72,22 @@ detail::RulebookView View(const Rulebook& rb) noexcept {
 // Run: the result is bit-identical for any pool size and any chunk size, int8 and fp32 alike.
 constexpr std::int32_t kChunkRows = 512;
 
-std::int32_t Chunks(std::int32_t rows) noexcept { return (rows + kChunkRows - 1) / kChunkRows; }
+std::int32_t Chunks(std::int32_t rows, std::int32_t chunk_rows = kChunkRows) noexcept {
+  return (rows + chunk_rows - 1) / chunk_rows;
+}
+
+// Rows per chunk of a map: about kChunkPairs pairs, so that a layer whose rows have many pairs (a
+// strided kernel-4 map: up to 64 a row) still splits into enough chunks to balance, and rows of one
+// or two pairs (transposed and 1x1x1 maps) come kChunkRows at a time. Between kMinChunkRows and
+// kChunkRows, a multiple of 16 (the kernels' row blocks).
+constexpr std::int64_t kChunkPairs = 4096;
+constexpr std::int32_t kMinChunkRows = 32;
+std::int32_t ChunkRows(const Rulebook& rb) noexcept {
+  if (rb.n_out <= 0) return kChunkRows;
+  const std::int64_t per_row = std::max<std::int64_t>(1, static_cast<std::int64_t>(rb.pairs()) / rb.n_out);
+  const auto rows = static_cast<std::int32_t>(std::clamp<std::int64_t>(kChunkPairs / per_row, kMinChunkRows, kChunkRows));
+  return rows / 16 * 16;
+}
 
 // The view of rb restricted to output rows [r0, r1), its offset ranges written to begin / end.
 detail::RulebookView ChunkView(const Rulebook& rb, bool pointwise, std::int32_t r0, std::int32_t r1,
@@ -120,18 +135,19 @@ Variant RunChunks(WorkerPool* pool, const Rulebook& rb, bool pointwise, const Jo
                   detail::CacheLine* scratch, std::size_t scratch_lines, std::vector<Variant>* ran_slots,
                   Variant ran, After&& after) noexcept {
   std::fill(ran_slots->begin(), ran_slots->end(), kNotRun);
+  const std::int32_t chunk_rows = ChunkRows(rb);
   auto chunk = [&](std::int32_t c, int t) noexcept {
     std::int32_t begin[kMaxKernelVolume], end[kMaxKernelVolume];
     Job part = job;
-    part.row_begin = c * kChunkRows;
-    part.row_end = std::min(rb.n_out, part.row_begin + kChunkRows);
+    part.row_begin = c * chunk_rows;
+    part.row_end = std::min(rb.n_out, part.row_begin + chunk_rows);
     part.rb = ChunkView(rb, pointwise, part.row_begin, part.row_end, begin, end);
     part.scratch = scratch + static_cast<std::size_t>(t) * scratch_lines;
     part.ran = &(*ran_slots)[static_cast<std::size_t>(t)];
     conv(part);
     after(part);
   };
-  pool->ForEachChunk(Chunks(rb.n_out), chunk);
+  pool->ForEachChunk(Chunks(rb.n_out, chunk_rows), chunk);
   return Ran(*ran_slots, ran);
 }
 
@@ -286,7 +302,7 @@ Status SparseConvI8::Run(const Rulebook& rb, const std::int8_t* x, std::int8_t* 
   job.row_end = rb.n_out;
   job.pointwise = Pointwise(rb);
   job.ran = &ran_;
-  if (pool == nullptr || pool->size() == 1 || Chunks(rb.n_out) <= 1) {
+  if (pool == nullptr || pool->size() == 1 || Chunks(rb.n_out, ChunkRows(rb)) <= 1) {
     ops_->conv_i8(job);
     return Status::Ok();
   }
@@ -346,7 +362,7 @@ Status SparseConvF32::Run(const Rulebook& rb, const float* x, float* y, WorkerPo
   job.row_end = rb.n_out;
   job.ran = &ran_;
   const auto cout = static_cast<std::size_t>(cout_);
-  if (pool == nullptr || pool->size() == 1 || Chunks(rb.n_out) <= 1) {
+  if (pool == nullptr || pool->size() == 1 || Chunks(rb.n_out, ChunkRows(rb)) <= 1) {
     ops_->conv_f32(job);
     if (act_fn_ != nullptr) act_fn_(y, static_cast<std::size_t>(rb.n_out) * cout, nullptr);
     return Status::Ok();
