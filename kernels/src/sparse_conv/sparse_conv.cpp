@@ -64,12 +64,13 @@ detail::RulebookView View(const Rulebook& rb) noexcept {
 }
 
 // Theory of operation (Run with a pool): the output rows are cut into chunks of ChunkRows(rb) rows
-// (the last one shorter), claimed through the pool's per-thread shares (worker_pool.hpp). Within an offset, pairs are in
-// strictly ascending output row order (rulebook.hpp), so the pairs feeding chunk [r0, r1) are one
-// contiguous run per offset, found by binary search: [lower_bound(r0), lower_bound(r1)). A chunk
-// initializes, accumulates (offset by offset, in rulebook order), requantizes and writes its own
-// rows only, so every row sees exactly the same operations in the same order as in a one-thread
-// Run: the result is bit-identical for any pool size and any chunk size, int8 and fp32 alike.
+// (the last one shorter), claimed through the pool's per-thread shares (worker_pool.hpp). Within an
+// offset, pairs are in strictly ascending output row order (rulebook.hpp), so the pairs feeding
+// chunk [r0, r1) are one contiguous run per offset, found by binary search: [lower_bound(r0),
+// lower_bound(r1)). A chunk initializes, accumulates (offset by offset, in rulebook order),
+// requantizes and writes its own rows only, so every row sees exactly the same operations in the
+// same order as in a one-thread Run: the result is bit-identical for any pool size and any chunk
+// size, int8 and fp32 alike.
 constexpr std::int32_t kChunkRows = 512;
 
 std::int32_t Chunks(std::int32_t rows, std::int32_t chunk_rows = kChunkRows) noexcept {

@@ -3,15 +3,16 @@
 //
 // Theory of operation. The items are split into T parts (part t is thread t's). Each part is one
 // 64-bit atomic holding its remaining range [lo, hi) (32 bits each), on its own cache line. Thread
-// t claims from the front of part t (CAS lo += k); once part t is empty it claims from the back
-// of parts t+1, t+2, ... (CAS hi -= k), so an owner and a thief of the same part work towards each
-// other. Both ends of a part move only by CAS on the same word, and a claim succeeds only while
-// lo < hi, so every item is claimed exactly once. Why parts rather than one shared counter: an
-// owner's claims touch only its own line, and a thread's items are contiguous, so what it writes
-// (the map's ray walk: its own scratch bitmap; the network's layers: the rows of its share) stays in its own cache and the next phase can give it
-// back the same data; a thread the OS has not scheduled yet costs nothing, because the others
-// take its part from the back. Claim sizes halve as a part empties (down to min_grain), so the
-// phase ends with small claims and threads finish close together.
+// t claims from the front of part t (CAS lo += k); once part t is empty it claims from the back of
+// parts t+1, t+2, ... (CAS hi -= k), so an owner and a thief of the same part work towards each
+// other. Both ends of a part move only by CAS on the same word, and a claim succeeds only while lo
+// < hi, so every item is claimed exactly once. Why parts rather than one shared counter: an owner's
+// claims touch only its own line, and a thread's items are contiguous, so what it writes (the map's
+// ray walk: its own scratch bitmap; the network's layers: the rows of its share) stays in its own
+// cache and the next phase can give it back the same data; a thread the OS has not scheduled yet
+// costs nothing, because the others take its part from the back. Claim sizes halve as a part
+// empties (down to min_grain), so the phase ends with small claims and threads finish close
+// together.
 //
 // Thread-safety: Reset by the owner thread while no job runs (the worker pool's release/acquire
 // publishes it); Claim from any job thread concurrently. Never allocates, locks or throws. Claim is
