@@ -89,29 +89,37 @@ Status RobotModel::LoadFromString(const std::string& urdf_xml, const std::string
 
   // Debian 12's urdfdom 3.0 hands the text of a value it cannot parse to console_bridge as a
   // printf format, so a value such as "0.%n" makes parseURDF crash (found by fuzz_robot_model).
-  // XML comments never reach its messages; a '%' anywhere else is refused before parsing.
-  for (std::size_t pos = urdf_xml.find_first_of("<%"); pos != std::string::npos;
-       pos = urdf_xml.find_first_of("<%", pos)) {
-    if (urdf_xml[pos] == '%') {
+  // So urdfdom never sees a '%': one outside an XML comment is refused, one inside a comment
+  // (which cannot change the model) becomes a space in the copy that is parsed. A comment without
+  // its "-->" runs to the end of the text: urdfdom's reading of such a document may differ from
+  // this scan's, but no '%' is left for it to read either way (fuzz_robot_model found a value
+  // after an unterminated comment that the scan had skipped).
+  std::string text = urdf_xml;
+  for (std::size_t pos = text.find_first_of("<%"); pos != std::string::npos;
+       pos = text.find_first_of("<%", pos)) {
+    if (text[pos] == '%') {
       const auto line =
-          1 + std::count(urdf_xml.begin(), urdf_xml.begin() + static_cast<std::ptrdiff_t>(pos), '\n');
+          1 + std::count(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(pos), '\n');
       return Status::Error(StatusCode::kInvalidArgument,
                            "urdf {}: line {}: '%' outside a comment is not accepted (urdfdom "
                            "would read it as a printf format in its error messages)",
                            source, line);
     }
-    if (urdf_xml.compare(pos, 4, "<!--") != 0) {
+    if (text.compare(pos, 4, "<!--") != 0) {
       ++pos;
-    } else if ((pos = urdf_xml.find("-->", pos + 4)) != std::string::npos) {
-      pos += 3;
+      continue;
     }
+    const std::size_t end = std::min(text.find("-->", pos + 4), text.size());
+    std::replace(text.begin() + static_cast<std::ptrdiff_t>(pos),
+                 text.begin() + static_cast<std::ptrdiff_t>(end), '%', ' ');
+    pos = end;
   }
 
   urdf::ModelInterfaceSharedPtr model;
   std::string reason;
   try {
     CaptureConsole capture;
-    model = urdf::parseURDF(urdf_xml);
+    model = urdf::parseURDF(text);
     reason = capture.first_error();
   } catch (const std::exception& e) {
     model.reset();

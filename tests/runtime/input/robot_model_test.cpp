@@ -185,6 +185,7 @@ TEST(RobotModelTest, AJointCycleIsRefusedAtLoad) {
 
 // urdfdom 3.0 passes unparsable values to printf as a format: "%n" in one crashed parseURDF (found
 // by fuzz_robot_model). A '%' outside comments is refused with its line; comments may hold one.
+// urdfdom never sees one.
 TEST(RobotModelTest, APercentSignOutsideCommentsIsRefusedBeforeUrdfdomSeesIt) {
   RobotModel m;
   voxtrav::Status s = m.LoadFromString(
@@ -201,6 +202,16 @@ TEST(RobotModelTest, APercentSignOutsideCommentsIsRefusedBeforeUrdfdomSeesIt) {
       "<robot name=\"r\">\n<!-- 100% rigid:\n %n %s -->\n<link name=\"base\"/>\n</robot>", "base",
       "comment-test");
   EXPECT_TRUE(s.ok()) << s.message();
+  // A comment without its "-->" (fuzz_robot_model's second find: the scan used to stop at it,
+  // and urdfdom still read the value after it): refused or not, it must not crash.
+  s = m.LoadFromString(
+      "<robot name=\"r\"><link name=\"base\"><collision>name<<!--origin xyz=\"0 0 0.1\"/>"
+      "<geometry><cylinder radius=\"0.1\" length=\"0.5\"/></geometry></collision></link>"
+      "<joint name=\"j\" type=\"fixed\"><parent link=\"base\"/><child link=\"s\"/>"
+      "<origin xyz=\"0.2 0 0.%name\" rpy=\"0 0 1\"/></joint><link name=\"s\"/></robot>",
+      "base", "unterminated-comment-test");
+  EXPECT_FALSE(s.ok());
+  EXPECT_FALSE(m.loaded());
 }
 
 TEST(RobotModelTest, SelfFilterBodiesAreTheFixedComponentsPrimitivesInTheBaseFrame) {
